@@ -1,0 +1,16 @@
+// Per-frame uniforms shared by every shading pipeline (std140; mirrors src/passes/shade.rs FrameUniforms).
+struct Light {
+    vec4 position;  // w = 0: xyz is the direction the light travels; w = 1: xyz is its position
+    vec4 color;     // rgb = colour * intensity
+};
+
+layout(set = 0, binding = 0) uniform FrameUniforms {
+    mat4 view_proj;
+    mat4 view;
+    vec4 camera_pos;   // xyz
+    vec4 ambient;      // rgb
+    vec4 fog_color;    // rgb; w = mode: 0 none, 1 linear, 2 exp, 3 exp2
+    vec4 fog_params;   // x density, y start, z end, w distance: 0 radial, 1 eye-space depth
+    uvec4 counts;      // x = number of lights
+    Light lights[8];
+} frame;

@@ -1,0 +1,80 @@
+#version 450
+// Blinn-Phong shading with the scene's lights, textures through the material's mapping, and fog.
+#include "common/frame.glsl"
+#include "common/material.glsl"
+#include "common/mapping.glsl"
+
+layout(location = 0) in vec3 v_world;
+layout(location = 1) in vec3 v_normal;
+layout(location = 2) in vec2 v_uv;
+layout(location = 3) noperspective in vec2 v_uv_affine;
+layout(location = 4) in vec3 v_object;
+layout(location = 5) noperspective in vec3 v_object_affine;
+layout(location = 6) in vec3 v_object_normal;
+
+layout(location = 0) out vec4 out_color;
+
+// f = 1 keeps the surface colour, f = 0 is all fog (SCENE-FORMAT.md [fog]).
+float fog_factor(vec3 world) {
+    uint mode = uint(frame.fog_color.w);
+    if (mode == 0u) {
+        return 1.0;
+    }
+    float d = frame.fog_params.w > 0.5 ? -(frame.view * vec4(world, 1.0)).z : distance(world, frame.camera_pos.xyz);
+    float density = frame.fog_params.x;
+    float f;
+    if (mode == 1u) {
+        f = (frame.fog_params.z - d) / (frame.fog_params.z - frame.fog_params.y);
+    } else if (mode == 2u) {
+        f = exp(-density * d);
+    } else {
+        float x = density * d;
+        f = exp(-x * x);
+    }
+    return clamp(f, 0.0, 1.0);
+}
+
+void main() {
+    bool affine = material.mapping.w > 0.5;
+    vec2 uv = affine ? v_uv_affine : v_uv;
+    vec3 p = affine ? v_object_affine : v_object;
+    vec2 st;
+    vec2 dx;
+    vec2 dy;
+    mapping_st(uint(material.mapping.z), uv, p, normalize(v_object_normal), st, dx, dy);
+    vec2 scale = material.mapping.xy;
+    vec4 tex = textureGrad(sampler2D(base_texture, base_sampler), st * scale, dx * scale, dy * scale);
+    vec3 base = material.color.rgb * tex.rgb;
+    float alpha = material.color.a * tex.a;
+
+    vec3 color;
+    if (material.flags.x == 1u) {
+        color = base;
+    } else {
+        vec3 n = normalize(v_normal);
+        if (!gl_FrontFacing) {
+            n = -n;  // two-sided: light the side the eye sees
+        }
+        vec3 v = normalize(frame.camera_pos.xyz - v_world);
+        color = frame.ambient.rgb * base;
+        for (uint i = 0u; i < frame.counts.x; i++) {
+            Light light = frame.lights[i];
+            vec3 l;
+            float falloff = 1.0;
+            if (light.position.w > 0.5) {
+                vec3 to_light = light.position.xyz - v_world;
+                float d2 = max(dot(to_light, to_light), 1e-12);
+                l = to_light * inversesqrt(d2);
+                falloff = 1.0 / d2;
+            } else {
+                l = -normalize(light.position.xyz);
+            }
+            vec3 h = normalize(l + v);
+            float spec = pow(max(dot(n, h), 0.0), material.specular.w);
+            color += light.color.rgb * falloff * (base * max(dot(n, l), 0.0) + material.specular.rgb * spec);
+        }
+    }
+    float f = fog_factor(v_world);
+    color = f * color + (1.0 - f) * frame.fog_color.rgb;
+    out_color = vec4(color, alpha);
+}

@@ -1,0 +1,140 @@
+//! Asset loading: the scene's textures as texel bytes ready to upload, and its meshes as
+//! interleaved vertices. No GPU here.
+
+use crate::image_io::{self, LoadedImage};
+use crate::scene::{self, Scene};
+use crate::vk::pipeline::Vertex;
+use anyhow::Result;
+use ash::vk;
+
+/// Mip 0 of a texture, in the format it is uploaded in.
+#[derive(Clone, Debug)]
+pub struct TextureData {
+    pub width: u32,
+    pub height: u32,
+    pub format: vk::Format,
+    pub bytes: Vec<u8>,
+    /// How many NaN/Inf texels were replaced on load (hard case 20: none reaches the output).
+    pub sanitized: usize,
+}
+
+impl TextureData {
+    pub const WHITE_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
+
+    pub fn white() -> Self {
+        TextureData {
+            width: 1,
+            height: 1,
+            format: Self::WHITE_FORMAT,
+            bytes: vec![255; 4],
+            sanitized: 0,
+        }
+    }
+
+    /// 8-bit texels: stored values, decoded by the sampler when the format is sRGB.
+    pub fn from_rgba8(img: &image_io::Rgba8, srgb: bool) -> Self {
+        TextureData {
+            width: img.width,
+            height: img.height,
+            format: if srgb {
+                vk::Format::R8G8B8A8_SRGB
+            } else {
+                vk::Format::R8G8B8A8_UNORM
+            },
+            bytes: img.pixels.iter().flatten().copied().collect(),
+            sanitized: 0,
+        }
+    }
+
+    /// Linear float texels as RGBA16F, with NaN and Inf replaced so filtering stays finite.
+    pub fn from_rgba32f(img: &image_io::Rgba32f) -> Self {
+        let mut img = img.clone();
+        let sanitized = image_io::sanitize(&mut img);
+        let bytes = img
+            .pixels
+            .iter()
+            .flatten()
+            .flat_map(|&v| half::f16::from_f32(v).to_le_bytes())
+            .collect();
+        TextureData {
+            width: img.width,
+            height: img.height,
+            format: vk::Format::R16G16B16A16_SFLOAT,
+            bytes,
+            sanitized,
+        }
+    }
+}
+
+pub struct Assets {
+    /// One per scene texture (loaded even if unused, so errors surface the same way).
+    pub textures: Vec<TextureData>,
+    /// One per scene object.
+    pub meshes: Vec<MeshData>,
+}
+
+pub struct MeshData {
+    pub vertices: Vec<Vertex>,
+    pub indices: Vec<u32>,
+}
+
+impl MeshData {
+    pub fn from_mesh(m: &scene::Mesh) -> Self {
+        let vertices = (0..m.positions.len())
+            .map(|i| Vertex {
+                position: m.positions[i],
+                normal: m.normals[i],
+                uv: m.uvs[i],
+                tangent: m.tangents[i],
+            })
+            .collect();
+        MeshData {
+            vertices,
+            indices: m.indices.clone(),
+        }
+    }
+}
+
+pub fn load_texture(t: &scene::Texture) -> Result<TextureData> {
+    let srgb = t.color_space == scene::ColorSpace::Srgb;
+    if let Some(p) = scene::generate_procedural(&t.source) {
+        // Procedural texels are values as a file would store them: 8 bits, read per color_space.
+        let pixels = p
+            .texels
+            .iter()
+            .map(|c| c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
+            .collect();
+        let img = image_io::Rgba8 {
+            width: p.width,
+            height: p.height,
+            pixels,
+        };
+        return Ok(TextureData::from_rgba8(&img, srgb));
+    }
+    let scene::TextureSource::Path(path) = &t.source else {
+        unreachable!("generate_procedural covers every procedural source")
+    };
+    Ok(match image_io::load(path)? {
+        LoadedImage::Ldr(img) => TextureData::from_rgba8(&img, srgb),
+        LoadedImage::Hdr(img) => TextureData::from_rgba32f(&img),
+    })
+}
+
+pub fn load(scene: &Scene) -> Result<Assets> {
+    let textures = scene
+        .textures
+        .iter()
+        .map(load_texture)
+        .collect::<Result<Vec<_>>>()?;
+    let meshes = scene
+        .objects
+        .iter()
+        .map(|o| match &o.shape {
+            scene::Shape::Builtin(kind) => Ok(MeshData::from_mesh(&scene::builtin(*kind))),
+            scene::Shape::Gltf(path) => {
+                anyhow::bail!("{}: glTF objects are not drawn yet", path.display())
+            }
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Assets { textures, meshes })
+}

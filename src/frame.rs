@@ -1,0 +1,176 @@
+//! Scene -> frame description: which images and passes this scene needs.
+//!
+//! Pure (no Vulkan handles): `specula graph` and the graph tests use it without a GPU.
+//! Only what the scene uses is declared: a texture no material samples is not uploaded,
+//! and a texture no material mipmaps gets no mip chain.
+
+use crate::assets::{Assets, TextureData};
+use crate::graph::{mip_count, FrameDesc, ImageDesc, ImageId, PassDesc};
+use crate::passes::{mipgen::MipPass, output::OutputPass, shade, upload::UploadPass};
+use crate::scene::{self, Scene};
+use ash::vk;
+
+/// What each declared pass does; `roles[i]` goes with `desc.passes[i]`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Role {
+    /// Upload scene texture `texture` (or the white texture when None) into `image`.
+    Upload {
+        image: ImageId,
+        texture: Option<usize>,
+    },
+    Mip {
+        image: ImageId,
+        level: u32,
+    },
+    Shade,
+    Output,
+}
+
+#[derive(Clone, Debug)]
+pub struct FrameLayout {
+    pub desc: FrameDesc,
+    pub roles: Vec<Role>,
+    pub color: ImageId,
+    pub depth: ImageId,
+    /// The 1x1 white texture, when some material has no texture.
+    pub white: Option<ImageId>,
+    /// The image of each scene texture; None where no material samples it.
+    pub textures: Vec<Option<ImageId>>,
+}
+
+pub fn color_format(c: scene::ColorFormat) -> vk::Format {
+    match c {
+        // 8 bits a channel, stored sRGB-encoded: the frame buffer holds the PNG's values.
+        scene::ColorFormat::Rgba8 => vk::Format::R8G8B8A8_SRGB,
+        scene::ColorFormat::Rgba16f => vk::Format::R16G16B16A16_SFLOAT,
+        scene::ColorFormat::Rgba32f => vk::Format::R32G32B32A32_SFLOAT,
+    }
+}
+
+pub fn depth_format(d: scene::DepthFormat) -> vk::Format {
+    match d {
+        scene::DepthFormat::D16 => vk::Format::D16_UNORM,
+        scene::DepthFormat::D24 => vk::Format::X8_D24_UNORM_PACK32,
+        scene::DepthFormat::D32f => vk::Format::D32_SFLOAT,
+    }
+}
+
+/// Whether any material sampling texture `t` uses mipmaps.
+fn texture_needs_mips(scene: &Scene, t: usize) -> bool {
+    scene
+        .materials
+        .iter()
+        .any(|m| m.texture == Some(t) && m.filter.mip != scene::MipFilter::None)
+}
+
+/// Declare the frame for `scene` with its loaded `assets` at `width` x `height`.
+pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
+    let (width, height) = (scene.output.width, scene.output.height);
+    let mut desc = FrameDesc::new();
+    let mut roles = Vec::new();
+    let mut push = |desc: &mut FrameDesc, p: PassDesc, r: Role| {
+        desc.add_pass(p);
+        roles.push(r);
+    };
+
+    let used_by_material: Vec<bool> = (0..scene.textures.len())
+        .map(|t| scene.materials.iter().any(|m| m.texture == Some(t)))
+        .collect();
+    let mut textures = vec![None; scene.textures.len()];
+    for (t, data) in assets.textures.iter().enumerate() {
+        if !used_by_material[t] {
+            continue;
+        }
+        let mips = if scene.textures[t].mipmaps && texture_needs_mips(scene, t) {
+            mip_count(data.width, data.height)
+        } else {
+            1
+        };
+        let id = desc.add_image(
+            ImageDesc::transient(
+                format!("texture {}", scene.textures[t].name),
+                data.format,
+                data.width,
+                data.height,
+            )
+            .with_mips(mips),
+        );
+        textures[t] = Some(id);
+        let up = UploadPass::declare(&desc, id);
+        push(
+            &mut desc,
+            up,
+            Role::Upload {
+                image: id,
+                texture: Some(t),
+            },
+        );
+        for (p, m) in MipPass::declare_chain(&desc, id) {
+            push(
+                &mut desc,
+                p,
+                Role::Mip {
+                    image: id,
+                    level: m.level,
+                },
+            );
+        }
+    }
+    let white = if scene.materials.iter().any(|m| m.texture.is_none()) || scene.materials.is_empty()
+    {
+        let id = desc.add_image(ImageDesc::transient(
+            "white",
+            TextureData::WHITE_FORMAT,
+            1,
+            1,
+        ));
+        let up = UploadPass::declare(&desc, id);
+        push(
+            &mut desc,
+            up,
+            Role::Upload {
+                image: id,
+                texture: None,
+            },
+        );
+        Some(id)
+    } else {
+        None
+    };
+
+    let color = desc.add_image(ImageDesc::transient(
+        "color",
+        color_format(scene.output.color),
+        width,
+        height,
+    ));
+    let depth = desc.add_image(ImageDesc::transient(
+        "depth",
+        depth_format(scene.output.depth),
+        width,
+        height,
+    ));
+    let sampled: Vec<ImageId> = white
+        .iter()
+        .copied()
+        .chain(textures.iter().flatten().copied())
+        .collect();
+    let targets = shade::Targets {
+        color,
+        depth,
+        clear: [0.0; 4],
+    };
+    let sp = shade::ShadePass::declare(&desc, targets, &sampled);
+    push(&mut desc, sp, Role::Shade);
+    let op = OutputPass::declare(&desc, color);
+    push(&mut desc, op, Role::Output);
+
+    FrameLayout {
+        desc,
+        roles,
+        color,
+        depth,
+        white,
+        textures,
+    }
+}

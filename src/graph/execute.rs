@@ -1,0 +1,357 @@
+//! The executor: allocates the plan's images, records every scheduled pass with its barrier
+//! batch, a debug label and a pair of timestamps, submits and waits.
+//!
+//! This is the only part of the graph that touches Vulkan. Images are allocated once per
+//! [`Executor`] and kept for every frame it runs (one frame in flight, so nothing to alias).
+
+use super::{FrameDesc, ImageBarrier, ImageId, PassId, Plan, Subresource};
+use crate::vk::{Gpu, GpuImage};
+use anyhow::{Context as _, Result};
+use ash::vk;
+use std::cell::RefCell;
+use std::time::{Duration, Instant};
+
+/// What a pass records. The executor has already put every image it uses into the
+/// declared state; the pass records only its own work.
+pub trait Pass {
+    fn record(&self, ctx: &RecordCtx) -> Result<()>;
+    /// Free what the pass owns (pipelines, buffers). The device is idle when this runs.
+    fn destroy(self: Box<Self>, gpu: &Gpu);
+}
+
+/// What a pass may look up while recording.
+pub struct RecordCtx<'a> {
+    pub gpu: &'a Gpu,
+    pub cmd: vk::CommandBuffer,
+    pub desc: &'a FrameDesc,
+    exec: &'a Executor,
+}
+
+impl RecordCtx<'_> {
+    pub fn image(&self, id: ImageId) -> vk::Image {
+        self.exec.image(id)
+    }
+
+    /// A view of `range` of the image (cached for the executor's life).
+    pub fn view(
+        &self,
+        id: ImageId,
+        range: Subresource,
+        ty: vk::ImageViewType,
+    ) -> Result<vk::ImageView> {
+        self.exec.view(self.gpu, self.desc, id, range, ty)
+    }
+
+    /// A view of the whole image as shaders sample it (a cube view for cube images).
+    pub fn sampled_view(&self, id: ImageId) -> Result<vk::ImageView> {
+        let d = self.desc.image(id);
+        let ty = if d.cube {
+            vk::ImageViewType::CUBE
+        } else if d.layers > 1 {
+            vk::ImageViewType::TYPE_2D_ARRAY
+        } else {
+            vk::ImageViewType::TYPE_2D
+        };
+        self.view(id, Subresource::all(d), ty)
+    }
+
+    /// A view of one mip level and layer, as an attachment.
+    pub fn attachment_view(&self, id: ImageId, mip: u32, layer: u32) -> Result<vk::ImageView> {
+        self.view(
+            id,
+            Subresource::mip_layer(mip, layer),
+            vk::ImageViewType::TYPE_2D,
+        )
+    }
+
+    pub fn extent(&self, id: ImageId, mip: u32) -> vk::Extent2D {
+        let d = self.desc.image(id);
+        let (width, height) = super::mip_extent(d.width, d.height, mip);
+        vk::Extent2D { width, height }
+    }
+}
+
+/// GPU time of one pass, from its timestamp pair.
+#[derive(Clone, Debug)]
+pub struct PassTime {
+    pub pass: PassId,
+    pub name: String,
+    pub kind: &'static str,
+    pub gpu_ms: f64,
+}
+
+/// What one run of the plan cost.
+#[derive(Clone, Debug)]
+pub struct FrameStats {
+    pub passes: Vec<PassTime>,
+    /// CPU time spent recording the command buffer.
+    pub record_ms: f64,
+    /// Wall time from submit until the fence signalled.
+    pub submit_wait_ms: f64,
+    /// GPU time from the first timestamp to the last.
+    pub gpu_total_ms: f64,
+}
+
+type ViewKey = (ImageId, Subresource, vk::ImageViewType);
+
+pub struct Executor {
+    images: Vec<Option<GpuImage>>,
+    views: RefCell<Vec<(ViewKey, vk::ImageView)>>,
+    query_pool: vk::QueryPool,
+    cmd: vk::CommandBuffer,
+    /// Memory of the images the plan allocates, in bytes (as the driver reports it).
+    pub image_bytes: u64,
+}
+
+fn to_vk_barrier(
+    desc: &FrameDesc,
+    exec: &Executor,
+    b: &ImageBarrier,
+) -> vk::ImageMemoryBarrier2<'static> {
+    let d = desc.image(b.image);
+    vk::ImageMemoryBarrier2::default()
+        .src_stage_mask(b.src_stage)
+        .src_access_mask(b.src_access)
+        .dst_stage_mask(b.dst_stage)
+        .dst_access_mask(b.dst_access)
+        .old_layout(b.old_layout)
+        .new_layout(b.new_layout)
+        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .image(exec.image(b.image))
+        .subresource_range(b.range.to_vk(d.aspect()))
+}
+
+impl Executor {
+    /// Allocate every image the plan uses.
+    pub fn new(gpu: &Gpu, desc: &FrameDesc, plan: &Plan) -> Result<Executor> {
+        let mut images = Vec::with_capacity(desc.images.len());
+        let mut image_bytes = 0;
+        for (i, d) in desc.images.iter().enumerate() {
+            let p = &plan.images[i];
+            if !p.allocated {
+                images.push(None);
+                continue;
+            }
+            let flags = if d.cube {
+                vk::ImageCreateFlags::CUBE_COMPATIBLE
+            } else {
+                vk::ImageCreateFlags::empty()
+            };
+            let info = vk::ImageCreateInfo::default()
+                .flags(flags)
+                .image_type(vk::ImageType::TYPE_2D)
+                .format(d.format)
+                .extent(vk::Extent3D {
+                    width: d.width,
+                    height: d.height,
+                    depth: 1,
+                })
+                .mip_levels(d.mip_levels)
+                .array_layers(d.layers)
+                .samples(vk::SampleCountFlags::TYPE_1)
+                .tiling(vk::ImageTiling::OPTIMAL)
+                .usage(p.usage)
+                .sharing_mode(vk::SharingMode::EXCLUSIVE)
+                .initial_layout(vk::ImageLayout::UNDEFINED);
+            let img = gpu.create_image(&info, &d.name)?;
+            image_bytes += img.bytes;
+            images.push(Some(img));
+        }
+        let query_pool = unsafe {
+            gpu.device.create_query_pool(
+                &vk::QueryPoolCreateInfo::default()
+                    .query_type(vk::QueryType::TIMESTAMP)
+                    .query_count((2 * plan.order.len()).max(2) as u32),
+                None,
+            )
+        }?;
+        let cmd = gpu.allocate_command_buffer()?;
+        Ok(Executor {
+            images,
+            views: RefCell::new(Vec::new()),
+            query_pool,
+            cmd,
+            image_bytes,
+        })
+    }
+
+    pub fn image(&self, id: ImageId) -> vk::Image {
+        self.images[id.0 as usize]
+            .as_ref()
+            .expect("the plan allocates every image a scheduled pass uses")
+            .handle
+    }
+
+    fn view(
+        &self,
+        gpu: &Gpu,
+        desc: &FrameDesc,
+        id: ImageId,
+        range: Subresource,
+        ty: vk::ImageViewType,
+    ) -> Result<vk::ImageView> {
+        let key = (id, range, ty);
+        if let Some((_, v)) = self.views.borrow().iter().find(|(k, _)| *k == key) {
+            return Ok(*v);
+        }
+        let d = desc.image(id);
+        let info = vk::ImageViewCreateInfo::default()
+            .image(self.image(id))
+            .view_type(ty)
+            .format(d.format)
+            .subresource_range(range.to_vk(d.aspect()));
+        let view = unsafe { gpu.device.create_image_view(&info, None) }
+            .with_context(|| format!("creating a view of {}", d.name))?;
+        self.views.borrow_mut().push((key, view));
+        Ok(view)
+    }
+
+    /// Record and run the whole plan once. `passes[i]` records `desc.passes[i]`
+    /// (culled passes are never called).
+    pub fn run(
+        &self,
+        gpu: &Gpu,
+        desc: &FrameDesc,
+        plan: &Plan,
+        passes: &[Box<dyn Pass>],
+    ) -> Result<FrameStats> {
+        assert_eq!(
+            passes.len(),
+            desc.passes.len(),
+            "one recorder per declared pass"
+        );
+        let dev = &gpu.device;
+        let cmd = self.cmd;
+        let t0 = Instant::now();
+        unsafe {
+            dev.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
+            dev.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )?;
+            dev.cmd_reset_query_pool(
+                cmd,
+                self.query_pool,
+                0,
+                (2 * plan.order.len()).max(2) as u32,
+            );
+        }
+        let ctx = RecordCtx {
+            gpu,
+            cmd,
+            desc,
+            exec: self,
+        };
+        for (i, &pid) in plan.order.iter().enumerate() {
+            let pass = desc.pass(pid);
+            unsafe {
+                dev.cmd_write_timestamp2(
+                    cmd,
+                    vk::PipelineStageFlags2::ALL_COMMANDS,
+                    self.query_pool,
+                    2 * i as u32,
+                )
+            };
+            // The barrier batch comes right after the start stamp: on llvmpipe a stamp that no
+            // barrier follows is taken before earlier work has finished and under-reports.
+            let barriers: Vec<_> = plan.barriers[i]
+                .iter()
+                .map(|b| to_vk_barrier(desc, self, b))
+                .collect();
+            let mut dep = vk::DependencyInfo::default().image_memory_barriers(&barriers);
+            let exec_only = [vk::MemoryBarrier2::default()
+                .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+                .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
+            if barriers.is_empty() {
+                // Execution-only: orders the timestamps, makes nothing visible.
+                dep = dep.memory_barriers(&exec_only);
+            }
+            unsafe { dev.cmd_pipeline_barrier2(cmd, &dep) };
+            gpu.begin_label(cmd, &pass.name);
+            passes[pid.0 as usize]
+                .record(&ctx)
+                .with_context(|| format!("recording pass {}", pass.name))?;
+            gpu.end_label(cmd);
+            unsafe {
+                dev.cmd_write_timestamp2(
+                    cmd,
+                    vk::PipelineStageFlags2::ALL_COMMANDS,
+                    self.query_pool,
+                    2 * i as u32 + 1,
+                )
+            };
+        }
+        if !plan.final_barriers.is_empty() {
+            let barriers: Vec<_> = plan
+                .final_barriers
+                .iter()
+                .map(|b| to_vk_barrier(desc, self, b))
+                .collect();
+            unsafe {
+                dev.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().image_memory_barriers(&barriers),
+                )
+            };
+        }
+        unsafe { dev.end_command_buffer(cmd)? };
+        let record_ms = t0.elapsed().as_secs_f64() * 1e3;
+
+        let t1 = Instant::now();
+        gpu.submit_and_wait(cmd, Duration::from_secs(300))?;
+        let submit_wait_ms = t1.elapsed().as_secs_f64() * 1e3;
+
+        let n = 2 * plan.order.len();
+        let mut stamps = vec![0u64; n];
+        if n > 0 {
+            unsafe {
+                dev.get_query_pool_results(
+                    self.query_pool,
+                    0,
+                    &mut stamps,
+                    vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+                )
+            }?;
+        }
+        let tick_ms = gpu.timestamp_period() * 1e-6;
+        let passes = plan
+            .order
+            .iter()
+            .enumerate()
+            .map(|(i, &pid)| PassTime {
+                pass: pid,
+                name: desc.pass(pid).name.clone(),
+                kind: desc.pass(pid).kind.as_str(),
+                gpu_ms: stamps[2 * i + 1].saturating_sub(stamps[2 * i]) as f64 * tick_ms,
+            })
+            .collect();
+        let gpu_total_ms = if n > 0 {
+            stamps[n - 1].saturating_sub(stamps[0]) as f64 * tick_ms
+        } else {
+            0.0
+        };
+        Ok(FrameStats {
+            passes,
+            record_ms,
+            submit_wait_ms,
+            gpu_total_ms,
+        })
+    }
+
+    pub fn destroy(self, gpu: &Gpu) {
+        unsafe {
+            let _ = gpu.device.device_wait_idle();
+            for (_, v) in self.views.into_inner() {
+                gpu.device.destroy_image_view(v, None);
+            }
+            gpu.device.destroy_query_pool(self.query_pool, None);
+            gpu.device
+                .free_command_buffers(gpu.command_pool, &[self.cmd]);
+        }
+        for img in self.images.into_iter().flatten() {
+            gpu.destroy_image(img);
+        }
+    }
+}

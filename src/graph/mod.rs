@@ -1,0 +1,25 @@
+//! The frame graph: declare -> compile (cull, order, barriers, lifetimes) -> execute;
+//! plus an independent hazard check and Graphviz / JSON dumps of the plan.
+//!
+//! Everything here is plain data and needs no GPU; only the executor touches Vulkan.
+
+pub mod access;
+pub mod compile;
+pub mod declare;
+pub mod dump;
+pub mod execute;
+pub mod hazard;
+pub mod synthetic;
+
+#[cfg(test)]
+mod fixtures;
+
+pub use access::{Access, AccessInfo};
+pub use compile::{compile, Culled, GraphError, ImageBarrier, ImagePlan, Plan};
+pub use declare::{
+    format_texel_bytes, is_depth_format, mip_count, mip_extent, FrameDesc, ImageDesc, ImageId,
+    ImageUse, Lifetime, PassDesc, PassId, PassKind, Subresource,
+};
+pub use dump::{format_name, to_dot, to_json};
+pub use hazard::check_hazards;
+pub use synthetic::synthetic;

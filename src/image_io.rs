@@ -1,0 +1,968 @@
+//! Image files in and out: PNG, JPEG, Radiance HDR and OpenEXR.
+//!
+//! LDR files (PNG, JPEG) load as the 8-bit values they store; HDR files (EXR, .hdr)
+//! load as linear floats. NaN and Inf texels are kept as they are on load; call
+//! [`sanitize`] where they must not reach the GPU. Every save is atomic: the data
+//! goes to a temporary file in the target's directory, which is then renamed over
+//! the target, so a reader never sees a half-written image and a failed save
+//! leaves no file behind (and any previous file untouched).
+
+use std::fs::{self, File};
+use std::io::{BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::LazyLock;
+
+use image::ImageEncoder;
+
+/// A linear-light RGBA float image, row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rgba32f {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major, `width * height` entries.
+    pub pixels: Vec<[f32; 4]>,
+}
+
+/// An 8-bit RGBA image holding stored bits (e.g. the sRGB-encoded values of a PNG), row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rgba8 {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major, `width * height` entries.
+    pub pixels: Vec<[u8; 4]>,
+}
+
+/// How the colour channels of 8-bit values are encoded (alpha is always linear).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ColorSpace {
+    Srgb,
+    Linear,
+}
+
+/// The projection an EXR environment map declares in its `envmap` attribute.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EnvKind {
+    /// Latitude-longitude (equirectangular) map.
+    LatLong,
+    /// Six square faces stacked vertically: +X, -X, +Y, -Y, +Z, -Z.
+    Cube,
+}
+
+/// What [`load`] found in a file.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LoadedImage {
+    /// PNG or JPEG: the stored 8-bit values, not decoded. 16-bit PNGs are rounded to
+    /// 8 bits; grey, grey-alpha, RGB and palette images are expanded to RGBA (alpha 255).
+    Ldr(Rgba8),
+    /// OpenEXR or Radiance .hdr: linear values (alpha 1 where the file has none).
+    Hdr(Rgba32f),
+}
+
+/// An error reading or writing an image file. Its message is one line that names the
+/// file and says what is wrong (the cause is part of the message, not a separate source).
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    #[error("{}: cannot {action}: {err}", path.display())]
+    Io {
+        path: PathBuf,
+        action: &'static str,
+        err: std::io::Error,
+    },
+    #[error("{}: cannot decode {format}: {message}", path.display())]
+    Decode {
+        path: PathBuf,
+        format: &'static str,
+        message: String,
+    },
+    #[error("{}: cannot encode {format}: {message}", path.display())]
+    Encode {
+        path: PathBuf,
+        format: &'static str,
+        message: String,
+    },
+    #[error("{}: {message}", path.display())]
+    Unsupported { path: PathBuf, message: String },
+    #[error("{}: {message}", path.display())]
+    Invalid { path: PathBuf, message: String },
+}
+
+impl Rgba32f {
+    /// An image with every pixel set to `pixel`.
+    pub fn filled(width: u32, height: u32, pixel: [f32; 4]) -> Self {
+        Self {
+            width,
+            height,
+            pixels: vec![pixel; width as usize * height as usize],
+        }
+    }
+
+    /// sRGB-encoded 8-bit values, as [`save_png_srgb`] writes them.
+    pub fn to_srgb8(&self) -> Rgba8 {
+        let pixels = self
+            .pixels
+            .iter()
+            .map(|&[r, g, b, a]| {
+                [
+                    linear_to_srgb8(r),
+                    linear_to_srgb8(g),
+                    linear_to_srgb8(b),
+                    unorm8(a),
+                ]
+            })
+            .collect();
+        Rgba8 {
+            width: self.width,
+            height: self.height,
+            pixels,
+        }
+    }
+}
+
+impl Rgba8 {
+    /// Linear floats, decoding the colour channels as `space` says (alpha is linear).
+    pub fn to_linear(&self, space: ColorSpace) -> Rgba32f {
+        let colour = |v: u8| match space {
+            ColorSpace::Srgb => srgb8_to_linear(v),
+            ColorSpace::Linear => f32::from(v) / 255.0,
+        };
+        let pixels = self
+            .pixels
+            .iter()
+            .map(|&[r, g, b, a]| [colour(r), colour(g), colour(b), f32::from(a) / 255.0])
+            .collect();
+        Rgba32f {
+            width: self.width,
+            height: self.height,
+            pixels,
+        }
+    }
+}
+
+impl LoadedImage {
+    pub fn width(&self) -> u32 {
+        match self {
+            Self::Ldr(img) => img.width,
+            Self::Hdr(img) => img.width,
+        }
+    }
+
+    pub fn height(&self) -> u32 {
+        match self {
+            Self::Ldr(img) => img.height,
+            Self::Hdr(img) => img.height,
+        }
+    }
+
+    /// Linear floats; `ldr_space` says how an LDR file's colour channels are encoded.
+    pub fn into_linear(self, ldr_space: ColorSpace) -> Rgba32f {
+        match self {
+            Self::Ldr(img) => img.to_linear(ldr_space),
+            Self::Hdr(img) => img,
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// sRGB transfer function
+
+/// Linear -> sRGB-encoded, the exact piecewise sRGB curve (no clamping).
+pub fn srgb_encode(x: f32) -> f32 {
+    if x <= 0.003_130_8 {
+        x * 12.92
+    } else {
+        // 1.055 p - 0.055 written so that 1 maps to exactly 1.
+        1.0 + 1.055 * (x.powf(1.0 / 2.4) - 1.0)
+    }
+}
+
+/// sRGB-encoded -> linear, the exact piecewise sRGB curve (no clamping).
+pub fn srgb_decode(x: f32) -> f32 {
+    if x <= 0.040_45 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+// Decoded once in f64 so every entry is the correctly rounded f32.
+static SRGB8_TO_LINEAR: LazyLock<[f32; 256]> = LazyLock::new(|| {
+    std::array::from_fn(|i| {
+        let x = i as f64 / 255.0;
+        let linear = if x <= 0.040_45 {
+            x / 12.92
+        } else {
+            ((x + 0.055) / 1.055).powf(2.4)
+        };
+        linear as f32
+    })
+});
+
+/// The linear value of an sRGB-encoded 8-bit value.
+pub fn srgb8_to_linear(v: u8) -> f32 {
+    SRGB8_TO_LINEAR[v as usize]
+}
+
+/// Linear -> sRGB-encoded 8-bit: clamped to [0, 1], rounded to nearest; NaN gives 0.
+pub fn linear_to_srgb8(x: f32) -> u8 {
+    unorm8(srgb_encode(clamp01(x)))
+}
+
+/// [0, 1] -> 0..=255, rounded to nearest; NaN gives 0.
+fn unorm8(x: f32) -> u8 {
+    (clamp01(x) * 255.0).round() as u8
+}
+
+/// Clamp to [0, 1] with NaN -> 0 (`f32::clamp` would keep the NaN).
+pub(crate) fn clamp01(x: f32) -> f32 {
+    if x > 0.0 {
+        x.min(1.0)
+    } else {
+        0.0
+    }
+}
+
+/// Replaces NaN with 0, +Inf with 65504 (the largest f16) and -Inf with 0, in all four
+/// channels. Returns how many pixels had at least one value changed.
+pub fn sanitize(img: &mut Rgba32f) -> usize {
+    let mut changed = 0;
+    for pixel in &mut img.pixels {
+        let mut any = false;
+        for v in pixel.iter_mut() {
+            if !v.is_finite() {
+                *v = if *v == f32::INFINITY { 65504.0 } else { 0.0 };
+                any = true;
+            }
+        }
+        changed += usize::from(any);
+    }
+    changed
+}
+
+// ---------------------------------------------------------------------------
+// Loading
+
+/// Loads a PNG, JPEG, Radiance .hdr or OpenEXR file, recognised by its content
+/// (the extension is only a fallback).
+pub fn load(path: &Path) -> Result<LoadedImage, ImageError> {
+    use image::ImageFormat;
+
+    match guess_format(path)? {
+        Some(ImageFormat::OpenExr) => load_exr(path).map(LoadedImage::Hdr),
+        Some(ImageFormat::Hdr) => {
+            let img = decode_with_image(path, "Radiance HDR")?.into_rgba32f();
+            let (width, height) = img.dimensions();
+            let pixels = img.pixels().map(|p| p.0).collect();
+            Ok(LoadedImage::Hdr(Rgba32f {
+                width,
+                height,
+                pixels,
+            }))
+        }
+        Some(ImageFormat::Png) => load_ldr(path, "PNG"),
+        Some(ImageFormat::Jpeg) => load_ldr(path, "JPEG"),
+        other => Err(ImageError::Unsupported {
+            path: path.to_owned(),
+            message: match other {
+                Some(f) => format!("unsupported image format {f:?} (PNG, JPEG, EXR or .hdr)"),
+                None => "not a recognised image file (PNG, JPEG, EXR or .hdr)".to_owned(),
+            },
+        }),
+    }
+}
+
+/// Any supported file as linear floats, LDR files decoded as sRGB (what `specula diff` compares).
+pub fn load_linear(path: &Path) -> Result<Rgba32f, ImageError> {
+    Ok(load(path)?.into_linear(ColorSpace::Srgb))
+}
+
+fn io_error(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> ImageError {
+    let path = path.to_owned();
+    move |err| ImageError::Io { path, action, err }
+}
+
+/// The file's format from its first bytes, else from its extension.
+fn guess_format(path: &Path) -> Result<Option<image::ImageFormat>, ImageError> {
+    let mut head = Vec::with_capacity(32);
+    File::open(path)
+        .and_then(|f| f.take(32).read_to_end(&mut head))
+        .map_err(io_error(path, "read"))?;
+    Ok(image::guess_format(&head)
+        .ok()
+        .or_else(|| image::ImageFormat::from_path(path).ok()))
+}
+
+fn decode_with_image(path: &Path, format: &'static str) -> Result<image::DynamicImage, ImageError> {
+    image::ImageReader::open(path)
+        .and_then(image::ImageReader::with_guessed_format)
+        .map_err(io_error(path, "read"))?
+        .decode()
+        .map_err(|e| ImageError::Decode {
+            path: path.to_owned(),
+            format,
+            message: e.to_string(),
+        })
+}
+
+/// PNG or JPEG as stored 8-bit RGBA (16-bit rounded, fewer channels expanded).
+fn load_ldr(path: &Path, format: &'static str) -> Result<LoadedImage, ImageError> {
+    let img = decode_with_image(path, format)?.into_rgba8();
+    let (width, height) = img.dimensions();
+    let pixels = img.pixels().map(|p| p.0).collect();
+    Ok(LoadedImage::Ldr(Rgba8 {
+        width,
+        height,
+        pixels,
+    }))
+}
+
+/// The first layer with colour (R, G, B) or luminance (Y) channels, at its largest
+/// resolution level (level 0 of a mip or rip map). The image is the layer's data window.
+/// Missing R/G/B channels are 0 and a missing A is 1 (as OpenEXR's RgbaInputFile does);
+/// a luminance-only layer gives grey.
+fn load_exr(path: &Path) -> Result<Rgba32f, ImageError> {
+    use exr::prelude::{read, ReadChannels, ReadLayers};
+
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| ImageError::Decode {
+            path: path.to_owned(),
+            format: "EXR",
+            message: e.to_string(),
+        })?;
+
+    for layer in &image.layer_data {
+        let channels = &layer.channel_data.list;
+        // Channels may carry a layer prefix ("diffuse.R"); try unprefixed names first.
+        let mut prefixes = vec![String::new()];
+        for c in channels {
+            let name = c.name.to_string();
+            let prefix = name.rfind('.').map_or("", |i| &name[..=i]).to_owned();
+            if !prefixes.contains(&prefix) {
+                prefixes.push(prefix);
+            }
+        }
+        for prefix in &prefixes {
+            let find = |n: &str| {
+                let full = format!("{prefix}{n}");
+                channels.iter().find(|c| c.name.eq(&full))
+            };
+            let [r, g, b, a, y] = ["R", "G", "B", "A", "Y"].map(find);
+            if r.is_none() && g.is_none() && b.is_none() && y.is_none() {
+                continue;
+            }
+            if r.is_none() && (find("RY").is_some() || find("BY").is_some()) {
+                return Err(ImageError::Unsupported {
+                    path: path.to_owned(),
+                    message: "luminance/chroma EXR (RY, BY channels) is not supported".to_owned(),
+                });
+            }
+            let (width, height) = (layer.size.0, layer.size.1);
+            let mut pixels = vec![[0.0, 0.0, 0.0, 1.0]; width * height];
+            let mut put = |channel: Option<&exr::image::AnyChannel<exr::image::FlatSamples>>,
+                           slots: &[usize]|
+             -> Result<(), ImageError> {
+                let Some(channel) = channel else {
+                    return Ok(());
+                };
+                if channel.sample_data.len() != pixels.len() {
+                    return Err(ImageError::Unsupported {
+                        path: path.to_owned(),
+                        message: format!("subsampled channel {} is not supported", channel.name),
+                    });
+                }
+                for (pixel, v) in pixels.iter_mut().zip(channel.sample_data.values_as_f32()) {
+                    for &slot in slots {
+                        pixel[slot] = v;
+                    }
+                }
+                Ok(())
+            };
+            if r.is_some() || g.is_some() || b.is_some() {
+                put(r, &[0])?;
+                put(g, &[1])?;
+                put(b, &[2])?;
+            } else {
+                put(y, &[0, 1, 2])?;
+            }
+            put(a, &[3])?;
+            return Ok(Rgba32f {
+                width: width as u32,
+                height: height as u32,
+                pixels,
+            });
+        }
+    }
+    Err(ImageError::Invalid {
+        path: path.to_owned(),
+        message: "EXR has no layer with R, G, B or Y channels".to_owned(),
+    })
+}
+
+/// The projection declared by an EXR file's `envmap` attribute (first part), or None
+/// when the attribute is absent or the file cannot be read as EXR.
+pub fn exr_env_kind(path: &Path) -> Option<EnvKind> {
+    let meta = exr::meta::MetaData::read_from_file(path, false).ok()?;
+    let kind = meta.headers.first()?.own_attributes.environment_map?;
+    Some(match kind {
+        exr::meta::attribute::EnvironmentMap::LatitudeLongitude => EnvKind::LatLong,
+        exr::meta::attribute::EnvironmentMap::Cube => EnvKind::Cube,
+    })
+}
+
+// ---------------------------------------------------------------------------
+// Saving
+
+/// Writes linear `img` as an 8-bit sRGB PNG: colour through the exact sRGB curve,
+/// alpha as linear * 255; both clamped to [0, 1] and rounded, NaN -> 0.
+pub fn save_png_srgb(path: &Path, img: &Rgba32f) -> Result<(), ImageError> {
+    check_size(path, img.width, img.height, img.pixels.len())?;
+    save_png8(path, &img.to_srgb8())
+}
+
+/// Writes the stored 8-bit values as they are, as an RGBA PNG.
+pub fn save_png8(path: &Path, img: &Rgba8) -> Result<(), ImageError> {
+    check_size(path, img.width, img.height, img.pixels.len())?;
+    write_atomic(path, "PNG", |w| {
+        image::codecs::png::PngEncoder::new(w)
+            .write_image(
+                img.pixels.as_flattened(),
+                img.width,
+                img.height,
+                image::ExtendedColorType::Rgba8,
+            )
+            .map_err(|e| e.to_string())
+    })
+}
+
+/// Writes linear f32 RGBA as OpenEXR (ZIP, scan lines); values, NaN and Inf included, are kept bit for bit.
+pub fn save_exr(path: &Path, img: &Rgba32f) -> Result<(), ImageError> {
+    use exr::prelude::{Encoding, Image, SpecificChannels, Vec2, WritableImage};
+
+    check_size(path, img.width, img.height, img.pixels.len())?;
+    let width = img.width as usize;
+    let channels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
+        let [r, g, b, a] = img.pixels[y * width + x];
+        (r, g, b, a)
+    });
+    let image = Image::from_encoded_channels(
+        (width, img.height as usize),
+        Encoding::SMALL_LOSSLESS,
+        channels,
+    );
+    write_atomic(path, "EXR", |w| {
+        image.write().to_buffered(w).map_err(|e| e.to_string())
+    })
+}
+
+/// Saves by extension: `.png` (sRGB 8-bit) or `.exr` (linear float), case-insensitive.
+pub fn save(path: &Path, img: &Rgba32f) -> Result<(), ImageError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("png") => save_png_srgb(path, img),
+        Some("exr") => save_exr(path, img),
+        _ => Err(ImageError::Unsupported {
+            path: path.to_owned(),
+            message: "cannot save: unsupported extension (supported: .png, .exr)".to_owned(),
+        }),
+    }
+}
+
+fn check_size(path: &Path, width: u32, height: u32, len: usize) -> Result<(), ImageError> {
+    if width == 0 || height == 0 || len != width as usize * height as usize {
+        return Err(ImageError::Invalid {
+            path: path.to_owned(),
+            message: format!("cannot save a {width}x{height} image with {len} pixels"),
+        });
+    }
+    Ok(())
+}
+
+/// Where a save of `path` writes first: `<dir>/.<name>.tmp-<pid>-<n>`. The same directory
+/// makes the rename atomic; the counter keeps two saves in one process apart.
+fn temp_path(path: &Path) -> Result<PathBuf, ImageError> {
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let name = path.file_name().ok_or_else(|| ImageError::Invalid {
+        path: path.to_owned(),
+        message: "cannot save: not a file name".to_owned(),
+    })?;
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let temp = format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id());
+    Ok(path.with_file_name(temp))
+}
+
+/// Writes `bytes` (a report, JSON, Graphviz) to `path` atomically, like the images.
+pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), ImageError> {
+    write_atomic(path, "file", |w| {
+        w.write_all(bytes).map_err(|e| e.to_string())
+    })
+}
+
+/// Runs `encode` into a temporary file beside `path`, then renames it over `path`.
+/// On any error the temporary file is removed and `path` is left as it was.
+/// (No fsync: the point is that readers never see a partial file, not crash durability.)
+fn write_atomic(
+    path: &Path,
+    format: &'static str,
+    encode: impl FnOnce(&mut BufWriter<File>) -> Result<(), String>,
+) -> Result<(), ImageError> {
+    let temp = temp_path(path)?;
+    let file = File::create(&temp).map_err(io_error(path, "write (create temporary file)"))?;
+    let result = (|| {
+        let mut w = BufWriter::new(file);
+        encode(&mut w).map_err(|message| ImageError::Encode {
+            path: path.to_owned(),
+            format,
+            message,
+        })?;
+        w.flush().map_err(io_error(path, "write"))?;
+        drop(w);
+        fs::rename(&temp, path).map_err(io_error(path, "write (rename temporary file)"))
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&temp);
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fresh empty directory for one test, removed by the caller.
+    fn scratch_dir(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("specula-image-io-{}-{name}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn entries(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn srgb_round_trips_all_256_values() {
+        for v in 0..=255u8 {
+            let linear = srgb8_to_linear(v);
+            assert_eq!(linear_to_srgb8(linear), v, "value {v}");
+            let encoded = srgb_encode(srgb_decode(f32::from(v) / 255.0));
+            assert!((encoded * 255.0 - f32::from(v)).abs() < 1e-3, "value {v}");
+            assert!((srgb_decode(f32::from(v) / 255.0) - linear).abs() < 1e-6);
+        }
+        assert_eq!(srgb8_to_linear(0), 0.0);
+        assert_eq!(srgb8_to_linear(255), 1.0);
+    }
+
+    #[test]
+    fn srgb8_clamps_and_maps_nan_to_zero() {
+        assert_eq!(linear_to_srgb8(f32::NAN), 0);
+        assert_eq!(linear_to_srgb8(-1.0), 0);
+        assert_eq!(linear_to_srgb8(7.0), 255);
+        assert_eq!(linear_to_srgb8(f32::INFINITY), 255);
+        // Middle grey: 0.5 encoded is 0.7354 -> 187.5..., rounds to 188.
+        assert_eq!(linear_to_srgb8(0.5), 188);
+    }
+
+    #[test]
+    fn sanitize_replaces_nan_and_inf() {
+        let mut img = Rgba32f {
+            width: 4,
+            height: 1,
+            pixels: vec![
+                [f32::NAN, 0.5, 0.0, 1.0],
+                [f32::INFINITY, f32::NEG_INFINITY, 2.0, 1.0],
+                [1.0, -3.0, 1e6, 1.0],
+                [f32::NAN, f32::NAN, f32::NAN, f32::NAN],
+            ],
+        };
+        assert_eq!(sanitize(&mut img), 3);
+        assert_eq!(img.pixels[0], [0.0, 0.5, 0.0, 1.0]);
+        assert_eq!(img.pixels[1], [65504.0, 0.0, 2.0, 1.0]);
+        assert_eq!(img.pixels[2], [1.0, -3.0, 1e6, 1.0]);
+        assert_eq!(img.pixels[3], [0.0; 4]);
+        assert_eq!(sanitize(&mut img), 0);
+    }
+
+    #[test]
+    fn png8_round_trip_is_exact() {
+        let dir = scratch_dir("png8");
+        let path = dir.join("a.png");
+        let img = Rgba8 {
+            width: 7,
+            height: 3,
+            pixels: (0..21u8)
+                .map(|i| [i * 12, 255 - i, i.wrapping_mul(37), 255 - i * 5])
+                .collect(),
+        };
+        save_png8(&path, &img).unwrap();
+        assert_eq!(load(&path).unwrap(), LoadedImage::Ldr(img));
+        assert_eq!(entries(&dir), ["a.png"]);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn png_srgb_save_encodes_and_load_linear_decodes() {
+        let dir = scratch_dir("pngsrgb");
+        let path = dir.join("b.PNG");
+        let img = Rgba32f {
+            width: 2,
+            height: 2,
+            pixels: vec![
+                [0.5, 0.0, 1.0, 1.0],
+                [f32::NAN, 2.0, -1.0, 0.5],
+                [srgb8_to_linear(10), srgb8_to_linear(200), 0.2, 0.0],
+                [0.001, 0.01, 0.1, 1.0],
+            ],
+        };
+        save(&path, &img).unwrap();
+        let LoadedImage::Ldr(stored) = load(&path).unwrap() else {
+            panic!("PNG must load as LDR")
+        };
+        assert_eq!(stored, img.to_srgb8());
+        assert_eq!(stored.pixels[0], [188, 0, 255, 255]);
+        assert_eq!(stored.pixels[1], [0, 255, 0, 128]);
+        assert_eq!(stored.pixels[2][..2], [10, 200]);
+        let linear = load_linear(&path).unwrap();
+        assert_eq!(linear.pixels[2][0], srgb8_to_linear(10));
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn exr_round_trip_is_exact() {
+        let dir = scratch_dir("exr");
+        let path = dir.join("c.exr");
+        let img = Rgba32f {
+            width: 3,
+            height: 2,
+            pixels: vec![
+                [0.0, -0.0, 1.0, 1.0],
+                [-2.5, 1e-30, 123_456.79, 0.25],
+                [f32::MAX, f32::MIN, f32::MIN_POSITIVE, -1.0],
+                [f32::INFINITY, f32::NEG_INFINITY, 0.1, 0.3],
+                [1.0 / 3.0, 65504.0, 1e20, 0.0],
+                [0.5, 0.5, 0.5, 0.5],
+            ],
+        };
+        save(&path, &img).unwrap();
+        let LoadedImage::Hdr(back) = load(&path).unwrap() else {
+            panic!("EXR must load as HDR")
+        };
+        assert_eq!(back, img);
+        // NaN kept too (compared by bits since NaN != NaN).
+        let mut nan = Rgba32f::filled(1, 1, [f32::NAN, 1.0, 2.0, 3.0]);
+        save_exr(&path, &nan).unwrap();
+        let back = load_linear(&path).unwrap();
+        assert!(back.pixels[0][0].is_nan());
+        assert_eq!(sanitize(&mut nan), 1);
+        assert_eq!(exr_env_kind(&path), None);
+        assert_eq!(entries(&dir), ["c.exr"]);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn missing_directory_is_an_error_and_leaves_nothing() {
+        let dir = scratch_dir("nodir");
+        let path = dir.join("missing").join("out.png");
+        let img = Rgba32f::filled(2, 2, [0.5; 4]);
+        for result in [save(&path, &img), save(&path.with_extension("exr"), &img)] {
+            let err = result.unwrap_err().to_string();
+            assert!(err.contains("missing/out."), "{err}");
+            assert!(!err.contains('\n'), "{err}");
+        }
+        assert!(entries(&dir).is_empty());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn failed_write_keeps_previous_file_and_removes_temp() {
+        let dir = scratch_dir("failed");
+        let path = dir.join("keep.png");
+        fs::write(&path, b"previous").unwrap();
+        // Fails half-way through the data.
+        let err = write_atomic(&path, "PNG", |w| {
+            w.write_all(&[0u8; 100_000]).unwrap();
+            Err("disk on fire".to_owned())
+        })
+        .unwrap_err();
+        assert!(err
+            .to_string()
+            .contains("keep.png: cannot encode PNG: disk on fire"));
+        // Fails before writing: wrong pixel count.
+        let bad = Rgba32f {
+            width: 3,
+            height: 3,
+            pixels: vec![[0.0; 4]; 2],
+        };
+        assert!(save(&path, &bad).is_err());
+        // Fails at the rename: the target is a non-empty directory.
+        let blocked = dir.join("blocked.exr");
+        fs::create_dir(&blocked).unwrap();
+        fs::write(blocked.join("x"), b"x").unwrap();
+        assert!(save(&blocked, &Rgba32f::filled(1, 1, [1.0; 4])).is_err());
+        assert_eq!(fs::read(&path).unwrap(), b"previous");
+        assert_eq!(entries(&dir), ["blocked.exr", "keep.png"]);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn save_rejects_unknown_extension() {
+        let err = save(Path::new("/tmp/x.tiff"), &Rgba32f::filled(1, 1, [0.0; 4])).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "/tmp/x.tiff: cannot save: unsupported extension (supported: .png, .exr)"
+        );
+    }
+
+    #[test]
+    fn load_errors_name_the_file() {
+        let dir = scratch_dir("loaderr");
+        let missing = dir.join("nope.png");
+        let err = load(&missing).unwrap_err().to_string();
+        assert!(
+            err.starts_with(&format!("{}: cannot read", missing.display())),
+            "{err}"
+        );
+        let text = dir.join("notes.txt");
+        fs::write(&text, b"hello, not an image").unwrap();
+        let err = load(&text).unwrap_err().to_string();
+        assert!(
+            err.contains("notes.txt: not a recognised image file"),
+            "{err}"
+        );
+        let broken = dir.join("broken.png");
+        fs::write(&broken, b"\x89PNG\r\n\x1a\n truncated").unwrap();
+        let err = load(&broken).unwrap_err().to_string();
+        assert!(err.contains("broken.png: cannot decode PNG"), "{err}");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn other_ldr_and_hdr_formats_load() {
+        let dir = scratch_dir("formats");
+        // 16-bit grey PNG -> RGBA8, rounded.
+        let grey16 = dir.join("grey16.png");
+        let values: [u16; 2] = [0x8080, 0xffff];
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_be_bytes()).collect();
+        let file = BufWriter::new(File::create(&grey16).unwrap());
+        image::codecs::png::PngEncoder::new(file)
+            .write_image(&bytes, 2, 1, image::ExtendedColorType::L16)
+            .unwrap();
+        let LoadedImage::Ldr(img) = load(&grey16).unwrap() else {
+            panic!()
+        };
+        assert_eq!(img.pixels, [[128, 128, 128, 255], [255, 255, 255, 255]]);
+
+        // JPEG, a flat colour: the stored values come back within JPEG's loss.
+        let jpeg = dir.join("flat.jpg");
+        let file = BufWriter::new(File::create(&jpeg).unwrap());
+        image::codecs::jpeg::JpegEncoder::new_with_quality(file, 95)
+            .write_image(
+                &[200u8, 100, 50].repeat(64),
+                8,
+                8,
+                image::ExtendedColorType::Rgb8,
+            )
+            .unwrap();
+        let LoadedImage::Ldr(img) = load(&jpeg).unwrap() else {
+            panic!()
+        };
+        assert_eq!((img.width, img.height), (8, 8));
+        for p in &img.pixels {
+            assert!(p[0].abs_diff(200) <= 3 && p[1].abs_diff(100) <= 3 && p[2].abs_diff(50) <= 3);
+            assert_eq!(p[3], 255);
+        }
+
+        // Radiance .hdr: linear, values above 1 kept (RGBE is lossy: ~1%).
+        let hdr = dir.join("sky.hdr");
+        let file = BufWriter::new(File::create(&hdr).unwrap());
+        // (One shared exponent per pixel, so keep the channels within a factor of 4.)
+        let rgb = [image::Rgb([1000.0f32, 500.0, 300.0]); 4];
+        image::codecs::hdr::HdrEncoder::new(file)
+            .encode(&rgb, 2, 2)
+            .unwrap();
+        let LoadedImage::Hdr(img) = load(&hdr).unwrap() else {
+            panic!()
+        };
+        assert_eq!((img.width, img.height), (2, 2));
+        let p = img.pixels[3];
+        for (v, want) in p.iter().zip([1000.0, 500.0, 300.0]) {
+            assert!((v / want - 1.0).abs() < 0.01, "{p:?}");
+        }
+        assert_eq!(p[3], 1.0);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Ripmapped, RLE-compressed, tiled, luminance-only (no A): level 0 comes back as grey, A = 1.
+    #[test]
+    fn exr_ripmap_luminance_loads_level_zero() {
+        use exr::math::RoundingMode;
+        use exr::prelude::*;
+
+        let dir = scratch_dir("ripmap");
+        let path = dir.join("y.exr");
+        let size = Vec2(9, 5);
+        let round = RoundingMode::Down;
+        let maps = exr::meta::rip_map_levels(round, size)
+            .map(|(index, level)| {
+                // Level 0 is a ramp; every smaller level is 9, so a wrong level shows.
+                let v = |i: usize| if index == Vec2(0, 0) { i as f32 } else { 9.0 };
+                FlatSamples::F16((0..level.area()).map(|i| f16::from_f32(v(i))).collect())
+            })
+            .collect();
+        let level_count = Vec2(
+            exr::meta::compute_level_count(round, size.0),
+            exr::meta::compute_level_count(round, size.1),
+        );
+        let levels = Levels::Rip {
+            rounding_mode: round,
+            level_data: RipMaps {
+                map_data: maps,
+                level_count,
+            },
+        };
+        let encoding = Encoding {
+            compression: Compression::RLE,
+            blocks: Blocks::Tiles(Vec2(4, 4)),
+            line_order: LineOrder::Increasing,
+        };
+        let channels = AnyChannels::sort(SmallVec::from_vec(vec![AnyChannel::new("Y", levels)]));
+        Image::from_encoded_channels(size, encoding, channels)
+            .write()
+            .to_file(&path)
+            .unwrap();
+        let img = load_linear(&path).unwrap();
+        assert_eq!((img.width, img.height), (9, 5));
+        for (i, p) in img.pixels.iter().enumerate() {
+            assert_eq!(*p, [i as f32, i as f32, i as f32, 1.0]);
+        }
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Prefixed channel names, f32 and u32 channels, a missing B: R, G and A found, B = 0.
+    #[test]
+    fn exr_prefixed_channels_load() {
+        use exr::prelude::*;
+
+        let dir = scratch_dir("prefixed");
+        let path = dir.join("p.exr");
+        let channels = AnyChannels::sort(SmallVec::from_vec(vec![
+            AnyChannel::new("id", FlatSamples::U32(vec![7; 6])),
+            AnyChannel::new("diffuse.R", FlatSamples::F32(vec![-1.5; 6])),
+            AnyChannel::new("diffuse.G", FlatSamples::F32(vec![2.0; 6])),
+            AnyChannel::new("diffuse.A", FlatSamples::F16(vec![f16::from_f32(0.5); 6])),
+        ]));
+        Image::from_channels((3, 2), channels)
+            .write()
+            .to_file(&path)
+            .unwrap();
+        let img = load_linear(&path).unwrap();
+        assert_eq!(img, Rgba32f::filled(3, 2, [-1.5, 2.0, 0.0, 0.5]));
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    fn data_dir() -> PathBuf {
+        std::env::var_os("SPECULA_DATA")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+    }
+
+    /// Every EXR in the OpenEXR sample folder loads at level 0 with the size its header gives.
+    #[test]
+    fn openexr_samples_load() {
+        let dir = data_dir().join("openexr-images");
+        let Ok(read_dir) = fs::read_dir(&dir) else {
+            println!("skipped: {} is absent (set SPECULA_DATA)", dir.display());
+            return;
+        };
+        let mut paths: Vec<PathBuf> = read_dir
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")))
+            .collect();
+        paths.sort();
+        assert!(!paths.is_empty(), "no EXR files in {}", dir.display());
+        let expected = [
+            ("BrightRings.exr", (800, 800), None),
+            ("BrightRingsNanInf.exr", (800, 800), None),
+            ("ColorCodedLevels.exr", (512, 512), None),
+            ("MirrorPattern.exr", (512, 512), None),
+            ("OrientationCube.exr", (512, 3072), Some(EnvKind::Cube)),
+            (
+                "OrientationLatLong.exr",
+                (1024, 512),
+                Some(EnvKind::LatLong),
+            ),
+            ("PeriodicPattern.exr", (517, 517), None),
+            ("WavyLinesCube.exr", (256, 1536), Some(EnvKind::Cube)),
+            ("WavyLinesLatLong.exr", (1024, 512), Some(EnvKind::LatLong)),
+            ("WavyLinesSphere.exr", (480, 480), None),
+        ];
+        for path in &paths {
+            let name = path.file_name().unwrap().to_string_lossy();
+            let meta = exr::meta::MetaData::read_from_file(path, false).unwrap();
+            let header = &meta.headers[0];
+            let channels: Vec<String> = header
+                .channels
+                .list
+                .iter()
+                .map(|c| format!("{}:{:?}", c.name, c.sample_type))
+                .collect();
+            let img = match load(path) {
+                Ok(LoadedImage::Hdr(img)) => img,
+                other => panic!("{name}: {other:?}"),
+            };
+            let non_finite = img
+                .pixels
+                .iter()
+                .flatten()
+                .filter(|v| !v.is_finite())
+                .count();
+            let max = img
+                .pixels
+                .iter()
+                .flat_map(|p| &p[..3])
+                .filter(|v| v.is_finite())
+                .fold(0.0f32, |m, &v| m.max(v));
+            let env = exr_env_kind(path);
+            println!(
+                "{name}: {}x{} [{}] {:?} {:?} envmap={env:?} max={max} non-finite={non_finite}",
+                img.width,
+                img.height,
+                channels.join(" "),
+                header.compression,
+                header.blocks,
+            );
+            assert_eq!(img.pixels.len(), (img.width * img.height) as usize);
+            assert_eq!(
+                (img.width as usize, img.height as usize),
+                (header.layer_size.0, header.layer_size.1)
+            );
+            if let Some((_, size, kind)) = expected.iter().find(|e| e.0 == name) {
+                assert_eq!((img.width, img.height), *size, "{name}");
+                assert_eq!(env, *kind, "{name}");
+            }
+            match &*name {
+                "BrightRingsNanInf.exr" => assert!(non_finite > 0, "NaN/Inf must survive loading"),
+                "BrightRings.exr" => {
+                    assert_eq!(non_finite, 0);
+                    assert!(max > 1000.0, "max {max}");
+                }
+                _ => assert_eq!(non_finite, 0, "{name}"),
+            }
+        }
+    }
+}

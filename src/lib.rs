@@ -1,0 +1,29 @@
+//! specula: a renderer on raw Vulkan for the techniques of "Buffers and Mapping Techniques".
+//!
+//! Data flows one way: scene file -> [`scene::Scene`] -> [`frame::describe`] (which passes and
+//! images this scene needs) -> [`graph::compile()`] (order, barriers, lifetimes) ->
+//! [`graph::execute`] (recorded, submitted) -> images read back -> files.
+
+pub mod assets;
+pub mod cli;
+pub mod frame;
+pub mod graph;
+pub mod image_io;
+pub mod metrics;
+pub mod passes;
+pub mod render;
+pub mod scene;
+pub mod vk;
+
+/// The SPIR-V of every shader in `shaders/`, compiled by build.rs.
+pub mod shaders {
+    include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
+}
+
+/// Bad input that is the user's to fix (exit status 2): one line naming the file and key.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct InputError(pub String);
+
+/// The built-in showcase scene (also `scenes/showcase.toml`).
+pub const SHOWCASE: &str = include_str!("../scenes/showcase.toml");

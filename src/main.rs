@@ -1,0 +1,148 @@
+//! The specula command line. Exit status: 0 done, 1 `diff` over its limit or an internal
+//! failure, 2 bad input (scene, file, value, no device), 3 validation messages were reported.
+
+use clap::{Args, Parser, Subcommand};
+use specula::cli;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "specula",
+    version,
+    about = "A renderer on raw Vulkan: buffers and mapping techniques"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Args, Clone, Debug)]
+struct DeviceArgs {
+    /// Run with the Khronos validation layer and synchronization validation; any message makes the exit status 3.
+    #[arg(long)]
+    validate: bool,
+    /// Use the Vulkan device whose name contains NAME (also SPECULA_DEVICE).
+    #[arg(long, value_name = "NAME")]
+    device: Option<String>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene (the built-in showcase when none is given) to a PNG or EXR.
+    Render {
+        scene: Option<PathBuf>,
+        /// Output file: .png (8-bit sRGB) or .exr (linear float).
+        #[arg(short, long, default_value = "specula.png")]
+        output: PathBuf,
+        /// Override the scene's accumulation sample count.
+        #[arg(long)]
+        samples: Option<u32>,
+        /// Override the output width (with --height).
+        #[arg(long, requires = "height")]
+        width: Option<u32>,
+        /// Override the output height (with --width).
+        #[arg(long, requires = "width")]
+        height: Option<u32>,
+        #[command(flatten)]
+        dev: DeviceArgs,
+    },
+    /// Time every pass of the frame graph on the GPU (medians over frames).
+    Bench {
+        scene: Option<PathBuf>,
+        /// Frames to run.
+        #[arg(long, default_value_t = 20)]
+        frames: u32,
+        /// Also write the results as JSON.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+        #[arg(long, requires = "height")]
+        width: Option<u32>,
+        #[arg(long, requires = "width")]
+        height: Option<u32>,
+        #[command(flatten)]
+        dev: DeviceArgs,
+    },
+    /// Print the compiled frame graph: passes, images, barriers.
+    Graph {
+        scene: Option<PathBuf>,
+        /// Write Graphviz (to FILE, or standard output without one).
+        #[arg(long, value_name = "FILE", num_args = 0..=1)]
+        dot: Option<Option<PathBuf>>,
+        /// Write JSON (to FILE, or standard output without one).
+        #[arg(long, value_name = "FILE", num_args = 0..=1)]
+        json: Option<Option<PathBuf>>,
+        #[arg(long, requires = "height")]
+        width: Option<u32>,
+        #[arg(long, requires = "width")]
+        height: Option<u32>,
+    },
+    /// Error between two images: RMSE, PSNR and mean FLIP.
+    Diff {
+        a: PathBuf,
+        b: PathBuf,
+        /// Exit 1 when the mean FLIP exceeds this.
+        #[arg(long)]
+        max_flip: Option<f64>,
+        /// Write the FLIP heat map here.
+        #[arg(long, value_name = "FILE")]
+        heatmap: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render {
+            scene,
+            output,
+            samples,
+            width,
+            height,
+            dev,
+        } => cli::render(&cli::RenderArgs {
+            scene,
+            output,
+            samples,
+            size: width.zip(height),
+            validate: dev.validate,
+            device: dev.device,
+        }),
+        Command::Bench {
+            scene,
+            frames,
+            json,
+            width,
+            height,
+            dev,
+        } => cli::bench(&cli::BenchArgs {
+            scene,
+            frames,
+            json,
+            size: width.zip(height),
+            validate: dev.validate,
+            device: dev.device,
+        }),
+        Command::Graph {
+            scene,
+            dot,
+            json,
+            width,
+            height,
+        } => cli::graph(scene.as_deref(), dot, json, width.zip(height)),
+        Command::Diff {
+            a,
+            b,
+            max_flip,
+            heatmap,
+        } => cli::diff(&a, &b, max_flip, heatmap.as_deref()),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("specula: {}", cli::one_line(&e));
+            ExitCode::from(cli::exit_code(&e))
+        }
+    }
+}

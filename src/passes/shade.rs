@@ -1,0 +1,456 @@
+//! The main shading pass: every object, depth-tested (reversed Z), Blinn-Phong lit,
+//! textured through its material's mapping and sampler, with fog.
+
+use crate::graph::execute::{Pass, RecordCtx};
+use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::vk::pipeline::{GraphicsDesc, Vertex, VertexInput};
+use crate::vk::{Buffer, Gpu};
+use anyhow::Result;
+use ash::vk;
+use std::cell::Cell;
+
+pub const MAX_LIGHTS: usize = 8;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct LightUniform {
+    pub position: [f32; 4],
+    pub color: [f32; 4],
+}
+
+/// Mirrors `FrameUniforms` in shaders/common/frame.glsl (std140).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct FrameUniforms {
+    pub view_proj: [[f32; 4]; 4],
+    pub view: [[f32; 4]; 4],
+    pub camera_pos: [f32; 4],
+    pub ambient: [f32; 4],
+    pub fog_color: [f32; 4],
+    pub fog_params: [f32; 4],
+    pub counts: [u32; 4],
+    pub lights: [LightUniform; MAX_LIGHTS],
+}
+
+/// Mirrors `MaterialUniforms` in shaders/common/material.glsl (std140).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct MaterialUniforms {
+    pub color: [f32; 4],
+    pub specular: [f32; 4],
+    pub mapping: [f32; 4],
+    pub flags: [u32; 4],
+}
+
+/// Mirrors `ObjectPush` in shaders/common/object.glsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ObjectPush {
+    pub model: [[f32; 4]; 4],
+    pub normal_matrix: [[f32; 4]; 4],
+}
+
+/// A material as the pass draws it.
+pub struct ShadeMaterial {
+    pub uniforms: MaterialUniforms,
+    /// The base texture; None samples the 1x1 white texture.
+    pub texture: Option<ImageId>,
+    pub sampler: vk::SamplerCreateInfo<'static>,
+}
+
+/// A mesh in GPU buffers.
+pub struct GpuMesh {
+    pub vertices: Buffer,
+    pub indices: Buffer,
+    pub index_count: u32,
+}
+
+impl GpuMesh {
+    pub fn new(gpu: &Gpu, vertices: &[Vertex], indices: &[u32], name: &str) -> Result<Self> {
+        Ok(GpuMesh {
+            vertices: gpu.upload_buffer(
+                bytemuck::cast_slice(vertices),
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+                &format!("{name} vertices"),
+            )?,
+            indices: gpu.upload_buffer(
+                bytemuck::cast_slice(indices),
+                vk::BufferUsageFlags::INDEX_BUFFER,
+                &format!("{name} indices"),
+            )?,
+            index_count: indices.len() as u32,
+        })
+    }
+
+    pub fn destroy(self, gpu: &Gpu) {
+        gpu.destroy_buffer(self.vertices);
+        gpu.destroy_buffer(self.indices);
+    }
+}
+
+pub struct Draw {
+    pub mesh: usize,
+    pub material: usize,
+    pub push: ObjectPush,
+}
+
+/// What the pass draws into.
+#[derive(Clone, Copy, Debug)]
+pub struct Targets {
+    pub color: ImageId,
+    pub depth: ImageId,
+    pub clear: [f32; 4],
+}
+
+pub struct ShadePass {
+    targets: Targets,
+    white: ImageId,
+    set_layouts: [vk::DescriptorSetLayout; 2],
+    layout: vk::PipelineLayout,
+    pipeline: vk::Pipeline,
+    pool: vk::DescriptorPool,
+    frame_set: vk::DescriptorSet,
+    material_sets: Vec<vk::DescriptorSet>,
+    samplers: Vec<vk::Sampler>,
+    frame_ubo: Buffer,
+    material_ubos: Vec<Buffer>,
+    materials_tex: Vec<Option<ImageId>>,
+    pub meshes: Vec<GpuMesh>,
+    pub draws: Vec<Draw>,
+    written: Cell<bool>,
+}
+
+pub struct ShadeSetup<'a> {
+    pub targets: Targets,
+    /// A 1x1 white texture, sampled where a material has none.
+    pub white: ImageId,
+    pub color_format: vk::Format,
+    pub depth_format: vk::Format,
+    pub frame: FrameUniforms,
+    pub materials: &'a [ShadeMaterial],
+    pub meshes: Vec<GpuMesh>,
+    pub draws: Vec<Draw>,
+}
+
+impl ShadePass {
+    /// The pass's accesses: it clears and draws the targets and samples every texture.
+    pub fn declare(frame: &FrameDesc, targets: Targets, textures: &[ImageId]) -> PassDesc {
+        let mut uses = vec![
+            ImageUse {
+                image: targets.color,
+                range: Subresource::mip(0),
+                access: Access::ColorAttachmentWrite,
+                discard: true, // cleared
+            },
+            ImageUse {
+                image: targets.depth,
+                range: Subresource::mip(0),
+                access: Access::DepthAttachmentWrite,
+                discard: true, // cleared
+            },
+        ];
+        for &t in textures {
+            uses.push(ImageUse {
+                image: t,
+                range: Subresource::all(frame.image(t)),
+                access: Access::FragmentSampled,
+                discard: false,
+            });
+        }
+        PassDesc {
+            name: "shade".into(),
+            kind: PassKind::Shade,
+            uses,
+            root: false,
+            disabled: None,
+        }
+    }
+
+    pub fn new(gpu: &Gpu, s: ShadeSetup) -> Result<Self> {
+        let dev = &gpu.device;
+        let frame_bindings = [vk::DescriptorSetLayoutBinding::default()
+            .binding(0)
+            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)];
+        let material_bindings = [
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(0)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(1)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(2)
+                .descriptor_type(vk::DescriptorType::SAMPLER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        ];
+        let set_layouts = unsafe {
+            [
+                dev.create_descriptor_set_layout(
+                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&frame_bindings),
+                    None,
+                )?,
+                dev.create_descriptor_set_layout(
+                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&material_bindings),
+                    None,
+                )?,
+            ]
+        };
+        let push_ranges = [vk::PushConstantRange {
+            stage_flags: vk::ShaderStageFlags::VERTEX,
+            offset: 0,
+            size: std::mem::size_of::<ObjectPush>() as u32,
+        }];
+        let layout = unsafe {
+            dev.create_pipeline_layout(
+                &vk::PipelineLayoutCreateInfo::default()
+                    .set_layouts(&set_layouts)
+                    .push_constant_ranges(&push_ranges),
+                None,
+            )?
+        };
+        let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
+            name: "shade opaque",
+            vert: crate::shaders::SHADE_VERT,
+            frag: crate::shaders::SHADE_FRAG,
+            layout,
+            color_formats: &[s.color_format],
+            depth_format: Some(s.depth_format),
+            depth_test: Some(vk::CompareOp::GREATER), // reversed Z: near is 1
+            depth_write: true,
+            blend: None,
+            logic_op: None,
+            input: VertexInput::Mesh,
+            cull: vk::CullModeFlags::NONE,
+        })?;
+
+        let n = s.materials.len() as u32;
+        let sizes = [
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::UNIFORM_BUFFER,
+                descriptor_count: n + 1,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLED_IMAGE,
+                descriptor_count: n.max(1),
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLER,
+                descriptor_count: n.max(1),
+            },
+        ];
+        let pool = unsafe {
+            dev.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default()
+                    .max_sets(n + 1)
+                    .pool_sizes(&sizes),
+                None,
+            )?
+        };
+        let mut layouts = vec![set_layouts[0]];
+        layouts.extend(std::iter::repeat_n(set_layouts[1], n as usize));
+        let sets = unsafe {
+            dev.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default()
+                    .descriptor_pool(pool)
+                    .set_layouts(&layouts),
+            )?
+        };
+        let frame_ubo = gpu.upload_buffer(
+            bytemuck::bytes_of(&s.frame),
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            "frame uniforms",
+        )?;
+        let mut material_ubos = Vec::new();
+        let mut samplers = Vec::new();
+        for (i, m) in s.materials.iter().enumerate() {
+            material_ubos.push(gpu.upload_buffer(
+                bytemuck::bytes_of(&m.uniforms),
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                &format!("material {i} uniforms"),
+            )?);
+            samplers.push(unsafe { dev.create_sampler(&m.sampler, None)? });
+        }
+        Ok(ShadePass {
+            targets: s.targets,
+            white: s.white,
+            set_layouts,
+            layout,
+            pipeline,
+            pool,
+            frame_set: sets[0],
+            material_sets: sets[1..].to_vec(),
+            samplers,
+            frame_ubo,
+            material_ubos,
+            materials_tex: s.materials.iter().map(|m| m.texture).collect(),
+            meshes: s.meshes,
+            draws: s.draws,
+            written: Cell::new(false),
+        })
+    }
+
+    /// Point the descriptor sets at the executor's image views (once).
+    fn write_descriptors(&self, ctx: &RecordCtx) -> Result<()> {
+        let frame_info = [vk::DescriptorBufferInfo {
+            buffer: self.frame_ubo.handle,
+            offset: 0,
+            range: vk::WHOLE_SIZE,
+        }];
+        let mut buffer_infos = Vec::new();
+        let mut image_infos = Vec::new();
+        let mut sampler_infos = Vec::new();
+        for (i, tex) in self.materials_tex.iter().enumerate() {
+            buffer_infos.push([vk::DescriptorBufferInfo {
+                buffer: self.material_ubos[i].handle,
+                offset: 0,
+                range: vk::WHOLE_SIZE,
+            }]);
+            image_infos.push([vk::DescriptorImageInfo {
+                sampler: vk::Sampler::null(),
+                image_view: ctx.sampled_view(tex.unwrap_or(self.white))?,
+                image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            }]);
+            sampler_infos.push([vk::DescriptorImageInfo {
+                sampler: self.samplers[i],
+                image_view: vk::ImageView::null(),
+                image_layout: vk::ImageLayout::UNDEFINED,
+            }]);
+        }
+        let mut writes = vec![vk::WriteDescriptorSet::default()
+            .dst_set(self.frame_set)
+            .dst_binding(0)
+            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+            .buffer_info(&frame_info)];
+        for (i, set) in self.material_sets.iter().enumerate() {
+            writes.push(
+                vk::WriteDescriptorSet::default()
+                    .dst_set(*set)
+                    .dst_binding(0)
+                    .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                    .buffer_info(&buffer_infos[i]),
+            );
+            writes.push(
+                vk::WriteDescriptorSet::default()
+                    .dst_set(*set)
+                    .dst_binding(1)
+                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                    .image_info(&image_infos[i]),
+            );
+            writes.push(
+                vk::WriteDescriptorSet::default()
+                    .dst_set(*set)
+                    .dst_binding(2)
+                    .descriptor_type(vk::DescriptorType::SAMPLER)
+                    .image_info(&sampler_infos[i]),
+            );
+        }
+        unsafe { ctx.gpu.device.update_descriptor_sets(&writes, &[]) };
+        Ok(())
+    }
+}
+
+impl Pass for ShadePass {
+    fn destroy(self: Box<Self>, gpu: &Gpu) {
+        let dev = &gpu.device;
+        unsafe {
+            dev.destroy_pipeline(self.pipeline, None);
+            dev.destroy_pipeline_layout(self.layout, None);
+            for l in self.set_layouts {
+                dev.destroy_descriptor_set_layout(l, None);
+            }
+            dev.destroy_descriptor_pool(self.pool, None);
+            for s in self.samplers {
+                dev.destroy_sampler(s, None);
+            }
+        }
+        gpu.destroy_buffer(self.frame_ubo);
+        for b in self.material_ubos {
+            gpu.destroy_buffer(b);
+        }
+        for m in self.meshes {
+            m.destroy(gpu);
+        }
+    }
+
+    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        if !self.written.get() {
+            self.write_descriptors(ctx)?;
+            self.written.set(true);
+        }
+        let dev = &ctx.gpu.device;
+        let cmd = ctx.cmd;
+        let extent = ctx.extent(self.targets.color, 0);
+        let color = [vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(self.targets.color, 0, 0)?)
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .clear_value(vk::ClearValue {
+                color: vk::ClearColorValue {
+                    float32: self.targets.clear,
+                },
+            })];
+        let depth = vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
+            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 0.0,
+                    stencil: 0,
+                },
+            });
+        let info = vk::RenderingInfo::default()
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            })
+            .layer_count(1)
+            .color_attachments(&color)
+            .depth_attachment(&depth);
+        unsafe {
+            dev.cmd_begin_rendering(cmd, &info);
+            ctx.gpu.set_viewport(cmd, extent);
+            dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
+            dev.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout,
+                0,
+                &[self.frame_set],
+                &[],
+            );
+            for d in &self.draws {
+                let mesh = &self.meshes[d.mesh];
+                dev.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.layout,
+                    1,
+                    &[self.material_sets[d.material]],
+                    &[],
+                );
+                dev.cmd_push_constants(
+                    cmd,
+                    self.layout,
+                    vk::ShaderStageFlags::VERTEX,
+                    0,
+                    bytemuck::bytes_of(&d.push),
+                );
+                dev.cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices.handle], &[0]);
+                dev.cmd_bind_index_buffer(cmd, mesh.indices.handle, 0, vk::IndexType::UINT32);
+                dev.cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);
+            }
+            dev.cmd_end_rendering(cmd);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,762 @@
+//! glTF 2.0 loading (through the `gltf` crate): every triangle primitive of
+//! the default scene, node transforms baked in, with its material and the
+//! decoded images.
+//!
+//! Baking: positions by the node's world matrix M; normals by its inverse
+//! transpose, renormalised; tangents' xyz by M, renormalised, w flipped where
+//! det M < 0 (a mirroring node), and there the triangles' winding is reversed
+//! too, so front faces stay counter-clockwise. Missing normals: flat (the
+//! primitive is de-indexed, one normal per triangle). Missing TEXCOORD_0:
+//! zeros. Missing tangents: MikkTSpace (`mesh::generate_tangents`). Strips and
+//! fans become lists; points and lines are skipped (counted in
+//! `GltfModel::skipped_primitives`).
+//!
+//! KHR_texture_transform: the base colour texture's transform, when it reads
+//! TEXCOORD_0, is applied to the primitive's UVs at load (and the tangents
+//! regenerated where it rotates or mirrors); the material's other textures then
+//! read the same transformed UVs, which is how such assets are authored (the
+//! `gltf` crate does not expose a normal texture's own transform). A transform
+//! that cannot be baked (it reads another set) stays in
+//! `GltfTextureRef::transform` for the shader.
+
+use std::path::{Path, PathBuf};
+
+use glam::{Mat3, Mat4, Vec3};
+
+use crate::scene::error::SceneError;
+use crate::scene::mesh::{generate_tangents, Mesh};
+use crate::scene::types::{FilterMode, MipFilter, Scene, Shape, WrapMode};
+
+/// What a glTF file holds, ready to upload.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfModel {
+    pub primitives: Vec<GltfPrimitive>,
+    /// The file's images in its own order (`GltfTextureRef::image` indexes them).
+    pub images: Vec<GltfImage>,
+    /// Point and line primitives, which are not drawn.
+    pub skipped_primitives: usize,
+}
+
+/// One triangle primitive in the scene's object space (node transforms baked).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfPrimitive {
+    /// The glTF mesh's name, if any.
+    pub name: Option<String>,
+    pub mesh: Mesh,
+    pub material: GltfMaterial,
+}
+
+/// The part of a glTF material the renderer uses.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfMaterial {
+    /// Index into the file's materials; `None` for glTF's default material.
+    pub index: Option<usize>,
+    pub name: Option<String>,
+    /// Linear RGBA, multiplies the base colour texture.
+    pub base_color_factor: [f32; 4],
+    /// sRGB-encoded.
+    pub base_color_texture: Option<GltfTextureRef>,
+    /// Tangent-space normal map (linear).
+    pub normal_texture: Option<GltfTextureRef>,
+    /// Scales the normal map's x and y.
+    pub normal_scale: f32,
+    pub alpha_mode: AlphaMode,
+    pub double_sided: bool,
+    /// Whether a KHR_texture_transform was baked into this primitive's UVs.
+    pub uv_transform_applied: bool,
+}
+
+/// glTF's alpha modes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaMode {
+    Opaque,
+    /// Alpha-tested at this cutoff (0.5 when the file gives none).
+    Mask(f32),
+    Blend,
+}
+
+/// A texture as a material uses it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfTextureRef {
+    /// Index into `GltfModel::images`.
+    pub image: usize,
+    /// The TEXCOORD set it reads (only set 0 is loaded).
+    pub tex_coord: u32,
+    /// Whether the file gave it a KHR_texture_transform.
+    pub has_transform: bool,
+    /// A transform that was not baked into the UVs (`None` when there is none or
+    /// it was baked).
+    pub transform: Option<UvTransform>,
+    pub sampler: GltfSampler,
+}
+
+/// KHR_texture_transform: uv' = T(offset) * R(rotation) * S(scale) * uv.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvTransform {
+    pub offset: [f32; 2],
+    /// Radians, counter-clockwise in UV space.
+    pub rotation: f32,
+    pub scale: [f32; 2],
+}
+
+impl UvTransform {
+    pub fn apply(&self, uv: [f32; 2]) -> [f32; 2] {
+        let (s, c) = self.rotation.sin_cos();
+        let (u, v) = (uv[0] * self.scale[0], uv[1] * self.scale[1]);
+        [
+            c * u + s * v + self.offset[0],
+            -s * u + c * v + self.offset[1],
+        ]
+    }
+
+    /// Whether it keeps the orientation of the (s, t) axes (so tangents stay valid).
+    pub fn keeps_tangents(&self) -> bool {
+        self.rotation == 0.0 && self.scale[0] > 0.0 && self.scale[1] > 0.0
+    }
+}
+
+/// A glTF sampler in the scene format's terms (glTF's defaults: linear,
+/// linear with linear mips, repeat).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GltfSampler {
+    pub mag: FilterMode,
+    pub min: FilterMode,
+    pub mip: MipFilter,
+    pub wrap_s: WrapMode,
+    pub wrap_t: WrapMode,
+}
+
+/// A decoded image as RGBA8, row 0 at the top.
+#[derive(Clone, PartialEq)]
+pub struct GltfImage {
+    /// Its index in the file.
+    pub index: usize,
+    pub width: u32,
+    pub height: u32,
+    pub rgba8: Vec<u8>,
+}
+
+impl std::fmt::Debug for GltfImage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GltfImage")
+            .field("index", &self.index)
+            .field("width", &self.width)
+            .field("height", &self.height)
+            .field("bytes", &self.rgba8.len())
+            .finish()
+    }
+}
+
+/// A glTF file that could not be loaded; displays as one line.
+#[derive(Debug, thiserror::Error)]
+pub enum GltfError {
+    #[error("{}: {}", path.display(), one_line(&source.to_string()))]
+    Import {
+        path: PathBuf,
+        #[source]
+        source: gltf::Error,
+    },
+    #[error("{}: {message}", path.display())]
+    Invalid { path: PathBuf, message: String },
+}
+
+impl GltfError {
+    /// The message without the file name.
+    pub fn message(&self) -> String {
+        match self {
+            GltfError::Import { source, .. } => one_line(&source.to_string()),
+            GltfError::Invalid { message, .. } => message.clone(),
+        }
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+impl Scene {
+    /// Load object `object`'s glTF file; an error names `objects[i].gltf`.
+    /// Panics if the object is not a glTF object.
+    pub fn load_gltf(&self, object: usize) -> Result<GltfModel, SceneError> {
+        let Shape::Gltf(path) = &self.objects[object].shape else {
+            panic!("objects[{object}] is not a glTF object");
+        };
+        let key = format!("objects[{object}].gltf");
+        load_gltf(path).map_err(|e| {
+            let mut err = self.error_at(&key, format!("{}: {}", path.display(), e.message()));
+            err.kind = crate::scene::error::ErrorKind::Asset;
+            err
+        })
+    }
+}
+
+/// Load a .gltf or .glb file: see the module docs.
+pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
+    let (doc, buffers, images) = gltf::import(path).map_err(|source| GltfError::Import {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut model = GltfModel {
+        primitives: Vec::new(),
+        images: images
+            .into_iter()
+            .enumerate()
+            .map(|(i, d)| to_rgba8(i, d))
+            .collect(),
+        skipped_primitives: 0,
+    };
+    let scene = doc.default_scene().or_else(|| doc.scenes().next());
+    match scene {
+        Some(scene) => {
+            for node in scene.nodes() {
+                visit(&node, Mat4::IDENTITY, &buffers, &mut model, path)?;
+            }
+        }
+        // No scene: every mesh, untransformed.
+        None => {
+            for mesh in doc.meshes() {
+                add_mesh(&mesh, Mat4::IDENTITY, &buffers, &mut model, path)?;
+            }
+        }
+    }
+    Ok(model)
+}
+
+fn visit(
+    node: &gltf::Node<'_>,
+    parent: Mat4,
+    buffers: &[gltf::buffer::Data],
+    model: &mut GltfModel,
+    path: &Path,
+) -> Result<(), GltfError> {
+    let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+    if let Some(mesh) = node.mesh() {
+        add_mesh(&mesh, world, buffers, model, path)?;
+    }
+    for child in node.children() {
+        visit(&child, world, buffers, model, path)?;
+    }
+    Ok(())
+}
+
+fn add_mesh(
+    mesh: &gltf::Mesh<'_>,
+    world: Mat4,
+    buffers: &[gltf::buffer::Data],
+    model: &mut GltfModel,
+    path: &Path,
+) -> Result<(), GltfError> {
+    for prim in mesh.primitives() {
+        match load_primitive(&prim, world, buffers, path)? {
+            Some(m) => model.primitives.push(GltfPrimitive {
+                name: mesh.name().map(str::to_string),
+                mesh: m.0,
+                material: m.1,
+            }),
+            None => model.skipped_primitives += 1,
+        }
+    }
+    Ok(())
+}
+
+fn sampler_of(t: &gltf::Texture<'_>) -> GltfSampler {
+    use gltf::texture::{MagFilter, MinFilter, WrappingMode};
+    let s = t.sampler();
+    let wrap = |w: WrappingMode| match w {
+        WrappingMode::ClampToEdge => WrapMode::Clamp,
+        WrappingMode::MirroredRepeat => WrapMode::Mirror,
+        WrappingMode::Repeat => WrapMode::Repeat,
+    };
+    let mag = match s.mag_filter() {
+        Some(MagFilter::Nearest) => FilterMode::Nearest,
+        _ => FilterMode::Linear,
+    };
+    let (min, mip) = match s.min_filter() {
+        Some(MinFilter::Nearest) => (FilterMode::Nearest, MipFilter::None),
+        Some(MinFilter::Linear) => (FilterMode::Linear, MipFilter::None),
+        Some(MinFilter::NearestMipmapNearest) => (FilterMode::Nearest, MipFilter::Nearest),
+        Some(MinFilter::LinearMipmapNearest) => (FilterMode::Linear, MipFilter::Nearest),
+        Some(MinFilter::NearestMipmapLinear) => (FilterMode::Nearest, MipFilter::Linear),
+        Some(MinFilter::LinearMipmapLinear) | None => (FilterMode::Linear, MipFilter::Linear),
+    };
+    GltfSampler {
+        mag,
+        min,
+        mip,
+        wrap_s: wrap(s.wrap_s()),
+        wrap_t: wrap(s.wrap_t()),
+    }
+}
+
+fn material_of(m: &gltf::Material<'_>) -> GltfMaterial {
+    let pbr = m.pbr_metallic_roughness();
+    let base_color_texture = pbr.base_color_texture().map(|info| {
+        let transform = info.texture_transform().map(|t| UvTransform {
+            offset: t.offset(),
+            rotation: t.rotation(),
+            scale: t.scale(),
+        });
+        let tex_coord = info
+            .texture_transform()
+            .and_then(|t| t.tex_coord())
+            .unwrap_or(info.tex_coord());
+        GltfTextureRef {
+            image: info.texture().source().index(),
+            tex_coord,
+            has_transform: transform.is_some(),
+            transform,
+            sampler: sampler_of(&info.texture()),
+        }
+    });
+    let normal = m.normal_texture();
+    GltfMaterial {
+        index: m.index(),
+        name: m.name().map(str::to_string),
+        base_color_factor: pbr.base_color_factor(),
+        base_color_texture,
+        normal_scale: normal.as_ref().map_or(1.0, |n| n.scale()),
+        normal_texture: normal.map(|n| GltfTextureRef {
+            image: n.texture().source().index(),
+            tex_coord: n.tex_coord(),
+            has_transform: false,
+            transform: None,
+            sampler: sampler_of(&n.texture()),
+        }),
+        alpha_mode: match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => AlphaMode::Mask(m.alpha_cutoff().unwrap_or(0.5)),
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        },
+        double_sided: m.double_sided(),
+        uv_transform_applied: false,
+    }
+}
+
+fn normalize_or(v: Vec3, fallback: Vec3) -> Vec3 {
+    let l = v.length();
+    if l.is_finite() && l > 1e-20 {
+        v / l
+    } else {
+        fallback
+    }
+}
+
+/// One primitive -> (mesh, material); `None` for points and lines.
+fn load_primitive(
+    prim: &gltf::Primitive<'_>,
+    world: Mat4,
+    buffers: &[gltf::buffer::Data],
+    path: &Path,
+) -> Result<Option<(Mesh, GltfMaterial)>, GltfError> {
+    use gltf::mesh::Mode;
+    let invalid = |message: String| GltfError::Invalid {
+        path: path.to_path_buf(),
+        message,
+    };
+    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+    let positions: Vec<[f32; 3]> = reader
+        .read_positions()
+        .ok_or_else(|| invalid(format!("primitive {} has no POSITION", prim.index())))?
+        .collect();
+    let n = positions.len();
+    let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(Iterator::collect);
+    let uvs: Vec<[f32; 2]> = reader
+        .read_tex_coords(0)
+        .map(|t| t.into_f32().collect())
+        .unwrap_or_else(|| vec![[0.0; 2]; n]);
+    let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(Iterator::collect);
+    let raw_indices: Vec<u32> = reader
+        .read_indices()
+        .map(|i| i.into_u32().collect())
+        .unwrap_or_else(|| (0..n as u32).collect());
+    if let Some(bad) = raw_indices.iter().find(|&&i| i as usize >= n) {
+        return Err(invalid(format!(
+            "primitive {}: index {bad} out of range ({n} vertices)",
+            prim.index()
+        )));
+    }
+    let mut indices = match prim.mode() {
+        Mode::Triangles => raw_indices,
+        Mode::TriangleStrip => (2..raw_indices.len())
+            .flat_map(|k| {
+                let (a, b, c) = (raw_indices[k - 2], raw_indices[k - 1], raw_indices[k]);
+                if k % 2 == 0 {
+                    [a, b, c]
+                } else {
+                    [b, a, c]
+                }
+            })
+            .collect(),
+        Mode::TriangleFan => (2..raw_indices.len())
+            .flat_map(|k| [raw_indices[k - 1], raw_indices[k], raw_indices[0]])
+            .collect(),
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => return Ok(None),
+    };
+    indices.truncate(indices.len() / 3 * 3);
+    if uvs.len() != n
+        || normals.as_ref().is_some_and(|v| v.len() != n)
+        || tangents.as_ref().is_some_and(|v| v.len() != n)
+    {
+        return Err(invalid(format!(
+            "primitive {}: attributes of different lengths",
+            prim.index()
+        )));
+    }
+
+    // Bake the node transform.
+    let linear = Mat3::from_mat4(world);
+    let normal_matrix = linear.inverse().transpose();
+    let mirrored = linear.determinant() < 0.0;
+    let mut mesh = Mesh {
+        positions: positions
+            .iter()
+            .map(|&p| world.transform_point3(Vec3::from(p)).to_array())
+            .collect(),
+        normals: Vec::new(),
+        uvs,
+        tangents: Vec::new(),
+        indices,
+    };
+    if mirrored {
+        for f in mesh.indices.chunks_exact_mut(3) {
+            f.swap(1, 2);
+        }
+    }
+    let has_tangents = tangents.is_some() && normals.is_some();
+    match normals {
+        Some(ns) => {
+            mesh.normals = ns
+                .iter()
+                .map(|&v| normalize_or(normal_matrix * Vec3::from(v), Vec3::Z).to_array())
+                .collect();
+            if let Some(ts) = tangents {
+                mesh.tangents = ts
+                    .iter()
+                    .map(|&t| {
+                        let xyz = normalize_or(linear * Vec3::new(t[0], t[1], t[2]), Vec3::X);
+                        let w = if t[3] < 0.0 { -1.0 } else { 1.0 };
+                        let w = if mirrored { -w } else { w };
+                        [xyz.x, xyz.y, xyz.z, w]
+                    })
+                    .collect();
+            }
+        }
+        None => flatten(&mut mesh),
+    }
+
+    let mut material = material_of(&prim.material());
+    let mut tangents_valid = has_tangents;
+    if let Some(tex) = &mut material.base_color_texture {
+        if let (Some(t), 0) = (tex.transform, tex.tex_coord) {
+            for uv in &mut mesh.uvs {
+                *uv = t.apply(*uv);
+            }
+            tangents_valid &= t.keeps_tangents();
+            tex.transform = None;
+            material.uv_transform_applied = true;
+        }
+    }
+    if !tangents_valid {
+        generate_tangents(&mut mesh);
+    }
+    Ok(Some((mesh, material)))
+}
+
+/// De-index into one vertex per corner with the triangle's own normal.
+fn flatten(mesh: &mut Mesh) {
+    let mut out = Mesh::default();
+    for f in mesh.indices.chunks_exact(3) {
+        let p = |k: usize| Vec3::from(mesh.positions[f[k] as usize]);
+        let g = normalize_or((p(1) - p(0)).cross(p(2) - p(0)), Vec3::Z).to_array();
+        for &v in f {
+            out.indices.push(out.positions.len() as u32);
+            out.positions.push(mesh.positions[v as usize]);
+            out.uvs.push(mesh.uvs[v as usize]);
+            out.normals.push(g);
+        }
+    }
+    *mesh = out;
+}
+
+fn to_rgba8(index: usize, d: gltf::image::Data) -> GltfImage {
+    use gltf::image::Format;
+    let px = d.width as usize * d.height as usize;
+    let u16s = |bytes: &[u8]| -> Vec<u8> {
+        bytes
+            .chunks_exact(2)
+            .map(|b| (u16::from_ne_bytes([b[0], b[1]]) >> 8) as u8)
+            .collect()
+    };
+    let f32s = |bytes: &[u8]| -> Vec<u8> {
+        bytes
+            .chunks_exact(4)
+            .map(|b| {
+                let v = f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+                (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+            })
+            .collect()
+    };
+    let (channels, bytes): (usize, Vec<u8>) = match d.format {
+        Format::R8 => (1, d.pixels),
+        Format::R8G8 => (2, d.pixels),
+        Format::R8G8B8 => (3, d.pixels),
+        Format::R8G8B8A8 => (4, d.pixels),
+        Format::R16 => (1, u16s(&d.pixels)),
+        Format::R16G16 => (2, u16s(&d.pixels)),
+        Format::R16G16B16 => (3, u16s(&d.pixels)),
+        Format::R16G16B16A16 => (4, u16s(&d.pixels)),
+        Format::R32G32B32FLOAT => (3, f32s(&d.pixels)),
+        Format::R32G32B32A32FLOAT => (4, f32s(&d.pixels)),
+    };
+    let mut rgba8 = Vec::with_capacity(px * 4);
+    for p in bytes.chunks_exact(channels).take(px) {
+        let texel = match channels {
+            // Grey (and grey + alpha), as PNG means them.
+            1 => [p[0], p[0], p[0], 255],
+            2 => [p[0], p[0], p[0], p[1]],
+            3 => [p[0], p[1], p[2], 255],
+            _ => [p[0], p[1], p[2], p[3]],
+        };
+        rgba8.extend_from_slice(&texel);
+    }
+    rgba8.resize(px * 4, 0);
+    GltfImage {
+        index,
+        width: d.width,
+        height: d.height,
+        rgba8,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn data_dir() -> Option<PathBuf> {
+        let dir = std::env::var_os("SPECULA_DATA")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+        if dir.is_dir() {
+            Some(dir)
+        } else {
+            println!(
+                "skipped: test data not found at {} (set SPECULA_DATA)",
+                dir.display()
+            );
+            None
+        }
+    }
+
+    fn asset(rel: &str) -> Option<PathBuf> {
+        let p = data_dir()?.join(rel);
+        if p.is_file() {
+            Some(p)
+        } else {
+            println!("skipped: {} not found", p.display());
+            None
+        }
+    }
+
+    fn check_mesh(name: &str, m: &Mesh) {
+        let n = m.positions.len();
+        assert!(n > 0 && !m.indices.is_empty(), "{name}: empty");
+        assert_eq!(m.normals.len(), n, "{name}");
+        assert_eq!(m.uvs.len(), n, "{name}");
+        assert_eq!(m.tangents.len(), n, "{name}");
+        assert_eq!(m.indices.len() % 3, 0, "{name}");
+        assert!(m.indices.iter().all(|&i| (i as usize) < n), "{name}");
+        for (k, (nrm, t)) in m.normals.iter().zip(&m.tangents).enumerate() {
+            let nv = Vec3::from(*nrm);
+            let tv = Vec3::new(t[0], t[1], t[2]);
+            assert!((nv.length() - 1.0).abs() < 1e-3, "{name}: normal {k} {nv}");
+            assert!((tv.length() - 1.0).abs() < 1e-3, "{name}: tangent {k} {tv}");
+            assert!(t[3] == 1.0 || t[3] == -1.0, "{name}: w {}", t[3]);
+        }
+    }
+
+    #[test]
+    fn box_textured() {
+        let Some(p) = asset("gltf-samples-via-assimp/BoxTextured-glTF-Binary/BoxTextured.glb")
+        else {
+            return;
+        };
+        let m = load_gltf(&p).unwrap();
+        assert_eq!(m.primitives.len(), 1);
+        let prim = &m.primitives[0];
+        check_mesh("box", &prim.mesh);
+        assert_eq!(prim.mesh.positions.len(), 24);
+        assert_eq!(prim.mesh.indices.len(), 36);
+        let tex = prim
+            .material
+            .base_color_texture
+            .as_ref()
+            .expect("base colour texture");
+        assert_eq!(tex.image, 0);
+        assert!(!tex.has_transform);
+        assert_eq!(prim.material.alpha_mode, AlphaMode::Opaque);
+        assert_eq!(m.images.len(), 1);
+        let img = &m.images[0];
+        assert_eq!(img.rgba8.len(), (img.width * img.height * 4) as usize);
+        // The root node turns the box -90 degrees about X: the baked box is still
+        // [-0.5, 0.5]^3, and every normal still points out of it.
+        for (p, n) in prim.mesh.positions.iter().zip(&prim.mesh.normals) {
+            assert!(p.iter().all(|c| (c.abs() - 0.5).abs() < 1e-4), "{p:?}");
+            assert!(Vec3::from(*p).dot(Vec3::from(*n)) > 0.0);
+        }
+        // Counter-clockwise seen from outside.
+        for f in prim.mesh.indices.chunks_exact(3) {
+            let q = |k: usize| Vec3::from(prim.mesh.positions[f[k] as usize]);
+            let g = (q(1) - q(0)).cross(q(2) - q(0));
+            assert!(g.dot(q(0) + q(1) + q(2)) > 0.0);
+        }
+    }
+
+    #[test]
+    fn flight_helmet() {
+        let Some(p) = asset("bevy-assets/FlightHelmet/FlightHelmet.gltf") else {
+            return;
+        };
+        let m = load_gltf(&p).unwrap();
+        assert_eq!(m.primitives.len(), 6);
+        assert_eq!(m.images.len(), 15);
+        for prim in &m.primitives {
+            check_mesh(prim.name.as_deref().unwrap_or("?"), &prim.mesh);
+            assert!(prim.material.normal_texture.is_some());
+            assert!(prim.material.base_color_texture.is_some());
+        }
+        let lenses = m
+            .primitives
+            .iter()
+            .find(|p| p.material.name.as_deref() == Some("LensesMat"))
+            .unwrap();
+        assert_eq!(lenses.material.alpha_mode, AlphaMode::Blend);
+        let hose = m
+            .primitives
+            .iter()
+            .find(|p| p.material.name.as_deref() == Some("HoseMat"))
+            .unwrap();
+        assert!(hose.material.double_sided);
+        assert_eq!(hose.material.alpha_mode, AlphaMode::Opaque);
+        for img in &m.images {
+            assert_eq!(img.rgba8.len(), (img.width * img.height * 4) as usize);
+        }
+        // The PNGs are RGB: opaque after the conversion.
+        assert!(m.images[0].rgba8.chunks_exact(4).all(|p| p[3] == 255));
+    }
+
+    #[test]
+    fn alpha_blend_mode_test() {
+        let Some(p) = asset("trimesh-models/AlphaBlendModeTest.glb") else {
+            return;
+        };
+        let m = load_gltf(&p).unwrap();
+        assert_eq!(m.primitives.len(), 9);
+        let mode = |name: &str| {
+            m.primitives
+                .iter()
+                .find(|p| p.material.name.as_deref() == Some(name))
+                .unwrap_or_else(|| panic!("no {name}"))
+                .material
+                .alpha_mode
+        };
+        assert_eq!(mode("MatCutoff25"), AlphaMode::Mask(0.25));
+        assert_eq!(mode("MatCutoff75"), AlphaMode::Mask(0.75));
+        assert_eq!(mode("MatCutoffDefault"), AlphaMode::Mask(0.5));
+        assert_eq!(mode("MatBlend"), AlphaMode::Blend);
+        assert_eq!(mode("MatOpaque"), AlphaMode::Opaque);
+        for prim in &m.primitives {
+            check_mesh("alpha", &prim.mesh);
+        }
+    }
+
+    #[test]
+    fn texture_transform_is_baked_into_uvs() {
+        let Some(p) =
+            asset("gltf-samples-via-assimp/TextureTransformTest/TextureTransformTest.gltf")
+        else {
+            return;
+        };
+        let m = load_gltf(&p).unwrap();
+        let find = |name: &str| {
+            m.primitives
+                .iter()
+                .find(|p| p.material.name.as_deref() == Some(name))
+                .unwrap()
+        };
+        let plain = find("Correct");
+        let offset_u = find("Offset U");
+        assert!(offset_u.material.uv_transform_applied);
+        let tex = offset_u.material.base_color_texture.as_ref().unwrap();
+        assert!(tex.has_transform && tex.transform.is_none());
+        assert!(!plain.material.uv_transform_applied);
+        // No normals in this file: flat ones, one vertex per corner.
+        check_mesh("offset u", &offset_u.mesh);
+        assert_eq!(offset_u.mesh.positions.len(), offset_u.mesh.indices.len());
+        // Offset U, V and UV share their positions and UVs: the baked UVs differ
+        // by exactly the offsets.
+        let offset_v = find("Offset V");
+        let offset_uv = find("Offset UV");
+        assert_eq!(offset_u.mesh.uvs.len(), offset_v.mesh.uvs.len());
+        for k in 0..offset_u.mesh.uvs.len() {
+            let (u, v, uv) = (
+                offset_u.mesh.uvs[k],
+                offset_v.mesh.uvs[k],
+                offset_uv.mesh.uvs[k],
+            );
+            assert!(
+                (u[0] - 0.5 - v[0]).abs() < 1e-6 && (u[1] - (v[1] - 0.5)).abs() < 1e-6,
+                "{u:?} {v:?}"
+            );
+            assert!(
+                (u[0] - uv[0]).abs() < 1e-6 && (u[1] + 0.5 - uv[1]).abs() < 1e-6,
+                "{u:?} {uv:?}"
+            );
+        }
+        // Child nodes: "Rotation - Correct" sits at its parent's translation plus its own.
+        let rot_correct = m
+            .primitives
+            .iter()
+            .filter(|p| p.material.name.as_deref() == Some("Correct"))
+            .map(|p| {
+                let c = p
+                    .mesh
+                    .positions
+                    .iter()
+                    .fold(Vec3::ZERO, |a, &q| a + Vec3::from(q));
+                c / p.mesh.positions.len() as f32
+            })
+            .find(|c| (c.x - (-1.1 - 0.079)).abs() < 0.01 && (c.y - (-0.55 - 0.516)).abs() < 0.01);
+        assert!(
+            rot_correct.is_some(),
+            "child node not composed with its parent"
+        );
+    }
+
+    #[test]
+    fn uv_transform_matches_the_extension() {
+        let t = UvTransform {
+            offset: [0.5, 0.0],
+            rotation: std::f32::consts::FRAC_PI_2,
+            scale: [2.0, 1.0],
+        };
+        // (1, 0) -> scale (2, 0) -> rotate: (c*2, -s*2) = (0, -2) -> offset (0.5, -2).
+        let r = t.apply([1.0, 0.0]);
+        assert!(
+            (r[0] - 0.5).abs() < 1e-6 && (r[1] + 2.0).abs() < 1e-6,
+            "{r:?}"
+        );
+        assert!(!t.keeps_tangents());
+    }
+
+    #[test]
+    fn missing_file_is_one_line() {
+        let e = load_gltf(Path::new("/nonexistent/x.glb")).unwrap_err();
+        let s = e.to_string();
+        assert!(s.starts_with("/nonexistent/x.glb: "), "{s}");
+        assert!(!s.contains('\n'));
+    }
+}

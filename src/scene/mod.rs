@@ -1,0 +1,82 @@
+//! The scene file (`shared/SCENE-FORMAT.md`, format v1): TOML -> a validated,
+//! plain-data [`Scene`] with names resolved to indices and paths resolved
+//! against the scene file's directory; built-in meshes; glTF loading.
+//!
+//! Every problem is a [`SceneError`] that displays as one line,
+//! `<file>:<line>:<col>: <key path>: <message>`, at the key (or, for a key
+//! left out, at its table).
+//!
+//! [`load`] and [`parse_str`] also check that every file the scene names
+//! exists; [`parse_str_unchecked`] skips that (tools, tests of the format).
+//! Later problems (an image that does not decode, device limits) become the
+//! same kind of one-line error through [`Scene::error_at`] and [`check_limits`].
+//!
+//! Decisions the contract leaves open:
+//! - An object without `material` draws a built-in mesh with
+//!   `Material::default()` (white Phong, every key's default) and a glTF file
+//!   with its own materials; a `material` on a glTF object overrides them all.
+//! - `overlays[].image` defaults to "cursor", as the contract shows; with no
+//!   texture of that name the error says so.
+//! - Texture and material names must be unique. A directional light may not
+//!   have a `position`, nor a point light a `direction`.
+//! - `reflect = "environment"` needs an `[environment]`.
+//! - Blend presets: alpha = (src_alpha, one_minus_src_alpha, add), additive =
+//!   (src_alpha, one, add), multiply = (dst_color, zero, add); a `blend` table
+//!   leaves out fields as the alpha preset's.
+//! - Image files must end in .png, .jpg, .jpeg, .exr or .hdr; glTF in .gltf or .glb.
+//! - `procedural` kinds: "checker" (size 256, cells 8, colors `[[1,1,1],[0,0,0]]`)
+//!   and "dimples" (size 512, cells 48: a height map for an orange's skin).
+
+mod error;
+mod gltf;
+mod mesh;
+mod parse;
+mod procedural;
+mod spans;
+mod transform;
+mod types;
+mod validate;
+
+#[cfg(test)]
+mod tests;
+
+use std::path::Path;
+
+pub use self::error::{ErrorKind, Pos, SceneError};
+pub use self::gltf::{
+    load_gltf, AlphaMode, GltfError, GltfImage, GltfMaterial, GltfModel, GltfPrimitive,
+    GltfSampler, GltfTextureRef, UvTransform,
+};
+pub use self::mesh::{builtin, generate_tangents, grid, lon, Mesh};
+pub use self::procedural::{generate as generate_procedural, ProceduralImage};
+pub use self::spans::SpanMap;
+pub use self::transform::rotation_xyz;
+pub use self::types::*;
+pub use self::validate::{check_limits, DeviceLimits, MAX_ANISOTROPY, MAX_IMAGE_SIDE};
+
+/// Read, parse and validate the scene file at `path`; every file it names
+/// must exist.
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        SceneError::at(
+            path,
+            None,
+            "",
+            ErrorKind::Io,
+            format!("cannot read the scene file: {e}"),
+        )
+    })?;
+    parse_str(&text, path)
+}
+
+/// Parse and validate scene text; `path` names the file in errors and is the
+/// base of the relative paths in it (which must exist).
+pub fn parse_str(text: &str, path: &Path) -> Result<Scene, SceneError> {
+    parse::parse_scene(text, path, true)
+}
+
+/// As [`parse_str`], without checking that the named files exist (for tools
+/// and tests that look at the scene only).
+pub fn parse_str_unchecked(text: &str, path: &Path) -> Result<Scene, SceneError> {
+    parse::parse_scene(text, path, false)
+}

@@ -1,0 +1,1191 @@
+//! TOML -> serde types (every table `deny_unknown_fields`, every default the
+//! contract's) -> `Scene` (names resolved, paths resolved and checked).
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
+use serde::Deserialize;
+
+use crate::scene::error::{ErrorKind, SceneError};
+use crate::scene::spans::{join_key, DocIndex, Lines, SpanMap};
+use crate::scene::types::*;
+use crate::scene::validate;
+
+// ---------------------------------------------------------------------------
+// The file as serde reads it.
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+struct RawScene {
+    output: RawOutput,
+    camera: RawCamera,
+    ambient: RawAmbient,
+    lights: Vec<RawLight>,
+    environment: Option<RawEnvironment>,
+    fog: Option<RawFog>,
+    textures: Vec<RawTexture>,
+    materials: Vec<RawMaterial>,
+    objects: Vec<RawObject>,
+    overlays: Vec<RawOverlay>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawOutput {
+    width: u32,
+    height: u32,
+    color: ColorFormat,
+    depth: DepthFormat,
+    samples: u32,
+    pattern: SamplePattern,
+    antialias: bool,
+    seed: u64,
+    #[serde(deserialize_with = "exact")]
+    background: [f32; 3],
+}
+
+impl Default for RawOutput {
+    fn default() -> Self {
+        RawOutput {
+            width: 640,
+            height: 360,
+            color: ColorFormat::Rgba16f,
+            depth: DepthFormat::D32f,
+            samples: 1,
+            pattern: SamplePattern::Halton,
+            antialias: true,
+            seed: 0,
+            background: [0.0; 3],
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawCamera {
+    #[serde(deserialize_with = "exact")]
+    position: [f32; 3],
+    #[serde(deserialize_with = "exact")]
+    look_at: [f32; 3],
+    #[serde(deserialize_with = "exact")]
+    up: [f32; 3],
+    fov_y: f32,
+    near: f32,
+    far: f32,
+    aperture: f32,
+    focus_distance: f32,
+    #[serde(deserialize_with = "exact")]
+    shutter: [f32; 2],
+}
+
+impl Default for RawCamera {
+    fn default() -> Self {
+        RawCamera {
+            position: [0.0, 1.5, 5.0],
+            look_at: [0.0, 0.5, 0.0],
+            up: [0.0, 1.0, 0.0],
+            fov_y: 45.0,
+            near: 0.1,
+            far: 100.0,
+            aperture: 0.0,
+            focus_distance: 5.0,
+            shutter: [0.0, 1.0],
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawAmbient {
+    #[serde(deserialize_with = "exact")]
+    color: [f32; 3],
+}
+
+impl Default for RawAmbient {
+    fn default() -> Self {
+        RawAmbient { color: [0.05; 3] }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawLight {
+    kind: LightKindName,
+    #[serde(deserialize_with = "exact_opt")]
+    direction: Option<[f32; 3]>,
+    #[serde(deserialize_with = "exact_opt")]
+    position: Option<[f32; 3]>,
+    #[serde(deserialize_with = "exact")]
+    color: [f32; 3],
+    intensity: f32,
+}
+
+impl Default for RawLight {
+    fn default() -> Self {
+        RawLight {
+            kind: LightKindName::Directional,
+            direction: None,
+            position: None,
+            color: [1.0; 3],
+            intensity: 1.0,
+        }
+    }
+}
+
+/// The contract's default light direction.
+pub const DEFAULT_LIGHT_DIRECTION: [f32; 3] = [-0.3, -1.0, -0.2];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawEnvironment {
+    cube: Option<CubeValue>,
+    equirect: Option<String>,
+    sphere: Option<String>,
+    #[serde(deserialize_with = "exact_opt")]
+    color: Option<[f32; 3]>,
+    show: bool,
+}
+
+impl Default for RawEnvironment {
+    fn default() -> Self {
+        RawEnvironment {
+            cube: None,
+            equirect: None,
+            sphere: None,
+            color: None,
+            show: true,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawFog {
+    mode: FogMode,
+    #[serde(deserialize_with = "exact")]
+    color: [f32; 3],
+    density: f32,
+    start: f32,
+    end: f32,
+    distance: FogDistance,
+}
+
+impl Default for RawFog {
+    fn default() -> Self {
+        RawFog {
+            mode: FogMode::Exp2,
+            color: [0.7, 0.7, 0.8],
+            density: 0.05,
+            start: 1.0,
+            end: 20.0,
+            distance: FogDistance::Radial,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawTexture {
+    name: Option<String>,
+    path: Option<String>,
+    procedural: Option<RawProcedural>,
+    color_space: ColorSpace,
+    mipmaps: bool,
+}
+
+impl Default for RawTexture {
+    fn default() -> Self {
+        RawTexture {
+            name: None,
+            path: None,
+            procedural: None,
+            color_space: ColorSpace::Srgb,
+            mipmaps: true,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawProcedural {
+    kind: ProceduralKind,
+    size: Option<u32>,
+    cells: Option<u32>,
+    #[serde(deserialize_with = "exact_colors")]
+    colors: Option<[[f32; 3]; 2]>,
+}
+
+impl Default for RawProcedural {
+    fn default() -> Self {
+        RawProcedural {
+            kind: ProceduralKind::Checker,
+            size: None,
+            cells: None,
+            colors: None,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawMaterial {
+    name: Option<String>,
+    shading: Shading,
+    #[serde(deserialize_with = "exact")]
+    color: [f32; 3],
+    texture: Option<String>,
+    mapping: Mapping,
+    #[serde(deserialize_with = "exact")]
+    mapping_scale: [f32; 2],
+    interpolation: Interpolation,
+    filter: RawFilter,
+    #[serde(deserialize_with = "exact")]
+    specular: [f32; 3],
+    shininess: f32,
+    bump: Option<RawBump>,
+    normal_map: Option<String>,
+    reflect: Reflect,
+    reflectivity: f32,
+    lookup: Option<Lookup>,
+    opacity: f32,
+    blend: Option<BlendValue>,
+    logic_op: Option<LogicOp>,
+}
+
+impl Default for RawMaterial {
+    fn default() -> Self {
+        let m = Material::default();
+        RawMaterial {
+            name: None,
+            shading: m.shading,
+            color: m.color,
+            texture: None,
+            mapping: m.mapping,
+            mapping_scale: m.mapping_scale,
+            interpolation: m.interpolation,
+            filter: RawFilter::default(),
+            specular: m.specular,
+            shininess: m.shininess,
+            bump: None,
+            normal_map: None,
+            reflect: m.reflect,
+            reflectivity: m.reflectivity,
+            lookup: None,
+            opacity: m.opacity,
+            blend: None,
+            logic_op: None,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawFilter {
+    mag: FilterMode,
+    min: FilterMode,
+    mip: MipFilter,
+    anisotropy: u32,
+    wrap: WrapMode,
+}
+
+impl Default for RawFilter {
+    fn default() -> Self {
+        let f = Filter::default();
+        RawFilter {
+            mag: f.mag,
+            min: f.min,
+            mip: f.mip,
+            anisotropy: f.anisotropy,
+            wrap: f.wrap,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawBump {
+    height: Option<String>,
+    scale: f32,
+}
+
+impl Default for RawBump {
+    fn default() -> Self {
+        RawBump {
+            height: None,
+            scale: 0.02,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawBlendTable {
+    src: BlendFactor,
+    dst: BlendFactor,
+    op: BlendOp,
+}
+
+impl Default for RawBlendTable {
+    fn default() -> Self {
+        RawBlendTable {
+            src: Blend::ALPHA.src,
+            dst: Blend::ALPHA.dst,
+            op: Blend::ALPHA.op,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawObject {
+    mesh: Option<MeshKind>,
+    gltf: Option<String>,
+    material: Option<String>,
+    #[serde(deserialize_with = "exact")]
+    translate: [f32; 3],
+    #[serde(deserialize_with = "exact")]
+    rotate: [f32; 3],
+    scale: ScaleValue,
+    motion: Option<RawMotion>,
+}
+
+impl Default for RawObject {
+    fn default() -> Self {
+        RawObject {
+            mesh: None,
+            gltf: None,
+            material: None,
+            translate: [0.0; 3],
+            rotate: [0.0; 3],
+            scale: ScaleValue([1.0; 3]),
+            motion: None,
+        }
+    }
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+struct RawMotion {
+    #[serde(deserialize_with = "exact")]
+    translate: [f32; 3],
+    #[serde(deserialize_with = "exact")]
+    rotate: [f32; 3],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawOverlay {
+    image: Option<String>,
+    #[serde(deserialize_with = "exact")]
+    at: [i32; 2],
+    op: LogicOp,
+}
+
+impl Default for RawOverlay {
+    fn default() -> Self {
+        RawOverlay {
+            image: None,
+            at: [16, 16],
+            op: LogicOp::Xor,
+        }
+    }
+}
+
+/// The contract's default `overlays[].image`.
+pub const DEFAULT_OVERLAY_IMAGE: &str = "cursor";
+
+// --- fixed-length arrays ------------------------------------------------------
+
+/// serde's own `[T; N]` ignores extra elements in TOML; this one rejects them.
+#[derive(Clone, Copy)]
+struct Arr<T, const N: usize>([T; N]);
+
+/// How an array's elements are named in messages.
+trait Element: Copy + Default {
+    fn plural() -> String;
+}
+
+impl Element for f32 {
+    fn plural() -> String {
+        "numbers".into()
+    }
+}
+
+impl Element for i32 {
+    fn plural() -> String {
+        "integers".into()
+    }
+}
+
+impl<T: Element, const M: usize> Element for Arr<T, M> {
+    fn plural() -> String {
+        format!("arrays of {M} {}", T::plural())
+    }
+}
+
+impl<T: Copy + Default, const N: usize> Default for Arr<T, N> {
+    fn default() -> Self {
+        Arr([T::default(); N])
+    }
+}
+
+impl<'de, T: Element + Deserialize<'de>, const N: usize> Deserialize<'de> for Arr<T, N> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<T, const N: usize>(std::marker::PhantomData<T>);
+        impl<'de, T: Element + Deserialize<'de>, const N: usize> Visitor<'de> for V<T, N> {
+            type Value = Arr<T, N>;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                write!(f, "an array of {N} {}", T::plural())
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Arr<T, N>, A::Error> {
+                let mut out = [T::default(); N];
+                for (i, slot) in out.iter_mut().enumerate() {
+                    *slot = seq
+                        .next_element::<T>()?
+                        .ok_or_else(|| de::Error::invalid_length(i, &self))?;
+                }
+                let mut extra = 0;
+                while seq.next_element::<de::IgnoredAny>()?.is_some() {
+                    extra += 1;
+                }
+                if extra > 0 {
+                    return Err(de::Error::invalid_length(N + extra, &self));
+                }
+                Ok(Arr(out))
+            }
+        }
+        d.deserialize_seq(V::<T, N>(std::marker::PhantomData))
+    }
+}
+
+fn exact<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
+where
+    D: Deserializer<'de>,
+    T: Element + Deserialize<'de>,
+{
+    Arr::<T, N>::deserialize(d).map(|a| a.0)
+}
+
+fn exact_opt<'de, D, T, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Element + Deserialize<'de>,
+{
+    exact(d).map(Some)
+}
+
+fn exact_colors<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[[f32; 3]; 2]>, D::Error> {
+    Arr::<Arr<f32, 3>, 2>::deserialize(d).map(|a| Some(a.0.map(|c| c.0)))
+}
+
+// --- values with more than one form ----------------------------------------
+
+/// `scale`: a number or [x, y, z].
+struct ScaleValue([f32; 3]);
+
+impl<'de> Deserialize<'de> for ScaleValue {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = ScaleValue;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number or an array of 3 numbers")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<ScaleValue, E> {
+                Ok(ScaleValue([v as f32; 3]))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<ScaleValue, E> {
+                Ok(ScaleValue([v as f32; 3]))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<ScaleValue, E> {
+                Ok(ScaleValue([v as f32; 3]))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<ScaleValue, A::Error> {
+                let mut out = [0.0f32; 3];
+                for (i, slot) in out.iter_mut().enumerate() {
+                    *slot = seq
+                        .next_element::<f32>()?
+                        .ok_or_else(|| de::Error::invalid_length(i, &self))?;
+                }
+                if seq.next_element::<de::IgnoredAny>()?.is_some() {
+                    return Err(de::Error::invalid_length(4, &self));
+                }
+                Ok(ScaleValue(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `cube`: six file names or one.
+enum CubeValue {
+    Six([String; 6]),
+    One(String),
+}
+
+impl<'de> Deserialize<'de> for CubeValue {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = CubeValue;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a file name or an array of 6 file names (+X, -X, +Y, -Y, +Z, -Z)")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<CubeValue, E> {
+                Ok(CubeValue::One(v.to_string()))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<CubeValue, A::Error> {
+                let mut out: [String; 6] = Default::default();
+                for (i, slot) in out.iter_mut().enumerate() {
+                    *slot = seq
+                        .next_element::<String>()?
+                        .ok_or_else(|| de::Error::invalid_length(i, &self))?;
+                }
+                if seq.next_element::<de::IgnoredAny>()?.is_some() {
+                    return Err(de::Error::invalid_length(7, &self));
+                }
+                Ok(CubeValue::Six(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `blend`: a preset name or a table of factors.
+enum BlendValue {
+    Preset(BlendPreset),
+    Table(RawBlendTable),
+}
+
+impl<'de> Deserialize<'de> for BlendValue {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = BlendValue;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                write!(
+                    f,
+                    "one of {} or a table {{ src, dst, op }}",
+                    quoted_list(BlendPreset::NAMES)
+                )
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<BlendValue, E> {
+                BlendPreset::from_name(v)
+                    .map(BlendValue::Preset)
+                    .ok_or_else(|| {
+                        E::custom(format!(
+                        "unknown value {v:?} (expected one of {} or a table {{ src, dst, op }})",
+                        quoted_list(BlendPreset::NAMES)
+                    ))
+                    })
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<BlendValue, A::Error> {
+                RawBlendTable::deserialize(de::value::MapAccessDeserializer::new(map))
+                    .map(BlendValue::Table)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Entry point.
+
+/// Parse, convert and validate; `check_files`: whether the files the scene
+/// names must exist (tests of the format itself turn it off).
+pub(crate) fn parse_scene(text: &str, path: &Path, check_files: bool) -> Result<Scene, SceneError> {
+    let lines = Lines::new(text);
+    let (doc, errors) = toml::de::DeTable::parse_recoverable(text);
+    let index = DocIndex::build(doc.get_ref());
+    if let Some(e) = errors.first() {
+        let span = e.span().unwrap_or(0..0);
+        let offset = span.start;
+        let key = index.entry_near(&span, &lines).unwrap_or_default();
+        return Err(SceneError::at(
+            path,
+            Some(lines.pos(offset)),
+            &key,
+            ErrorKind::Syntax,
+            format!("TOML syntax error: {}", e.message()),
+        ));
+    }
+    let spans = index.span_map(&lines);
+    let raw: RawScene = toml::from_str(text).map_err(|e| serde_error(&e, path, &index, &lines))?;
+    let ctx = Ctx {
+        path,
+        base: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+        spans: &spans,
+        check_files,
+    };
+    let scene = convert(raw, &ctx)?;
+    validate::validate(&scene)?;
+    // A safety net behind the range checks: no `nan`/`inf` literal anywhere.
+    if let Some((key, offset, literal)) = index.non_finite.first() {
+        return Err(SceneError::at(
+            path,
+            Some(lines.pos(*offset)),
+            key,
+            ErrorKind::Range,
+            format!("must be finite, got {literal}"),
+        ));
+    }
+    Ok(scene)
+}
+
+/// A serde error -> one line at the key its span points to, in our words.
+fn serde_error(
+    e: &toml::de::Error,
+    path: &Path,
+    index: &DocIndex,
+    lines: &Lines<'_>,
+) -> SceneError {
+    let entry = e.span().and_then(|s| index.entry_for_span(&s));
+    let (mut key, pos) = match entry {
+        Some(en) => (en.path.clone(), Some(lines.pos(en.offset()))),
+        None => (String::new(), e.span().map(|s| lines.pos(s.start))),
+    };
+    let (kind, message, field) = humanize(e.message());
+    if let Some(field) = field {
+        key = join_key(&key, &field);
+    }
+    SceneError::at(path, pos, &key, kind, message)
+}
+
+/// serde's phrasing -> ours; a `missing field` also names the field.
+fn humanize(msg: &str) -> (ErrorKind, String, Option<String>) {
+    if let Some(rest) = msg.strip_prefix("unknown field `") {
+        let names: Vec<&str> = rest.split('`').skip(2).step_by(2).collect();
+        let message = if names.is_empty() {
+            "unknown key (this table has no keys)".to_string()
+        } else {
+            format!("unknown key (expected one of {})", names.join(", "))
+        };
+        return (ErrorKind::UnknownKey, message, None);
+    }
+    if let Some(rest) = msg.strip_prefix("missing field `") {
+        let field = rest.split('`').next().unwrap_or_default().to_string();
+        return (
+            ErrorKind::MissingKey,
+            "missing (required)".into(),
+            Some(field),
+        );
+    }
+    if let Some(rest) = msg.strip_prefix("invalid type: ") {
+        if let Some((got, expected)) = rest.split_once(", expected ") {
+            return (
+                ErrorKind::WrongType,
+                format!(
+                    "wrong type: expected {}, got {}",
+                    expected_words(expected),
+                    got_words(got)
+                ),
+                None,
+            );
+        }
+    }
+    if let Some(rest) = msg.strip_prefix("invalid value: ") {
+        if let Some((got, expected)) = rest.split_once(", expected ") {
+            return (
+                ErrorKind::Range,
+                format!(
+                    "out of range: expected {}, got {}",
+                    expected_words(expected),
+                    got_words(got)
+                ),
+                None,
+            );
+        }
+    }
+    if let Some(rest) = msg.strip_prefix("invalid length ") {
+        if let Some((got, expected)) = rest.split_once(", expected ") {
+            return (
+                ErrorKind::WrongType,
+                format!(
+                    "wrong length: expected {}, got {got} elements",
+                    expected_words(expected)
+                ),
+                None,
+            );
+        }
+    }
+    (ErrorKind::WrongType, msg.to_string(), None)
+}
+
+fn expected_words(e: &str) -> String {
+    match e {
+        "u8" | "u16" | "u32" | "u64" | "usize" => "an integer >= 0".into(),
+        "i8" | "i16" | "i32" | "i64" | "isize" => "an integer".into(),
+        "f32" | "f64" => "a number".into(),
+        "a sequence" => "an array".into(),
+        "a boolean" => "true or false".into(),
+        _ if e.starts_with("struct ") => "a table".into(),
+        _ => {
+            if let Some(n) = e.strip_prefix("an array of length ") {
+                format!("an array of {n} elements")
+            } else {
+                e.to_string()
+            }
+        }
+    }
+}
+
+fn got_words(g: &str) -> String {
+    let g = g.replace('`', "");
+    match g.as_str() {
+        "map" => "a table".into(),
+        "sequence" => "an array".into(),
+        _ => g.replace("floating point", "float"),
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Conversion: names -> indices, paths -> files.
+
+struct Ctx<'a> {
+    path: &'a Path,
+    base: PathBuf,
+    spans: &'a SpanMap,
+    check_files: bool,
+}
+
+const IMAGE_EXTENSIONS: &[&str] = &["png", "jpg", "jpeg", "exr", "hdr"];
+const GLTF_EXTENSIONS: &[&str] = &["gltf", "glb"];
+
+impl Ctx<'_> {
+    fn err(&self, key: &str, kind: ErrorKind, message: impl Into<String>) -> SceneError {
+        SceneError::at(self.path, self.spans.locate(key), key, kind, message)
+    }
+
+    /// A file the scene names: resolved against the scene's directory, with a
+    /// known extension, and (when checking) existing.
+    fn file(&self, key: &str, written: &str, extensions: &[&str]) -> Result<PathBuf, SceneError> {
+        if written.is_empty() {
+            return Err(self.err(key, ErrorKind::Range, "empty file name"));
+        }
+        let ext = Path::new(written)
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .unwrap_or_default();
+        if !extensions.contains(&ext.as_str()) {
+            let list: Vec<String> = extensions.iter().map(|e| format!(".{e}")).collect();
+            return Err(self.err(
+                key,
+                ErrorKind::Unsupported,
+                format!(
+                    "unsupported file type {:?} (expected {})",
+                    if ext.is_empty() {
+                        written.to_string()
+                    } else {
+                        format!(".{ext}")
+                    },
+                    list.join(", ")
+                ),
+            ));
+        }
+        let resolved = self.base.join(written);
+        if self.check_files && !resolved.is_file() {
+            let mut msg = format!("file not found: {written}");
+            if resolved != Path::new(written) {
+                msg.push_str(&format!(" (looked for {})", resolved.display()));
+            }
+            return Err(self.err(key, ErrorKind::FileNotFound, msg));
+        }
+        Ok(resolved)
+    }
+
+    fn required<T>(&self, v: Option<T>, key: &str, what: &str) -> Result<T, SceneError> {
+        v.ok_or_else(|| self.err(key, ErrorKind::MissingKey, format!("missing ({what})")))
+    }
+}
+
+fn lookup_name(
+    ctx: &Ctx<'_>,
+    key: &str,
+    name: &str,
+    names: &[&str],
+    what: &str,
+) -> Result<usize, SceneError> {
+    names.iter().position(|n| *n == name).ok_or_else(|| {
+        let known = if names.is_empty() {
+            format!("there are no {what}s")
+        } else {
+            format!("{what}s: {}", quoted_list(names))
+        };
+        ctx.err(
+            key,
+            ErrorKind::Reference,
+            format!("no {what} named {name:?} ({known})"),
+        )
+    })
+}
+
+fn unique_names(ctx: &Ctx<'_>, table: &str, names: &[&str]) -> Result<(), SceneError> {
+    for (j, name) in names.iter().enumerate() {
+        if let Some(i) = names[..j].iter().position(|n| n == name) {
+            return Err(ctx.err(
+                &format!("{table}[{j}].name"),
+                ErrorKind::Reference,
+                format!("duplicate name {name:?} (also {table}[{i}].name)"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
+    let o = raw.output;
+    let output = Output {
+        width: o.width,
+        height: o.height,
+        color: o.color,
+        depth: o.depth,
+        samples: o.samples,
+        pattern: o.pattern,
+        antialias: o.antialias,
+        seed: o.seed,
+        background: o.background,
+    };
+    let c = raw.camera;
+    let camera = Camera {
+        position: c.position,
+        look_at: c.look_at,
+        up: c.up,
+        fov_y: c.fov_y,
+        near: c.near,
+        far: c.far,
+        aperture: c.aperture,
+        focus_distance: c.focus_distance,
+        shutter: c.shutter,
+    };
+    let ambient = Ambient {
+        color: raw.ambient.color,
+    };
+
+    let mut lights = Vec::with_capacity(raw.lights.len());
+    for (i, l) in raw.lights.into_iter().enumerate() {
+        let key = format!("lights[{i}]");
+        let kind = match l.kind {
+            LightKindName::Directional => {
+                if l.position.is_some() {
+                    return Err(ctx.err(
+                        &format!("{key}.position"),
+                        ErrorKind::Conflict,
+                        "only a point light has a position (this one is directional; add kind = \"point\")",
+                    ));
+                }
+                LightKind::Directional {
+                    direction: l.direction.unwrap_or(DEFAULT_LIGHT_DIRECTION),
+                }
+            }
+            LightKindName::Point => {
+                if l.direction.is_some() {
+                    return Err(ctx.err(
+                        &format!("{key}.direction"),
+                        ErrorKind::Conflict,
+                        "only a directional light has a direction (this one is a point light)",
+                    ));
+                }
+                LightKind::Point {
+                    position: ctx.required(
+                        l.position,
+                        &format!("{key}.position"),
+                        "a point light needs a position",
+                    )?,
+                }
+            }
+        };
+        lights.push(Light {
+            kind,
+            color: l.color,
+            intensity: l.intensity,
+        });
+    }
+
+    let environment = match raw.environment {
+        None => None,
+        Some(e) => {
+            let given: Vec<&str> = [
+                ("cube", e.cube.is_some()),
+                ("equirect", e.equirect.is_some()),
+                ("sphere", e.sphere.is_some()),
+                ("color", e.color.is_some()),
+            ]
+            .iter()
+            .filter(|(_, g)| *g)
+            .map(|(k, _)| *k)
+            .collect();
+            if given.len() > 1 {
+                return Err(ctx.err(
+                    &format!("environment.{}", given[1]),
+                    ErrorKind::Conflict,
+                    format!(
+                        "give only one of cube, equirect, sphere, color ({} is also given)",
+                        given[0]
+                    ),
+                ));
+            }
+            let source = if let Some(cube) = e.cube {
+                match cube {
+                    CubeValue::One(p) => EnvironmentSource::CubeExr(ctx.file(
+                        "environment.cube",
+                        &p,
+                        IMAGE_EXTENSIONS,
+                    )?),
+                    CubeValue::Six(faces) => {
+                        let mut out: [PathBuf; 6] = Default::default();
+                        for (k, (slot, p)) in out.iter_mut().zip(faces.iter()).enumerate() {
+                            *slot =
+                                ctx.file(&format!("environment.cube[{k}]"), p, IMAGE_EXTENSIONS)?;
+                        }
+                        EnvironmentSource::Cube6(out)
+                    }
+                }
+            } else if let Some(p) = e.equirect {
+                EnvironmentSource::Equirect(ctx.file(
+                    "environment.equirect",
+                    &p,
+                    IMAGE_EXTENSIONS,
+                )?)
+            } else if let Some(p) = e.sphere {
+                EnvironmentSource::Sphere(ctx.file("environment.sphere", &p, IMAGE_EXTENSIONS)?)
+            } else if let Some(c) = e.color {
+                EnvironmentSource::Color(c)
+            } else {
+                return Err(ctx.err(
+                    "environment",
+                    ErrorKind::MissingKey,
+                    "needs one of cube, equirect, sphere, color",
+                ));
+            };
+            Some(Environment {
+                source,
+                show: e.show,
+            })
+        }
+    };
+
+    let fog = raw.fog.map(|f| Fog {
+        mode: f.mode,
+        color: f.color,
+        density: f.density,
+        start: f.start,
+        end: f.end,
+        distance: f.distance,
+    });
+
+    let mut textures = Vec::with_capacity(raw.textures.len());
+    for (i, t) in raw.textures.into_iter().enumerate() {
+        let key = format!("textures[{i}]");
+        let name = ctx.required(t.name, &format!("{key}.name"), "every texture needs a name")?;
+        if name.is_empty() {
+            return Err(ctx.err(
+                &format!("{key}.name"),
+                ErrorKind::Range,
+                "must not be empty",
+            ));
+        }
+        let source = match (t.path, t.procedural) {
+            (Some(_), Some(_)) => {
+                return Err(ctx.err(
+                    &format!("{key}.procedural"),
+                    ErrorKind::Conflict,
+                    "give either path or procedural, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(ctx.err(&key, ErrorKind::MissingKey, "needs path or procedural"))
+            }
+            (Some(p), None) => {
+                TextureSource::Path(ctx.file(&format!("{key}.path"), &p, IMAGE_EXTENSIONS)?)
+            }
+            (None, Some(p)) => match p.kind {
+                ProceduralKind::Checker => TextureSource::Checker {
+                    size: p.size.unwrap_or(256),
+                    cells: p.cells.unwrap_or(8),
+                    colors: p.colors.unwrap_or([[1.0; 3], [0.0; 3]]),
+                },
+                ProceduralKind::Dimples => {
+                    if p.colors.is_some() {
+                        return Err(ctx.err(
+                            &format!("{key}.procedural.colors"),
+                            ErrorKind::Conflict,
+                            "only kind = \"checker\" has colors",
+                        ));
+                    }
+                    TextureSource::Dimples {
+                        size: p.size.unwrap_or(512),
+                        cells: p.cells.unwrap_or(48),
+                    }
+                }
+            },
+        };
+        textures.push(Texture {
+            name,
+            source,
+            color_space: t.color_space,
+            mipmaps: t.mipmaps,
+        });
+    }
+    let texture_names: Vec<&str> = textures.iter().map(|t| t.name.as_str()).collect();
+    unique_names(ctx, "textures", &texture_names)?;
+    let texture = |key: &str, name: &str| lookup_name(ctx, key, name, &texture_names, "texture");
+
+    let mut materials = Vec::with_capacity(raw.materials.len());
+    for (i, m) in raw.materials.into_iter().enumerate() {
+        let key = format!("materials[{i}]");
+        let name = ctx.required(
+            m.name,
+            &format!("{key}.name"),
+            "every material needs a name",
+        )?;
+        if name.is_empty() {
+            return Err(ctx.err(
+                &format!("{key}.name"),
+                ErrorKind::Range,
+                "must not be empty",
+            ));
+        }
+        let tex = match &m.texture {
+            Some(n) => Some(texture(&format!("{key}.texture"), n)?),
+            None => None,
+        };
+        let bump = match m.bump {
+            Some(b) => {
+                let hkey = format!("{key}.bump.height");
+                let h = ctx.required(b.height, &hkey, "a bump needs a height texture")?;
+                Some(Bump {
+                    height: texture(&hkey, &h)?,
+                    scale: b.scale,
+                })
+            }
+            None => None,
+        };
+        let normal_map = match &m.normal_map {
+            Some(n) => Some(texture(&format!("{key}.normal_map"), n)?),
+            None => None,
+        };
+        let (blend, blend_explicit) = match m.blend {
+            None => (Blend::ALPHA, false),
+            Some(BlendValue::Preset(p)) => (Blend::preset(p), true),
+            Some(BlendValue::Table(t)) => (
+                Blend {
+                    src: t.src,
+                    dst: t.dst,
+                    op: t.op,
+                },
+                true,
+            ),
+        };
+        materials.push(Material {
+            name,
+            shading: m.shading,
+            color: m.color,
+            texture: tex,
+            mapping: m.mapping,
+            mapping_scale: m.mapping_scale,
+            interpolation: m.interpolation,
+            filter: Filter {
+                mag: m.filter.mag,
+                min: m.filter.min,
+                mip: m.filter.mip,
+                anisotropy: m.filter.anisotropy,
+                wrap: m.filter.wrap,
+            },
+            specular: m.specular,
+            shininess: m.shininess,
+            bump,
+            normal_map,
+            reflect: m.reflect,
+            reflectivity: m.reflectivity,
+            lookup: m.lookup,
+            opacity: m.opacity,
+            blend,
+            blend_explicit,
+            logic_op: m.logic_op,
+        });
+    }
+    let material_names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+    unique_names(ctx, "materials", &material_names)?;
+
+    let mut objects = Vec::with_capacity(raw.objects.len());
+    for (i, o) in raw.objects.into_iter().enumerate() {
+        let key = format!("objects[{i}]");
+        let shape = match (o.mesh, o.gltf) {
+            (Some(_), Some(_)) => {
+                return Err(ctx.err(
+                    &format!("{key}.gltf"),
+                    ErrorKind::Conflict,
+                    "give either mesh or gltf, not both",
+                ))
+            }
+            (None, None) => return Err(ctx.err(&key, ErrorKind::MissingKey, "needs mesh or gltf")),
+            (Some(m), None) => Shape::Builtin(m),
+            (None, Some(g)) => {
+                Shape::Gltf(ctx.file(&format!("{key}.gltf"), &g, GLTF_EXTENSIONS)?)
+            }
+        };
+        let material = match &o.material {
+            Some(n) => Some(lookup_name(
+                ctx,
+                &format!("{key}.material"),
+                n,
+                &material_names,
+                "material",
+            )?),
+            None => None,
+        };
+        objects.push(Object {
+            shape,
+            material,
+            translate: o.translate,
+            rotate: o.rotate,
+            scale: o.scale.0,
+            motion: o.motion.map(|m| Motion {
+                translate: m.translate,
+                rotate: m.rotate,
+            }),
+        });
+    }
+
+    let mut overlays = Vec::with_capacity(raw.overlays.len());
+    for (i, ov) in raw.overlays.into_iter().enumerate() {
+        let key = format!("overlays[{i}].image");
+        let image = match &ov.image {
+            Some(n) => texture(&key, n)?,
+            None => texture_names
+                .iter()
+                .position(|n| *n == DEFAULT_OVERLAY_IMAGE)
+                .ok_or_else(|| {
+                    ctx.err(
+                        &key,
+                        ErrorKind::Reference,
+                        format!(
+                            "no texture named {DEFAULT_OVERLAY_IMAGE:?} (the default; name one with image = \"...\")"
+                        ),
+                    )
+                })?,
+        };
+        overlays.push(Overlay {
+            image,
+            at: ov.at,
+            op: ov.op,
+        });
+    }
+
+    Ok(Scene {
+        path: ctx.path.to_path_buf(),
+        output,
+        camera,
+        ambient,
+        lights,
+        environment,
+        fog,
+        textures,
+        materials,
+        objects,
+        overlays,
+        spans: ctx.spans.clone(),
+    })
+}

@@ -1,0 +1,374 @@
+//! Range checks on a converted `Scene`, and the device-limit check.
+//!
+//! Each error names the offending key (an array component where one
+//! component is wrong) at its line and column.
+
+use glam::Vec3;
+
+use crate::scene::error::{ErrorKind, SceneError};
+use crate::scene::types::*;
+
+/// The largest output and texture side accepted before the device is known.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// The largest `filter.anisotropy` the format accepts.
+pub const MAX_ANISOTROPY: u32 = 16;
+
+/// What the device can hold, from `VkPhysicalDeviceLimits` (pass
+/// `max_sampler_anisotropy = 1.0` when the `samplerAnisotropy` feature is off).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DeviceLimits {
+    pub max_image_dimension_2d: u32,
+    pub max_sampler_anisotropy: f32,
+    pub max_framebuffer_width: u32,
+    pub max_framebuffer_height: u32,
+}
+
+/// Numbers as the messages print them: `nan`, `inf`, `-inf`, else Rust's `{}`.
+pub(crate) fn num(v: f32) -> String {
+    if v.is_nan() {
+        "nan".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.into()
+    } else {
+        format!("{v}")
+    }
+}
+
+fn nums(v: &[f32]) -> String {
+    format!(
+        "[{}]",
+        v.iter().map(|&x| num(x)).collect::<Vec<_>>().join(", ")
+    )
+}
+
+struct Check<'a> {
+    scene: &'a Scene,
+}
+
+type R = Result<(), SceneError>;
+
+impl Check<'_> {
+    fn err(&self, key: &str, message: impl Into<String>) -> SceneError {
+        let mut e = self.scene.error_at(key, message);
+        e.kind = ErrorKind::Range;
+        e
+    }
+
+    fn finite(&self, key: &str, v: f32) -> R {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be finite, got {}", num(v))))
+        }
+    }
+
+    fn finite_all(&self, key: &str, v: &[f32]) -> R {
+        for (i, &x) in v.iter().enumerate() {
+            self.finite(&format!("{key}[{i}]"), x)?;
+        }
+        Ok(())
+    }
+
+    fn non_negative(&self, key: &str, v: f32) -> R {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be finite and >= 0, got {}", num(v))))
+        }
+    }
+
+    fn positive(&self, key: &str, v: f32) -> R {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be finite and > 0, got {}", num(v))))
+        }
+    }
+
+    fn unit(&self, key: &str, v: f32) -> R {
+        if (0.0..=1.0).contains(&v) {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be in [0, 1], got {}", num(v))))
+        }
+    }
+
+    fn color(&self, key: &str, c: &[f32; 3]) -> R {
+        for (i, &x) in c.iter().enumerate() {
+            self.non_negative(&format!("{key}[{i}]"), x)?;
+        }
+        Ok(())
+    }
+
+    fn int_range(&self, key: &str, v: u32, lo: u32, hi: u32) -> R {
+        if (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be in {lo}..={hi}, got {v}")))
+        }
+    }
+
+    /// Of two keys in a relation, the one to blame: the second if it was
+    /// written, else the first.
+    fn blame<'k>(&self, first: &'k str, second: &'k str) -> &'k str {
+        if self.scene.spans.contains(second) || !self.scene.spans.contains(first) {
+            second
+        } else {
+            first
+        }
+    }
+}
+
+pub(crate) fn validate(scene: &Scene) -> R {
+    let c = Check { scene };
+
+    let o = &scene.output;
+    c.int_range("output.width", o.width, 1, MAX_IMAGE_SIDE)?;
+    c.int_range("output.height", o.height, 1, MAX_IMAGE_SIDE)?;
+    if o.samples < 1 {
+        return Err(c.err("output.samples", "must be >= 1, got 0"));
+    }
+    c.color("output.background", &o.background)?;
+
+    let cam = &scene.camera;
+    c.finite_all("camera.position", &cam.position)?;
+    c.finite_all("camera.look_at", &cam.look_at)?;
+    c.finite_all("camera.up", &cam.up)?;
+    if !(cam.fov_y.is_finite() && cam.fov_y > 0.0 && cam.fov_y < 180.0) {
+        return Err(c.err(
+            "camera.fov_y",
+            format!("must be in (0, 180) degrees, got {}", num(cam.fov_y)),
+        ));
+    }
+    c.positive("camera.near", cam.near)?;
+    c.finite("camera.far", cam.far)?;
+    if cam.far <= cam.near {
+        let key = c.blame("camera.near", "camera.far");
+        let msg = if key == "camera.far" {
+            format!("must be > near ({}), got {}", num(cam.near), num(cam.far))
+        } else {
+            format!("must be < far ({}), got {}", num(cam.far), num(cam.near))
+        };
+        return Err(c.err(key, msg));
+    }
+    c.non_negative("camera.aperture", cam.aperture)?;
+    c.positive("camera.focus_distance", cam.focus_distance)?;
+    c.finite_all("camera.shutter", &cam.shutter)?;
+    if cam.shutter[0] > cam.shutter[1] {
+        return Err(c.err(
+            "camera.shutter",
+            format!(
+                "must have shutter[0] <= shutter[1], got {}",
+                nums(&cam.shutter)
+            ),
+        ));
+    }
+    let position = Vec3::from(cam.position);
+    let view = Vec3::from(cam.look_at) - position;
+    if view.length_squared() <= f32::MIN_POSITIVE || !view.is_finite() {
+        let key = c.blame("camera.position", "camera.look_at");
+        return Err(c.err(key, "look_at must differ from position"));
+    }
+    let up = Vec3::from(cam.up);
+    if up.length_squared() <= f32::MIN_POSITIVE {
+        return Err(c.err("camera.up", "must be nonzero"));
+    }
+    if view.normalize().cross(up.normalize()).length() < 1e-4 {
+        return Err(c.err(
+            "camera.up",
+            format!(
+                "must not be parallel to the view direction (look_at - position = {})",
+                nums(&view.to_array())
+            ),
+        ));
+    }
+
+    c.color("ambient.color", &scene.ambient.color)?;
+
+    for (i, l) in scene.lights.iter().enumerate() {
+        let key = format!("lights[{i}]");
+        c.color(&format!("{key}.color"), &l.color)?;
+        c.non_negative(&format!("{key}.intensity"), l.intensity)?;
+        match &l.kind {
+            LightKind::Directional { direction } => {
+                let dkey = format!("{key}.direction");
+                c.finite_all(&dkey, direction)?;
+                if Vec3::from(*direction).length_squared() <= f32::MIN_POSITIVE {
+                    return Err(c.err(&dkey, "must be nonzero"));
+                }
+            }
+            LightKind::Point { position } => c.finite_all(&format!("{key}.position"), position)?,
+        }
+    }
+
+    if let Some(env) = &scene.environment {
+        if let EnvironmentSource::Color(col) = &env.source {
+            c.color("environment.color", col)?;
+        }
+    }
+
+    if let Some(f) = &scene.fog {
+        c.color("fog.color", &f.color)?;
+        c.non_negative("fog.density", f.density)?;
+        c.finite("fog.start", f.start)?;
+        c.finite("fog.end", f.end)?;
+        if f.mode == FogMode::Linear && f.start >= f.end {
+            let key = c.blame("fog.start", "fog.end");
+            let msg = if key == "fog.end" {
+                format!(
+                    "must be > start ({}) for linear fog, got {}",
+                    num(f.start),
+                    num(f.end)
+                )
+            } else {
+                format!(
+                    "must be < end ({}) for linear fog, got {}",
+                    num(f.end),
+                    num(f.start)
+                )
+            };
+            return Err(c.err(key, msg));
+        }
+    }
+
+    for (i, t) in scene.textures.iter().enumerate() {
+        let key = format!("textures[{i}].procedural");
+        match &t.source {
+            TextureSource::Path(_) => {}
+            TextureSource::Checker {
+                size,
+                cells,
+                colors,
+            } => {
+                c.int_range(&format!("{key}.size"), *size, 1, MAX_IMAGE_SIDE)?;
+                c.int_range(&format!("{key}.cells"), *cells, 1, *size)?;
+                for (k, col) in colors.iter().enumerate() {
+                    c.color(&format!("{key}.colors[{k}]"), col)?;
+                }
+            }
+            TextureSource::Dimples { size, cells } => {
+                c.int_range(&format!("{key}.size"), *size, 1, MAX_IMAGE_SIDE)?;
+                c.int_range(&format!("{key}.cells"), *cells, 1, *size)?;
+            }
+        }
+    }
+
+    for (i, m) in scene.materials.iter().enumerate() {
+        let key = format!("materials[{i}]");
+        c.color(&format!("{key}.color"), &m.color)?;
+        for (k, &s) in m.mapping_scale.iter().enumerate() {
+            if !(s.is_finite() && s != 0.0) {
+                return Err(c.err(
+                    &format!("{key}.mapping_scale[{k}]"),
+                    format!("must be finite and nonzero, got {}", num(s)),
+                ));
+            }
+        }
+        c.int_range(
+            &format!("{key}.filter.anisotropy"),
+            m.filter.anisotropy,
+            1,
+            MAX_ANISOTROPY,
+        )?;
+        c.color(&format!("{key}.specular"), &m.specular)?;
+        c.non_negative(&format!("{key}.shininess"), m.shininess)?;
+        if let Some(b) = &m.bump {
+            c.finite(&format!("{key}.bump.scale"), b.scale)?;
+        }
+        c.unit(&format!("{key}.reflectivity"), m.reflectivity)?;
+        c.unit(&format!("{key}.opacity"), m.opacity)?;
+        if m.reflect == Reflect::Environment && scene.environment.is_none() {
+            return Err(c.err(
+                &format!("{key}.reflect"),
+                "\"environment\" needs an [environment] table",
+            ));
+        }
+    }
+
+    for (i, o) in scene.objects.iter().enumerate() {
+        let key = format!("objects[{i}]");
+        c.finite_all(&format!("{key}.translate"), &o.translate)?;
+        c.finite_all(&format!("{key}.rotate"), &o.rotate)?;
+        let skey = format!("{key}.scale");
+        let uniform = !scene.spans.contains(&format!("{skey}[0]"));
+        for (k, &s) in o.scale.iter().enumerate() {
+            if !(s.is_finite() && s != 0.0) {
+                let at = if uniform {
+                    skey.clone()
+                } else {
+                    format!("{skey}[{k}]")
+                };
+                return Err(c.err(&at, format!("must be finite and nonzero, got {}", num(s))));
+            }
+        }
+        if let Some(m) = &o.motion {
+            c.finite_all(&format!("{key}.motion.translate"), &m.translate)?;
+            c.finite_all(&format!("{key}.motion.rotate"), &m.rotate)?;
+        }
+    }
+    Ok(())
+}
+
+/// The checks that need the device: output size against the largest image
+/// and framebuffer, procedural texture sizes, and anisotropy.
+pub fn check_limits(scene: &Scene, limits: &DeviceLimits) -> Result<(), SceneError> {
+    let over = |key: &str, value: String, limit: String, name: &str| {
+        let mut e = scene.error_at(
+            key,
+            format!("{value} exceeds the device's limit {limit} ({name})"),
+        );
+        e.kind = ErrorKind::DeviceLimit;
+        e
+    };
+    let o = &scene.output;
+    for (key, v, fb, fb_name) in [
+        (
+            "output.width",
+            o.width,
+            limits.max_framebuffer_width,
+            "maxFramebufferWidth",
+        ),
+        (
+            "output.height",
+            o.height,
+            limits.max_framebuffer_height,
+            "maxFramebufferHeight",
+        ),
+    ] {
+        if v > limits.max_image_dimension_2d {
+            return Err(over(
+                key,
+                v.to_string(),
+                limits.max_image_dimension_2d.to_string(),
+                "maxImageDimension2D",
+            ));
+        }
+        if v > fb {
+            return Err(over(key, v.to_string(), fb.to_string(), fb_name));
+        }
+    }
+    for (i, t) in scene.textures.iter().enumerate() {
+        if let TextureSource::Checker { size, .. } | TextureSource::Dimples { size, .. } = t.source
+        {
+            if size > limits.max_image_dimension_2d {
+                return Err(over(
+                    &format!("textures[{i}].procedural.size"),
+                    size.to_string(),
+                    limits.max_image_dimension_2d.to_string(),
+                    "maxImageDimension2D",
+                ));
+            }
+        }
+    }
+    for (i, m) in scene.materials.iter().enumerate() {
+        if m.filter.anisotropy > 1 && m.filter.anisotropy as f32 > limits.max_sampler_anisotropy {
+            return Err(over(
+                &format!("materials[{i}].filter.anisotropy"),
+                m.filter.anisotropy.to_string(),
+                num(limits.max_sampler_anisotropy),
+                "maxSamplerAnisotropy",
+            ));
+        }
+    }
+    Ok(())
+}

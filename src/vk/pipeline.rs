@@ -1,0 +1,187 @@
+//! Shader modules and graphics pipelines for dynamic rendering.
+
+use super::Gpu;
+use anyhow::{Context as _, Result};
+use ash::vk;
+
+/// The interleaved vertex every mesh is drawn with.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Vertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub uv: [f32; 2],
+    pub tangent: [f32; 4],
+}
+
+/// Blending for one colour attachment: (src, dst, op) for colour and alpha alike.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BlendState {
+    pub src: vk::BlendFactor,
+    pub dst: vk::BlendFactor,
+    pub op: vk::BlendOp,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub enum VertexInput {
+    /// No vertex buffer: the vertex shader makes a fullscreen triangle from gl_VertexIndex.
+    None,
+    /// One buffer of [`Vertex`].
+    Mesh,
+}
+
+pub struct GraphicsDesc<'a> {
+    pub name: &'a str,
+    pub vert: &'a [u8],
+    pub frag: &'a [u8],
+    pub layout: vk::PipelineLayout,
+    pub color_formats: &'a [vk::Format],
+    pub depth_format: Option<vk::Format>,
+    pub depth_test: Option<vk::CompareOp>,
+    pub depth_write: bool,
+    pub blend: Option<BlendState>,
+    pub logic_op: Option<vk::LogicOp>,
+    pub input: VertexInput,
+    pub cull: vk::CullModeFlags,
+}
+
+impl Gpu {
+    pub fn shader_module(&self, spirv: &[u8]) -> Result<vk::ShaderModule> {
+        let words =
+            ash::util::read_spv(&mut std::io::Cursor::new(spirv)).context("reading SPIR-V")?;
+        let info = vk::ShaderModuleCreateInfo::default().code(&words);
+        Ok(unsafe { self.device.create_shader_module(&info, None) }?)
+    }
+
+    pub fn create_graphics_pipeline(&self, d: &GraphicsDesc) -> Result<vk::Pipeline> {
+        let vs = self.shader_module(d.vert)?;
+        let fs = self.shader_module(d.frag)?;
+        let stages = [
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::VERTEX)
+                .module(vs)
+                .name(c"main"),
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::FRAGMENT)
+                .module(fs)
+                .name(c"main"),
+        ];
+        let bindings = [vk::VertexInputBindingDescription {
+            binding: 0,
+            stride: std::mem::size_of::<Vertex>() as u32,
+            input_rate: vk::VertexInputRate::VERTEX,
+        }];
+        let attrs = [
+            (0, vk::Format::R32G32B32_SFLOAT, 0),
+            (1, vk::Format::R32G32B32_SFLOAT, 12),
+            (2, vk::Format::R32G32_SFLOAT, 24),
+            (3, vk::Format::R32G32B32A32_SFLOAT, 32),
+        ]
+        .map(
+            |(location, format, offset)| vk::VertexInputAttributeDescription {
+                location,
+                binding: 0,
+                format,
+                offset,
+            },
+        );
+        let vertex_input = match d.input {
+            VertexInput::None => vk::PipelineVertexInputStateCreateInfo::default(),
+            VertexInput::Mesh => vk::PipelineVertexInputStateCreateInfo::default()
+                .vertex_binding_descriptions(&bindings)
+                .vertex_attribute_descriptions(&attrs),
+        };
+        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+            .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+        let viewport = vk::PipelineViewportStateCreateInfo::default()
+            .viewport_count(1)
+            .scissor_count(1);
+        let raster = vk::PipelineRasterizationStateCreateInfo::default()
+            .polygon_mode(vk::PolygonMode::FILL)
+            .cull_mode(d.cull)
+            // Meshes wind counter-clockwise seen from outside; the viewport is flipped
+            // (negative height), so clip space keeps +y up and CCW stays front-facing.
+            .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+            .line_width(1.0);
+        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+            .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+            .depth_test_enable(d.depth_test.is_some())
+            .depth_write_enable(d.depth_write)
+            .depth_compare_op(d.depth_test.unwrap_or(vk::CompareOp::ALWAYS));
+        let attachments: Vec<_> = d
+            .color_formats
+            .iter()
+            .map(|_| {
+                let mut a = vk::PipelineColorBlendAttachmentState::default()
+                    .color_write_mask(vk::ColorComponentFlags::RGBA);
+                if let Some(b) = d.blend {
+                    a = a
+                        .blend_enable(true)
+                        .src_color_blend_factor(b.src)
+                        .dst_color_blend_factor(b.dst)
+                        .color_blend_op(b.op)
+                        .src_alpha_blend_factor(b.src)
+                        .dst_alpha_blend_factor(b.dst)
+                        .alpha_blend_op(b.op);
+                }
+                a
+            })
+            .collect();
+        let mut blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&attachments);
+        if let Some(op) = d.logic_op {
+            blend = blend.logic_op_enable(true).logic_op(op);
+        }
+        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+        let mut rendering = vk::PipelineRenderingCreateInfo::default()
+            .color_attachment_formats(d.color_formats)
+            .depth_attachment_format(d.depth_format.unwrap_or(vk::Format::UNDEFINED));
+        let info = vk::GraphicsPipelineCreateInfo::default()
+            .stages(&stages)
+            .vertex_input_state(&vertex_input)
+            .input_assembly_state(&assembly)
+            .viewport_state(&viewport)
+            .rasterization_state(&raster)
+            .multisample_state(&multisample)
+            .depth_stencil_state(&depth)
+            .color_blend_state(&blend)
+            .dynamic_state(&dynamic)
+            .layout(d.layout)
+            .push_next(&mut rendering);
+        let result = unsafe {
+            self.device
+                .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+        };
+        unsafe {
+            self.device.destroy_shader_module(vs, None);
+            self.device.destroy_shader_module(fs, None);
+        }
+        let pipeline = result
+            .map_err(|(_, e)| e)
+            .with_context(|| format!("creating pipeline {}", d.name))?[0];
+        self.name_object(pipeline, d.name);
+        Ok(pipeline)
+    }
+
+    /// Set the viewport (flipped: negative height keeps +y up in clip space, row 0 at the top
+    /// of the image) and the scissor to the whole `extent`.
+    pub fn set_viewport(&self, cmd: vk::CommandBuffer, extent: vk::Extent2D) {
+        let viewport = vk::Viewport {
+            x: 0.0,
+            y: extent.height as f32,
+            width: extent.width as f32,
+            height: -(extent.height as f32),
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
+        let scissor = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent,
+        };
+        unsafe {
+            self.device.cmd_set_viewport(cmd, 0, &[viewport]);
+            self.device.cmd_set_scissor(cmd, 0, &[scissor]);
+        }
+    }
+}

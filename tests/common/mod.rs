@@ -1,0 +1,136 @@
+//! Shared test helpers: a validated device, golden images compared with FLIP, data paths.
+#![allow(dead_code)]
+
+use specula::image_io::{self, Rgba32f};
+use specula::vk::{Gpu, GpuOptions};
+use std::path::{Path, PathBuf};
+
+/// A device with the validation layer and synchronization validation on. Tests fail on any
+/// message it reports: call [`assert_clean`] at the end.
+pub fn gpu() -> Gpu {
+    let opts = GpuOptions {
+        validate: true,
+        device: std::env::var("SPECULA_DEVICE").ok(),
+    };
+    Gpu::new(&opts).unwrap_or_else(|e| {
+        panic!("cannot open a validated Vulkan device: {e:#} (run scripts/setup.sh)")
+    })
+}
+
+/// Fail if the validation layer reported anything.
+pub fn assert_clean(gpu: &Gpu) {
+    let m = gpu.messages();
+    assert!(
+        m.is_empty(),
+        "the validation layer reported {} message(s):\n{}",
+        m.len(),
+        m.iter()
+            .map(|m| m.to_string())
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+}
+
+pub fn manifest() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// ../shared/data, or $SPECULA_DATA. None (with the reason printed) when absent.
+pub fn data_dir() -> Option<PathBuf> {
+    let dir = std::env::var_os("SPECULA_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| manifest().join("../shared/data"));
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "skipped: test data not found at {} (set SPECULA_DATA)",
+            dir.display()
+        );
+        None
+    }
+}
+
+/// A scratch directory for this test's outputs.
+pub fn out_dir(test: &str) -> PathBuf {
+    let d = manifest().join("target/test-out").join(test);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Compare `actual` with tests/golden/NAME.png by mean FLIP. A missing golden is written only
+/// when SPECULA_BLESS=1, and fails under CI=true; on a mismatch NAME-actual.png and
+/// NAME-diff.png are written beside the golden's output directory.
+pub fn check_golden(name: &str, actual: &Rgba32f, max_flip: f64) {
+    let golden = manifest().join("tests/golden").join(format!("{name}.png"));
+    let bless = std::env::var("SPECULA_BLESS").is_ok_and(|v| v == "1");
+    if bless {
+        image_io::save_png_srgb(&golden, actual).unwrap();
+        eprintln!("blessed {}", golden.display());
+        return;
+    }
+    if !golden.exists() {
+        let out = out_dir("golden").join(format!("{name}-actual.png"));
+        image_io::save_png_srgb(&out, actual).unwrap();
+        panic!(
+            "missing golden {} (wrote {}); re-run with SPECULA_BLESS=1 to create it",
+            golden.display(),
+            out.display()
+        );
+    }
+    let expected = image_io::load_linear(&golden).unwrap();
+    // Compare what a PNG holds: quantise the actual image the same way.
+    let quantised = roundtrip_png(actual);
+    let stats = specula::metrics::compare(&expected, &quantised).unwrap();
+    if stats.mean_flip > max_flip {
+        let dir = out_dir("golden");
+        image_io::save_png_srgb(&dir.join(format!("{name}-actual.png")), actual).unwrap();
+        let (_, map) = specula::metrics::flip(&expected, &quantised).unwrap();
+        image_io::save_png_srgb(&dir.join(format!("{name}-diff.png")), &map).unwrap();
+        panic!(
+            "{name}: mean FLIP {:.5} > {max_flip} (rmse {:.5}); see {}",
+            stats.mean_flip,
+            stats.rmse,
+            dir.display()
+        );
+    }
+}
+
+/// The image after an sRGB 8-bit round trip, as a PNG golden stores it.
+pub fn roundtrip_png(img: &Rgba32f) -> Rgba32f {
+    Rgba32f {
+        width: img.width,
+        height: img.height,
+        pixels: img
+            .pixels
+            .iter()
+            .map(|p| {
+                [
+                    image_io::srgb8_to_linear(image_io::linear_to_srgb8(p[0])),
+                    image_io::srgb8_to_linear(image_io::linear_to_srgb8(p[1])),
+                    image_io::srgb8_to_linear(image_io::linear_to_srgb8(p[2])),
+                    p[3],
+                ]
+            })
+            .collect(),
+    }
+}
+
+/// Run the specula binary; returns (status, stdout, stderr).
+pub fn specula(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_specula"));
+    cmd.args(args).current_dir(manifest());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out = cmd.output().expect("run specula");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+pub fn path_str(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
