@@ -178,6 +178,15 @@ impl<'g> Renderer<'g> {
         let t0 = Instant::now();
         let plan = graph::compile(&layout.desc).context("compiling the frame graph")?;
         let compile_us = t0.elapsed().as_secs_f64() * 1e6;
+        // Debug builds (every test) replay each plan against its declared accesses.
+        if cfg!(debug_assertions) {
+            if let Err(problems) = graph::check_hazards(&layout.desc, &plan) {
+                anyhow::bail!(
+                    "the frame graph's plan has hazards:\n{}",
+                    problems.join("\n")
+                );
+            }
+        }
         let mut r = Renderer {
             gpu,
             layout,

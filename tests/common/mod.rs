@@ -134,3 +134,21 @@ pub fn specula(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
 pub fn path_str(p: &Path) -> &str {
     p.to_str().unwrap()
 }
+
+/// Parse a scene from TOML text (relative paths resolve against tests/).
+pub fn scene_from_str(toml: &str) -> specula::scene::Scene {
+    specula::scene::parse_str(toml, &manifest().join("tests/inline.toml"))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Render `scene` once on a validated device; fails on any validation message.
+pub fn render(scene: &specula::scene::Scene) -> Rgba32f {
+    let gpu = gpu();
+    let img = {
+        let r = specula::render::Renderer::new(&gpu, scene).unwrap_or_else(|e| panic!("{e:#}"));
+        r.run().unwrap();
+        r.read_output().unwrap()
+    };
+    assert_clean(&gpu);
+    img
+}
