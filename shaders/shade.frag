@@ -77,4 +77,7 @@ void main() {
     float f = fog_factor(v_world);
     color = f * color + (1.0 - f) * frame.fog_color.rgb;
     out_color = vec4(color, alpha);
+    if (material.flags.y == 1u) {
+        out_color = vec4(v_uv, v_uv_affine.x, 2.0);  // test-only: Assets::show_uv
+    }
 }

@@ -67,10 +67,35 @@ impl TextureData {
 }
 
 pub struct Assets {
-    /// One per scene texture (loaded even if unused, so errors surface the same way).
+    /// One per scene texture (loaded even if unused, so errors surface the same way), then
+    /// the images of the glTF files (sRGB), which only [`GltfDraw::texture`] refers to.
     pub textures: Vec<TextureData>,
-    /// One per scene object.
+    /// One per scene object (empty for a glTF object: its meshes are in `gltf`).
     pub meshes: Vec<MeshData>,
+    /// One per triangle primitive of the scene's glTF objects.
+    pub gltf: Vec<GltfDraw>,
+    /// Test-only: the shade pass writes (u, v, affine u, 2) instead of a colour, so tests can
+    /// read interpolated attributes exactly (hard cases 6 and 7). Not reachable from scenes.
+    pub show_uv: bool,
+    /// Build mips with the CPU box-filter fallback even where linear blits work (tests, and
+    /// `SPECULA_MIP_FALLBACK=1`); see `passes::mipfallback`.
+    pub force_mip_fallback: bool,
+}
+
+/// One glTF primitive to draw: its mesh (node transforms baked) and base colour.
+pub struct GltfDraw {
+    /// The scene object it belongs to (its transform applies).
+    pub object: usize,
+    pub mesh: MeshData,
+    /// Linear RGBA; multiplies the texture.
+    pub color: [f32; 4],
+    /// Index into [`Assets::textures`] of its base colour texture.
+    pub texture: Option<usize>,
+    /// The file's sampler (wrap_s in `filter.wrap`, wrap_t beside it).
+    pub filter: scene::Filter,
+    pub wrap_t: scene::WrapMode,
+    /// The whole material (alpha mode, normal map, ...), carried for later passes.
+    pub material: scene::GltfMaterial,
 }
 
 pub struct MeshData {
@@ -126,15 +151,55 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         .iter()
         .map(load_texture)
         .collect::<Result<Vec<_>>>()?;
-    let meshes = scene
-        .objects
-        .iter()
-        .map(|o| match &o.shape {
-            scene::Shape::Builtin(kind) => Ok(MeshData::from_mesh(&scene::builtin(*kind))),
-            scene::Shape::Gltf(path) => {
-                anyhow::bail!("{}: glTF objects are not drawn yet", path.display())
+    let mut textures = textures;
+    let mut meshes = Vec::new();
+    let mut gltf = Vec::new();
+    for (i, o) in scene.objects.iter().enumerate() {
+        match &o.shape {
+            scene::Shape::Builtin(kind) => meshes.push(MeshData::from_mesh(&scene::builtin(*kind))),
+            scene::Shape::Gltf(_) => {
+                let model = scene
+                    .load_gltf(i)
+                    .map_err(|e| crate::InputError(e.to_string()))?;
+                let first = textures.len();
+                textures.extend(model.images.iter().map(|img| TextureData {
+                    width: img.width,
+                    height: img.height,
+                    format: vk::Format::R8G8B8A8_SRGB,
+                    bytes: img.rgba8.clone(),
+                    sanitized: 0,
+                }));
+                for p in &model.primitives {
+                    let t = p.material.base_color_texture.as_ref();
+                    let filter = t.map_or_else(scene::Filter::default, |t| scene::Filter {
+                        mag: t.sampler.mag,
+                        min: t.sampler.min,
+                        mip: t.sampler.mip,
+                        anisotropy: 1,
+                        wrap: t.sampler.wrap_s,
+                    });
+                    gltf.push(GltfDraw {
+                        object: i,
+                        mesh: MeshData::from_mesh(&p.mesh),
+                        color: p.material.base_color_factor,
+                        texture: t.map(|t| first + t.image),
+                        filter,
+                        wrap_t: t.map_or(scene::WrapMode::Repeat, |t| t.sampler.wrap_t),
+                        material: p.material.clone(),
+                    });
+                }
+                meshes.push(MeshData {
+                    vertices: Vec::new(),
+                    indices: Vec::new(),
+                });
             }
-        })
-        .collect::<Result<Vec<_>>>()?;
-    Ok(Assets { textures, meshes })
+        }
+    }
+    Ok(Assets {
+        textures,
+        meshes,
+        gltf,
+        show_uv: false,
+        force_mip_fallback: std::env::var("SPECULA_MIP_FALLBACK").is_ok_and(|v| v == "1"),
+    })
 }

@@ -6,6 +6,7 @@
 
 use crate::assets::{Assets, TextureData};
 use crate::graph::{mip_count, FrameDesc, ImageDesc, ImageId, PassDesc};
+use crate::passes::mipfallback::MipFallbackPass;
 use crate::passes::{mipgen::MipPass, output::OutputPass, shade, upload::UploadPass};
 use crate::scene::{self, Scene};
 use ash::vk;
@@ -13,12 +14,17 @@ use ash::vk;
 /// What each declared pass does; `roles[i]` goes with `desc.passes[i]`.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Role {
-    /// Upload scene texture `texture` (or the white texture when None) into `image`.
+    /// Upload `Assets::textures[texture]` (or the white texture when None) into `image`.
     Upload {
         image: ImageId,
         texture: Option<usize>,
     },
     Mip {
+        image: ImageId,
+        level: u32,
+    },
+    /// Copy CPU box-filtered level `level` of `image` (no linear blits for its format).
+    MipFallback {
         image: ImageId,
         level: u32,
     },
@@ -63,8 +69,19 @@ fn texture_needs_mips(scene: &Scene, t: usize) -> bool {
         .any(|m| m.texture == Some(t) && m.filter.mip != scene::MipFilter::None)
 }
 
-/// Declare the frame for `scene` with its loaded `assets` at `width` x `height`.
+/// Declare the frame for `scene` with its loaded `assets` at `width` x `height`, on a device
+/// that blits every format linearly (unless `assets.force_mip_fallback`).
 pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
+    describe_with(scene, assets, &|_| !assets.force_mip_fallback)
+}
+
+/// [`describe`], with `blits(format)` saying whether mips of a format can be built by linear
+/// blits; where not, they come from `passes::mipfallback`.
+pub fn describe_with(
+    scene: &Scene,
+    assets: &Assets,
+    blits: &dyn Fn(vk::Format) -> bool,
+) -> FrameLayout {
     let (width, height) = (scene.output.width, scene.output.height);
     let mut desc = FrameDesc::new();
     let mut roles = Vec::new();
@@ -73,27 +90,42 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
         roles.push(r);
     };
 
-    let used_by_material: Vec<bool> = (0..scene.textures.len())
-        .map(|t| scene.materials.iter().any(|m| m.texture == Some(t)))
+    // glTF primitives drawn with the file's own material (the object names none).
+    let gltf_draws: Vec<_> = assets
+        .gltf
+        .iter()
+        .filter(|g| scene.objects[g.object].material.is_none())
         .collect();
-    let mut textures = vec![None; scene.textures.len()];
+    let used_by_material: Vec<bool> = (0..assets.textures.len())
+        .map(|t| {
+            scene.materials.iter().any(|m| m.texture == Some(t))
+                || gltf_draws.iter().any(|g| g.texture == Some(t))
+        })
+        .collect();
+    let mut textures = vec![None; assets.textures.len()];
     for (t, data) in assets.textures.iter().enumerate() {
         if !used_by_material[t] {
             continue;
         }
-        let mips = if scene.textures[t].mipmaps && texture_needs_mips(scene, t) {
+        let (name, mipmaps) = match scene.textures.get(t) {
+            Some(st) => (
+                format!("texture {}", st.name),
+                st.mipmaps && texture_needs_mips(scene, t),
+            ),
+            None => (
+                format!("gltf image {}", t - scene.textures.len()),
+                gltf_draws
+                    .iter()
+                    .any(|g| g.texture == Some(t) && g.filter.mip != scene::MipFilter::None),
+            ),
+        };
+        let mips = if mipmaps {
             mip_count(data.width, data.height)
         } else {
             1
         };
         let id = desc.add_image(
-            ImageDesc::transient(
-                format!("texture {}", scene.textures[t].name),
-                data.format,
-                data.width,
-                data.height,
-            )
-            .with_mips(mips),
+            ImageDesc::transient(name, data.format, data.width, data.height).with_mips(mips),
         );
         textures[t] = Some(id);
         let up = UploadPass::declare(&desc, id);
@@ -105,6 +137,12 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
                 texture: Some(t),
             },
         );
+        if !blits(data.format) {
+            for (p, level) in MipFallbackPass::declare_chain(&desc, id) {
+                push(&mut desc, p, Role::MipFallback { image: id, level });
+            }
+            continue;
+        }
         for (p, m) in MipPass::declare_chain(&desc, id) {
             push(
                 &mut desc,
@@ -116,7 +154,13 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
             );
         }
     }
-    let white = if scene.materials.iter().any(|m| m.texture.is_none()) || scene.materials.is_empty()
+    let white = if scene.materials.iter().any(|m| m.texture.is_none())
+        || scene.materials.is_empty()
+        || gltf_draws.iter().any(|g| g.texture.is_none())
+        || scene
+            .objects
+            .iter()
+            .any(|o| o.material.is_none() && matches!(o.shape, scene::Shape::Builtin(_)))
     {
         let id = desc.add_image(ImageDesc::transient(
             "white",

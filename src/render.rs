@@ -6,6 +6,7 @@ use crate::frame::{self, FrameLayout, Role};
 use crate::graph::execute::{Executor, FrameStats, Pass};
 use crate::graph::{self, Plan};
 use crate::image_io::Rgba32f;
+use crate::passes::mipfallback;
 use crate::passes::mipgen::{can_blit_linear, MipPass};
 use crate::passes::output::{readback_buffer, OutputPass};
 use crate::passes::shade::{self, ShadeMaterial, ShadePass, ShadeSetup};
@@ -174,7 +175,8 @@ impl<'g> Renderer<'g> {
 
     pub fn with_assets(gpu: &'g Gpu, scene: &Scene, assets: &Assets) -> Result<Self> {
         check_device(gpu, scene)?;
-        let layout = frame::describe(scene, assets);
+        let blits = |f| !assets.force_mip_fallback && can_blit_linear(gpu.format_features(f));
+        let layout = frame::describe_with(scene, assets, &blits);
         let t0 = Instant::now();
         let plan = graph::compile(&layout.desc).context("compiling the frame graph")?;
         let compile_us = t0.elapsed().as_secs_f64() * 1e6;
@@ -218,17 +220,26 @@ impl<'g> Renderer<'g> {
                         &format!("staging {name}"),
                     )?)
                 }
-                Role::Mip { image, level } => {
+                Role::Mip { image, level } => Box::new(MipPass { image, level }),
+                Role::MipFallback { image, level } => {
+                    // No linear blits: box-filtered levels built on the CPU, copied in.
                     let d = desc.image(image);
-                    if !can_blit_linear(gpu.format_features(d.format)) {
-                        return Err(InputError(format!(
-                            "{}: textures: the device cannot build mips of {:?} by linear blits",
-                            scene.path.display(),
-                            d.format
-                        ))
-                        .into());
-                    }
-                    Box::new(MipPass { image, level })
+                    let t = self.layout.textures.iter().position(|t| *t == Some(image));
+                    let data = &assets.textures[t.expect("a texture image")];
+                    let chain = mipfallback::cpu_chain(
+                        data.format,
+                        data.width,
+                        data.height,
+                        level + 1,
+                        &data.bytes,
+                    )?;
+                    Box::new(mipfallback::MipFallbackPass::new(
+                        gpu,
+                        image,
+                        level,
+                        &chain[level as usize - 1],
+                        &format!("staging {} mip {level}", d.name),
+                    )?)
                 }
                 Role::Shade => Box::new(self.shade_pass(scene, assets)?),
                 Role::Output => {
@@ -260,15 +271,25 @@ impl<'g> Renderer<'g> {
             .collect();
         let default_index = materials.len();
         let fallback = default_material();
-        materials.push(ShadeMaterial {
-            uniforms: material_uniforms(&fallback),
-            texture: None,
-            sampler: sampler_info(&fallback.filter, anisotropy),
-        });
+        // Only where an object uses it: its descriptor needs the white texture.
+        if scene
+            .objects
+            .iter()
+            .any(|o| o.material.is_none() && matches!(o.shape, scene::Shape::Builtin(_)))
+        {
+            materials.push(ShadeMaterial {
+                uniforms: material_uniforms(&fallback),
+                texture: None,
+                sampler: sampler_info(&fallback.filter, anisotropy),
+            });
+        }
         let mut meshes = Vec::new();
         let mut draws = Vec::new();
         for (i, o) in scene.objects.iter().enumerate() {
             let m = &assets.meshes[i];
+            if m.indices.is_empty() {
+                continue; // a glTF object: drawn per primitive below
+            }
             meshes.push(shade::GpuMesh::new(
                 gpu,
                 &m.vertices,
@@ -278,13 +299,53 @@ impl<'g> Renderer<'g> {
             let model = o.model_matrix(0.0);
             let normal = Mat4::from_mat3(o.normal_matrix(0.0));
             draws.push(shade::Draw {
-                mesh: i,
+                mesh: meshes.len() - 1,
                 material: o.material.unwrap_or(default_index),
                 push: shade::ObjectPush {
                     model: model.to_cols_array_2d(),
                     normal_matrix: normal.to_cols_array_2d(),
                 },
             });
+        }
+        // glTF primitives: one mesh and draw each, with the file's base colour and sampler
+        // unless the object names a material (alpha modes and normal maps: drawn opaque).
+        for g in &assets.gltf {
+            let o = &scene.objects[g.object];
+            let material = match o.material {
+                Some(m) => m,
+                None => {
+                    let mut sampler = sampler_info(&g.filter, anisotropy);
+                    sampler.address_mode_v = address_mode(g.wrap_t);
+                    materials.push(ShadeMaterial {
+                        uniforms: shade::MaterialUniforms {
+                            color: g.color,
+                            ..material_uniforms(&fallback)
+                        },
+                        texture: g.texture.and_then(|t| self.layout.textures[t]),
+                        sampler,
+                    });
+                    materials.len() - 1
+                }
+            };
+            meshes.push(shade::GpuMesh::new(
+                gpu,
+                &g.mesh.vertices,
+                &g.mesh.indices,
+                &format!("object {} primitive", g.object),
+            )?);
+            draws.push(shade::Draw {
+                mesh: meshes.len() - 1,
+                material,
+                push: shade::ObjectPush {
+                    model: o.model_matrix(0.0).to_cols_array_2d(),
+                    normal_matrix: Mat4::from_mat3(o.normal_matrix(0.0)).to_cols_array_2d(),
+                },
+            });
+        }
+        if assets.show_uv {
+            for m in &mut materials {
+                m.uniforms.flags[1] = 1;
+            }
         }
         let bg = scene.output.background;
         ShadePass::new(

@@ -1,6 +1,7 @@
 //! One file per pass. Each pass declares what it reads and writes (for the frame graph)
 //! and records its commands (through [`crate::graph::execute::Pass`]).
 
+pub mod mipfallback;
 pub mod mipgen;
 pub mod output;
 pub mod shade;

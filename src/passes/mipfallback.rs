@@ -1,0 +1,206 @@
+//! Mip fallback for formats the device cannot blit linearly (`can_blit_linear` false, or
+//! forced with `SPECULA_MIP_FALLBACK=1`): each level is a box filter of the level above,
+//! computed on the CPU in linear space (sRGB texels are decoded first and encoded after), and
+//! copied into the level by the same graph pass a blit would use.
+//!
+//! One graph pass (kind `mipgen`) per level, as with blits, but each only writes its level by a
+//! buffer-to-image copy (`CopyDst`): the levels are independent of each other on the GPU.
+//!
+//! The box filter is area-weighted: destination texel i covers source texels
+//! [i * sw / dw, (i + 1) * sw / dw), so odd sizes (5 -> 2) weight the shared texel by halves.
+
+use crate::graph::execute::{Pass, RecordCtx};
+use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::image_io::{linear_to_srgb8, srgb8_to_linear};
+use crate::vk::{Buffer, Gpu};
+use anyhow::{bail, Result};
+use ash::vk;
+
+/// Level 0 decoded to linear RGBA.
+fn decode(format: vk::Format, bytes: &[u8]) -> Result<Vec<[f32; 4]>> {
+    Ok(match format {
+        vk::Format::R8G8B8A8_SRGB => bytes
+            .chunks_exact(4)
+            .map(|p| {
+                [
+                    srgb8_to_linear(p[0]),
+                    srgb8_to_linear(p[1]),
+                    srgb8_to_linear(p[2]),
+                    p[3] as f32 / 255.0,
+                ]
+            })
+            .collect(),
+        vk::Format::R8G8B8A8_UNORM => bytes
+            .chunks_exact(4)
+            .map(|p| [0, 1, 2, 3].map(|i| p[i] as f32 / 255.0))
+            .collect(),
+        vk::Format::R16G16B16A16_SFLOAT => bytes
+            .chunks_exact(8)
+            .map(|p| {
+                [0, 1, 2, 3].map(|i| half::f16::from_le_bytes([p[2 * i], p[2 * i + 1]]).to_f32())
+            })
+            .collect(),
+        other => bail!("no mip fallback for {other:?}"),
+    })
+}
+
+fn encode(format: vk::Format, px: &[[f32; 4]]) -> Vec<u8> {
+    match format {
+        vk::Format::R8G8B8A8_SRGB => px
+            .iter()
+            .flat_map(|p| {
+                [
+                    linear_to_srgb8(p[0]),
+                    linear_to_srgb8(p[1]),
+                    linear_to_srgb8(p[2]),
+                    (p[3].clamp(0.0, 1.0) * 255.0).round() as u8,
+                ]
+            })
+            .collect(),
+        vk::Format::R8G8B8A8_UNORM => px
+            .iter()
+            .flat_map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
+            .collect(),
+        _ => px
+            .iter()
+            .flat_map(|p| p.map(|v| half::f16::from_f32(v).to_le_bytes()))
+            .flatten()
+            .collect(),
+    }
+}
+
+/// One level down: the area-weighted box filter of `src` (sw x sh) to dw x dh.
+pub fn box_downsample(src: &[[f32; 4]], sw: u32, sh: u32, dw: u32, dh: u32) -> Vec<[f32; 4]> {
+    // Weights of source indices for destination index i along an axis of n -> m.
+    let weights = |n: u32, m: u32, i: u32| -> Vec<(u32, f64)> {
+        let (a, b) = (
+            i as f64 * n as f64 / m as f64,
+            (i + 1) as f64 * n as f64 / m as f64,
+        );
+        (a.floor() as u32..(b.ceil() as u32).min(n))
+            .map(|s| {
+                let w = (b.min(s as f64 + 1.0) - a.max(s as f64)).max(0.0);
+                (s, w / (b - a))
+            })
+            .collect()
+    };
+    let mut out = Vec::with_capacity((dw * dh) as usize);
+    for j in 0..dh {
+        let wy = weights(sh, dh, j);
+        for i in 0..dw {
+            let wx = weights(sw, dw, i);
+            let mut acc = [0f64; 4];
+            for &(y, fy) in &wy {
+                for &(x, fx) in &wx {
+                    let p = src[(y * sw + x) as usize];
+                    for c in 0..4 {
+                        acc[c] += fx * fy * p[c] as f64;
+                    }
+                }
+            }
+            out.push(acc.map(|v| v as f32));
+        }
+    }
+    out
+}
+
+/// Every level 1.. of a texture, encoded in `format`, each built from the stored (encoded)
+/// level above it, as a blit chain would.
+pub fn cpu_chain(
+    format: vk::Format,
+    w: u32,
+    h: u32,
+    levels: u32,
+    bytes: &[u8],
+) -> Result<Vec<Vec<u8>>> {
+    let mut px = decode(format, bytes)?;
+    let (mut cw, mut ch) = (w, h);
+    let mut out = Vec::new();
+    for _ in 1..levels {
+        let (nw, nh) = ((cw / 2).max(1), (ch / 2).max(1));
+        let next = box_downsample(&px, cw, ch, nw, nh);
+        let enc = encode(format, &next);
+        px = decode(format, &enc)?;
+        out.push(enc);
+        (cw, ch) = (nw, nh);
+    }
+    Ok(out)
+}
+
+/// Copies one CPU-built level into `level` of `image`.
+pub struct MipFallbackPass {
+    pub image: ImageId,
+    pub level: u32,
+    pub staging: Buffer,
+}
+
+impl MipFallbackPass {
+    /// Levels 1..mip_levels of `image`: (pass, level).
+    pub fn declare_chain(frame: &FrameDesc, image: ImageId) -> Vec<(PassDesc, u32)> {
+        let d = frame.image(image);
+        (1..d.mip_levels)
+            .map(|level| {
+                let pass = PassDesc {
+                    name: format!("mip fallback {} {}", d.name, level),
+                    kind: PassKind::Mipgen,
+                    uses: vec![ImageUse {
+                        image,
+                        range: Subresource {
+                            base_mip: level,
+                            mip_count: 1,
+                            base_layer: 0,
+                            layer_count: d.layers,
+                        },
+                        access: Access::CopyDst,
+                        discard: true,
+                    }],
+                    root: false,
+                    disabled: None,
+                };
+                (pass, level)
+            })
+            .collect()
+    }
+
+    pub fn new(gpu: &Gpu, image: ImageId, level: u32, bytes: &[u8], name: &str) -> Result<Self> {
+        let staging = gpu.upload_buffer(bytes, vk::BufferUsageFlags::TRANSFER_SRC, name)?;
+        Ok(MipFallbackPass {
+            image,
+            level,
+            staging,
+        })
+    }
+}
+
+impl Pass for MipFallbackPass {
+    fn destroy(self: Box<Self>, gpu: &Gpu) {
+        gpu.destroy_buffer(self.staging);
+    }
+
+    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        let d = ctx.desc.image(self.image);
+        let (w, h) = crate::graph::mip_extent(d.width, d.height, self.level);
+        let region = vk::BufferImageCopy::default()
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: d.aspect(),
+                mip_level: self.level,
+                base_array_layer: 0,
+                layer_count: 1,
+            })
+            .image_extent(vk::Extent3D {
+                width: w,
+                height: h,
+                depth: 1,
+            });
+        unsafe {
+            ctx.gpu.device.cmd_copy_buffer_to_image(
+                ctx.cmd,
+                self.staging.handle,
+                ctx.image(self.image),
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            )
+        };
+        Ok(())
+    }
+}
