@@ -707,3 +707,143 @@ fn case7_vertex_behind_the_eye_and_at_tiny_w() {
     );
     assert_clean(&gpu);
 }
+
+/// sRGB decode and encode in f64 (IEC 61966-2-1).
+fn srgb_to_linear(b: u8) -> f64 {
+    let c = b as f64 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn linear_to_srgb8(v: f64) -> u8 {
+    let v = v.clamp(0.0, 1.0);
+    let c = if v <= 0.0031308 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    };
+    (c * 255.0).round() as u8
+}
+
+/// Independent reference for the mip fallback: each level the exact area average (in linear
+/// light) of the level above, stored back as 8-bit sRGB.
+fn box_chain_srgb(
+    w: usize,
+    h: usize,
+    px: &[[u8; 4]],
+    levels: usize,
+) -> Vec<(usize, usize, Vec<[u8; 4]>)> {
+    let mut out = vec![(w, h, px.to_vec())];
+    while out.len() < levels {
+        let (sw, sh, src) = out.last().unwrap().clone();
+        let (dw, dh) = ((sw / 2).max(1), (sh / 2).max(1));
+        let mut dst = Vec::new();
+        for j in 0..dh {
+            for i in 0..dw {
+                let (x0, x1) = (
+                    i as f64 * sw as f64 / dw as f64,
+                    (i + 1) as f64 * sw as f64 / dw as f64,
+                );
+                let (y0, y1) = (
+                    j as f64 * sh as f64 / dh as f64,
+                    (j + 1) as f64 * sh as f64 / dh as f64,
+                );
+                let mut acc = [0f64; 4];
+                let mut area = 0.0;
+                for y in 0..sh {
+                    let fy = (y1.min(y as f64 + 1.0) - y0.max(y as f64)).max(0.0);
+                    for x in 0..sw {
+                        let fx = (x1.min(x as f64 + 1.0) - x0.max(x as f64)).max(0.0);
+                        let p = src[y * sw + x];
+                        for c in 0..3 {
+                            acc[c] += fx * fy * srgb_to_linear(p[c]);
+                        }
+                        acc[3] += fx * fy * p[3] as f64 / 255.0;
+                        area += fx * fy;
+                    }
+                }
+                let a = acc.map(|v| v / area);
+                dst.push([
+                    linear_to_srgb8(a[0]),
+                    linear_to_srgb8(a[1]),
+                    linear_to_srgb8(a[2]),
+                    (a[3] * 255.0).round() as u8,
+                ]);
+            }
+        }
+        out.push((dw, dh, dst));
+    }
+    out
+}
+
+#[test]
+fn mip_fallback_matches_box_filter_reference() {
+    let gpu = gpu();
+    let (tw, th) = (12u32, 10u32);
+    let px = noise(tw, th, 3);
+    let path = write_png("noise12x10", tw, th, &px);
+    let mut toml = scene_toml(
+        &format!("path = {:?}", path.to_str().unwrap()),
+        "{ mag = \"nearest\", min = \"nearest\", mip = \"nearest\", wrap = \"repeat\" }",
+    );
+    toml = toml.replace("color_space = \"linear\"", "color_space = \"srgb\"");
+    let scene = scene_from_str(&toml);
+    let reference = box_chain_srgb(tw as usize, th as usize, &px, 4);
+    let mut a = assets::load(&scene).unwrap();
+    a.force_mip_fallback = true;
+    for level in 1..4usize {
+        // LOD exactly `level` along u (the larger axis): 12 * s / 64 = 2^level.
+        let s = 2f64.powi(level as i32) * 64.0 / 12.0;
+        a.meshes[0] = screen_quad(0.0, 0.0, s as f32, s as f32);
+        let r = Renderer::with_assets(&gpu, &scene, &a).unwrap_or_else(|e| panic!("{e:#}"));
+        let names: Vec<String> = r
+            .plan
+            .order
+            .iter()
+            .map(|p| r.layout.desc.pass(*p).name.clone())
+            .collect();
+        assert_eq!(
+            names
+                .iter()
+                .filter(|n| n.starts_with("mip fallback"))
+                .count(),
+            3,
+            "{names:?}"
+        );
+        r.run().unwrap();
+        let img = r.read_output().unwrap();
+        let (lw, lh, texels) = &reference[level];
+        let mut checked = 0;
+        for j in 0..W {
+            for i in 0..W {
+                let u = s * (i as f64 + 0.5) / W as f64;
+                let v = s * (j as f64 + 0.5) / W as f64;
+                let (x, y) = (u.fract() * *lw as f64, v.fract() * *lh as f64);
+                // Skip pixels within a hair of a texel boundary (either texel is right).
+                if (x - x.round()).abs() < 1e-3 || (y - y.round()).abs() < 1e-3 {
+                    continue;
+                }
+                let want = texels[y as usize * lw + x as usize];
+                let got = img.pixels[(j * W + i) as usize];
+                for c in 0..3 {
+                    let (lo, hi) = (
+                        srgb_to_linear(want[c].saturating_sub(1)),
+                        srgb_to_linear(want[c].saturating_add(1)),
+                    );
+                    assert!(
+                        (got[c] as f64) >= lo - 1e-6 && (got[c] as f64) <= hi + 1e-6,
+                        "level {level} pixel ({i}, {j}) channel {c}: {} vs reference byte {}",
+                        got[c],
+                        want[c]
+                    );
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked > 1000, "level {level}: {checked} pixels checked");
+    }
+    assert_clean(&gpu);
+}
