@@ -113,6 +113,8 @@ pub fn render(a: &RenderArgs) -> Result<u8> {
 
 pub struct BenchArgs {
     pub scene: Option<PathBuf>,
+    /// Speed against error of the filter modes (`crate::filterbench`) instead of per-pass times.
+    pub filters: bool,
     pub frames: u32,
     pub json: Option<PathBuf>,
     pub size: Option<(u32, u32)>,
@@ -157,6 +159,21 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         return Err(InputError("--frames: must be at least 1".into()).into());
     }
     let gpu = open_gpu(a.validate, &a.device)?;
+    if a.filters {
+        // Sub-pixel samples per axis of the reference (SPECULA_REFERENCE_FACTOR, default 8).
+        let factor = std::env::var("SPECULA_REFERENCE_FACTOR")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(8u32)
+            .max(1);
+        let rows = crate::filterbench::run(&gpu, &scene, a.frames, factor)?;
+        println!(
+            "device: {} ({}); {}x{}, shade pass median over {} frames; reference {factor}x{factor} supersampled, mip off",
+            gpu.name, gpu.driver, scene.output.width, scene.output.height, a.frames
+        );
+        print!("{}", crate::filterbench::table(&rows));
+        return Ok(validation_status(&gpu));
+    }
     let r = Renderer::new(&gpu, &scene)?;
     // The first frame pays for the driver's shader compilation (lavapipe JITs at first submit).
     let warm = r.run()?;

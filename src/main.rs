@@ -56,6 +56,9 @@ enum Command {
         /// Also write the results as JSON.
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
+        /// Render once per filter mode against a supersampled reference: GPU ms, RMSE, PSNR, FLIP.
+        #[arg(long)]
+        filters: bool,
         #[arg(long, requires = "height")]
         width: Option<u32>,
         #[arg(long, requires = "width")]
@@ -113,11 +116,13 @@ fn main() -> ExitCode {
             scene,
             frames,
             json,
+            filters,
             width,
             height,
             dev,
         } => cli::bench(&cli::BenchArgs {
             scene,
+            filters,
             frames,
             json,
             size: width.zip(height),

@@ -362,3 +362,36 @@ fn bad_input_exits_2_with_one_line() {
         "size",
     );
 }
+
+#[test]
+fn bench_filters_prints_the_table() {
+    // Not a timing test: checks the command runs and the errors are ordered sensibly.
+    let (code, out, err) = specula(
+        &[
+            "bench",
+            "scenes/filtering.toml",
+            "--filters",
+            "--frames",
+            "2",
+            "--width",
+            "96",
+            "--height",
+            "54",
+        ],
+        &[("SPECULA_REFERENCE_FACTOR", "4")],
+    );
+    assert_eq!(code, 0, "{err}");
+    let psnr = |mode: &str| -> f64 {
+        let line = out
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(mode))
+            .unwrap_or_else(|| panic!("{mode} missing: {out}"));
+        line.split_whitespace().nth(4).unwrap().parse().unwrap()
+    };
+    assert!(psnr("trilinear") > psnr("nearest") + 3.0, "{out}");
+    assert!(psnr("trilinear") > psnr("linear") + 3.0, "{out}");
+    assert!(
+        out.lines().any(|l| l.starts_with("trilinear+aniso16")),
+        "{out}"
+    );
+}

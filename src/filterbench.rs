@@ -1,0 +1,143 @@
+//! `specula bench SCENE --filters`: speed against error of the texture filter modes.
+//!
+//! The scene is rendered once per mode with every material's filter replaced (wrap kept):
+//! nearest, linear, nearest-mip-nearest, trilinear, and trilinear with 16x anisotropy
+//! (clamped to the device's limit). Each is compared with a supersampled reference of the same
+//! view: the scene with mipmapping off (linear, level 0 only) rendered at `factor` times the
+//! resolution and box-averaged on the CPU (factor^2 samples per pixel, area averaging). Printed:
+//! the shade pass's GPU time (median over frames), RMSE, PSNR and mean FLIP.
+
+use crate::graph::execute::FrameStats;
+use crate::image_io::Rgba32f;
+use crate::metrics;
+use crate::render::Renderer;
+use crate::scene::{self, FilterMode, MipFilter, Scene};
+use crate::vk::Gpu;
+use anyhow::Result;
+
+/// The five modes: name, mag/min, mip, anisotropy.
+pub const MODES: [(&str, FilterMode, MipFilter, u32); 5] = [
+    ("nearest", FilterMode::Nearest, MipFilter::None, 1),
+    ("linear", FilterMode::Linear, MipFilter::None, 1),
+    (
+        "nearest-mip-nearest",
+        FilterMode::Nearest,
+        MipFilter::Nearest,
+        1,
+    ),
+    ("trilinear", FilterMode::Linear, MipFilter::Linear, 1),
+    (
+        "trilinear+aniso16",
+        FilterMode::Linear,
+        MipFilter::Linear,
+        16,
+    ),
+];
+
+pub struct Row {
+    pub mode: &'static str,
+    pub anisotropy: u32,
+    pub shade_ms: f64,
+    pub stats: metrics::ErrorStats,
+}
+
+/// `scene` with every material's filter set to (f, mip, anisotropy), rendered to rgba32f.
+pub fn with_filter(scene: &Scene, f: FilterMode, mip: MipFilter, anisotropy: u32) -> Scene {
+    let mut s = scene.clone();
+    s.output.color = scene::ColorFormat::Rgba32f;
+    for m in &mut s.materials {
+        m.filter.mag = f;
+        m.filter.min = f;
+        m.filter.mip = mip;
+        m.filter.anisotropy = anisotropy;
+    }
+    s
+}
+
+/// Average `factor` x `factor` blocks.
+pub fn box_down(img: &Rgba32f, factor: u32) -> Rgba32f {
+    let (w, h) = (img.width / factor, img.height / factor);
+    let mut pixels = Vec::with_capacity((w * h) as usize);
+    let n = (factor * factor) as f64;
+    for y in 0..h {
+        for x in 0..w {
+            let mut acc = [0f64; 4];
+            for dy in 0..factor {
+                for dx in 0..factor {
+                    let p = img.pixels[((y * factor + dy) * img.width + x * factor + dx) as usize];
+                    for c in 0..4 {
+                        acc[c] += p[c] as f64;
+                    }
+                }
+            }
+            pixels.push(acc.map(|v| (v / n) as f32));
+        }
+    }
+    Rgba32f {
+        width: w,
+        height: h,
+        pixels,
+    }
+}
+
+/// The supersampled reference of `scene` (mipmapping off) at its own size.
+pub fn reference(gpu: &Gpu, scene: &Scene, factor: u32) -> Result<Rgba32f> {
+    let mut s = with_filter(scene, FilterMode::Linear, MipFilter::None, 1);
+    s.output.width *= factor;
+    s.output.height *= factor;
+    let r = Renderer::new(gpu, &s)?;
+    r.run()?;
+    Ok(box_down(&r.read_output()?, factor))
+}
+
+pub fn run(gpu: &Gpu, scene: &Scene, frames: u32, factor: u32) -> Result<Vec<Row>> {
+    let reference = reference(gpu, scene, factor)?;
+    let max_aniso = if gpu.features.sampler_anisotropy == ash::vk::TRUE {
+        gpu.limits().max_sampler_anisotropy as u32
+    } else {
+        1
+    };
+    let mut rows = Vec::new();
+    for (mode, f, mip, aniso) in MODES {
+        let aniso = aniso.min(max_aniso).max(1);
+        let s = with_filter(scene, f, mip, aniso);
+        let r = Renderer::new(gpu, &s)?;
+        r.run()?; // warm-up: the driver compiles shaders at first submit
+        let runs: Vec<FrameStats> = (0..frames).map(|_| r.run()).collect::<Result<_>>()?;
+        let mut t: Vec<f64> = runs
+            .iter()
+            .map(|fs| {
+                fs.passes
+                    .iter()
+                    .filter(|p| p.kind == "shade")
+                    .map(|p| p.gpu_ms)
+                    .sum()
+            })
+            .collect();
+        let (shade_ms, _, _) = crate::cli::summary(&mut t);
+        let img = r.read_output()?;
+        let stats = metrics::compare(&reference, &img)?;
+        rows.push(Row {
+            mode,
+            anisotropy: aniso,
+            shade_ms,
+            stats,
+        });
+    }
+    Ok(rows)
+}
+
+/// The table as `specula bench --filters` prints it.
+pub fn table(rows: &[Row]) -> String {
+    let mut s = format!(
+        "{:<22} {:>6} {:>14} {:>9} {:>9} {:>10}\n",
+        "mode", "aniso", "shade ms (med)", "RMSE", "PSNR dB", "mean FLIP"
+    );
+    for r in rows {
+        s += &format!(
+            "{:<22} {:>6} {:>14.3} {:>9.5} {:>9.2} {:>10.5}\n",
+            r.mode, r.anisotropy, r.shade_ms, r.stats.rmse, r.stats.psnr, r.stats.mean_flip
+        );
+    }
+    s
+}
