@@ -126,6 +126,7 @@ impl Filter {
 
 impl Tex {
     /// Vulkan's sampling at (u, v) with LOD `lambda`, perturbed by `shift`/`werr`/`lerr`.
+    #[allow(clippy::too_many_arguments)]
     fn sample(
         &self,
         u: f64,
@@ -669,7 +670,7 @@ fn case7_vertex_behind_the_eye_and_at_tiny_w() {
             let m = glam::DMat3::from_cols(d, -e1, -e2);
             let s = m.inverse() * v(0);
             let (t, b1, b2) = (s.x, s.y, s.z);
-            let inside = t >= 0.5 && t <= 200.0 && b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0;
+            let inside = (0.5..=200.0).contains(&t) && b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0;
             let margin = b1.min(b2).min(1.0 - b1 - b2).min(t - 0.5);
             let got = img.pixels[(j * W + i) as usize];
             let drawn = got[3] == 2.0;
@@ -794,6 +795,7 @@ fn mip_fallback_matches_box_filter_reference() {
     let reference = box_chain_srgb(tw as usize, th as usize, &px, 4);
     let mut a = assets::load(&scene).unwrap();
     a.force_mip_fallback = true;
+    #[allow(clippy::needless_range_loop)]
     for level in 1..4usize {
         // LOD exactly `level` along u (the larger axis): 12 * s / 64 = 2^level.
         let s = 2f64.powi(level as i32) * 64.0 / 12.0;
