@@ -204,3 +204,34 @@ impl Pass for MipFallbackPass {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_filter_weights_odd_sizes_by_area_and_keeps_constants() {
+        // 5x1 -> 2x1: texel 2 is shared half and half.
+        let src: Vec<[f32; 4]> = (0..5).map(|i| [i as f32, 1.0, 1.0, 1.0]).collect();
+        let d = box_downsample(&src, 5, 1, 2, 1);
+        assert!(
+            (d[0][0] - (0.0 + 1.0 + 0.5 * 2.0) / 2.5).abs() < 1e-6,
+            "{d:?}"
+        );
+        assert!(
+            (d[1][0] - (0.5 * 2.0 + 3.0 + 4.0) / 2.5).abs() < 1e-6,
+            "{d:?}"
+        );
+        assert!(d.iter().all(|p| (p[1] - 1.0).abs() < 1e-6));
+    }
+
+    #[test]
+    fn srgb_chain_averages_in_linear_light() {
+        // Black and white average to linear 0.5, which sRGB stores as 188, not 128.
+        let bytes = [0, 0, 0, 255, 255, 255, 255, 255];
+        let chain = cpu_chain(vk::Format::R8G8B8A8_SRGB, 2, 1, 2, &bytes).unwrap();
+        assert_eq!(chain[0], vec![188, 188, 188, 255]);
+        let chain = cpu_chain(vk::Format::R8G8B8A8_UNORM, 2, 1, 2, &bytes).unwrap();
+        assert_eq!(chain[0], vec![128, 128, 128, 255]);
+    }
+}
