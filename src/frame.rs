@@ -23,6 +23,16 @@ pub enum Role {
         level: u32,
     },
     Shade,
+    /// The depth pre-pass of accumulation sample `sample`.
+    SampleDepth {
+        sample: usize,
+    },
+    /// Accumulation sample `sample`, shaded and added into the accumulation image.
+    Sample {
+        sample: usize,
+    },
+    /// The accumulation image divided by the sample count, into the colour image.
+    Resolve,
     Output,
 }
 
@@ -36,6 +46,8 @@ pub struct FrameLayout {
     pub white: Option<ImageId>,
     /// The image of each scene texture; None where no material samples it.
     pub textures: Vec<Option<ImageId>>,
+    /// The RGBA32F accumulation image, when the scene renders more than one sample.
+    pub accum: Option<ImageId>,
 }
 
 pub fn color_format(c: scene::ColorFormat) -> vk::Format {
@@ -160,8 +172,32 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
         depth,
         clear: [0.0; 4],
     };
-    let sp = shade::ShadePass::declare(&desc, targets, &sampled);
-    push(&mut desc, sp, Role::Shade);
+    // Per-frame passes (uploads, mips, pre-passes) come before this point; with accumulation
+    // only the per-sample passes repeat.
+    let samples = crate::accum::sample_count(scene) as usize;
+    let accum = if samples > 1 {
+        let accum = desc.add_image(ImageDesc::transient(
+            "accumulation",
+            crate::passes::accumulate::ACCUM_FORMAT,
+            width,
+            height,
+        ));
+        for sample in 0..samples {
+            let dp = crate::passes::depth::DepthPass::declare(depth, sample);
+            push(&mut desc, dp, Role::SampleDepth { sample });
+            let ap = crate::passes::accumulate::SamplePass::declare(
+                &desc, accum, depth, &sampled, sample,
+            );
+            push(&mut desc, ap, Role::Sample { sample });
+        }
+        let rp = crate::passes::resolve::ResolvePass::declare(&desc, accum, color);
+        push(&mut desc, rp, Role::Resolve);
+        Some(accum)
+    } else {
+        let sp = shade::ShadePass::declare(&desc, targets, &sampled);
+        push(&mut desc, sp, Role::Shade);
+        None
+    };
     let op = OutputPass::declare(&desc, color);
     push(&mut desc, op, Role::Output);
 
@@ -172,5 +208,6 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
         depth,
         white,
         textures,
+        accum,
     }
 }

@@ -4,6 +4,7 @@
 //! images this scene needs) -> [`graph::compile()`] (order, barriers, lifetimes) ->
 //! [`graph::execute`] (recorded, submitted) -> images read back -> files.
 
+pub mod accum;
 pub mod assets;
 pub mod cli;
 pub mod frame;
@@ -12,6 +13,7 @@ pub mod image_io;
 pub mod metrics;
 pub mod passes;
 pub mod render;
+pub mod sampling;
 pub mod scene;
 pub mod vk;
 

@@ -102,6 +102,43 @@ fn frame_uniforms(scene: &Scene) -> Result<shade::FrameUniforms> {
     Ok(u)
 }
 
+/// Each accumulation sample's frame uniforms and object matrices.
+fn sample_data(scene: &Scene, draws: &[shade::Draw]) -> Result<shade::SampleData> {
+    let base = frame_uniforms(scene)?;
+    let cams = camera_matrices(scene);
+    let jitter = crate::accum::Jitter::of(scene);
+    let mut frames = Vec::new();
+    let mut pushes = Vec::new();
+    for s in crate::accum::scene_samples(scene) {
+        let c = crate::accum::camera_sample(scene, cams, jitter, &s);
+        let mut u = base;
+        if jitter.lens || jitter.pixel {
+            u.view_proj = c.view_proj().to_cols_array_2d();
+            u.view = c.view.to_cols_array_2d();
+            u.camera_pos = [c.eye.x, c.eye.y, c.eye.z, 1.0];
+        }
+        frames.push(u);
+        pushes.push(
+            draws
+                .iter()
+                .map(|d| {
+                    let o = &scene.objects[d.mesh];
+                    shade::ObjectPush {
+                        model: o.model_matrix(c.time).to_cols_array_2d(),
+                        normal_matrix: Mat4::from_mat3(o.normal_matrix(c.time)).to_cols_array_2d(),
+                    }
+                })
+                .collect(),
+        );
+    }
+    let bg = scene.output.background;
+    Ok(shade::SampleData {
+        frames,
+        pushes,
+        background: [bg[0], bg[1], bg[2], 1.0],
+    })
+}
+
 fn address_mode(w: scene::WrapMode) -> vk::SamplerAddressMode {
     match w {
         scene::WrapMode::Repeat => vk::SamplerAddressMode::REPEAT,
@@ -205,6 +242,7 @@ impl<'g> Renderer<'g> {
         let gpu = self.gpu;
         let desc = &self.layout.desc;
         let white = TextureData::white();
+        let mut shared = None;
         for role in self.layout.roles.clone() {
             let pass: Box<dyn Pass> = match role {
                 Role::Upload { image, texture } => {
@@ -230,7 +268,29 @@ impl<'g> Renderer<'g> {
                     }
                     Box::new(MipPass { image, level })
                 }
-                Role::Shade => Box::new(self.shade_pass(scene, assets)?),
+                Role::Shade => Box::new(self.shade_pass(scene, assets, false)?),
+                Role::SampleDepth { sample } => {
+                    if sample == 0 {
+                        shared = Some(std::rc::Rc::new(self.shade_pass(scene, assets, true)?));
+                    }
+                    let shade = shared.clone().expect("sample 0 comes first");
+                    Box::new(crate::passes::depth::DepthPass { shade, sample })
+                }
+                Role::Sample { sample } => {
+                    let shade = shared.clone().expect("declared after its depth pass");
+                    Box::new(crate::passes::accumulate::SamplePass { shade, sample })
+                }
+                Role::Resolve => {
+                    let accum = self.layout.accum.expect("an accumulation image");
+                    let n = crate::accum::sample_count(scene);
+                    Box::new(crate::passes::resolve::ResolvePass::new(
+                        gpu,
+                        accum,
+                        self.layout.color,
+                        desc.image(self.layout.color).format,
+                        1.0 / n as f32,
+                    )?)
+                }
                 Role::Output => {
                     let buffer = readback_buffer(gpu, desc, self.layout.color)?;
                     let pass = OutputPass {
@@ -246,7 +306,7 @@ impl<'g> Renderer<'g> {
         Ok(())
     }
 
-    fn shade_pass(&self, scene: &Scene, assets: &Assets) -> Result<ShadePass> {
+    fn shade_pass(&self, scene: &Scene, assets: &Assets, accumulate: bool) -> Result<ShadePass> {
         let gpu = self.gpu;
         let anisotropy = gpu.features.sampler_anisotropy == vk::TRUE;
         let mut materials: Vec<ShadeMaterial> = scene
@@ -287,23 +347,28 @@ impl<'g> Renderer<'g> {
             });
         }
         let bg = scene.output.background;
-        ShadePass::new(
-            gpu,
-            ShadeSetup {
+        let (color, samples) = match (accumulate, self.layout.accum) {
+            (true, Some(accum)) => (accum, Some(sample_data(scene, &draws)?)),
+            _ => (self.layout.color, None),
+        };
+        let setup = ShadeSetup {
                 targets: shade::Targets {
-                    color: self.layout.color,
+                    color,
                     depth: self.layout.depth,
                     clear: [bg[0], bg[1], bg[2], 1.0],
                 },
                 white: self.layout.white.unwrap_or(self.layout.color),
-                color_format: self.layout.desc.image(self.layout.color).format,
+                color_format: self.layout.desc.image(color).format,
                 depth_format: self.layout.desc.image(self.layout.depth).format,
                 frame: frame_uniforms(scene)?,
                 materials: &materials,
                 meshes,
                 draws,
-            },
-        )
+            };
+        match samples {
+            Some(d) => ShadePass::new_accumulating(gpu, setup, d),
+            None => ShadePass::new(gpu, setup),
+        }
     }
 
     /// Run the plan once.
@@ -397,6 +462,18 @@ fn check_device(gpu: &Gpu, scene: &Scene) -> Result<()> {
             "output.depth",
         ),
     ];
+    if crate::accum::needs_accumulation(scene)
+        && !crate::passes::accumulate::can_blend(
+            gpu.format_features(crate::passes::accumulate::ACCUM_FORMAT),
+        )
+    {
+        // No precision-keeping fallback (a compute imageLoad/Store path) is implemented yet.
+        return Err(InputError(format!(
+            "{}: output.samples: the device cannot blend into the RGBA32F accumulation image",
+            scene.path.display()
+        ))
+        .into());
+    }
     for (format, need, key) in checks {
         if !gpu.format_features(format).contains(need) {
             return Err(InputError(format!(

@@ -1,7 +1,10 @@
 //! One file per pass. Each pass declares what it reads and writes (for the frame graph)
 //! and records its commands (through [`crate::graph::execute::Pass`]).
 
+pub mod accumulate;
+pub mod depth;
 pub mod mipgen;
 pub mod output;
+pub mod resolve;
 pub mod shade;
 pub mod upload;

@@ -118,6 +118,28 @@ pub struct ShadePass {
     pub meshes: Vec<GpuMesh>,
     pub draws: Vec<Draw>,
     written: Cell<bool>,
+    /// Set when the pass adds accumulation samples (see `new_accumulating`).
+    accum: Option<AccumState>,
+}
+
+/// What an accumulating shade pass draws per sample (src/passes/accumulate.rs records it).
+pub struct SampleData {
+    /// Each sample's frame uniforms (camera on the lens, sub-pixel jitter).
+    pub frames: Vec<FrameUniforms>,
+    /// `pushes[sample][draw]`: each draw's matrices at the sample's time.
+    pub pushes: Vec<Vec<ObjectPush>>,
+    /// Added where no object covers the pixel.
+    pub background: [f32; 4],
+}
+
+struct AccumState {
+    /// Bytes between samples' frame uniforms (a dynamic offset).
+    stride: u32,
+    depth_pipeline: vk::Pipeline,
+    background_pipeline: vk::Pipeline,
+    background_layout: vk::PipelineLayout,
+    pushes: Vec<Vec<ObjectPush>>,
+    background: [f32; 4],
 }
 
 pub struct ShadeSetup<'a> {
@@ -167,10 +189,25 @@ impl ShadePass {
     }
 
     pub fn new(gpu: &Gpu, s: ShadeSetup) -> Result<Self> {
+        Self::build(gpu, s, None)
+    }
+
+    /// A pass that adds samples into `s.targets.color` (the accumulation image) with additive
+    /// blending after a depth pre-pass (EQUAL test), one sample's uniforms at a time.
+    pub fn new_accumulating(gpu: &Gpu, s: ShadeSetup, samples: SampleData) -> Result<Self> {
+        Self::build(gpu, s, Some(samples))
+    }
+
+    fn build(gpu: &Gpu, s: ShadeSetup, samples: Option<SampleData>) -> Result<Self> {
         let dev = &gpu.device;
+        let frame_type = if samples.is_some() {
+            vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC
+        } else {
+            vk::DescriptorType::UNIFORM_BUFFER
+        };
         let frame_bindings = [vk::DescriptorSetLayoutBinding::default()
             .binding(0)
-            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+            .descriptor_type(frame_type)
             .descriptor_count(1)
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)];
         let material_bindings = [
@@ -222,9 +259,17 @@ impl ShadePass {
             layout,
             color_formats: &[s.color_format],
             depth_format: Some(s.depth_format),
-            depth_test: Some(vk::CompareOp::GREATER), // reversed Z: near is 1
-            depth_write: true,
-            blend: None,
+            depth_test: Some(if samples.is_some() {
+                vk::CompareOp::EQUAL // the depth pre-pass's front-most fragment
+            } else {
+                vk::CompareOp::GREATER // reversed Z: near is 1
+            }),
+            depth_write: samples.is_none(),
+            blend: samples.as_ref().map(|_| crate::vk::pipeline::BlendState {
+                src: vk::BlendFactor::ONE,
+                dst: vk::BlendFactor::ONE,
+                op: vk::BlendOp::ADD,
+            }),
             logic_op: None,
             input: VertexInput::Mesh,
             cull: vk::CullModeFlags::NONE,
@@ -235,6 +280,10 @@ impl ShadePass {
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::UNIFORM_BUFFER,
                 descriptor_count: n + 1,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC,
+                descriptor_count: 1,
             },
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::SAMPLED_IMAGE,
@@ -262,11 +311,20 @@ impl ShadePass {
                     .set_layouts(&layouts),
             )?
         };
-        let frame_ubo = gpu.upload_buffer(
-            bytemuck::bytes_of(&s.frame),
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            "frame uniforms",
-        )?;
+        let (frame_ubo, accum) = match samples {
+            None => (
+                gpu.upload_buffer(
+                    bytemuck::bytes_of(&s.frame),
+                    vk::BufferUsageFlags::UNIFORM_BUFFER,
+                    "frame uniforms",
+                )?,
+                None,
+            ),
+            Some(d) => {
+                let (ubo, state) = AccumState::new(gpu, &s, layout, d)?;
+                (ubo, Some(state))
+            }
+        };
         let mut material_ubos = Vec::new();
         let mut samplers = Vec::new();
         for (i, m) in s.materials.iter().enumerate() {
@@ -293,6 +351,7 @@ impl ShadePass {
             meshes: s.meshes,
             draws: s.draws,
             written: Cell::new(false),
+            accum,
         })
     }
 
@@ -301,7 +360,11 @@ impl ShadePass {
         let frame_info = [vk::DescriptorBufferInfo {
             buffer: self.frame_ubo.handle,
             offset: 0,
-            range: vk::WHOLE_SIZE,
+            range: if self.accum.is_some() {
+                std::mem::size_of::<FrameUniforms>() as u64
+            } else {
+                vk::WHOLE_SIZE
+            },
         }];
         let mut buffer_infos = Vec::new();
         let mut image_infos = Vec::new();
@@ -326,7 +389,11 @@ impl ShadePass {
         let mut writes = vec![vk::WriteDescriptorSet::default()
             .dst_set(self.frame_set)
             .dst_binding(0)
-            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+            .descriptor_type(if self.accum.is_some() {
+                vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC
+            } else {
+                vk::DescriptorType::UNIFORM_BUFFER
+            })
             .buffer_info(&frame_info)];
         for (i, set) in self.material_sets.iter().enumerate() {
             writes.push(
@@ -359,6 +426,13 @@ impl ShadePass {
 impl Pass for ShadePass {
     fn destroy(self: Box<Self>, gpu: &Gpu) {
         let dev = &gpu.device;
+        if let Some(a) = &self.accum {
+            unsafe {
+                dev.destroy_pipeline(a.depth_pipeline, None);
+                dev.destroy_pipeline(a.background_pipeline, None);
+                dev.destroy_pipeline_layout(a.background_layout, None);
+            }
+        }
         unsafe {
             dev.destroy_pipeline(self.pipeline, None);
             dev.destroy_pipeline_layout(self.layout, None);
@@ -449,6 +523,206 @@ impl Pass for ShadePass {
                 dev.cmd_bind_index_buffer(cmd, mesh.indices.handle, 0, vk::IndexType::UINT32);
                 dev.cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);
             }
+            dev.cmd_end_rendering(cmd);
+        }
+        Ok(())
+    }
+}
+
+impl AccumState {
+    /// The per-sample uniform buffer and the pre-pass and background pipelines.
+    fn new(
+        gpu: &Gpu,
+        s: &ShadeSetup,
+        layout: vk::PipelineLayout,
+        d: SampleData,
+    ) -> Result<(Buffer, AccumState)> {
+        let align = gpu.limits().min_uniform_buffer_offset_alignment.max(16) as usize;
+        let size = std::mem::size_of::<FrameUniforms>();
+        let stride = size.div_ceil(align) * align;
+        let mut bytes = vec![0u8; stride * d.frames.len()];
+        for (i, f) in d.frames.iter().enumerate() {
+            bytes[i * stride..i * stride + size].copy_from_slice(bytemuck::bytes_of(f));
+        }
+        let ubo = gpu.upload_buffer(
+            &bytes,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            "sample frame uniforms",
+        )?;
+        let depth_pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
+            name: "depth pre-pass",
+            vert: crate::shaders::DEPTH_VERT,
+            frag: crate::shaders::DEPTH_FRAG,
+            layout,
+            color_formats: &[],
+            depth_format: Some(s.depth_format),
+            depth_test: Some(vk::CompareOp::GREATER),
+            depth_write: true,
+            blend: None,
+            logic_op: None,
+            input: VertexInput::MeshPosition,
+            cull: vk::CullModeFlags::NONE,
+        })?;
+        let (background_layout, background_pipeline) =
+            crate::passes::accumulate::constant_pipeline(
+                gpu,
+                s.color_format,
+                Some((s.depth_format, vk::CompareOp::EQUAL)),
+                crate::vk::pipeline::BlendState {
+                    src: vk::BlendFactor::ONE,
+                    dst: vk::BlendFactor::ONE,
+                    op: vk::BlendOp::ADD,
+                },
+            )?;
+        Ok((
+            ubo,
+            AccumState {
+                stride: stride as u32,
+                depth_pipeline,
+                background_pipeline,
+                background_layout,
+                pushes: d.pushes,
+                background: d.background,
+            },
+        ))
+    }
+}
+
+impl ShadePass {
+    /// The number of samples an accumulating pass holds (0 for a plain pass).
+    pub fn sample_count(&self) -> usize {
+        self.accum.as_ref().map_or(0, |a| a.pushes.len())
+    }
+
+    fn draw_sample(
+        &self,
+        ctx: &RecordCtx,
+        pipeline: vk::Pipeline,
+        sample: usize,
+        materials: bool,
+    ) -> Result<()> {
+        if !self.written.get() {
+            self.write_descriptors(ctx)?;
+            self.written.set(true);
+        }
+        let a = self.accum.as_ref().expect("an accumulating shade pass");
+        let dev = &ctx.gpu.device;
+        let cmd = ctx.cmd;
+        unsafe {
+            dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+            dev.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout,
+                0,
+                &[self.frame_set],
+                &[a.stride * sample as u32],
+            );
+            for (k, d) in self.draws.iter().enumerate() {
+                let mesh = &self.meshes[d.mesh];
+                if materials {
+                    dev.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::GRAPHICS,
+                        self.layout,
+                        1,
+                        &[self.material_sets[d.material]],
+                        &[],
+                    );
+                }
+                dev.cmd_push_constants(
+                    cmd,
+                    self.layout,
+                    vk::ShaderStageFlags::VERTEX,
+                    0,
+                    bytemuck::bytes_of(&a.pushes[sample][k]),
+                );
+                dev.cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices.handle], &[0]);
+                dev.cmd_bind_index_buffer(cmd, mesh.indices.handle, 0, vk::IndexType::UINT32);
+                dev.cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);
+            }
+        }
+        Ok(())
+    }
+
+    /// Sample `sample`'s depth pre-pass: clears and fills the depth target.
+    pub fn record_depth(&self, ctx: &RecordCtx, sample: usize) -> Result<()> {
+        let a = self.accum.as_ref().expect("an accumulating shade pass");
+        let extent = ctx.extent(self.targets.depth, 0);
+        let depth = vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
+            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 0.0,
+                    stencil: 0,
+                },
+            });
+        let info = vk::RenderingInfo::default()
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            })
+            .layer_count(1)
+            .depth_attachment(&depth);
+        unsafe {
+            ctx.gpu.device.cmd_begin_rendering(ctx.cmd, &info);
+            ctx.gpu.set_viewport(ctx.cmd, extent);
+        }
+        self.draw_sample(ctx, a.depth_pipeline, sample, false)?;
+        unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
+        Ok(())
+    }
+
+    /// Sample `sample`'s shading, added into the accumulation image (cleared first when
+    /// `clear`), the background added where the pre-pass left the far plane.
+    pub fn record_sample(&self, ctx: &RecordCtx, sample: usize, clear: bool) -> Result<()> {
+        let a = self.accum.as_ref().expect("an accumulating shade pass");
+        let dev = &ctx.gpu.device;
+        let cmd = ctx.cmd;
+        let extent = ctx.extent(self.targets.color, 0);
+        let color = [vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(self.targets.color, 0, 0)?)
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(if clear {
+                vk::AttachmentLoadOp::CLEAR
+            } else {
+                vk::AttachmentLoadOp::LOAD
+            })
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .clear_value(vk::ClearValue {
+                color: vk::ClearColorValue { float32: [0.0; 4] },
+            })];
+        let depth = vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
+            .image_layout(vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::LOAD)
+            .store_op(vk::AttachmentStoreOp::NONE);
+        let info = vk::RenderingInfo::default()
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            })
+            .layer_count(1)
+            .color_attachments(&color)
+            .depth_attachment(&depth);
+        unsafe {
+            dev.cmd_begin_rendering(cmd, &info);
+            ctx.gpu.set_viewport(cmd, extent);
+        }
+        self.draw_sample(ctx, self.pipeline, sample, true)?;
+        unsafe {
+            dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, a.background_pipeline);
+            dev.cmd_push_constants(
+                cmd,
+                a.background_layout,
+                vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(&a.background),
+            );
+            dev.cmd_draw(cmd, 3, 1, 0, 0);
             dev.cmd_end_rendering(cmd);
         }
         Ok(())

@@ -28,6 +28,8 @@ pub enum VertexInput {
     None,
     /// One buffer of [`Vertex`].
     Mesh,
+    /// One buffer of [`Vertex`], only its position read (location 0): depth-only passes.
+    MeshPosition,
 }
 
 pub struct GraphicsDesc<'a> {
@@ -90,6 +92,9 @@ impl Gpu {
             VertexInput::Mesh => vk::PipelineVertexInputStateCreateInfo::default()
                 .vertex_binding_descriptions(&bindings)
                 .vertex_attribute_descriptions(&attrs),
+            VertexInput::MeshPosition => vk::PipelineVertexInputStateCreateInfo::default()
+                .vertex_binding_descriptions(&bindings)
+                .vertex_attribute_descriptions(&attrs[..1]),
         };
         let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
             .topology(vk::PrimitiveTopology::TRIANGLE_LIST);

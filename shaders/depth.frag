@@ -1,0 +1,4 @@
+#version 450
+// Depth only: no colour output.
+void main() {
+}

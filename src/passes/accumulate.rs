@@ -1,0 +1,473 @@
+//! The accumulation buffer: an RGBA32F image that sub-frames are added into.
+//!
+//! Two things live here:
+//! - [`SamplePass`]: one sample of the scene shaded straight into the accumulation image with
+//!   ONE/ONE blending (after that sample's depth pre-pass, src/passes/depth.rs, with an EQUAL
+//!   test so each pixel adds exactly its front-most fragment once). The 32-bit accumulator is
+//!   touched once per covered pixel per sample, and no sub-frame image exists at all.
+//! - [`AccumOpPass`]: the glAccum operations as full-screen passes on the accumulation image,
+//!   the building block: ACCUM (acc += s src), LOAD (acc = s src), MULT (acc *= s) and
+//!   ADD (acc += v); RETURN is the resolve (src/passes/resolve.rs).
+
+use crate::graph::execute::{Pass, RecordCtx};
+use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::passes::shade::ShadePass;
+use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
+use crate::vk::Gpu;
+use anyhow::Result;
+use ash::vk;
+use std::cell::Cell;
+use std::rc::Rc;
+
+/// The accumulation image's format: RGBA32F, which must be blendable as a colour attachment.
+pub const ACCUM_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+
+/// Whether the device can blend into the accumulation format (Vulkan does not guarantee it).
+pub fn can_blend(features: vk::FormatFeatureFlags) -> bool {
+    features.contains(
+        vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND,
+    )
+}
+
+const ADD: BlendState = BlendState {
+    src: vk::BlendFactor::ONE,
+    dst: vk::BlendFactor::ONE,
+    op: vk::BlendOp::ADD,
+};
+
+/// A full-screen pipeline that writes a push-constant colour, blended with `blend`, optionally
+/// depth-tested (read only) against `depth`.
+pub fn constant_pipeline(
+    gpu: &Gpu,
+    color_format: vk::Format,
+    depth: Option<(vk::Format, vk::CompareOp)>,
+    blend: BlendState,
+) -> Result<(vk::PipelineLayout, vk::Pipeline)> {
+    let push = [vk::PushConstantRange {
+        stage_flags: vk::ShaderStageFlags::FRAGMENT,
+        offset: 0,
+        size: 16,
+    }];
+    let layout = unsafe {
+        gpu.device.create_pipeline_layout(
+            &vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&push),
+            None,
+        )?
+    };
+    let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
+        name: "accumulate constant",
+        vert: crate::shaders::FULLSCREEN_VERT,
+        frag: crate::shaders::ACCUM_CONST_FRAG,
+        layout,
+        color_formats: &[color_format],
+        depth_format: depth.map(|d| d.0),
+        depth_test: depth.map(|d| d.1),
+        depth_write: false,
+        blend: Some(blend),
+        logic_op: None,
+        input: VertexInput::None,
+        cull: vk::CullModeFlags::NONE,
+    })?;
+    Ok((layout, pipeline))
+}
+
+/// A full-screen pipeline writing scale * (the source's texel at the pixel), with `blend`
+/// (None: overwrite). Its set 0 holds the source (binding 0) and a nearest sampler (binding 1).
+pub struct ScaledPipeline {
+    pub set_layout: vk::DescriptorSetLayout,
+    pub layout: vk::PipelineLayout,
+    pub pipeline: vk::Pipeline,
+    pub pool: vk::DescriptorPool,
+    pub set: vk::DescriptorSet,
+    pub sampler: vk::Sampler,
+    written: Cell<bool>,
+}
+
+impl ScaledPipeline {
+    pub fn new(gpu: &Gpu, color_format: vk::Format, blend: Option<BlendState>) -> Result<Self> {
+        let dev = &gpu.device;
+        let bindings = [
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(0)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(1)
+                .descriptor_type(vk::DescriptorType::SAMPLER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        ];
+        let set_layout = unsafe {
+            dev.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                None,
+            )?
+        };
+        let push = [vk::PushConstantRange {
+            stage_flags: vk::ShaderStageFlags::FRAGMENT,
+            offset: 0,
+            size: 16,
+        }];
+        let set_layouts = [set_layout];
+        let layout = unsafe {
+            dev.create_pipeline_layout(
+                &vk::PipelineLayoutCreateInfo::default()
+                    .set_layouts(&set_layouts)
+                    .push_constant_ranges(&push),
+                None,
+            )?
+        };
+        let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
+            name: "accumulate scaled",
+            vert: crate::shaders::FULLSCREEN_VERT,
+            frag: crate::shaders::ACCUM_SCALED_FRAG,
+            layout,
+            color_formats: &[color_format],
+            depth_format: None,
+            depth_test: None,
+            depth_write: false,
+            blend,
+            logic_op: None,
+            input: VertexInput::None,
+            cull: vk::CullModeFlags::NONE,
+        })?;
+        let sizes = [
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLED_IMAGE,
+                descriptor_count: 1,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLER,
+                descriptor_count: 1,
+            },
+        ];
+        let pool = unsafe {
+            dev.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default()
+                    .max_sets(1)
+                    .pool_sizes(&sizes),
+                None,
+            )?
+        };
+        let set = unsafe {
+            dev.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default()
+                    .descriptor_pool(pool)
+                    .set_layouts(&set_layouts),
+            )?[0]
+        };
+        let sampler = unsafe {
+            dev.create_sampler(
+                &vk::SamplerCreateInfo::default()
+                    .mag_filter(vk::Filter::NEAREST)
+                    .min_filter(vk::Filter::NEAREST)
+                    .max_lod(0.0),
+                None,
+            )?
+        };
+        Ok(ScaledPipeline {
+            set_layout,
+            layout,
+            pipeline,
+            pool,
+            set,
+            sampler,
+            written: Cell::new(false),
+        })
+    }
+
+    /// Draw scale * `source` into `target` (which must not be `source`).
+    pub fn record(
+        &self,
+        ctx: &RecordCtx,
+        source: ImageId,
+        target: ImageId,
+        scale: [f32; 4],
+        clear: Option<[f32; 4]>,
+    ) -> Result<()> {
+        let dev = &ctx.gpu.device;
+        if !self.written.get() {
+            let image = [vk::DescriptorImageInfo {
+                sampler: vk::Sampler::null(),
+                image_view: ctx.sampled_view(source)?,
+                image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            }];
+            let sampler = [vk::DescriptorImageInfo {
+                sampler: self.sampler,
+                image_view: vk::ImageView::null(),
+                image_layout: vk::ImageLayout::UNDEFINED,
+            }];
+            let writes = [
+                vk::WriteDescriptorSet::default()
+                    .dst_set(self.set)
+                    .dst_binding(0)
+                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                    .image_info(&image),
+                vk::WriteDescriptorSet::default()
+                    .dst_set(self.set)
+                    .dst_binding(1)
+                    .descriptor_type(vk::DescriptorType::SAMPLER)
+                    .image_info(&sampler),
+            ];
+            unsafe { dev.update_descriptor_sets(&writes, &[]) };
+            self.written.set(true);
+        }
+        let extent = ctx.extent(target, 0);
+        begin_color(ctx, target, clear)?;
+        unsafe {
+            ctx.gpu.set_viewport(ctx.cmd, extent);
+            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
+            dev.cmd_bind_descriptor_sets(
+                ctx.cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout,
+                0,
+                &[self.set],
+                &[],
+            );
+            dev.cmd_push_constants(
+                ctx.cmd,
+                self.layout,
+                vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(&scale),
+            );
+            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
+            dev.cmd_end_rendering(ctx.cmd);
+        }
+        Ok(())
+    }
+
+    pub fn destroy(&self, gpu: &Gpu) {
+        let dev = &gpu.device;
+        unsafe {
+            dev.destroy_pipeline(self.pipeline, None);
+            dev.destroy_pipeline_layout(self.layout, None);
+            dev.destroy_descriptor_set_layout(self.set_layout, None);
+            dev.destroy_descriptor_pool(self.pool, None);
+            dev.destroy_sampler(self.sampler, None);
+        }
+    }
+}
+
+/// Begin rendering to `target` alone, loading it, or clearing it to `clear`.
+fn begin_color(ctx: &RecordCtx, target: ImageId, clear: Option<[f32; 4]>) -> Result<()> {
+    let color = [vk::RenderingAttachmentInfo::default()
+        .image_view(ctx.attachment_view(target, 0, 0)?)
+        .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+        .load_op(if clear.is_some() {
+            vk::AttachmentLoadOp::CLEAR
+        } else {
+            vk::AttachmentLoadOp::LOAD
+        })
+        .store_op(vk::AttachmentStoreOp::STORE)
+        .clear_value(vk::ClearValue {
+            color: vk::ClearColorValue {
+                float32: clear.unwrap_or([0.0; 4]),
+            },
+        })];
+    let info = vk::RenderingInfo::default()
+        .render_area(vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent: ctx.extent(target, 0),
+        })
+        .layer_count(1)
+        .color_attachments(&color);
+    unsafe { ctx.gpu.device.cmd_begin_rendering(ctx.cmd, &info) };
+    Ok(())
+}
+
+/// One glAccum operation on the accumulation image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AccumOp {
+    /// `GL_ACCUM`: acc += scale * source.
+    Accumulate { source: ImageId, scale: f32 },
+    /// `GL_LOAD`: acc = scale * source.
+    Load { source: ImageId, scale: f32 },
+    /// `GL_MULT`: acc *= scale.
+    Multiply { scale: f32 },
+    /// `GL_ADD`: acc += value.
+    Add { value: [f32; 4] },
+}
+
+/// A glAccum operation as a full-screen pass (fixed-function blending does the arithmetic
+/// in the accumulation image's 32-bit float).
+pub struct AccumOpPass {
+    pub accum: ImageId,
+    pub op: AccumOp,
+    scaled: Option<ScaledPipeline>,
+    constant: Option<(vk::PipelineLayout, vk::Pipeline)>,
+}
+
+impl AccumOpPass {
+    pub fn declare(frame: &FrameDesc, accum: ImageId, op: AccumOp) -> PassDesc {
+        let (access, discard) = match op {
+            AccumOp::Load { .. } => (Access::ColorAttachmentWrite, true),
+            _ => (Access::ColorAttachmentBlend, false),
+        };
+        let mut uses = vec![ImageUse {
+            image: accum,
+            range: Subresource::mip(0),
+            access,
+            discard,
+        }];
+        if let AccumOp::Accumulate { source, .. } | AccumOp::Load { source, .. } = op {
+            uses.push(ImageUse {
+                image: source,
+                range: Subresource::all(frame.image(source)),
+                access: Access::FragmentSampled,
+                discard: false,
+            });
+        }
+        let name = match op {
+            AccumOp::Accumulate { .. } => "accum",
+            AccumOp::Load { .. } => "accum load",
+            AccumOp::Multiply { .. } => "accum mult",
+            AccumOp::Add { .. } => "accum add",
+        };
+        PassDesc {
+            name: name.into(),
+            kind: PassKind::Accumulate,
+            uses,
+            root: false,
+            disabled: None,
+        }
+    }
+
+    pub fn new(gpu: &Gpu, accum: ImageId, format: vk::Format, op: AccumOp) -> Result<Self> {
+        let (scaled, constant) = match op {
+            AccumOp::Accumulate { .. } => (Some(ScaledPipeline::new(gpu, format, Some(ADD))?), None),
+            AccumOp::Load { .. } => (Some(ScaledPipeline::new(gpu, format, None)?), None),
+            AccumOp::Multiply { .. } => {
+                // dst * src, src = the scale.
+                let mult = BlendState {
+                    src: vk::BlendFactor::ZERO,
+                    dst: vk::BlendFactor::SRC_COLOR,
+                    op: vk::BlendOp::ADD,
+                };
+                (None, Some(constant_pipeline(gpu, format, None, mult)?))
+            }
+            AccumOp::Add { .. } => (None, Some(constant_pipeline(gpu, format, None, ADD)?)),
+        };
+        Ok(AccumOpPass {
+            accum,
+            op,
+            scaled,
+            constant,
+        })
+    }
+}
+
+impl Pass for AccumOpPass {
+    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        match self.op {
+            AccumOp::Accumulate { source, scale } | AccumOp::Load { source, scale } => self
+                .scaled
+                .as_ref()
+                .expect("scaled pipeline")
+                .record(ctx, source, self.accum, [scale; 4], None),
+            AccumOp::Multiply { scale } => self.constant_draw(ctx, [scale; 4]),
+            AccumOp::Add { value } => self.constant_draw(ctx, value),
+        }
+    }
+
+    fn destroy(self: Box<Self>, gpu: &Gpu) {
+        if let Some(s) = &self.scaled {
+            s.destroy(gpu);
+        }
+        if let Some((layout, pipeline)) = self.constant {
+            unsafe {
+                gpu.device.destroy_pipeline(pipeline, None);
+                gpu.device.destroy_pipeline_layout(layout, None);
+            }
+        }
+    }
+}
+
+impl AccumOpPass {
+    fn constant_draw(&self, ctx: &RecordCtx, value: [f32; 4]) -> Result<()> {
+        let (layout, pipeline) = self.constant.expect("constant pipeline");
+        let dev = &ctx.gpu.device;
+        begin_color(ctx, self.accum, None)?;
+        unsafe {
+            ctx.gpu.set_viewport(ctx.cmd, ctx.extent(self.accum, 0));
+            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+            dev.cmd_push_constants(
+                ctx.cmd,
+                layout,
+                vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(&value),
+            );
+            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
+            dev.cmd_end_rendering(ctx.cmd);
+        }
+        Ok(())
+    }
+}
+
+/// One sample of the scene, shaded and added into the accumulation image.
+pub struct SamplePass {
+    pub shade: Rc<ShadePass>,
+    pub sample: usize,
+}
+
+impl SamplePass {
+    /// Sample `sample` reads the pre-pass depth (EQUAL test) and adds into `accum`; the first
+    /// sample clears it (so it discards the old contents).
+    pub fn declare(
+        frame: &FrameDesc,
+        accum: ImageId,
+        depth: ImageId,
+        textures: &[ImageId],
+        sample: usize,
+    ) -> PassDesc {
+        let mut uses = vec![
+            ImageUse {
+                image: accum,
+                range: Subresource::mip(0),
+                access: Access::ColorAttachmentBlend,
+                discard: sample == 0, // cleared
+            },
+            ImageUse {
+                image: depth,
+                range: Subresource::mip(0),
+                access: Access::DepthAttachmentRead,
+                discard: false,
+            },
+        ];
+        for &t in textures {
+            uses.push(ImageUse {
+                image: t,
+                range: Subresource::all(frame.image(t)),
+                access: Access::FragmentSampled,
+                discard: false,
+            });
+        }
+        PassDesc {
+            name: format!("accumulate {sample}"),
+            kind: PassKind::Accumulate,
+            uses,
+            root: false,
+            disabled: None,
+        }
+    }
+}
+
+impl Pass for SamplePass {
+    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        self.shade.record_sample(ctx, self.sample, self.sample == 0)
+    }
+
+    fn destroy(self: Box<Self>, gpu: &Gpu) {
+        destroy_shared(self.shade, gpu);
+    }
+}
+
+/// Destroy the shared shade pass with the last pass that holds it.
+pub fn destroy_shared(shade: Rc<ShadePass>, gpu: &Gpu) {
+    if let Ok(p) = Rc::try_unwrap(shade) {
+        Box::new(p).destroy(gpu);
+    }
+}

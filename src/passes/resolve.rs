@@ -1,0 +1,67 @@
+//! The accumulation resolve (glAccum's RETURN): output = scale * accumulation, with
+//! scale = 1 / samples, the one division, written in the output's format.
+
+use crate::graph::execute::{Pass, RecordCtx};
+use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::passes::accumulate::ScaledPipeline;
+use crate::vk::Gpu;
+use anyhow::Result;
+use ash::vk;
+
+pub struct ResolvePass {
+    pub accum: ImageId,
+    pub output: ImageId,
+    pub scale: f32,
+    pipeline: ScaledPipeline,
+}
+
+impl ResolvePass {
+    pub fn declare(frame: &FrameDesc, accum: ImageId, output: ImageId) -> PassDesc {
+        PassDesc {
+            name: "resolve".into(),
+            kind: PassKind::Resolve,
+            uses: vec![
+                ImageUse {
+                    image: accum,
+                    range: Subresource::all(frame.image(accum)),
+                    access: Access::FragmentSampled,
+                    discard: false,
+                },
+                ImageUse {
+                    image: output,
+                    range: Subresource::mip(0),
+                    access: Access::ColorAttachmentWrite,
+                    discard: true, // every pixel written
+                },
+            ],
+            root: false,
+            disabled: None,
+        }
+    }
+
+    pub fn new(
+        gpu: &Gpu,
+        accum: ImageId,
+        output: ImageId,
+        output_format: vk::Format,
+        scale: f32,
+    ) -> Result<Self> {
+        Ok(ResolvePass {
+            accum,
+            output,
+            scale,
+            pipeline: ScaledPipeline::new(gpu, output_format, None)?,
+        })
+    }
+}
+
+impl Pass for ResolvePass {
+    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        self.pipeline
+            .record(ctx, self.accum, self.output, [self.scale; 4], None)
+    }
+
+    fn destroy(self: Box<Self>, gpu: &Gpu) {
+        self.pipeline.destroy(gpu);
+    }
+}
