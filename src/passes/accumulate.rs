@@ -471,3 +471,150 @@ pub fn destroy_shared(shade: Rc<ShadePass>, gpu: &Gpu) {
         Box::new(p).destroy(gpu);
     }
 }
+
+/// One step of [`run_ops`]: an operation whose source (if any) is `sources[i]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OpStep {
+    Accumulate { source: usize, scale: f32 },
+    Load { source: usize, scale: f32 },
+    Multiply { scale: f32 },
+    Add { value: [f32; 4] },
+}
+
+/// Run glAccum operations through the frame graph on a `width` x `height` accumulation image
+/// of `accum_format`: upload each `(format, bytes)` source, clear the accumulator to zero, apply `steps` in order, then RETURN with `ret_scale` into an RGBA32F image that is
+/// read back. The harness the operations are tested with against [`crate::accum::reference`].
+pub fn run_ops(
+    gpu: &Gpu,
+    width: u32,
+    height: u32,
+    accum_format: vk::Format,
+    sources: &[(vk::Format, Vec<u8>)],
+    steps: &[OpStep],
+    ret_scale: f32,
+) -> Result<crate::image_io::Rgba32f> {
+    use crate::graph::{self, ImageDesc};
+    use crate::passes::output::{readback_buffer, OutputPass};
+    use crate::passes::resolve::ResolvePass;
+    use crate::passes::upload::UploadPass;
+
+    let mut desc = FrameDesc::new();
+    let mut passes: Vec<Box<dyn Pass>> = Vec::new();
+    let src_ids: Vec<ImageId> = sources
+        .iter()
+        .enumerate()
+        .map(|(i, (f, _))| {
+            desc.add_image(ImageDesc::transient(
+                format!("source {i}"),
+                *f,
+                width,
+                height,
+            ))
+        })
+        .collect();
+    let accum = desc.add_image(ImageDesc::transient(
+        "accumulation",
+        accum_format,
+        width,
+        height,
+    ));
+    let out = desc.add_image(ImageDesc::transient(
+        "returned",
+        ACCUM_FORMAT,
+        width,
+        height,
+    ));
+    let result = (|| -> Result<crate::image_io::Rgba32f> {
+        for (i, (_, bytes)) in sources.iter().enumerate() {
+            let p = UploadPass::declare(&desc, src_ids[i]);
+            desc.add_pass(p);
+            passes.push(Box::new(UploadPass::new(
+                gpu,
+                src_ids[i],
+                1,
+                bytes,
+                &format!("staging {i}"),
+            )?));
+        }
+        // Start from zero (glClear of the accumulation buffer).
+        let zero = PassDesc {
+            name: "accum clear".into(),
+            kind: PassKind::Accumulate,
+            uses: vec![ImageUse {
+                image: accum,
+                range: Subresource::mip(0),
+                access: Access::ColorAttachmentWrite,
+                discard: true,
+            }],
+            root: false,
+            disabled: None,
+        };
+        desc.add_pass(zero);
+        passes.push(Box::new(ClearPass { image: accum }));
+        for s in steps {
+            let op = match *s {
+                OpStep::Accumulate { source, scale } => AccumOp::Accumulate {
+                    source: src_ids[source],
+                    scale,
+                },
+                OpStep::Load { source, scale } => AccumOp::Load {
+                    source: src_ids[source],
+                    scale,
+                },
+                OpStep::Multiply { scale } => AccumOp::Multiply { scale },
+                OpStep::Add { value } => AccumOp::Add { value },
+            };
+            let p = AccumOpPass::declare(&desc, accum, op);
+            desc.add_pass(p);
+            passes.push(Box::new(AccumOpPass::new(gpu, accum, accum_format, op)?));
+        }
+        desc.add_pass(ResolvePass::declare(&desc, accum, out));
+        passes.push(Box::new(ResolvePass::new(
+            gpu,
+            accum,
+            out,
+            ACCUM_FORMAT,
+            ret_scale,
+        )?));
+        desc.add_pass(OutputPass::declare(&desc, out));
+        let buffer = readback_buffer(gpu, &desc, out)?;
+        passes.push(Box::new(OutputPass {
+            image: out,
+            buffer: buffer.handle,
+        }));
+        let plan = graph::compile(&desc)?;
+        if let Err(p) = graph::check_hazards(&desc, &plan) {
+            anyhow::bail!("hazards: {}", p.join("\n"));
+        }
+        let exec = crate::graph::execute::Executor::new(gpu, &desc, &plan)?;
+        let r = exec.run(gpu, &desc, &plan, &passes);
+        let img = r.map(|_| {
+            crate::render::decode_texels(ACCUM_FORMAT, width, height, buffer.bytes())
+        });
+        unsafe {
+            let _ = gpu.device.device_wait_idle();
+        }
+        exec.destroy(gpu);
+        gpu.destroy_buffer(buffer);
+        img
+    })();
+    for p in passes.drain(..) {
+        p.destroy(gpu);
+    }
+    result
+}
+
+/// Clears an image to zero through a render pass's load op.
+struct ClearPass {
+    image: ImageId,
+}
+
+impl Pass for ClearPass {
+    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        begin_color(ctx, self.image, Some([0.0; 4]))?;
+        unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
+        Ok(())
+    }
+
+    fn destroy(self: Box<Self>, _gpu: &Gpu) {}
+}
