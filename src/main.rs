@@ -60,6 +60,13 @@ enum Command {
         width: Option<u32>,
         #[arg(long, requires = "width")]
         height: Option<u32>,
+        /// Error against a 16x-samples reference for N = 1, 2, 4, ... samples of each pattern
+        /// (rows, fitted slopes, and an SVG plot beside --json or convergence.svg).
+        #[arg(long)]
+        convergence: bool,
+        /// The largest N of --convergence (a power of two).
+        #[arg(long, default_value_t = 256, requires = "convergence")]
+        max_samples: u32,
         #[command(flatten)]
         dev: DeviceArgs,
     },
@@ -115,15 +122,24 @@ fn main() -> ExitCode {
             json,
             width,
             height,
+            convergence,
+            max_samples,
             dev,
-        } => cli::bench(&cli::BenchArgs {
-            scene,
-            frames,
-            json,
-            size: width.zip(height),
-            validate: dev.validate,
-            device: dev.device,
-        }),
+        } => {
+            let args = cli::BenchArgs {
+                scene,
+                frames,
+                json,
+                size: width.zip(height),
+                validate: dev.validate,
+                device: dev.device,
+            };
+            if convergence {
+                cli::bench_convergence(&args, max_samples)
+            } else {
+                cli::bench(&args)
+            }
+        }
         Command::Graph {
             scene,
             dot,
