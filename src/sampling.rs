@@ -303,6 +303,59 @@ mod tests {
         }
     }
 
+    /// RMS error, over many half-plane edges through the pixel, of the covered fraction that
+    /// `n` sub-pixel samples estimate against the exact (analytic, by fine quadrature) area.
+    fn edge_rmse(p: SamplePattern, n: usize) -> f64 {
+        let edges = 200;
+        let mut se = 0.0;
+        for e in 0..edges {
+            let ang = hash01(99, e, 0) * std::f64::consts::TAU;
+            let off = hash01(99, e, 1) - 0.5;
+            let (nx, ny) = (ang.cos(), ang.sin());
+            let inside = |x: f64, y: f64| (x - 0.5) * nx + (y - 0.5) * ny < off * 0.7;
+            let q = 400;
+            let mut exact = 0usize;
+            for i in 0..q {
+                for j in 0..q {
+                    exact += inside((i as f64 + 0.5) / q as f64, (j as f64 + 0.5) / q as f64) as usize;
+                }
+            }
+            let exact = exact as f64 / (q * q) as f64;
+            let est = samples(p, n, e)
+                .iter()
+                .filter(|s| inside(s.pixel[0], s.pixel[1]))
+                .count() as f64
+                / n as f64;
+            se += (est - exact).powi(2);
+        }
+        (se / edges as f64).sqrt()
+    }
+
+    #[test]
+    fn convergence_slopes_random_half_and_others_faster() {
+        // Hard case 17, measured: fitted slope of ln(RMSE) against ln(N), N = 4 .. 256.
+        let ns = [4usize, 8, 16, 32, 64, 128, 256];
+        let slope = |p| {
+            let pts: Vec<(f64, f64)> = ns
+                .iter()
+                .map(|&n| ((n as f64).ln(), edge_rmse(p, n).ln()))
+                .collect();
+            let k = pts.len() as f64;
+            let mx = pts.iter().map(|p| p.0).sum::<f64>() / k;
+            let my = pts.iter().map(|p| p.1).sum::<f64>() / k;
+            let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+            let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+            sxy / sxx
+        };
+        let random = slope(SamplePattern::Random);
+        assert!((-0.62..=-0.4).contains(&random), "random slope {random}");
+        for p in [SamplePattern::Stratified, SamplePattern::Halton, SamplePattern::R2] {
+            let s = slope(p);
+            eprintln!("{p:?}: slope {s:.3} (random {random:.3})");
+            assert!(s < random - 0.1, "{p:?} slope {s} (random {random})");
+        }
+    }
+
     #[test]
     fn radical_inverse_known_values() {
         assert_eq!(radical_inverse(2, 1), 0.5);
