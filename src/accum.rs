@@ -78,7 +78,12 @@ pub fn scene_samples(scene: &Scene) -> Vec<Sample> {
 /// Thin lens (pbrt-v4's PerspectiveCamera): the eye moves to `aperture * d` in the lens plane,
 /// d = the concentric map of the lens sample; the frustum is sheared so the plane at
 /// `focus_distance` along the view axis projects where the pinhole projects it.
-pub fn camera_sample(scene: &Scene, base: (Mat4, Mat4), jitter: Jitter, s: &Sample) -> CameraSample {
+pub fn camera_sample(
+    scene: &Scene,
+    base: (Mat4, Mat4),
+    jitter: Jitter,
+    s: &Sample,
+) -> CameraSample {
     let (mut view, mut proj) = base;
     let mut eye = Vec3::from(scene.camera.position);
     if jitter.lens {
@@ -217,7 +222,12 @@ mod tests {
     fn unjittered_dimensions_keep_the_matrices_bit_for_bit() {
         let s = scene("[output]\nsamples = 4\nantialias = false\n");
         let base = camera_matrices(&s);
-        let c = camera_sample(&s, base, Jitter::of(&s), &sampling::samples(crate::scene::SamplePattern::Random, 1, 0)[0]);
+        let c = camera_sample(
+            &s,
+            base,
+            Jitter::of(&s),
+            &sampling::samples(crate::scene::SamplePattern::Random, 1, 0)[0],
+        );
         assert_eq!(c.view, base.0);
         assert_eq!(c.proj, base.1);
         assert_eq!(c.time, 0.0);
@@ -225,7 +235,9 @@ mod tests {
 
     #[test]
     fn blur_radius_follows_the_thin_lens() {
-        let s = scene("[output]\nheight = 100\n[camera]\naperture = 0.1\nfocus_distance = 5\nfov_y = 90\n");
+        let s = scene(
+            "[output]\nheight = 100\n[camera]\naperture = 0.1\nfocus_distance = 5\nfov_y = 90\n",
+        );
         assert_eq!(blur_radius_px(&s, 5.0), 0.0);
         // z = 10: lens radius 0.1 * 5/5 = 0.1 units at z = 10 where one unit spans 100/20 = 5 px.
         let r = blur_radius_px(&s, 10.0);

@@ -357,9 +357,7 @@ pub fn convergence_fit(rows: &[ConvergenceRow], pattern: &str) -> (f64, f64) {
         .map(|r| ((r.samples as f64).ln(), r.rmse.ln()))
         .collect();
     let n = pts.len() as f64;
-    let (sx, sy) = pts
-        .iter()
-        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
     let (mx, my) = (sx / n, sy / n);
     let (mut sxy, mut sxx) = (0.0, 0.0);
     for (x, y) in &pts {
@@ -436,11 +434,9 @@ pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
     for r in &rows {
         println!("{}", serde_json::to_string(r)?);
     }
-    let (rs, rb) = convergence_fit(&rows, "random");
     let target = rows
         .iter()
-        .filter(|r| r.pattern == "random")
-        .next_back()
+        .rfind(|r| r.pattern == "random")
         .map_or(0.0, |r| r.rmse);
     let mut fits = Vec::new();
     for p in PATTERNS {
@@ -453,7 +449,6 @@ pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
         );
         fits.push(serde_json::json!({"pattern": p.as_str(), "slope": slope, "intercept": b, "samples_for_random_max_error": needed}));
     }
-    let _ = (rs, rb);
     let svg = convergence_svg(&rows);
     let svg_path = a
         .json

@@ -352,19 +352,19 @@ impl<'g> Renderer<'g> {
             _ => (self.layout.color, None),
         };
         let setup = ShadeSetup {
-                targets: shade::Targets {
-                    color,
-                    depth: self.layout.depth,
-                    clear: [bg[0], bg[1], bg[2], 1.0],
-                },
-                white: self.layout.white.unwrap_or(self.layout.color),
-                color_format: self.layout.desc.image(color).format,
-                depth_format: self.layout.desc.image(self.layout.depth).format,
-                frame: frame_uniforms(scene)?,
-                materials: &materials,
-                meshes,
-                draws,
-            };
+            targets: shade::Targets {
+                color,
+                depth: self.layout.depth,
+                clear: [bg[0], bg[1], bg[2], 1.0],
+            },
+            white: self.layout.white.unwrap_or(self.layout.color),
+            color_format: self.layout.desc.image(color).format,
+            depth_format: self.layout.desc.image(self.layout.depth).format,
+            frame: frame_uniforms(scene)?,
+            materials: &materials,
+            meshes,
+            draws,
+        };
         match samples {
             Some(d) => ShadePass::new_accumulating(gpu, setup, d),
             None => ShadePass::new(gpu, setup),

@@ -74,7 +74,7 @@ fn permutation(seed: u64, stream: u64, n: usize) -> Vec<usize> {
 /// The grid a stratified 2D group of `n` samples uses: nx * ny = n with nx <= ny as close as can be.
 pub fn grid(n: usize) -> (usize, usize) {
     let mut nx = (n as f64).sqrt().floor() as usize;
-    while nx > 1 && n % nx != 0 {
+    while nx > 1 && !n.is_multiple_of(nx) {
         nx -= 1;
     }
     let nx = nx.max(1);
@@ -257,8 +257,8 @@ mod tests {
                 let mut seen = vec![false; n];
                 for x in &s {
                     let d = dims(x);
-                    let c = (d[group] * nx as f64) as usize
-                        + nx * (d[group + 1] * ny as f64) as usize;
+                    let c =
+                        (d[group] * nx as f64) as usize + nx * (d[group + 1] * ny as f64) as usize;
                     assert!(!seen[c], "n {n}: two samples in one stratum");
                     seen[c] = true;
                 }
@@ -289,7 +289,11 @@ mod tests {
     fn low_discrepancy_patterns_beat_random_in_every_2d_projection() {
         let n = 256;
         let r = samples(SamplePattern::Random, n, 1);
-        for p in [SamplePattern::Stratified, SamplePattern::Halton, SamplePattern::R2] {
+        for p in [
+            SamplePattern::Stratified,
+            SamplePattern::Halton,
+            SamplePattern::R2,
+        ] {
             let s = samples(p, n, 1);
             // The groups, and pairs across groups (decorrelation across dimensions).
             for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (0, 4), (2, 4)] {
@@ -298,7 +302,10 @@ mod tests {
                 };
                 let dl = box_discrepancy(&proj(&s));
                 let dr = box_discrepancy(&proj(&r));
-                assert!(dl < 0.05, "{p:?} dims {a},{b}: discrepancy {dl} (random {dr})");
+                assert!(
+                    dl < 0.05,
+                    "{p:?} dims {a},{b}: discrepancy {dl} (random {dr})"
+                );
             }
         }
     }
@@ -317,7 +324,8 @@ mod tests {
             let mut exact = 0usize;
             for i in 0..q {
                 for j in 0..q {
-                    exact += inside((i as f64 + 0.5) / q as f64, (j as f64 + 0.5) / q as f64) as usize;
+                    exact +=
+                        inside((i as f64 + 0.5) / q as f64, (j as f64 + 0.5) / q as f64) as usize;
                 }
             }
             let exact = exact as f64 / (q * q) as f64;
@@ -349,7 +357,11 @@ mod tests {
         };
         let random = slope(SamplePattern::Random);
         assert!((-0.62..=-0.4).contains(&random), "random slope {random}");
-        for p in [SamplePattern::Stratified, SamplePattern::Halton, SamplePattern::R2] {
+        for p in [
+            SamplePattern::Stratified,
+            SamplePattern::Halton,
+            SamplePattern::R2,
+        ] {
             let s = slope(p);
             eprintln!("{p:?}: slope {s:.3} (random {random:.3})");
             assert!(s < random - 0.1, "{p:?} slope {s} (random {random})");

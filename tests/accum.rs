@@ -16,7 +16,10 @@ fn plan_of(scene: &specula::scene::Scene) -> (specula::frame::FrameLayout, specu
 }
 
 fn pass_names(l: &specula::frame::FrameLayout, p: &specula::graph::Plan) -> Vec<String> {
-    p.order.iter().map(|id| l.desc.pass(*id).name.clone()).collect()
+    p.order
+        .iter()
+        .map(|id| l.desc.pass(*id).name.clone())
+        .collect()
 }
 
 fn image_names(l: &specula::frame::FrameLayout) -> Vec<String> {
@@ -208,7 +211,16 @@ fn eight_bit_accumulation_loses_the_signal_and_float_does_not() {
         .collect();
     let sources = [(vk::Format::R8G8B8A8_UNORM, src)];
     let float = run_ops(&gpu, w, h, ACCUM_FORMAT, &sources, &steps, 1.0).unwrap();
-    let eight = run_ops(&gpu, w, h, vk::Format::R8G8B8A8_UNORM, &sources, &steps, 1.0).unwrap();
+    let eight = run_ops(
+        &gpu,
+        w,
+        h,
+        vk::Format::R8G8B8A8_UNORM,
+        &sources,
+        &steps,
+        1.0,
+    )
+    .unwrap();
     // The CPU model of an 8-bit accumulator: each add rounds to a multiple of 1/255.
     let mut acc8 = 0.0f64;
     for _ in 0..16 {
@@ -219,7 +231,11 @@ fn eight_bit_accumulation_loses_the_signal_and_float_does_not() {
         assert_eq!(p[0], 0.0, "8-bit accumulation kept {}", p[0]);
     }
     for p in &float.pixels {
-        assert!((p[0] as f64 - 7.0 / 255.0).abs() < 1e-6, "float gave {}", p[0]);
+        assert!(
+            (p[0] as f64 - 7.0 / 255.0).abs() < 1e-6,
+            "float gave {}",
+            p[0]
+        );
         assert!((p[3] - 1.0).abs() < 1e-6);
     }
     assert_clean(&gpu);
@@ -395,7 +411,9 @@ scale = [{sc}, {sc}, 1]
         let formula = specula::accum::blur_radius_px(&mk(z, 256), z as f64);
         // Spread adds in quadrature with the dot's own size.
         let measured = (r * r - r0 * r0).max(0.0).sqrt();
-        eprintln!("z {z}: spread {r:.3} px (dot {r0:.3}), blur {measured:.3}, thin lens {formula:.3}");
+        eprintln!(
+            "z {z}: spread {r:.3} px (dot {r0:.3}), blur {measured:.3}, thin lens {formula:.3}"
+        );
         if expect_blur {
             assert!(formula > 3.0);
             assert!(

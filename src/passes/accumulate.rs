@@ -337,7 +337,9 @@ impl AccumOpPass {
 
     pub fn new(gpu: &Gpu, accum: ImageId, format: vk::Format, op: AccumOp) -> Result<Self> {
         let (scaled, constant) = match op {
-            AccumOp::Accumulate { .. } => (Some(ScaledPipeline::new(gpu, format, Some(ADD))?), None),
+            AccumOp::Accumulate { .. } => {
+                (Some(ScaledPipeline::new(gpu, format, Some(ADD))?), None)
+            }
             AccumOp::Load { .. } => (Some(ScaledPipeline::new(gpu, format, None)?), None),
             AccumOp::Multiply { .. } => {
                 // dst * src, src = the scale.
@@ -588,9 +590,8 @@ pub fn run_ops(
         }
         let exec = crate::graph::execute::Executor::new(gpu, &desc, &plan)?;
         let r = exec.run(gpu, &desc, &plan, &passes);
-        let img = r.map(|_| {
-            crate::render::decode_texels(ACCUM_FORMAT, width, height, buffer.bytes())
-        });
+        let img =
+            r.map(|_| crate::render::decode_texels(ACCUM_FORMAT, width, height, buffer.bytes()));
         unsafe {
             let _ = gpu.device.device_wait_idle();
         }
