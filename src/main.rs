@@ -67,6 +67,10 @@ enum Command {
         /// The largest N of --convergence (a power of two).
         #[arg(long, default_value_t = 256, requires = "convergence")]
         max_samples: u32,
+        /// Time the scene at 1 and at N samples, frames alternated: the accumulation's cost
+        /// per sample against the main pass.
+        #[arg(long, value_name = "N")]
+        accum_overhead: Option<u32>,
         #[command(flatten)]
         dev: DeviceArgs,
     },
@@ -124,6 +128,7 @@ fn main() -> ExitCode {
             height,
             convergence,
             max_samples,
+            accum_overhead,
             dev,
         } => {
             let args = cli::BenchArgs {
@@ -134,7 +139,9 @@ fn main() -> ExitCode {
                 validate: dev.validate,
                 device: dev.device,
             };
-            if convergence {
+            if let Some(n) = accum_overhead {
+                cli::bench_accum_overhead(&args, n)
+            } else if convergence {
                 cli::bench_convergence(&args, max_samples)
             } else {
                 cli::bench(&args)

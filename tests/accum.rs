@@ -478,3 +478,42 @@ motion = { translate = [2.0, 0, 0] }
         assert_eq!(v(c), 0.0, "column {c}");
     }
 }
+
+#[test]
+fn bench_convergence_writes_rows_and_a_plot() {
+    let dir = out_dir("accum-convergence");
+    let json = dir.join("conv.json");
+    let (code, out, err) = specula(
+        &[
+            "bench",
+            "--convergence",
+            "--max-samples",
+            "4",
+            "--width",
+            "32",
+            "--height",
+            "18",
+            "--validate",
+            "--json",
+            path_str(&json),
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{out}\n{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4 * 3); // 4 patterns x N = 1, 2, 4
+    for r in rows {
+        for k in ["samples", "pattern", "gpu_ms", "rmse", "psnr", "flip"] {
+            assert!(!r[k].is_null(), "{k} missing in {r}");
+        }
+    }
+    assert_eq!(v["reference_samples"], 64);
+    let svg = std::fs::read_to_string(json.with_extension("svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() == 4);
+    // A bad maximum is the user's to fix: exit 2, one line.
+    let (code, _, err) = specula(&["bench", "--convergence", "--max-samples", "3"], &[]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}
