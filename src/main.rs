@@ -63,6 +63,17 @@ enum Command {
         width: Option<u32>,
         #[arg(long, requires = "width")]
         height: Option<u32>,
+        /// Error against a 16x-samples reference for N = 1, 2, 4, ... samples of each pattern
+        /// (rows, fitted slopes, and an SVG plot beside --json or convergence.svg).
+        #[arg(long)]
+        convergence: bool,
+        /// The largest N of --convergence (a power of two).
+        #[arg(long, default_value_t = 256, requires = "convergence")]
+        max_samples: u32,
+        /// Time the scene at 1 and at N samples, frames alternated: the accumulation's cost
+        /// per sample against the main pass.
+        #[arg(long, value_name = "N")]
+        accum_overhead: Option<u32>,
         #[command(flatten)]
         dev: DeviceArgs,
     },
@@ -119,16 +130,28 @@ fn main() -> ExitCode {
             filters,
             width,
             height,
+            convergence,
+            max_samples,
+            accum_overhead,
             dev,
-        } => cli::bench(&cli::BenchArgs {
-            scene,
-            filters,
-            frames,
-            json,
-            size: width.zip(height),
-            validate: dev.validate,
-            device: dev.device,
-        }),
+        } => {
+            let args = cli::BenchArgs {
+                scene,
+                filters,
+                frames,
+                json,
+                size: width.zip(height),
+                validate: dev.validate,
+                device: dev.device,
+            };
+            if let Some(n) = accum_overhead {
+                cli::bench_accum_overhead(&args, n)
+            } else if convergence {
+                cli::bench_convergence(&args, max_samples)
+            } else {
+                cli::bench(&args)
+            }
+        }
         Command::Graph {
             scene,
             dot,
