@@ -39,6 +39,13 @@ fn expand(
             let inc = path.parent().unwrap_or(Path::new(".")).join(name);
             expand(&inc, out, map, depth + 1)
                 .map_err(|e| format!("{e}\n  included from {}:{}", path.display(), i + 1))?;
+        } else if depth > 0 && trimmed.starts_with("#version") {
+            // An included shader (shade_env.frag includes shade.frag) keeps the includer's #version.
+            out.push('\n');
+            map.push(Origin {
+                file: path.to_path_buf(),
+                line: i + 1,
+            });
         } else {
             out.push_str(line);
             out.push('\n');

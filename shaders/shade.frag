@@ -3,6 +3,9 @@
 #include "common/frame.glsl"
 #include "common/material.glsl"
 #include "common/mapping.glsl"
+#ifdef ENVMAP
+#include "common/envmap.glsl"
+#endif
 
 layout(location = 0) in vec3 v_world;
 layout(location = 1) in vec3 v_normal;
@@ -74,6 +77,20 @@ void main() {
             color += light.color.rgb * falloff * (base * max(dot(n, l), 0.0) + material.specular.rgb * spec);
         }
     }
+#ifdef ENVMAP
+    // Reflection: r = e - 2 (n . e) n; C = (1 - reflectivity) * shaded + reflectivity * env(r).
+    uint lookup = uint(material.reflection.y);
+    if (lookup != 0u) {
+        vec3 rn = normalize(v_normal);
+        if (!gl_FrontFacing) {
+            rn = -rn;
+        }
+        vec3 e = normalize(v_world - frame.camera_pos.xyz);
+        vec3 r = e - 2.0 * dot(rn, e) * rn;
+        float k = material.reflection.x;
+        color = (1.0 - k) * color + k * env_lookup(lookup == 4u ? 0u : lookup, r);
+    }
+#endif
     float f = fog_factor(v_world);
     color = f * color + (1.0 - f) * frame.fog_color.rgb;
     out_color = vec4(color, alpha);

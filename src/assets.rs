@@ -71,6 +71,8 @@ pub struct Assets {
     pub textures: Vec<TextureData>,
     /// One per scene object.
     pub meshes: Vec<MeshData>,
+    /// The `[environment]` map, when the scene has one.
+    pub environment: Option<crate::envmap::EnvAsset>,
 }
 
 pub struct MeshData {
@@ -136,5 +138,10 @@ pub fn load(scene: &Scene) -> Result<Assets> {
             }
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok(Assets { textures, meshes })
+    let environment = crate::envmap::load(scene)?;
+    Ok(Assets {
+        textures,
+        meshes,
+        environment,
+    })
 }

@@ -24,6 +24,10 @@ pub enum Role {
     },
     Shade,
     Output,
+    /// An environment map's upload, conversion or mip pass.
+    Env(crate::envmap::EnvRole),
+    /// The environment drawn as the background, before the shading pass.
+    Background,
 }
 
 #[derive(Clone, Debug)]
@@ -36,6 +40,8 @@ pub struct FrameLayout {
     pub white: Option<ImageId>,
     /// The image of each scene texture; None where no material samples it.
     pub textures: Vec<Option<ImageId>>,
+    /// The environment's images, when something reads them.
+    pub env: Option<crate::envmap::EnvLayout>,
 }
 
 pub fn color_format(c: scene::ColorFormat) -> vk::Format {
@@ -150,15 +156,36 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
         width,
         height,
     ));
-    let sampled: Vec<ImageId> = white
+    let mut env_passes = Vec::new();
+    let env = crate::envmap::declare(
+        &mut desc,
+        scene,
+        assets.environment.as_ref(),
+        &mut env_passes,
+    );
+    for (p, r) in env_passes {
+        push(&mut desc, p, Role::Env(r));
+    }
+    let show = env.as_ref().is_some_and(|e| e.show);
+    if let Some(e) = env.as_ref().filter(|e| e.show) {
+        let bp = crate::passes::background::BackgroundPass::declare(&desc, color, &e.images);
+        push(&mut desc, bp, Role::Background);
+    }
+    let mut sampled: Vec<ImageId> = white
         .iter()
         .copied()
         .chain(textures.iter().flatten().copied())
         .collect();
+    if let Some(e) = env.as_ref().filter(|e| e.shade) {
+        for u in e.images.uses(&desc) {
+            sampled.push(u.image);
+        }
+    }
     let targets = shade::Targets {
         color,
         depth,
         clear: [0.0; 4],
+        load: show,
     };
     let sp = shade::ShadePass::declare(&desc, targets, &sampled);
     push(&mut desc, sp, Role::Shade);
@@ -172,5 +199,6 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
         depth,
         white,
         textures,
+        env,
     }
 }

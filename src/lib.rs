@@ -6,6 +6,7 @@
 
 pub mod assets;
 pub mod cli;
+pub mod envmap;
 pub mod frame;
 pub mod graph;
 pub mod image_io;

@@ -77,6 +77,18 @@ enum Command {
         #[arg(long, requires = "width")]
         height: Option<u32>,
     },
+    /// Convert an environment map between the cube, lat-long and sphere layouts on the GPU.
+    Envmap {
+        input: PathBuf,
+        output: PathBuf,
+        #[arg(long, value_enum)]
+        to: EnvTo,
+        /// Cube face size, lat-long height, or sphere map side (default: keeps the resolution).
+        #[arg(long)]
+        size: Option<u32>,
+        #[command(flatten)]
+        dev: DeviceArgs,
+    },
     /// Error between two images: RMSE, PSNR and mean FLIP.
     Diff {
         a: PathBuf,
@@ -88,6 +100,13 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         heatmap: Option<PathBuf>,
     },
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum EnvTo {
+    Cube,
+    Latlong,
+    Sphere,
 }
 
 fn main() -> ExitCode {
@@ -131,6 +150,24 @@ fn main() -> ExitCode {
             width,
             height,
         } => cli::graph(scene.as_deref(), dot, json, width.zip(height)),
+        Command::Envmap {
+            input,
+            output,
+            to,
+            size,
+            dev,
+        } => cli::envmap(
+            &input,
+            &output,
+            match to {
+                EnvTo::Cube => specula::envmap::ToLayout::Cube,
+                EnvTo::Latlong => specula::envmap::ToLayout::Latlong,
+                EnvTo::Sphere => specula::envmap::ToLayout::Sphere,
+            },
+            size,
+            dev.validate,
+            &dev.device,
+        ),
         Command::Diff {
             a,
             b,

@@ -158,6 +158,7 @@ fn material_uniforms(m: &scene::Material) -> shade::MaterialUniforms {
         specular: [m.specular[0], m.specular[1], m.specular[2], m.shininess],
         mapping: [m.mapping_scale[0], m.mapping_scale[1], mapping, affine],
         flags: [u32::from(m.shading == scene::Shading::Unlit), 0, 0, 0],
+        reflection: [0.0; 4],
     }
 }
 
@@ -231,6 +232,23 @@ impl<'g> Renderer<'g> {
                     Box::new(MipPass { image, level })
                 }
                 Role::Shade => Box::new(self.shade_pass(scene, assets)?),
+                Role::Env(r) => crate::envmap::build_pass(gpu, desc, &r, assets)?,
+                Role::Background => {
+                    let e = self
+                        .layout
+                        .env
+                        .as_ref()
+                        .expect("background without environment");
+                    let set = crate::passes::envset::EnvSet::new(gpu, e.images, e.uniforms)?;
+                    let (view, proj) = camera_matrices(scene);
+                    Box::new(crate::passes::background::BackgroundPass::new(
+                        gpu,
+                        self.layout.color,
+                        desc.image(self.layout.color).format,
+                        set,
+                        (proj * view).inverse().to_cols_array_2d(),
+                    )?)
+                }
                 Role::Output => {
                     let buffer = readback_buffer(gpu, desc, self.layout.color)?;
                     let pass = OutputPass {
@@ -253,7 +271,10 @@ impl<'g> Renderer<'g> {
             .materials
             .iter()
             .map(|m| ShadeMaterial {
-                uniforms: material_uniforms(m),
+                uniforms: shade::MaterialUniforms {
+                    reflection: crate::envmap::material_reflection(scene, m),
+                    ..material_uniforms(m)
+                },
                 texture: m.texture.and_then(|t| self.layout.textures[t]),
                 sampler: sampler_info(&m.filter, anisotropy),
             })
@@ -294,6 +315,7 @@ impl<'g> Renderer<'g> {
                     color: self.layout.color,
                     depth: self.layout.depth,
                     clear: [bg[0], bg[1], bg[2], 1.0],
+                    load: self.layout.env.as_ref().is_some_and(|e| e.show),
                 },
                 white: self.layout.white.unwrap_or(self.layout.color),
                 color_format: self.layout.desc.image(self.layout.color).format,
@@ -302,6 +324,12 @@ impl<'g> Renderer<'g> {
                 materials: &materials,
                 meshes,
                 draws,
+                env: match self.layout.env.as_ref().filter(|e| e.shade) {
+                    Some(e) => Some(crate::passes::envset::EnvSet::new(
+                        gpu, e.images, e.uniforms,
+                    )?),
+                    None => None,
+                },
             },
         )
     }

@@ -40,6 +40,8 @@ pub struct MaterialUniforms {
     pub specular: [f32; 4],
     pub mapping: [f32; 4],
     pub flags: [u32; 4],
+    /// x reflectivity, y lookup (crate::envmap::material_reflection).
+    pub reflection: [f32; 4],
 }
 
 /// Mirrors `ObjectPush` in shaders/common/object.glsl.
@@ -100,6 +102,8 @@ pub struct Targets {
     pub color: ImageId,
     pub depth: ImageId,
     pub clear: [f32; 4],
+    /// Load the colour target (a background pass drew it) instead of clearing it.
+    pub load: bool,
 }
 
 pub struct ShadePass {
@@ -118,6 +122,8 @@ pub struct ShadePass {
     pub meshes: Vec<GpuMesh>,
     pub draws: Vec<Draw>,
     written: Cell<bool>,
+    /// The environment (set 2) when some material reflects it.
+    env: Option<crate::passes::envset::EnvSet>,
 }
 
 pub struct ShadeSetup<'a> {
@@ -130,6 +136,8 @@ pub struct ShadeSetup<'a> {
     pub materials: &'a [ShadeMaterial],
     pub meshes: Vec<GpuMesh>,
     pub draws: Vec<Draw>,
+    /// The environment's set, bound as set 2 with shade_env.frag.
+    pub env: Option<crate::passes::envset::EnvSet>,
 }
 
 impl ShadePass {
@@ -140,7 +148,7 @@ impl ShadePass {
                 image: targets.color,
                 range: Subresource::mip(0),
                 access: Access::ColorAttachmentWrite,
-                discard: true, // cleared
+                discard: !targets.load, // cleared unless a background pass drew it
             },
             ImageUse {
                 image: targets.depth,
@@ -207,10 +215,12 @@ impl ShadePass {
             offset: 0,
             size: std::mem::size_of::<ObjectPush>() as u32,
         }];
+        let mut all_layouts = set_layouts.to_vec();
+        all_layouts.extend(s.env.as_ref().map(|e| e.layout));
         let layout = unsafe {
             dev.create_pipeline_layout(
                 &vk::PipelineLayoutCreateInfo::default()
-                    .set_layouts(&set_layouts)
+                    .set_layouts(&all_layouts)
                     .push_constant_ranges(&push_ranges),
                 None,
             )?
@@ -218,7 +228,11 @@ impl ShadePass {
         let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
             name: "shade opaque",
             vert: crate::shaders::SHADE_VERT,
-            frag: crate::shaders::SHADE_FRAG,
+            frag: if s.env.is_some() {
+                crate::shaders::SHADE_ENV_FRAG
+            } else {
+                crate::shaders::SHADE_FRAG
+            },
             layout,
             color_formats: &[s.color_format],
             depth_format: Some(s.depth_format),
@@ -293,6 +307,7 @@ impl ShadePass {
             meshes: s.meshes,
             draws: s.draws,
             written: Cell::new(false),
+            env: s.env,
         })
     }
 
@@ -377,6 +392,9 @@ impl Pass for ShadePass {
         for m in self.meshes {
             m.destroy(gpu);
         }
+        if let Some(e) = self.env {
+            e.destroy(gpu);
+        }
     }
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
@@ -390,7 +408,11 @@ impl Pass for ShadePass {
         let color = [vk::RenderingAttachmentInfo::default()
             .image_view(ctx.attachment_view(self.targets.color, 0, 0)?)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .load_op(if self.targets.load {
+                vk::AttachmentLoadOp::LOAD
+            } else {
+                vk::AttachmentLoadOp::CLEAR
+            })
             .store_op(vk::AttachmentStoreOp::STORE)
             .clear_value(vk::ClearValue {
                 color: vk::ClearColorValue {
@@ -428,6 +450,9 @@ impl Pass for ShadePass {
                 &[self.frame_set],
                 &[],
             );
+            if let Some(e) = &self.env {
+                e.bind(ctx, self.layout, 2)?;
+            }
             for d in &self.draws {
                 let mesh = &self.meshes[d.mesh];
                 dev.cmd_bind_descriptor_sets(

@@ -1,0 +1,83 @@
+// Environment-map lookups (set 2), shared by the shading pass, the background pass and the
+// layout conversion pass. Directions are world directions (SCENE-FORMAT.md, DESIGN.md):
+// - cube: Vulkan's cube-map face table (OpenEXR cube files are resampled into it on load);
+// - lat-long: s = 1/2 - atan2(rx, rz)/(2 pi), t = acos(ry)/pi, OpenEXR's convention; for EXR
+//   maps the positions run over pixel centres, x = s * (width - 1);
+// - sphere: the lecture's formula in an eye space looking down world -Z (+Y up), with the image's
+//   t running down: e = (rx, ry, -rz), m = |e - (0, 0, 1)|, s = ex/(2m) + 1/2, t = 1/2 - ey/(2m).
+// Every lookup takes its gradients from the screen-space derivatives of the direction, so
+// the sampler's mips follow the footprint; the lat-long seam takes the continuous branch.
+
+layout(set = 2, binding = 0) uniform EnvUniforms {
+    vec4 color;   // rgb: a constant colour; w: the environment's own layout (0 colour, 1 cube, 2 lat-long, 3 sphere)
+    vec4 params;  // x: 1 when the lat-long map places directions on pixel centres (EXR)
+} env;
+layout(set = 2, binding = 1) uniform textureCube env_cube;
+layout(set = 2, binding = 2) uniform texture2D env_latlong;
+layout(set = 2, binding = 3) uniform texture2D env_sphere;
+layout(set = 2, binding = 4) uniform sampler env_wrap;   // repeat in s: the lat-long seam
+layout(set = 2, binding = 5) uniform sampler env_clamp;  // cube and sphere maps
+
+const float ENV_PI = 3.14159265358979;
+
+// Lat-long (s, t) of a direction; finite at the poles (longitude 0 there, as OpenEXR).
+vec2 env_latlong_st(vec3 r) {
+    r = normalize(r);
+    float s = (r.x == 0.0 && r.z == 0.0) ? 0.5 : 0.5 - atan(r.x, r.z) / (2.0 * ENV_PI);
+    float t = acos(clamp(r.y, -1.0, 1.0)) / ENV_PI;
+    return vec2(s, t);
+}
+
+// Sphere-map (s, t); straight back (m = 0) gives a point on the rim.
+vec2 env_sphere_st(vec3 r) {
+    vec3 e = normalize(vec3(r.x, r.y, -r.z));
+    float m = sqrt(e.x * e.x + e.y * e.y + (e.z - 1.0) * (e.z - 1.0));
+    if (m < 1e-7) {
+        return vec2(1.0, 0.5);
+    }
+    return vec2(e.x / (2.0 * m) + 0.5, 0.5 - e.y / (2.0 * m));
+}
+
+vec4 env_latlong_lookup(vec3 r) {
+    vec2 st = env_latlong_st(r);
+    // The longitude jumps from 1 to 0 at the seam: take the gradient of whichever of s and
+    // s shifted by half a turn is continuous here.
+    float s_shift = fract(st.x + 0.5) - 0.5;
+    vec2 g0 = vec2(dFdx(st.x), dFdy(st.x));
+    vec2 g1 = vec2(dFdx(s_shift), dFdy(s_shift));
+    vec2 gs = dot(g0, g0) <= dot(g1, g1) ? g0 : g1;
+    vec2 dx = vec2(gs.x, dFdx(st.y));
+    vec2 dy = vec2(gs.y, dFdy(st.y));
+    if (env.params.x > 0.5) {
+        vec2 size = vec2(textureSize(sampler2D(env_latlong, env_wrap), 0));
+        vec2 k = (size - 1.0) / size;
+        st = st * k + 0.5 / size;
+        dx *= k;
+        dy *= k;
+    }
+    return textureGrad(sampler2D(env_latlong, env_wrap), st, dx, dy);
+}
+
+vec4 env_sphere_lookup(vec3 r) {
+    vec2 st = env_sphere_st(r);
+    return textureGrad(sampler2D(env_sphere, env_clamp), st, dFdx(st), dFdy(st));
+}
+
+vec4 env_cube_lookup(vec3 r) {
+    return textureGrad(samplerCube(env_cube, env_clamp), r, dFdx(r), dFdy(r));
+}
+
+// The environment in direction r through `layout` (0 colour, 1 cube, 2 lat-long, 3 sphere).
+// Call it in uniform control flow (layout from a uniform or push constant).
+vec3 env_lookup(uint layout_kind, vec3 r) {
+    if (layout_kind == 1u) {
+        return env_cube_lookup(r).rgb;
+    }
+    if (layout_kind == 2u) {
+        return env_latlong_lookup(r).rgb;
+    }
+    if (layout_kind == 3u) {
+        return env_sphere_lookup(r).rgb;
+    }
+    return env.color.rgb;
+}

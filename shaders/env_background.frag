@@ -1,0 +1,19 @@
+#version 450
+// The environment as the background: the view ray through each pixel, reconstructed from the
+// inverse view-projection (reversed Z: depth 1 is the near plane, 0 the far one).
+#include "common/envmap.glsl"
+
+layout(push_constant) uniform BackgroundPush {
+    mat4 inv_view_proj;
+} bg;
+
+layout(location = 0) in vec2 v_uv;
+layout(location = 0) out vec4 out_color;
+
+void main() {
+    vec2 ndc = v_uv * 2.0 - 1.0;
+    vec4 near_p = bg.inv_view_proj * vec4(ndc, 1.0, 1.0);
+    vec4 far_p = bg.inv_view_proj * vec4(ndc, 0.0, 1.0);
+    vec3 dir = far_p.xyz / far_p.w - near_p.xyz / near_p.w;
+    out_color = vec4(env_lookup(uint(env.color.w), dir), 1.0);
+}

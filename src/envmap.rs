@@ -1,0 +1,707 @@
+//! Environment maps: loading (an OpenEXR cube strip is resampled into Vulkan's cube faces on
+//! the CPU, exactly at OpenEXR's pixel positions), the CPU forms of the lookups that
+//! shaders/common/envmap.glsl does on the GPU, the frame's environment images and passes,
+//! and the `specula envmap` conversion.
+
+use crate::assets::TextureData;
+use crate::graph::{mip_count, FrameDesc, ImageDesc, ImageId, PassDesc};
+use crate::image_io::{self, Rgba32f};
+use crate::passes::envconvert::{ConvertTarget, EnvConvertPass};
+use crate::passes::envset::{self, EnvImages};
+use crate::passes::mipgen::MipPass;
+use crate::scene::{self, EnvironmentSource, Lookup, Scene};
+use crate::InputError;
+use anyhow::Result;
+use ash::vk;
+use glam::DVec3;
+use std::path::Path;
+
+/// An environment ready to upload.
+#[derive(Clone, Debug)]
+pub struct EnvAsset {
+    /// envset::LAYOUT_* of the map (LAYOUT_COLOR for a constant colour).
+    pub layout: u32,
+    /// Mip 0 (six layers for a cube); None for a constant colour.
+    pub data: Option<TextureData>,
+    /// Lat-long directions on pixel centres (EXR files).
+    pub centres: bool,
+    pub color: [f32; 3],
+}
+
+pub fn layout_code(l: Lookup) -> u32 {
+    match l {
+        Lookup::Cube => envset::LAYOUT_CUBE,
+        Lookup::Latlong => envset::LAYOUT_LATLONG,
+        Lookup::Sphere => envset::LAYOUT_SPHERE,
+    }
+}
+
+fn is_exr(p: &Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+}
+
+/// Vulkan's cube-face table: the direction through (s, t) in [0, 1] of face f (+X -X +Y -Y +Z -Z).
+pub fn vulkan_face_dir(f: usize, s: f64, t: f64) -> DVec3 {
+    let (a, b) = (2.0 * s - 1.0, 2.0 * t - 1.0);
+    match f {
+        0 => DVec3::new(1.0, -b, -a),
+        1 => DVec3::new(-1.0, -b, a),
+        2 => DVec3::new(a, 1.0, b),
+        3 => DVec3::new(a, -1.0, -b),
+        4 => DVec3::new(a, -b, 1.0),
+        _ => DVec3::new(-a, -b, -1.0),
+    }
+}
+
+/// Vulkan's major-axis selection: (face, s, t).
+pub fn vulkan_face_st(r: DVec3) -> (usize, f64, f64) {
+    let a = r.abs();
+    let (f, sc, tc, ma) = if a.x >= a.y && a.x >= a.z {
+        if r.x >= 0.0 {
+            (0, -r.z, -r.y, a.x)
+        } else {
+            (1, r.z, -r.y, a.x)
+        }
+    } else if a.y >= a.z {
+        if r.y >= 0.0 {
+            (2, r.x, r.z, a.y)
+        } else {
+            (3, r.x, -r.z, a.y)
+        }
+    } else if r.z >= 0.0 {
+        (4, r.x, -r.y, a.z)
+    } else {
+        (5, -r.x, -r.y, a.z)
+    };
+    (f, 0.5 * (sc / ma + 1.0), 0.5 * (tc / ma + 1.0))
+}
+
+/// OpenEXR's `CubeMap::faceAndPixelPosition` then `pixelPosition`: the continuous pixel
+/// position (x, y) in the vertical strip of faces of size `n` for direction `r`.
+pub fn openexr_cube_pixel(r: DVec3, n: u32) -> (f64, f64) {
+    let m = (n.max(1) - 1) as f64;
+    let a = r.abs();
+    let (face, px, py) = if a.x >= a.y && a.x >= a.z {
+        if a.x == 0.0 {
+            return (0.0, m);
+        }
+        (if r.x > 0.0 { 0 } else { 1 }, r.y / a.x, r.z / a.x)
+    } else if a.y >= a.z {
+        (if r.y > 0.0 { 2 } else { 3 }, r.x / a.y, r.z / a.y)
+    } else {
+        (if r.z > 0.0 { 4 } else { 5 }, r.x / a.z, r.y / a.z)
+    };
+    let (pifx, pify) = ((px + 1.0) / 2.0 * m, (py + 1.0) / 2.0 * m);
+    let y0 = (face * n) as f64;
+    let (x, y) = match face {
+        0 => (pify, m - pifx),
+        1 => (m - pify, m - pifx),
+        2 => (pifx, m - pify),
+        3 => (pifx, pify),
+        4 => (m - pifx, m - pify),
+        _ => (pifx, m - pify),
+    };
+    (x, y0 + y)
+}
+
+/// OpenEXR's lat-long (s, t) in [0, 1] of a direction (s over pixel centres for EXR).
+pub fn latlong_st(r: DVec3) -> (f64, f64) {
+    let r = r.normalize();
+    let s = if r.x == 0.0 && r.z == 0.0 {
+        0.5
+    } else {
+        0.5 - r.x.atan2(r.z) / (2.0 * std::f64::consts::PI)
+    };
+    (s, r.y.clamp(-1.0, 1.0).acos() / std::f64::consts::PI)
+}
+
+/// The sphere map's (s, t) (see envmap.glsl); straight back gives (1, 1/2), on the rim.
+pub fn sphere_st(r: DVec3) -> (f64, f64) {
+    let e = DVec3::new(r.x, r.y, -r.z).normalize();
+    let m = (e.x * e.x + e.y * e.y + (e.z - 1.0) * (e.z - 1.0)).sqrt();
+    if m < 1e-7 {
+        return (1.0, 0.5);
+    }
+    (e.x / (2.0 * m) + 0.5, 0.5 - e.y / (2.0 * m))
+}
+
+/// Bilinear sample of `img` at continuous pixel position (x, y) (pixel centres at integers),
+/// clamped to the rectangle [x0, x1] x [y0, y1] of pixel indices.
+fn bilinear(img: &Rgba32f, x: f64, y: f64, rect: (u32, u32, u32, u32)) -> [f32; 4] {
+    let (x0, y0, x1, y1) = rect;
+    let x = x.clamp(x0 as f64, x1 as f64);
+    let y = y.clamp(y0 as f64, y1 as f64);
+    let (ix, iy) = (x.floor() as u32, y.floor() as u32);
+    let (fx, fy) = (x - ix as f64, y - iy as f64);
+    let (jx, jy) = ((ix + 1).min(x1), (iy + 1).min(y1));
+    let p = |x: u32, y: u32| img.pixels[(y * img.width + x) as usize];
+    let mut out = [0.0; 4];
+    for (c, o) in out.iter_mut().enumerate() {
+        let v = (1.0 - fx) * (1.0 - fy) * p(ix, iy)[c] as f64
+            + fx * (1.0 - fy) * p(jx, iy)[c] as f64
+            + (1.0 - fx) * fy * p(ix, jy)[c] as f64
+            + fx * fy * p(jx, jy)[c] as f64;
+        *o = v as f32;
+    }
+    out
+}
+
+/// Resample an OpenEXR cube strip (n x 6n) into six Vulkan faces of n x n, each texel read
+/// at the pixel position OpenEXR gives its direction (bilinear within that face).
+pub fn openexr_cube_to_vulkan(strip: &Rgba32f) -> Vec<Rgba32f> {
+    let n = strip.width;
+    (0..6)
+        .map(|f| {
+            let mut pixels = Vec::with_capacity((n * n) as usize);
+            for j in 0..n {
+                for i in 0..n {
+                    let s = (i as f64 + 0.5) / n as f64;
+                    let t = (j as f64 + 0.5) / n as f64;
+                    let r = vulkan_face_dir(f, s, t);
+                    let (x, y) = openexr_cube_pixel(r, n);
+                    let face = (y / n as f64).floor().clamp(0.0, 5.0) as u32;
+                    pixels.push(bilinear(
+                        strip,
+                        x,
+                        y,
+                        (0, face * n, n - 1, face * n + n - 1),
+                    ));
+                }
+            }
+            Rgba32f {
+                width: n,
+                height: n,
+                pixels,
+            }
+        })
+        .collect()
+}
+
+fn stack_faces(faces: &[Rgba32f]) -> TextureData {
+    let mut data = TextureData::from_rgba32f(&faces[0]);
+    for f in &faces[1..] {
+        data.bytes.extend(TextureData::from_rgba32f(f).bytes);
+    }
+    data
+}
+
+fn input(path: &Path, key: &str, what: impl std::fmt::Display) -> anyhow::Error {
+    InputError(format!("{}: {key}: {what}", path.display())).into()
+}
+
+/// Load an OpenEXR cube strip as six Vulkan faces.
+pub fn load_openexr_cube(path: &Path, key: &str) -> Result<TextureData> {
+    let img = image_io::load_linear(path).map_err(|e| InputError(format!("{key}: {e}")))?;
+    if img.height != 6 * img.width || img.width == 0 {
+        return Err(input(
+            path,
+            key,
+            format!(
+                "a cube map is six square faces stacked vertically, {}x{} is not",
+                img.width, img.height
+            ),
+        ));
+    }
+    Ok(stack_faces(&openexr_cube_to_vulkan(&img)))
+}
+
+/// Load the scene's environment.
+pub fn load(scene: &Scene) -> Result<Option<EnvAsset>> {
+    let Some(env) = &scene.environment else {
+        return Ok(None);
+    };
+    let file = |p: &Path, key: &str| -> Result<Rgba32f> {
+        image_io::load_linear(p).map_err(|e| InputError(format!("{key}: {e}")).into())
+    };
+    let asset = match &env.source {
+        EnvironmentSource::Color(c) => EnvAsset {
+            layout: envset::LAYOUT_COLOR,
+            data: None,
+            centres: false,
+            color: *c,
+        },
+        EnvironmentSource::CubeExr(p) => EnvAsset {
+            layout: envset::LAYOUT_CUBE,
+            data: Some(load_openexr_cube(p, "environment.cube")?),
+            centres: false,
+            color: [0.0; 3],
+        },
+        EnvironmentSource::Cube6(paths) => {
+            let mut faces = Vec::new();
+            for (k, p) in paths.iter().enumerate() {
+                let key = format!("environment.cube[{k}]");
+                let img = file(p, &key)?;
+                if img.width != img.height
+                    || faces
+                        .first()
+                        .is_some_and(|f: &Rgba32f| f.width != img.width)
+                {
+                    return Err(input(
+                        p,
+                        &key,
+                        format!(
+                            "cube faces must be square and of one size, this one is {}x{}",
+                            img.width, img.height
+                        ),
+                    ));
+                }
+                faces.push(img);
+            }
+            EnvAsset {
+                layout: envset::LAYOUT_CUBE,
+                data: Some(stack_faces(&faces)),
+                centres: false,
+                color: [0.0; 3],
+            }
+        }
+        EnvironmentSource::Equirect(p) => EnvAsset {
+            layout: envset::LAYOUT_LATLONG,
+            data: Some(TextureData::from_rgba32f(&file(p, "environment.equirect")?)),
+            centres: is_exr(p),
+            color: [0.0; 3],
+        },
+        EnvironmentSource::Sphere(p) => EnvAsset {
+            layout: envset::LAYOUT_SPHERE,
+            data: Some(TextureData::from_rgba32f(&file(p, "environment.sphere")?)),
+            centres: false,
+            color: [0.0; 3],
+        },
+    };
+    Ok(Some(asset))
+}
+
+/// The material's reflection as the shader reads it: [reflectivity, lookup code, 0, 0]
+/// (lookup 0 none, 1 cube, 2 lat-long, 3 sphere, 4 constant colour).
+/// `reflect = "mirror"` reads the environment too until the mirror pre-pass exists.
+pub fn material_reflection(scene: &Scene, m: &scene::Material) -> [f32; 4] {
+    let Some(env) = &scene.environment else {
+        return [0.0; 4];
+    };
+    if m.reflect == scene::Reflect::None || m.reflectivity <= 0.0 {
+        return [0.0; 4];
+    }
+    let code = m.lookup_for(env).map_or(4, layout_code);
+    [m.reflectivity, code as f32, 0.0, 0.0]
+}
+
+/// What a pass of the environment does (see [`declare`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum EnvRole {
+    /// Upload the environment's own map (`dummy: false`) or a 1x1 black dummy.
+    Upload { image: ImageId, dummy: bool },
+    Convert {
+        target: ImageId,
+        kind: ConvertTarget,
+        source: EnvImages,
+    },
+    /// Mip `level` of `image` by a blit.
+    Mip(ImageId, u32),
+}
+
+/// The environment's images in a frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvLayout {
+    /// What the shading and background passes bind.
+    pub images: EnvImages,
+    /// The environment's own layout (envset::LAYOUT_*).
+    pub own: u32,
+    pub uniforms: envset::EnvUniforms,
+    /// Whether some material reflects it (the shading pass binds it).
+    pub shade: bool,
+    pub show: bool,
+}
+
+/// Declare the environment's images and their upload, conversion and mip passes: only the
+/// layouts the background and the materials' lookups read. None without an environment or
+/// with nothing reading it.
+pub fn declare(
+    desc: &mut FrameDesc,
+    scene: &Scene,
+    asset: Option<&EnvAsset>,
+    passes: &mut Vec<(PassDesc, EnvRole)>,
+) -> Option<EnvLayout> {
+    let env = scene.environment.as_ref()?;
+    let asset = asset?;
+    let lookups: Vec<u32> = scene
+        .materials
+        .iter()
+        .map(|m| material_reflection(scene, m)[1] as u32)
+        .filter(|&c| c != 0)
+        .collect();
+    let shade = !lookups.is_empty();
+    if !shade && !env.show {
+        return None;
+    }
+    let mut needed = [false; 4];
+    for &c in &lookups {
+        if c < 4 {
+            needed[c as usize] = true;
+        }
+    }
+    if env.show {
+        needed[asset.layout as usize] = true;
+    }
+    needed[0] = false;
+    let mut add_upload = |desc: &mut FrameDesc, d: ImageDesc, dummy: bool| {
+        let id = desc.add_image(d);
+        let up = crate::passes::upload::UploadPass::declare(desc, id);
+        passes.push((up, EnvRole::Upload { image: id, dummy }));
+        id
+    };
+    let dummy2d = add_upload(
+        desc,
+        ImageDesc::transient("environment dummy 2d", TextureData::WHITE_FORMAT, 1, 1),
+        true,
+    );
+    let dummycube = add_upload(
+        desc,
+        ImageDesc::transient("environment dummy cube", TextureData::WHITE_FORMAT, 1, 1).cube(),
+        true,
+    );
+    let mut images = EnvImages {
+        cube: dummycube,
+        latlong: dummy2d,
+        sphere: dummy2d,
+    };
+    let fmt = vk::Format::R16G16B16A16_SFLOAT;
+    let mut own_dims = (1, 1);
+    if let Some(data) = &asset.data {
+        own_dims = (data.width, data.height);
+        let name = match asset.layout {
+            envset::LAYOUT_CUBE => "environment cube",
+            envset::LAYOUT_LATLONG => "environment lat-long",
+            _ => "environment sphere",
+        };
+        let mut d = ImageDesc::transient(name, data.format, data.width, data.height)
+            .with_mips(mip_count(data.width, data.height));
+        if asset.layout == envset::LAYOUT_CUBE {
+            d = d.cube();
+        }
+        let id = add_upload(desc, d, false);
+        mip_passes(desc, id, passes);
+        match asset.layout {
+            envset::LAYOUT_CUBE => images.cube = id,
+            envset::LAYOUT_LATLONG => images.latlong = id,
+            _ => images.sphere = id,
+        }
+    }
+    let source = images;
+    let (w, h) = own_dims;
+    for code in [
+        envset::LAYOUT_CUBE,
+        envset::LAYOUT_LATLONG,
+        envset::LAYOUT_SPHERE,
+    ] {
+        if !needed[code as usize] || code == asset.layout || asset.data.is_none() {
+            continue;
+        }
+        let (name, tw, th) = match (code, asset.layout) {
+            (envset::LAYOUT_CUBE, envset::LAYOUT_LATLONG) => ("environment cube", h / 2, h / 2),
+            (envset::LAYOUT_CUBE, _) => ("environment cube", w / 2, w / 2),
+            (envset::LAYOUT_LATLONG, envset::LAYOUT_CUBE) => ("environment lat-long", 4 * w, 2 * w),
+            (envset::LAYOUT_LATLONG, _) => ("environment lat-long", 2 * w, w),
+            (_, envset::LAYOUT_CUBE) => ("environment sphere", 2 * w, 2 * w),
+            _ => ("environment sphere", h, h),
+        };
+        let (tw, th) = (tw.max(1), th.max(1));
+        let mut d = ImageDesc::transient(name, fmt, tw, th).with_mips(mip_count(tw, th));
+        if code == envset::LAYOUT_CUBE {
+            d = d.cube();
+        }
+        let id = desc.add_image(d);
+        let kinds: Vec<ConvertTarget> = match code {
+            envset::LAYOUT_CUBE => (0..6).map(ConvertTarget::CubeFace).collect(),
+            envset::LAYOUT_LATLONG => vec![ConvertTarget::Latlong { centres: false }],
+            _ => vec![ConvertTarget::Sphere],
+        };
+        for kind in kinds {
+            let p = EnvConvertPass::declare(desc, id, kind, &source);
+            passes.push((
+                p,
+                EnvRole::Convert {
+                    target: id,
+                    kind,
+                    source,
+                },
+            ));
+        }
+        mip_passes(desc, id, passes);
+        match code {
+            envset::LAYOUT_CUBE => images.cube = id,
+            envset::LAYOUT_LATLONG => images.latlong = id,
+            _ => images.sphere = id,
+        }
+    }
+    let centres = images.latlong == source.latlong && asset.centres;
+    Some(EnvLayout {
+        images,
+        own: asset.layout,
+        uniforms: envset::EnvUniforms {
+            color: [
+                asset.color[0],
+                asset.color[1],
+                asset.color[2],
+                asset.layout as f32,
+            ],
+            params: [f32::from(u8::from(centres)), 0.0, 0.0, 0.0],
+        },
+        shade,
+        show: env.show,
+    })
+}
+
+fn mip_passes(desc: &FrameDesc, id: ImageId, passes: &mut Vec<(PassDesc, EnvRole)>) {
+    for (p, m) in MipPass::declare_chain(desc, id) {
+        passes.push((p, EnvRole::Mip(m.image, m.level)));
+    }
+}
+
+/// The pass object for an environment role.
+pub fn build_pass(
+    gpu: &crate::vk::Gpu,
+    desc: &FrameDesc,
+    role: &EnvRole,
+    assets: &crate::assets::Assets,
+) -> Result<Box<dyn crate::graph::execute::Pass>> {
+    let asset = assets.environment.as_ref();
+    build_pass_for(gpu, desc, role, asset)
+}
+
+fn build_pass_for(
+    gpu: &crate::vk::Gpu,
+    desc: &FrameDesc,
+    role: &EnvRole,
+    asset: Option<&EnvAsset>,
+) -> Result<Box<dyn crate::graph::execute::Pass>> {
+    use crate::passes::upload::UploadPass;
+    Ok(match role {
+        EnvRole::Upload { image, dummy } => {
+            let d = desc.image(*image);
+            let bytes = if *dummy {
+                vec![0u8; 4 * d.layers as usize]
+            } else {
+                asset
+                    .and_then(|a| a.data.as_ref())
+                    .expect("environment data")
+                    .bytes
+                    .clone()
+            };
+            Box::new(UploadPass::new(
+                gpu,
+                *image,
+                d.layers,
+                &bytes,
+                &format!("staging {}", d.name),
+            )?)
+        }
+        EnvRole::Mip(image, level) => {
+            if !crate::passes::mipgen::can_blit_linear(
+                gpu.format_features(desc.image(*image).format),
+            ) {
+                anyhow::bail!("the device cannot build mips of the environment by linear blits");
+            }
+            Box::new(MipPass {
+                image: *image,
+                level: *level,
+            })
+        }
+        EnvRole::Convert {
+            target,
+            kind,
+            source,
+        } => {
+            let layout = asset.map_or(envset::LAYOUT_COLOR, |a| a.layout);
+            let centres = asset.is_some_and(|a| a.centres);
+            let uniforms = envset::EnvUniforms {
+                color: [0.0, 0.0, 0.0, layout as f32],
+                params: [f32::from(u8::from(centres)), 0.0, 0.0, 0.0],
+            };
+            let set = envset::EnvSet::new(gpu, *source, uniforms)?;
+            Box::new(EnvConvertPass::new(
+                gpu,
+                *target,
+                desc.image(*target).format,
+                *kind,
+                layout,
+                set,
+            )?)
+        }
+    })
+}
+
+/// The layouts `specula envmap --to` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ToLayout {
+    Cube,
+    Latlong,
+    Sphere,
+}
+
+/// Read an environment map file, its layout from its EXR `envmap` attribute, else from its
+/// shape: 1:6 an OpenEXR cube strip, 2:1 a lat-long map, square a sphere map.
+pub fn load_file(path: &Path) -> Result<EnvAsset> {
+    let img = image_io::load_linear(path)?;
+    let kind = image_io::exr_env_kind(path);
+    let layout = match kind {
+        Some(image_io::EnvKind::Cube) => envset::LAYOUT_CUBE,
+        Some(image_io::EnvKind::LatLong) => envset::LAYOUT_LATLONG,
+        None if img.height == 6 * img.width => envset::LAYOUT_CUBE,
+        None if img.width == 2 * img.height => envset::LAYOUT_LATLONG,
+        None if img.width == img.height => envset::LAYOUT_SPHERE,
+        None => {
+            return Err(InputError(format!(
+                "{}: not an environment map: {}x{} is neither 1:6 (cube), 2:1 (lat-long) nor square (sphere)",
+                path.display(),
+                img.width,
+                img.height
+            ))
+            .into())
+        }
+    };
+    let data = if layout == envset::LAYOUT_CUBE {
+        load_openexr_cube(path, "cube")?
+    } else {
+        TextureData::from_rgba32f(&img)
+    };
+    Ok(EnvAsset {
+        layout,
+        data: Some(data),
+        centres: layout == envset::LAYOUT_LATLONG && is_exr(path),
+        color: [0.0; 3],
+    })
+}
+
+/// Convert `asset` into `to` on the GPU: a cube comes back as an OpenEXR strip (n x 6n), a
+/// lat-long map with OpenEXR's pixel positions when `exr_latlong`. `size` is the face size
+/// (cube), the height (lat-long) or the side (sphere); by default it keeps the resolution.
+pub fn convert(
+    gpu: &crate::vk::Gpu,
+    asset: &EnvAsset,
+    to: ToLayout,
+    size: Option<u32>,
+    exr_latlong: bool,
+) -> Result<Rgba32f> {
+    use crate::graph::execute::{Executor, Pass};
+    use crate::passes::output::{readback_buffer, OutputPass};
+    let data = asset.data.as_ref().expect("a map");
+    let (w, h) = (data.width, data.height);
+    let default = match (asset.layout, to) {
+        (envset::LAYOUT_CUBE, ToLayout::Cube) => w,
+        (envset::LAYOUT_CUBE, ToLayout::Latlong) => 2 * w,
+        (envset::LAYOUT_CUBE, ToLayout::Sphere) => 2 * w,
+        (envset::LAYOUT_LATLONG, ToLayout::Cube) => h / 2,
+        (envset::LAYOUT_LATLONG, _) => h,
+        (_, ToLayout::Cube) => w / 2,
+        (_, ToLayout::Latlong) => w / 2,
+        _ => w,
+    };
+    let n = size.unwrap_or(default).max(1);
+    if n > 8192 {
+        return Err(InputError(format!("--size: at most 8192, got {n}")).into());
+    }
+    let (tw, th, kind) = match to {
+        ToLayout::Cube => (n, 6 * n, ConvertTarget::OpenexrCube),
+        ToLayout::Latlong => (
+            2 * n,
+            n,
+            ConvertTarget::Latlong {
+                centres: exr_latlong,
+            },
+        ),
+        ToLayout::Sphere => (n, n, ConvertTarget::Sphere),
+    };
+    let mut desc = FrameDesc::new();
+    let mut passes = Vec::new();
+    let env = declare_source(&mut desc, asset, &mut passes);
+    let target = desc.add_image(ImageDesc::transient(
+        "envmap target",
+        vk::Format::R32G32B32A32_SFLOAT,
+        tw,
+        th,
+    ));
+    let p = EnvConvertPass::declare(&desc, target, kind, &env);
+    passes.push((
+        p,
+        EnvRole::Convert {
+            target,
+            kind,
+            source: env,
+        },
+    ));
+    let mut objects: Vec<Box<dyn Pass>> = Vec::new();
+    for (p, r) in &passes {
+        desc.add_pass(p.clone());
+        objects.push(build_pass_for(gpu, &desc, r, Some(asset))?);
+    }
+    desc.add_pass(OutputPass::declare(&desc, target));
+    let buffer = readback_buffer(gpu, &desc, target)?;
+    objects.push(Box::new(OutputPass {
+        image: target,
+        buffer: buffer.handle,
+    }));
+    let plan = crate::graph::compile(&desc)?;
+    if cfg!(debug_assertions) {
+        if let Err(problems) = crate::graph::check_hazards(&desc, &plan) {
+            anyhow::bail!("the envmap plan has hazards:\n{}", problems.join("\n"));
+        }
+    }
+    let exec = Executor::new(gpu, &desc, &plan)?;
+    let run = exec.run(gpu, &desc, &plan, &objects);
+    let out = run.map(|_| {
+        crate::render::decode_texels(vk::Format::R32G32B32A32_SFLOAT, tw, th, buffer.bytes())
+    });
+    unsafe {
+        let _ = gpu.device.device_wait_idle();
+    }
+    for o in objects {
+        o.destroy(gpu);
+    }
+    gpu.destroy_buffer(buffer);
+    exec.destroy(gpu);
+    out
+}
+
+/// The source map's image (uploaded, mipmapped) and 1x1 dummies in the other slots.
+fn declare_source(
+    desc: &mut FrameDesc,
+    asset: &EnvAsset,
+    passes: &mut Vec<(PassDesc, EnvRole)>,
+) -> EnvImages {
+    let data = asset.data.as_ref().expect("a map");
+    let mut add_upload = |desc: &mut FrameDesc, d: ImageDesc, dummy: bool| {
+        let id = desc.add_image(d);
+        let up = crate::passes::upload::UploadPass::declare(desc, id);
+        passes.push((up, EnvRole::Upload { image: id, dummy }));
+        id
+    };
+    let dummy2d = add_upload(
+        desc,
+        ImageDesc::transient("dummy 2d", TextureData::WHITE_FORMAT, 1, 1),
+        true,
+    );
+    let dummycube = add_upload(
+        desc,
+        ImageDesc::transient("dummy cube", TextureData::WHITE_FORMAT, 1, 1).cube(),
+        true,
+    );
+    let mut d = ImageDesc::transient("envmap source", data.format, data.width, data.height)
+        .with_mips(mip_count(data.width, data.height));
+    if asset.layout == envset::LAYOUT_CUBE {
+        d = d.cube();
+    }
+    let id = add_upload(desc, d, false);
+    mip_passes(desc, id, passes);
+    let mut images = EnvImages {
+        cube: dummycube,
+        latlong: dummy2d,
+        sphere: dummy2d,
+    };
+    match asset.layout {
+        envset::LAYOUT_CUBE => images.cube = id,
+        envset::LAYOUT_LATLONG => images.latlong = id,
+        _ => images.sphere = id,
+    }
+    images
+}

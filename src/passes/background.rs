@@ -1,0 +1,79 @@
+//! The environment drawn as the background (`[environment] show = true`): a fullscreen pass
+//! before the shading pass, which then loads the colour target instead of clearing it.
+
+use crate::graph::execute::{Pass, RecordCtx};
+use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::passes::envset::{EnvImages, EnvPipeline, EnvSet};
+use crate::vk::Gpu;
+use anyhow::Result;
+use ash::vk;
+
+pub struct BackgroundPass {
+    color: ImageId,
+    env: EnvSet,
+    pipeline: EnvPipeline,
+    inv_view_proj: [[f32; 4]; 4],
+}
+
+impl BackgroundPass {
+    pub fn declare(frame: &FrameDesc, color: ImageId, images: &EnvImages) -> PassDesc {
+        let mut uses = vec![ImageUse {
+            image: color,
+            range: Subresource::mip(0),
+            access: Access::ColorAttachmentWrite,
+            discard: true, // every pixel is drawn
+        }];
+        uses.extend(images.uses(frame));
+        PassDesc {
+            name: "background".into(),
+            kind: PassKind::Shade,
+            uses,
+            root: false,
+            disabled: None,
+        }
+    }
+
+    pub fn new(
+        gpu: &Gpu,
+        color: ImageId,
+        format: vk::Format,
+        env: EnvSet,
+        inv_view_proj: [[f32; 4]; 4],
+    ) -> Result<Self> {
+        let pipeline = EnvPipeline::new(
+            gpu,
+            "background",
+            &env,
+            crate::shaders::ENV_BACKGROUND_FRAG,
+            64,
+            format,
+        )?;
+        Ok(BackgroundPass {
+            color,
+            env,
+            pipeline,
+            inv_view_proj,
+        })
+    }
+}
+
+impl Pass for BackgroundPass {
+    fn destroy(self: Box<Self>, gpu: &Gpu) {
+        self.pipeline.destroy(gpu);
+        self.env.destroy(gpu);
+    }
+
+    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        let extent = ctx.extent(self.color, 0);
+        let view = ctx.attachment_view(self.color, 0, 0)?;
+        self.pipeline.begin(ctx, &self.env, view, extent)?;
+        let area = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent,
+        };
+        self.pipeline
+            .draw(ctx, area, bytemuck::bytes_of(&self.inv_view_proj));
+        self.pipeline.end(ctx);
+        Ok(())
+    }
+}

@@ -1,0 +1,361 @@
+//! The environment's descriptor set (set 2 of shaders/common/envmap.glsl): its uniforms, one
+//! cube, one lat-long and one sphere image, and two samplers. The shading, background and
+//! conversion passes each own one.
+
+use crate::graph::execute::RecordCtx;
+use crate::graph::{Access, FrameDesc, ImageId, ImageUse, Subresource};
+use crate::vk::{Buffer, Gpu};
+use anyhow::Result;
+use ash::vk;
+use std::cell::Cell;
+
+/// Layout codes of envmap.glsl.
+pub const LAYOUT_COLOR: u32 = 0;
+pub const LAYOUT_CUBE: u32 = 1;
+pub const LAYOUT_LATLONG: u32 = 2;
+pub const LAYOUT_SPHERE: u32 = 3;
+
+/// Mirrors `EnvUniforms` in shaders/common/envmap.glsl (std140).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct EnvUniforms {
+    pub color: [f32; 4],
+    pub params: [f32; 4],
+}
+
+/// The images a set binds (a 1x1 dummy where a slot is unused).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnvImages {
+    pub cube: ImageId,
+    pub latlong: ImageId,
+    pub sphere: ImageId,
+}
+
+impl EnvImages {
+    /// The pass's sampled reads of every bound image (each image once).
+    pub fn uses(&self, frame: &FrameDesc) -> Vec<ImageUse> {
+        let mut ids = vec![self.cube, self.latlong, self.sphere];
+        ids.dedup();
+        ids.sort();
+        ids.dedup();
+        ids.into_iter()
+            .map(|image| ImageUse {
+                image,
+                range: Subresource::all(frame.image(image)),
+                access: Access::FragmentSampled,
+                discard: false,
+            })
+            .collect()
+    }
+}
+
+pub struct EnvSet {
+    pub layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    set: vk::DescriptorSet,
+    ubo: Buffer,
+    samplers: [vk::Sampler; 2],
+    images: EnvImages,
+    written: Cell<bool>,
+}
+
+impl EnvSet {
+    pub fn new(gpu: &Gpu, images: EnvImages, uniforms: EnvUniforms) -> Result<Self> {
+        let dev = &gpu.device;
+        let ty = [
+            vk::DescriptorType::UNIFORM_BUFFER,
+            vk::DescriptorType::SAMPLED_IMAGE,
+            vk::DescriptorType::SAMPLED_IMAGE,
+            vk::DescriptorType::SAMPLED_IMAGE,
+            vk::DescriptorType::SAMPLER,
+            vk::DescriptorType::SAMPLER,
+        ];
+        let bindings: Vec<_> = ty
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(i as u32)
+                    .descriptor_type(t)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::FRAGMENT)
+            })
+            .collect();
+        let layout = unsafe {
+            dev.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                None,
+            )?
+        };
+        let sizes = [
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::UNIFORM_BUFFER,
+                descriptor_count: 1,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLED_IMAGE,
+                descriptor_count: 3,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLER,
+                descriptor_count: 2,
+            },
+        ];
+        let pool = unsafe {
+            dev.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default()
+                    .max_sets(1)
+                    .pool_sizes(&sizes),
+                None,
+            )?
+        };
+        let set = unsafe {
+            dev.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default()
+                    .descriptor_pool(pool)
+                    .set_layouts(&[layout]),
+            )?[0]
+        };
+        let ubo = gpu.upload_buffer(
+            bytemuck::bytes_of(&uniforms),
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            "environment uniforms",
+        )?;
+        let sampler = |u: vk::SamplerAddressMode| {
+            vk::SamplerCreateInfo::default()
+                .mag_filter(vk::Filter::LINEAR)
+                .min_filter(vk::Filter::LINEAR)
+                .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
+                .address_mode_u(u)
+                .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+                .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+                .min_lod(0.0)
+                .max_lod(vk::LOD_CLAMP_NONE)
+        };
+        let samplers = unsafe {
+            [
+                dev.create_sampler(&sampler(vk::SamplerAddressMode::REPEAT), None)?,
+                dev.create_sampler(&sampler(vk::SamplerAddressMode::CLAMP_TO_EDGE), None)?,
+            ]
+        };
+        Ok(EnvSet {
+            layout,
+            pool,
+            set,
+            ubo,
+            samplers,
+            images,
+            written: Cell::new(false),
+        })
+    }
+
+    /// Write the descriptors (once) and bind the set as `index` of `pipeline_layout`.
+    pub fn bind(
+        &self,
+        ctx: &RecordCtx,
+        pipeline_layout: vk::PipelineLayout,
+        index: u32,
+    ) -> Result<()> {
+        let dev = &ctx.gpu.device;
+        if !self.written.get() {
+            let ubo = [vk::DescriptorBufferInfo {
+                buffer: self.ubo.handle,
+                offset: 0,
+                range: vk::WHOLE_SIZE,
+            }];
+            let image = |id| -> Result<[vk::DescriptorImageInfo; 1]> {
+                Ok([vk::DescriptorImageInfo {
+                    sampler: vk::Sampler::null(),
+                    image_view: ctx.sampled_view(id)?,
+                    image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                }])
+            };
+            let images = [
+                image(self.images.cube)?,
+                image(self.images.latlong)?,
+                image(self.images.sphere)?,
+            ];
+            let samplers = self.samplers.map(|s| {
+                [vk::DescriptorImageInfo {
+                    sampler: s,
+                    image_view: vk::ImageView::null(),
+                    image_layout: vk::ImageLayout::UNDEFINED,
+                }]
+            });
+            let mut writes = vec![vk::WriteDescriptorSet::default()
+                .dst_set(self.set)
+                .dst_binding(0)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .buffer_info(&ubo)];
+            for (i, info) in images.iter().enumerate() {
+                writes.push(
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(self.set)
+                        .dst_binding(1 + i as u32)
+                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                        .image_info(info),
+                );
+            }
+            for (i, info) in samplers.iter().enumerate() {
+                writes.push(
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(self.set)
+                        .dst_binding(4 + i as u32)
+                        .descriptor_type(vk::DescriptorType::SAMPLER)
+                        .image_info(info),
+                );
+            }
+            unsafe { dev.update_descriptor_sets(&writes, &[]) };
+            self.written.set(true);
+        }
+        unsafe {
+            dev.cmd_bind_descriptor_sets(
+                ctx.cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                pipeline_layout,
+                index,
+                &[self.set],
+                &[],
+            )
+        };
+        Ok(())
+    }
+
+    pub fn destroy(self, gpu: &Gpu) {
+        let dev = &gpu.device;
+        unsafe {
+            for s in self.samplers {
+                dev.destroy_sampler(s, None);
+            }
+            dev.destroy_descriptor_pool(self.pool, None);
+            dev.destroy_descriptor_set_layout(self.layout, None);
+        }
+        gpu.destroy_buffer(self.ubo);
+    }
+}
+
+/// A fullscreen pipeline whose fragment shader reads the environment as set 2 (sets 0 and
+/// 1 empty) and takes `push_size` bytes of fragment push constants.
+pub struct EnvPipeline {
+    pub empty: vk::DescriptorSetLayout,
+    pub layout: vk::PipelineLayout,
+    pub pipeline: vk::Pipeline,
+}
+
+impl EnvPipeline {
+    pub fn new(
+        gpu: &Gpu,
+        name: &str,
+        env: &EnvSet,
+        frag: &[u8],
+        push_size: u32,
+        format: vk::Format,
+    ) -> Result<Self> {
+        let dev = &gpu.device;
+        let empty = unsafe {
+            dev.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default(), None)?
+        };
+        let push = [vk::PushConstantRange {
+            stage_flags: vk::ShaderStageFlags::FRAGMENT,
+            offset: 0,
+            size: push_size,
+        }];
+        let sets = [empty, empty, env.layout];
+        let layout = unsafe {
+            dev.create_pipeline_layout(
+                &vk::PipelineLayoutCreateInfo::default()
+                    .set_layouts(&sets)
+                    .push_constant_ranges(&push),
+                None,
+            )?
+        };
+        let pipeline = gpu.create_graphics_pipeline(&crate::vk::pipeline::GraphicsDesc {
+            name,
+            vert: crate::shaders::FULLSCREEN_VERT,
+            frag,
+            layout,
+            color_formats: &[format],
+            depth_format: None,
+            depth_test: None,
+            depth_write: false,
+            blend: None,
+            logic_op: None,
+            input: crate::vk::pipeline::VertexInput::None,
+            cull: vk::CullModeFlags::NONE,
+        })?;
+        Ok(EnvPipeline {
+            empty,
+            layout,
+            pipeline,
+        })
+    }
+
+    /// Draw the fullscreen triangle into `view` (`extent`, viewport `area`) with `push`.
+    pub fn begin(
+        &self,
+        ctx: &RecordCtx,
+        env: &EnvSet,
+        view: vk::ImageView,
+        extent: vk::Extent2D,
+    ) -> Result<()> {
+        let dev = &ctx.gpu.device;
+        let color = [vk::RenderingAttachmentInfo::default()
+            .image_view(view)
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .store_op(vk::AttachmentStoreOp::STORE)];
+        let info = vk::RenderingInfo::default()
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            })
+            .layer_count(1)
+            .color_attachments(&color);
+        unsafe {
+            dev.cmd_begin_rendering(ctx.cmd, &info);
+            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
+        }
+        env.bind(ctx, self.layout, 2)
+    }
+
+    /// One fullscreen triangle over `area` with `push`.
+    pub fn draw(&self, ctx: &RecordCtx, area: vk::Rect2D, push: &[u8]) {
+        let dev = &ctx.gpu.device;
+        unsafe {
+            dev.cmd_set_viewport(
+                ctx.cmd,
+                0,
+                &[vk::Viewport {
+                    x: area.offset.x as f32,
+                    y: area.offset.y as f32,
+                    width: area.extent.width as f32,
+                    height: area.extent.height as f32,
+                    min_depth: 0.0,
+                    max_depth: 1.0,
+                }],
+            );
+            dev.cmd_set_scissor(ctx.cmd, 0, &[area]);
+            dev.cmd_push_constants(
+                ctx.cmd,
+                self.layout,
+                vk::ShaderStageFlags::FRAGMENT,
+                0,
+                push,
+            );
+            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
+        }
+    }
+
+    pub fn end(&self, ctx: &RecordCtx) {
+        unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
+    }
+
+    pub fn destroy(self, gpu: &Gpu) {
+        let dev = &gpu.device;
+        unsafe {
+            dev.destroy_pipeline(self.pipeline, None);
+            dev.destroy_pipeline_layout(self.layout, None);
+            dev.destroy_descriptor_set_layout(self.empty, None);
+        }
+    }
+}
