@@ -11,7 +11,8 @@ layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 out_color;
 
 void main() {
-    vec2 ndc = v_uv * 2.0 - 1.0;
+    // The shading pass draws with a y-flipped viewport (NDC +y at the top); this pass does not.
+    vec2 ndc = vec2(v_uv.x * 2.0 - 1.0, 1.0 - 2.0 * v_uv.y);
     vec4 near_p = bg.inv_view_proj * vec4(ndc, 1.0, 1.0);
     vec4 far_p = bg.inv_view_proj * vec4(ndc, 0.0, 1.0);
     vec3 dir = far_p.xyz / far_p.w - near_p.xyz / near_p.w;
