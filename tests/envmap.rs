@@ -658,3 +658,12 @@ mesh = "sphere"
     assert!(conv.1.iter().any(|i| i == "environment cube"));
     assert!(!conv.0.iter().any(|p| p == "background"));
 }
+
+#[test]
+fn lookups_example_matches_golden() {
+    let mut scene = specula::scene::load(&manifest().join("scenes/envmap-lookups.toml")).unwrap();
+    scene.output.width = 240;
+    scene.output.height = 90;
+    let image = render(&scene);
+    check_golden("envmap-lookups", &image, 0.02);
+}
