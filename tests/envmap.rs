@@ -667,3 +667,33 @@ fn lookups_example_matches_golden() {
     let image = render(&scene);
     check_golden("envmap-lookups", &image, 0.02);
 }
+
+#[test]
+fn cube_faces_of_different_sizes_exit_2_naming_the_face() {
+    let mut faces = Vec::new();
+    for f in 0..6 {
+        let n = if f == 3 { 4 } else { 8 };
+        let path = out(&format!("badcube-{f}.png"));
+        image_io::save(&path, &img(n, n, |_, _| [0.5, 0.5, 0.5, 1.0])).unwrap();
+        faces.push(format!("\"{}\"", p(&path)));
+    }
+    let scene = out("badcube.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "[output]\nwidth = 8\nheight = 8\n[environment]\ncube = [{}]\n",
+            faces.join(", ")
+        ),
+    )
+    .unwrap();
+    let o = out("badcube-never.png");
+    let _ = std::fs::remove_file(&o);
+    let (code, _, err) = specula(&["render", path_str(&scene), "-o", path_str(&o)], &[]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("badcube-3.png") && err.contains("environment.cube[3]"),
+        "{err}"
+    );
+    assert!(!o.exists());
+}
