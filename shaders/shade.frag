@@ -55,8 +55,8 @@ void main() {
         color = base;
     } else {
         vec3 n = normalize(v_normal);
-        if (!gl_FrontFacing) {
-            n = -n;  // two-sided: light the side the eye sees
+        if (!gl_FrontFacing != (frame.counts.y == 1u)) {
+            n = -n;  // two-sided: light the side the eye sees (counts.y = 1: a mirrored view)
         }
         vec3 v = normalize(frame.camera_pos.xyz - v_world);
         color = frame.ambient.rgb * base;
@@ -82,7 +82,7 @@ void main() {
     uint lookup = uint(material.reflection.y);
     if (lookup != 0u) {
         vec3 rn = normalize(v_normal);
-        if (!gl_FrontFacing) {
+        if (!gl_FrontFacing != (frame.counts.y == 1u)) {
             rn = -rn;
         }
         vec3 e = normalize(v_world - frame.camera_pos.xyz);

@@ -705,3 +705,69 @@ fn declare_source(
     }
     images
 }
+
+/// The cube face size of object `i`'s mirror pre-pass, when it is a curved mirror: twice its
+/// radius on screen in pixels, rounded up to a power of two, within [16, 512].
+pub fn mirror_face_size(scene: &Scene, i: usize) -> Option<u32> {
+    let o = &scene.objects[i];
+    let m = &scene.materials[o.material?];
+    if m.reflect != scene::Reflect::Mirror || m.reflectivity <= 0.0 {
+        return None;
+    }
+    if matches!(
+        o.shape,
+        scene::Shape::Builtin(scene::MeshKind::Plane | scene::MeshKind::Quad)
+    ) {
+        return None;
+    }
+    let model = o.model_matrix(0.0);
+    let centre = model.transform_point3(glam::Vec3::ZERO);
+    let radius = (0..3)
+        .map(|k| model.col(k).truncate().length())
+        .fold(0.0f32, f32::max);
+    let dist = (centre - glam::Vec3::from(scene.camera.position))
+        .length()
+        .max(radius * 1.01);
+    let half = (scene.camera.fov_y.to_radians() / 2.0).tan();
+    let px = (radius / dist) / half * scene.output.height as f32 / 2.0;
+    Some(
+        ((2.0 * px).ceil().max(1.0) as u32)
+            .next_power_of_two()
+            .clamp(16, 512),
+    )
+}
+
+/// The centre of object `i` in world space.
+pub fn object_centre(scene: &Scene, i: usize) -> glam::Vec3 {
+    scene.objects[i]
+        .model_matrix(0.0)
+        .transform_point3(glam::Vec3::ZERO)
+}
+
+/// View and projection of cube face `f` seen from `eye` (Vulkan's face table, drawn with the
+/// shading pass's y-flipped viewport; the view is mirrored, so front faces flip).
+pub fn cube_face_matrices(
+    eye: glam::Vec3,
+    f: u32,
+    near: f32,
+    far: f32,
+) -> (glam::Mat4, glam::Mat4) {
+    use glam::{Mat4, Vec3, Vec4};
+    let (r, u, fwd) = match f {
+        0 => (Vec3::new(0.0, 0.0, -1.0), Vec3::Y, Vec3::X),
+        1 => (Vec3::Z, Vec3::Y, -Vec3::X),
+        2 => (Vec3::X, Vec3::new(0.0, 0.0, -1.0), Vec3::Y),
+        3 => (Vec3::X, Vec3::Z, -Vec3::Y),
+        4 => (Vec3::X, Vec3::Y, Vec3::Z),
+        _ => (-Vec3::X, Vec3::Y, -Vec3::Z),
+    };
+    let rot = Mat4::from_cols(
+        Vec4::new(r.x, u.x, -fwd.x, 0.0),
+        Vec4::new(r.y, u.y, -fwd.y, 0.0),
+        Vec4::new(r.z, u.z, -fwd.z, 0.0),
+        Vec4::W,
+    );
+    let view = rot * Mat4::from_translation(-eye);
+    let proj = Mat4::perspective_rh(std::f32::consts::FRAC_PI_2, 1.0, far, near);
+    (view, proj)
+}

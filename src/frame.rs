@@ -28,6 +28,23 @@ pub enum Role {
     Env(crate::envmap::EnvRole),
     /// The environment drawn as the background, before the shading pass.
     Background,
+    /// Face `face` of mirror `mirror`'s pre-pass (`FrameLayout::mirrors`).
+    MirrorFace {
+        mirror: usize,
+        face: u32,
+    },
+}
+
+/// A curved mirror's pre-pass images.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MirrorLayout {
+    /// The scene object that is the mirror.
+    pub object: usize,
+    pub cube: ImageId,
+    pub depth: ImageId,
+    /// 1x1 images for the set's unused slots.
+    pub dummy2d: ImageId,
+    pub dummycube: ImageId,
 }
 
 #[derive(Clone, Debug)]
@@ -42,6 +59,8 @@ pub struct FrameLayout {
     pub textures: Vec<Option<ImageId>>,
     /// The environment's images, when something reads them.
     pub env: Option<crate::envmap::EnvLayout>,
+    /// Curved mirrors and their pre-pass cube maps.
+    pub mirrors: Vec<MirrorLayout>,
 }
 
 pub fn color_format(c: scene::ColorFormat) -> vk::Format {
@@ -166,6 +185,96 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
     for (p, r) in env_passes {
         push(&mut desc, p, Role::Env(r));
     }
+    // Curved mirrors: the scene without the object, into a cube map from its centre.
+    let base_sampled: Vec<ImageId> = white
+        .iter()
+        .copied()
+        .chain(textures.iter().flatten().copied())
+        .chain(
+            env.iter()
+                .filter(|e| e.shade)
+                .flat_map(|e| e.images.uses(&desc))
+                .map(|u| u.image),
+        )
+        .collect();
+    let mut mirrors = Vec::new();
+    for (i, o) in scene.objects.iter().enumerate() {
+        let Some(size) = crate::envmap::mirror_face_size(scene, i) else {
+            continue;
+        };
+        let _ = o;
+        let cube = desc.add_image(
+            ImageDesc::transient(
+                format!("mirror {i} cube"),
+                vk::Format::R16G16B16A16_SFLOAT,
+                size,
+                size,
+            )
+            .cube()
+            .with_full_mips(),
+        );
+        let mdepth = desc.add_image(ImageDesc::transient(
+            format!("mirror {i} depth"),
+            depth_format(scene.output.depth),
+            size,
+            size,
+        ));
+        let mut dummies = Vec::new();
+        for (name, cube) in [("2d", false), ("cube", true)] {
+            let mut d = ImageDesc::transient(
+                format!("mirror {i} dummy {name}"),
+                TextureData::WHITE_FORMAT,
+                1,
+                1,
+            );
+            if cube {
+                d = d.cube();
+            }
+            let id = desc.add_image(d);
+            let up = UploadPass::declare(&desc, id);
+            push(
+                &mut desc,
+                up,
+                Role::Env(crate::envmap::EnvRole::Upload {
+                    image: id,
+                    dummy: true,
+                }),
+            );
+            dummies.push(id);
+        }
+        let m = mirrors.len();
+        for face in 0..6 {
+            let targets = shade::Targets {
+                color: cube,
+                depth: mdepth,
+                clear: [0.0; 4],
+                load: false,
+                layer: face,
+            };
+            let mut p = shade::ShadePass::declare(&desc, targets, &base_sampled);
+            p.name = format!("mirror {i} face {face}");
+            p.kind = crate::graph::PassKind::Mirror;
+            p.uses[0].range = crate::graph::Subresource::mip_layer(0, face);
+            push(&mut desc, p, Role::MirrorFace { mirror: m, face });
+        }
+        for (p, mp) in MipPass::declare_chain(&desc, cube) {
+            push(
+                &mut desc,
+                p,
+                Role::Mip {
+                    image: cube,
+                    level: mp.level,
+                },
+            );
+        }
+        mirrors.push(MirrorLayout {
+            object: i,
+            cube,
+            depth: mdepth,
+            dummy2d: dummies[0],
+            dummycube: dummies[1],
+        });
+    }
     let show = env.as_ref().is_some_and(|e| e.show);
     if let Some(e) = env.as_ref().filter(|e| e.show) {
         let bp = crate::passes::background::BackgroundPass::declare(&desc, color, &e.images);
@@ -181,11 +290,15 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
             sampled.push(u.image);
         }
     }
+    for m in &mirrors {
+        sampled.extend([m.cube, m.dummy2d, m.dummycube]);
+    }
     let targets = shade::Targets {
         color,
         depth,
         clear: [0.0; 4],
         load: show,
+        layer: 0,
     };
     let sp = shade::ShadePass::declare(&desc, targets, &sampled);
     push(&mut desc, sp, Role::Shade);
@@ -200,5 +313,6 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
         white,
         textures,
         env,
+        mirrors,
     }
 }

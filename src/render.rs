@@ -233,6 +233,9 @@ impl<'g> Renderer<'g> {
                 }
                 Role::Shade => Box::new(self.shade_pass(scene, assets)?),
                 Role::Env(r) => crate::envmap::build_pass(gpu, desc, &r, assets)?,
+                Role::MirrorFace { mirror, face } => {
+                    Box::new(self.shade_pass_for(scene, assets, Some((mirror, face)))?)
+                }
                 Role::Background => {
                     let e = self
                         .layout
@@ -265,14 +268,42 @@ impl<'g> Renderer<'g> {
     }
 
     fn shade_pass(&self, scene: &Scene, assets: &Assets) -> Result<ShadePass> {
+        self.shade_pass_for(scene, assets, None)
+    }
+
+    /// The main shading pass (`face: None`) or face `face.1` of mirror `face.0`'s pre-pass:
+    /// the scene without the mirror, from its centre, where other mirrors show the environment.
+    fn shade_pass_for(
+        &self,
+        scene: &Scene,
+        assets: &Assets,
+        face: Option<(usize, u32)>,
+    ) -> Result<ShadePass> {
         let gpu = self.gpu;
+        let mirror = face.map(|(m, f)| (&self.layout.mirrors[m], f));
+        let has_cube = |mi: usize| {
+            self.layout
+                .mirrors
+                .iter()
+                .any(|mm| scene.objects[mm.object].material == Some(mi))
+        };
         let anisotropy = gpu.features.sampler_anisotropy == vk::TRUE;
         let mut materials: Vec<ShadeMaterial> = scene
             .materials
             .iter()
-            .map(|m| ShadeMaterial {
+            .enumerate()
+            .map(|(mi, m)| ShadeMaterial {
                 uniforms: shade::MaterialUniforms {
-                    reflection: crate::envmap::material_reflection(scene, m),
+                    reflection: if mirror.is_none() && has_cube(mi) {
+                        [
+                            m.reflectivity,
+                            crate::passes::envset::LAYOUT_CUBE as f32,
+                            0.0,
+                            0.0,
+                        ]
+                    } else {
+                        crate::envmap::material_reflection(scene, m)
+                    },
                     ..material_uniforms(m)
                 },
                 texture: m.texture.and_then(|t| self.layout.textures[t]),
@@ -288,8 +319,37 @@ impl<'g> Renderer<'g> {
         });
         let mut meshes = Vec::new();
         let mut draws = Vec::new();
+        let mut draw_env = Vec::new();
+        let env_uniforms = self
+            .layout
+            .env
+            .as_ref()
+            .map(|e| e.uniforms)
+            .unwrap_or_default();
         for (i, o) in scene.objects.iter().enumerate() {
+            if mirror.is_some_and(|(mm, _)| mm.object == i) {
+                continue;
+            }
             let m = &assets.meshes[i];
+            if mirror.is_none() {
+                let own = self.layout.mirrors.iter().find(|mm| mm.object == i);
+                draw_env.push(match own {
+                    Some(mm) => {
+                        let base = self.layout.env.as_ref().map(|e| e.images);
+                        let images = crate::passes::envset::EnvImages {
+                            cube: mm.cube,
+                            latlong: base.map_or(mm.dummy2d, |b| b.latlong),
+                            sphere: base.map_or(mm.dummy2d, |b| b.sphere),
+                        };
+                        Some(crate::passes::envset::EnvSet::new(
+                            gpu,
+                            images,
+                            env_uniforms,
+                        )?)
+                    }
+                    None => None,
+                });
+            }
             meshes.push(shade::GpuMesh::new(
                 gpu,
                 &m.vertices,
@@ -299,7 +359,7 @@ impl<'g> Renderer<'g> {
             let model = o.model_matrix(0.0);
             let normal = Mat4::from_mat3(o.normal_matrix(0.0));
             draws.push(shade::Draw {
-                mesh: i,
+                mesh: meshes.len() - 1,
                 material: o.material.unwrap_or(default_index),
                 push: shade::ObjectPush {
                     model: model.to_cols_array_2d(),
@@ -308,28 +368,63 @@ impl<'g> Renderer<'g> {
             });
         }
         let bg = scene.output.background;
+        let mut frame = frame_uniforms(scene)?;
+        let mut targets = shade::Targets {
+            color: self.layout.color,
+            depth: self.layout.depth,
+            clear: [bg[0], bg[1], bg[2], 1.0],
+            load: self.layout.env.as_ref().is_some_and(|e| e.show),
+            layer: 0,
+        };
+        if let Some((mm, f)) = mirror {
+            let eye = crate::envmap::object_centre(scene, mm.object);
+            let (view, proj) =
+                crate::envmap::cube_face_matrices(eye, f, scene.camera.near, scene.camera.far);
+            frame.view_proj = (proj * view).to_cols_array_2d();
+            frame.view = view.to_cols_array_2d();
+            frame.camera_pos = [eye.x, eye.y, eye.z, 1.0];
+            frame.counts[1] = 1;
+            targets = shade::Targets {
+                color: mm.cube,
+                depth: mm.depth,
+                clear: [bg[0], bg[1], bg[2], 1.0],
+                load: false,
+                layer: f,
+            };
+        }
+        let mut env = match self.layout.env.as_ref().filter(|e| e.shade) {
+            Some(e) => Some(crate::passes::envset::EnvSet::new(
+                gpu, e.images, e.uniforms,
+            )?),
+            None => None,
+        };
+        if env.is_none() && draw_env.iter().any(|e| e.is_some()) {
+            // Draws without a cube of their own still need a set 2 bound.
+            let mm = &self.layout.mirrors[0];
+            let images = crate::passes::envset::EnvImages {
+                cube: mm.dummycube,
+                latlong: mm.dummy2d,
+                sphere: mm.dummy2d,
+            };
+            env = Some(crate::passes::envset::EnvSet::new(
+                gpu,
+                images,
+                env_uniforms,
+            )?);
+        }
         ShadePass::new(
             gpu,
             ShadeSetup {
-                targets: shade::Targets {
-                    color: self.layout.color,
-                    depth: self.layout.depth,
-                    clear: [bg[0], bg[1], bg[2], 1.0],
-                    load: self.layout.env.as_ref().is_some_and(|e| e.show),
-                },
+                targets,
                 white: self.layout.white.unwrap_or(self.layout.color),
-                color_format: self.layout.desc.image(self.layout.color).format,
-                depth_format: self.layout.desc.image(self.layout.depth).format,
-                frame: frame_uniforms(scene)?,
+                color_format: self.layout.desc.image(targets.color).format,
+                depth_format: self.layout.desc.image(targets.depth).format,
+                frame,
                 materials: &materials,
                 meshes,
                 draws,
-                env: match self.layout.env.as_ref().filter(|e| e.shade) {
-                    Some(e) => Some(crate::passes::envset::EnvSet::new(
-                        gpu, e.images, e.uniforms,
-                    )?),
-                    None => None,
-                },
+                env,
+                draw_env,
             },
         )
     }

@@ -104,6 +104,8 @@ pub struct Targets {
     pub clear: [f32; 4],
     /// Load the colour target (a background pass drew it) instead of clearing it.
     pub load: bool,
+    /// The colour target's layer (a cube face of a mirror pre-pass).
+    pub layer: u32,
 }
 
 pub struct ShadePass {
@@ -124,6 +126,8 @@ pub struct ShadePass {
     written: Cell<bool>,
     /// The environment (set 2) when some material reflects it.
     env: Option<crate::passes::envset::EnvSet>,
+    /// Per draw: its own set 2 (a mirror's cube), bound in place of `env`.
+    draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
 }
 
 pub struct ShadeSetup<'a> {
@@ -138,6 +142,8 @@ pub struct ShadeSetup<'a> {
     pub draws: Vec<Draw>,
     /// The environment's set, bound as set 2 with shade_env.frag.
     pub env: Option<crate::passes::envset::EnvSet>,
+    /// Per draw (empty, or one per draw): a set 2 of its own (a mirror's cube map).
+    pub draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
 }
 
 impl ShadePass {
@@ -216,7 +222,12 @@ impl ShadePass {
             size: std::mem::size_of::<ObjectPush>() as u32,
         }];
         let mut all_layouts = set_layouts.to_vec();
-        all_layouts.extend(s.env.as_ref().map(|e| e.layout));
+        let env_layout = s
+            .env
+            .as_ref()
+            .or(s.draw_env.iter().flatten().next())
+            .map(|e| e.layout);
+        all_layouts.extend(env_layout);
         let layout = unsafe {
             dev.create_pipeline_layout(
                 &vk::PipelineLayoutCreateInfo::default()
@@ -228,7 +239,7 @@ impl ShadePass {
         let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
             name: "shade opaque",
             vert: crate::shaders::SHADE_VERT,
-            frag: if s.env.is_some() {
+            frag: if env_layout.is_some() {
                 crate::shaders::SHADE_ENV_FRAG
             } else {
                 crate::shaders::SHADE_FRAG
@@ -308,6 +319,7 @@ impl ShadePass {
             draws: s.draws,
             written: Cell::new(false),
             env: s.env,
+            draw_env: s.draw_env,
         })
     }
 
@@ -395,6 +407,9 @@ impl Pass for ShadePass {
         if let Some(e) = self.env {
             e.destroy(gpu);
         }
+        for e in self.draw_env.into_iter().flatten() {
+            e.destroy(gpu);
+        }
     }
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
@@ -406,7 +421,7 @@ impl Pass for ShadePass {
         let cmd = ctx.cmd;
         let extent = ctx.extent(self.targets.color, 0);
         let color = [vk::RenderingAttachmentInfo::default()
-            .image_view(ctx.attachment_view(self.targets.color, 0, 0)?)
+            .image_view(ctx.attachment_view(self.targets.color, 0, self.targets.layer)?)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
             .load_op(if self.targets.load {
                 vk::AttachmentLoadOp::LOAD
@@ -453,8 +468,12 @@ impl Pass for ShadePass {
             if let Some(e) = &self.env {
                 e.bind(ctx, self.layout, 2)?;
             }
-            for d in &self.draws {
+            for (k, d) in self.draws.iter().enumerate() {
                 let mesh = &self.meshes[d.mesh];
+                match (self.draw_env.get(k).and_then(|e| e.as_ref()), &self.env) {
+                    (Some(e), _) | (None, Some(e)) => e.bind(ctx, self.layout, 2)?,
+                    (None, None) => {}
+                }
                 dev.cmd_bind_descriptor_sets(
                     cmd,
                     vk::PipelineBindPoint::GRAPHICS,

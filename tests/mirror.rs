@@ -1,0 +1,130 @@
+//! The curved mirror pre-pass: a mirror sphere in a box of six coloured walls against a CPU
+//! ray tracer, its golden image, and the plan with and without mirrors.
+
+mod common;
+use common::*;
+use glam::DVec3;
+
+/// name, rotate, translate, colour.
+type Wall = (&'static str, [f64; 3], [f64; 3], [f32; 3]);
+
+const WALLS: [Wall; 6] = [
+    ("px", [0.0, 90.0, 0.0], [10.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+    ("nx", [0.0, -90.0, 0.0], [-10.0, 0.0, 0.0], [0.0, 1.0, 1.0]),
+    ("py", [-90.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 1.0, 0.0]),
+    ("ny", [90.0, 0.0, 0.0], [0.0, -10.0, 0.0], [1.0, 0.0, 1.0]),
+    ("pz", [0.0, 0.0, 0.0], [0.0, 0.0, 10.0], [0.0, 0.0, 1.0]),
+    ("nz", [0.0, 0.0, 0.0], [0.0, 0.0, -10.0], [1.0, 1.0, 0.0]),
+];
+
+fn box_scene(size: u32, mirror: bool) -> String {
+    let mut s = format!(
+        "[output]\nwidth = {size}\nheight = {size}\ncolor = \"rgba32f\"\n[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y = 30.0\n[[materials]]\nname = \"mirror\"\nshading = \"unlit\"\ncolor = [0.0, 0.0, 0.0]\nreflect = \"{}\"\nreflectivity = 1.0\n",
+        if mirror { "mirror" } else { "none" }
+    );
+    for (n, _, _, c) in WALLS {
+        s += &format!("[[materials]]\nname = \"{n}\"\nshading = \"unlit\"\ncolor = {c:?}\n");
+    }
+    s += "[[objects]]\nmesh = \"sphere\"\nmaterial = \"mirror\"\n";
+    for (n, r, t, _) in WALLS {
+        s += &format!(
+            "[[objects]]\nmesh = \"quad\"\nmaterial = \"{n}\"\nrotate = {r:?}\ntranslate = {t:?}\nscale = 10.0\n"
+        );
+    }
+    s
+}
+
+/// The wall a ray from `o` along `d` (inside the box) hits first, by colour.
+fn wall(o: DVec3, d: DVec3) -> [f32; 3] {
+    let mut best = (f64::INFINITY, [0.0f32; 3]);
+    for (k, (_, _, t, c)) in WALLS.iter().enumerate() {
+        let axis = k / 2;
+        let plane = t[axis];
+        let dd = d[axis];
+        if dd.abs() < 1e-12 {
+            continue;
+        }
+        let s = (plane - o[axis]) / dd;
+        if s > 0.0 && s < best.0 {
+            best = (s, *c);
+        }
+    }
+    best.1
+}
+
+#[test]
+fn mirror_sphere_matches_a_cpu_ray_tracer() {
+    let size = 96;
+    let image = render(&scene_from_str(&box_scene(size, true)));
+    check_golden("mirror-sphere-box", &image, 0.02);
+    let eye = DVec3::new(0.0, 0.0, 5.0);
+    let th = (15f64).to_radians().tan();
+    let (mut on_sphere, mut matching) = (0, 0);
+    for y in 0..size {
+        for x in 0..size {
+            let px = ((x as f64 + 0.5) / size as f64 * 2.0 - 1.0) * th;
+            let py = (1.0 - (y as f64 + 0.5) / size as f64 * 2.0) * th;
+            let d = DVec3::new(px, py, -1.0).normalize();
+            // Unit sphere at the origin.
+            let b = eye.dot(d);
+            let disc = b * b - (eye.length_squared() - 1.0);
+            let got = image.pixels[(y * size + x) as usize];
+            let want = if disc > 0.0 {
+                let t = -b - disc.sqrt();
+                let p = eye + t * d;
+                let n = p.normalize();
+                if n.dot(-d) < 0.3 {
+                    continue; // near the silhouette the tessellated sphere differs
+                }
+                on_sphere += 1;
+                wall(p, d - 2.0 * d.dot(n) * n)
+            } else {
+                wall(eye, d)
+            };
+            let ok = (0..3).all(|k| (got[k] - want[k]).abs() < 0.1);
+            if disc > 0.0 && ok {
+                matching += 1;
+            }
+            if disc <= 0.0 {
+                assert!(ok, "background pixel ({x}, {y}): {got:?} vs {want:?}");
+            }
+        }
+    }
+    let fraction = matching as f64 / on_sphere as f64;
+    println!(
+        "mirror sphere: {matching} of {on_sphere} pixels match the ray tracer ({fraction:.3})"
+    );
+    // The cube map is seen from the centre, the ray tracer reflects from the surface: the
+    // walls' borders shift by the parallax (radius 1 against walls at 10) and blur by the mips.
+    assert!(fraction > 0.9, "{fraction}");
+}
+
+fn plan(toml: &str) -> (Vec<String>, Vec<String>) {
+    let scene = scene_from_str(toml);
+    let assets = specula::assets::load(&scene).unwrap();
+    let layout = specula::frame::describe(&scene, &assets);
+    let plan = specula::graph::compile(&layout.desc).unwrap();
+    specula::graph::check_hazards(&layout.desc, &plan).unwrap();
+    (
+        plan.order
+            .iter()
+            .map(|p| layout.desc.pass(*p).name.clone())
+            .collect(),
+        layout.desc.images.iter().map(|i| i.name.clone()).collect(),
+    )
+}
+
+#[test]
+fn plan_has_a_mirror_pre_pass_only_for_mirrors() {
+    let (passes, images) = plan(&box_scene(64, false));
+    assert!(!passes.iter().any(|p| p.contains("mirror")), "{passes:?}");
+    assert!(!images.iter().any(|i| i.contains("mirror")), "{images:?}");
+    let (passes, images) = plan(&box_scene(64, true));
+    let faces: Vec<&String> = passes.iter().filter(|p| p.contains(" face ")).collect();
+    assert_eq!(faces.len(), 6, "{passes:?}");
+    assert!(images.iter().any(|i| i == "mirror 0 cube"));
+    // The pre-pass and its mips come before the main shading pass.
+    let shade = passes.iter().position(|p| p == "shade").unwrap();
+    let last_mirror = passes.iter().rposition(|p| p.contains("mirror 0")).unwrap();
+    assert!(last_mirror < shade);
+}
