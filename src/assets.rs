@@ -80,6 +80,8 @@ pub struct Assets {
     /// Build mips with the CPU box-filter fallback even where linear blits work (tests, and
     /// `SPECULA_MIP_FALLBACK=1`); see `passes::mipfallback`.
     pub force_mip_fallback: bool,
+    /// The `[environment]` map, when the scene has one.
+    pub environment: Option<crate::envmap::EnvAsset>,
 }
 
 /// One glTF primitive to draw: its mesh (node transforms baked) and base colour.
@@ -195,10 +197,12 @@ pub fn load(scene: &Scene) -> Result<Assets> {
             }
         }
     }
+    let environment = crate::envmap::load(scene)?;
     Ok(Assets {
         textures,
         meshes,
         gltf,
+        environment,
         show_uv: false,
         force_mip_fallback: std::env::var("SPECULA_MIP_FALLBACK").is_ok_and(|v| v == "1"),
     })

@@ -137,6 +137,7 @@ fn sample_data(scene: &Scene, draws: &[shade::Draw]) -> Result<shade::SampleData
         frames,
         pushes,
         background: [bg[0], bg[1], bg[2], 1.0],
+        env_background: None,
     })
 }
 
@@ -196,6 +197,7 @@ fn material_uniforms(m: &scene::Material) -> shade::MaterialUniforms {
         specular: [m.specular[0], m.specular[1], m.specular[2], m.shininess],
         mapping: [m.mapping_scale[0], m.mapping_scale[1], mapping, affine],
         flags: [u32::from(m.shading == scene::Shading::Unlit), 0, 0, 0],
+        reflection: [0.0; 4],
     }
 }
 
@@ -302,6 +304,26 @@ impl<'g> Renderer<'g> {
                         1.0 / n as f32,
                     )?)
                 }
+                Role::Env(r) => crate::envmap::build_pass(gpu, desc, &r, assets)?,
+                Role::MirrorFace { mirror, face } => {
+                    Box::new(self.shade_pass_for(scene, assets, Some((mirror, face)), false)?)
+                }
+                Role::Background => {
+                    let e = self
+                        .layout
+                        .env
+                        .as_ref()
+                        .expect("background without environment");
+                    let set = crate::passes::envset::EnvSet::new(gpu, e.images, e.uniforms)?;
+                    let (view, proj) = camera_matrices(scene);
+                    Box::new(crate::passes::background::BackgroundPass::new(
+                        gpu,
+                        self.layout.color,
+                        desc.image(self.layout.color).format,
+                        set,
+                        (proj * view).inverse().to_cols_array_2d(),
+                    )?)
+                }
                 Role::Output => {
                     let buffer = readback_buffer(gpu, desc, self.layout.color)?;
                     let pass = OutputPass {
@@ -318,13 +340,46 @@ impl<'g> Renderer<'g> {
     }
 
     fn shade_pass(&self, scene: &Scene, assets: &Assets, accumulate: bool) -> Result<ShadePass> {
+        self.shade_pass_for(scene, assets, None, accumulate)
+    }
+
+    /// The main shading pass (`face: None`; adding samples into the accumulation image when
+    /// `accumulate`) or face `face.1` of mirror `face.0`'s pre-pass: the scene without the
+    /// mirror, from its centre, where other mirrors show the environment.
+    fn shade_pass_for(
+        &self,
+        scene: &Scene,
+        assets: &Assets,
+        face: Option<(usize, u32)>,
+        accumulate: bool,
+    ) -> Result<ShadePass> {
         let gpu = self.gpu;
+        let mirror = face.map(|(m, f)| (&self.layout.mirrors[m], f));
+        let has_cube = |mi: usize| {
+            self.layout
+                .mirrors
+                .iter()
+                .any(|mm| scene.objects[mm.object].material == Some(mi))
+        };
         let anisotropy = gpu.features.sampler_anisotropy == vk::TRUE;
         let mut materials: Vec<ShadeMaterial> = scene
             .materials
             .iter()
-            .map(|m| ShadeMaterial {
-                uniforms: material_uniforms(m),
+            .enumerate()
+            .map(|(mi, m)| ShadeMaterial {
+                uniforms: shade::MaterialUniforms {
+                    reflection: if mirror.is_none() && has_cube(mi) {
+                        [
+                            m.reflectivity,
+                            crate::passes::envset::LAYOUT_CUBE as f32,
+                            0.0,
+                            0.0,
+                        ]
+                    } else {
+                        crate::envmap::material_reflection(scene, m)
+                    },
+                    ..material_uniforms(m)
+                },
                 texture: m.texture.and_then(|t| self.layout.textures[t]),
                 sampler: sampler_info(&m.filter, anisotropy),
             })
@@ -345,10 +400,39 @@ impl<'g> Renderer<'g> {
         }
         let mut meshes = Vec::new();
         let mut draws = Vec::new();
+        let mut draw_env = Vec::new();
+        let env_uniforms = self
+            .layout
+            .env
+            .as_ref()
+            .map(|e| e.uniforms)
+            .unwrap_or_default();
         for (i, o) in scene.objects.iter().enumerate() {
+            if mirror.is_some_and(|(mm, _)| mm.object == i) {
+                continue;
+            }
             let m = &assets.meshes[i];
             if m.indices.is_empty() {
                 continue; // a glTF object: drawn per primitive below
+            }
+            if mirror.is_none() {
+                let own = self.layout.mirrors.iter().find(|mm| mm.object == i);
+                draw_env.push(match own {
+                    Some(mm) => {
+                        let base = self.layout.env.as_ref().map(|e| e.images);
+                        let images = crate::passes::envset::EnvImages {
+                            cube: mm.cube,
+                            latlong: base.map_or(mm.dummy2d, |b| b.latlong),
+                            sphere: base.map_or(mm.dummy2d, |b| b.sphere),
+                        };
+                        Some(crate::passes::envset::EnvSet::new(
+                            gpu,
+                            images,
+                            env_uniforms,
+                        )?)
+                    }
+                    None => None,
+                });
             }
             meshes.push(shade::GpuMesh::new(
                 gpu,
@@ -370,6 +454,9 @@ impl<'g> Renderer<'g> {
         // glTF primitives: one mesh and draw each, with the file's base colour and sampler
         // unless the object names a material (alpha modes and normal maps: drawn opaque).
         for g in &assets.gltf {
+            if mirror.is_some_and(|(mm, _)| mm.object == g.object) {
+                continue;
+            }
             let o = &scene.objects[g.object];
             let material = match o.material {
                 Some(m) => m,
@@ -408,23 +495,89 @@ impl<'g> Renderer<'g> {
             }
         }
         let bg = scene.output.background;
-        let (color, samples) = match (accumulate, self.layout.accum) {
-            (true, Some(accum)) => (accum, Some(sample_data(scene, &draws)?)),
-            _ => (self.layout.color, None),
+        let mut frame = frame_uniforms(scene)?;
+        let mut targets = shade::Targets {
+            color: self.layout.color,
+            depth: self.layout.depth,
+            clear: [bg[0], bg[1], bg[2], 1.0],
+            load: false,
+            layer: 0,
+        };
+        let env_layout = self.layout.env.as_ref();
+        let accumulating = accumulate && mirror.is_none() && self.layout.accum.is_some();
+        // Accumulated samples draw the environment background themselves (no background pass).
+        let env_background = accumulating && env_layout.is_some_and(|e| e.show);
+        if let Some((mm, f)) = mirror {
+            let eye = crate::envmap::object_centre(scene, mm.object);
+            let (view, proj) =
+                crate::envmap::cube_face_matrices(eye, f, scene.camera.near, scene.camera.far);
+            frame.view_proj = (proj * view).to_cols_array_2d();
+            frame.view = view.to_cols_array_2d();
+            frame.camera_pos = [eye.x, eye.y, eye.z, 1.0];
+            frame.counts[1] = 1;
+            targets = shade::Targets {
+                color: mm.cube,
+                depth: mm.depth,
+                clear: [bg[0], bg[1], bg[2], 1.0],
+                load: false,
+                layer: f,
+            };
+        } else if accumulating {
+            targets.color = self.layout.accum.expect("accumulating");
+        } else {
+            targets.load = env_layout.is_some_and(|e| e.show);
+        }
+        let mut env = match env_layout.filter(|e| e.shade || env_background) {
+            Some(e) => Some(crate::passes::envset::EnvSet::new(
+                gpu,
+                e.images,
+                e.uniforms,
+            )?),
+            None => None,
+        };
+        if env.is_none() && draw_env.iter().any(|e| e.is_some()) {
+            // Draws without a cube of their own still need a set 2 bound.
+            let mm = &self.layout.mirrors[0];
+            let images = crate::passes::envset::EnvImages {
+                cube: mm.dummycube,
+                latlong: mm.dummy2d,
+                sphere: mm.dummy2d,
+            };
+            env = Some(crate::passes::envset::EnvSet::new(
+                gpu,
+                images,
+                env_uniforms,
+            )?);
+        }
+        let samples = if accumulating {
+            let mut d = sample_data(scene, &draws)?;
+            if env_background {
+                d.env_background = Some(
+                    d.frames
+                        .iter()
+                        .map(|f| {
+                            Mat4::from_cols_array_2d(&f.view_proj)
+                                .inverse()
+                                .to_cols_array_2d()
+                        })
+                        .collect(),
+                );
+            }
+            Some(d)
+        } else {
+            None
         };
         let setup = ShadeSetup {
-            targets: shade::Targets {
-                color,
-                depth: self.layout.depth,
-                clear: [bg[0], bg[1], bg[2], 1.0],
-            },
+            targets,
             white: self.layout.white.unwrap_or(self.layout.color),
-            color_format: self.layout.desc.image(color).format,
-            depth_format: self.layout.desc.image(self.layout.depth).format,
-            frame: frame_uniforms(scene)?,
+            color_format: self.layout.desc.image(targets.color).format,
+            depth_format: self.layout.desc.image(targets.depth).format,
+            frame,
             materials: &materials,
             meshes,
             draws,
+            env,
+            draw_env,
         };
         match samples {
             Some(d) => ShadePass::new_accumulating(gpu, setup, d),

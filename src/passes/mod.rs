@@ -2,7 +2,10 @@
 //! and records its commands (through [`crate::graph::execute::Pass`]).
 
 pub mod accumulate;
+pub mod background;
 pub mod depth;
+pub mod envconvert;
+pub mod envset;
 pub mod mipfallback;
 pub mod mipgen;
 pub mod output;

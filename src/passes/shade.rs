@@ -40,6 +40,8 @@ pub struct MaterialUniforms {
     pub specular: [f32; 4],
     pub mapping: [f32; 4],
     pub flags: [u32; 4],
+    /// x reflectivity, y lookup (crate::envmap::material_reflection).
+    pub reflection: [f32; 4],
 }
 
 /// Mirrors `ObjectPush` in shaders/common/object.glsl.
@@ -100,6 +102,10 @@ pub struct Targets {
     pub color: ImageId,
     pub depth: ImageId,
     pub clear: [f32; 4],
+    /// Load the colour target (a background pass drew it) instead of clearing it.
+    pub load: bool,
+    /// The colour target's layer (a cube face of a mirror pre-pass).
+    pub layer: u32,
 }
 
 pub struct ShadePass {
@@ -130,6 +136,9 @@ pub struct SampleData {
     pub pushes: Vec<Vec<ObjectPush>>,
     /// Added where no object covers the pixel.
     pub background: [f32; 4],
+    /// With `[environment] show`: each sample's inverse view-projection, for the environment
+    /// background drawn (instead of `background`) where no object covers the pixel.
+    pub env_background: Option<Vec<[[f32; 4]; 4]>>,
 }
 
 struct AccumState {
@@ -140,6 +149,12 @@ struct AccumState {
     background_layout: vk::PipelineLayout,
     pushes: Vec<Vec<ObjectPush>>,
     background: [f32; 4],
+    /// The environment background's pipeline and each sample's inverse view-projection.
+    env_background: Option<(crate::passes::envset::EnvPipeline, Vec<[[f32; 4]; 4]>)>,
+    /// The environment (set 2) when some material reflects it.
+    env: Option<crate::passes::envset::EnvSet>,
+    /// Per draw: its own set 2 (a mirror's cube), bound in place of `env`.
+    draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
 }
 
 pub struct ShadeSetup<'a> {
@@ -152,6 +167,10 @@ pub struct ShadeSetup<'a> {
     pub materials: &'a [ShadeMaterial],
     pub meshes: Vec<GpuMesh>,
     pub draws: Vec<Draw>,
+    /// The environment's set, bound as set 2 with shade_env.frag.
+    pub env: Option<crate::passes::envset::EnvSet>,
+    /// Per draw (empty, or one per draw): a set 2 of its own (a mirror's cube map).
+    pub draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
 }
 
 impl ShadePass {
@@ -162,7 +181,7 @@ impl ShadePass {
                 image: targets.color,
                 range: Subresource::mip(0),
                 access: Access::ColorAttachmentWrite,
-                discard: true, // cleared
+                discard: !targets.load, // cleared unless a background pass drew it
             },
             ImageUse {
                 image: targets.depth,
@@ -244,10 +263,17 @@ impl ShadePass {
             offset: 0,
             size: std::mem::size_of::<ObjectPush>() as u32,
         }];
+        let mut all_layouts = set_layouts.to_vec();
+        let env_layout = s
+            .env
+            .as_ref()
+            .or(s.draw_env.iter().flatten().next())
+            .map(|e| e.layout);
+        all_layouts.extend(env_layout);
         let layout = unsafe {
             dev.create_pipeline_layout(
                 &vk::PipelineLayoutCreateInfo::default()
-                    .set_layouts(&set_layouts)
+                    .set_layouts(&all_layouts)
                     .push_constant_ranges(&push_ranges),
                 None,
             )?
@@ -255,7 +281,11 @@ impl ShadePass {
         let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
             name: "shade opaque",
             vert: crate::shaders::SHADE_VERT,
-            frag: crate::shaders::SHADE_FRAG,
+            frag: if env_layout.is_some() {
+                crate::shaders::SHADE_ENV_FRAG
+            } else {
+                crate::shaders::SHADE_FRAG
+            },
             layout,
             color_formats: &[s.color_format],
             depth_format: Some(s.depth_format),
@@ -352,6 +382,8 @@ impl ShadePass {
             draws: s.draws,
             written: Cell::new(false),
             accum,
+            env: s.env,
+            draw_env: s.draw_env,
         })
     }
 
@@ -426,11 +458,14 @@ impl ShadePass {
 impl Pass for ShadePass {
     fn destroy(self: Box<Self>, gpu: &Gpu) {
         let dev = &gpu.device;
-        if let Some(a) = &self.accum {
+        if let Some(a) = self.accum {
             unsafe {
                 dev.destroy_pipeline(a.depth_pipeline, None);
                 dev.destroy_pipeline(a.background_pipeline, None);
                 dev.destroy_pipeline_layout(a.background_layout, None);
+            }
+            if let Some((p, _)) = a.env_background {
+                p.destroy(gpu);
             }
         }
         unsafe {
@@ -451,6 +486,12 @@ impl Pass for ShadePass {
         for m in self.meshes {
             m.destroy(gpu);
         }
+        if let Some(e) = self.env {
+            e.destroy(gpu);
+        }
+        for e in self.draw_env.into_iter().flatten() {
+            e.destroy(gpu);
+        }
     }
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
@@ -462,9 +503,13 @@ impl Pass for ShadePass {
         let cmd = ctx.cmd;
         let extent = ctx.extent(self.targets.color, 0);
         let color = [vk::RenderingAttachmentInfo::default()
-            .image_view(ctx.attachment_view(self.targets.color, 0, 0)?)
+            .image_view(ctx.attachment_view(self.targets.color, 0, self.targets.layer)?)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .load_op(if self.targets.load {
+                vk::AttachmentLoadOp::LOAD
+            } else {
+                vk::AttachmentLoadOp::CLEAR
+            })
             .store_op(vk::AttachmentStoreOp::STORE)
             .clear_value(vk::ClearValue {
                 color: vk::ClearColorValue {
@@ -502,8 +547,9 @@ impl Pass for ShadePass {
                 &[self.frame_set],
                 &[],
             );
-            for d in &self.draws {
+            for (k, d) in self.draws.iter().enumerate() {
                 let mesh = &self.meshes[d.mesh];
+                self.bind_draw_env(ctx, k)?;
                 dev.cmd_bind_descriptor_sets(
                     cmd,
                     vk::PipelineBindPoint::GRAPHICS,
@@ -574,9 +620,31 @@ impl AccumState {
                     op: vk::BlendOp::ADD,
                 },
             )?;
+        let env_background = match (d.env_background, s.env.as_ref()) {
+            (Some(m), Some(env)) => Some((
+                crate::passes::envset::EnvPipeline::with_state(
+                    gpu,
+                    "environment background (accumulated)",
+                    env,
+                    crate::shaders::ENV_BACKGROUND_FRAG,
+                    64,
+                    s.color_format,
+                    Some((s.depth_format, vk::CompareOp::EQUAL)),
+                    Some(crate::vk::pipeline::BlendState {
+                        src: vk::BlendFactor::ONE,
+                        dst: vk::BlendFactor::ONE,
+                        op: vk::BlendOp::ADD,
+                    }),
+                )?,
+                m,
+            )),
+            (Some(_), None) => anyhow::bail!("an environment background without an environment set"),
+            (None, _) => None,
+        };
         Ok((
             ubo,
             AccumState {
+                env_background,
                 stride: stride as u32,
                 depth_pipeline,
                 background_pipeline,
@@ -589,6 +657,14 @@ impl AccumState {
 }
 
 impl ShadePass {
+    /// Bind draw `k`'s environment set (a mirror's own cube, else the scene's), if any.
+    fn bind_draw_env(&self, ctx: &RecordCtx, k: usize) -> Result<()> {
+        match (self.draw_env.get(k).and_then(|e| e.as_ref()), &self.env) {
+            (Some(e), _) | (None, Some(e)) => e.bind(ctx, self.layout, 2),
+            (None, None) => Ok(()),
+        }
+    }
+
     /// The number of samples an accumulating pass holds (0 for a plain pass).
     pub fn sample_count(&self) -> usize {
         self.accum.as_ref().map_or(0, |a| a.pushes.len())
@@ -621,6 +697,7 @@ impl ShadePass {
             for (k, d) in self.draws.iter().enumerate() {
                 let mesh = &self.meshes[d.mesh];
                 if materials {
+                    self.bind_draw_env(ctx, k)?;
                     dev.cmd_bind_descriptor_sets(
                         cmd,
                         vk::PipelineBindPoint::GRAPHICS,
@@ -713,6 +790,19 @@ impl ShadePass {
             ctx.gpu.set_viewport(cmd, extent);
         }
         self.draw_sample(ctx, self.pipeline, sample, true)?;
+        if let (Some((p, inv)), Some(env)) = (&a.env_background, &self.env) {
+            unsafe {
+                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.pipeline);
+            }
+            env.bind(ctx, p.layout, 2)?;
+            let area = vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            };
+            p.draw(ctx, area, bytemuck::bytes_of(&inv[sample]));
+            unsafe { dev.cmd_end_rendering(cmd) };
+            return Ok(());
+        }
         unsafe {
             dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, a.background_pipeline);
             dev.cmd_push_constants(
