@@ -3,6 +3,8 @@
 #include "common/frame.glsl"
 #include "common/material.glsl"
 #include "common/mapping.glsl"
+#include "common/object.glsl"
+#include "common/surface.glsl"
 
 layout(location = 0) in vec3 v_world;
 layout(location = 1) in vec3 v_normal;
@@ -11,6 +13,7 @@ layout(location = 3) noperspective in vec2 v_uv_affine;
 layout(location = 4) in vec3 v_object;
 layout(location = 5) noperspective in vec3 v_object_affine;
 layout(location = 6) in vec3 v_object_normal;
+layout(location = 7) in vec4 v_object_tangent;
 
 layout(location = 0) out vec4 out_color;
 
@@ -52,6 +55,15 @@ void main() {
         color = base;
     } else {
         vec3 n = normalize(v_normal);
+        if (material.flags.y == 1u) {
+            vec2 hd = height_derivatives(st * scale, dx * scale, dy * scale, material.surface.x);
+            vec3 n_obj = bump_normal_object(p, normalize(v_object_normal), hd.x, hd.y);
+            n = normalize(mat3(object.normal_matrix) * n_obj);
+        }
+        if (material.flags.z == 1u) {
+            vec3 m = textureGrad(sampler2D(normal_texture, base_sampler), st * scale, dx * scale, dy * scale).rgb;
+            n = normal_map_world(n, v_object_tangent, m);
+        }
         if (!gl_FrontFacing) {
             n = -n;  // two-sided: light the side the eye sees
         }

@@ -17,6 +17,7 @@ layout(location = 3) noperspective out vec2 v_uv_affine;
 layout(location = 4) out vec3 v_object;
 layout(location = 5) noperspective out vec3 v_object_affine;
 layout(location = 6) out vec3 v_object_normal;
+layout(location = 7) out vec4 v_object_tangent;
 
 void main() {
     vec4 world = object.model * vec4(in_position, 1.0);
@@ -27,5 +28,6 @@ void main() {
     v_object = in_position;
     v_object_affine = in_position;
     v_object_normal = in_normal;
+    v_object_tangent = in_tangent;
     gl_Position = frame.view_proj * world;
 }

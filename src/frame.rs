@@ -60,7 +60,12 @@ fn texture_needs_mips(scene: &Scene, t: usize) -> bool {
     scene
         .materials
         .iter()
-        .any(|m| m.texture == Some(t) && m.filter.mip != scene::MipFilter::None)
+        .any(|m| material_samples(m, t) && m.filter.mip != scene::MipFilter::None)
+}
+
+/// Whether material `m` samples texture `t`: as its base texture, bump height or normal map.
+fn material_samples(m: &scene::Material, t: usize) -> bool {
+    m.texture == Some(t) || m.bump.as_ref().is_some_and(|b| b.height == t) || m.normal_map == Some(t)
 }
 
 /// Declare the frame for `scene` with its loaded `assets` at `width` x `height`.
@@ -74,7 +79,7 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
     };
 
     let used_by_material: Vec<bool> = (0..scene.textures.len())
-        .map(|t| scene.materials.iter().any(|m| m.texture == Some(t)))
+        .map(|t| scene.materials.iter().any(|m| material_samples(m, t)))
         .collect();
     let mut textures = vec![None; scene.textures.len()];
     for (t, data) in assets.textures.iter().enumerate() {

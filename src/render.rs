@@ -157,7 +157,55 @@ fn material_uniforms(m: &scene::Material) -> shade::MaterialUniforms {
         color: [m.color[0], m.color[1], m.color[2], m.opacity],
         specular: [m.specular[0], m.specular[1], m.specular[2], m.shininess],
         mapping: [m.mapping_scale[0], m.mapping_scale[1], mapping, affine],
-        flags: [u32::from(m.shading == scene::Shading::Unlit), 0, 0, 0],
+        flags: [
+            u32::from(m.shading == scene::Shading::Unlit),
+            u32::from(m.bump.is_some()),
+            u32::from(m.normal_map.is_some()),
+            0,
+        ],
+        surface: [m.bump.as_ref().map_or(0.0, |b| b.scale), 0.0, 0.0, 0.0],
+    }
+}
+
+/// Opaque draws first in scene order, then the translucent ones back to front by the view
+/// depth of their object's centre (`view_z[mesh]`, more negative is farther). The sort is
+/// stable: layers at equal depth keep scene order, so a tie resolves the same every run.
+pub fn translucent_order(draws: Vec<shade::Draw>, view_z: &[f32]) -> Vec<shade::Draw> {
+    let (opaque, mut translucent): (Vec<_>, Vec<_>) =
+        draws.into_iter().partition(|d| d.pipeline == 0);
+    translucent.sort_by(|a, b| view_z[a.mesh].total_cmp(&view_z[b.mesh]));
+    opaque.into_iter().chain(translucent).collect()
+}
+
+fn blend_factor(f: scene::BlendFactor) -> vk::BlendFactor {
+    use scene::BlendFactor as F;
+    match f {
+        F::Zero => vk::BlendFactor::ZERO,
+        F::One => vk::BlendFactor::ONE,
+        F::SrcColor => vk::BlendFactor::SRC_COLOR,
+        F::OneMinusSrcColor => vk::BlendFactor::ONE_MINUS_SRC_COLOR,
+        F::DstColor => vk::BlendFactor::DST_COLOR,
+        F::OneMinusDstColor => vk::BlendFactor::ONE_MINUS_DST_COLOR,
+        F::SrcAlpha => vk::BlendFactor::SRC_ALPHA,
+        F::OneMinusSrcAlpha => vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+        F::DstAlpha => vk::BlendFactor::DST_ALPHA,
+        F::OneMinusDstAlpha => vk::BlendFactor::ONE_MINUS_DST_ALPHA,
+    }
+}
+
+/// The scene's blending equation as the pipeline's (colour and alpha alike).
+pub fn blend_state(b: &scene::Blend) -> crate::vk::pipeline::BlendState {
+    use scene::BlendOp as O;
+    crate::vk::pipeline::BlendState {
+        src: blend_factor(b.src),
+        dst: blend_factor(b.dst),
+        op: match b.op {
+            O::Add => vk::BlendOp::ADD,
+            O::Subtract => vk::BlendOp::SUBTRACT,
+            O::ReverseSubtract => vk::BlendOp::REVERSE_SUBTRACT,
+            O::Min => vk::BlendOp::MIN,
+            O::Max => vk::BlendOp::MAX,
+        },
     }
 }
 
@@ -256,6 +304,8 @@ impl<'g> Renderer<'g> {
                 uniforms: material_uniforms(m),
                 texture: m.texture.and_then(|t| self.layout.textures[t]),
                 sampler: sampler_info(&m.filter, anisotropy),
+                height: m.bump.as_ref().and_then(|b| self.layout.textures[b.height]),
+                normal: m.normal_map.and_then(|t| self.layout.textures[t]),
             })
             .collect();
         let default_index = materials.len();
@@ -264,9 +314,14 @@ impl<'g> Renderer<'g> {
             uniforms: material_uniforms(&fallback),
             texture: None,
             sampler: sampler_info(&fallback.filter, anisotropy),
+            height: None,
+            normal: None,
         });
         let mut meshes = Vec::new();
         let mut draws = Vec::new();
+        let mut blends: Vec<scene::Blend> = Vec::new();
+        let (view, _) = camera_matrices(scene);
+        let mut view_z = Vec::new();
         for (i, o) in scene.objects.iter().enumerate() {
             let m = &assets.meshes[i];
             meshes.push(shade::GpuMesh::new(
@@ -277,6 +332,17 @@ impl<'g> Renderer<'g> {
             )?);
             let model = o.model_matrix(0.0);
             let normal = Mat4::from_mat3(o.normal_matrix(0.0));
+            let pipeline = match o.material.map(|m| &scene.materials[m]) {
+                Some(m) if m.is_translucent() => {
+                    let k = blends.iter().position(|b| *b == m.blend).unwrap_or_else(|| {
+                        blends.push(m.blend);
+                        blends.len() - 1
+                    });
+                    k + 1
+                }
+                _ => 0,
+            };
+            view_z.push((view * model).w_axis.z);
             draws.push(shade::Draw {
                 mesh: i,
                 material: o.material.unwrap_or(default_index),
@@ -284,8 +350,10 @@ impl<'g> Renderer<'g> {
                     model: model.to_cols_array_2d(),
                     normal_matrix: normal.to_cols_array_2d(),
                 },
+                pipeline,
             });
         }
+        let draws = translucent_order(draws, &view_z);
         let bg = scene.output.background;
         ShadePass::new(
             gpu,
@@ -302,6 +370,7 @@ impl<'g> Renderer<'g> {
                 materials: &materials,
                 meshes,
                 draws,
+                blends: blends.iter().map(blend_state).collect(),
             },
         )
     }

@@ -3,7 +3,7 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
-use crate::vk::pipeline::{GraphicsDesc, Vertex, VertexInput};
+use crate::vk::pipeline::{BlendState, GraphicsDesc, Vertex, VertexInput};
 use crate::vk::{Buffer, Gpu};
 use anyhow::Result;
 use ash::vk;
@@ -40,6 +40,8 @@ pub struct MaterialUniforms {
     pub specular: [f32; 4],
     pub mapping: [f32; 4],
     pub flags: [u32; 4],
+    /// x: bump scale.
+    pub surface: [f32; 4],
 }
 
 /// Mirrors `ObjectPush` in shaders/common/object.glsl.
@@ -56,6 +58,9 @@ pub struct ShadeMaterial {
     /// The base texture; None samples the 1x1 white texture.
     pub texture: Option<ImageId>,
     pub sampler: vk::SamplerCreateInfo<'static>,
+    /// The bump's height map and the normal map; None binds the white texture (unused).
+    pub height: Option<ImageId>,
+    pub normal: Option<ImageId>,
 }
 
 /// A mesh in GPU buffers.
@@ -92,6 +97,8 @@ pub struct Draw {
     pub mesh: usize,
     pub material: usize,
     pub push: ObjectPush,
+    /// 0: the opaque pipeline; i > 0: translucent, blended with `ShadeSetup::blends[i - 1]`.
+    pub pipeline: usize,
 }
 
 /// What the pass draws into.
@@ -108,6 +115,8 @@ pub struct ShadePass {
     set_layouts: [vk::DescriptorSetLayout; 2],
     layout: vk::PipelineLayout,
     pipeline: vk::Pipeline,
+    /// One per blend state (`Draw::pipeline` - 1): depth-tested, not depth-writing.
+    blend_pipelines: Vec<vk::Pipeline>,
     pool: vk::DescriptorPool,
     frame_set: vk::DescriptorSet,
     material_sets: Vec<vk::DescriptorSet>,
@@ -115,6 +124,8 @@ pub struct ShadePass {
     frame_ubo: Buffer,
     material_ubos: Vec<Buffer>,
     materials_tex: Vec<Option<ImageId>>,
+    /// Per material: (height map, normal map).
+    materials_surface: Vec<(Option<ImageId>, Option<ImageId>)>,
     pub meshes: Vec<GpuMesh>,
     pub draws: Vec<Draw>,
     written: Cell<bool>,
@@ -130,6 +141,9 @@ pub struct ShadeSetup<'a> {
     pub materials: &'a [ShadeMaterial],
     pub meshes: Vec<GpuMesh>,
     pub draws: Vec<Draw>,
+    /// The blend state of each translucent pipeline; draws come opaque first, then
+    /// translucent back to front (the caller sorts).
+    pub blends: Vec<BlendState>,
 }
 
 impl ShadePass {
@@ -189,6 +203,17 @@ impl ShadePass {
                 .descriptor_type(vk::DescriptorType::SAMPLER)
                 .descriptor_count(1)
                 .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            // 3: bump height map, 4: normal map (shaders/common/material.glsl).
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(3)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(4)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
         ];
         let set_layouts = unsafe {
             [
@@ -203,7 +228,8 @@ impl ShadePass {
             ]
         };
         let push_ranges = [vk::PushConstantRange {
-            stage_flags: vk::ShaderStageFlags::VERTEX,
+            // The fragment stage reads the normal matrix for bump mapping.
+            stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
             offset: 0,
             size: std::mem::size_of::<ObjectPush>() as u32,
         }];
@@ -230,6 +256,24 @@ impl ShadePass {
             cull: vk::CullModeFlags::NONE,
         })?;
 
+        let mut blend_pipelines = Vec::new();
+        for b in &s.blends {
+            blend_pipelines.push(gpu.create_graphics_pipeline(&GraphicsDesc {
+                name: "shade translucent",
+                vert: crate::shaders::SHADE_VERT,
+                frag: crate::shaders::SHADE_FRAG,
+                layout,
+                color_formats: &[s.color_format],
+                depth_format: Some(s.depth_format),
+                depth_test: Some(vk::CompareOp::GREATER),
+                depth_write: false,
+                blend: Some(*b),
+                logic_op: None,
+                input: VertexInput::Mesh,
+                cull: vk::CullModeFlags::NONE,
+            })?);
+        }
+
         let n = s.materials.len() as u32;
         let sizes = [
             vk::DescriptorPoolSize {
@@ -238,7 +282,7 @@ impl ShadePass {
             },
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::SAMPLED_IMAGE,
-                descriptor_count: n.max(1),
+                descriptor_count: 3 * n.max(1),
             },
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::SAMPLER,
@@ -283,6 +327,7 @@ impl ShadePass {
             set_layouts,
             layout,
             pipeline,
+            blend_pipelines,
             pool,
             frame_set: sets[0],
             material_sets: sets[1..].to_vec(),
@@ -290,6 +335,7 @@ impl ShadePass {
             frame_ubo,
             material_ubos,
             materials_tex: s.materials.iter().map(|m| m.texture).collect(),
+            materials_surface: s.materials.iter().map(|m| (m.height, m.normal)).collect(),
             meshes: s.meshes,
             draws: s.draws,
             written: Cell::new(false),
@@ -306,6 +352,7 @@ impl ShadePass {
         let mut buffer_infos = Vec::new();
         let mut image_infos = Vec::new();
         let mut sampler_infos = Vec::new();
+        let mut surface_infos = Vec::new();
         for (i, tex) in self.materials_tex.iter().enumerate() {
             buffer_infos.push([vk::DescriptorBufferInfo {
                 buffer: self.material_ubos[i].handle,
@@ -317,6 +364,16 @@ impl ShadePass {
                 image_view: ctx.sampled_view(tex.unwrap_or(self.white))?,
                 image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             }]);
+            let (height, normal) = self.materials_surface[i];
+            let mut pair = Vec::new();
+            for t in [height, normal] {
+                pair.push([vk::DescriptorImageInfo {
+                    sampler: vk::Sampler::null(),
+                    image_view: ctx.sampled_view(t.unwrap_or(self.white))?,
+                    image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                }]);
+            }
+            surface_infos.push(pair);
             sampler_infos.push([vk::DescriptorImageInfo {
                 sampler: self.samplers[i],
                 image_view: vk::ImageView::null(),
@@ -350,6 +407,15 @@ impl ShadePass {
                     .descriptor_type(vk::DescriptorType::SAMPLER)
                     .image_info(&sampler_infos[i]),
             );
+            for (k, info) in surface_infos[i].iter().enumerate() {
+                writes.push(
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(*set)
+                        .dst_binding(3 + k as u32)
+                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                        .image_info(info),
+                );
+            }
         }
         unsafe { ctx.gpu.device.update_descriptor_sets(&writes, &[]) };
         Ok(())
@@ -361,6 +427,9 @@ impl Pass for ShadePass {
         let dev = &gpu.device;
         unsafe {
             dev.destroy_pipeline(self.pipeline, None);
+            for p in self.blend_pipelines {
+                dev.destroy_pipeline(p, None);
+            }
             dev.destroy_pipeline_layout(self.layout, None);
             for l in self.set_layouts {
                 dev.destroy_descriptor_set_layout(l, None);
@@ -428,7 +497,16 @@ impl Pass for ShadePass {
                 &[self.frame_set],
                 &[],
             );
+            let mut bound = 0;
             for d in &self.draws {
+                if d.pipeline != bound {
+                    let p = match d.pipeline {
+                        0 => self.pipeline,
+                        i => self.blend_pipelines[i - 1],
+                    };
+                    dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
+                    bound = d.pipeline;
+                }
                 let mesh = &self.meshes[d.mesh];
                 dev.cmd_bind_descriptor_sets(
                     cmd,
@@ -441,7 +519,7 @@ impl Pass for ShadePass {
                 dev.cmd_push_constants(
                     cmd,
                     self.layout,
-                    vk::ShaderStageFlags::VERTEX,
+                    vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
                     0,
                     bytemuck::bytes_of(&d.push),
                 );
