@@ -65,7 +65,9 @@ fn texture_needs_mips(scene: &Scene, t: usize) -> bool {
 
 /// Whether material `m` samples texture `t`: as its base texture, bump height or normal map.
 fn material_samples(m: &scene::Material, t: usize) -> bool {
-    m.texture == Some(t) || m.bump.as_ref().is_some_and(|b| b.height == t) || m.normal_map == Some(t)
+    m.texture == Some(t)
+        || m.bump.as_ref().is_some_and(|b| b.height == t)
+        || m.normal_map == Some(t)
 }
 
 /// Declare the frame for `scene` with its loaded `assets` at `width` x `height`.

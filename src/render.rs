@@ -334,10 +334,13 @@ impl<'g> Renderer<'g> {
             let normal = Mat4::from_mat3(o.normal_matrix(0.0));
             let pipeline = match o.material.map(|m| &scene.materials[m]) {
                 Some(m) if m.is_translucent() => {
-                    let k = blends.iter().position(|b| *b == m.blend).unwrap_or_else(|| {
-                        blends.push(m.blend);
-                        blends.len() - 1
-                    });
+                    let k = blends
+                        .iter()
+                        .position(|b| *b == m.blend)
+                        .unwrap_or_else(|| {
+                            blends.push(m.blend);
+                            blends.len() - 1
+                        });
                     k + 1
                 }
                 _ => 0,

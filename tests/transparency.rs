@@ -5,7 +5,11 @@ use common::*;
 
 /// Two unlit quads facing the camera, `near` at z = 0.5 and `far` at z = 0, over the
 /// background; each material is (rgb, opacity, blend).
-fn layers(near: (&str, [f64; 3], f64, &str), far: (&str, [f64; 3], f64, &str), far_z: f64) -> String {
+fn layers(
+    near: (&str, [f64; 3], f64, &str),
+    far: (&str, [f64; 3], f64, &str),
+    far_z: f64,
+) -> String {
     let mut s = String::from(
         r#"
 [output]
@@ -101,7 +105,11 @@ fn additive_and_multiply_presets_follow_their_formulas() {
 fn coplanar_layers_equal_one_order_every_run() {
     // Hard case 19: both layers at z = 0.5 (equal view depth): the stable sort keeps scene
     // order, so the second listed is drawn last, every run the same.
-    let toml = layers(("red", RED, 0.5, "alpha"), ("blue", BLUE, 0.25, "alpha"), 0.5);
+    let toml = layers(
+        ("red", RED, 0.5, "alpha"),
+        ("blue", BLUE, 0.25, "alpha"),
+        0.5,
+    );
     let first = render(&scene_from_str(&toml));
     let a = over(RED, 0.5, over(BLUE, 0.25, BG));
     let b = over(BLUE, 0.25, over(RED, 0.5, BG));
@@ -142,8 +150,7 @@ fn translucent_scene_plan_is_unchanged() {
 
 #[test]
 fn transparency_example_matches_golden() {
-    let mut scene =
-        specula::scene::load(&manifest().join("scenes/transparency.toml")).unwrap();
+    let mut scene = specula::scene::load(&manifest().join("scenes/transparency.toml")).unwrap();
     scene.output.width = 320;
     scene.output.height = 180;
     check_golden("transparency", &render(&scene), 0.02);
