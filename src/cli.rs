@@ -101,13 +101,28 @@ pub fn render(a: &RenderArgs) -> Result<u8> {
             .into())
         }
     }
+    if crate::frame::needs_bits(&scene)
+        && a.output.extension().and_then(|e| e.to_str()) == Some("exr")
+    {
+        return Err(InputError(format!(
+            "{}: overlays: overlays write the 8-bit output's stored bits: -o {} must be a .png",
+            scene.path.display(),
+            a.output.display()
+        ))
+        .into());
+    }
     let gpu = open_gpu(a.validate, &a.device)?;
-    let image = {
+    let (image, bits) = {
         let r = Renderer::new(&gpu, &scene)?;
         r.run()?;
-        r.read_output()?
+        (r.read_output()?, r.read_output_bits())
     };
-    image_io::save(&a.output, &image).with_context(|| format!("writing {}", a.output.display()))?;
+    match bits {
+        // The PNG holds exactly the bits the overlays wrote.
+        Some(bits) => image_io::save_png8(&a.output, &bits),
+        None => image_io::save(&a.output, &image),
+    }
+    .with_context(|| format!("writing {}", a.output.display()))?;
     Ok(validation_status(&gpu))
 }
 

@@ -6,6 +6,8 @@
 
 use crate::assets::{Assets, TextureData};
 use crate::graph::{mip_count, FrameDesc, ImageDesc, ImageId, PassDesc};
+use crate::passes::encode::EncodePass;
+use crate::passes::overlay::OverlayPass;
 use crate::passes::{mipgen::MipPass, output::OutputPass, shade, upload::UploadPass};
 use crate::scene::{self, Scene};
 use ash::vk;
@@ -23,6 +25,13 @@ pub enum Role {
         level: u32,
     },
     Shade,
+    /// Shading target -> the 8-bit output's stored bits (`FrameLayout::bits`).
+    Encode,
+    /// `scene.overlays[index]`, its texture in `image`.
+    Overlay {
+        index: usize,
+        image: ImageId,
+    },
     Output,
 }
 
@@ -36,6 +45,15 @@ pub struct FrameLayout {
     pub white: Option<ImageId>,
     /// The image of each scene texture; None where no material samples it.
     pub textures: Vec<Option<ImageId>>,
+    /// The 8-bit output's stored bits (RGBA8_UNORM), which overlays write and the output
+    /// copies; only when the scene has overlays.
+    pub bits: Option<ImageId>,
+}
+
+/// Whether the scene works on the 8-bit output's stored bits (overlays): then the frame has
+/// an encode pass and the PNG is written from those bits.
+pub fn needs_bits(scene: &Scene) -> bool {
+    !scene.overlays.is_empty()
 }
 
 pub fn color_format(c: scene::ColorFormat) -> vk::Format {
@@ -81,7 +99,10 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
     };
 
     let used_by_material: Vec<bool> = (0..scene.textures.len())
-        .map(|t| scene.materials.iter().any(|m| material_samples(m, t)))
+        .map(|t| {
+            scene.materials.iter().any(|m| material_samples(m, t))
+                || scene.overlays.iter().any(|o| o.image == t)
+        })
         .collect();
     let mut textures = vec![None; scene.textures.len()];
     for (t, data) in assets.textures.iter().enumerate() {
@@ -169,7 +190,24 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
     };
     let sp = shade::ShadePass::declare(&desc, targets, &sampled);
     push(&mut desc, sp, Role::Shade);
-    let op = OutputPass::declare(&desc, color);
+    let mut bits = None;
+    if needs_bits(scene) {
+        let b = desc.add_image(ImageDesc::transient(
+            "bits",
+            crate::passes::encode::BITS_FORMAT,
+            width,
+            height,
+        ));
+        let ep = EncodePass::declare(&desc, color, b);
+        push(&mut desc, ep, Role::Encode);
+        for (index, o) in scene.overlays.iter().enumerate() {
+            let image = textures[o.image].expect("overlay textures are declared");
+            let p = OverlayPass::declare(&desc, index, image, b);
+            push(&mut desc, p, Role::Overlay { index, image });
+        }
+        bits = Some(b);
+    }
+    let op = OutputPass::declare(&desc, bits.unwrap_or(color));
     push(&mut desc, op, Role::Output);
 
     FrameLayout {
@@ -179,5 +217,6 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
         depth,
         white,
         textures,
+        bits,
     }
 }

@@ -6,8 +6,10 @@ use crate::frame::{self, FrameLayout, Role};
 use crate::graph::execute::{Executor, FrameStats, Pass};
 use crate::graph::{self, Plan};
 use crate::image_io::Rgba32f;
+use crate::passes::encode::EncodePass;
 use crate::passes::mipgen::{can_blit_linear, MipPass};
 use crate::passes::output::{readback_buffer, OutputPass};
+use crate::passes::overlay::OverlayPass;
 use crate::passes::shade::{self, ShadeMaterial, ShadePass, ShadeSetup};
 use crate::passes::upload::UploadPass;
 use crate::scene::{self, Scene};
@@ -279,10 +281,27 @@ impl<'g> Renderer<'g> {
                     Box::new(MipPass { image, level })
                 }
                 Role::Shade => Box::new(self.shade_pass(scene, assets)?),
+                Role::Encode => {
+                    let bits = self.layout.bits.expect("encode writes the bits image");
+                    Box::new(EncodePass::new(gpu, self.layout.color, bits)?)
+                }
+                Role::Overlay { index, image } => {
+                    let o = &scene.overlays[index];
+                    let srgb = desc.image(image).format == vk::Format::R8G8B8A8_SRGB;
+                    Box::new(OverlayPass::new(
+                        gpu,
+                        image,
+                        self.layout.bits.expect("overlays write the bits image"),
+                        o.at,
+                        srgb,
+                        vk::LogicOp::from_raw(o.op as i32),
+                    )?)
+                }
                 Role::Output => {
-                    let buffer = readback_buffer(gpu, desc, self.layout.color)?;
+                    let out = self.layout.bits.unwrap_or(self.layout.color);
+                    let buffer = readback_buffer(gpu, desc, out)?;
                     let pass = OutputPass {
-                        image: self.layout.color,
+                        image: out,
                         buffer: buffer.handle,
                     };
                     self.readback = Some(buffer);
@@ -390,9 +409,36 @@ impl<'g> Renderer<'g> {
 
     /// The output image as linear float, after [`Renderer::run`].
     pub fn read_output(&self) -> Result<Rgba32f> {
-        let d = self.layout.desc.image(self.layout.color);
         let bytes = self.readback.as_ref().expect("readback buffer").bytes();
+        if let Some(bits) = self.layout.bits {
+            // The stored bits are sRGB-encoded colour: decode them as such.
+            let d = self.layout.desc.image(bits);
+            return Ok(decode_texels(
+                vk::Format::R8G8B8A8_SRGB,
+                d.width,
+                d.height,
+                bytes,
+            ));
+        }
+        let d = self.layout.desc.image(self.layout.color);
         Ok(decode_texels(d.format, d.width, d.height, bytes))
+    }
+
+    /// The 8-bit output's stored bits (what the PNG holds), when the scene works on them
+    /// (overlays); None otherwise.
+    pub fn read_output_bits(&self) -> Option<crate::image_io::Rgba8> {
+        let bits = self.layout.bits?;
+        let d = self.layout.desc.image(bits);
+        let bytes = self.readback.as_ref().expect("readback buffer").bytes();
+        let n = (d.width * d.height) as usize;
+        Some(crate::image_io::Rgba8 {
+            width: d.width,
+            height: d.height,
+            pixels: bytes[..n * 4]
+                .chunks_exact(4)
+                .map(|p| [p[0], p[1], p[2], p[3]])
+                .collect(),
+        })
     }
 
     /// Image memory the plan allocated, in bytes.

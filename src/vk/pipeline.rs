@@ -113,8 +113,16 @@ impl Gpu {
             .color_formats
             .iter()
             .map(|_| {
-                let mut a = vk::PipelineColorBlendAttachmentState::default()
-                    .color_write_mask(vk::ColorComponentFlags::RGBA);
+                // A writing mode (logic op) acts on the colour bits, as on the lecture's RGB
+                // frame buffer: the stored alpha is kept (an XOR cursor must not punch holes).
+                let mask = if d.logic_op.is_some() {
+                    vk::ColorComponentFlags::R
+                        | vk::ColorComponentFlags::G
+                        | vk::ColorComponentFlags::B
+                } else {
+                    vk::ColorComponentFlags::RGBA
+                };
+                let mut a = vk::PipelineColorBlendAttachmentState::default().color_write_mask(mask);
                 if let Some(b) = d.blend {
                     a = a
                         .blend_enable(true)
