@@ -5,6 +5,7 @@
 #include "common/mapping.glsl"
 #include "common/object.glsl"
 #include "common/surface.glsl"
+#include "common/srgb.glsl"
 
 layout(location = 0) in vec3 v_world;
 layout(location = 1) in vec3 v_normal;
@@ -89,4 +90,8 @@ void main() {
     float f = fog_factor(v_world);
     color = f * color + (1.0 - f) * frame.fog_color.rgb;
     out_color = vec4(color, alpha);
+    if (material.flags.w == 1u) {
+        // A logic-op material draws onto the stored bits: its source is what the PNG would store.
+        out_color.rgb = srgb_encode(color);
+    }
 }

@@ -104,8 +104,14 @@ pub fn render(a: &RenderArgs) -> Result<u8> {
     if crate::frame::needs_bits(&scene)
         && a.output.extension().and_then(|e| e.to_str()) == Some("exr")
     {
+        let key = if scene.overlays.is_empty() {
+            let m = scene.materials.iter().position(|m| m.logic_op.is_some());
+            format!("materials[{}].logic_op", m.unwrap_or(0))
+        } else {
+            "overlays".to_string()
+        };
         return Err(InputError(format!(
-            "{}: overlays: overlays write the 8-bit output's stored bits: -o {} must be a .png",
+            "{}: {key}: writing modes work on the 8-bit output's stored bits: -o {} must be a .png",
             scene.path.display(),
             a.output.display()
         ))

@@ -25,6 +25,8 @@ pub enum Role {
         level: u32,
     },
     Shade,
+    /// The logic-op materials' objects, drawn onto the stored bits after `Encode`.
+    LogicOps,
     /// Shading target -> the 8-bit output's stored bits (`FrameLayout::bits`).
     Encode,
     /// `scene.overlays[index]`, its texture in `image`.
@@ -50,10 +52,18 @@ pub struct FrameLayout {
     pub bits: Option<ImageId>,
 }
 
-/// Whether the scene works on the 8-bit output's stored bits (overlays): then the frame has
-/// an encode pass and the PNG is written from those bits.
+/// Whether the scene works on the 8-bit output's stored bits (overlays, logic-op materials):
+/// then the frame has an encode pass and the PNG is written from those bits.
 pub fn needs_bits(scene: &Scene) -> bool {
-    !scene.overlays.is_empty()
+    !scene.overlays.is_empty() || has_logic_ops(scene)
+}
+
+/// Whether some object is drawn with a logic-op material.
+pub fn has_logic_ops(scene: &Scene) -> bool {
+    scene.objects.iter().any(|o| {
+        o.material
+            .is_some_and(|m| scene.materials[m].logic_op.is_some())
+    })
 }
 
 pub fn color_format(c: scene::ColorFormat) -> vk::Format {
@@ -200,6 +210,10 @@ pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
         ));
         let ep = EncodePass::declare(&desc, color, b);
         push(&mut desc, ep, Role::Encode);
+        if has_logic_ops(scene) {
+            let lp = shade::ShadePass::declare_logic(&desc, b, depth, &sampled);
+            push(&mut desc, lp, Role::LogicOps);
+        }
         for (index, o) in scene.overlays.iter().enumerate() {
             let image = textures[o.image].expect("overlay textures are declared");
             let p = OverlayPass::declare(&desc, index, image, b);

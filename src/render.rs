@@ -163,7 +163,7 @@ fn material_uniforms(m: &scene::Material) -> shade::MaterialUniforms {
             u32::from(m.shading == scene::Shading::Unlit),
             u32::from(m.bump.is_some()),
             u32::from(m.normal_map.is_some()),
-            0,
+            u32::from(m.logic_op.is_some()),
         ],
         surface: [m.bump.as_ref().map_or(0.0, |b| b.scale), 0.0, 0.0, 0.0],
     }
@@ -280,7 +280,12 @@ impl<'g> Renderer<'g> {
                     }
                     Box::new(MipPass { image, level })
                 }
-                Role::Shade => Box::new(self.shade_pass(scene, assets)?),
+                Role::Shade => {
+                    let mut p = self.shade_pass(scene, assets, false)?;
+                    p.keep_depth = frame::has_logic_ops(scene);
+                    Box::new(p)
+                }
+                Role::LogicOps => Box::new(self.shade_pass(scene, assets, true)?),
                 Role::Encode => {
                     let bits = self.layout.bits.expect("encode writes the bits image");
                     Box::new(EncodePass::new(gpu, self.layout.color, bits)?)
@@ -313,7 +318,9 @@ impl<'g> Renderer<'g> {
         Ok(())
     }
 
-    fn shade_pass(&self, scene: &Scene, assets: &Assets) -> Result<ShadePass> {
+    /// The shade pass (`logic` false: every object but the logic-op ones) or the logic-op
+    /// pass (`logic` true: only those, onto the stored bits).
+    fn shade_pass(&self, scene: &Scene, assets: &Assets, logic: bool) -> Result<ShadePass> {
         let gpu = self.gpu;
         let anisotropy = gpu.features.sampler_anisotropy == vk::TRUE;
         let mut materials: Vec<ShadeMaterial> = scene
@@ -339,6 +346,7 @@ impl<'g> Renderer<'g> {
         let mut meshes = Vec::new();
         let mut draws = Vec::new();
         let mut blends: Vec<scene::Blend> = Vec::new();
+        let mut logic_ops: Vec<vk::LogicOp> = Vec::new();
         let (view, _) = camera_matrices(scene);
         let mut view_z = Vec::new();
         for (i, o) in scene.objects.iter().enumerate() {
@@ -351,7 +359,21 @@ impl<'g> Renderer<'g> {
             )?);
             let model = o.model_matrix(0.0);
             let normal = Mat4::from_mat3(o.normal_matrix(0.0));
-            let pipeline = match o.material.map(|m| &scene.materials[m]) {
+            let material = o.material.map(|m| &scene.materials[m]);
+            let op = material.and_then(|m| m.logic_op);
+            if op.is_some() != logic {
+                view_z.push(0.0);
+                continue;
+            }
+            let pipeline = match material {
+                Some(m) if op.is_some() => {
+                    let v = vk::LogicOp::from_raw(m.logic_op.map_or(0, |o| o as i32));
+                    let k = logic_ops.iter().position(|o| *o == v).unwrap_or_else(|| {
+                        logic_ops.push(v);
+                        logic_ops.len() - 1
+                    });
+                    k + 1
+                }
                 Some(m) if m.is_translucent() => {
                     let k = blends
                         .iter()
@@ -377,22 +399,28 @@ impl<'g> Renderer<'g> {
         }
         let draws = translucent_order(draws, &view_z);
         let bg = scene.output.background;
+        let target = match (logic, self.layout.bits) {
+            (true, Some(bits)) => bits,
+            _ => self.layout.color,
+        };
         ShadePass::new(
             gpu,
             ShadeSetup {
                 targets: shade::Targets {
-                    color: self.layout.color,
+                    color: target,
                     depth: self.layout.depth,
                     clear: [bg[0], bg[1], bg[2], 1.0],
                 },
                 white: self.layout.white.unwrap_or(self.layout.color),
-                color_format: self.layout.desc.image(self.layout.color).format,
+                color_format: self.layout.desc.image(target).format,
                 depth_format: self.layout.desc.image(self.layout.depth).format,
                 frame: frame_uniforms(scene)?,
                 materials: &materials,
                 meshes,
                 draws,
                 blends: blends.iter().map(blend_state).collect(),
+                logic_ops,
+                load: logic,
             },
         )
     }

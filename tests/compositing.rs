@@ -219,3 +219,54 @@ fn writing_modes_keep_the_stored_alpha() {
     assert_eq!(b.pixels[0], [!plain, plain, !plain, 0xFF]);
     assert_eq!(b.pixels[8], [0, 0, 0, 0xFF]);
 }
+
+/// 32x16: an opaque quad at z = 0.5 over the left half, a logic-op quad at z = 0 behind it
+/// covering the whole view, colour `c` (unlit).
+fn logic_scene(bg: f32, c: f32, op: &str) -> specula::scene::Scene {
+    scene_from_str(&format!(
+        r#"
+[output]
+width = 32
+height = 16
+color = "rgba32f"
+depth = "d32f"
+background = [{bg}, {bg}, {bg}]
+[camera]
+position = [0.0, 0.0, 3.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y = 20.0
+[[materials]]
+name = "wall"
+shading = "unlit"
+color = [0.5, 0.5, 0.5]
+[[materials]]
+name = "ink"
+shading = "unlit"
+color = [{c}, {c}, {c}]
+logic_op = "{op}"
+[[objects]]
+mesh = "quad"
+material = "wall"
+scale = [2.0, 2.0, 1.0]
+translate = [-2.0, 0.0, 0.5]
+[[objects]]
+mesh = "quad"
+material = "ink"
+scale = [8.0, 8.0, 1.0]
+"#
+    ))
+}
+
+#[test]
+fn logic_op_material_draws_onto_the_stored_bits_depth_tested() {
+    let bg = specula::image_io::srgb8_to_linear(0xA6);
+    let ink = specula::image_io::srgb8_to_linear(0xCA);
+    let wall = specula::image_io::linear_to_srgb8(0.5);
+    let b = bits(&logic_scene(bg, ink, "xor"));
+    // Right: the ink's stored value 0xCA XOR the background's 0xA6; left: the nearer wall
+    // hides the ink (depth test), its bits untouched.
+    assert_eq!(b.pixels[8 * 32 + 28], [0x6C, 0x6C, 0x6C, 0xFF]);
+    assert_eq!(b.pixels[8 * 32 + 2], [wall, wall, wall, 0xFF]);
+    let and = bits(&logic_scene(bg, ink, "and"));
+    assert_eq!(and.pixels[8 * 32 + 28][0], 0x82);
+}

@@ -129,6 +129,9 @@ pub struct ShadePass {
     pub meshes: Vec<GpuMesh>,
     pub draws: Vec<Draw>,
     written: Cell<bool>,
+    load: bool,
+    /// Store the depth for a later pass (the logic-op draws test against it).
+    pub keep_depth: bool,
 }
 
 pub struct ShadeSetup<'a> {
@@ -144,9 +147,53 @@ pub struct ShadeSetup<'a> {
     /// The blend state of each translucent pipeline; draws come opaque first, then
     /// translucent back to front (the caller sorts).
     pub blends: Vec<BlendState>,
+    /// The logic op of each logic-op pipeline (`Draw::pipeline` - 1 - blends.len()): drawn
+    /// onto the stored bits (an RGBA8_UNORM target), depth-tested, not depth-writing.
+    pub logic_ops: Vec<vk::LogicOp>,
+    /// Draw onto what the targets hold (load colour, read depth) instead of clearing them.
+    pub load: bool,
 }
 
 impl ShadePass {
+    /// The logic-op pass: draws the scene's logic-op objects onto `bits`, depth-tested
+    /// against the shade pass's depth.
+    pub fn declare_logic(
+        frame: &FrameDesc,
+        bits: ImageId,
+        depth: ImageId,
+        textures: &[ImageId],
+    ) -> PassDesc {
+        let mut uses = vec![
+            ImageUse {
+                image: bits,
+                range: Subresource::mip(0),
+                access: Access::ColorAttachmentBlend, // the logic op reads the bits
+                discard: false,
+            },
+            ImageUse {
+                image: depth,
+                range: Subresource::mip(0),
+                access: Access::DepthAttachmentRead,
+                discard: false,
+            },
+        ];
+        for &t in textures {
+            uses.push(ImageUse {
+                image: t,
+                range: Subresource::all(frame.image(t)),
+                access: Access::FragmentSampled,
+                discard: false,
+            });
+        }
+        PassDesc {
+            name: "logic ops".into(),
+            kind: PassKind::Shade,
+            uses,
+            root: false,
+            disabled: None,
+        }
+    }
+
     /// The pass's accesses: it clears and draws the targets and samples every texture.
     pub fn declare(frame: &FrameDesc, targets: Targets, textures: &[ImageId]) -> PassDesc {
         let mut uses = vec![
@@ -274,6 +321,23 @@ impl ShadePass {
             })?);
         }
 
+        for op in &s.logic_ops {
+            blend_pipelines.push(gpu.create_graphics_pipeline(&GraphicsDesc {
+                name: "shade logic op",
+                vert: crate::shaders::SHADE_VERT,
+                frag: crate::shaders::SHADE_FRAG,
+                layout,
+                color_formats: &[s.color_format],
+                depth_format: Some(s.depth_format),
+                depth_test: Some(vk::CompareOp::GREATER),
+                depth_write: false,
+                blend: None,
+                logic_op: Some(*op),
+                input: VertexInput::Mesh,
+                cull: vk::CullModeFlags::NONE,
+            })?);
+        }
+
         let n = s.materials.len() as u32;
         let sizes = [
             vk::DescriptorPoolSize {
@@ -339,6 +403,8 @@ impl ShadePass {
             meshes: s.meshes,
             draws: s.draws,
             written: Cell::new(false),
+            load: s.load,
+            keep_depth: false,
         })
     }
 
@@ -459,7 +525,11 @@ impl Pass for ShadePass {
         let color = [vk::RenderingAttachmentInfo::default()
             .image_view(ctx.attachment_view(self.targets.color, 0, 0)?)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .load_op(if self.load {
+                vk::AttachmentLoadOp::LOAD
+            } else {
+                vk::AttachmentLoadOp::CLEAR
+            })
             .store_op(vk::AttachmentStoreOp::STORE)
             .clear_value(vk::ClearValue {
                 color: vk::ClearColorValue {
@@ -468,9 +538,23 @@ impl Pass for ShadePass {
             })];
         let depth = vk::RenderingAttachmentInfo::default()
             .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
-            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .image_layout(if self.load {
+                vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL
+            } else {
+                vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL
+            })
+            .load_op(if self.load {
+                vk::AttachmentLoadOp::LOAD
+            } else {
+                vk::AttachmentLoadOp::CLEAR
+            })
+            .store_op(if self.keep_depth {
+                vk::AttachmentStoreOp::STORE
+            } else if self.load {
+                vk::AttachmentStoreOp::NONE
+            } else {
+                vk::AttachmentStoreOp::DONT_CARE
+            })
             .clear_value(vk::ClearValue {
                 depth_stencil: vk::ClearDepthStencilValue {
                     depth: 0.0,
