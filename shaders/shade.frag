@@ -3,6 +3,9 @@
 #include "common/frame.glsl"
 #include "common/material.glsl"
 #include "common/mapping.glsl"
+#include "common/object.glsl"
+#include "common/surface.glsl"
+#include "common/srgb.glsl"
 #ifdef ENVMAP
 #include "common/envmap.glsl"
 #endif
@@ -14,6 +17,7 @@ layout(location = 3) noperspective in vec2 v_uv_affine;
 layout(location = 4) in vec3 v_object;
 layout(location = 5) noperspective in vec3 v_object_affine;
 layout(location = 6) in vec3 v_object_normal;
+layout(location = 7) in vec4 v_object_tangent;
 
 layout(location = 0) out vec4 out_color;
 
@@ -50,14 +54,25 @@ void main() {
     vec3 base = material.color.rgb * tex.rgb;
     float alpha = material.color.a * tex.a;
 
+    // The shading normal: the mesh's, perturbed by the bump or normal map, facing the eye.
+    vec3 n = normalize(v_normal);
+    if (material.flags.y == 1u) {
+        vec2 hd = height_derivatives(st * scale, dx * scale, dy * scale, material.surface.x);
+        vec3 n_obj = bump_normal_object(p, normalize(v_object_normal), hd.x, hd.y);
+        n = normalize(mat3(object.normal_matrix) * n_obj);
+    }
+    if (material.flags.z == 1u) {
+        vec3 m = textureGrad(sampler2D(normal_texture, base_sampler), st * scale, dx * scale, dy * scale).rgb;
+        n = normal_map_world(n, v_object_tangent, m);
+    }
+    if (!gl_FrontFacing != (frame.counts.y == 1u)) {
+        n = -n;  // two-sided: light the side the eye sees (counts.y = 1: a mirrored view)
+    }
+
     vec3 color;
     if (material.flags.x == 1u) {
         color = base;
     } else {
-        vec3 n = normalize(v_normal);
-        if (!gl_FrontFacing != (frame.counts.y == 1u)) {
-            n = -n;  // two-sided: light the side the eye sees (counts.y = 1: a mirrored view)
-        }
         vec3 v = normalize(frame.camera_pos.xyz - v_world);
         color = frame.ambient.rgb * base;
         for (uint i = 0u; i < frame.counts.x; i++) {
@@ -81,12 +96,8 @@ void main() {
     // Reflection: r = e - 2 (n . e) n; C = (1 - reflectivity) * shaded + reflectivity * env(r).
     uint lookup = uint(material.reflection.y);
     if (lookup != 0u) {
-        vec3 rn = normalize(v_normal);
-        if (!gl_FrontFacing != (frame.counts.y == 1u)) {
-            rn = -rn;
-        }
         vec3 e = normalize(v_world - frame.camera_pos.xyz);
-        vec3 r = e - 2.0 * dot(rn, e) * rn;
+        vec3 r = e - 2.0 * dot(n, e) * n;
         float k = material.reflection.x;
         color = (1.0 - k) * color + k * env_lookup(lookup == 4u ? 0u : lookup, r);
     }
@@ -94,7 +105,11 @@ void main() {
     float f = fog_factor(v_world);
     color = f * color + (1.0 - f) * frame.fog_color.rgb;
     out_color = vec4(color, alpha);
-    if (material.flags.y == 1u) {
+    if (material.flags.w == 1u) {
+        // A logic-op material draws onto the stored bits: its source is what the PNG would store.
+        out_color.rgb = srgb_encode(color);
+    }
+    if (material.surface.w == 1.0) {
         out_color = vec4(v_uv, v_uv_affine.x, 2.0);  // test-only: Assets::show_uv
     }
 }

@@ -101,13 +101,34 @@ pub fn render(a: &RenderArgs) -> Result<u8> {
             .into())
         }
     }
+    if crate::frame::needs_bits(&scene)
+        && a.output.extension().and_then(|e| e.to_str()) == Some("exr")
+    {
+        let key = if scene.overlays.is_empty() {
+            let m = scene.materials.iter().position(|m| m.logic_op.is_some());
+            format!("materials[{}].logic_op", m.unwrap_or(0))
+        } else {
+            "overlays".to_string()
+        };
+        return Err(InputError(format!(
+            "{}: {key}: writing modes work on the 8-bit output's stored bits: -o {} must be a .png",
+            scene.path.display(),
+            a.output.display()
+        ))
+        .into());
+    }
     let gpu = open_gpu(a.validate, &a.device)?;
-    let image = {
+    let (image, bits) = {
         let r = Renderer::new(&gpu, &scene)?;
         r.run()?;
-        r.read_output()?
+        (r.read_output()?, r.read_output_bits())
     };
-    image_io::save(&a.output, &image).with_context(|| format!("writing {}", a.output.display()))?;
+    match bits {
+        // The PNG holds exactly the bits the overlays wrote.
+        Some(bits) => image_io::save_png8(&a.output, &bits),
+        None => image_io::save(&a.output, &image),
+    }
+    .with_context(|| format!("writing {}", a.output.display()))?;
     Ok(validation_status(&gpu))
 }
 

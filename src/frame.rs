@@ -7,6 +7,8 @@
 use crate::assets::{Assets, TextureData};
 use crate::graph::{mip_count, FrameDesc, ImageDesc, ImageId, PassDesc};
 use crate::passes::mipfallback::MipFallbackPass;
+use crate::passes::encode::EncodePass;
+use crate::passes::overlay::OverlayPass;
 use crate::passes::{mipgen::MipPass, output::OutputPass, shade, upload::UploadPass};
 use crate::scene::{self, Scene};
 use ash::vk;
@@ -39,6 +41,15 @@ pub enum Role {
     },
     /// The accumulation image divided by the sample count, into the colour image.
     Resolve,
+    /// The logic-op materials' objects, drawn onto the stored bits after `Encode`.
+    LogicOps,
+    /// Shading target -> the 8-bit output's stored bits (`FrameLayout::bits`).
+    Encode,
+    /// `scene.overlays[index]`, its texture in `image`.
+    Overlay {
+        index: usize,
+        image: ImageId,
+    },
     Output,
     /// An environment map's upload, conversion or mip pass.
     Env(crate::envmap::EnvRole),
@@ -79,6 +90,23 @@ pub struct FrameLayout {
     pub env: Option<crate::envmap::EnvLayout>,
     /// Curved mirrors and their pre-pass cube maps.
     pub mirrors: Vec<MirrorLayout>,
+    /// The 8-bit output's stored bits (RGBA8_UNORM), which overlays write and the output
+    /// copies; only when the scene has overlays or logic-op materials.
+    pub bits: Option<ImageId>,
+}
+
+/// Whether the scene works on the 8-bit output's stored bits (overlays, logic-op materials):
+/// then the frame has an encode pass and the PNG is written from those bits.
+pub fn needs_bits(scene: &Scene) -> bool {
+    !scene.overlays.is_empty() || has_logic_ops(scene)
+}
+
+/// Whether some object is drawn with a logic-op material.
+pub fn has_logic_ops(scene: &Scene) -> bool {
+    scene.objects.iter().any(|o| {
+        o.material
+            .is_some_and(|m| scene.materials[m].logic_op.is_some())
+    })
 }
 
 pub fn color_format(c: scene::ColorFormat) -> vk::Format {
@@ -103,7 +131,14 @@ fn texture_needs_mips(scene: &Scene, t: usize) -> bool {
     scene
         .materials
         .iter()
-        .any(|m| m.texture == Some(t) && m.filter.mip != scene::MipFilter::None)
+        .any(|m| material_samples(m, t) && m.filter.mip != scene::MipFilter::None)
+}
+
+/// Whether material `m` samples texture `t`: as its base texture, bump height or normal map.
+fn material_samples(m: &scene::Material, t: usize) -> bool {
+    m.texture == Some(t)
+        || m.bump.as_ref().is_some_and(|b| b.height == t)
+        || m.normal_map == Some(t)
 }
 
 /// Declare the frame for `scene` with its loaded `assets` at `width` x `height`, on a device
@@ -135,7 +170,8 @@ pub fn describe_with(
         .collect();
     let used_by_material: Vec<bool> = (0..assets.textures.len())
         .map(|t| {
-            scene.materials.iter().any(|m| m.texture == Some(t))
+            scene.materials.iter().any(|m| material_samples(m, t))
+                || scene.overlays.iter().any(|o| o.image == t)
                 || gltf_draws.iter().any(|g| g.texture == Some(t))
         })
         .collect();
@@ -384,7 +420,28 @@ pub fn describe_with(
         push(&mut desc, sp, Role::Shade);
         None
     };
-    let op = OutputPass::declare(&desc, color);
+    let mut bits = None;
+    if needs_bits(scene) {
+        let b = desc.add_image(ImageDesc::transient(
+            "bits",
+            crate::passes::encode::BITS_FORMAT,
+            width,
+            height,
+        ));
+        let ep = EncodePass::declare(&desc, color, b);
+        push(&mut desc, ep, Role::Encode);
+        if has_logic_ops(scene) {
+            let lp = shade::ShadePass::declare_logic(&desc, b, depth, &sampled);
+            push(&mut desc, lp, Role::LogicOps);
+        }
+        for (index, o) in scene.overlays.iter().enumerate() {
+            let image = textures[o.image].expect("overlay textures are declared");
+            let p = OverlayPass::declare(&desc, index, image, b);
+            push(&mut desc, p, Role::Overlay { index, image });
+        }
+        bits = Some(b);
+    }
+    let op = OutputPass::declare(&desc, bits.unwrap_or(color));
     push(&mut desc, op, Role::Output);
 
     FrameLayout {
@@ -397,5 +454,6 @@ pub fn describe_with(
         accum,
         env,
         mirrors,
+        bits,
     }
 }

@@ -7,8 +7,10 @@ use crate::graph::execute::{Executor, FrameStats, Pass};
 use crate::graph::{self, Plan};
 use crate::image_io::Rgba32f;
 use crate::passes::mipfallback;
+use crate::passes::encode::EncodePass;
 use crate::passes::mipgen::{can_blit_linear, MipPass};
 use crate::passes::output::{readback_buffer, OutputPass};
+use crate::passes::overlay::OverlayPass;
 use crate::passes::shade::{self, ShadeMaterial, ShadePass, ShadeSetup};
 use crate::passes::upload::UploadPass;
 use crate::scene::{self, Scene};
@@ -123,7 +125,7 @@ fn sample_data(scene: &Scene, draws: &[shade::Draw]) -> Result<shade::SampleData
             draws
                 .iter()
                 .map(|d| {
-                    let o = &scene.objects[d.mesh];
+                    let o = &scene.objects[d.object];
                     shade::ObjectPush {
                         model: o.model_matrix(c.time).to_cols_array_2d(),
                         normal_matrix: Mat4::from_mat3(o.normal_matrix(c.time)).to_cols_array_2d(),
@@ -196,14 +198,83 @@ fn material_uniforms(m: &scene::Material) -> shade::MaterialUniforms {
         color: [m.color[0], m.color[1], m.color[2], m.opacity],
         specular: [m.specular[0], m.specular[1], m.specular[2], m.shininess],
         mapping: [m.mapping_scale[0], m.mapping_scale[1], mapping, affine],
-        flags: [u32::from(m.shading == scene::Shading::Unlit), 0, 0, 0],
+        flags: [
+            u32::from(m.shading == scene::Shading::Unlit),
+            u32::from(m.bump.is_some()),
+            u32::from(m.normal_map.is_some()),
+            u32::from(m.logic_op.is_some()),
+        ],
+        surface: [m.bump.as_ref().map_or(0.0, |b| b.scale), 0.0, 0.0, 0.0],
         reflection: [0.0; 4],
+    }
+}
+
+/// Opaque draws first in scene order, then the translucent ones back to front by the view
+/// depth of their object's centre (`view_z[mesh]`, more negative is farther). The sort is
+/// stable: layers at equal depth keep scene order, so a tie resolves the same every run.
+pub fn translucent_order(draws: Vec<shade::Draw>, view_z: &[f32]) -> Vec<shade::Draw> {
+    let (opaque, mut translucent): (Vec<_>, Vec<_>) =
+        draws.into_iter().partition(|d| d.pipeline == 0);
+    translucent.sort_by(|a, b| view_z[a.mesh].total_cmp(&view_z[b.mesh]));
+    opaque.into_iter().chain(translucent).collect()
+}
+
+fn blend_factor(f: scene::BlendFactor) -> vk::BlendFactor {
+    use scene::BlendFactor as F;
+    match f {
+        F::Zero => vk::BlendFactor::ZERO,
+        F::One => vk::BlendFactor::ONE,
+        F::SrcColor => vk::BlendFactor::SRC_COLOR,
+        F::OneMinusSrcColor => vk::BlendFactor::ONE_MINUS_SRC_COLOR,
+        F::DstColor => vk::BlendFactor::DST_COLOR,
+        F::OneMinusDstColor => vk::BlendFactor::ONE_MINUS_DST_COLOR,
+        F::SrcAlpha => vk::BlendFactor::SRC_ALPHA,
+        F::OneMinusSrcAlpha => vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+        F::DstAlpha => vk::BlendFactor::DST_ALPHA,
+        F::OneMinusDstAlpha => vk::BlendFactor::ONE_MINUS_DST_ALPHA,
+    }
+}
+
+/// The scene's blending equation as the pipeline's (colour and alpha alike).
+pub fn blend_state(b: &scene::Blend) -> crate::vk::pipeline::BlendState {
+    use scene::BlendOp as O;
+    crate::vk::pipeline::BlendState {
+        src: blend_factor(b.src),
+        dst: blend_factor(b.dst),
+        op: match b.op {
+            O::Add => vk::BlendOp::ADD,
+            O::Subtract => vk::BlendOp::SUBTRACT,
+            O::ReverseSubtract => vk::BlendOp::REVERSE_SUBTRACT,
+            O::Min => vk::BlendOp::MIN,
+            O::Max => vk::BlendOp::MAX,
+        },
     }
 }
 
 /// The material objects without one are drawn with: plain white Phong.
 fn default_material() -> scene::Material {
     scene::Material::default()
+}
+
+/// Which of the passes that draw the scene's objects a [`ShadePass`] is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum ShadeKind {
+    /// The main pass: every object but the logic-op ones, into the colour image.
+    Main,
+    /// The main pass's objects, each accumulation sample added into the accumulation image.
+    Accumulate,
+    /// Face `face` of mirror `mirror`'s pre-pass: the scene without the mirror, from its centre.
+    MirrorFace { mirror: usize, face: u32 },
+    /// Only the logic-op objects, onto the stored bits, depth-tested against the kept depth.
+    LogicOps,
+}
+
+/// The index of `v` in `list`, appended when absent (one pipeline per distinct state).
+fn index_of<T: PartialEq>(list: &mut Vec<T>, v: T) -> usize {
+    list.iter().position(|x| *x == v).unwrap_or_else(|| {
+        list.push(v);
+        list.len() - 1
+    })
 }
 
 impl<'g> Renderer<'g> {
@@ -281,10 +352,11 @@ impl<'g> Renderer<'g> {
                         &format!("staging {} mip {level}", d.name),
                     )?)
                 }
-                Role::Shade => Box::new(self.shade_pass(scene, assets, false)?),
                 Role::SampleDepth { sample } => {
                     if sample == 0 {
-                        shared = Some(std::rc::Rc::new(self.shade_pass(scene, assets, true)?));
+                        shared = Some(std::rc::Rc::new(
+                            self.shade_pass(scene, assets, ShadeKind::Accumulate)?,
+                        ));
                     }
                     let shade = shared.clone().expect("sample 0 comes first");
                     Box::new(crate::passes::depth::DepthPass { shade, sample })
@@ -306,7 +378,7 @@ impl<'g> Renderer<'g> {
                 }
                 Role::Env(r) => crate::envmap::build_pass(gpu, desc, &r, assets)?,
                 Role::MirrorFace { mirror, face } => {
-                    Box::new(self.shade_pass_for(scene, assets, Some((mirror, face)), false)?)
+                    Box::new(self.shade_pass(scene, assets, ShadeKind::MirrorFace { mirror, face })?)
                 }
                 Role::Background => {
                     let e = self
@@ -324,10 +396,33 @@ impl<'g> Renderer<'g> {
                         (proj * view).inverse().to_cols_array_2d(),
                     )?)
                 }
+                Role::Shade => {
+                    let mut p = self.shade_pass(scene, assets, ShadeKind::Main)?;
+                    p.keep_depth = frame::has_logic_ops(scene);
+                    Box::new(p)
+                }
+                Role::LogicOps => Box::new(self.shade_pass(scene, assets, ShadeKind::LogicOps)?),
+                Role::Encode => {
+                    let bits = self.layout.bits.expect("encode writes the bits image");
+                    Box::new(EncodePass::new(gpu, self.layout.color, bits)?)
+                }
+                Role::Overlay { index, image } => {
+                    let o = &scene.overlays[index];
+                    let srgb = desc.image(image).format == vk::Format::R8G8B8A8_SRGB;
+                    Box::new(OverlayPass::new(
+                        gpu,
+                        image,
+                        self.layout.bits.expect("overlays write the bits image"),
+                        o.at,
+                        srgb,
+                        vk::LogicOp::from_raw(o.op as i32),
+                    )?)
+                }
                 Role::Output => {
-                    let buffer = readback_buffer(gpu, desc, self.layout.color)?;
+                    let out = self.layout.bits.unwrap_or(self.layout.color);
+                    let buffer = readback_buffer(gpu, desc, out)?;
                     let pass = OutputPass {
-                        image: self.layout.color,
+                        image: out,
                         buffer: buffer.handle,
                     };
                     self.readback = Some(buffer);
@@ -339,22 +434,14 @@ impl<'g> Renderer<'g> {
         Ok(())
     }
 
-    fn shade_pass(&self, scene: &Scene, assets: &Assets, accumulate: bool) -> Result<ShadePass> {
-        self.shade_pass_for(scene, assets, None, accumulate)
-    }
-
-    /// The main shading pass (`face: None`; adding samples into the accumulation image when
-    /// `accumulate`) or face `face.1` of mirror `face.0`'s pre-pass: the scene without the
-    /// mirror, from its centre, where other mirrors show the environment.
-    fn shade_pass_for(
-        &self,
-        scene: &Scene,
-        assets: &Assets,
-        face: Option<(usize, u32)>,
-        accumulate: bool,
-    ) -> Result<ShadePass> {
+    /// A pass that draws the scene's objects; `kind` says which one (see [`ShadeKind`]).
+    fn shade_pass(&self, scene: &Scene, assets: &Assets, kind: ShadeKind) -> Result<ShadePass> {
         let gpu = self.gpu;
-        let mirror = face.map(|(m, f)| (&self.layout.mirrors[m], f));
+        let mirror = match kind {
+            ShadeKind::MirrorFace { mirror, face } => Some((&self.layout.mirrors[mirror], face)),
+            _ => None,
+        };
+        let logic = kind == ShadeKind::LogicOps;
         let has_cube = |mi: usize| {
             self.layout
                 .mirrors
@@ -368,6 +455,8 @@ impl<'g> Renderer<'g> {
             .enumerate()
             .map(|(mi, m)| ShadeMaterial {
                 uniforms: shade::MaterialUniforms {
+                    // A curved mirror reads its own pre-pass cube; inside a pre-pass it shows
+                    // the environment (one bounce).
                     reflection: if mirror.is_none() && has_cube(mi) {
                         [
                             m.reflectivity,
@@ -382,6 +471,8 @@ impl<'g> Renderer<'g> {
                 },
                 texture: m.texture.and_then(|t| self.layout.textures[t]),
                 sampler: sampler_info(&m.filter, anisotropy),
+                height: m.bump.as_ref().and_then(|b| self.layout.textures[b.height]),
+                normal: m.normal_map.and_then(|t| self.layout.textures[t]),
             })
             .collect();
         let default_index = materials.len();
@@ -396,71 +487,37 @@ impl<'g> Renderer<'g> {
                 uniforms: material_uniforms(&fallback),
                 texture: None,
                 sampler: sampler_info(&fallback.filter, anisotropy),
+                height: None,
+                normal: None,
             });
         }
-        let mut meshes = Vec::new();
-        let mut draws = Vec::new();
-        let mut draw_env = Vec::new();
         let env_uniforms = self
             .layout
             .env
             .as_ref()
             .map(|e| e.uniforms)
             .unwrap_or_default();
-        for (i, o) in scene.objects.iter().enumerate() {
-            if mirror.is_some_and(|(mm, _)| mm.object == i) {
-                continue;
+        let (view, _) = camera_matrices(scene);
+        let mut meshes = Vec::new();
+        let mut draws = Vec::new();
+        // Per mesh: the set 2 of a curved mirror (its own cube), and the view depth of its
+        // object's centre (for sorting translucent draws).
+        let mut draw_env = Vec::new();
+        let mut view_z = Vec::new();
+        let mut blends: Vec<scene::Blend> = Vec::new();
+        let mut logic_ops: Vec<vk::LogicOp> = Vec::new();
+        // Built-in shapes and glTF primitives alike: (object, vertices, indices, material).
+        let mut items = Vec::new();
+        for (i, m) in assets.meshes.iter().enumerate() {
+            if !m.indices.is_empty() {
+                items.push((i, m, scene.objects[i].material.unwrap_or(default_index)));
             }
-            let m = &assets.meshes[i];
-            if m.indices.is_empty() {
-                continue; // a glTF object: drawn per primitive below
-            }
-            if mirror.is_none() {
-                let own = self.layout.mirrors.iter().find(|mm| mm.object == i);
-                draw_env.push(match own {
-                    Some(mm) => {
-                        let base = self.layout.env.as_ref().map(|e| e.images);
-                        let images = crate::passes::envset::EnvImages {
-                            cube: mm.cube,
-                            latlong: base.map_or(mm.dummy2d, |b| b.latlong),
-                            sphere: base.map_or(mm.dummy2d, |b| b.sphere),
-                        };
-                        Some(crate::passes::envset::EnvSet::new(
-                            gpu,
-                            images,
-                            env_uniforms,
-                        )?)
-                    }
-                    None => None,
-                });
-            }
-            meshes.push(shade::GpuMesh::new(
-                gpu,
-                &m.vertices,
-                &m.indices,
-                &format!("object {i}"),
-            )?);
-            let model = o.model_matrix(0.0);
-            let normal = Mat4::from_mat3(o.normal_matrix(0.0));
-            draws.push(shade::Draw {
-                mesh: meshes.len() - 1,
-                material: o.material.unwrap_or(default_index),
-                push: shade::ObjectPush {
-                    model: model.to_cols_array_2d(),
-                    normal_matrix: normal.to_cols_array_2d(),
-                },
-            });
         }
-        // glTF primitives: one mesh and draw each, with the file's base colour and sampler
-        // unless the object names a material (alpha modes and normal maps: drawn opaque).
         for g in &assets.gltf {
-            if mirror.is_some_and(|(mm, _)| mm.object == g.object) {
-                continue;
-            }
-            let o = &scene.objects[g.object];
-            let material = match o.material {
+            let material = match scene.objects[g.object].material {
                 Some(m) => m,
                 None => {
+                    // The file's base colour and sampler (alpha modes: drawn opaque).
                     let mut sampler = sampler_info(&g.filter, anisotropy);
                     sampler.address_mode_v = address_mode(g.wrap_t);
                     materials.push(ShadeMaterial {
@@ -470,28 +527,77 @@ impl<'g> Renderer<'g> {
                         },
                         texture: g.texture.and_then(|t| self.layout.textures[t]),
                         sampler,
+                        height: None,
+                        normal: None,
                     });
                     materials.len() - 1
                 }
             };
+            items.push((g.object, &g.mesh, material));
+        }
+        for (i, mesh, material) in items {
+            let o = &scene.objects[i];
+            if mirror.is_some_and(|(mm, _)| mm.object == i) {
+                continue;
+            }
+            let sm = o.material.map(|m| &scene.materials[m]);
+            let op = sm.and_then(|m| m.logic_op);
+            if op.is_some() != logic {
+                continue; // logic-op objects are drawn by their own pass only
+            }
+            // A pass holds either logic-op draws or opaque and translucent ones.
+            let pipeline = match sm {
+                Some(_) if op.is_some() => {
+                    let v = vk::LogicOp::from_raw(op.map_or(0, |o| o as i32));
+                    1 + index_of(&mut logic_ops, v)
+                }
+                Some(m) if m.is_translucent() => 1 + index_of(&mut blends, m.blend),
+                _ => 0,
+            };
             meshes.push(shade::GpuMesh::new(
                 gpu,
-                &g.mesh.vertices,
-                &g.mesh.indices,
-                &format!("object {} primitive", g.object),
+                &mesh.vertices,
+                &mesh.indices,
+                &format!("object {i}"),
             )?);
+            let model = o.model_matrix(0.0);
+            view_z.push((view * model).w_axis.z);
+            let own = self
+                .layout
+                .mirrors
+                .iter()
+                .find(|mm| mm.object == i && mirror.is_none());
+            draw_env.push(match own {
+                Some(mm) => {
+                    let base = self.layout.env.as_ref().map(|e| e.images);
+                    let images = crate::passes::envset::EnvImages {
+                        cube: mm.cube,
+                        latlong: base.map_or(mm.dummy2d, |b| b.latlong),
+                        sphere: base.map_or(mm.dummy2d, |b| b.sphere),
+                    };
+                    Some(crate::passes::envset::EnvSet::new(
+                        gpu,
+                        images,
+                        env_uniforms,
+                    )?)
+                }
+                None => None,
+            });
             draws.push(shade::Draw {
+                object: i,
                 mesh: meshes.len() - 1,
                 material,
                 push: shade::ObjectPush {
-                    model: o.model_matrix(0.0).to_cols_array_2d(),
+                    model: model.to_cols_array_2d(),
                     normal_matrix: Mat4::from_mat3(o.normal_matrix(0.0)).to_cols_array_2d(),
                 },
+                pipeline,
             });
         }
+        let draws = translucent_order(draws, &view_z);
         if assets.show_uv {
             for m in &mut materials {
-                m.uniforms.flags[1] = 1;
+                m.uniforms.surface[3] = 1.0;
             }
         }
         let bg = scene.output.background;
@@ -504,28 +610,34 @@ impl<'g> Renderer<'g> {
             layer: 0,
         };
         let env_layout = self.layout.env.as_ref();
-        let accumulating = accumulate && mirror.is_none() && self.layout.accum.is_some();
+        let accumulating = kind == ShadeKind::Accumulate;
         // Accumulated samples draw the environment background themselves (no background pass).
         let env_background = accumulating && env_layout.is_some_and(|e| e.show);
-        if let Some((mm, f)) = mirror {
-            let eye = crate::envmap::object_centre(scene, mm.object);
-            let (view, proj) =
-                crate::envmap::cube_face_matrices(eye, f, scene.camera.near, scene.camera.far);
-            frame.view_proj = (proj * view).to_cols_array_2d();
-            frame.view = view.to_cols_array_2d();
-            frame.camera_pos = [eye.x, eye.y, eye.z, 1.0];
-            frame.counts[1] = 1;
-            targets = shade::Targets {
-                color: mm.cube,
-                depth: mm.depth,
-                clear: [bg[0], bg[1], bg[2], 1.0],
-                load: false,
-                layer: f,
-            };
-        } else if accumulating {
-            targets.color = self.layout.accum.expect("accumulating");
-        } else {
-            targets.load = env_layout.is_some_and(|e| e.show);
+        match kind {
+            ShadeKind::MirrorFace { .. } => {
+                let (mm, f) = mirror.expect("a mirror face");
+                let eye = crate::envmap::object_centre(scene, mm.object);
+                let (view, proj) =
+                    crate::envmap::cube_face_matrices(eye, f, scene.camera.near, scene.camera.far);
+                frame.view_proj = (proj * view).to_cols_array_2d();
+                frame.view = view.to_cols_array_2d();
+                frame.camera_pos = [eye.x, eye.y, eye.z, 1.0];
+                frame.counts[1] = 1;
+                targets = shade::Targets {
+                    color: mm.cube,
+                    depth: mm.depth,
+                    clear: [bg[0], bg[1], bg[2], 1.0],
+                    load: false,
+                    layer: f,
+                };
+            }
+            ShadeKind::Accumulate => {
+                targets.color = self.layout.accum.expect("an accumulation image");
+            }
+            ShadeKind::LogicOps => {
+                targets.color = self.layout.bits.expect("logic ops draw onto the bits");
+            }
+            ShadeKind::Main => targets.load = env_layout.is_some_and(|e| e.show),
         }
         let mut env = match env_layout.filter(|e| e.shade || env_background) {
             Some(e) => Some(crate::passes::envset::EnvSet::new(
@@ -578,6 +690,9 @@ impl<'g> Renderer<'g> {
             draws,
             env,
             draw_env,
+            blends: blends.iter().map(blend_state).collect(),
+            logic_ops,
+            load: logic,
         };
         match samples {
             Some(d) => ShadePass::new_accumulating(gpu, setup, d),
@@ -597,9 +712,36 @@ impl<'g> Renderer<'g> {
 
     /// The output image as linear float, after [`Renderer::run`].
     pub fn read_output(&self) -> Result<Rgba32f> {
-        let d = self.layout.desc.image(self.layout.color);
         let bytes = self.readback.as_ref().expect("readback buffer").bytes();
+        if let Some(bits) = self.layout.bits {
+            // The stored bits are sRGB-encoded colour: decode them as such.
+            let d = self.layout.desc.image(bits);
+            return Ok(decode_texels(
+                vk::Format::R8G8B8A8_SRGB,
+                d.width,
+                d.height,
+                bytes,
+            ));
+        }
+        let d = self.layout.desc.image(self.layout.color);
         Ok(decode_texels(d.format, d.width, d.height, bytes))
+    }
+
+    /// The 8-bit output's stored bits (what the PNG holds), when the scene works on them
+    /// (overlays); None otherwise.
+    pub fn read_output_bits(&self) -> Option<crate::image_io::Rgba8> {
+        let bits = self.layout.bits?;
+        let d = self.layout.desc.image(bits);
+        let bytes = self.readback.as_ref().expect("readback buffer").bytes();
+        let n = (d.width * d.height) as usize;
+        Some(crate::image_io::Rgba8 {
+            width: d.width,
+            height: d.height,
+            pixels: bytes[..n * 4]
+                .chunks_exact(4)
+                .map(|p| [p[0], p[1], p[2], p[3]])
+                .collect(),
+        })
     }
 
     /// Image memory the plan allocated, in bytes.
@@ -687,6 +829,19 @@ fn check_device(gpu: &Gpu, scene: &Scene) -> Result<()> {
             scene.path.display()
         ))
         .into());
+    }
+    if crate::accum::needs_accumulation(scene) {
+        // Samples are added into one image; a translucent draw would blend with the sum.
+        if let Some(i) = scene.objects.iter().position(|o| {
+            o.material
+                .is_some_and(|m| scene.materials[m].is_translucent())
+        }) {
+            return Err(InputError(format!(
+                "{}: output.samples: object {i} is translucent; translucent materials are not accumulated (use samples = 1)",
+                scene.path.display()
+            ))
+            .into());
+        }
     }
     for (format, need, key) in checks {
         if !gpu.format_features(format).contains(need) {

@@ -4,11 +4,13 @@
 pub mod accumulate;
 pub mod background;
 pub mod depth;
+pub mod encode;
 pub mod envconvert;
 pub mod envset;
 pub mod mipfallback;
 pub mod mipgen;
 pub mod output;
+pub mod overlay;
 pub mod resolve;
 pub mod shade;
 pub mod upload;

@@ -3,7 +3,7 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
-use crate::vk::pipeline::{GraphicsDesc, Vertex, VertexInput};
+use crate::vk::pipeline::{BlendState, GraphicsDesc, Vertex, VertexInput};
 use crate::vk::{Buffer, Gpu};
 use anyhow::Result;
 use ash::vk;
@@ -40,6 +40,8 @@ pub struct MaterialUniforms {
     pub specular: [f32; 4],
     pub mapping: [f32; 4],
     pub flags: [u32; 4],
+    /// x: bump scale.
+    pub surface: [f32; 4],
     /// x reflectivity, y lookup (crate::envmap::material_reflection).
     pub reflection: [f32; 4],
 }
@@ -58,6 +60,9 @@ pub struct ShadeMaterial {
     /// The base texture; None samples the 1x1 white texture.
     pub texture: Option<ImageId>,
     pub sampler: vk::SamplerCreateInfo<'static>,
+    /// The bump's height map and the normal map; None binds the white texture (unused).
+    pub height: Option<ImageId>,
+    pub normal: Option<ImageId>,
 }
 
 /// A mesh in GPU buffers.
@@ -91,9 +96,13 @@ impl GpuMesh {
 }
 
 pub struct Draw {
+    /// The scene object drawn (its motion moves it across accumulation samples).
+    pub object: usize,
     pub mesh: usize,
     pub material: usize,
     pub push: ObjectPush,
+    /// 0: the opaque pipeline; i > 0: translucent, blended with `ShadeSetup::blends[i - 1]`.
+    pub pipeline: usize,
 }
 
 /// What the pass draws into.
@@ -114,6 +123,8 @@ pub struct ShadePass {
     set_layouts: [vk::DescriptorSetLayout; 2],
     layout: vk::PipelineLayout,
     pipeline: vk::Pipeline,
+    /// One per blend state (`Draw::pipeline` - 1): depth-tested, not depth-writing.
+    blend_pipelines: Vec<vk::Pipeline>,
     pool: vk::DescriptorPool,
     frame_set: vk::DescriptorSet,
     material_sets: Vec<vk::DescriptorSet>,
@@ -121,6 +132,8 @@ pub struct ShadePass {
     frame_ubo: Buffer,
     material_ubos: Vec<Buffer>,
     materials_tex: Vec<Option<ImageId>>,
+    /// Per material: (height map, normal map).
+    materials_surface: Vec<(Option<ImageId>, Option<ImageId>)>,
     pub meshes: Vec<GpuMesh>,
     pub draws: Vec<Draw>,
     written: Cell<bool>,
@@ -153,8 +166,11 @@ struct AccumState {
     env_background: Option<(crate::passes::envset::EnvPipeline, Vec<[[f32; 4]; 4]>)>,
     /// The environment (set 2) when some material reflects it.
     env: Option<crate::passes::envset::EnvSet>,
-    /// Per draw: its own set 2 (a mirror's cube), bound in place of `env`.
+    /// Per mesh: its own set 2 (a mirror's cube), bound in place of `env`.
     draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
+    load: bool,
+    /// Store the depth for a later pass (the logic-op draws test against it).
+    pub keep_depth: bool,
 }
 
 pub struct ShadeSetup<'a> {
@@ -169,11 +185,58 @@ pub struct ShadeSetup<'a> {
     pub draws: Vec<Draw>,
     /// The environment's set, bound as set 2 with shade_env.frag.
     pub env: Option<crate::passes::envset::EnvSet>,
-    /// Per draw (empty, or one per draw): a set 2 of its own (a mirror's cube map).
+    /// Per mesh (or empty): a set 2 of its own (a mirror's cube map).
     pub draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
+    /// The blend state of each translucent pipeline; draws come opaque first, then
+    /// translucent back to front (the caller sorts).
+    pub blends: Vec<BlendState>,
+    /// The logic op of each logic-op pipeline (`Draw::pipeline` - 1 - blends.len()): drawn
+    /// onto the stored bits (an RGBA8_UNORM target), depth-tested, not depth-writing.
+    pub logic_ops: Vec<vk::LogicOp>,
+    /// Draw onto what the targets hold (load colour, read depth) instead of clearing them.
+    pub load: bool,
 }
 
 impl ShadePass {
+    /// The logic-op pass: draws the scene's logic-op objects onto `bits`, depth-tested
+    /// against the shade pass's depth.
+    pub fn declare_logic(
+        frame: &FrameDesc,
+        bits: ImageId,
+        depth: ImageId,
+        textures: &[ImageId],
+    ) -> PassDesc {
+        let mut uses = vec![
+            ImageUse {
+                image: bits,
+                range: Subresource::mip(0),
+                access: Access::ColorAttachmentBlend, // the logic op reads the bits
+                discard: false,
+            },
+            ImageUse {
+                image: depth,
+                range: Subresource::mip(0),
+                access: Access::DepthAttachmentRead,
+                discard: false,
+            },
+        ];
+        for &t in textures {
+            uses.push(ImageUse {
+                image: t,
+                range: Subresource::all(frame.image(t)),
+                access: Access::FragmentSampled,
+                discard: false,
+            });
+        }
+        PassDesc {
+            name: "logic ops".into(),
+            kind: PassKind::Shade,
+            uses,
+            root: false,
+            disabled: None,
+        }
+    }
+
     /// The pass's accesses: it clears and draws the targets and samples every texture.
     pub fn declare(frame: &FrameDesc, targets: Targets, textures: &[ImageId]) -> PassDesc {
         let mut uses = vec![
@@ -245,6 +308,17 @@ impl ShadePass {
                 .descriptor_type(vk::DescriptorType::SAMPLER)
                 .descriptor_count(1)
                 .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            // 3: bump height map, 4: normal map (shaders/common/material.glsl).
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(3)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(4)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
         ];
         let set_layouts = unsafe {
             [
@@ -259,7 +333,8 @@ impl ShadePass {
             ]
         };
         let push_ranges = [vk::PushConstantRange {
-            stage_flags: vk::ShaderStageFlags::VERTEX,
+            // The fragment stage reads the normal matrix for bump mapping.
+            stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
             offset: 0,
             size: std::mem::size_of::<ObjectPush>() as u32,
         }];
@@ -278,14 +353,16 @@ impl ShadePass {
                 None,
             )?
         };
+        // Reflective materials need the environment's set 2 (shade_env.frag).
+        let frag = if env_layout.is_some() {
+            crate::shaders::SHADE_ENV_FRAG
+        } else {
+            crate::shaders::SHADE_FRAG
+        };
         let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
             name: "shade opaque",
             vert: crate::shaders::SHADE_VERT,
-            frag: if env_layout.is_some() {
-                crate::shaders::SHADE_ENV_FRAG
-            } else {
-                crate::shaders::SHADE_FRAG
-            },
+            frag,
             layout,
             color_formats: &[s.color_format],
             depth_format: Some(s.depth_format),
@@ -305,6 +382,41 @@ impl ShadePass {
             cull: vk::CullModeFlags::NONE,
         })?;
 
+        let mut blend_pipelines = Vec::new();
+        for b in &s.blends {
+            blend_pipelines.push(gpu.create_graphics_pipeline(&GraphicsDesc {
+                name: "shade translucent",
+                vert: crate::shaders::SHADE_VERT,
+                frag,
+                layout,
+                color_formats: &[s.color_format],
+                depth_format: Some(s.depth_format),
+                depth_test: Some(vk::CompareOp::GREATER),
+                depth_write: false,
+                blend: Some(*b),
+                logic_op: None,
+                input: VertexInput::Mesh,
+                cull: vk::CullModeFlags::NONE,
+            })?);
+        }
+
+        for op in &s.logic_ops {
+            blend_pipelines.push(gpu.create_graphics_pipeline(&GraphicsDesc {
+                name: "shade logic op",
+                vert: crate::shaders::SHADE_VERT,
+                frag,
+                layout,
+                color_formats: &[s.color_format],
+                depth_format: Some(s.depth_format),
+                depth_test: Some(vk::CompareOp::GREATER),
+                depth_write: false,
+                blend: None,
+                logic_op: Some(*op),
+                input: VertexInput::Mesh,
+                cull: vk::CullModeFlags::NONE,
+            })?);
+        }
+
         let n = s.materials.len() as u32;
         let sizes = [
             vk::DescriptorPoolSize {
@@ -317,7 +429,7 @@ impl ShadePass {
             },
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::SAMPLED_IMAGE,
-                descriptor_count: n.max(1),
+                descriptor_count: 3 * n.max(1),
             },
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::SAMPLER,
@@ -371,6 +483,7 @@ impl ShadePass {
             set_layouts,
             layout,
             pipeline,
+            blend_pipelines,
             pool,
             frame_set: sets[0],
             material_sets: sets[1..].to_vec(),
@@ -378,12 +491,15 @@ impl ShadePass {
             frame_ubo,
             material_ubos,
             materials_tex: s.materials.iter().map(|m| m.texture).collect(),
+            materials_surface: s.materials.iter().map(|m| (m.height, m.normal)).collect(),
             meshes: s.meshes,
             draws: s.draws,
             written: Cell::new(false),
             accum,
             env: s.env,
             draw_env: s.draw_env,
+            load: s.load,
+            keep_depth: false,
         })
     }
 
@@ -401,6 +517,7 @@ impl ShadePass {
         let mut buffer_infos = Vec::new();
         let mut image_infos = Vec::new();
         let mut sampler_infos = Vec::new();
+        let mut surface_infos = Vec::new();
         for (i, tex) in self.materials_tex.iter().enumerate() {
             buffer_infos.push([vk::DescriptorBufferInfo {
                 buffer: self.material_ubos[i].handle,
@@ -412,6 +529,16 @@ impl ShadePass {
                 image_view: ctx.sampled_view(tex.unwrap_or(self.white))?,
                 image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             }]);
+            let (height, normal) = self.materials_surface[i];
+            let mut pair = Vec::new();
+            for t in [height, normal] {
+                pair.push([vk::DescriptorImageInfo {
+                    sampler: vk::Sampler::null(),
+                    image_view: ctx.sampled_view(t.unwrap_or(self.white))?,
+                    image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                }]);
+            }
+            surface_infos.push(pair);
             sampler_infos.push([vk::DescriptorImageInfo {
                 sampler: self.samplers[i],
                 image_view: vk::ImageView::null(),
@@ -449,6 +576,15 @@ impl ShadePass {
                     .descriptor_type(vk::DescriptorType::SAMPLER)
                     .image_info(&sampler_infos[i]),
             );
+            for (k, info) in surface_infos[i].iter().enumerate() {
+                writes.push(
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(*set)
+                        .dst_binding(3 + k as u32)
+                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                        .image_info(info),
+                );
+            }
         }
         unsafe { ctx.gpu.device.update_descriptor_sets(&writes, &[]) };
         Ok(())
@@ -470,6 +606,9 @@ impl Pass for ShadePass {
         }
         unsafe {
             dev.destroy_pipeline(self.pipeline, None);
+            for p in self.blend_pipelines {
+                dev.destroy_pipeline(p, None);
+            }
             dev.destroy_pipeline_layout(self.layout, None);
             for l in self.set_layouts {
                 dev.destroy_descriptor_set_layout(l, None);
@@ -505,7 +644,7 @@ impl Pass for ShadePass {
         let color = [vk::RenderingAttachmentInfo::default()
             .image_view(ctx.attachment_view(self.targets.color, 0, self.targets.layer)?)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(if self.targets.load {
+            .load_op(if self.targets.load || self.load {
                 vk::AttachmentLoadOp::LOAD
             } else {
                 vk::AttachmentLoadOp::CLEAR
@@ -518,9 +657,23 @@ impl Pass for ShadePass {
             })];
         let depth = vk::RenderingAttachmentInfo::default()
             .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
-            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .image_layout(if self.load {
+                vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL
+            } else {
+                vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL
+            })
+            .load_op(if self.load {
+                vk::AttachmentLoadOp::LOAD
+            } else {
+                vk::AttachmentLoadOp::CLEAR
+            })
+            .store_op(if self.keep_depth {
+                vk::AttachmentStoreOp::STORE
+            } else if self.load {
+                vk::AttachmentStoreOp::NONE
+            } else {
+                vk::AttachmentStoreOp::DONT_CARE
+            })
             .clear_value(vk::ClearValue {
                 depth_stencil: vk::ClearDepthStencilValue {
                     depth: 0.0,
@@ -547,9 +700,18 @@ impl Pass for ShadePass {
                 &[self.frame_set],
                 &[],
             );
-            for (k, d) in self.draws.iter().enumerate() {
+            let mut bound = 0;
+            for d in &self.draws {
+                if d.pipeline != bound {
+                    let p = match d.pipeline {
+                        0 => self.pipeline,
+                        i => self.blend_pipelines[i - 1],
+                    };
+                    dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
+                    bound = d.pipeline;
+                }
                 let mesh = &self.meshes[d.mesh];
-                self.bind_draw_env(ctx, k)?;
+                self.bind_draw_env(ctx, d)?;
                 dev.cmd_bind_descriptor_sets(
                     cmd,
                     vk::PipelineBindPoint::GRAPHICS,
@@ -561,7 +723,7 @@ impl Pass for ShadePass {
                 dev.cmd_push_constants(
                     cmd,
                     self.layout,
-                    vk::ShaderStageFlags::VERTEX,
+                    vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
                     0,
                     bytemuck::bytes_of(&d.push),
                 );
@@ -658,8 +820,8 @@ impl AccumState {
 
 impl ShadePass {
     /// Bind draw `k`'s environment set (a mirror's own cube, else the scene's), if any.
-    fn bind_draw_env(&self, ctx: &RecordCtx, k: usize) -> Result<()> {
-        match (self.draw_env.get(k).and_then(|e| e.as_ref()), &self.env) {
+    fn bind_draw_env(&self, ctx: &RecordCtx, d: &Draw) -> Result<()> {
+        match (self.draw_env.get(d.mesh).and_then(|e| e.as_ref()), &self.env) {
             (Some(e), _) | (None, Some(e)) => e.bind(ctx, self.layout, 2),
             (None, None) => Ok(()),
         }
@@ -697,7 +859,7 @@ impl ShadePass {
             for (k, d) in self.draws.iter().enumerate() {
                 let mesh = &self.meshes[d.mesh];
                 if materials {
-                    self.bind_draw_env(ctx, k)?;
+                    self.bind_draw_env(ctx, d)?;
                     dev.cmd_bind_descriptor_sets(
                         cmd,
                         vk::PipelineBindPoint::GRAPHICS,
@@ -710,7 +872,7 @@ impl ShadePass {
                 dev.cmd_push_constants(
                     cmd,
                     self.layout,
-                    vk::ShaderStageFlags::VERTEX,
+                    vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
                     0,
                     bytemuck::bytes_of(&a.pushes[sample][k]),
                 );
