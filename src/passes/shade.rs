@@ -139,6 +139,14 @@ pub struct ShadePass {
     written: Cell<bool>,
     /// Set when the pass adds accumulation samples (see `new_accumulating`).
     accum: Option<AccumState>,
+    /// The environment (set 2) when some material reflects it.
+    env: Option<crate::passes::envset::EnvSet>,
+    /// Per mesh: its own set 2 (a mirror's cube), bound in place of `env`.
+    draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
+    /// Draw onto what the targets hold (load colour, read depth): the logic-op pass.
+    load: bool,
+    /// Store the depth for a later pass (the logic-op draws test against it).
+    pub keep_depth: bool,
 }
 
 /// What an accumulating shade pass draws per sample (src/passes/accumulate.rs records it).
@@ -164,13 +172,6 @@ struct AccumState {
     background: [f32; 4],
     /// The environment background's pipeline and each sample's inverse view-projection.
     env_background: Option<(crate::passes::envset::EnvPipeline, Vec<[[f32; 4]; 4]>)>,
-    /// The environment (set 2) when some material reflects it.
-    env: Option<crate::passes::envset::EnvSet>,
-    /// Per mesh: its own set 2 (a mirror's cube), bound in place of `env`.
-    draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
-    load: bool,
-    /// Store the depth for a later pass (the logic-op draws test against it).
-    pub keep_depth: bool,
 }
 
 pub struct ShadeSetup<'a> {
