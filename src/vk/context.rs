@@ -188,9 +188,12 @@ impl Gpu {
         // DEPTH_ATTACHMENT_OPTIMAL / DEPTH_READ_ONLY_OPTIMAL on depth-only aspects (core in 1.2).
         let mut f12 =
             vk::PhysicalDeviceVulkan12Features::default().separate_depth_stencil_layouts(true);
+        // maintenance4 (required in 1.3) relaxes interface matching: one fullscreen vertex
+        // shader can feed fragment shaders that do not read its v_uv.
         let mut f13 = vk::PhysicalDeviceVulkan13Features::default()
             .synchronization2(true)
-            .dynamic_rendering(true);
+            .dynamic_rendering(true)
+            .maintenance4(true);
         let priorities = [1.0f32];
         let queue_info = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
