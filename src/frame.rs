@@ -6,8 +6,8 @@
 
 use crate::assets::{Assets, TextureData};
 use crate::graph::{mip_count, FrameDesc, ImageDesc, ImageId, PassDesc};
-use crate::passes::mipfallback::MipFallbackPass;
 use crate::passes::encode::EncodePass;
+use crate::passes::mipfallback::MipFallbackPass;
 use crate::passes::overlay::OverlayPass;
 use crate::passes::{mipgen::MipPass, output::OutputPass, shade, upload::UploadPass};
 use crate::scene::{self, Scene};

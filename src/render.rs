@@ -6,8 +6,8 @@ use crate::frame::{self, FrameLayout, Role};
 use crate::graph::execute::{Executor, FrameStats, Pass};
 use crate::graph::{self, Plan};
 use crate::image_io::Rgba32f;
-use crate::passes::mipfallback;
 use crate::passes::encode::EncodePass;
+use crate::passes::mipfallback;
 use crate::passes::mipgen::{can_blit_linear, MipPass};
 use crate::passes::output::{readback_buffer, OutputPass};
 use crate::passes::overlay::OverlayPass;
@@ -354,9 +354,11 @@ impl<'g> Renderer<'g> {
                 }
                 Role::SampleDepth { sample } => {
                     if sample == 0 {
-                        shared = Some(std::rc::Rc::new(
-                            self.shade_pass(scene, assets, ShadeKind::Accumulate)?,
-                        ));
+                        shared = Some(std::rc::Rc::new(self.shade_pass(
+                            scene,
+                            assets,
+                            ShadeKind::Accumulate,
+                        )?));
                     }
                     let shade = shared.clone().expect("sample 0 comes first");
                     Box::new(crate::passes::depth::DepthPass { shade, sample })
@@ -377,9 +379,11 @@ impl<'g> Renderer<'g> {
                     )?)
                 }
                 Role::Env(r) => crate::envmap::build_pass(gpu, desc, &r, assets)?,
-                Role::MirrorFace { mirror, face } => {
-                    Box::new(self.shade_pass(scene, assets, ShadeKind::MirrorFace { mirror, face })?)
-                }
+                Role::MirrorFace { mirror, face } => Box::new(self.shade_pass(
+                    scene,
+                    assets,
+                    ShadeKind::MirrorFace { mirror, face },
+                )?),
                 Role::Background => {
                     let e = self
                         .layout
@@ -641,9 +645,7 @@ impl<'g> Renderer<'g> {
         }
         let mut env = match env_layout.filter(|e| e.shade || env_background) {
             Some(e) => Some(crate::passes::envset::EnvSet::new(
-                gpu,
-                e.images,
-                e.uniforms,
+                gpu, e.images, e.uniforms,
             )?),
             None => None,
         };

@@ -533,9 +533,11 @@ impl ShadePass {
             let (height, normal) = self.materials_surface[i];
             let mut pair = Vec::new();
             for t in [height, normal] {
+                // Unused slots (flags off) still need a sampled image: the base texture is
+                // one, so the white texture is only needed where a material has neither.
                 pair.push([vk::DescriptorImageInfo {
                     sampler: vk::Sampler::null(),
-                    image_view: ctx.sampled_view(t.unwrap_or(self.white))?,
+                    image_view: ctx.sampled_view(t.or(*tex).unwrap_or(self.white))?,
                     image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
                 }]);
             }
@@ -801,7 +803,9 @@ impl AccumState {
                 )?,
                 m,
             )),
-            (Some(_), None) => anyhow::bail!("an environment background without an environment set"),
+            (Some(_), None) => {
+                anyhow::bail!("an environment background without an environment set")
+            }
             (None, _) => None,
         };
         Ok((
@@ -822,7 +826,10 @@ impl AccumState {
 impl ShadePass {
     /// Bind draw `k`'s environment set (a mirror's own cube, else the scene's), if any.
     fn bind_draw_env(&self, ctx: &RecordCtx, d: &Draw) -> Result<()> {
-        match (self.draw_env.get(d.mesh).and_then(|e| e.as_ref()), &self.env) {
+        match (
+            self.draw_env.get(d.mesh).and_then(|e| e.as_ref()),
+            &self.env,
+        ) {
             (Some(e), _) | (None, Some(e)) => e.bind(ctx, self.layout, 2),
             (None, None) => Ok(()),
         }
