@@ -55,6 +55,12 @@ pub enum Role {
     Env(crate::envmap::EnvRole),
     /// The environment drawn as the background, before the shading pass.
     Background,
+    /// The environment drawn into face `face` of mirror `mirror`'s cube, before the face's
+    /// objects (`[environment] show`: the mirror reflects the sky the camera sees).
+    MirrorSky {
+        mirror: usize,
+        face: u32,
+    },
     /// Face `face` of mirror `mirror`'s pre-pass (`FrameLayout::mirrors`).
     MirrorFace {
         mirror: usize,
@@ -335,12 +341,21 @@ pub fn describe_with(
             dummies.push(id);
         }
         let m = mirrors.len();
+        let sky = env.as_ref().filter(|e| e.show);
         for face in 0..6 {
+            if let Some(e) = sky {
+                let mut bp =
+                    crate::passes::background::BackgroundPass::declare(&desc, cube, &e.images);
+                bp.name = format!("mirror {i} sky {face}");
+                bp.kind = crate::graph::PassKind::Mirror;
+                bp.uses[0].range = crate::graph::Subresource::mip_layer(0, face);
+                push(&mut desc, bp, Role::MirrorSky { mirror: m, face });
+            }
             let targets = shade::Targets {
                 color: cube,
                 depth: mdepth,
                 clear: [0.0; 4],
-                load: false,
+                load: sky.is_some(),
                 layer: face,
             };
             let mut p = shade::ShadePass::declare(&desc, targets, &base_sampled);

@@ -385,20 +385,19 @@ impl<'g> Renderer<'g> {
                     ShadeKind::MirrorFace { mirror, face },
                 )?),
                 Role::Background => {
-                    let e = self
-                        .layout
-                        .env
-                        .as_ref()
-                        .expect("background without environment");
-                    let set = crate::passes::envset::EnvSet::new(gpu, e.images, e.uniforms)?;
                     let (view, proj) = camera_matrices(scene);
-                    Box::new(crate::passes::background::BackgroundPass::new(
-                        gpu,
-                        self.layout.color,
-                        desc.image(self.layout.color).format,
-                        set,
-                        (proj * view).inverse().to_cols_array_2d(),
-                    )?)
+                    Box::new(self.background_pass(self.layout.color, 0, proj * view)?)
+                }
+                Role::MirrorSky { mirror, face } => {
+                    let mm = &self.layout.mirrors[mirror];
+                    let eye = crate::envmap::object_centre(scene, mm.object);
+                    let (view, proj) = crate::envmap::cube_face_matrices(
+                        eye,
+                        face,
+                        scene.camera.near,
+                        scene.camera.far,
+                    );
+                    Box::new(self.background_pass(mm.cube, face, proj * view)?)
                 }
                 Role::Shade => {
                     let mut p = self.shade_pass(scene, assets, ShadeKind::Main)?;
@@ -436,6 +435,26 @@ impl<'g> Renderer<'g> {
             self.passes.push(pass);
         }
         Ok(())
+    }
+
+    /// The environment as the background of layer `layer` of `target`, seen through
+    /// `view_proj`.
+    fn background_pass(
+        &self,
+        target: graph::ImageId,
+        layer: u32,
+        view_proj: Mat4,
+    ) -> Result<crate::passes::background::BackgroundPass> {
+        let e = self.layout.env.as_ref().expect("background without environment");
+        let set = crate::passes::envset::EnvSet::new(self.gpu, e.images, e.uniforms)?;
+        crate::passes::background::BackgroundPass::new(
+            self.gpu,
+            target,
+            layer,
+            self.layout.desc.image(target).format,
+            set,
+            view_proj.inverse().to_cols_array_2d(),
+        )
     }
 
     /// A pass that draws the scene's objects; `kind` says which one (see [`ShadeKind`]).
@@ -631,7 +650,7 @@ impl<'g> Renderer<'g> {
                     color: mm.cube,
                     depth: mm.depth,
                     clear: [bg[0], bg[1], bg[2], 1.0],
-                    load: false,
+                    load: env_layout.is_some_and(|e| e.show), // a sky pass drew it
                     layer: f,
                 };
             }

@@ -128,3 +128,29 @@ fn plan_has_a_mirror_pre_pass_only_for_mirrors() {
     let last_mirror = passes.iter().rposition(|p| p.contains("mirror 0")).unwrap();
     assert!(last_mirror < shade);
 }
+
+/// A lone mirror sphere under a shown constant-colour environment, `samples` per pixel.
+fn sky_scene(samples: u32) -> String {
+    format!(
+        "[output]\nwidth = 64\nheight = 64\ncolor = \"rgba32f\"\nbackground = [0.0, 0.0, 0.0]\nsamples = {samples}\nantialias = {}\n[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y = 30.0\n[environment]\ncolor = [0.2, 0.7, 0.4]\nshow = true\n[[materials]]\nname = \"mirror\"\nshading = \"unlit\"\ncolor = [0.0, 0.0, 0.0]\nreflect = \"mirror\"\nreflectivity = 1.0\n[[objects]]\nmesh = \"sphere\"\nmaterial = \"mirror\"\n",
+        samples > 1
+    )
+}
+
+#[test]
+fn mirror_pre_pass_and_accumulated_samples_show_the_environment() {
+    let sky = [0.2f32, 0.7, 0.4];
+    for samples in [1, 4] {
+        let image = render(&scene_from_str(&sky_scene(samples)));
+        // Every pixel, on the sphere (its pre-pass sees only sky) or not, is the sky's colour:
+        // output.background (black) must show nowhere.
+        for (i, p) in image.pixels.iter().enumerate() {
+            for c in 0..3 {
+                assert!(
+                    (p[c] - sky[c]).abs() < 2e-3,
+                    "samples {samples}: pixel {i} is {p:?}, not the sky {sky:?}"
+                );
+            }
+        }
+    }
+}

@@ -10,6 +10,8 @@ use ash::vk;
 
 pub struct BackgroundPass {
     color: ImageId,
+    /// The layer of `color` drawn (a cube face of a mirror's pre-pass; 0 otherwise).
+    layer: u32,
     env: EnvSet,
     pipeline: EnvPipeline,
     inv_view_proj: [[f32; 4]; 4],
@@ -36,6 +38,7 @@ impl BackgroundPass {
     pub fn new(
         gpu: &Gpu,
         color: ImageId,
+        layer: u32,
         format: vk::Format,
         env: EnvSet,
         inv_view_proj: [[f32; 4]; 4],
@@ -50,6 +53,7 @@ impl BackgroundPass {
         )?;
         Ok(BackgroundPass {
             color,
+            layer,
             env,
             pipeline,
             inv_view_proj,
@@ -65,7 +69,7 @@ impl Pass for BackgroundPass {
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         let extent = ctx.extent(self.color, 0);
-        let view = ctx.attachment_view(self.color, 0, 0)?;
+        let view = ctx.attachment_view(self.color, 0, self.layer)?;
         self.pipeline.begin(ctx, &self.env, view, extent)?;
         let area = vk::Rect2D {
             offset: vk::Offset2D::default(),
