@@ -6,6 +6,7 @@ use crate::scene::{self, Scene};
 use crate::vk::{Gpu, GpuOptions};
 use crate::{assets, frame, image_io, metrics, InputError};
 use anyhow::{Context as _, Result};
+use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -120,7 +121,23 @@ pub fn render(a: &RenderArgs) -> Result<u8> {
     let gpu = open_gpu(a.validate, &a.device)?;
     let (image, bits) = {
         let r = Renderer::new(&gpu, &scene)?;
-        r.run()?;
+        let samples = crate::accum::sample_count(&scene);
+        if samples > 1 && std::io::stderr().is_terminal() {
+            // A bar over the plan's passes, submitted a few samples at a time.
+            let bar = indicatif::ProgressBar::new(r.plan.order.len() as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:40}] {percent}% of {msg}",
+                )
+                .expect("a valid template")
+                .progress_chars("=> "),
+            );
+            bar.set_message(format!("{samples} samples"));
+            r.run_with_progress(8, &mut |done, _| bar.set_position(done as u64))?;
+            bar.finish_and_clear();
+        } else {
+            r.run()?;
+        }
         (r.read_output()?, r.read_output_bits())
     };
     match bits {

@@ -445,7 +445,11 @@ impl<'g> Renderer<'g> {
         layer: u32,
         view_proj: Mat4,
     ) -> Result<crate::passes::background::BackgroundPass> {
-        let e = self.layout.env.as_ref().expect("background without environment");
+        let e = self
+            .layout
+            .env
+            .as_ref()
+            .expect("background without environment");
         let set = crate::passes::envset::EnvSet::new(self.gpu, e.images, e.uniforms)?;
         crate::passes::background::BackgroundPass::new(
             self.gpu,
@@ -728,6 +732,23 @@ impl<'g> Renderer<'g> {
             &self.layout.desc,
             &self.plan,
             &self.passes,
+        )
+    }
+
+    /// Run the plan once in `chunk`-pass submissions, calling `progress(done, total)` after
+    /// each (see [`Executor::run_chunked`]).
+    pub fn run_with_progress(
+        &self,
+        chunk: usize,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<FrameStats> {
+        self.exec.as_ref().expect("executor").run_chunked(
+            self.gpu,
+            &self.layout.desc,
+            &self.plan,
+            &self.passes,
+            chunk,
+            progress,
         )
     }
 

@@ -517,3 +517,48 @@ fn bench_convergence_writes_rows_and_a_plot() {
     assert_eq!(code, 2, "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
+
+#[test]
+fn chunked_submission_gives_the_same_bits_and_reports_progress() {
+    // The progress bar's path: the plan submitted a few passes at a time must produce the
+    // very same image (the plan's barriers order work across submissions) and count every pass.
+    let s = scene_from_str(
+        r#"
+[output]
+width = 48
+height = 32
+color = "rgba32f"
+samples = 9
+pattern = "halton"
+[camera]
+position = [0, 0.5, 3]
+look_at = [0, 0, 0]
+aperture = 0.05
+focus_distance = 3.0
+[[lights]]
+kind = "directional"
+direction = [-0.3, -1.0, -0.4]
+[[objects]]
+mesh = "sphere"
+[[objects]]
+mesh = "plane"
+translate = [0, -1, 0]
+scale = 4
+"#,
+    );
+    let gpu = gpu();
+    let r = specula::render::Renderer::new(&gpu, &s).unwrap();
+    r.run().unwrap();
+    let whole = r.read_output().unwrap();
+    let mut calls = Vec::new();
+    r.run_with_progress(3, &mut |done, total| calls.push((done, total)))
+        .unwrap();
+    let chunked = r.read_output().unwrap();
+    drop(r);
+    assert_clean(&gpu);
+    assert_eq!(bits(&whole), bits(&chunked));
+    let total = calls.last().unwrap().1;
+    assert_eq!(calls.last().unwrap().0, total);
+    assert_eq!(calls.len(), total.div_ceil(3));
+    assert!(calls.windows(2).all(|w| w[0].0 < w[1].0));
+}

@@ -209,12 +209,79 @@ impl Executor {
 
     /// Record and run the whole plan once. `passes[i]` records `desc.passes[i]`
     /// (culled passes are never called).
+    /// Record pass `i` of the plan's order: start stamp, its barrier batch, the pass in a
+    /// debug label, end stamp.
+    fn record_pass(
+        &self,
+        ctx: &RecordCtx,
+        plan: &Plan,
+        passes: &[Box<dyn Pass>],
+        i: usize,
+    ) -> Result<()> {
+        let (dev, cmd, desc) = (&ctx.gpu.device, ctx.cmd, ctx.desc);
+        let pid = plan.order[i];
+        let pass = desc.pass(pid);
+        unsafe {
+            dev.cmd_write_timestamp2(
+                cmd,
+                vk::PipelineStageFlags2::ALL_COMMANDS,
+                self.query_pool,
+                2 * i as u32,
+            )
+        };
+        // The barrier batch comes right after the start stamp: on llvmpipe a stamp that no
+        // barrier follows is taken before earlier work has finished and under-reports.
+        let barriers: Vec<_> = plan.barriers[i]
+            .iter()
+            .map(|b| to_vk_barrier(desc, self, b))
+            .collect();
+        let mut dep = vk::DependencyInfo::default().image_memory_barriers(&barriers);
+        let exec_only = [vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
+        if barriers.is_empty() {
+            // Execution-only: orders the timestamps, makes nothing visible.
+            dep = dep.memory_barriers(&exec_only);
+        }
+        unsafe { dev.cmd_pipeline_barrier2(cmd, &dep) };
+        ctx.gpu.begin_label(cmd, &pass.name);
+        passes[pid.0 as usize]
+            .record(ctx)
+            .with_context(|| format!("recording pass {}", pass.name))?;
+        ctx.gpu.end_label(cmd);
+        unsafe {
+            dev.cmd_write_timestamp2(
+                cmd,
+                vk::PipelineStageFlags2::ALL_COMMANDS,
+                self.query_pool,
+                2 * i as u32 + 1,
+            )
+        };
+        Ok(())
+    }
+
     pub fn run(
         &self,
         gpu: &Gpu,
         desc: &FrameDesc,
         plan: &Plan,
         passes: &[Box<dyn Pass>],
+    ) -> Result<FrameStats> {
+        self.run_chunked(gpu, desc, plan, passes, usize::MAX, &mut |_, _| {})
+    }
+
+    /// [`Executor::run`], submitted `chunk` passes at a time, waiting for each submission and
+    /// then calling `progress(passes done, passes in all)`: for a progress bar on long
+    /// renders. A barrier orders work across submissions on one queue, so the plan's barriers
+    /// hold unchanged; the timestamps then include the gaps between submissions.
+    pub fn run_chunked(
+        &self,
+        gpu: &Gpu,
+        desc: &FrameDesc,
+        plan: &Plan,
+        passes: &[Box<dyn Pass>],
+        chunk: usize,
+        progress: &mut dyn FnMut(usize, usize),
     ) -> Result<FrameStats> {
         assert_eq!(
             passes.len(),
@@ -223,85 +290,57 @@ impl Executor {
         );
         let dev = &gpu.device;
         let cmd = self.cmd;
-        let t0 = Instant::now();
-        unsafe {
-            dev.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
-            dev.begin_command_buffer(
-                cmd,
-                &vk::CommandBufferBeginInfo::default()
-                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-            )?;
-            dev.cmd_reset_query_pool(
-                cmd,
-                self.query_pool,
-                0,
-                (2 * plan.order.len()).max(2) as u32,
-            );
-        }
         let ctx = RecordCtx {
             gpu,
             cmd,
             desc,
             exec: self,
         };
-        for (i, &pid) in plan.order.iter().enumerate() {
-            let pass = desc.pass(pid);
+        let total = plan.order.len();
+        let chunk = chunk.max(1);
+        let (mut record_ms, mut submit_wait_ms) = (0.0, 0.0);
+        let mut start = 0usize;
+        loop {
+            let end = total.min(start.saturating_add(chunk));
+            let t0 = Instant::now();
             unsafe {
-                dev.cmd_write_timestamp2(
+                dev.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
+                dev.begin_command_buffer(
                     cmd,
-                    vk::PipelineStageFlags2::ALL_COMMANDS,
-                    self.query_pool,
-                    2 * i as u32,
-                )
-            };
-            // The barrier batch comes right after the start stamp: on llvmpipe a stamp that no
-            // barrier follows is taken before earlier work has finished and under-reports.
-            let barriers: Vec<_> = plan.barriers[i]
-                .iter()
-                .map(|b| to_vk_barrier(desc, self, b))
-                .collect();
-            let mut dep = vk::DependencyInfo::default().image_memory_barriers(&barriers);
-            let exec_only = [vk::MemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
-                .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
-            if barriers.is_empty() {
-                // Execution-only: orders the timestamps, makes nothing visible.
-                dep = dep.memory_barriers(&exec_only);
+                    &vk::CommandBufferBeginInfo::default()
+                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+                )?;
+                if start == 0 {
+                    dev.cmd_reset_query_pool(cmd, self.query_pool, 0, (2 * total).max(2) as u32);
+                }
             }
-            unsafe { dev.cmd_pipeline_barrier2(cmd, &dep) };
-            gpu.begin_label(cmd, &pass.name);
-            passes[pid.0 as usize]
-                .record(&ctx)
-                .with_context(|| format!("recording pass {}", pass.name))?;
-            gpu.end_label(cmd);
-            unsafe {
-                dev.cmd_write_timestamp2(
-                    cmd,
-                    vk::PipelineStageFlags2::ALL_COMMANDS,
-                    self.query_pool,
-                    2 * i as u32 + 1,
-                )
-            };
+            for i in start..end {
+                self.record_pass(&ctx, plan, passes, i)?;
+            }
+            if end == total && !plan.final_barriers.is_empty() {
+                let barriers: Vec<_> = plan
+                    .final_barriers
+                    .iter()
+                    .map(|b| to_vk_barrier(desc, self, b))
+                    .collect();
+                unsafe {
+                    dev.cmd_pipeline_barrier2(
+                        cmd,
+                        &vk::DependencyInfo::default().image_memory_barriers(&barriers),
+                    )
+                };
+            }
+            unsafe { dev.end_command_buffer(cmd)? };
+            record_ms += t0.elapsed().as_secs_f64() * 1e3;
+            let t1 = Instant::now();
+            gpu.submit_and_wait(cmd, Duration::from_secs(300))?;
+            submit_wait_ms += t1.elapsed().as_secs_f64() * 1e3;
+            progress(end, total);
+            if end == total {
+                break;
+            }
+            start = end;
         }
-        if !plan.final_barriers.is_empty() {
-            let barriers: Vec<_> = plan
-                .final_barriers
-                .iter()
-                .map(|b| to_vk_barrier(desc, self, b))
-                .collect();
-            unsafe {
-                dev.cmd_pipeline_barrier2(
-                    cmd,
-                    &vk::DependencyInfo::default().image_memory_barriers(&barriers),
-                )
-            };
-        }
-        unsafe { dev.end_command_buffer(cmd)? };
-        let record_ms = t0.elapsed().as_secs_f64() * 1e3;
-
-        let t1 = Instant::now();
-        gpu.submit_and_wait(cmd, Duration::from_secs(300))?;
-        let submit_wait_ms = t1.elapsed().as_secs_f64() * 1e3;
 
         let n = 2 * plan.order.len();
         let mut stamps = vec![0u64; n];
