@@ -11,12 +11,13 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::passes::fullscreen::FullscreenPipeline;
 use crate::passes::shade::ShadePass;
 use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
 use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
-use std::cell::Cell;
+
 use std::rc::Rc;
 
 /// The accumulation image's format: RGBA32F, which must be blendable as a colour attachment.
@@ -71,184 +72,22 @@ pub fn constant_pipeline(
     Ok((layout, pipeline))
 }
 
-/// A full-screen pipeline writing scale * (the source's texel at the pixel), with `blend`
-/// (None: overwrite). Its set 0 holds the source (binding 0) and a nearest sampler (binding 1).
-pub struct ScaledPipeline {
-    pub set_layout: vk::DescriptorSetLayout,
-    pub layout: vk::PipelineLayout,
-    pub pipeline: vk::Pipeline,
-    pub pool: vk::DescriptorPool,
-    pub set: vk::DescriptorSet,
-    pub sampler: vk::Sampler,
-    written: Cell<bool>,
-}
-
-impl ScaledPipeline {
-    pub fn new(gpu: &Gpu, color_format: vk::Format, blend: Option<BlendState>) -> Result<Self> {
-        let dev = &gpu.device;
-        let bindings = [
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(0)
-                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(1)
-                .descriptor_type(vk::DescriptorType::SAMPLER)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
-        ];
-        let set_layout = unsafe {
-            dev.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
-                None,
-            )?
-        };
-        let push = [vk::PushConstantRange {
-            stage_flags: vk::ShaderStageFlags::FRAGMENT,
-            offset: 0,
-            size: 16,
-        }];
-        let set_layouts = [set_layout];
-        let layout = unsafe {
-            dev.create_pipeline_layout(
-                &vk::PipelineLayoutCreateInfo::default()
-                    .set_layouts(&set_layouts)
-                    .push_constant_ranges(&push),
-                None,
-            )?
-        };
-        let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
-            name: "accumulate scaled",
-            vert: crate::shaders::FULLSCREEN_VERT,
-            frag: crate::shaders::ACCUM_SCALED_FRAG,
-            layout,
-            color_formats: &[color_format],
-            depth_format: None,
-            depth_test: None,
-            depth_write: false,
-            blend,
-            logic_op: None,
-            input: VertexInput::None,
-            cull: vk::CullModeFlags::NONE,
-        })?;
-        let sizes = [
-            vk::DescriptorPoolSize {
-                ty: vk::DescriptorType::SAMPLED_IMAGE,
-                descriptor_count: 1,
-            },
-            vk::DescriptorPoolSize {
-                ty: vk::DescriptorType::SAMPLER,
-                descriptor_count: 1,
-            },
-        ];
-        let pool = unsafe {
-            dev.create_descriptor_pool(
-                &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(1)
-                    .pool_sizes(&sizes),
-                None,
-            )?
-        };
-        let set = unsafe {
-            dev.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(pool)
-                    .set_layouts(&set_layouts),
-            )?[0]
-        };
-        let sampler = unsafe {
-            dev.create_sampler(
-                &vk::SamplerCreateInfo::default()
-                    .mag_filter(vk::Filter::NEAREST)
-                    .min_filter(vk::Filter::NEAREST)
-                    .max_lod(0.0),
-                None,
-            )?
-        };
-        Ok(ScaledPipeline {
-            set_layout,
-            layout,
-            pipeline,
-            pool,
-            set,
-            sampler,
-            written: Cell::new(false),
-        })
-    }
-
-    /// Draw scale * `source` into `target` (which must not be `source`).
-    pub fn record(
-        &self,
-        ctx: &RecordCtx,
-        source: ImageId,
-        target: ImageId,
-        scale: [f32; 4],
-        clear: Option<[f32; 4]>,
-    ) -> Result<()> {
-        let dev = &ctx.gpu.device;
-        if !self.written.get() {
-            let image = [vk::DescriptorImageInfo {
-                sampler: vk::Sampler::null(),
-                image_view: ctx.sampled_view(source)?,
-                image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            }];
-            let sampler = [vk::DescriptorImageInfo {
-                sampler: self.sampler,
-                image_view: vk::ImageView::null(),
-                image_layout: vk::ImageLayout::UNDEFINED,
-            }];
-            let writes = [
-                vk::WriteDescriptorSet::default()
-                    .dst_set(self.set)
-                    .dst_binding(0)
-                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                    .image_info(&image),
-                vk::WriteDescriptorSet::default()
-                    .dst_set(self.set)
-                    .dst_binding(1)
-                    .descriptor_type(vk::DescriptorType::SAMPLER)
-                    .image_info(&sampler),
-            ];
-            unsafe { dev.update_descriptor_sets(&writes, &[]) };
-            self.written.set(true);
-        }
-        let extent = ctx.extent(target, 0);
-        begin_color(ctx, target, clear)?;
-        unsafe {
-            ctx.gpu.set_viewport(ctx.cmd, extent);
-            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
-            dev.cmd_bind_descriptor_sets(
-                ctx.cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                self.layout,
-                0,
-                &[self.set],
-                &[],
-            );
-            dev.cmd_push_constants(
-                ctx.cmd,
-                self.layout,
-                vk::ShaderStageFlags::FRAGMENT,
-                0,
-                bytemuck::bytes_of(&scale),
-            );
-            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
-            dev.cmd_end_rendering(ctx.cmd);
-        }
-        Ok(())
-    }
-
-    pub fn destroy(&self, gpu: &Gpu) {
-        let dev = &gpu.device;
-        unsafe {
-            dev.destroy_pipeline(self.pipeline, None);
-            dev.destroy_pipeline_layout(self.layout, None);
-            dev.destroy_descriptor_set_layout(self.set_layout, None);
-            dev.destroy_descriptor_pool(self.pool, None);
-            dev.destroy_sampler(self.sampler, None);
-        }
-    }
+/// A fullscreen pipeline writing scale * (the source's texel at the pixel) into `format`,
+/// with `blend` (None: overwrite); the scale is a vec4 push constant.
+pub fn scaled_pipeline(
+    gpu: &Gpu,
+    format: vk::Format,
+    blend: Option<BlendState>,
+) -> Result<FullscreenPipeline> {
+    FullscreenPipeline::new(
+        gpu,
+        "accumulate scaled",
+        crate::shaders::ACCUM_SCALED_FRAG,
+        format,
+        blend,
+        None,
+        16,
+    )
 }
 
 /// Begin rendering to `target` alone, loading it, or clearing it to `clear`.
@@ -296,7 +135,7 @@ pub enum AccumOp {
 pub struct AccumOpPass {
     pub accum: ImageId,
     pub op: AccumOp,
-    scaled: Option<ScaledPipeline>,
+    scaled: Option<FullscreenPipeline>,
     constant: Option<(vk::PipelineLayout, vk::Pipeline)>,
 }
 
@@ -337,10 +176,8 @@ impl AccumOpPass {
 
     pub fn new(gpu: &Gpu, accum: ImageId, format: vk::Format, op: AccumOp) -> Result<Self> {
         let (scaled, constant) = match op {
-            AccumOp::Accumulate { .. } => {
-                (Some(ScaledPipeline::new(gpu, format, Some(ADD))?), None)
-            }
-            AccumOp::Load { .. } => (Some(ScaledPipeline::new(gpu, format, None)?), None),
+            AccumOp::Accumulate { .. } => (Some(scaled_pipeline(gpu, format, Some(ADD))?), None),
+            AccumOp::Load { .. } => (Some(scaled_pipeline(gpu, format, None)?), None),
             AccumOp::Multiply { .. } => {
                 // dst * src, src = the scale.
                 let mult = BlendState {
@@ -364,18 +201,22 @@ impl AccumOpPass {
 impl Pass for AccumOpPass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         match self.op {
-            AccumOp::Accumulate { source, scale } | AccumOp::Load { source, scale } => self
-                .scaled
-                .as_ref()
-                .expect("scaled pipeline")
-                .record(ctx, source, self.accum, [scale; 4], None),
+            AccumOp::Accumulate { source, scale } | AccumOp::Load { source, scale } => {
+                self.scaled.as_ref().expect("scaled pipeline").draw(
+                    ctx,
+                    source,
+                    self.accum,
+                    true,
+                    bytemuck::bytes_of(&[scale; 4]),
+                )
+            }
             AccumOp::Multiply { scale } => self.constant_draw(ctx, [scale; 4]),
             AccumOp::Add { value } => self.constant_draw(ctx, value),
         }
     }
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {
-        if let Some(s) = &self.scaled {
+        if let Some(s) = self.scaled {
             s.destroy(gpu);
         }
         if let Some((layout, pipeline)) = self.constant {

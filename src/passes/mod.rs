@@ -7,6 +7,7 @@ pub mod depth;
 pub mod encode;
 pub mod envconvert;
 pub mod envset;
+pub mod fullscreen;
 pub mod mipfallback;
 pub mod mipgen;
 pub mod output;

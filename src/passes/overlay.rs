@@ -4,7 +4,8 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
-use crate::passes::encode::{FullscreenPipeline, BITS_FORMAT};
+use crate::passes::encode::BITS_FORMAT;
+use crate::passes::fullscreen::FullscreenPipeline;
 use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
@@ -80,6 +81,7 @@ impl OverlayPass {
                 "overlay",
                 crate::shaders::OVERLAY_FRAG,
                 BITS_FORMAT,
+                None,
                 Some(op),
                 16,
             )?,

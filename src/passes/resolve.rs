@@ -3,7 +3,7 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
-use crate::passes::accumulate::ScaledPipeline;
+use crate::passes::fullscreen::FullscreenPipeline;
 use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
@@ -12,7 +12,7 @@ pub struct ResolvePass {
     pub accum: ImageId,
     pub output: ImageId,
     pub scale: f32,
-    pipeline: ScaledPipeline,
+    pipeline: FullscreenPipeline,
 }
 
 impl ResolvePass {
@@ -50,15 +50,22 @@ impl ResolvePass {
             accum,
             output,
             scale,
-            pipeline: ScaledPipeline::new(gpu, output_format, None)?,
+            pipeline: crate::passes::accumulate::scaled_pipeline(gpu, output_format, None)?,
         })
     }
 }
 
 impl Pass for ResolvePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        self.pipeline
-            .record(ctx, self.accum, self.output, [self.scale; 4], None)
+        // Every pixel is written: the old contents need not be loaded.
+        let scale = [self.scale; 4];
+        self.pipeline.draw(
+            ctx,
+            self.accum,
+            self.output,
+            false,
+            bytemuck::bytes_of(&scale),
+        )
     }
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {

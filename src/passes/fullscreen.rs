@@ -1,0 +1,229 @@
+//! A fullscreen-triangle pipeline that reads one texture (set 0: binding 0 the image,
+//! binding 1 a nearest sampler) into one colour target, with optional blending or logic op and
+//! fragment push constants: the encode, overlay, glAccum and resolve passes share it.
+
+use crate::graph::execute::RecordCtx;
+use crate::graph::ImageId;
+use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
+use crate::vk::Gpu;
+use anyhow::Result;
+use ash::vk;
+use std::cell::Cell;
+
+/// A fullscreen-triangle pipeline reading one texture (texelFetch) into one colour target.
+pub struct FullscreenPipeline {
+    set_layout: vk::DescriptorSetLayout,
+    pub layout: vk::PipelineLayout,
+    pub pipeline: vk::Pipeline,
+    pool: vk::DescriptorPool,
+    pub set: vk::DescriptorSet,
+    sampler: vk::Sampler,
+    written: Cell<bool>,
+}
+
+impl FullscreenPipeline {
+    pub fn new(
+        gpu: &Gpu,
+        name: &str,
+        frag: &[u8],
+        target: vk::Format,
+        blend: Option<BlendState>,
+        logic_op: Option<vk::LogicOp>,
+        push_size: u32,
+    ) -> Result<Self> {
+        let dev = &gpu.device;
+        let bindings = [
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(0)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(1)
+                .descriptor_type(vk::DescriptorType::SAMPLER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        ];
+        let set_layout = unsafe {
+            dev.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                None,
+            )?
+        };
+        let ranges = [vk::PushConstantRange {
+            stage_flags: vk::ShaderStageFlags::FRAGMENT,
+            offset: 0,
+            size: push_size,
+        }];
+        let layouts = [set_layout];
+        let mut info = vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts);
+        if push_size > 0 {
+            info = info.push_constant_ranges(&ranges);
+        }
+        let layout = unsafe { dev.create_pipeline_layout(&info, None)? };
+        let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
+            name,
+            vert: crate::shaders::FULLSCREEN_VERT,
+            frag,
+            layout,
+            color_formats: &[target],
+            depth_format: None,
+            depth_test: None,
+            depth_write: false,
+            blend,
+            logic_op,
+            input: VertexInput::None,
+            cull: vk::CullModeFlags::NONE,
+        })?;
+        let sizes = [
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLED_IMAGE,
+                descriptor_count: 1,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLER,
+                descriptor_count: 1,
+            },
+        ];
+        let pool = unsafe {
+            dev.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default()
+                    .max_sets(1)
+                    .pool_sizes(&sizes),
+                None,
+            )?
+        };
+        let set = unsafe {
+            dev.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default()
+                    .descriptor_pool(pool)
+                    .set_layouts(&layouts),
+            )?[0]
+        };
+        let sampler = unsafe {
+            dev.create_sampler(
+                &vk::SamplerCreateInfo::default()
+                    .mag_filter(vk::Filter::NEAREST)
+                    .min_filter(vk::Filter::NEAREST)
+                    .max_lod(0.0),
+                None,
+            )?
+        };
+        Ok(FullscreenPipeline {
+            set_layout,
+            layout,
+            pipeline,
+            pool,
+            set,
+            sampler,
+            written: Cell::new(false),
+        })
+    }
+
+    /// Point the set at `source` (once), begin rendering into `target` (loaded or not) and
+    /// bind; the caller pushes constants, sets the scissor and draws 3 vertices.
+    pub fn begin(
+        &self,
+        ctx: &RecordCtx,
+        source: ImageId,
+        target: ImageId,
+        load: bool,
+    ) -> Result<vk::Extent2D> {
+        let dev = &ctx.gpu.device;
+        if !self.written.get() {
+            let image = [vk::DescriptorImageInfo {
+                sampler: vk::Sampler::null(),
+                image_view: ctx.sampled_view(source)?,
+                image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            }];
+            let sampler = [vk::DescriptorImageInfo {
+                sampler: self.sampler,
+                image_view: vk::ImageView::null(),
+                image_layout: vk::ImageLayout::UNDEFINED,
+            }];
+            let writes = [
+                vk::WriteDescriptorSet::default()
+                    .dst_set(self.set)
+                    .dst_binding(0)
+                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                    .image_info(&image),
+                vk::WriteDescriptorSet::default()
+                    .dst_set(self.set)
+                    .dst_binding(1)
+                    .descriptor_type(vk::DescriptorType::SAMPLER)
+                    .image_info(&sampler),
+            ];
+            unsafe { dev.update_descriptor_sets(&writes, &[]) };
+            self.written.set(true);
+        }
+        let extent = ctx.extent(target, 0);
+        let color = [vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(target, 0, 0)?)
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(if load {
+                vk::AttachmentLoadOp::LOAD
+            } else {
+                vk::AttachmentLoadOp::DONT_CARE
+            })
+            .store_op(vk::AttachmentStoreOp::STORE)];
+        let info = vk::RenderingInfo::default()
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            })
+            .layer_count(1)
+            .color_attachments(&color);
+        unsafe {
+            dev.cmd_begin_rendering(ctx.cmd, &info);
+            ctx.gpu.set_viewport(ctx.cmd, extent);
+            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
+            dev.cmd_bind_descriptor_sets(
+                ctx.cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout,
+                0,
+                &[self.set],
+                &[],
+            );
+        }
+        Ok(extent)
+    }
+
+    /// One fullscreen triangle from `source` into `target` (loaded or not) with `push`.
+    pub fn draw(
+        &self,
+        ctx: &RecordCtx,
+        source: ImageId,
+        target: ImageId,
+        load: bool,
+        push: &[u8],
+    ) -> Result<()> {
+        let _extent = self.begin(ctx, source, target, load)?;
+        let dev = &ctx.gpu.device;
+        unsafe {
+            if !push.is_empty() {
+                dev.cmd_push_constants(
+                    ctx.cmd,
+                    self.layout,
+                    vk::ShaderStageFlags::FRAGMENT,
+                    0,
+                    push,
+                );
+            }
+            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
+            dev.cmd_end_rendering(ctx.cmd);
+        }
+        Ok(())
+    }
+
+    pub fn destroy(self, gpu: &Gpu) {
+        let dev = &gpu.device;
+        unsafe {
+            dev.destroy_pipeline(self.pipeline, None);
+            dev.destroy_pipeline_layout(self.layout, None);
+            dev.destroy_descriptor_set_layout(self.set_layout, None);
+            dev.destroy_descriptor_pool(self.pool, None);
+            dev.destroy_sampler(self.sampler, None);
+        }
+    }
+}
