@@ -713,26 +713,7 @@ impl Pass for ShadePass {
                     dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
                     bound = d.pipeline;
                 }
-                let mesh = &self.meshes[d.mesh];
-                self.bind_draw_env(ctx, d)?;
-                dev.cmd_bind_descriptor_sets(
-                    cmd,
-                    vk::PipelineBindPoint::GRAPHICS,
-                    self.layout,
-                    1,
-                    &[self.material_sets[d.material]],
-                    &[],
-                );
-                dev.cmd_push_constants(
-                    cmd,
-                    self.layout,
-                    vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-                    0,
-                    bytemuck::bytes_of(&d.push),
-                );
-                dev.cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices.handle], &[0]);
-                dev.cmd_bind_index_buffer(cmd, mesh.indices.handle, 0, vk::IndexType::UINT32);
-                dev.cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);
+                self.draw(ctx, d, &d.push, true)?;
             }
             dev.cmd_end_rendering(cmd);
         }
@@ -824,7 +805,40 @@ impl AccumState {
 }
 
 impl ShadePass {
-    /// Bind draw `k`'s environment set (a mirror's own cube, else the scene's), if any.
+    /// Draw `d` with matrices `push`, binding its material and environment sets when
+    /// `materials` (the depth pre-pass binds none).
+    fn draw(&self, ctx: &RecordCtx, d: &Draw, push: &ObjectPush, materials: bool) -> Result<()> {
+        let (dev, cmd) = (&ctx.gpu.device, ctx.cmd);
+        let mesh = &self.meshes[d.mesh];
+        if materials {
+            self.bind_draw_env(ctx, d)?;
+            unsafe {
+                dev.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.layout,
+                    1,
+                    &[self.material_sets[d.material]],
+                    &[],
+                )
+            };
+        }
+        unsafe {
+            dev.cmd_push_constants(
+                cmd,
+                self.layout,
+                vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(push),
+            );
+            dev.cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices.handle], &[0]);
+            dev.cmd_bind_index_buffer(cmd, mesh.indices.handle, 0, vk::IndexType::UINT32);
+            dev.cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);
+        }
+        Ok(())
+    }
+
+    /// Bind draw `d`'s environment set (a mirror's own cube, else the scene's), if any.
     fn bind_draw_env(&self, ctx: &RecordCtx, d: &Draw) -> Result<()> {
         match (
             self.draw_env.get(d.mesh).and_then(|e| e.as_ref()),
@@ -865,28 +879,7 @@ impl ShadePass {
                 &[a.stride * sample as u32],
             );
             for (k, d) in self.draws.iter().enumerate() {
-                let mesh = &self.meshes[d.mesh];
-                if materials {
-                    self.bind_draw_env(ctx, d)?;
-                    dev.cmd_bind_descriptor_sets(
-                        cmd,
-                        vk::PipelineBindPoint::GRAPHICS,
-                        self.layout,
-                        1,
-                        &[self.material_sets[d.material]],
-                        &[],
-                    );
-                }
-                dev.cmd_push_constants(
-                    cmd,
-                    self.layout,
-                    vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-                    0,
-                    bytemuck::bytes_of(&a.pushes[sample][k]),
-                );
-                dev.cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices.handle], &[0]);
-                dev.cmd_bind_index_buffer(cmd, mesh.indices.handle, 0, vk::IndexType::UINT32);
-                dev.cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);
+                self.draw(ctx, d, &a.pushes[sample][k], materials)?;
             }
         }
         Ok(())
