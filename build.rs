@@ -75,10 +75,41 @@ fn locate(map: &[Origin], line: usize) -> String {
     }
 }
 
-fn compile(path: &Path, stage: naga::ShaderStage) -> Result<Vec<u32>, String> {
+/// The names after `// variants:` on one of the file's first lines: the file is compiled once
+/// per subset of them, each subset `#define`d (a material's features become dead code the
+/// driver never sees instead of branches a software rasteriser may execute masked).
+fn variants_of(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .take(8)
+        .find_map(|l| l.trim().strip_prefix("// variants:"))
+        .map(|v| v.split_whitespace().map(str::to_string).collect())
+        .unwrap_or_default()
+}
+
+fn compile(path: &Path, stage: naga::ShaderStage, defines: &[&str]) -> Result<Vec<u32>, String> {
     let mut source = String::new();
     let mut map = Vec::new();
     expand(path, &mut source, &mut map, 0)?;
+    if !defines.is_empty() {
+        // After the #version line, which GLSL wants first.
+        let at = source
+            .lines()
+            .position(|l| l.trim_start().starts_with("#version"));
+        let at = at.map_or(0, |i| i + 1);
+        let mut lines: Vec<String> = source.lines().map(str::to_string).collect();
+        for (k, d) in defines.iter().enumerate() {
+            lines.insert(at + k, format!("#define {d} 1"));
+            map.insert(
+                at + k,
+                Origin {
+                    file: path.to_path_buf(),
+                    line: 1,
+                },
+            );
+        }
+        source = lines.join("\n") + "\n";
+    }
 
     let module = naga::front::glsl::Frontend::default()
         .parse(&naga::front::glsl::Options::from(stage), &source)
@@ -141,19 +172,44 @@ fn main() {
     for path in &entries {
         let stage = stage_of(path).unwrap();
         let file = path.file_name().unwrap().to_str().unwrap().to_string();
-        match compile(path, stage) {
-            Ok(words) => {
-                let spv = out_dir.join(format!("{file}.spv"));
-                let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                std::fs::write(&spv, bytes).expect("write SPIR-V");
-                let ident = file.replace(['.', '-'], "_").to_uppercase();
-                let _ = writeln!(
-                    table,
-                    "pub static {ident}: &[u8] = include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{file}.spv\"));"
-                );
-                let _ = writeln!(all, "    (\"{file}\", {ident}),");
+        let ident = file.replace(['.', '-'], "_").to_uppercase();
+        let names = variants_of(path);
+        let mut variant_idents = Vec::new();
+        for mask in 0..1u32 << names.len() {
+            let defines: Vec<&str> = (0..names.len())
+                .filter(|k| mask & (1 << k) != 0)
+                .map(|k| names[k].as_str())
+                .collect();
+            let (name, id) = if mask == 0 {
+                (file.clone(), ident.clone())
+            } else {
+                (
+                    format!("{file}+{}", defines.join("+")),
+                    format!("{ident}_{mask}"),
+                )
+            };
+            match compile(path, stage, &defines) {
+                Ok(words) => {
+                    let spv = out_dir.join(format!("{name}.spv"));
+                    let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                    std::fs::write(&spv, bytes).expect("write SPIR-V");
+                    let _ = writeln!(
+                        table,
+                        "pub static {id}: &[u8] = include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{name}.spv\"));"
+                    );
+                    let _ = writeln!(all, "    (\"{name}\", {id}),");
+                    variant_idents.push(id);
+                }
+                Err(e) => failed.push(format!("{e} (variant {name})")),
             }
-            Err(e) => failed.push(e),
+        }
+        if !names.is_empty() && variant_idents.len() == 1 << names.len() {
+            let _ = writeln!(
+                table,
+                "/// {file} by variant mask (bit k: `{}`).\npub static {ident}_VARIANTS: &[&[u8]] = &[{}];",
+                names.join("`, `"),
+                variant_idents.join(", ")
+            );
         }
     }
     if !failed.is_empty() {

@@ -1,4 +1,6 @@
 #version 450
+// variants: REFLECT BUMP NORMAL_MAP
+// (build.rs compiles one module per subset; each material's pipeline uses its own.)
 // Blinn-Phong shading with the scene's lights, textures through the material's mapping, and fog.
 #include "common/frame.glsl"
 #include "common/material.glsl"
@@ -6,7 +8,7 @@
 #include "common/object.glsl"
 #include "common/surface.glsl"
 #include "common/srgb.glsl"
-#ifdef ENVMAP
+#ifdef REFLECT
 #include "common/envmap.glsl"
 #endif
 
@@ -56,15 +58,15 @@ void main() {
 
     // The shading normal: the mesh's, perturbed by the bump or normal map, facing the eye.
     vec3 n = normalize(v_normal);
-    if (material.flags.y == 1u) {
-        vec2 hd = height_derivatives(st * scale, dx * scale, dy * scale, material.surface.x);
-        vec3 n_obj = bump_normal_object(p, normalize(v_object_normal), hd.x, hd.y);
-        n = normalize(mat3(object.normal_matrix) * n_obj);
-    }
-    if (material.flags.z == 1u) {
-        vec3 m = textureGrad(sampler2D(normal_texture, base_sampler), st * scale, dx * scale, dy * scale).rgb;
-        n = normal_map_world(n, v_object_tangent, m);
-    }
+#ifdef BUMP
+    vec2 hd = height_derivatives(st * scale, dx * scale, dy * scale, material.surface.x);
+    vec3 n_obj = bump_normal_object(p, normalize(v_object_normal), hd.x, hd.y);
+    n = normalize(mat3(object.normal_matrix) * n_obj);
+#endif
+#ifdef NORMAL_MAP
+    vec3 m = textureGrad(sampler2D(normal_texture, base_sampler), st * scale, dx * scale, dy * scale).rgb;
+    n = normal_map_world(n, v_object_tangent, m);
+#endif
     if (!gl_FrontFacing != (frame.counts.y == 1u)) {
         n = -n;  // two-sided: light the side the eye sees (counts.y = 1: a mirrored view)
     }
@@ -92,15 +94,13 @@ void main() {
             color += light.color.rgb * falloff * (base * max(dot(n, l), 0.0) + material.specular.rgb * spec);
         }
     }
-#ifdef ENVMAP
+#ifdef REFLECT
     // Reflection: r = e - 2 (n . e) n; C = (1 - reflectivity) * shaded + reflectivity * env(r).
     uint lookup = uint(material.reflection.y);
-    if (lookup != 0u) {
-        vec3 e = normalize(v_world - frame.camera_pos.xyz);
-        vec3 r = e - 2.0 * dot(n, e) * n;
-        float k = material.reflection.x;
-        color = (1.0 - k) * color + k * env_lookup(lookup == 4u ? 0u : lookup, r);
-    }
+    vec3 e = normalize(v_world - frame.camera_pos.xyz);
+    vec3 r = e - 2.0 * dot(n, e) * n;
+    float k = material.reflection.x;
+    color = (1.0 - k) * color + k * env_lookup(lookup == 4u ? 0u : lookup, r);
 #endif
     float f = fog_factor(v_world);
     color = f * color + (1.0 - f) * frame.fog_color.rgb;

@@ -3,7 +3,7 @@ layout(set = 1, binding = 0) uniform MaterialUniforms {
     vec4 color;      // rgb base colour; a opacity
     vec4 specular;   // rgb specular colour; w shininess
     vec4 mapping;    // xy mapping_scale; z mapping: 0 uv, 1 planar, 2 cylindrical, 3 spherical, 4 box; w 1 = affine
-    uvec4 flags;     // x shading: 0 phong, 1 unlit; y 1 = bump; z 1 = normal map; w 1 = logic op (output sRGB-encoded)
+    uvec4 flags;     // x shading: 0 phong, 1 unlit; y 1 = bump, z 1 = normal map (the BUMP, NORMAL_MAP variants); w 1 = logic op (output sRGB-encoded)
     vec4 surface;    // x bump scale (object units per unit of height); w 1 = write (uv, affine u, 2) (tests only)
     vec4 reflection; // x reflectivity; y lookup: 0 none, 1 cube, 2 lat-long, 3 sphere, 4 constant colour
 } material;

@@ -122,9 +122,9 @@ pub struct ShadePass {
     white: ImageId,
     set_layouts: [vk::DescriptorSetLayout; 2],
     layout: vk::PipelineLayout,
-    pipeline: vk::Pipeline,
-    /// One per blend state (`Draw::pipeline` - 1): depth-tested, not depth-writing.
-    blend_pipelines: Vec<vk::Pipeline>,
+    /// Every pipeline the draws use, and each draw's (`draw_pipelines[k]` for `draws[k]`).
+    pipelines: Vec<((usize, usize), vk::Pipeline)>,
+    draw_pipelines: Vec<vk::Pipeline>,
     pool: vk::DescriptorPool,
     frame_set: vk::DescriptorSet,
     material_sets: Vec<vk::DescriptorSet>,
@@ -184,7 +184,7 @@ pub struct ShadeSetup<'a> {
     pub materials: &'a [ShadeMaterial],
     pub meshes: Vec<GpuMesh>,
     pub draws: Vec<Draw>,
-    /// The environment's set, bound as set 2 with shade_env.frag.
+    /// The environment's set, bound as set 2 (the REFLECT variant reads it).
     pub env: Option<crate::passes::envset::EnvSet>,
     /// Per mesh (or empty): a set 2 of its own (a mirror's cube map).
     pub draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
@@ -354,69 +354,74 @@ impl ShadePass {
                 None,
             )?
         };
-        // Reflective materials need the environment's set 2 (shade_env.frag).
-        let frag = if env_layout.is_some() {
-            crate::shaders::SHADE_ENV_FRAG
-        } else {
-            crate::shaders::SHADE_FRAG
-        };
-        let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
-            name: "shade opaque",
-            vert: crate::shaders::SHADE_VERT,
-            frag,
-            layout,
-            color_formats: &[s.color_format],
-            depth_format: Some(s.depth_format),
-            depth_test: Some(if samples.is_some() {
-                vk::CompareOp::EQUAL // the depth pre-pass's front-most fragment
-            } else {
-                vk::CompareOp::GREATER // reversed Z: near is 1
-            }),
-            depth_write: samples.is_none(),
-            blend: samples.as_ref().map(|_| crate::vk::pipeline::BlendState {
-                src: vk::BlendFactor::ONE,
-                dst: vk::BlendFactor::ONE,
-                op: vk::BlendOp::ADD,
-            }),
-            logic_op: None,
-            input: VertexInput::Mesh,
-            cull: vk::CullModeFlags::NONE,
-        })?;
-
-        let mut blend_pipelines = Vec::new();
-        for b in &s.blends {
-            blend_pipelines.push(gpu.create_graphics_pipeline(&GraphicsDesc {
-                name: "shade translucent",
+        // One pipeline per (state, shader variant) the draws use. State 0 is opaque (or, when
+        // accumulating, additive with an EQUAL test against the depth pre-pass); 1.. are the
+        // blend states, then the logic ops. The variant is the material's features.
+        let has_env = env_layout.is_some();
+        let mut keys: Vec<(usize, usize)> = s
+            .draws
+            .iter()
+            .map(|d| {
+                (
+                    d.pipeline,
+                    variant(&s.materials[d.material].uniforms, has_env),
+                )
+            })
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
+        let mut pipelines = Vec::new();
+        for &(state, var) in &keys {
+            let mut g = GraphicsDesc {
+                name: "shade opaque",
                 vert: crate::shaders::SHADE_VERT,
-                frag,
+                frag: crate::shaders::SHADE_FRAG_VARIANTS[var],
                 layout,
                 color_formats: &[s.color_format],
                 depth_format: Some(s.depth_format),
-                depth_test: Some(vk::CompareOp::GREATER),
+                depth_test: Some(vk::CompareOp::GREATER), // reversed Z: near is 1
                 depth_write: false,
-                blend: Some(*b),
+                blend: None,
                 logic_op: None,
                 input: VertexInput::Mesh,
                 cull: vk::CullModeFlags::NONE,
-            })?);
+            };
+            match state {
+                0 if samples.is_some() => {
+                    g.depth_test = Some(vk::CompareOp::EQUAL); // the pre-pass's front-most
+                    g.blend = Some(BlendState {
+                        src: vk::BlendFactor::ONE,
+                        dst: vk::BlendFactor::ONE,
+                        op: vk::BlendOp::ADD,
+                    });
+                }
+                0 => g.depth_write = true,
+                i if i <= s.blends.len() => {
+                    g.name = "shade translucent";
+                    g.blend = Some(s.blends[i - 1]);
+                }
+                i => {
+                    g.name = "shade logic op";
+                    g.logic_op = Some(s.logic_ops[i - 1 - s.blends.len()]);
+                }
+            }
+            pipelines.push(((state, var), gpu.create_graphics_pipeline(&g)?));
         }
-
-        for op in &s.logic_ops {
-            blend_pipelines.push(gpu.create_graphics_pipeline(&GraphicsDesc {
-                name: "shade logic op",
-                vert: crate::shaders::SHADE_VERT,
-                frag,
-                layout,
-                color_formats: &[s.color_format],
-                depth_format: Some(s.depth_format),
-                depth_test: Some(vk::CompareOp::GREATER),
-                depth_write: false,
-                blend: None,
-                logic_op: Some(*op),
-                input: VertexInput::Mesh,
-                cull: vk::CullModeFlags::NONE,
-            })?);
-        }
+        let draw_pipelines: Vec<vk::Pipeline> = s
+            .draws
+            .iter()
+            .map(|d| {
+                let key = (
+                    d.pipeline,
+                    variant(&s.materials[d.material].uniforms, has_env),
+                );
+                pipelines
+                    .iter()
+                    .find(|(k, _)| *k == key)
+                    .expect("made above")
+                    .1
+            })
+            .collect();
 
         let n = s.materials.len() as u32;
         let sizes = [
@@ -483,8 +488,8 @@ impl ShadePass {
             white: s.white,
             set_layouts,
             layout,
-            pipeline,
-            blend_pipelines,
+            pipelines,
+            draw_pipelines,
             pool,
             frame_set: sets[0],
             material_sets: sets[1..].to_vec(),
@@ -608,8 +613,7 @@ impl Pass for ShadePass {
             }
         }
         unsafe {
-            dev.destroy_pipeline(self.pipeline, None);
-            for p in self.blend_pipelines {
+            for (_, p) in self.pipelines {
                 dev.destroy_pipeline(p, None);
             }
             dev.destroy_pipeline_layout(self.layout, None);
@@ -694,7 +698,6 @@ impl Pass for ShadePass {
         unsafe {
             dev.cmd_begin_rendering(cmd, &info);
             ctx.gpu.set_viewport(cmd, extent);
-            dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
             dev.cmd_bind_descriptor_sets(
                 cmd,
                 vk::PipelineBindPoint::GRAPHICS,
@@ -703,16 +706,9 @@ impl Pass for ShadePass {
                 &[self.frame_set],
                 &[],
             );
-            let mut bound = 0;
-            for d in &self.draws {
-                if d.pipeline != bound {
-                    let p = match d.pipeline {
-                        0 => self.pipeline,
-                        i => self.blend_pipelines[i - 1],
-                    };
-                    dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
-                    bound = d.pipeline;
-                }
+            let mut bound = vk::Pipeline::null();
+            for (k, d) in self.draws.iter().enumerate() {
+                bind_if_new(ctx, &mut bound, self.draw_pipelines[k]);
                 self.draw(ctx, d, &d.push, true)?;
             }
             dev.cmd_end_rendering(cmd);
@@ -854,12 +850,13 @@ impl ShadePass {
         self.accum.as_ref().map_or(0, |a| a.pushes.len())
     }
 
+    /// Sample `sample`'s draws with its matrices: all through `pipeline` (the depth
+    /// pre-pass), or each through its own with its material (`pipeline` None).
     fn draw_sample(
         &self,
         ctx: &RecordCtx,
-        pipeline: vk::Pipeline,
+        pipeline: Option<vk::Pipeline>,
         sample: usize,
-        materials: bool,
     ) -> Result<()> {
         if !self.written.get() {
             self.write_descriptors(ctx)?;
@@ -868,8 +865,8 @@ impl ShadePass {
         let a = self.accum.as_ref().expect("an accumulating shade pass");
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
+        let mut bound = vk::Pipeline::null();
         unsafe {
-            dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
             dev.cmd_bind_descriptor_sets(
                 cmd,
                 vk::PipelineBindPoint::GRAPHICS,
@@ -879,7 +876,8 @@ impl ShadePass {
                 &[a.stride * sample as u32],
             );
             for (k, d) in self.draws.iter().enumerate() {
-                self.draw(ctx, d, &a.pushes[sample][k], materials)?;
+                bind_if_new(ctx, &mut bound, pipeline.unwrap_or(self.draw_pipelines[k]));
+                self.draw(ctx, d, &a.pushes[sample][k], pipeline.is_none())?;
             }
         }
         Ok(())
@@ -911,7 +909,7 @@ impl ShadePass {
             ctx.gpu.device.cmd_begin_rendering(ctx.cmd, &info);
             ctx.gpu.set_viewport(ctx.cmd, extent);
         }
-        self.draw_sample(ctx, a.depth_pipeline, sample, false)?;
+        self.draw_sample(ctx, Some(a.depth_pipeline), sample)?;
         unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
         Ok(())
     }
@@ -952,7 +950,7 @@ impl ShadePass {
             dev.cmd_begin_rendering(cmd, &info);
             ctx.gpu.set_viewport(cmd, extent);
         }
-        self.draw_sample(ctx, self.pipeline, sample, true)?;
+        self.draw_sample(ctx, None, sample)?;
         if let (Some((p, inv)), Some(env)) = (&a.env_background, &self.env) {
             unsafe {
                 dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.pipeline);
@@ -980,4 +978,23 @@ impl ShadePass {
         }
         Ok(())
     }
+}
+
+/// Bind `p` unless it is the one bound already.
+fn bind_if_new(ctx: &RecordCtx, bound: &mut vk::Pipeline, p: vk::Pipeline) {
+    if *bound != p {
+        unsafe {
+            ctx.gpu
+                .device
+                .cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, p)
+        };
+        *bound = p;
+    }
+}
+
+/// The shader variant (`SHADE_FRAG_VARIANTS` index) for a material: bit 0 REFLECT (only
+/// where the pass binds an environment set), bit 1 BUMP, bit 2 NORMAL_MAP.
+pub fn variant(m: &MaterialUniforms, has_env: bool) -> usize {
+    let reflect = has_env && m.reflection[1] != 0.0;
+    usize::from(reflect) | (m.flags[1] as usize) << 1 | (m.flags[2] as usize) << 2
 }
