@@ -1,5 +1,5 @@
 #version 450
-// variants: REFLECT BUMP NORMAL_MAP
+// variants: REFLECT BUMP NORMAL_MAP GRAD
 // (build.rs compiles one module per subset; each material's pipeline uses its own.)
 // Blinn-Phong shading with the scene's lights, textures through the material's mapping, and fog.
 #include "common/frame.glsl"
@@ -52,7 +52,14 @@ void main() {
     vec2 dy;
     mapping_st(uint(material.mapping.z), uv, p, normalize(v_object_normal), st, dx, dy);
     vec2 scale = material.mapping.xy;
+#ifdef GRAD
+    // Longitude mappings: explicit gradients, continuous across the seam.
     vec4 tex = textureGrad(sampler2D(base_texture, base_sampler), st * scale, dx * scale, dy * scale);
+#else
+    // (s, t) is smooth: the implicit derivatives are the same, and llvmpipe's implicit-LOD path
+    // costs a quarter less than textureGrad.
+    vec4 tex = texture(sampler2D(base_texture, base_sampler), st * scale);
+#endif
     vec3 base = material.color.rgb * tex.rgb;
     float alpha = material.color.a * tex.a;
 

@@ -993,8 +993,13 @@ fn bind_if_new(ctx: &RecordCtx, bound: &mut vk::Pipeline, p: vk::Pipeline) {
 }
 
 /// The shader variant (`SHADE_FRAG_VARIANTS` index) for a material: bit 0 REFLECT (only
-/// where the pass binds an environment set), bit 1 BUMP, bit 2 NORMAL_MAP.
+/// where the pass binds an environment set), bit 1 BUMP, bit 2 NORMAL_MAP, bit 3 GRAD (the
+/// cylindrical and spherical mappings, whose longitude wraps).
 pub fn variant(m: &MaterialUniforms, has_env: bool) -> usize {
     let reflect = has_env && m.reflection[1] != 0.0;
-    usize::from(reflect) | (m.flags[1] as usize) << 1 | (m.flags[2] as usize) << 2
+    let grad = m.mapping[2] == 2.0 || m.mapping[2] == 3.0;
+    usize::from(reflect)
+        | (m.flags[1] as usize) << 1
+        | (m.flags[2] as usize) << 2
+        | usize::from(grad) << 3
 }
