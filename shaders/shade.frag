@@ -99,7 +99,13 @@ void main() {
         vec3 e = normalize(v_world - frame.camera_pos.xyz);
         vec3 r = e - 2.0 * dot(n, e) * n;
         float k = material.reflection.x;
-        color = (1.0 - k) * color + k * env_lookup(lookup == 4u ? 0u : lookup, r);
+        vec3 reflection;
+        if (env.params.y > 0.5) {
+            reflection = env_flat_mirror_lookup(v_world);  // a flat mirror's own set
+        } else {
+            reflection = env_lookup(lookup == 4u ? 0u : lookup, r);
+        }
+        color = (1.0 - k) * color + k * reflection;
     }
 #endif
     float f = fog_factor(v_world);

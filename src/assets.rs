@@ -80,6 +80,9 @@ pub struct Assets {
     /// Build mips with the CPU box-filter fallback even where linear blits work (tests, and
     /// `SPECULA_MIP_FALLBACK=1`); see `passes::mipfallback`.
     pub force_mip_fallback: bool,
+    /// Forces the curved mirrors' cube face size (`specula bench --mirror-sizes`); None sizes
+    /// each from its mirror on screen (`envmap::mirror_face_size`).
+    pub mirror_face_size: Option<u32>,
     /// The `[environment]` map, when the scene has one.
     pub environment: Option<crate::envmap::EnvAsset>,
 }
@@ -204,6 +207,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         gltf,
         environment,
         show_uv: false,
+        mirror_face_size: None,
         force_mip_fallback: std::env::var("SPECULA_MIP_FALLBACK").is_ok_and(|v| v == "1"),
     })
 }

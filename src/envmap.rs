@@ -446,6 +446,7 @@ pub fn declare(
                 asset.layout as f32,
             ],
             params: [f32::from(u8::from(centres)), 0.0, 0.0, 0.0],
+            ..Default::default()
         },
         shade,
         show: env.show,
@@ -517,6 +518,7 @@ fn build_pass_for(
             let uniforms = envset::EnvUniforms {
                 color: [0.0, 0.0, 0.0, layout as f32],
                 params: [f32::from(u8::from(centres)), 0.0, 0.0, 0.0],
+                ..Default::default()
             };
             let set = envset::EnvSet::new(gpu, *source, uniforms)?;
             Box::new(EnvConvertPass::new(
@@ -735,6 +737,131 @@ pub fn mirror_face_size(scene: &Scene, i: usize) -> Option<u32> {
             .next_power_of_two()
             .clamp(16, 512),
     )
+}
+
+/// The limits of a flat mirror's pre-pass image, per side (and never above the output's).
+pub const FLAT_MIRROR_SIZE: (u32, u32) = (16, 2048);
+
+/// A flat mirror's pre-pass: the camera mirrored in the object's plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlatMirrorView {
+    /// The camera's view composed with the reflection in the plane (it flips the winding).
+    pub view: glam::Mat4,
+    /// The camera's projection, its near plane moved onto the mirror (oblique, so nothing
+    /// behind the mirror is drawn) and cropped to the mirror's rectangle on screen.
+    pub proj: glam::Mat4,
+    /// The mirrored eye (lighting and fog see the reflected ray's whole length from it).
+    pub eye: glam::Vec3,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// The pre-pass view of object `i` when it is a flat mirror (`plane` or `quad` with
+/// `reflect = "mirror"`): its image covers the mirror's bounding rectangle on screen at the
+/// output's resolution, each side within [`FLAT_MIRROR_SIZE`] and the output's.
+pub fn flat_mirror_view(scene: &Scene, i: usize) -> Option<FlatMirrorView> {
+    use glam::{Mat4, Vec3, Vec4};
+    let o = &scene.objects[i];
+    let m = &scene.materials[o.material?];
+    if m.reflect != scene::Reflect::Mirror || m.reflectivity <= 0.0 {
+        return None;
+    }
+    let (normal, corners) = match o.shape {
+        scene::Shape::Builtin(scene::MeshKind::Plane) => (
+            Vec3::Y,
+            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(x, z)| Vec3::new(x, 0.0, z)),
+        ),
+        scene::Shape::Builtin(scene::MeshKind::Quad) => (
+            Vec3::Z,
+            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(x, y)| Vec3::new(x, y, 0.0)),
+        ),
+        _ => return None,
+    };
+    let model = o.model_matrix(0.0);
+    let p0 = model.transform_point3(Vec3::ZERO);
+    let eye = Vec3::from(scene.camera.position);
+    let mut n = (o.normal_matrix(0.0) * normal).normalize();
+    if n.dot(eye - p0) < 0.0 {
+        n = -n; // seen from its back: the reflection is of the side the camera is on
+    }
+    // p -> p - 2 (n . (p - p0)) n
+    let reflect = Mat4::from_cols(
+        (Vec3::X - 2.0 * n.x * n).extend(0.0),
+        (Vec3::Y - 2.0 * n.y * n).extend(0.0),
+        (Vec3::Z - 2.0 * n.z * n).extend(0.0),
+        (2.0 * n.dot(p0) * n).extend(1.0),
+    );
+    let (cam_view, cam_proj) = crate::render::camera_matrices(scene);
+    let view = cam_view * reflect;
+    let mut proj = oblique_near(cam_proj, view, n.extend(-n.dot(p0)), scene);
+    // The mirror's rectangle in normalised device coordinates (points on the plane project
+    // alike from both cameras); the whole view where a corner is behind the camera.
+    let vp = cam_proj * cam_view;
+    let mut lo = glam::Vec2::splat(1.0);
+    let mut hi = glam::Vec2::splat(-1.0);
+    let mut whole = false;
+    for c in corners {
+        let clip = vp * model.transform_point3(c).extend(1.0);
+        if clip.w <= 1e-6 {
+            whole = true;
+            break;
+        }
+        let ndc = clip.truncate().truncate() / clip.w;
+        lo = lo.min(ndc);
+        hi = hi.max(ndc);
+    }
+    lo = lo.max(glam::Vec2::splat(-1.0));
+    hi = hi.min(glam::Vec2::splat(1.0));
+    if whole || hi.x <= lo.x || hi.y <= lo.y {
+        (lo, hi) = (glam::Vec2::splat(-1.0), glam::Vec2::splat(1.0));
+    }
+    let (c, s) = ((lo + hi) / 2.0, 2.0 / (hi - lo));
+    let crop = Mat4::from_cols(
+        Vec4::new(s.x, 0.0, 0.0, 0.0),
+        Vec4::new(0.0, s.y, 0.0, 0.0),
+        Vec4::Z,
+        Vec4::new(-s.x * c.x, -s.y * c.y, 0.0, 1.0),
+    );
+    proj = crop * proj;
+    let side = |extent: f32, out: u32| {
+        let (min, max) = FLAT_MIRROR_SIZE;
+        let max = max.min(out);
+        ((extent / 2.0 * out as f32).ceil() as u32).clamp(min.min(max), max)
+    };
+    Some(FlatMirrorView {
+        view,
+        proj,
+        eye: reflect.transform_point3(eye),
+        width: side(hi.x - lo.x, scene.output.width),
+        height: side(hi.y - lo.y, scene.output.height),
+    })
+}
+
+/// `proj` (reversed Z) with its near plane on the world plane `plane` (visible where
+/// plane . p >= 0) seen through `view`, Lengyel's oblique frustum: depth 1 on the plane, more
+/// behind it (clipped), and the far plane through the far corner on the visible side.
+fn oblique_near(
+    proj: glam::Mat4,
+    view: glam::Mat4,
+    plane: glam::Vec4,
+    scene: &Scene,
+) -> glam::Mat4 {
+    use glam::Vec4;
+    let c = view.inverse().transpose() * plane;
+    let ty = (scene.camera.fov_y.to_radians() / 2.0).tan();
+    let tx = ty * scene.output.width as f32 / scene.output.height as f32;
+    let far = scene.camera.far;
+    let q = Vec4::new(c.x.signum() * far * tx, c.y.signum() * far * ty, -far, 1.0);
+    let t = proj.transpose();
+    let cq = c.dot(q);
+    if cq <= 0.0 {
+        return proj; // nothing of the far plane is in front of the mirror: keep the frustum
+    }
+    // clip z = w - a (c . p): 0 <= z <= w keeps c . p >= 0, up to the far plane through q.
+    let a = t.w_axis.dot(q) / cq;
+    let mut t = t;
+    t.z_axis = t.w_axis - a * c;
+    t.transpose()
 }
 
 /// The centre of object `i` in world space.

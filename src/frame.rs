@@ -6,8 +6,8 @@
 
 use crate::assets::{Assets, TextureData};
 use crate::graph::{mip_count, FrameDesc, ImageDesc, ImageId, PassDesc};
-use crate::passes::mipfallback::MipFallbackPass;
 use crate::passes::encode::EncodePass;
+use crate::passes::mipfallback::MipFallbackPass;
 use crate::passes::overlay::OverlayPass;
 use crate::passes::{mipgen::MipPass, output::OutputPass, shade, upload::UploadPass};
 use crate::scene::{self, Scene};
@@ -55,23 +55,30 @@ pub enum Role {
     Env(crate::envmap::EnvRole),
     /// The environment drawn as the background, before the shading pass.
     Background,
-    /// Face `face` of mirror `mirror`'s pre-pass (`FrameLayout::mirrors`).
+    /// Face `face` of curved mirror `mirror`'s pre-pass (`FrameLayout::mirrors`).
     MirrorFace {
         mirror: usize,
         face: u32,
     },
+    /// Flat mirror `mirror`'s pre-pass: the scene from the camera mirrored in its plane.
+    FlatMirror {
+        mirror: usize,
+    },
 }
 
-/// A curved mirror's pre-pass images.
+/// A mirror's pre-pass images.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MirrorLayout {
     /// The scene object that is the mirror.
     pub object: usize,
-    pub cube: ImageId,
+    /// What the pre-pass draws: a cube map (curved mirror) or a 2D image (flat mirror).
+    pub color: ImageId,
     pub depth: ImageId,
     /// 1x1 images for the set's unused slots.
     pub dummy2d: ImageId,
     pub dummycube: ImageId,
+    /// A flat mirror's mirrored camera; None for a curved mirror.
+    pub flat: Option<crate::envmap::FlatMirrorView>,
 }
 
 #[derive(Clone, Debug)]
@@ -88,7 +95,7 @@ pub struct FrameLayout {
     pub accum: Option<ImageId>,
     /// The environment's images, when something reads them.
     pub env: Option<crate::envmap::EnvLayout>,
-    /// Curved mirrors and their pre-pass cube maps.
+    /// Mirrors and their pre-pass images.
     pub mirrors: Vec<MirrorLayout>,
     /// The 8-bit output's stored bits (RGBA8_UNORM), which overlays write and the output
     /// copies; only when the scene has overlays or logic-op materials.
@@ -277,7 +284,8 @@ pub fn describe_with(
     for (p, r) in env_passes {
         push(&mut desc, p, Role::Env(r));
     }
-    // Curved mirrors: the scene without the object, into a cube map from its centre.
+    // Mirrors: the scene without the object, into a cube map from a curved mirror's centre,
+    // or into a 2D image from the camera mirrored in a flat mirror's plane.
     let base_sampled: Vec<ImageId> = white
         .iter()
         .copied()
@@ -290,26 +298,33 @@ pub fn describe_with(
         )
         .collect();
     let mut mirrors = Vec::new();
-    for (i, o) in scene.objects.iter().enumerate() {
-        let Some(size) = crate::envmap::mirror_face_size(scene, i) else {
-            continue;
+    for i in 0..scene.objects.len() {
+        let flat = crate::envmap::flat_mirror_view(scene, i);
+        let (width, height) = match (flat, crate::envmap::mirror_face_size(scene, i)) {
+            (Some(f), _) => (f.width, f.height),
+            (None, Some(n)) => {
+                let n = assets.mirror_face_size.unwrap_or(n);
+                (n, n)
+            }
+            (None, None) => continue,
         };
-        let _ = o;
-        let cube = desc.add_image(
-            ImageDesc::transient(
-                format!("mirror {i} cube"),
-                vk::Format::R16G16B16A16_SFLOAT,
-                size,
-                size,
-            )
-            .cube()
-            .with_full_mips(),
+        let cube = flat.is_none();
+        let name = if cube { "cube" } else { "image" };
+        let mut d = ImageDesc::transient(
+            format!("mirror {i} {name}"),
+            vk::Format::R16G16B16A16_SFLOAT,
+            width,
+            height,
         );
+        if cube {
+            d = d.cube().with_full_mips();
+        }
+        let color = desc.add_image(d);
         let mdepth = desc.add_image(ImageDesc::transient(
             format!("mirror {i} depth"),
             depth_format(scene.output.depth),
-            size,
-            size,
+            width,
+            height,
         ));
         let mut dummies = Vec::new();
         for (name, cube) in [("2d", false), ("cube", true)] {
@@ -335,36 +350,44 @@ pub fn describe_with(
             dummies.push(id);
         }
         let m = mirrors.len();
-        for face in 0..6 {
+        for face in 0..if cube { 6 } else { 1 } {
             let targets = shade::Targets {
-                color: cube,
+                color,
                 depth: mdepth,
                 clear: [0.0; 4],
                 load: false,
                 layer: face,
             };
             let mut p = shade::ShadePass::declare(&desc, targets, &base_sampled);
-            p.name = format!("mirror {i} face {face}");
             p.kind = crate::graph::PassKind::Mirror;
             p.uses[0].range = crate::graph::Subresource::mip_layer(0, face);
-            push(&mut desc, p, Role::MirrorFace { mirror: m, face });
+            let role = if cube {
+                p.name = format!("mirror {i} face {face}");
+                Role::MirrorFace { mirror: m, face }
+            } else {
+                p.name = format!("mirror {i}");
+                Role::FlatMirror { mirror: m }
+            };
+            push(&mut desc, p, role);
         }
-        for (p, mp) in MipPass::declare_chain(&desc, cube) {
+        // A flat mirror's image has one level: it is read about one texel per pixel.
+        for (p, mp) in MipPass::declare_chain(&desc, color) {
             push(
                 &mut desc,
                 p,
                 Role::Mip {
-                    image: cube,
+                    image: color,
                     level: mp.level,
                 },
             );
         }
         mirrors.push(MirrorLayout {
             object: i,
-            cube,
+            color,
             depth: mdepth,
             dummy2d: dummies[0],
             dummycube: dummies[1],
+            flat,
         });
     }
     // With accumulation each sample adds its own view of the background (jittered, through
@@ -386,7 +409,7 @@ pub fn describe_with(
         }
     }
     for m in &mirrors {
-        sampled.extend([m.cube, m.dummy2d, m.dummycube]);
+        sampled.extend([m.color, m.dummy2d, m.dummycube]);
     }
     let targets = shade::Targets {
         color,

@@ -6,8 +6,8 @@ use crate::frame::{self, FrameLayout, Role};
 use crate::graph::execute::{Executor, FrameStats, Pass};
 use crate::graph::{self, Plan};
 use crate::image_io::Rgba32f;
-use crate::passes::mipfallback;
 use crate::passes::encode::EncodePass;
+use crate::passes::mipfallback;
 use crate::passes::mipgen::{can_blit_linear, MipPass};
 use crate::passes::output::{readback_buffer, OutputPass};
 use crate::passes::overlay::OverlayPass;
@@ -265,6 +265,9 @@ enum ShadeKind {
     Accumulate,
     /// Face `face` of mirror `mirror`'s pre-pass: the scene without the mirror, from its centre.
     MirrorFace { mirror: usize, face: u32 },
+    /// Flat mirror `mirror`'s pre-pass: the scene without the mirror, from the camera
+    /// mirrored in its plane.
+    FlatMirror { mirror: usize },
     /// Only the logic-op objects, onto the stored bits, depth-tested against the kept depth.
     LogicOps,
 }
@@ -354,9 +357,11 @@ impl<'g> Renderer<'g> {
                 }
                 Role::SampleDepth { sample } => {
                     if sample == 0 {
-                        shared = Some(std::rc::Rc::new(
-                            self.shade_pass(scene, assets, ShadeKind::Accumulate)?,
-                        ));
+                        shared = Some(std::rc::Rc::new(self.shade_pass(
+                            scene,
+                            assets,
+                            ShadeKind::Accumulate,
+                        )?));
                     }
                     let shade = shared.clone().expect("sample 0 comes first");
                     Box::new(crate::passes::depth::DepthPass { shade, sample })
@@ -377,8 +382,13 @@ impl<'g> Renderer<'g> {
                     )?)
                 }
                 Role::Env(r) => crate::envmap::build_pass(gpu, desc, &r, assets)?,
-                Role::MirrorFace { mirror, face } => {
-                    Box::new(self.shade_pass(scene, assets, ShadeKind::MirrorFace { mirror, face })?)
+                Role::MirrorFace { mirror, face } => Box::new(self.shade_pass(
+                    scene,
+                    assets,
+                    ShadeKind::MirrorFace { mirror, face },
+                )?),
+                Role::FlatMirror { mirror } => {
+                    Box::new(self.shade_pass(scene, assets, ShadeKind::FlatMirror { mirror })?)
                 }
                 Role::Background => {
                     let e = self
@@ -439,10 +449,11 @@ impl<'g> Renderer<'g> {
         let gpu = self.gpu;
         let mirror = match kind {
             ShadeKind::MirrorFace { mirror, face } => Some((&self.layout.mirrors[mirror], face)),
+            ShadeKind::FlatMirror { mirror } => Some((&self.layout.mirrors[mirror], 0)),
             _ => None,
         };
         let logic = kind == ShadeKind::LogicOps;
-        let has_cube = |mi: usize| {
+        let has_pre_pass = |mi: usize| {
             self.layout
                 .mirrors
                 .iter()
@@ -455,9 +466,10 @@ impl<'g> Renderer<'g> {
             .enumerate()
             .map(|(mi, m)| ShadeMaterial {
                 uniforms: shade::MaterialUniforms {
-                    // A curved mirror reads its own pre-pass cube; inside a pre-pass it shows
-                    // the environment (one bounce).
-                    reflection: if mirror.is_none() && has_cube(mi) {
+                    // A mirror reads its own pre-pass (its draw's set 2 holds a curved mirror's
+                    // cube, or a flat mirror's image and the flag that reads it); inside a
+                    // pre-pass it shows the environment (one bounce).
+                    reflection: if mirror.is_none() && has_pre_pass(mi) {
                         [
                             m.reflectivity,
                             crate::passes::envset::LAYOUT_CUBE as f32,
@@ -500,7 +512,7 @@ impl<'g> Renderer<'g> {
         let (view, _) = camera_matrices(scene);
         let mut meshes = Vec::new();
         let mut draws = Vec::new();
-        // Per mesh: the set 2 of a curved mirror (its own cube), and the view depth of its
+        // Per mesh: the set 2 of a mirror (its own pre-pass image), and the view depth of its
         // object's centre (for sorting translucent draws).
         let mut draw_env = Vec::new();
         let mut view_z = Vec::new();
@@ -570,16 +582,28 @@ impl<'g> Renderer<'g> {
             draw_env.push(match own {
                 Some(mm) => {
                     let base = self.layout.env.as_ref().map(|e| e.images);
-                    let images = crate::passes::envset::EnvImages {
-                        cube: mm.cube,
-                        latlong: base.map_or(mm.dummy2d, |b| b.latlong),
-                        sphere: base.map_or(mm.dummy2d, |b| b.sphere),
+                    let (images, uniforms) = match &mm.flat {
+                        None => (
+                            crate::passes::envset::EnvImages {
+                                cube: mm.color,
+                                latlong: base.map_or(mm.dummy2d, |b| b.latlong),
+                                sphere: base.map_or(mm.dummy2d, |b| b.sphere),
+                            },
+                            env_uniforms,
+                        ),
+                        Some(f) => {
+                            let mut u = env_uniforms;
+                            u.params[1] = 1.0;
+                            u.mirror_view_proj = (f.proj * f.view).to_cols_array_2d();
+                            let images = crate::passes::envset::EnvImages {
+                                cube: mm.dummycube,
+                                latlong: mm.color,
+                                sphere: mm.dummy2d,
+                            };
+                            (images, u)
+                        }
                     };
-                    Some(crate::passes::envset::EnvSet::new(
-                        gpu,
-                        images,
-                        env_uniforms,
-                    )?)
+                    Some(crate::passes::envset::EnvSet::new(gpu, images, uniforms)?)
                 }
                 None => None,
             });
@@ -614,17 +638,28 @@ impl<'g> Renderer<'g> {
         // Accumulated samples draw the environment background themselves (no background pass).
         let env_background = accumulating && env_layout.is_some_and(|e| e.show);
         match kind {
-            ShadeKind::MirrorFace { .. } => {
-                let (mm, f) = mirror.expect("a mirror face");
-                let eye = crate::envmap::object_centre(scene, mm.object);
-                let (view, proj) =
-                    crate::envmap::cube_face_matrices(eye, f, scene.camera.near, scene.camera.far);
+            ShadeKind::MirrorFace { .. } | ShadeKind::FlatMirror { .. } => {
+                let (mm, f) = mirror.expect("a mirror pre-pass");
+                let (view, proj, eye) = match &mm.flat {
+                    Some(v) => (v.view, v.proj, v.eye),
+                    None => {
+                        let eye = crate::envmap::object_centre(scene, mm.object);
+                        let (view, proj) = crate::envmap::cube_face_matrices(
+                            eye,
+                            f,
+                            scene.camera.near,
+                            scene.camera.far,
+                        );
+                        (view, proj, eye)
+                    }
+                };
                 frame.view_proj = (proj * view).to_cols_array_2d();
                 frame.view = view.to_cols_array_2d();
                 frame.camera_pos = [eye.x, eye.y, eye.z, 1.0];
+                // Both views are mirrored: the winding flips (two-sided lighting reads it).
                 frame.counts[1] = 1;
                 targets = shade::Targets {
-                    color: mm.cube,
+                    color: mm.color,
                     depth: mm.depth,
                     clear: [bg[0], bg[1], bg[2], 1.0],
                     load: false,
@@ -641,9 +676,7 @@ impl<'g> Renderer<'g> {
         }
         let mut env = match env_layout.filter(|e| e.shade || env_background) {
             Some(e) => Some(crate::passes::envset::EnvSet::new(
-                gpu,
-                e.images,
-                e.uniforms,
+                gpu, e.images, e.uniforms,
             )?),
             None => None,
         };

@@ -10,7 +10,9 @@
 
 layout(set = 2, binding = 0) uniform EnvUniforms {
     vec4 color;   // rgb: a constant colour; w: the environment's own layout (0 colour, 1 cube, 2 lat-long, 3 sphere)
-    vec4 params;  // x: 1 when the lat-long map places directions on pixel centres (EXR)
+    vec4 params;  // x: 1 when the lat-long map places directions on pixel centres (EXR);
+                  // y: 1 in a flat mirror's own set (its pre-pass image in the 2D slot env_latlong)
+    mat4 mirror_view_proj;  // a flat mirror's pre-pass view-projection
 } env;
 layout(set = 2, binding = 1) uniform textureCube env_cube;
 layout(set = 2, binding = 2) uniform texture2D env_latlong;
@@ -80,4 +82,13 @@ vec3 env_lookup(uint layout_kind, vec3 r) {
         return env_sphere_lookup(r).rgb;
     }
     return env.color.rgb;
+}
+
+// A flat mirror's reflection: its pre-pass image (the camera mirrored in the plane) at the
+// point's position in that camera's clip space; the pre-pass drew with the shading pass's
+// y-flipped viewport, so ndc y = +1 is the image's row 0.
+vec3 env_flat_mirror_lookup(vec3 world) {
+    vec4 c = env.mirror_view_proj * vec4(world, 1.0);
+    vec2 ndc = c.xy / c.w;
+    return texture(sampler2D(env_latlong, env_clamp), vec2(0.5 + 0.5 * ndc.x, 0.5 - 0.5 * ndc.y)).rgb;
 }

@@ -20,7 +20,10 @@ pub const LAYOUT_SPHERE: u32 = 3;
 #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct EnvUniforms {
     pub color: [f32; 4],
+    /// x: lat-long directions on pixel centres; y: 1 in a flat mirror's own set.
     pub params: [f32; 4],
+    /// A flat mirror's pre-pass view-projection (world -> its image).
+    pub mirror_view_proj: [[f32; 4]; 4],
 }
 
 /// The images a set binds (a 1x1 dummy where a slot is unused).

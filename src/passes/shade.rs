@@ -801,7 +801,9 @@ impl AccumState {
                 )?,
                 m,
             )),
-            (Some(_), None) => anyhow::bail!("an environment background without an environment set"),
+            (Some(_), None) => {
+                anyhow::bail!("an environment background without an environment set")
+            }
             (None, _) => None,
         };
         Ok((
@@ -822,7 +824,10 @@ impl AccumState {
 impl ShadePass {
     /// Bind draw `k`'s environment set (a mirror's own cube, else the scene's), if any.
     fn bind_draw_env(&self, ctx: &RecordCtx, d: &Draw) -> Result<()> {
-        match (self.draw_env.get(d.mesh).and_then(|e| e.as_ref()), &self.env) {
+        match (
+            self.draw_env.get(d.mesh).and_then(|e| e.as_ref()),
+            &self.env,
+        ) {
             (Some(e), _) | (None, Some(e)) => e.bind(ctx, self.layout, 2),
             (None, None) => Ok(()),
         }
