@@ -74,6 +74,10 @@ enum Command {
         /// per sample against the main pass.
         #[arg(long, value_name = "N")]
         accum_overhead: Option<u32>,
+        /// Force the first curved mirror's cube face to 64, 128, 256, 512 and 1024: GPU ms of
+        /// its pre-pass and mips, and its reflection's error against the 1024 render.
+        #[arg(long)]
+        mirror_sizes: bool,
         #[command(flatten)]
         dev: DeviceArgs,
     },
@@ -152,6 +156,7 @@ fn main() -> ExitCode {
             convergence,
             max_samples,
             accum_overhead,
+            mirror_sizes,
             dev,
         } => {
             let args = cli::BenchArgs {
@@ -163,7 +168,9 @@ fn main() -> ExitCode {
                 validate: dev.validate,
                 device: dev.device,
             };
-            if let Some(n) = accum_overhead {
+            if mirror_sizes {
+                cli::bench_mirror_sizes(&args)
+            } else if let Some(n) = accum_overhead {
                 cli::bench_accum_overhead(&args, n)
             } else if convergence {
                 cli::bench_convergence(&args, max_samples)

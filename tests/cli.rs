@@ -93,3 +93,44 @@ fn bench_writes_per_pass_json() {
         .iter()
         .any(|p| p["kind"] == "shade" && p["median_ms"].as_f64().unwrap() > 0.0));
 }
+
+#[test]
+fn bench_mirror_sizes_prints_the_table() {
+    // Not a timing test: the five sizes, the error falling towards the 1024 reference.
+    let (code, out, err) = specula(
+        &[
+            "bench",
+            "scenes/envmap-room.toml",
+            "--mirror-sizes",
+            "--frames",
+            "1",
+            "--width",
+            "96",
+            "--height",
+            "64",
+            "--validate",
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    let rmse: Vec<f64> = out
+        .lines()
+        .filter(|l| {
+            l.split_whitespace()
+                .next()
+                .is_some_and(|w| w.parse::<u32>().is_ok())
+        })
+        .map(|l| l.split_whitespace().nth(3).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(rmse.len(), 5, "{out}");
+    assert_eq!(rmse[4], 0.0, "{out}");
+    assert!(rmse[0] >= rmse[3], "{out}");
+    // A scene without a curved mirror: one line naming the file and the flag, exit 2.
+    let (code, _, err) = specula(&["bench", "scenes/flat-mirror.toml", "--mirror-sizes"], &[]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("flat-mirror.toml") && err.contains("--mirror-sizes"),
+        "{err}"
+    );
+}
