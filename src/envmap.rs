@@ -898,3 +898,48 @@ pub fn cube_face_matrices(
     let proj = Mat4::perspective_rh(std::f32::consts::FRAC_PI_2, 1.0, far, near);
     (view, proj)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flat_mirror_view_clips_at_the_plane_and_mirrors_the_eye() {
+        let scene = crate::scene::parse_str(
+            "[camera]\nposition = [0.5, 2.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\n[[materials]]\nname = \"m\"\nreflect = \"mirror\"\nreflectivity = 1.0\n[[objects]]\nmesh = \"plane\"\nmaterial = \"m\"\nscale = 2.0\n",
+            Path::new("inline.toml"),
+        )
+        .unwrap();
+        let v = flat_mirror_view(&scene, 0).expect("a flat mirror");
+        assert!((v.eye - glam::Vec3::new(0.5, -2.0, 4.0)).length() < 1e-5);
+        assert!(
+            v.view.determinant() < 0.0,
+            "a mirrored view flips the winding"
+        );
+        let depth = |p: glam::Vec3| {
+            let c = v.proj * v.view * p.extend(1.0);
+            c.z / c.w
+        };
+        // Reversed Z: on the plane depth 1 (the near plane), above it in [0, 1), below it
+        // past the near plane (clipped).
+        assert!((depth(glam::Vec3::new(0.3, 0.0, -0.5)) - 1.0).abs() < 1e-4);
+        for y in [0.1, 1.0, 5.0] {
+            let d = depth(glam::Vec3::new(0.0, y, 0.0));
+            assert!((0.0..1.0).contains(&d), "y = {y}: {d}");
+        }
+        assert!(depth(glam::Vec3::new(0.0, -0.2, 0.0)) > 1.0);
+        // Points on the mirror project inside the cropped image.
+        for p in [
+            glam::Vec3::new(-2.0, 0.0, -2.0),
+            glam::Vec3::new(2.0, 0.0, 2.0),
+        ] {
+            let c = v.proj * v.view * p.extend(1.0);
+            assert!(
+                c.x.abs() <= c.w * 1.0001 && c.y.abs() <= c.w * 1.0001,
+                "{c}"
+            );
+        }
+        assert!(v.width >= 16 && v.width <= scene.output.width);
+        assert!(v.height >= 16 && v.height <= scene.output.height);
+    }
+}
