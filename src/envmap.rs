@@ -750,6 +750,9 @@ pub struct FlatMirrorView {
     /// The camera's projection, its near plane moved onto the mirror (oblique, so nothing
     /// behind the mirror is drawn) and cropped to the mirror's rectangle on screen.
     pub proj: glam::Mat4,
+    /// `proj` without the oblique near plane: the same pixel rays, for the sky pass, which
+    /// reconstructs them from depths 1 and 0 (the oblique far plane can lie behind the eye).
+    pub ray_proj: glam::Mat4,
     /// The mirrored eye (lighting and fog see the reflected ray's whole length from it).
     pub eye: glam::Vec3,
     pub width: u32,
@@ -823,6 +826,7 @@ pub fn flat_mirror_view(scene: &Scene, i: usize) -> Option<FlatMirrorView> {
         Vec4::new(-s.x * c.x, -s.y * c.y, 0.0, 1.0),
     );
     proj = crop * proj;
+    let ray_proj = crop * cam_proj;
     let side = |extent: f32, out: u32| {
         let (min, max) = FLAT_MIRROR_SIZE;
         let max = max.min(out);
@@ -831,6 +835,7 @@ pub fn flat_mirror_view(scene: &Scene, i: usize) -> Option<FlatMirrorView> {
     Some(FlatMirrorView {
         view,
         proj,
+        ray_proj,
         eye: reflect.transform_point3(eye),
         width: side(hi.x - lo.x, scene.output.width),
         height: side(hi.y - lo.y, scene.output.height),

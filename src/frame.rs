@@ -55,6 +55,13 @@ pub enum Role {
     Env(crate::envmap::EnvRole),
     /// The environment drawn as the background, before the shading pass.
     Background,
+    /// The environment drawn into face `face` of mirror `mirror`'s pre-pass image (a flat
+    /// mirror's has face 0 only), before the face's objects (`[environment] show`: the mirror
+    /// reflects the sky the camera sees).
+    MirrorSky {
+        mirror: usize,
+        face: u32,
+    },
     /// Face `face` of curved mirror `mirror`'s pre-pass (`FrameLayout::mirrors`).
     MirrorFace {
         mirror: usize,
@@ -350,12 +357,25 @@ pub fn describe_with(
             dummies.push(id);
         }
         let m = mirrors.len();
+        let sky = env.as_ref().filter(|e| e.show);
         for face in 0..if cube { 6 } else { 1 } {
+            if let Some(e) = sky {
+                let mut bp =
+                    crate::passes::background::BackgroundPass::declare(&desc, color, &e.images);
+                bp.name = if cube {
+                    format!("mirror {i} sky {face}")
+                } else {
+                    format!("mirror {i} sky")
+                };
+                bp.kind = crate::graph::PassKind::Mirror;
+                bp.uses[0].range = crate::graph::Subresource::mip_layer(0, face);
+                push(&mut desc, bp, Role::MirrorSky { mirror: m, face });
+            }
             let targets = shade::Targets {
                 color,
                 depth: mdepth,
                 clear: [0.0; 4],
-                load: false,
+                load: sky.is_some(),
                 layer: face,
             };
             let mut p = shade::ShadePass::declare(&desc, targets, &base_sampled);

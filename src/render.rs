@@ -256,6 +256,20 @@ fn default_material() -> scene::Material {
     scene::Material::default()
 }
 
+/// View, projection and eye of face `face` of a mirror's pre-pass: a cube face from a curved
+/// mirror's centre, or the camera mirrored in a flat mirror's plane (face 0).
+fn mirror_matrices(scene: &Scene, mm: &frame::MirrorLayout, face: u32) -> (Mat4, Mat4, Vec3) {
+    match &mm.flat {
+        Some(v) => (v.view, v.proj, v.eye),
+        None => {
+            let eye = crate::envmap::object_centre(scene, mm.object);
+            let (view, proj) =
+                crate::envmap::cube_face_matrices(eye, face, scene.camera.near, scene.camera.far);
+            (view, proj, eye)
+        }
+    }
+}
+
 /// Which of the passes that draw the scene's objects a [`ShadePass`] is.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum ShadeKind {
@@ -391,20 +405,14 @@ impl<'g> Renderer<'g> {
                     Box::new(self.shade_pass(scene, assets, ShadeKind::FlatMirror { mirror })?)
                 }
                 Role::Background => {
-                    let e = self
-                        .layout
-                        .env
-                        .as_ref()
-                        .expect("background without environment");
-                    let set = crate::passes::envset::EnvSet::new(gpu, e.images, e.uniforms)?;
                     let (view, proj) = camera_matrices(scene);
-                    Box::new(crate::passes::background::BackgroundPass::new(
-                        gpu,
-                        self.layout.color,
-                        desc.image(self.layout.color).format,
-                        set,
-                        (proj * view).inverse().to_cols_array_2d(),
-                    )?)
+                    Box::new(self.background_pass(self.layout.color, 0, proj * view)?)
+                }
+                Role::MirrorSky { mirror, face } => {
+                    let mm = &self.layout.mirrors[mirror];
+                    let (view, proj, _) = mirror_matrices(scene, mm, face);
+                    let proj = mm.flat.map_or(proj, |v| v.ray_proj);
+                    Box::new(self.background_pass(mm.color, face, proj * view)?)
                 }
                 Role::Shade => {
                     let mut p = self.shade_pass(scene, assets, ShadeKind::Main)?;
@@ -442,6 +450,30 @@ impl<'g> Renderer<'g> {
             self.passes.push(pass);
         }
         Ok(())
+    }
+
+    /// The environment as the background of layer `layer` of `target`, seen through
+    /// `view_proj`.
+    fn background_pass(
+        &self,
+        target: graph::ImageId,
+        layer: u32,
+        view_proj: Mat4,
+    ) -> Result<crate::passes::background::BackgroundPass> {
+        let e = self
+            .layout
+            .env
+            .as_ref()
+            .expect("background without environment");
+        let set = crate::passes::envset::EnvSet::new(self.gpu, e.images, e.uniforms)?;
+        crate::passes::background::BackgroundPass::new(
+            self.gpu,
+            target,
+            layer,
+            self.layout.desc.image(target).format,
+            set,
+            view_proj.inverse().to_cols_array_2d(),
+        )
     }
 
     /// A pass that draws the scene's objects; `kind` says which one (see [`ShadeKind`]).
@@ -640,19 +672,7 @@ impl<'g> Renderer<'g> {
         match kind {
             ShadeKind::MirrorFace { .. } | ShadeKind::FlatMirror { .. } => {
                 let (mm, f) = mirror.expect("a mirror pre-pass");
-                let (view, proj, eye) = match &mm.flat {
-                    Some(v) => (v.view, v.proj, v.eye),
-                    None => {
-                        let eye = crate::envmap::object_centre(scene, mm.object);
-                        let (view, proj) = crate::envmap::cube_face_matrices(
-                            eye,
-                            f,
-                            scene.camera.near,
-                            scene.camera.far,
-                        );
-                        (view, proj, eye)
-                    }
-                };
+                let (view, proj, eye) = mirror_matrices(scene, mm, f);
                 frame.view_proj = (proj * view).to_cols_array_2d();
                 frame.view = view.to_cols_array_2d();
                 frame.camera_pos = [eye.x, eye.y, eye.z, 1.0];
@@ -662,7 +682,7 @@ impl<'g> Renderer<'g> {
                     color: mm.color,
                     depth: mm.depth,
                     clear: [bg[0], bg[1], bg[2], 1.0],
-                    load: false,
+                    load: env_layout.is_some_and(|e| e.show), // a sky pass drew it
                     layer: f,
                 };
             }
@@ -740,6 +760,23 @@ impl<'g> Renderer<'g> {
             &self.layout.desc,
             &self.plan,
             &self.passes,
+        )
+    }
+
+    /// Run the plan once in `chunk`-pass submissions, calling `progress(done, total)` after
+    /// each (see [`Executor::run_chunked`]).
+    pub fn run_with_progress(
+        &self,
+        chunk: usize,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<FrameStats> {
+        self.exec.as_ref().expect("executor").run_chunked(
+            self.gpu,
+            &self.layout.desc,
+            &self.plan,
+            &self.passes,
+            chunk,
+            progress,
         )
     }
 
