@@ -24,6 +24,8 @@ const CUBES: [Cube; 3] = [
 const WALL: [f32; 3] = [1.0, 0.9, 0.2];
 /// Under the floor, right in front of the mirrored camera: it must never show.
 const HIDDEN: Cube = ([0.0, -0.6, 0.5], 0.4, [1.0, 0.0, 1.0]);
+/// The `[environment] color` of [`sky_scene`]: what reflected rays that leave the scene see.
+const SKY: [f32; 3] = [0.2, 0.4, 0.9];
 /// The mirror floor: y = 0, x and z in [-3, 3].
 const FLOOR: f64 = 3.0;
 
@@ -107,6 +109,10 @@ fn camera_ray(x: u32, y: u32) -> DVec3 {
 /// Where the camera ray of (x, y) meets the mirror floor before anything else: the colour the
 /// reflection shows there (black where the reflected ray leaves the scene).
 fn reflection(x: u32, y: u32, hidden: bool) -> Option<[f32; 3]> {
+    reflection_with(x, y, hidden, [0.0; 3])
+}
+
+fn reflection_with(x: u32, y: u32, hidden: bool, sky: [f32; 3]) -> Option<[f32; 3]> {
     let (o, d) = (DVec3::from(EYE), camera_ray(x, y));
     let t = -o.y / d.y;
     let p = o + t * d;
@@ -117,7 +123,7 @@ fn reflection(x: u32, y: u32, hidden: bool) -> Option<[f32; 3]> {
         return None; // a cube in front of the mirror
     }
     let r = DVec3::new(d.x, -d.y, d.z);
-    Some(trace(p, r, hidden).map_or([0.0; 3], |h| h.1))
+    Some(trace(p, r, hidden).map_or(sky, |h| h.1))
 }
 
 fn pixel(img: &specula::image_io::Rgba32f, x: u32, y: u32) -> [f32; 4] {
@@ -126,10 +132,14 @@ fn pixel(img: &specula::image_io::Rgba32f, x: u32, y: u32) -> [f32; 4] {
 
 /// The fraction of the mirror's pixels in `image` within 0.05 of the ray tracer.
 fn match_fraction(image: &specula::image_io::Rgba32f) -> f64 {
+    match_fraction_with(image, [0.0; 3])
+}
+
+fn match_fraction_with(image: &specula::image_io::Rgba32f, sky: [f32; 3]) -> f64 {
     let (mut on_mirror, mut matching) = (0, 0);
     for y in 0..H {
         for x in 0..W {
-            let Some(want) = reflection(x, y, false) else {
+            let Some(want) = reflection_with(x, y, false, sky) else {
                 continue;
             };
             on_mirror += 1;
@@ -275,4 +285,16 @@ fn flat_mirror_scene_matches_golden() {
     scene.output.height = 200;
     let img = render(&scene);
     check_golden("flat-mirror", &img, 0.02);
+}
+
+#[test]
+fn flat_mirror_reflects_the_shown_environment() {
+    // With `show = true` the pre-pass draws the environment behind the scene (its sky pass):
+    // reflected rays that leave the scene see it, as the ray tracer says.
+    let toml = floor_scene(true, false, 1).replace(
+        "[camera]",
+        &format!("[environment]\ncolor = {SKY:?}\nshow = true\n[camera]"),
+    );
+    let fraction = match_fraction_with(&render(&scene_from_str(&toml)), SKY);
+    assert!(fraction > 0.93, "{fraction}");
 }
