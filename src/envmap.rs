@@ -815,7 +815,9 @@ pub fn flat_mirror_view(scene: &Scene, i: usize) -> Option<FlatMirrorView> {
     }
     lo = lo.max(glam::Vec2::splat(-1.0));
     hi = hi.min(glam::Vec2::splat(1.0));
-    if whole || hi.x <= lo.x || hi.y <= lo.y {
+    // Off screen: nothing reads the image, so it gets the smallest size.
+    let off_screen = !whole && (hi.x <= lo.x || hi.y <= lo.y);
+    if whole || off_screen {
         (lo, hi) = (glam::Vec2::splat(-1.0), glam::Vec2::splat(1.0));
     }
     let (c, s) = ((lo + hi) / 2.0, 2.0 / (hi - lo));
@@ -830,7 +832,12 @@ pub fn flat_mirror_view(scene: &Scene, i: usize) -> Option<FlatMirrorView> {
     let side = |extent: f32, out: u32| {
         let (min, max) = FLAT_MIRROR_SIZE;
         let max = max.min(out);
-        ((extent / 2.0 * out as f32).ceil() as u32).clamp(min.min(max), max)
+        let px = if off_screen {
+            0.0
+        } else {
+            extent / 2.0 * out as f32
+        };
+        (px.ceil() as u32).clamp(min.min(max), max)
     };
     Some(FlatMirrorView {
         view,
@@ -946,5 +953,10 @@ mod tests {
         }
         assert!(v.width >= 16 && v.width <= scene.output.width);
         assert!(v.height >= 16 && v.height <= scene.output.height);
+        // In front of the camera but far to its right: off screen, the smallest image.
+        let mut away = scene.clone();
+        away.objects[0].translate = [30.0, 0.0, -20.0];
+        let v = flat_mirror_view(&away, 0).expect("a flat mirror");
+        assert_eq!((v.width, v.height), (16, 16));
     }
 }
