@@ -297,4 +297,9 @@ fn flat_mirror_reflects_the_shown_environment() {
     );
     let fraction = match_fraction_with(&render(&scene_from_str(&toml)), SKY);
     assert!(fraction > 0.93, "{fraction}");
+    let sky = (0..H)
+        .flat_map(|y| (0..W).map(move |x| (x, y)))
+        .filter(|&(x, y)| reflection_with(x, y, false, SKY) == Some(SKY))
+        .count();
+    assert!(sky > 200, "only {sky} mirror pixels reflect the sky");
 }
