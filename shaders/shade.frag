@@ -63,7 +63,7 @@ void main() {
     }
     if (material.flags.z == 1u) {
         vec3 m = textureGrad(sampler2D(normal_texture, base_sampler), st * scale, dx * scale, dy * scale).rgb;
-        n = normal_map_world(n, v_object_tangent, m);
+        n = normal_map_world(n, v_object_tangent, m, material.surface.y);
     }
     if (!gl_FrontFacing != (frame.counts.y == 1u)) {
         n = -n;  // two-sided: light the side the eye sees (counts.y = 1: a mirrored view)
@@ -108,6 +108,17 @@ void main() {
     if (material.flags.w == 1u) {
         // A logic-op material draws onto the stored bits: its source is what the PNG would store.
         out_color.rgb = srgb_encode(color);
+    }
+    // glTF alpha modes: OPAQUE ignores alpha; MASK keeps alpha >= alphaCutoff fully opaque and
+    // drops the rest. Last, so no derivative above is taken in a quad with a killed lane.
+    uint alpha_mode = uint(material.alpha.x);
+    if (alpha_mode == 1u) {
+        out_color.a = 1.0;
+    } else if (alpha_mode == 2u) {
+        if (alpha < material.alpha.y) {
+            discard;
+        }
+        out_color.a = 1.0;
     }
     if (material.surface.w == 1.0) {
         out_color = vec4(v_uv, v_uv_affine.x, 2.0);  // test-only: Assets::show_uv

@@ -93,6 +93,9 @@ pub struct GltfDraw {
     pub color: [f32; 4],
     /// Index into [`Assets::textures`] of its base colour texture.
     pub texture: Option<usize>,
+    /// Index into [`Assets::textures`] of its normal texture (a linear copy of the image),
+    /// when it reads TEXCOORD_0 (the only set loaded).
+    pub normal: Option<usize>,
     /// The file's sampler (wrap_s in `filter.wrap`, wrap_t beside it).
     pub filter: scene::Filter,
     pub wrap_t: scene::WrapMode,
@@ -164,13 +167,32 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                     .load_gltf(i)
                     .map_err(|e| crate::InputError(e.to_string()))?;
                 let first = textures.len();
-                textures.extend(model.images.iter().map(|img| TextureData {
+                let image = |img: &scene::GltfImage, format| TextureData {
                     width: img.width,
                     height: img.height,
-                    format: vk::Format::R8G8B8A8_SRGB,
+                    format,
                     bytes: img.rgba8.clone(),
                     sanitized: 0,
-                }));
+                };
+                textures.extend(
+                    model
+                        .images
+                        .iter()
+                        .map(|img| image(img, vk::Format::R8G8B8A8_SRGB)),
+                );
+                // Normal maps hold vectors, not colours: a UNORM copy of each image one uses,
+                // so the sampler does not sRGB-decode it.
+                let mut linear: Vec<Option<usize>> = vec![None; model.images.len()];
+                for p in &model.primitives {
+                    let Some(n) = p.material.normal_texture.as_ref().filter(|n| n.tex_coord == 0)
+                    else {
+                        continue;
+                    };
+                    if linear[n.image].is_none() {
+                        linear[n.image] = Some(textures.len());
+                        textures.push(image(&model.images[n.image], vk::Format::R8G8B8A8_UNORM));
+                    }
+                }
                 for p in &model.primitives {
                     let t = p.material.base_color_texture.as_ref();
                     let filter = t.map_or_else(scene::Filter::default, |t| scene::Filter {
@@ -185,6 +207,12 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         mesh: MeshData::from_mesh(&p.mesh),
                         color: p.material.base_color_factor,
                         texture: t.map(|t| first + t.image),
+                        normal: p
+                            .material
+                            .normal_texture
+                            .as_ref()
+                            .filter(|n| n.tex_coord == 0)
+                            .and_then(|n| linear[n.image]),
                         filter,
                         wrap_t: t.map_or(scene::WrapMode::Repeat, |t| t.sampler.wrap_t),
                         material: p.material.clone(),

@@ -172,7 +172,9 @@ pub fn describe_with(
         .map(|t| {
             scene.materials.iter().any(|m| material_samples(m, t))
                 || scene.overlays.iter().any(|o| o.image == t)
-                || gltf_draws.iter().any(|g| g.texture == Some(t))
+                || gltf_draws
+                    .iter()
+                    .any(|g| g.texture == Some(t) || g.normal == Some(t))
         })
         .collect();
     let mut textures = vec![None; assets.textures.len()];
@@ -187,9 +189,10 @@ pub fn describe_with(
             ),
             None => (
                 format!("gltf image {}", t - scene.textures.len()),
-                gltf_draws
-                    .iter()
-                    .any(|g| g.texture == Some(t) && g.filter.mip != scene::MipFilter::None),
+                gltf_draws.iter().any(|g| {
+                    (g.texture == Some(t) || g.normal == Some(t))
+                        && g.filter.mip != scene::MipFilter::None
+                }),
             ),
         };
         let mips = if mipmaps {

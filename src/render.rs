@@ -204,9 +204,20 @@ fn material_uniforms(m: &scene::Material) -> shade::MaterialUniforms {
             u32::from(m.normal_map.is_some()),
             u32::from(m.logic_op.is_some()),
         ],
-        surface: [m.bump.as_ref().map_or(0.0, |b| b.scale), 0.0, 0.0, 0.0],
+        surface: [m.bump.as_ref().map_or(0.0, |b| b.scale), 1.0, 0.0, 0.0],
         reflection: [0.0; 4],
+        alpha: [0.0; 4],
     }
+}
+
+/// The centre of a mesh's bounding box (zero for an empty one).
+fn bounds_centre(m: &assets::MeshData) -> Vec3 {
+    let mut it = m.vertices.iter().map(|v| Vec3::from(v.position));
+    let Some(first) = it.next() else {
+        return Vec3::ZERO;
+    };
+    let (lo, hi) = it.fold((first, first), |(lo, hi), p| (lo.min(p), hi.max(p)));
+    (lo + hi) * 0.5
 }
 
 /// Opaque draws first in scene order, then the translucent ones back to front by the view
@@ -284,7 +295,7 @@ impl<'g> Renderer<'g> {
     }
 
     pub fn with_assets(gpu: &'g Gpu, scene: &Scene, assets: &Assets) -> Result<Self> {
-        check_device(gpu, scene)?;
+        check_device(gpu, scene, assets)?;
         let blits = |f| !assets.force_mip_fallback && can_blit_linear(gpu.format_features(f));
         let layout = frame::describe_with(scene, assets, &blits);
         let t0 = Instant::now();
@@ -506,36 +517,50 @@ impl<'g> Renderer<'g> {
         let mut view_z = Vec::new();
         let mut blends: Vec<scene::Blend> = Vec::new();
         let mut logic_ops: Vec<vk::LogicOp> = Vec::new();
-        // Built-in shapes and glTF primitives alike: (object, vertices, indices, material).
+        // Built-in shapes and glTF primitives alike: (object, vertices, indices, material, the
+        // file's blend, the centre translucent draws sort by in object space).
         let mut items = Vec::new();
         for (i, m) in assets.meshes.iter().enumerate() {
             if !m.indices.is_empty() {
-                items.push((i, m, scene.objects[i].material.unwrap_or(default_index)));
+                let material = scene.objects[i].material.unwrap_or(default_index);
+                items.push((i, m, material, None, Vec3::ZERO));
             }
         }
         for g in &assets.gltf {
-            let material = match scene.objects[g.object].material {
-                Some(m) => m,
+            let (material, blend) = match scene.objects[g.object].material {
+                Some(m) => (m, None),
                 None => {
-                    // The file's base colour and sampler (alpha modes: drawn opaque).
+                    // The file's base colour, sampler, normal texture and alpha mode.
                     let mut sampler = sampler_info(&g.filter, anisotropy);
                     sampler.address_mode_v = address_mode(g.wrap_t);
+                    let normal = g.normal.and_then(|t| self.layout.textures[t]);
+                    let mut uniforms = shade::MaterialUniforms {
+                        color: g.color,
+                        ..material_uniforms(&fallback)
+                    };
+                    uniforms.flags[2] = u32::from(normal.is_some());
+                    uniforms.surface[1] = g.material.normal_scale;
+                    let (alpha, blend) = match g.material.alpha_mode {
+                        scene::AlphaMode::Opaque => ([1.0, 0.0, 0.0, 0.0], None),
+                        scene::AlphaMode::Mask(cutoff) => ([2.0, cutoff, 0.0, 0.0], None),
+                        scene::AlphaMode::Blend => ([0.0; 4], Some(scene::Blend::ALPHA)),
+                    };
+                    uniforms.alpha = alpha;
                     materials.push(ShadeMaterial {
-                        uniforms: shade::MaterialUniforms {
-                            color: g.color,
-                            ..material_uniforms(&fallback)
-                        },
+                        uniforms,
                         texture: g.texture.and_then(|t| self.layout.textures[t]),
                         sampler,
                         height: None,
-                        normal: None,
+                        normal,
                     });
-                    materials.len() - 1
+                    (materials.len() - 1, blend)
                 }
             };
-            items.push((g.object, &g.mesh, material));
+            // One object holds many primitives: each sorts by its own centre.
+            let centre = bounds_centre(&g.mesh);
+            items.push((g.object, &g.mesh, material, blend, centre));
         }
-        for (i, mesh, material) in items {
+        for (i, mesh, material, file_blend, centre) in items {
             let o = &scene.objects[i];
             if mirror.is_some_and(|(mm, _)| mm.object == i) {
                 continue;
@@ -545,14 +570,15 @@ impl<'g> Renderer<'g> {
             if op.is_some() != logic {
                 continue; // logic-op objects are drawn by their own pass only
             }
+            let blend = match sm {
+                Some(m) => Some(m.blend).filter(|_| m.is_translucent()),
+                None => file_blend,
+            };
             // A pass holds either logic-op draws or opaque and translucent ones.
-            let pipeline = match sm {
-                Some(_) if op.is_some() => {
-                    let v = vk::LogicOp::from_raw(op.map_or(0, |o| o as i32));
-                    1 + index_of(&mut logic_ops, v)
-                }
-                Some(m) if m.is_translucent() => 1 + index_of(&mut blends, m.blend),
-                _ => 0,
+            let pipeline = match (op, blend) {
+                (Some(op), _) => 1 + index_of(&mut logic_ops, vk::LogicOp::from_raw(op as i32)),
+                (None, Some(b)) => 1 + index_of(&mut blends, b),
+                (None, None) => 0,
             };
             meshes.push(shade::GpuMesh::new(
                 gpu,
@@ -561,7 +587,7 @@ impl<'g> Renderer<'g> {
                 &format!("object {i}"),
             )?);
             let model = o.model_matrix(0.0);
-            view_z.push((view * model).w_axis.z);
+            view_z.push((view * model).transform_point3(centre).z);
             let own = self
                 .layout
                 .mirrors
@@ -793,7 +819,7 @@ pub fn decode_texels(format: vk::Format, width: u32, height: u32, bytes: &[u8]) 
 }
 
 /// Check what the scene asks of the device: sizes, formats, anisotropy (exit 2 when it can't).
-fn check_device(gpu: &Gpu, scene: &Scene) -> Result<()> {
+fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
     let l = gpu.limits();
     let limits = scene::DeviceLimits {
         max_image_dimension_2d: l.max_image_dimension2_d,
@@ -839,6 +865,19 @@ fn check_device(gpu: &Gpu, scene: &Scene) -> Result<()> {
             return Err(InputError(format!(
                 "{}: output.samples: object {i} is translucent; translucent materials are not accumulated (use samples = 1)",
                 scene.path.display()
+            ))
+            .into());
+        }
+        // The depth pre-pass neither blends nor alpha-tests: glTF BLEND and MASK need one sample.
+        let file_material = |g: &&assets::GltfDraw| scene.objects[g.object].material.is_none();
+        if let Some(g) = assets.gltf.iter().filter(file_material).find(|g| {
+            g.material.alpha_mode != scene::AlphaMode::Opaque
+        }) {
+            return Err(InputError(format!(
+                "{}: output.samples: object {} has a glTF material with alphaMode {:?}; only OPAQUE is accumulated (use samples = 1)",
+                scene.path.display(),
+                g.object,
+                g.material.alpha_mode
             ))
             .into());
         }

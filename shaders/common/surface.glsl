@@ -49,12 +49,13 @@ vec3 orthonormal_tangent(vec3 n, vec3 t) {
 // m * 2 - 1 with +X along increasing s (the tangent) and +Y up in the image (decreasing t).
 // The mesh's B = cross(N, T) * w points along increasing t (src/scene/mesh.rs), so +Y is -B.
 // N goes through the normal matrix, T through the model matrix (it is a surface direction).
-vec3 normal_map_world(vec3 n_world, vec4 t_object, vec3 m) {
+// scale multiplies the decoded x and y (glTF normalTexture.scale; 1 for scene materials).
+vec3 normal_map_world(vec3 n_world, vec4 t_object, vec3 m, float scale) {
     vec3 n = normalize(n_world);
     vec3 t = orthonormal_tangent(n, mat3(object.model) * t_object.xyz);
     float w = t_object.w < 0.0 ? -1.0 : 1.0;
     vec3 b = cross(n, t) * w;
-    vec3 c = m * 2.0 - 1.0;
+    vec3 c = (m * 2.0 - 1.0) * vec3(scale, scale, 1.0);
     vec3 r = t * c.x - b * c.y + n * c.z;
     float l = length(r);
     return l > 1e-20 ? r / l : n;

@@ -40,10 +40,12 @@ pub struct MaterialUniforms {
     pub specular: [f32; 4],
     pub mapping: [f32; 4],
     pub flags: [u32; 4],
-    /// x: bump scale.
+    /// x: bump scale, y: normal map scale.
     pub surface: [f32; 4],
     /// x reflectivity, y lookup (crate::envmap::material_reflection).
     pub reflection: [f32; 4],
+    /// x: glTF alpha mode (0 none, 1 OPAQUE, 2 MASK), y: MASK's alphaCutoff.
+    pub alpha: [f32; 4],
 }
 
 /// Mirrors `ObjectPush` in shaders/common/object.glsl.

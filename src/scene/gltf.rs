@@ -3,7 +3,9 @@
 //! decoded images.
 //!
 //! Baking: positions by the node's world matrix M; normals by its inverse
-//! transpose, renormalised; tangents' xyz by M, renormalised, w flipped where
+//! transpose, renormalised; tangents' xyz by M, renormalised, w negated into
+//! the mesh convention (B = cross(N, T) * w along increasing t; glTF's runs up
+//! the image), and flipped again where
 //! det M < 0 (a mirroring node), and there the triangles' winding is reversed
 //! too, so front faces stay counter-clockwise. Missing normals: flat (the
 //! primitive is de-indexed, one normal per triangle). Missing TEXCOORD_0:
@@ -438,7 +440,10 @@ fn load_primitive(
                     .iter()
                     .map(|&t| {
                         let xyz = normalize_or(linear * Vec3::new(t[0], t[1], t[2]), Vec3::X);
-                        let w = if t[3] < 0.0 { -1.0 } else { 1.0 };
+                        // glTF's B = cross(N, T) * w points up the image (decreasing t,
+                        // FlightHelmet's all do); the mesh convention's points down (along
+                        // increasing t, as MikkTSpace on these UVs gives): flip w.
+                        let w = if t[3] < 0.0 { 1.0 } else { -1.0 };
                         let w = if mirrored { -w } else { w };
                         [xyz.x, xyz.y, xyz.z, w]
                     })
@@ -646,6 +651,40 @@ mod tests {
         }
         // The PNGs are RGB: opaque after the conversion.
         assert!(m.images[0].rgba8.chunks_exact(4).all(|p| p[3] == 255));
+    }
+
+    #[test]
+    fn file_tangents_follow_the_mesh_convention() {
+        // B = cross(N, T) * w must run along increasing t (as generated tangents' do, and as
+        // shaders/common/surface.glsl reads it), judged by each triangle's own dP/dt.
+        let Some(p) = asset("bevy-assets/FlightHelmet/FlightHelmet.gltf") else {
+            return;
+        };
+        for prim in &load_gltf(&p).unwrap().primitives {
+            let m = &prim.mesh;
+            let (mut along, mut against) = (0, 0);
+            for f in m.indices.chunks_exact(3) {
+                let [a, b, c] = [0, 1, 2].map(|k| f[k] as usize);
+                let p = |i: usize| Vec3::from(m.positions[i]).as_dvec3();
+                let uv = |i: usize| glam::Vec2::from(m.uvs[i]).as_dvec2();
+                let (e1, e2) = (p(b) - p(a), p(c) - p(a));
+                let (d1, d2) = (uv(b) - uv(a), uv(c) - uv(a));
+                let det = d1.x * d2.y - d2.x * d1.y;
+                if det.abs() < 1e-12 {
+                    continue;
+                }
+                let dp_dt = (e2 * d1.x - e1 * d2.x) / det;
+                let t = m.tangents[a];
+                let bt = Vec3::from(m.normals[a]).cross(Vec3::new(t[0], t[1], t[2])) * t[3];
+                if dp_dt.dot(bt.as_dvec3()) > 0.0 {
+                    along += 1;
+                } else {
+                    against += 1;
+                }
+            }
+            let name = prim.name.as_deref().unwrap_or("?");
+            assert!(along > 50 * against, "{name}: {along} along t, {against} against");
+        }
     }
 
     #[test]
