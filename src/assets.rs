@@ -184,7 +184,11 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                 // so the sampler does not sRGB-decode it.
                 let mut linear: Vec<Option<usize>> = vec![None; model.images.len()];
                 for p in &model.primitives {
-                    let Some(n) = p.material.normal_texture.as_ref().filter(|n| n.tex_coord == 0)
+                    let Some(n) = p
+                        .material
+                        .normal_texture
+                        .as_ref()
+                        .filter(|n| n.tex_coord == 0)
                     else {
                         continue;
                     };

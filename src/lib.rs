@@ -7,8 +7,8 @@
 pub mod accum;
 pub mod assets;
 pub mod cli;
-pub mod filterbench;
 pub mod envmap;
+pub mod filterbench;
 pub mod frame;
 pub mod graph;
 pub mod image_io;

@@ -56,15 +56,16 @@ fn render_assets(scene: &Scene, assets: &Assets) -> Rgba32f {
 
 /// The test panels of AlphaBlendModeTest: 1.1 x 1.87 quads in a row at x = -3 .. 3.
 fn is_panel(g: &assets::GltfDraw) -> bool {
-    let (lo, hi) = g.mesh.vertices.iter().fold(
-        ([f32::MAX; 2], [f32::MIN; 2]),
-        |(lo, hi), v| {
+    let (lo, hi) = g
+        .mesh
+        .vertices
+        .iter()
+        .fold(([f32::MAX; 2], [f32::MIN; 2]), |(lo, hi), v| {
             (
                 [lo[0].min(v.position[0]), lo[1].min(v.position[1])],
                 [hi[0].max(v.position[0]), hi[1].max(v.position[1])],
             )
-        },
-    );
+        });
     (hi[0] - lo[0] - 1.1).abs() < 0.01 && (hi[1] - lo[1] - 1.87).abs() < 0.01
 }
 
@@ -116,7 +117,9 @@ fn alpha_modes_follow_the_gltf_spec() {
     let camera = "position = [0.0, 1.05, 7.0]\nlook_at = [0.0, 1.05, 0.0]\nfov_y = 30.0";
     let scene = model_scene(&path, camera, (480, 180));
     let mut a = assets::load(&scene).unwrap();
-    let panels: Vec<usize> = (0..a.gltf.len()).filter(|&i| is_panel(&a.gltf[i])).collect();
+    let panels: Vec<usize> = (0..a.gltf.len())
+        .filter(|&i| is_panel(&a.gltf[i]))
+        .collect();
     assert_eq!(panels.len(), 5, "the five test panels");
     let modes: Vec<(f32, AlphaMode)> = panels
         .iter()
@@ -167,9 +170,7 @@ fn alpha_modes_follow_the_gltf_spec() {
             let (p, &(_, mode)) = modes
                 .iter()
                 .enumerate()
-                .min_by(|a, b| {
-                    ((a.1 .0 as f64 - wx).abs()).total_cmp(&(b.1 .0 as f64 - wx).abs())
-                })
+                .min_by(|a, b| ((a.1 .0 as f64 - wx).abs()).total_cmp(&(b.1 .0 as f64 - wx).abs()))
                 .unwrap();
             // Inside the gradient only: its alpha changes by ~0.0013 a texel, and the pass's
             // trilinear footprint here is under 16 texels, so the texel alpha is known to 0.03.
@@ -189,7 +190,10 @@ fn alpha_modes_follow_the_gltf_spec() {
             match mode {
                 AlphaMode::Opaque => {
                     // Alpha ignored: the colour, even where the texture is nearly clear.
-                    assert!(near(got, cs, 1e-6), "opaque at ({x}, {y}): {got:?} vs {cs:?}");
+                    assert!(
+                        near(got, cs, 1e-6),
+                        "opaque at ({x}, {y}): {got:?} vs {cs:?}"
+                    );
                     assert_eq!(full.pixels[k][3], 1.0, "opaque writes alpha 1");
                     kept[p] += 1;
                 }
@@ -225,8 +229,15 @@ fn alpha_modes_follow_the_gltf_spec() {
         }
     }
     for (p, (x, mode)) in modes.iter().enumerate() {
-        eprintln!("panel at x = {x}: {mode:?}, {} pixels, {} kept", checked[p], kept[p]);
-        assert!(checked[p] > 500, "panel {mode:?}: only {} pixels", checked[p]);
+        eprintln!(
+            "panel at x = {x}: {mode:?}, {} pixels, {} kept",
+            checked[p], kept[p]
+        );
+        assert!(
+            checked[p] > 500,
+            "panel {mode:?}: only {} pixels",
+            checked[p]
+        );
         if let AlphaMode::Mask(c) = mode {
             // Both sides of the cutoff are on the panel, in quantity.
             assert!(
@@ -255,7 +266,10 @@ fn flight_helmet_normal_maps_change_the_shading() {
         intensity: 2.0,
     });
     let mut a = assets::load(&scene).unwrap();
-    assert!(a.gltf.iter().all(|g| g.normal.is_some()), "every primitive has its normal map");
+    assert!(
+        a.gltf.iter().all(|g| g.normal.is_some()),
+        "every primitive has its normal map"
+    );
     let mapped = render_assets(&scene, &a);
     for g in &mut a.gltf {
         g.normal = None;
@@ -283,7 +297,10 @@ fn flight_helmet_normal_maps_change_the_shading() {
     let mean = sum / covered as f64;
     eprintln!("{covered} pixels on the model: {changed} changed by > 0.01, mean |diff| {mean:.4}, {black} black");
     assert!(covered > 5000, "the helmet fills the view: {covered}");
-    assert!(changed * 5 > covered, "normal maps changed only {changed} of {covered} pixels");
+    assert!(
+        changed * 5 > covered,
+        "normal maps changed only {changed} of {covered} pixels"
+    );
     assert!(mean > 0.01, "mean difference {mean}");
     assert!(black * 1000 <= covered, "{black} black pixels");
 }

@@ -683,7 +683,10 @@ mod tests {
                 }
             }
             let name = prim.name.as_deref().unwrap_or("?");
-            assert!(along > 50 * against, "{name}: {along} along t, {against} against");
+            assert!(
+                along > 50 * against,
+                "{name}: {along} along t, {against} against"
+            );
         }
     }
 
