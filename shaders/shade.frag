@@ -20,6 +20,9 @@ layout(location = 6) in vec3 v_object_normal;
 layout(location = 7) in vec4 v_object_tangent;
 
 layout(location = 0) out vec4 out_color;
+#ifdef OIT
+layout(location = 1) out float out_revealage;
+#endif
 
 // f = 1 keeps the surface colour, f = 0 is all fog (SCENE-FORMAT.md [fog]).
 float fog_factor(vec3 world) {
@@ -123,4 +126,14 @@ void main() {
     if (material.surface.w == 1.0) {
         out_color = vec4(v_uv, v_uv_affine.x, 2.0);  // test-only: Assets::show_uv
     }
+#ifdef OIT
+    // Weighted blended OIT (McGuire and Bavoil 2013, weight eq. 7 of the view depth z, which
+    // reversed Z leaves alone): add (C a, a) w with w = a clamp(10 / (1e-5 + (z/5)^2 +
+    // (z/200)^6), 1e-2, 3e3); the revealage target multiplies by (1 - a).
+    float a = out_color.a;
+    float z = abs((frame.view * vec4(v_world, 1.0)).z);
+    float w = a * clamp(10.0 / (1e-5 + pow(z / 5.0, 2.0) + pow(z / 200.0, 6.0)), 1e-2, 3e3);
+    out_color = vec4(out_color.rgb * a, a) * w;
+    out_revealage = a;
+#endif
 }

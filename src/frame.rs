@@ -6,8 +6,8 @@
 
 use crate::assets::{Assets, TextureData};
 use crate::graph::{mip_count, FrameDesc, ImageDesc, ImageId, PassDesc};
-use crate::passes::mipfallback::MipFallbackPass;
 use crate::passes::encode::EncodePass;
+use crate::passes::mipfallback::MipFallbackPass;
 use crate::passes::overlay::OverlayPass;
 use crate::passes::{mipgen::MipPass, output::OutputPass, shade, upload::UploadPass};
 use crate::scene::{self, Scene};
@@ -60,6 +60,10 @@ pub enum Role {
         mirror: usize,
         face: u32,
     },
+    /// The translucent draws into the weighted blended OIT targets (`FrameLayout::oit`).
+    Oit,
+    /// Those targets composited over the colour image.
+    OitComposite,
 }
 
 /// A curved mirror's pre-pass images.
@@ -93,6 +97,9 @@ pub struct FrameLayout {
     /// The 8-bit output's stored bits (RGBA8_UNORM), which overlays write and the output
     /// copies; only when the scene has overlays or logic-op materials.
     pub bits: Option<ImageId>,
+    /// The weighted blended OIT targets, with `transparency = "weighted"` and something
+    /// translucent to draw.
+    pub oit: Option<crate::passes::oit::OitImages>,
 }
 
 /// Whether the scene works on the 8-bit output's stored bits (overlays, logic-op materials):
@@ -423,6 +430,18 @@ pub fn describe_with(
         push(&mut desc, sp, Role::Shade);
         None
     };
+    // Weighted blended OIT: the translucent draws leave the shade pass for these two.
+    let oit = if accum.is_none() && weighted_oit(scene, &gltf_draws) {
+        use crate::passes::oit;
+        let images = oit::OitImages::declare(&mut desc, width, height);
+        let ap = oit::declare_accumulate(&desc, images, depth, &sampled);
+        push(&mut desc, ap, Role::Oit);
+        let cp = oit::CompositePass::declare(&desc, images, color);
+        push(&mut desc, cp, Role::OitComposite);
+        Some(images)
+    } else {
+        None
+    };
     let mut bits = None;
     if needs_bits(scene) {
         let b = desc.add_image(ImageDesc::transient(
@@ -458,5 +477,21 @@ pub fn describe_with(
         env,
         mirrors,
         bits,
+        oit,
     }
+}
+
+/// Whether the scene asks for weighted blended OIT and has a translucent draw for it: an
+/// object with a translucent (not logic-op) material, or a glTF primitive whose own material
+/// is BLEND.
+fn weighted_oit(scene: &Scene, gltf_draws: &[&crate::assets::GltfDraw]) -> bool {
+    scene.output.transparency == scene::Transparency::Weighted
+        && (scene.objects.iter().any(|o| {
+            o.material.is_some_and(|m| {
+                let m = &scene.materials[m];
+                m.is_translucent() && m.logic_op.is_none()
+            })
+        }) || gltf_draws
+            .iter()
+            .any(|g| g.material.alpha_mode == scene::AlphaMode::Blend))
 }

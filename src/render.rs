@@ -6,8 +6,8 @@ use crate::frame::{self, FrameLayout, Role};
 use crate::graph::execute::{Executor, FrameStats, Pass};
 use crate::graph::{self, Plan};
 use crate::image_io::Rgba32f;
-use crate::passes::mipfallback;
 use crate::passes::encode::EncodePass;
+use crate::passes::mipfallback;
 use crate::passes::mipgen::{can_blit_linear, MipPass};
 use crate::passes::output::{readback_buffer, OutputPass};
 use crate::passes::overlay::OverlayPass;
@@ -278,6 +278,9 @@ enum ShadeKind {
     MirrorFace { mirror: usize, face: u32 },
     /// Only the logic-op objects, onto the stored bits, depth-tested against the kept depth.
     LogicOps,
+    /// Only the translucent objects, into the weighted blended OIT targets, depth-tested
+    /// against the kept depth (the main pass then draws only opaque ones).
+    Oit,
 }
 
 /// The index of `v` in `list`, appended when absent (one pipeline per distinct state).
@@ -365,9 +368,11 @@ impl<'g> Renderer<'g> {
                 }
                 Role::SampleDepth { sample } => {
                     if sample == 0 {
-                        shared = Some(std::rc::Rc::new(
-                            self.shade_pass(scene, assets, ShadeKind::Accumulate)?,
-                        ));
+                        shared = Some(std::rc::Rc::new(self.shade_pass(
+                            scene,
+                            assets,
+                            ShadeKind::Accumulate,
+                        )?));
                     }
                     let shade = shared.clone().expect("sample 0 comes first");
                     Box::new(crate::passes::depth::DepthPass { shade, sample })
@@ -388,9 +393,11 @@ impl<'g> Renderer<'g> {
                     )?)
                 }
                 Role::Env(r) => crate::envmap::build_pass(gpu, desc, &r, assets)?,
-                Role::MirrorFace { mirror, face } => {
-                    Box::new(self.shade_pass(scene, assets, ShadeKind::MirrorFace { mirror, face })?)
-                }
+                Role::MirrorFace { mirror, face } => Box::new(self.shade_pass(
+                    scene,
+                    assets,
+                    ShadeKind::MirrorFace { mirror, face },
+                )?),
                 Role::Background => {
                     let e = self
                         .layout
@@ -409,10 +416,20 @@ impl<'g> Renderer<'g> {
                 }
                 Role::Shade => {
                     let mut p = self.shade_pass(scene, assets, ShadeKind::Main)?;
-                    p.keep_depth = frame::has_logic_ops(scene);
+                    p.keep_depth = frame::has_logic_ops(scene) || self.layout.oit.is_some();
                     Box::new(p)
                 }
                 Role::LogicOps => Box::new(self.shade_pass(scene, assets, ShadeKind::LogicOps)?),
+                Role::Oit => Box::new(self.shade_pass(scene, assets, ShadeKind::Oit)?),
+                Role::OitComposite => {
+                    let images = self.layout.oit.expect("OIT targets");
+                    Box::new(crate::passes::oit::CompositePass::new(
+                        gpu,
+                        images,
+                        self.layout.color,
+                        desc.image(self.layout.color).format,
+                    )?)
+                }
                 Role::Encode => {
                     let bits = self.layout.bits.expect("encode writes the bits image");
                     Box::new(EncodePass::new(gpu, self.layout.color, bits)?)
@@ -574,6 +591,14 @@ impl<'g> Renderer<'g> {
                 Some(m) => Some(m.blend).filter(|_| m.is_translucent()),
                 None => file_blend,
             };
+            // Weighted OIT: translucent draws belong to its pass alone, blended by its targets.
+            let oit = self.layout.oit.is_some();
+            match kind {
+                ShadeKind::Oit if blend.is_none() => continue,
+                ShadeKind::Main if oit && blend.is_some() => continue,
+                _ => {}
+            }
+            let blend = blend.filter(|_| kind != ShadeKind::Oit);
             // A pass holds either logic-op draws or opaque and translucent ones.
             let pipeline = match (op, blend) {
                 (Some(op), _) => 1 + index_of(&mut logic_ops, vk::LogicOp::from_raw(op as i32)),
@@ -663,13 +688,14 @@ impl<'g> Renderer<'g> {
             ShadeKind::LogicOps => {
                 targets.color = self.layout.bits.expect("logic ops draw onto the bits");
             }
+            ShadeKind::Oit => {
+                targets.color = self.layout.oit.expect("OIT targets").accum;
+            }
             ShadeKind::Main => targets.load = env_layout.is_some_and(|e| e.show),
         }
         let mut env = match env_layout.filter(|e| e.shade || env_background) {
             Some(e) => Some(crate::passes::envset::EnvSet::new(
-                gpu,
-                e.images,
-                e.uniforms,
+                gpu, e.images, e.uniforms,
             )?),
             None => None,
         };
@@ -718,7 +744,12 @@ impl<'g> Renderer<'g> {
             draw_env,
             blends: blends.iter().map(blend_state).collect(),
             logic_ops,
-            load: logic,
+            load: logic || kind == ShadeKind::Oit,
+            oit: self
+                .layout
+                .oit
+                .filter(|_| kind == ShadeKind::Oit)
+                .map(|o| o.revealage),
         };
         match samples {
             Some(d) => ShadePass::new_accumulating(gpu, setup, d),
@@ -870,9 +901,12 @@ fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
         }
         // The depth pre-pass neither blends nor alpha-tests: glTF BLEND and MASK need one sample.
         let file_material = |g: &&assets::GltfDraw| scene.objects[g.object].material.is_none();
-        if let Some(g) = assets.gltf.iter().filter(file_material).find(|g| {
-            g.material.alpha_mode != scene::AlphaMode::Opaque
-        }) {
+        if let Some(g) = assets
+            .gltf
+            .iter()
+            .filter(file_material)
+            .find(|g| g.material.alpha_mode != scene::AlphaMode::Opaque)
+        {
             return Err(InputError(format!(
                 "{}: output.samples: object {} has a glTF material with alphaMode {:?}; only OPAQUE is accumulated (use samples = 1)",
                 scene.path.display(),

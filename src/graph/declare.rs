@@ -245,6 +245,8 @@ pub enum PassKind {
     Resolve,
     Encode,
     Overlay,
+    /// Weighted blended OIT: the accumulation and the composite.
+    Oit,
     Output,
 }
 
@@ -259,6 +261,7 @@ impl PassKind {
             PassKind::Resolve => "resolve",
             PassKind::Encode => "encode",
             PassKind::Overlay => "overlay",
+            PassKind::Oit => "oit",
             PassKind::Output => "output",
         }
     }

@@ -252,7 +252,7 @@ impl ScaledPipeline {
 }
 
 /// Begin rendering to `target` alone, loading it, or clearing it to `clear`.
-fn begin_color(ctx: &RecordCtx, target: ImageId, clear: Option<[f32; 4]>) -> Result<()> {
+pub(crate) fn begin_color(ctx: &RecordCtx, target: ImageId, clear: Option<[f32; 4]>) -> Result<()> {
     let color = [vk::RenderingAttachmentInfo::default()
         .image_view(ctx.attachment_view(target, 0, 0)?)
         .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)

@@ -9,6 +9,7 @@ pub mod envconvert;
 pub mod envset;
 pub mod mipfallback;
 pub mod mipgen;
+pub mod oit;
 pub mod output;
 pub mod overlay;
 pub mod resolve;

@@ -147,8 +147,10 @@ pub struct ShadePass {
     draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
     /// Draw onto what the targets hold (load colour, read depth): the logic-op pass.
     load: bool,
-    /// Store the depth for a later pass (the logic-op draws test against it).
+    /// Store the depth for a later pass (the logic-op and OIT draws test against it).
     pub keep_depth: bool,
+    /// The revealage target of an OIT accumulation pass (`ShadeSetup::oit`).
+    oit: Option<ImageId>,
 }
 
 /// What an accumulating shade pass draws per sample (src/passes/accumulate.rs records it).
@@ -198,6 +200,9 @@ pub struct ShadeSetup<'a> {
     pub logic_ops: Vec<vk::LogicOp>,
     /// Draw onto what the targets hold (load colour, read depth) instead of clearing them.
     pub load: bool,
+    /// Weighted blended OIT accumulation (src/passes/oit.rs): `targets.color` is the
+    /// accumulation target, this the revealage target; depth is read, not written.
+    pub oit: Option<ImageId>,
 }
 
 impl ShadePass {
@@ -357,33 +362,50 @@ impl ShadePass {
             )?
         };
         // Reflective materials need the environment's set 2 (shade_env.frag).
-        let frag = if env_layout.is_some() {
-            crate::shaders::SHADE_ENV_FRAG
-        } else {
-            crate::shaders::SHADE_FRAG
+        let frag = match (env_layout.is_some(), s.oit.is_some()) {
+            (false, false) => crate::shaders::SHADE_FRAG,
+            (true, false) => crate::shaders::SHADE_ENV_FRAG,
+            (false, true) => crate::shaders::SHADE_OIT_FRAG,
+            (true, true) => crate::shaders::SHADE_ENV_OIT_FRAG,
         };
-        let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
-            name: "shade opaque",
-            vert: crate::shaders::SHADE_VERT,
-            frag,
-            layout,
-            color_formats: &[s.color_format],
-            depth_format: Some(s.depth_format),
-            depth_test: Some(if samples.is_some() {
-                vk::CompareOp::EQUAL // the depth pre-pass's front-most fragment
+        // An OIT pass draws every (translucent) draw with pipeline 0: both targets blended.
+        let oit_formats = [s.color_format, crate::passes::oit::REVEALAGE_FORMAT];
+        let oit_blends = crate::passes::oit::BLENDS.map(Some);
+        let pipeline = gpu.create_graphics_pipeline_blends(
+            &GraphicsDesc {
+                name: "shade opaque",
+                vert: crate::shaders::SHADE_VERT,
+                frag,
+                layout,
+                color_formats: if s.oit.is_some() {
+                    &oit_formats
+                } else {
+                    &oit_formats[..1]
+                },
+                depth_format: Some(s.depth_format),
+                depth_test: Some(if samples.is_some() {
+                    vk::CompareOp::EQUAL // the depth pre-pass's front-most fragment
+                } else {
+                    vk::CompareOp::GREATER // reversed Z: near is 1
+                }),
+                depth_write: samples.is_none() && s.oit.is_none(),
+                blend: None,
+                logic_op: None,
+                input: VertexInput::Mesh,
+                cull: vk::CullModeFlags::NONE,
+            },
+            if s.oit.is_some() {
+                &oit_blends
+            } else if samples.is_some() {
+                &[Some(crate::vk::pipeline::BlendState {
+                    src: vk::BlendFactor::ONE,
+                    dst: vk::BlendFactor::ONE,
+                    op: vk::BlendOp::ADD,
+                })]
             } else {
-                vk::CompareOp::GREATER // reversed Z: near is 1
-            }),
-            depth_write: samples.is_none(),
-            blend: samples.as_ref().map(|_| crate::vk::pipeline::BlendState {
-                src: vk::BlendFactor::ONE,
-                dst: vk::BlendFactor::ONE,
-                op: vk::BlendOp::ADD,
-            }),
-            logic_op: None,
-            input: VertexInput::Mesh,
-            cull: vk::CullModeFlags::NONE,
-        })?;
+                &[None]
+            },
+        )?;
 
         let mut blend_pipelines = Vec::new();
         for b in &s.blends {
@@ -503,6 +525,7 @@ impl ShadePass {
             draw_env: s.draw_env,
             load: s.load,
             keep_depth: false,
+            oit: s.oit,
         })
     }
 
@@ -644,20 +667,27 @@ impl Pass for ShadePass {
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
         let extent = ctx.extent(self.targets.color, 0);
-        let color = [vk::RenderingAttachmentInfo::default()
-            .image_view(ctx.attachment_view(self.targets.color, 0, self.targets.layer)?)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(if self.targets.load || self.load {
-                vk::AttachmentLoadOp::LOAD
-            } else {
-                vk::AttachmentLoadOp::CLEAR
-            })
-            .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue {
-                color: vk::ClearColorValue {
-                    float32: self.targets.clear,
-                },
-            })];
+        let attachment = |image, clear| -> Result<_> {
+            Ok(vk::RenderingAttachmentInfo::default()
+                .image_view(ctx.attachment_view(image, 0, self.targets.layer)?)
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(if (self.targets.load || self.load) && self.oit.is_none() {
+                    vk::AttachmentLoadOp::LOAD
+                } else {
+                    vk::AttachmentLoadOp::CLEAR
+                })
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue {
+                    color: vk::ClearColorValue { float32: clear },
+                }))
+        };
+        let color = match self.oit {
+            Some(revealage) => vec![
+                attachment(self.targets.color, crate::passes::oit::CLEARS[0])?,
+                attachment(revealage, crate::passes::oit::CLEARS[1])?,
+            ],
+            None => vec![attachment(self.targets.color, self.targets.clear)?],
+        };
         let depth = vk::RenderingAttachmentInfo::default()
             .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
             .image_layout(if self.load {
@@ -803,7 +833,9 @@ impl AccumState {
                 )?,
                 m,
             )),
-            (Some(_), None) => anyhow::bail!("an environment background without an environment set"),
+            (Some(_), None) => {
+                anyhow::bail!("an environment background without an environment set")
+            }
             (None, _) => None,
         };
         Ok((
@@ -824,7 +856,10 @@ impl AccumState {
 impl ShadePass {
     /// Bind draw `k`'s environment set (a mirror's own cube, else the scene's), if any.
     fn bind_draw_env(&self, ctx: &RecordCtx, d: &Draw) -> Result<()> {
-        match (self.draw_env.get(d.mesh).and_then(|e| e.as_ref()), &self.env) {
+        match (
+            self.draw_env.get(d.mesh).and_then(|e| e.as_ref()),
+            &self.env,
+        ) {
             (Some(e), _) | (None, Some(e)) => e.bind(ctx, self.layout, 2),
             (None, None) => Ok(()),
         }

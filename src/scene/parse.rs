@@ -43,6 +43,7 @@ struct RawOutput {
     seed: u64,
     #[serde(deserialize_with = "exact")]
     background: [f32; 3],
+    transparency: Transparency,
 }
 
 impl Default for RawOutput {
@@ -57,6 +58,7 @@ impl Default for RawOutput {
             antialias: true,
             seed: 0,
             background: [0.0; 3],
+            transparency: Transparency::Sorted,
         }
     }
 }
@@ -846,6 +848,7 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
         antialias: o.antialias,
         seed: o.seed,
         background: o.background,
+        transparency: o.transparency,
     };
     let c = raw.camera;
     let camera = Camera {

@@ -88,6 +88,10 @@ string_enum! {
     SamplePattern { Random = "random", Stratified = "stratified", Halton = "halton", R2 = "r2" }
 }
 string_enum! {
+    /// `output.transparency`: how translucent draws are composited.
+    Transparency { Sorted = "sorted", Weighted = "weighted" }
+}
+string_enum! {
     /// `fog.mode`.
     FogMode { Linear = "linear", Exp = "exp", Exp2 = "exp2" }
 }
@@ -216,6 +220,9 @@ pub struct Output {
     pub seed: u64,
     /// Where nothing is drawn and no environment is shown; black.
     pub background: [f32; 3],
+    /// Translucent draws sorted back to front (exact "alpha" blending) or McGuire and
+    /// Bavoil's weighted blended order-independent approximation; sorted.
+    pub transparency: Transparency,
 }
 
 /// `[camera]`.

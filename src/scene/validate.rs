@@ -255,6 +255,17 @@ pub(crate) fn validate(scene: &Scene) -> R {
 
     for (i, m) in scene.materials.iter().enumerate() {
         let key = format!("materials[{i}]");
+        // Weighted blended OIT composites "over" only: other blends have no weighted form.
+        if o.transparency == Transparency::Weighted
+            && m.is_translucent()
+            && m.logic_op.is_none()
+            && m.blend != Blend::ALPHA
+        {
+            return Err(c.err(
+                &format!("{key}.blend"),
+                "output.transparency = \"weighted\" composites \"alpha\" blending only",
+            ));
+        }
         c.color(&format!("{key}.color"), &m.color)?;
         for (k, &s) in m.mapping_scale.iter().enumerate() {
             if !(s.is_finite() && s != 0.0) {

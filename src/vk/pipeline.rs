@@ -56,6 +56,16 @@ impl Gpu {
     }
 
     pub fn create_graphics_pipeline(&self, d: &GraphicsDesc) -> Result<vk::Pipeline> {
+        self.create_graphics_pipeline_blends(d, &vec![d.blend; d.color_formats.len()])
+    }
+
+    /// [`Gpu::create_graphics_pipeline`] with a blend state per colour attachment (`d.blend`
+    /// is ignored): weighted blended OIT adds into one target and multiplies into another.
+    pub fn create_graphics_pipeline_blends(
+        &self,
+        d: &GraphicsDesc,
+        blends: &[Option<BlendState>],
+    ) -> Result<vk::Pipeline> {
         let vs = self.shader_module(d.vert)?;
         let fs = self.shader_module(d.frag)?;
         let stages = [
@@ -114,10 +124,9 @@ impl Gpu {
             .depth_test_enable(d.depth_test.is_some())
             .depth_write_enable(d.depth_write)
             .depth_compare_op(d.depth_test.unwrap_or(vk::CompareOp::ALWAYS));
-        let attachments: Vec<_> = d
-            .color_formats
+        let attachments: Vec<_> = blends
             .iter()
-            .map(|_| {
+            .map(|blend| {
                 // A writing mode (logic op) acts on the colour bits, as on the lecture's RGB
                 // frame buffer: the stored alpha is kept (an XOR cursor must not punch holes).
                 let mask = if d.logic_op.is_some() {
@@ -128,7 +137,7 @@ impl Gpu {
                     vk::ColorComponentFlags::RGBA
                 };
                 let mut a = vk::PipelineColorBlendAttachmentState::default().color_write_mask(mask);
-                if let Some(b) = d.blend {
+                if let Some(b) = blend {
                     a = a
                         .blend_enable(true)
                         .src_color_blend_factor(b.src)

@@ -1,0 +1,23 @@
+#version 450
+// Weighted blended OIT composite (McGuire and Bavoil 2013): the weighted average colour
+// sum(C a w) / sum(a w), written with alpha = revealage r = prod(1 - a) and blended
+// (ONE_MINUS_SRC_ALPHA, SRC_ALPHA) over the opaque colour: C = (1 - r) avg + r Cd.
+layout(set = 0, binding = 0) uniform texture2D accum_texture;
+layout(set = 0, binding = 1) uniform texture2D revealage_texture;
+layout(set = 0, binding = 2) uniform sampler point_sampler;
+
+layout(location = 0) in vec2 v_uv;  // consumed: no OutputNotConsumed warning on lavapipe
+layout(location = 0) out vec4 out_color;
+
+void main() {
+    // This pixel's texel: v_uv * size is its centre, x + 0.5.
+    ivec2 p = ivec2(v_uv * vec2(textureSize(sampler2D(revealage_texture, point_sampler), 0)));
+    vec4 acc = texelFetch(sampler2D(accum_texture, point_sampler), p, 0);
+    float r = texelFetch(sampler2D(revealage_texture, point_sampler), p, 0).r;
+    // Half floats overflow past 65504: keep the average finite (the paper's guard).
+    if (isinf(max(max(abs(acc.r), abs(acc.g)), max(abs(acc.b), abs(acc.a))))) {
+        acc.rgb = vec3(acc.a);
+    }
+    // Nothing translucent here: acc = 0, r = 1, and the blend keeps Cd exactly.
+    out_color = vec4(acc.rgb / max(acc.a, 1e-5), r);
+}
