@@ -237,9 +237,15 @@ pub fn describe_with(
             );
         }
     }
-    let white = if scene.materials.iter().any(|m| m.texture.is_none())
+    // The white texture fills every unused slot: base texture, bump height, normal map.
+    let white = if scene
+        .materials
+        .iter()
+        .any(|m| m.texture.is_none() || m.bump.is_none() || m.normal_map.is_none())
         || scene.materials.is_empty()
-        || gltf_draws.iter().any(|g| g.texture.is_none())
+        || gltf_draws
+            .iter()
+            .any(|g| g.texture.is_none() || g.normal.is_none())
         || scene
             .objects
             .iter()
