@@ -6,12 +6,13 @@ layout(set = 0, binding = 0) uniform texture2D accum_texture;
 layout(set = 0, binding = 1) uniform texture2D revealage_texture;
 layout(set = 0, binding = 2) uniform sampler point_sampler;
 
-layout(location = 0) in vec2 v_uv;  // consumed: no OutputNotConsumed warning on lavapipe
+// Read only so the validation layer sees fullscreen.vert's output consumed (its v_uv runs
+// bottom-up here, so the pixel comes from gl_FragCoord).
+layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 out_color;
 
 void main() {
-    // This pixel's texel: v_uv * size is its centre, x + 0.5.
-    ivec2 p = ivec2(v_uv * vec2(textureSize(sampler2D(revealage_texture, point_sampler), 0)));
+    ivec2 p = ivec2(gl_FragCoord.xy);
     vec4 acc = texelFetch(sampler2D(accum_texture, point_sampler), p, 0);
     float r = texelFetch(sampler2D(revealage_texture, point_sampler), p, 0).r;
     // Half floats overflow past 65504: keep the average finite (the paper's guard).
@@ -20,4 +21,7 @@ void main() {
     }
     // Nothing translucent here: acc = 0, r = 1, and the blend keeps Cd exactly.
     out_color = vec4(acc.rgb / max(acc.a, 1e-5), r);
+    if (v_uv.x < -1.0) {
+        discard;  // never: the triangle's v_uv is >= 0
+    }
 }

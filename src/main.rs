@@ -67,6 +67,10 @@ enum Command {
         /// (rows, fitted slopes, and an SVG plot beside --json or convergence.svg).
         #[arg(long)]
         convergence: bool,
+        /// GPU ms of the translucent work, sorted against weighted blended OIT, and the
+        /// weighted image's RMSE / PSNR / FLIP against the sorted one.
+        #[arg(long)]
+        transparency: bool,
         /// The largest N of --convergence (a power of two).
         #[arg(long, default_value_t = 256, requires = "convergence")]
         max_samples: u32,
@@ -150,6 +154,7 @@ fn main() -> ExitCode {
             width,
             height,
             convergence,
+            transparency,
             max_samples,
             accum_overhead,
             dev,
@@ -167,6 +172,8 @@ fn main() -> ExitCode {
                 cli::bench_accum_overhead(&args, n)
             } else if convergence {
                 cli::bench_convergence(&args, max_samples)
+            } else if transparency {
+                cli::bench_transparency(&args)
             } else {
                 cli::bench(&args)
             }
