@@ -6,9 +6,6 @@ layout(set = 0, binding = 0) uniform texture2D accum_texture;
 layout(set = 0, binding = 1) uniform texture2D revealage_texture;
 layout(set = 0, binding = 2) uniform sampler point_sampler;
 
-// Read only so the validation layer sees fullscreen.vert's output consumed (its v_uv runs
-// bottom-up here, so the pixel comes from gl_FragCoord).
-layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 out_color;
 
 void main() {
@@ -21,7 +18,4 @@ void main() {
     }
     // Nothing translucent here: acc = 0, r = 1, and the blend keeps Cd exactly.
     out_color = vec4(acc.rgb / max(acc.a, 1e-5), r);
-    if (v_uv.x < -1.0) {
-        discard;  // never: the triangle's v_uv is >= 0
-    }
 }

@@ -56,7 +56,7 @@ pub fn constant_pipeline(
     };
     let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
         name: "accumulate constant",
-        vert: crate::shaders::FULLSCREEN_VERT,
+        vert: crate::shaders::FULLSCREEN_POS_VERT,
         frag: crate::shaders::ACCUM_CONST_FRAG,
         layout,
         color_formats: &[color_format],
@@ -120,7 +120,7 @@ impl ScaledPipeline {
         };
         let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
             name: "accumulate scaled",
-            vert: crate::shaders::FULLSCREEN_VERT,
+            vert: crate::shaders::FULLSCREEN_POS_VERT,
             frag: crate::shaders::ACCUM_SCALED_FRAG,
             layout,
             color_formats: &[color_format],

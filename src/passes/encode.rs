@@ -65,7 +65,7 @@ impl FullscreenPipeline {
         let layout = unsafe { dev.create_pipeline_layout(&info, None)? };
         let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
             name,
-            vert: crate::shaders::FULLSCREEN_VERT,
+            vert: crate::shaders::FULLSCREEN_POS_VERT,
             frag,
             layout,
             color_formats: &[target],

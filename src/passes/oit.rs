@@ -170,7 +170,7 @@ impl CompositePass {
         };
         let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
             name: "oit composite",
-            vert: crate::shaders::FULLSCREEN_VERT,
+            vert: crate::shaders::FULLSCREEN_POS_VERT,
             frag: crate::shaders::OIT_COMPOSITE_FRAG,
             layout,
             color_formats: &[format],
