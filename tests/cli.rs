@@ -93,3 +93,33 @@ fn bench_writes_per_pass_json() {
         .iter()
         .any(|p| p["kind"] == "shade" && p["median_ms"].as_f64().unwrap() > 0.0));
 }
+
+#[test]
+fn bench_transparency_compares_sorted_and_weighted() {
+    let json = out_dir("bench_transparency").join("t.json");
+    let (code, out, err) = specula(
+        &[
+            "bench",
+            "scenes/transparency-stack.toml",
+            "--transparency",
+            "--frames",
+            "2",
+            "--width",
+            "160",
+            "--height",
+            "90",
+            "--validate",
+            "--json",
+            path_str(&json),
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("weighted against sorted"), "{out}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(v["oit_pass_ms"].as_f64().unwrap() > 0.0);
+    // Seven 0.5-alpha layers: weighted differs from sorted, but not wildly.
+    let rmse = v["rmse"].as_f64().unwrap();
+    assert!(rmse > 1e-3 && rmse < 0.1, "rmse {rmse}");
+}
