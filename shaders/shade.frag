@@ -1,5 +1,5 @@
 #version 450
-// variants: REFLECT BUMP NORMAL_MAP GRAD
+// variants: REFLECT BUMP NORMAL_MAP GRAD OIT
 // (build.rs compiles one module per subset; each material's pipeline uses its own.)
 // Blinn-Phong shading with the scene's lights, textures through the material's mapping, and fog.
 #include "common/frame.glsl"
@@ -22,6 +22,9 @@ layout(location = 6) in vec3 v_object_normal;
 layout(location = 7) in vec4 v_object_tangent;
 
 layout(location = 0) out vec4 out_color;
+#ifdef OIT
+layout(location = 1) out float out_revealage;
+#endif
 
 // f = 1 keeps the surface colour, f = 0 is all fog (SCENE-FORMAT.md [fog]).
 float fog_factor(vec3 world) {
@@ -72,7 +75,7 @@ void main() {
 #endif
 #ifdef NORMAL_MAP
     vec3 m = textureGrad(sampler2D(normal_texture, base_sampler), st * scale, dx * scale, dy * scale).rgb;
-    n = normal_map_world(n, v_object_tangent, m);
+    n = normal_map_world(n, v_object_tangent, m, material.surface.y);
 #endif
     if (!gl_FrontFacing != (frame.counts.y == 1u)) {
         n = -n;  // two-sided: light the side the eye sees (counts.y = 1: a mirrored view)
@@ -122,7 +125,28 @@ void main() {
         // A logic-op material draws onto the stored bits: its source is what the PNG would store.
         out_color.rgb = srgb_encode(color);
     }
+    // glTF alpha modes: OPAQUE ignores alpha; MASK keeps alpha >= alphaCutoff fully opaque and
+    // drops the rest. Last, so no derivative above is taken in a quad with a killed lane.
+    uint alpha_mode = uint(material.alpha.x);
+    if (alpha_mode == 1u) {
+        out_color.a = 1.0;
+    } else if (alpha_mode == 2u) {
+        if (alpha < material.alpha.y) {
+            discard;
+        }
+        out_color.a = 1.0;
+    }
     if (material.surface.w == 1.0) {
         out_color = vec4(v_uv, v_uv_affine.x, 2.0);  // test-only: Assets::show_uv
     }
+#ifdef OIT
+    // Weighted blended OIT (McGuire and Bavoil 2013, weight eq. 7 of the view depth z, which
+    // reversed Z leaves alone): add (C a, a) w with w = a clamp(10 / (1e-5 + (z/5)^2 +
+    // (z/200)^6), 1e-2, 3e3); the revealage target multiplies by (1 - a).
+    float a = out_color.a;
+    float z = abs((frame.view * vec4(v_world, 1.0)).z);
+    float w = a * clamp(10.0 / (1e-5 + pow(z / 5.0, 2.0) + pow(z / 200.0, 6.0)), 1e-2, 3e3);
+    out_color = vec4(out_color.rgb * a, a) * w;
+    out_revealage = a;
+#endif
 }

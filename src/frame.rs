@@ -71,6 +71,10 @@ pub enum Role {
     FlatMirror {
         mirror: usize,
     },
+    /// The translucent draws into the weighted blended OIT targets (`FrameLayout::oit`).
+    Oit,
+    /// Those targets composited over the colour image.
+    OitComposite,
 }
 
 /// A mirror's pre-pass images.
@@ -107,6 +111,9 @@ pub struct FrameLayout {
     /// The 8-bit output's stored bits (RGBA8_UNORM), which overlays write and the output
     /// copies; only when the scene has overlays or logic-op materials.
     pub bits: Option<ImageId>,
+    /// The weighted blended OIT targets, with `transparency = "weighted"` and something
+    /// translucent to draw.
+    pub oit: Option<crate::passes::oit::OitImages>,
 }
 
 /// Whether the scene works on the 8-bit output's stored bits (overlays, logic-op materials):
@@ -186,7 +193,9 @@ pub fn describe_with(
         .map(|t| {
             scene.materials.iter().any(|m| material_samples(m, t))
                 || scene.overlays.iter().any(|o| o.image == t)
-                || gltf_draws.iter().any(|g| g.texture == Some(t))
+                || gltf_draws
+                    .iter()
+                    .any(|g| g.texture == Some(t) || g.normal == Some(t))
         })
         .collect();
     let mut textures = vec![None; assets.textures.len()];
@@ -201,9 +210,10 @@ pub fn describe_with(
             ),
             None => (
                 format!("gltf image {}", t - scene.textures.len()),
-                gltf_draws
-                    .iter()
-                    .any(|g| g.texture == Some(t) && g.filter.mip != scene::MipFilter::None),
+                gltf_draws.iter().any(|g| {
+                    (g.texture == Some(t) || g.normal == Some(t))
+                        && g.filter.mip != scene::MipFilter::None
+                }),
             ),
         };
         let mips = if mipmaps {
@@ -241,6 +251,8 @@ pub fn describe_with(
             );
         }
     }
+    // The white texture fills every unused slot: base texture, bump height, normal map.
+    // (Empty bump and normal-map slots bind the material's base texture: see ShadePass.)
     let white = if scene.materials.iter().any(|m| m.texture.is_none())
         || scene.materials.is_empty()
         || gltf_draws.iter().any(|g| g.texture.is_none())
@@ -463,6 +475,18 @@ pub fn describe_with(
         push(&mut desc, sp, Role::Shade);
         None
     };
+    // Weighted blended OIT: the translucent draws leave the shade pass for these two.
+    let oit = if accum.is_none() && weighted_oit(scene, &gltf_draws) {
+        use crate::passes::oit;
+        let images = oit::OitImages::declare(&mut desc, width, height);
+        let ap = oit::declare_accumulate(&desc, images, depth, &sampled);
+        push(&mut desc, ap, Role::Oit);
+        let cp = oit::CompositePass::declare(&desc, images, color);
+        push(&mut desc, cp, Role::OitComposite);
+        Some(images)
+    } else {
+        None
+    };
     let mut bits = None;
     if needs_bits(scene) {
         let b = desc.add_image(ImageDesc::transient(
@@ -498,5 +522,21 @@ pub fn describe_with(
         env,
         mirrors,
         bits,
+        oit,
     }
+}
+
+/// Whether the scene asks for weighted blended OIT and has a translucent draw for it: an
+/// object with a translucent (not logic-op) material, or a glTF primitive whose own material
+/// is BLEND.
+fn weighted_oit(scene: &Scene, gltf_draws: &[&crate::assets::GltfDraw]) -> bool {
+    scene.output.transparency == scene::Transparency::Weighted
+        && (scene.objects.iter().any(|o| {
+            o.material.is_some_and(|m| {
+                let m = &scene.materials[m];
+                m.is_translucent() && m.logic_op.is_none()
+            })
+        }) || gltf_draws
+            .iter()
+            .any(|g| g.material.alpha_mode == scene::AlphaMode::Blend))
 }

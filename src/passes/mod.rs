@@ -10,6 +10,7 @@ pub mod envset;
 pub mod fullscreen;
 pub mod mipfallback;
 pub mod mipgen;
+pub mod oit;
 pub mod output;
 pub mod overlay;
 pub mod resolve;

@@ -40,10 +40,12 @@ pub struct MaterialUniforms {
     pub specular: [f32; 4],
     pub mapping: [f32; 4],
     pub flags: [u32; 4],
-    /// x: bump scale.
+    /// x: bump scale, y: normal map scale.
     pub surface: [f32; 4],
     /// x reflectivity, y lookup (crate::envmap::material_reflection).
     pub reflection: [f32; 4],
+    /// x: glTF alpha mode (0 none, 1 OPAQUE, 2 MASK), y: MASK's alphaCutoff.
+    pub alpha: [f32; 4],
 }
 
 /// Mirrors `ObjectPush` in shaders/common/object.glsl.
@@ -145,8 +147,10 @@ pub struct ShadePass {
     draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
     /// Draw onto what the targets hold (load colour, read depth): the logic-op pass.
     load: bool,
-    /// Store the depth for a later pass (the logic-op draws test against it).
+    /// Store the depth for a later pass (the logic-op and OIT draws test against it).
     pub keep_depth: bool,
+    /// The revealage target of an OIT accumulation pass (`ShadeSetup::oit`).
+    oit: Option<ImageId>,
 }
 
 /// What an accumulating shade pass draws per sample (src/passes/accumulate.rs records it).
@@ -196,6 +200,9 @@ pub struct ShadeSetup<'a> {
     pub logic_ops: Vec<vk::LogicOp>,
     /// Draw onto what the targets hold (load colour, read depth) instead of clearing them.
     pub load: bool,
+    /// Weighted blended OIT accumulation (src/passes/oit.rs): `targets.color` is the
+    /// accumulation target, this the revealage target; depth is read, not written.
+    pub oit: Option<ImageId>,
 }
 
 impl ShadePass {
@@ -358,13 +365,17 @@ impl ShadePass {
         // accumulating, additive with an EQUAL test against the depth pre-pass); 1.. are the
         // blend states, then the logic ops. The variant is the material's features.
         let has_env = env_layout.is_some();
+        let oit = s.oit.is_some();
+        // An OIT pass draws its (translucent) draws with state 0 into both targets, blended.
+        let oit_formats = [s.color_format, crate::passes::oit::REVEALAGE_FORMAT];
+        let oit_blends = crate::passes::oit::BLENDS.map(Some);
         let mut keys: Vec<(usize, usize)> = s
             .draws
             .iter()
             .map(|d| {
                 (
                     d.pipeline,
-                    variant(&s.materials[d.material].uniforms, has_env),
+                    variant(&s.materials[d.material].uniforms, has_env, oit),
                 )
             })
             .collect();
@@ -387,6 +398,7 @@ impl ShadePass {
                 cull: vk::CullModeFlags::NONE,
             };
             match state {
+                0 if oit => g.color_formats = &oit_formats,
                 0 if samples.is_some() => {
                     g.depth_test = Some(vk::CompareOp::EQUAL); // the pre-pass's front-most
                     g.blend = Some(BlendState {
@@ -405,7 +417,12 @@ impl ShadePass {
                     g.logic_op = Some(s.logic_ops[i - 1 - s.blends.len()]);
                 }
             }
-            pipelines.push(((state, var), gpu.create_graphics_pipeline(&g)?));
+            let p = if oit && state == 0 {
+                gpu.create_graphics_pipeline_blends(&g, &oit_blends)?
+            } else {
+                gpu.create_graphics_pipeline(&g)?
+            };
+            pipelines.push(((state, var), p));
         }
         let draw_pipelines: Vec<vk::Pipeline> = s
             .draws
@@ -413,7 +430,7 @@ impl ShadePass {
             .map(|d| {
                 let key = (
                     d.pipeline,
-                    variant(&s.materials[d.material].uniforms, has_env),
+                    variant(&s.materials[d.material].uniforms, has_env, oit),
                 );
                 pipelines
                     .iter()
@@ -506,6 +523,7 @@ impl ShadePass {
             draw_env: s.draw_env,
             load: s.load,
             keep_depth: false,
+            oit: s.oit,
         })
     }
 
@@ -648,20 +666,27 @@ impl Pass for ShadePass {
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
         let extent = ctx.extent(self.targets.color, 0);
-        let color = [vk::RenderingAttachmentInfo::default()
-            .image_view(ctx.attachment_view(self.targets.color, 0, self.targets.layer)?)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(if self.targets.load || self.load {
-                vk::AttachmentLoadOp::LOAD
-            } else {
-                vk::AttachmentLoadOp::CLEAR
-            })
-            .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue {
-                color: vk::ClearColorValue {
-                    float32: self.targets.clear,
-                },
-            })];
+        let attachment = |image, clear| -> Result<_> {
+            Ok(vk::RenderingAttachmentInfo::default()
+                .image_view(ctx.attachment_view(image, 0, self.targets.layer)?)
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(if (self.targets.load || self.load) && self.oit.is_none() {
+                    vk::AttachmentLoadOp::LOAD
+                } else {
+                    vk::AttachmentLoadOp::CLEAR
+                })
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue {
+                    color: vk::ClearColorValue { float32: clear },
+                }))
+        };
+        let color = match self.oit {
+            Some(revealage) => vec![
+                attachment(self.targets.color, crate::passes::oit::CLEARS[0])?,
+                attachment(revealage, crate::passes::oit::CLEARS[1])?,
+            ],
+            None => vec![attachment(self.targets.color, self.targets.clear)?],
+        };
         let depth = vk::RenderingAttachmentInfo::default()
             .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
             .image_layout(if self.load {
@@ -994,12 +1019,14 @@ fn bind_if_new(ctx: &RecordCtx, bound: &mut vk::Pipeline, p: vk::Pipeline) {
 
 /// The shader variant (`SHADE_FRAG_VARIANTS` index) for a material: bit 0 REFLECT (only
 /// where the pass binds an environment set), bit 1 BUMP, bit 2 NORMAL_MAP, bit 3 GRAD (the
-/// cylindrical and spherical mappings, whose longitude wraps).
-pub fn variant(m: &MaterialUniforms, has_env: bool) -> usize {
+/// cylindrical and spherical mappings, whose longitude wraps), bit 4 OIT (the pass writes the
+/// weighted blended OIT targets).
+pub fn variant(m: &MaterialUniforms, has_env: bool, oit: bool) -> usize {
     let reflect = has_env && m.reflection[1] != 0.0;
     let grad = m.mapping[2] == 2.0 || m.mapping[2] == 3.0;
     usize::from(reflect)
         | (m.flags[1] as usize) << 1
         | (m.flags[2] as usize) << 2
         | usize::from(grad) << 3
+        | usize::from(oit) << 4
 }
