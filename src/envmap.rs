@@ -708,8 +708,9 @@ fn declare_source(
     images
 }
 
-/// The cube face size of object `i`'s mirror pre-pass, when it is a curved mirror: twice its
-/// radius on screen in pixels, rounded up to a power of two, within [16, 512].
+/// The cube face size of object `i`'s mirror pre-pass, when it is a curved mirror: the
+/// material's `mirror_size`, else twice its radius on screen in pixels, rounded up to a power
+/// of two, within [16, 512].
 pub fn mirror_face_size(scene: &Scene, i: usize) -> Option<u32> {
     let o = &scene.objects[i];
     let m = &scene.materials[o.material?];
@@ -721,6 +722,9 @@ pub fn mirror_face_size(scene: &Scene, i: usize) -> Option<u32> {
         scene::Shape::Builtin(scene::MeshKind::Plane | scene::MeshKind::Quad)
     ) {
         return None;
+    }
+    if m.mirror_size > 0 {
+        return Some(m.mirror_size);
     }
     let model = o.model_matrix(0.0);
     let centre = model.transform_point3(glam::Vec3::ZERO);
@@ -839,13 +843,23 @@ pub fn flat_mirror_view(scene: &Scene, i: usize) -> Option<FlatMirrorView> {
         };
         (px.ceil() as u32).clamp(min.min(max), max)
     };
+    let (mut width, mut height) = (
+        side(hi.x - lo.x, scene.output.width),
+        side(hi.y - lo.y, scene.output.height),
+    );
+    if m.mirror_size > 0 {
+        // The scene's size for the longer side, the rectangle's aspect kept.
+        let k = m.mirror_size as f32 / width.max(height) as f32;
+        width = ((width as f32 * k).round() as u32).max(1);
+        height = ((height as f32 * k).round() as u32).max(1);
+    }
     Some(FlatMirrorView {
         view,
         proj,
         ray_proj,
         eye: reflect.transform_point3(eye),
-        width: side(hi.x - lo.x, scene.output.width),
-        height: side(hi.y - lo.y, scene.output.height),
+        width,
+        height,
     })
 }
 

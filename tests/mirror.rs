@@ -154,3 +154,54 @@ fn mirror_pre_pass_and_accumulated_samples_show_the_environment() {
         }
     }
 }
+
+/// (name, width, height) of the frame's images whose name starts with "mirror 0".
+fn mirror_images(toml: &str) -> Vec<(String, u32, u32)> {
+    let scene = scene_from_str(toml);
+    let assets = specula::assets::load(&scene).unwrap();
+    let layout = specula::frame::describe(&scene, &assets);
+    layout
+        .desc
+        .images
+        .iter()
+        .filter(|d| d.name.starts_with("mirror 0 ") && !d.name.contains("dummy"))
+        .map(|d| (d.name.clone(), d.width, d.height))
+        .collect()
+}
+
+#[test]
+fn mirror_size_overrides_the_pre_pass_size() {
+    // Curved: automatic is from the sphere's size on screen; the key sets the face size.
+    let auto = mirror_images(&box_scene(64, true));
+    assert!(
+        auto.iter()
+            .any(|(n, w, _)| n == "mirror 0 cube" && *w != 96),
+        "{auto:?}"
+    );
+    let sized = box_scene(64, true).replace(
+        "reflectivity = 1.0\n",
+        "reflectivity = 1.0\nmirror_size = 96\n",
+    );
+    let sized = mirror_images(&sized);
+    assert!(
+        sized.contains(&("mirror 0 cube".into(), 96, 96)),
+        "{sized:?}"
+    );
+    // Flat: the longer side of the image becomes the key's value, the aspect kept.
+    let flat = |extra: &str| {
+        format!(
+            "[output]\nwidth = 320\nheight = 180\n[camera]\nposition = [0.0, 0.5, 4.0]\nlook_at = [0.0, 0.0, 0.0]\n[[materials]]\nname = \"mirror\"\nreflect = \"mirror\"\nreflectivity = 1.0\n{extra}[[objects]]\nmesh = \"quad\"\nmaterial = \"mirror\"\nscale = [1.5, 0.75, 1.0]\n[[objects]]\nmesh = \"cube\"\ntranslate = [0.0, 0.0, 1.5]\nscale = 0.3\n"
+        )
+    };
+    let (_, w0, h0) = mirror_images(&flat(""))
+        .into_iter()
+        .find(|(n, _, _)| n == "mirror 0 image")
+        .expect("a flat pre-pass image");
+    let (_, w, h) = mirror_images(&flat("mirror_size = 64\n"))
+        .into_iter()
+        .find(|(n, _, _)| n == "mirror 0 image")
+        .unwrap();
+    assert_eq!(w.max(h), 64);
+    let (a0, a) = (w0 as f64 / h0 as f64, w as f64 / h as f64);
+    assert!((a - a0).abs() / a0 < 0.05, "aspect {a0} -> {a}");
+}

@@ -260,6 +260,7 @@ fn example_reads_every_value_as_written() {
             normal_map: None,
             reflect: Reflect::None,
             reflectivity: 0.0,
+            mirror_size: 0,
             lookup: Some(Lookup::Cube),
             opacity: 1.0,
             blend: Blend::ALPHA,
@@ -570,6 +571,7 @@ const BAD: &[(&str, &str)] = &[
     ),
     ("[[materials]]\nname = \"a\"\nopacity = 1.5\n", "scenes/a.toml:3:1: materials[0].opacity: must be in [0, 1], got 1.5"),
     ("[[materials]]\nname = \"a\"\nreflectivity = -0.5\n", "scenes/a.toml:3:1: materials[0].reflectivity: must be in [0, 1], got -0.5"),
+    ("[[materials]]\nname = \"a\"\nmirror_size = 8\n", "scenes/a.toml:3:1: materials[0].mirror_size: must be in 16..=4096, got 8"),
     (
         "[[materials]]\nname = \"a\"\nfilter = { anisotropy = 32 }\n",
         "scenes/a.toml:3:12: materials[0].filter.anisotropy: must be in 1..=16, got 32",

@@ -406,6 +406,10 @@ pub struct Material {
     pub reflect: Reflect,
     /// In [0, 1]; 0.
     pub reflectivity: f32,
+    /// `reflect = "mirror"`: the pre-pass image size, 0 (the default) to follow the mirror's
+    /// size on screen; else the cube face size of a curved mirror, or the longer side of a
+    /// flat mirror's image (its aspect kept). In [16, 4096] (within every device's limits).
+    pub mirror_size: u32,
     /// `None`: the environment's own layout (`EnvironmentSource::layout`).
     pub lookup: Option<Lookup>,
     /// In [0, 1]; 1.
@@ -436,6 +440,7 @@ impl Default for Material {
             normal_map: None,
             reflect: Reflect::None,
             reflectivity: 0.0,
+            mirror_size: 0,
             lookup: None,
             opacity: 1.0,
             blend: Blend::ALPHA,

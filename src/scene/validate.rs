@@ -287,6 +287,9 @@ pub(crate) fn validate(scene: &Scene) -> R {
             c.finite(&format!("{key}.bump.scale"), b.scale)?;
         }
         c.unit(&format!("{key}.reflectivity"), m.reflectivity)?;
+        if m.mirror_size != 0 {
+            c.int_range(&format!("{key}.mirror_size"), m.mirror_size, 16, 4096)?;
+        }
         c.unit(&format!("{key}.opacity"), m.opacity)?;
         if m.reflect == Reflect::Environment && scene.environment.is_none() {
             return Err(c.err(
