@@ -204,7 +204,7 @@ impl Pass for AccumOpPass {
             AccumOp::Accumulate { source, scale } | AccumOp::Load { source, scale } => {
                 self.scaled.as_ref().expect("scaled pipeline").draw(
                     ctx,
-                    source,
+                    &[source],
                     self.accum,
                     true,
                     bytemuck::bytes_of(&[scale; 4]),

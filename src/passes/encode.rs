@@ -66,6 +66,6 @@ impl Pass for EncodePass {
     }
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        self.pipe.draw(ctx, self.source, self.bits, false, &[])
+        self.pipe.draw(ctx, &[self.source], self.bits, false, &[])
     }
 }

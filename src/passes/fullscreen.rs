@@ -1,6 +1,7 @@
-//! A fullscreen-triangle pipeline that reads one texture (set 0: binding 0 the image,
-//! binding 1 a nearest sampler) into one colour target, with optional blending or logic op and
-//! fragment push constants: the encode, overlay, glAccum and resolve passes share it.
+//! A fullscreen-triangle pipeline that reads N textures (set 0: bindings 0..N the images,
+//! binding N a nearest sampler) into one colour target, with optional blending or logic op and
+//! fragment push constants: the encode, overlay, glAccum, resolve and OIT composite passes
+//! share it.
 
 use crate::graph::execute::RecordCtx;
 use crate::graph::ImageId;
@@ -18,6 +19,8 @@ pub struct FullscreenPipeline {
     pool: vk::DescriptorPool,
     pub set: vk::DescriptorSet,
     sampler: vk::Sampler,
+    /// How many images the set holds (bindings 0..sources).
+    sources: u32,
     written: Cell<bool>,
 }
 
@@ -31,19 +34,33 @@ impl FullscreenPipeline {
         logic_op: Option<vk::LogicOp>,
         push_size: u32,
     ) -> Result<Self> {
+        Self::with_sources(gpu, name, frag, target, blend, logic_op, push_size, 1)
+    }
+
+    /// [`FullscreenPipeline::new`] reading `sources` images.
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_sources(
+        gpu: &Gpu,
+        name: &str,
+        frag: &[u8],
+        target: vk::Format,
+        blend: Option<BlendState>,
+        logic_op: Option<vk::LogicOp>,
+        push_size: u32,
+        sources: u32,
+    ) -> Result<Self> {
         let dev = &gpu.device;
-        let bindings = [
+        let binding = |b: u32, ty| {
             vk::DescriptorSetLayoutBinding::default()
-                .binding(0)
-                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .binding(b)
+                .descriptor_type(ty)
                 .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(1)
-                .descriptor_type(vk::DescriptorType::SAMPLER)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
-        ];
+                .stage_flags(vk::ShaderStageFlags::FRAGMENT)
+        };
+        let mut bindings: Vec<_> = (0..sources)
+            .map(|b| binding(b, vk::DescriptorType::SAMPLED_IMAGE))
+            .collect();
+        bindings.push(binding(sources, vk::DescriptorType::SAMPLER));
         let set_layout = unsafe {
             dev.create_descriptor_set_layout(
                 &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
@@ -78,7 +95,7 @@ impl FullscreenPipeline {
         let sizes = [
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::SAMPLED_IMAGE,
-                descriptor_count: 1,
+                descriptor_count: sources,
             },
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::SAMPLER,
@@ -116,43 +133,60 @@ impl FullscreenPipeline {
             pool,
             set,
             sampler,
+            sources,
             written: Cell::new(false),
         })
     }
 
-    /// Point the set at `source` (once), begin rendering into `target` (loaded or not) and
+    /// Point the set at `sources` (once), begin rendering into `target` (loaded or not) and
     /// bind; the caller pushes constants, sets the scissor and draws 3 vertices.
     pub fn begin(
         &self,
         ctx: &RecordCtx,
-        source: ImageId,
+        sources: &[ImageId],
         target: ImageId,
         load: bool,
     ) -> Result<vk::Extent2D> {
         let dev = &ctx.gpu.device;
+        assert_eq!(
+            sources.len(),
+            self.sources as usize,
+            "one image per binding"
+        );
         if !self.written.get() {
-            let image = [vk::DescriptorImageInfo {
-                sampler: vk::Sampler::null(),
-                image_view: ctx.sampled_view(source)?,
-                image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            }];
+            let images = sources
+                .iter()
+                .map(|&s| {
+                    Ok([vk::DescriptorImageInfo {
+                        sampler: vk::Sampler::null(),
+                        image_view: ctx.sampled_view(s)?,
+                        image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                    }])
+                })
+                .collect::<Result<Vec<_>>>()?;
             let sampler = [vk::DescriptorImageInfo {
                 sampler: self.sampler,
                 image_view: vk::ImageView::null(),
                 image_layout: vk::ImageLayout::UNDEFINED,
             }];
-            let writes = [
+            let mut writes: Vec<_> = images
+                .iter()
+                .enumerate()
+                .map(|(b, info)| {
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(self.set)
+                        .dst_binding(b as u32)
+                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                        .image_info(info)
+                })
+                .collect();
+            writes.push(
                 vk::WriteDescriptorSet::default()
                     .dst_set(self.set)
-                    .dst_binding(0)
-                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                    .image_info(&image),
-                vk::WriteDescriptorSet::default()
-                    .dst_set(self.set)
-                    .dst_binding(1)
+                    .dst_binding(self.sources)
                     .descriptor_type(vk::DescriptorType::SAMPLER)
                     .image_info(&sampler),
-            ];
+            );
             unsafe { dev.update_descriptor_sets(&writes, &[]) };
             self.written.set(true);
         }
@@ -189,16 +223,16 @@ impl FullscreenPipeline {
         Ok(extent)
     }
 
-    /// One fullscreen triangle from `source` into `target` (loaded or not) with `push`.
+    /// One fullscreen triangle from `sources` into `target` (loaded or not) with `push`.
     pub fn draw(
         &self,
         ctx: &RecordCtx,
-        source: ImageId,
+        sources: &[ImageId],
         target: ImageId,
         load: bool,
         push: &[u8],
     ) -> Result<()> {
-        let _extent = self.begin(ctx, source, target, load)?;
+        let _extent = self.begin(ctx, sources, target, load)?;
         let dev = &ctx.gpu.device;
         unsafe {
             if !push.is_empty() {

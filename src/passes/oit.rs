@@ -11,11 +11,11 @@ use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{
     Access, FrameDesc, ImageDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource,
 };
-use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
+use crate::passes::fullscreen::FullscreenPipeline;
+use crate::vk::pipeline::BlendState;
 use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
-use std::cell::Cell;
 
 pub const ACCUM_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 /// Half float rather than the paper's R8: a product of many (1 - a) keeps its precision.
@@ -106,13 +106,7 @@ pub fn declare_accumulate(
 pub struct CompositePass {
     images: OitImages,
     color: ImageId,
-    set_layout: vk::DescriptorSetLayout,
-    layout: vk::PipelineLayout,
-    pipeline: vk::Pipeline,
-    pool: vk::DescriptorPool,
-    set: vk::DescriptorSet,
-    sampler: vk::Sampler,
-    written: Cell<bool>,
+    pipe: FullscreenPipeline,
 }
 
 impl CompositePass {
@@ -142,166 +136,36 @@ impl CompositePass {
     }
 
     pub fn new(gpu: &Gpu, images: OitImages, color: ImageId, format: vk::Format) -> Result<Self> {
-        let dev = &gpu.device;
-        let binding = |b: u32, ty| {
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(b)
-                .descriptor_type(ty)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::FRAGMENT)
-        };
-        let bindings = [
-            binding(0, vk::DescriptorType::SAMPLED_IMAGE),
-            binding(1, vk::DescriptorType::SAMPLED_IMAGE),
-            binding(2, vk::DescriptorType::SAMPLER),
-        ];
-        let set_layout = unsafe {
-            dev.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
-                None,
-            )?
-        };
-        let set_layouts = [set_layout];
-        let layout = unsafe {
-            dev.create_pipeline_layout(
-                &vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts),
-                None,
-            )?
-        };
-        let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
-            name: "oit composite",
-            vert: crate::shaders::FULLSCREEN_VERT,
-            frag: crate::shaders::OIT_COMPOSITE_FRAG,
-            layout,
-            color_formats: &[format],
-            depth_format: None,
-            depth_test: None,
-            depth_write: false,
-            blend: Some(BlendState {
-                src: vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
-                dst: vk::BlendFactor::SRC_ALPHA,
-                op: vk::BlendOp::ADD,
-            }),
-            logic_op: None,
-            input: VertexInput::None,
-            cull: vk::CullModeFlags::NONE,
-        })?;
-        let sizes = [
-            vk::DescriptorPoolSize {
-                ty: vk::DescriptorType::SAMPLED_IMAGE,
-                descriptor_count: 2,
-            },
-            vk::DescriptorPoolSize {
-                ty: vk::DescriptorType::SAMPLER,
-                descriptor_count: 1,
-            },
-        ];
-        let pool = unsafe {
-            dev.create_descriptor_pool(
-                &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(1)
-                    .pool_sizes(&sizes),
-                None,
-            )?
-        };
-        let set = unsafe {
-            dev.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(pool)
-                    .set_layouts(&set_layouts),
-            )?[0]
-        };
-        let sampler = unsafe {
-            dev.create_sampler(
-                &vk::SamplerCreateInfo::default()
-                    .mag_filter(vk::Filter::NEAREST)
-                    .min_filter(vk::Filter::NEAREST)
-                    .max_lod(0.0),
-                None,
-            )?
+        // C = (1 - r) avg + r Cd: the shader writes alpha = r.
+        let over = BlendState {
+            src: vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+            dst: vk::BlendFactor::SRC_ALPHA,
+            op: vk::BlendOp::ADD,
         };
         Ok(CompositePass {
             images,
             color,
-            set_layout,
-            layout,
-            pipeline,
-            pool,
-            set,
-            sampler,
-            written: Cell::new(false),
+            pipe: FullscreenPipeline::with_sources(
+                gpu,
+                "oit composite",
+                crate::shaders::OIT_COMPOSITE_FRAG,
+                format,
+                Some(over),
+                None,
+                0,
+                2,
+            )?,
         })
-    }
-
-    fn write_descriptors(&self, ctx: &RecordCtx) -> Result<()> {
-        let view = |image| -> Result<_> {
-            Ok([vk::DescriptorImageInfo {
-                sampler: vk::Sampler::null(),
-                image_view: ctx.sampled_view(image)?,
-                image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            }])
-        };
-        let (accum, revealage) = (view(self.images.accum)?, view(self.images.revealage)?);
-        let sampler = [vk::DescriptorImageInfo {
-            sampler: self.sampler,
-            image_view: vk::ImageView::null(),
-            image_layout: vk::ImageLayout::UNDEFINED,
-        }];
-        fn write<'a>(
-            set: vk::DescriptorSet,
-            binding: u32,
-            ty: vk::DescriptorType,
-            info: &'a [vk::DescriptorImageInfo],
-        ) -> vk::WriteDescriptorSet<'a> {
-            vk::WriteDescriptorSet::default()
-                .dst_set(set)
-                .dst_binding(binding)
-                .descriptor_type(ty)
-                .image_info(info)
-        }
-        let writes = [
-            write(self.set, 0, vk::DescriptorType::SAMPLED_IMAGE, &accum),
-            write(self.set, 1, vk::DescriptorType::SAMPLED_IMAGE, &revealage),
-            write(self.set, 2, vk::DescriptorType::SAMPLER, &sampler),
-        ];
-        unsafe { ctx.gpu.device.update_descriptor_sets(&writes, &[]) };
-        Ok(())
     }
 }
 
 impl Pass for CompositePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        if !self.written.get() {
-            self.write_descriptors(ctx)?;
-            self.written.set(true);
-        }
-        let dev = &ctx.gpu.device;
-        crate::passes::accumulate::begin_color(ctx, self.color, None)?;
-        unsafe {
-            ctx.gpu.set_viewport(ctx.cmd, ctx.extent(self.color, 0));
-            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
-            dev.cmd_bind_descriptor_sets(
-                ctx.cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                self.layout,
-                0,
-                &[self.set],
-                &[],
-            );
-            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
-            dev.cmd_end_rendering(ctx.cmd);
-        }
-        Ok(())
+        let sources = [self.images.accum, self.images.revealage];
+        self.pipe.draw(ctx, &sources, self.color, true, &[])
     }
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {
-        let dev = &gpu.device;
-        unsafe {
-            dev.destroy_pipeline(self.pipeline, None);
-            dev.destroy_pipeline_layout(self.layout, None);
-            dev.destroy_descriptor_set_layout(self.set_layout, None);
-            dev.destroy_descriptor_pool(self.pool, None);
-            dev.destroy_sampler(self.sampler, None);
-        }
+        self.pipe.destroy(gpu);
     }
 }

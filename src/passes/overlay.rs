@@ -95,7 +95,7 @@ impl Pass for OverlayPass {
     }
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let extent = self.pipe.begin(ctx, self.block, self.bits, true)?;
+        let extent = self.pipe.begin(ctx, &[self.block], self.bits, true)?;
         let b = ctx.desc.image(self.block);
         let dev = &ctx.gpu.device;
         unsafe {

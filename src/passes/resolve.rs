@@ -61,7 +61,7 @@ impl Pass for ResolvePass {
         let scale = [self.scale; 4];
         self.pipeline.draw(
             ctx,
-            self.accum,
+            &[self.accum],
             self.output,
             false,
             bytemuck::bytes_of(&scale),
