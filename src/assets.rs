@@ -80,6 +80,9 @@ pub struct Assets {
     /// Build mips with the CPU box-filter fallback even where linear blits work (tests, and
     /// `SPECULA_MIP_FALLBACK=1`); see `passes::mipfallback`.
     pub force_mip_fallback: bool,
+    /// Sum accumulation samples by add passes even where RGBA32F blends (tests, and
+    /// `SPECULA_ACCUM_PINGPONG=1`); see `passes::accumulate::AddPass`.
+    pub force_accum_pingpong: bool,
     /// Forces the curved mirrors' cube face size (`specula bench --mirror-sizes`); None sizes
     /// each from its mirror on screen (`envmap::mirror_face_size`).
     pub mirror_face_size: Option<u32>,
@@ -241,5 +244,6 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         show_uv: false,
         mirror_face_size: None,
         force_mip_fallback: std::env::var("SPECULA_MIP_FALLBACK").is_ok_and(|v| v == "1"),
+        force_accum_pingpong: std::env::var("SPECULA_ACCUM_PINGPONG").is_ok_and(|v| v == "1"),
     })
 }

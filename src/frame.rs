@@ -39,8 +39,15 @@ pub enum Role {
     Sample {
         sample: usize,
     },
-    /// The accumulation image divided by the sample count, into the colour image.
-    Resolve,
+    /// Without RGBA32F blending: `target = previous + sample image` (`AddPass`).
+    AccumAdd {
+        previous: Option<ImageId>,
+        target: ImageId,
+    },
+    /// The accumulation image `sum` divided by the sample count, into the colour image.
+    Resolve {
+        sum: ImageId,
+    },
     /// The logic-op materials' objects, drawn onto the stored bits after `Encode`.
     LogicOps,
     /// Shading target -> the 8-bit output's stored bits (`FrameLayout::bits`).
@@ -163,17 +170,25 @@ fn material_samples(m: &scene::Material, t: usize) -> bool {
 }
 
 /// Declare the frame for `scene` with its loaded `assets` at `width` x `height`, on a device
-/// that blits every format linearly (unless `assets.force_mip_fallback`).
+/// that blits every format linearly (unless `assets.force_mip_fallback`) and blends into
+/// RGBA32F (unless `assets.force_accum_pingpong`).
 pub fn describe(scene: &Scene, assets: &Assets) -> FrameLayout {
-    describe_with(scene, assets, &|_| !assets.force_mip_fallback)
+    describe_with(
+        scene,
+        assets,
+        &|_| !assets.force_mip_fallback,
+        assets.force_accum_pingpong,
+    )
 }
 
 /// [`describe`], with `blits(format)` saying whether mips of a format can be built by linear
-/// blits; where not, they come from `passes::mipfallback`.
+/// blits (where not, they come from `passes::mipfallback`), and `pingpong` when the device
+/// cannot blend into the RGBA32F accumulation image (then samples are summed by add passes).
 pub fn describe_with(
     scene: &Scene,
     assets: &Assets,
     blits: &dyn Fn(vk::Format) -> bool,
+    pingpong: bool,
 ) -> FrameLayout {
     let (width, height) = (scene.output.width, scene.output.height);
     let mut desc = FrameDesc::new();
@@ -453,22 +468,29 @@ pub fn describe_with(
     // Per-frame passes (uploads, mips, pre-passes) come before this point; with accumulation
     // only the per-sample passes repeat.
     let accum = if samples > 1 {
-        let accum = desc.add_image(ImageDesc::transient(
-            "accumulation",
-            crate::passes::accumulate::ACCUM_FORMAT,
-            width,
-            height,
-        ));
+        use crate::passes::accumulate::{AddPass, SamplePass, ACCUM_FORMAT};
+        let mut image =
+            |name: &str| desc.add_image(ImageDesc::transient(name, ACCUM_FORMAT, width, height));
+        // Blending: samples add straight into one image. Without: each sample has the
+        // `sample` image to itself, and add passes sum into two images in turn.
+        let accum = image(if pingpong { "sample" } else { "accumulation" });
+        let sums = pingpong.then(|| [image("accumulation"), image("accumulation 2")]);
+        let mut sum = accum;
         for sample in 0..samples {
             let dp = crate::passes::depth::DepthPass::declare(depth, sample);
             push(&mut desc, dp, Role::SampleDepth { sample });
-            let ap = crate::passes::accumulate::SamplePass::declare(
-                &desc, accum, depth, &sampled, sample,
-            );
+            let ap = SamplePass::declare(&desc, accum, depth, &sampled, sample, pingpong);
             push(&mut desc, ap, Role::Sample { sample });
+            if let Some(sums) = sums {
+                let previous = (sample > 0).then_some(sum);
+                let target = sums[sample % 2];
+                let p = AddPass::declare(&desc, accum, previous, target, sample);
+                push(&mut desc, p, Role::AccumAdd { previous, target });
+                sum = target;
+            }
         }
-        let rp = crate::passes::resolve::ResolvePass::declare(&desc, accum, color);
-        push(&mut desc, rp, Role::Resolve);
+        let rp = crate::passes::resolve::ResolvePass::declare(&desc, sum, color);
+        push(&mut desc, rp, Role::Resolve { sum });
         Some(accum)
     } else {
         let sp = shade::ShadePass::declare(&desc, targets, &sampled);

@@ -140,6 +140,7 @@ fn sample_data(scene: &Scene, draws: &[shade::Draw]) -> Result<shade::SampleData
         pushes,
         background: [bg[0], bg[1], bg[2], 1.0],
         env_background: None,
+        pingpong: false,
     })
 }
 
@@ -317,7 +318,12 @@ impl<'g> Renderer<'g> {
     pub fn with_assets(gpu: &'g Gpu, scene: &Scene, assets: &Assets) -> Result<Self> {
         check_device(gpu, scene, assets)?;
         let blits = |f| !assets.force_mip_fallback && can_blit_linear(gpu.format_features(f));
-        let layout = frame::describe_with(scene, assets, &blits);
+        // Where RGBA32F does not blend, add passes sum the samples at the same precision.
+        let pingpong = assets.force_accum_pingpong
+            || !crate::passes::accumulate::can_blend(
+                gpu.format_features(crate::passes::accumulate::ACCUM_FORMAT),
+            );
+        let layout = frame::describe_with(scene, assets, &blits, pingpong);
         let t0 = Instant::now();
         let plan = graph::compile(&layout.desc).context("compiling the frame graph")?;
         let compile_us = t0.elapsed().as_secs_f64() * 1e6;
@@ -398,12 +404,17 @@ impl<'g> Renderer<'g> {
                     let shade = shared.clone().expect("declared after its depth pass");
                     Box::new(crate::passes::accumulate::SamplePass { shade, sample })
                 }
-                Role::Resolve => {
-                    let accum = self.layout.accum.expect("an accumulation image");
+                Role::AccumAdd { previous, target } => {
+                    let sample = self.layout.accum.expect("a sample image");
+                    Box::new(crate::passes::accumulate::AddPass::new(
+                        gpu, sample, previous, target,
+                    )?)
+                }
+                Role::Resolve { sum } => {
                     let n = crate::accum::sample_count(scene);
                     Box::new(crate::passes::resolve::ResolvePass::new(
                         gpu,
-                        accum,
+                        sum,
                         self.layout.color,
                         desc.image(self.layout.color).format,
                         1.0 / n as f32,
@@ -766,6 +777,11 @@ impl<'g> Renderer<'g> {
         }
         let samples = if accumulating {
             let mut d = sample_data(scene, &draws)?;
+            d.pingpong = self
+                .layout
+                .roles
+                .iter()
+                .any(|r| matches!(r, Role::AccumAdd { .. }));
             if env_background {
                 d.env_background = Some(
                     d.frames
@@ -944,13 +960,13 @@ fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
         ),
     ];
     if crate::accum::needs_accumulation(scene)
-        && !crate::passes::accumulate::can_blend(
-            gpu.format_features(crate::passes::accumulate::ACCUM_FORMAT),
-        )
+        && !gpu
+            .format_features(crate::passes::accumulate::ACCUM_FORMAT)
+            .contains(vk::FormatFeatureFlags::COLOR_ATTACHMENT)
     {
-        // No precision-keeping fallback (a compute imageLoad/Store path) is implemented yet.
+        // Even the add passes (no blending) need to render into RGBA32F.
         return Err(InputError(format!(
-            "{}: output.samples: the device cannot blend into the RGBA32F accumulation image",
+            "{}: output.samples: the device cannot render into the RGBA32F accumulation image",
             scene.path.display()
         ))
         .into());

@@ -562,3 +562,66 @@ scale = 4
     assert_eq!(calls.len(), total.div_ceil(3));
     assert!(calls.windows(2).all(|w| w[0].0 < w[1].0));
 }
+
+#[test]
+fn add_passes_without_blending_give_the_blended_sum() {
+    // The path for devices that cannot blend into RGBA32F, forced here: each sample into its
+    // own image, summed by add passes into two images in turn. Same fp32 adds in the same
+    // order as the blend unit, so the same bits.
+    let s = scene_from_str(
+        r#"
+[output]
+width = 48
+height = 32
+color = "rgba32f"
+samples = 5
+pattern = "r2"
+[camera]
+position = [0, 0.5, 3]
+look_at = [0, 0, 0]
+aperture = 0.08
+focus_distance = 3.0
+[environment]
+color = [0.2, 0.3, 0.6]
+show = true
+[[lights]]
+kind = "directional"
+direction = [-0.3, -1.0, -0.4]
+[[objects]]
+mesh = "sphere"
+motion = { translate = [0.3, 0.0, 0.0] }
+"#,
+    );
+    let gpu = gpu();
+    let mut assets = specula::assets::load(&s).unwrap();
+    let blended = {
+        let r = specula::render::Renderer::with_assets(&gpu, &s, &assets).unwrap();
+        assert!(!pass_names(&r.layout, &r.plan)
+            .iter()
+            .any(|n| n.contains("add")));
+        r.run().unwrap();
+        r.read_output().unwrap()
+    };
+    assets.force_accum_pingpong = true;
+    let r = specula::render::Renderer::with_assets(&gpu, &s, &assets).unwrap();
+    let names = pass_names(&r.layout, &r.plan);
+    assert_eq!(
+        names
+            .iter()
+            .filter(|n| n.starts_with("accumulate add"))
+            .count(),
+        5
+    );
+    assert!(image_names(&r.layout).contains(&"accumulation 2".to_string()));
+    r.run().unwrap();
+    let summed = r.read_output().unwrap();
+    drop(r);
+    assert_clean(&gpu);
+    let diff = summed
+        .pixels
+        .iter()
+        .zip(&blended.pixels)
+        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+        .fold(0.0f32, f32::max);
+    assert!(diff <= 1e-6, "max difference {diff}");
+}

@@ -42,7 +42,7 @@ pub fn constant_pipeline(
     gpu: &Gpu,
     color_format: vk::Format,
     depth: Option<(vk::Format, vk::CompareOp)>,
-    blend: BlendState,
+    blend: Option<BlendState>,
 ) -> Result<(vk::PipelineLayout, vk::Pipeline)> {
     let push = [vk::PushConstantRange {
         stage_flags: vk::ShaderStageFlags::FRAGMENT,
@@ -64,7 +64,7 @@ pub fn constant_pipeline(
         depth_format: depth.map(|d| d.0),
         depth_test: depth.map(|d| d.1),
         depth_write: false,
-        blend: Some(blend),
+        blend,
         logic_op: None,
         input: VertexInput::None,
         cull: vk::CullModeFlags::NONE,
@@ -185,9 +185,12 @@ impl AccumOpPass {
                     dst: vk::BlendFactor::SRC_COLOR,
                     op: vk::BlendOp::ADD,
                 };
-                (None, Some(constant_pipeline(gpu, format, None, mult)?))
+                (
+                    None,
+                    Some(constant_pipeline(gpu, format, None, Some(mult))?),
+                )
             }
-            AccumOp::Add { .. } => (None, Some(constant_pipeline(gpu, format, None, ADD)?)),
+            AccumOp::Add { .. } => (None, Some(constant_pipeline(gpu, format, None, Some(ADD))?)),
         };
         Ok(AccumOpPass {
             accum,
@@ -258,20 +261,26 @@ pub struct SamplePass {
 
 impl SamplePass {
     /// Sample `sample` reads the pre-pass depth (EQUAL test) and adds into `accum`; the first
-    /// sample clears it (so it discards the old contents).
+    /// sample clears it (so it discards the old contents). With `pingpong` (no blending) it
+    /// clears and writes `accum`, the sample image, which an [`AddPass`] then adds in.
     pub fn declare(
         frame: &FrameDesc,
         accum: ImageId,
         depth: ImageId,
         textures: &[ImageId],
         sample: usize,
+        pingpong: bool,
     ) -> PassDesc {
         let mut uses = vec![
             ImageUse {
                 image: accum,
                 range: Subresource::mip(0),
-                access: Access::ColorAttachmentBlend,
-                discard: sample == 0, // cleared
+                access: if pingpong {
+                    Access::ColorAttachmentWrite
+                } else {
+                    Access::ColorAttachmentBlend
+                },
+                discard: sample == 0 || pingpong, // cleared
             },
             ImageUse {
                 image: depth,
@@ -305,6 +314,98 @@ impl Pass for SamplePass {
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {
         destroy_shared(self.shade, gpu);
+    }
+}
+
+/// Without RGBA32F blending: `target = previous + sample` (or `sample` alone for the first),
+/// alternating between two RGBA32F images so that no pass reads what it writes.
+pub struct AddPass {
+    pub sources: Vec<ImageId>,
+    pub target: ImageId,
+    pipe: FullscreenPipeline,
+}
+
+impl AddPass {
+    /// `previous` is None for the first sample.
+    pub fn declare(
+        frame: &FrameDesc,
+        sample_image: ImageId,
+        previous: Option<ImageId>,
+        target: ImageId,
+        sample: usize,
+    ) -> PassDesc {
+        let mut uses: Vec<ImageUse> = previous
+            .into_iter()
+            .chain([sample_image])
+            .map(|image| ImageUse {
+                image,
+                range: Subresource::all(frame.image(image)),
+                access: Access::FragmentSampled,
+                discard: false,
+            })
+            .collect();
+        uses.push(ImageUse {
+            image: target,
+            range: Subresource::mip(0),
+            access: Access::ColorAttachmentWrite,
+            discard: true, // every pixel written
+        });
+        PassDesc {
+            name: format!("accumulate add {sample}"),
+            kind: PassKind::Accumulate,
+            uses,
+            root: false,
+            disabled: None,
+        }
+    }
+
+    pub fn new(
+        gpu: &Gpu,
+        sample_image: ImageId,
+        previous: Option<ImageId>,
+        target: ImageId,
+    ) -> Result<Self> {
+        let (sources, pipe) = match previous {
+            None => (
+                vec![sample_image],
+                scaled_pipeline(gpu, ACCUM_FORMAT, None)?,
+            ),
+            Some(p) => (
+                vec![p, sample_image],
+                FullscreenPipeline::with_sources(
+                    gpu,
+                    "accumulate add",
+                    crate::shaders::ACCUM_ADD_FRAG,
+                    ACCUM_FORMAT,
+                    None,
+                    None,
+                    0,
+                    2,
+                )?,
+            ),
+        };
+        Ok(AddPass {
+            sources,
+            target,
+            pipe,
+        })
+    }
+}
+
+impl Pass for AddPass {
+    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        // The first sample is copied (scale 1, exact); later ones added.
+        let one = [1.0f32; 4];
+        let push: &[u8] = if self.sources.len() == 1 {
+            bytemuck::bytes_of(&one)
+        } else {
+            &[]
+        };
+        self.pipe.draw(ctx, &self.sources, self.target, false, push)
+    }
+
+    fn destroy(self: Box<Self>, gpu: &Gpu) {
+        self.pipe.destroy(gpu);
     }
 }
 

@@ -164,6 +164,9 @@ pub struct SampleData {
     /// With `[environment] show`: each sample's inverse view-projection, for the environment
     /// background drawn (instead of `background`) where no object covers the pixel.
     pub env_background: Option<Vec<[[f32; 4]; 4]>>,
+    /// Write each sample into its own image without blending (the device cannot blend into
+    /// RGBA32F; an add pass sums the samples): every draw overwrites, every sample clears.
+    pub pingpong: bool,
 }
 
 struct AccumState {
@@ -174,6 +177,8 @@ struct AccumState {
     background_layout: vk::PipelineLayout,
     pushes: Vec<Vec<ObjectPush>>,
     background: [f32; 4],
+    /// Samples overwrite their own image (see `SampleData::pingpong`).
+    pingpong: bool,
     /// The environment background's pipeline and each sample's inverse view-projection.
     env_background: Option<(crate::passes::envset::EnvPipeline, Vec<[[f32; 4]; 4]>)>,
 }
@@ -401,11 +406,7 @@ impl ShadePass {
                 0 if oit => g.color_formats = &oit_formats,
                 0 if samples.is_some() => {
                     g.depth_test = Some(vk::CompareOp::EQUAL); // the pre-pass's front-most
-                    g.blend = Some(BlendState {
-                        src: vk::BlendFactor::ONE,
-                        dst: vk::BlendFactor::ONE,
-                        op: vk::BlendOp::ADD,
-                    });
+                    g.blend = additive(samples.as_ref().is_some_and(|d| d.pingpong));
                 }
                 0 => g.depth_write = true,
                 i if i <= s.blends.len() => {
@@ -781,11 +782,7 @@ impl AccumState {
                 gpu,
                 s.color_format,
                 Some((s.depth_format, vk::CompareOp::EQUAL)),
-                crate::vk::pipeline::BlendState {
-                    src: vk::BlendFactor::ONE,
-                    dst: vk::BlendFactor::ONE,
-                    op: vk::BlendOp::ADD,
-                },
+                additive(d.pingpong),
             )?;
         let env_background = match (d.env_background, s.env.as_ref()) {
             (Some(m), Some(env)) => Some((
@@ -797,11 +794,7 @@ impl AccumState {
                     64,
                     s.color_format,
                     Some((s.depth_format, vk::CompareOp::EQUAL)),
-                    Some(crate::vk::pipeline::BlendState {
-                        src: vk::BlendFactor::ONE,
-                        dst: vk::BlendFactor::ONE,
-                        op: vk::BlendOp::ADD,
-                    }),
+                    additive(d.pingpong),
                 )?,
                 m,
             )),
@@ -813,6 +806,7 @@ impl AccumState {
         Ok((
             ubo,
             AccumState {
+                pingpong: d.pingpong,
                 env_background,
                 stride: stride as u32,
                 depth_pipeline,
@@ -942,6 +936,7 @@ impl ShadePass {
     /// Sample `sample`'s shading, added into the accumulation image (cleared first when
     /// `clear`), the background added where the pre-pass left the far plane.
     pub fn record_sample(&self, ctx: &RecordCtx, sample: usize, clear: bool) -> Result<()> {
+        let clear = clear || self.accum.as_ref().is_some_and(|a| a.pingpong);
         let a = self.accum.as_ref().expect("an accumulating shade pass");
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
@@ -1029,4 +1024,13 @@ pub fn variant(m: &MaterialUniforms, has_env: bool, oit: bool) -> usize {
         | (m.flags[2] as usize) << 2
         | usize::from(grad) << 3
         | usize::from(oit) << 4
+}
+
+/// ONE + ONE: a sample added into the accumulation image; None (overwrite) with `pingpong`.
+fn additive(pingpong: bool) -> Option<BlendState> {
+    (!pingpong).then_some(BlendState {
+        src: vk::BlendFactor::ONE,
+        dst: vk::BlendFactor::ONE,
+        op: vk::BlendOp::ADD,
+    })
 }
