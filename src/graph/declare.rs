@@ -277,6 +277,18 @@ pub struct ImageUse {
     pub discard: bool,
 }
 
+impl ImageUse {
+    /// Every subresource of `image`, read by fragment shaders.
+    pub fn sampled(frame: &FrameDesc, image: ImageId) -> Self {
+        ImageUse {
+            image,
+            range: Subresource::all(frame.image(image)),
+            access: Access::FragmentSampled,
+            discard: false,
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct PassDesc {
     pub name: String,

@@ -152,12 +152,7 @@ impl AccumOpPass {
             discard,
         }];
         if let AccumOp::Accumulate { source, .. } | AccumOp::Load { source, .. } = op {
-            uses.push(ImageUse {
-                image: source,
-                range: Subresource::all(frame.image(source)),
-                access: Access::FragmentSampled,
-                discard: false,
-            });
+            uses.push(ImageUse::sampled(frame, source));
         }
         let name = match op {
             AccumOp::Accumulate { .. } => "accum",
@@ -289,14 +284,7 @@ impl SamplePass {
                 discard: false,
             },
         ];
-        for &t in textures {
-            uses.push(ImageUse {
-                image: t,
-                range: Subresource::all(frame.image(t)),
-                access: Access::FragmentSampled,
-                discard: false,
-            });
-        }
+        uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
         PassDesc {
             name: format!("accumulate {sample}"),
             kind: PassKind::Accumulate,
@@ -337,12 +325,7 @@ impl AddPass {
         let mut uses: Vec<ImageUse> = previous
             .into_iter()
             .chain([sample_image])
-            .map(|image| ImageUse {
-                image,
-                range: Subresource::all(frame.image(image)),
-                access: Access::FragmentSampled,
-                discard: false,
-            })
+            .map(|image| ImageUse::sampled(frame, image))
             .collect();
         uses.push(ImageUse {
             image: target,

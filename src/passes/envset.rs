@@ -3,7 +3,7 @@
 //! conversion passes each own one.
 
 use crate::graph::execute::RecordCtx;
-use crate::graph::{Access, FrameDesc, ImageId, ImageUse, Subresource};
+use crate::graph::{FrameDesc, ImageId, ImageUse};
 use crate::vk::{Buffer, Gpu};
 use anyhow::Result;
 use ash::vk;
@@ -42,12 +42,7 @@ impl EnvImages {
         ids.sort();
         ids.dedup();
         ids.into_iter()
-            .map(|image| ImageUse {
-                image,
-                range: Subresource::all(frame.image(image)),
-                access: Access::FragmentSampled,
-                discard: false,
-            })
+            .map(|image| ImageUse::sampled(frame, image))
             .collect()
     }
 }

@@ -85,14 +85,7 @@ pub fn declare_accumulate(
         access: Access::DepthAttachmentRead,
         discard: false,
     });
-    for &t in textures {
-        uses.push(ImageUse {
-            image: t,
-            range: Subresource::all(frame.image(t)),
-            access: Access::FragmentSampled,
-            discard: false,
-        });
-    }
+    uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
     PassDesc {
         name: "oit accumulate".into(),
         kind: PassKind::Oit,
@@ -113,12 +106,7 @@ impl CompositePass {
     pub fn declare(frame: &FrameDesc, images: OitImages, color: ImageId) -> PassDesc {
         let mut uses: Vec<ImageUse> = [images.accum, images.revealage]
             .into_iter()
-            .map(|image| ImageUse {
-                image,
-                range: Subresource::all(frame.image(image)),
-                access: Access::FragmentSampled,
-                discard: false,
-            })
+            .map(|image| ImageUse::sampled(frame, image))
             .collect();
         uses.push(ImageUse {
             image: color,

@@ -21,12 +21,7 @@ impl ResolvePass {
             name: "resolve".into(),
             kind: PassKind::Resolve,
             uses: vec![
-                ImageUse {
-                    image: accum,
-                    range: Subresource::all(frame.image(accum)),
-                    access: Access::FragmentSampled,
-                    discard: false,
-                },
+                ImageUse::sampled(frame, accum),
                 ImageUse {
                     image: output,
                     range: Subresource::mip(0),

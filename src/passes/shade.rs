@@ -233,14 +233,7 @@ impl ShadePass {
                 discard: false,
             },
         ];
-        for &t in textures {
-            uses.push(ImageUse {
-                image: t,
-                range: Subresource::all(frame.image(t)),
-                access: Access::FragmentSampled,
-                discard: false,
-            });
-        }
+        uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
         PassDesc {
             name: "logic ops".into(),
             kind: PassKind::Shade,
@@ -266,14 +259,7 @@ impl ShadePass {
                 discard: true, // cleared
             },
         ];
-        for &t in textures {
-            uses.push(ImageUse {
-                image: t,
-                range: Subresource::all(frame.image(t)),
-                access: Access::FragmentSampled,
-                discard: false,
-            });
-        }
+        uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
         PassDesc {
             name: "shade".into(),
             kind: PassKind::Shade,
@@ -713,17 +699,8 @@ impl Pass for ShadePass {
                     stencil: 0,
                 },
             });
-        let info = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D {
-                offset: vk::Offset2D::default(),
-                extent,
-            })
-            .layer_count(1)
-            .color_attachments(&color)
-            .depth_attachment(&depth);
+        begin_rendering(ctx, extent, &color, &depth);
         unsafe {
-            dev.cmd_begin_rendering(cmd, &info);
-            ctx.gpu.set_viewport(cmd, extent);
             dev.cmd_bind_descriptor_sets(
                 cmd,
                 vk::PipelineBindPoint::GRAPHICS,
@@ -917,17 +894,7 @@ impl ShadePass {
                     stencil: 0,
                 },
             });
-        let info = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D {
-                offset: vk::Offset2D::default(),
-                extent,
-            })
-            .layer_count(1)
-            .depth_attachment(&depth);
-        unsafe {
-            ctx.gpu.device.cmd_begin_rendering(ctx.cmd, &info);
-            ctx.gpu.set_viewport(ctx.cmd, extent);
-        }
+        begin_rendering(ctx, extent, &[], &depth);
         self.draw_sample(ctx, Some(a.depth_pipeline), sample)?;
         unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
         Ok(())
@@ -958,18 +925,7 @@ impl ShadePass {
             .image_layout(vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::LOAD)
             .store_op(vk::AttachmentStoreOp::NONE);
-        let info = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D {
-                offset: vk::Offset2D::default(),
-                extent,
-            })
-            .layer_count(1)
-            .color_attachments(&color)
-            .depth_attachment(&depth);
-        unsafe {
-            dev.cmd_begin_rendering(cmd, &info);
-            ctx.gpu.set_viewport(cmd, extent);
-        }
+        begin_rendering(ctx, extent, &color, &depth);
         self.draw_sample(ctx, None, sample)?;
         if let (Some((p, inv)), Some(env)) = (&a.env_background, &self.env) {
             unsafe {
@@ -1033,4 +989,26 @@ fn additive(pingpong: bool) -> Option<BlendState> {
         dst: vk::BlendFactor::ONE,
         op: vk::BlendOp::ADD,
     })
+}
+
+/// Begin rendering `extent` into `color` and `depth`, with the shading passes' y-flipped
+/// viewport.
+fn begin_rendering(
+    ctx: &RecordCtx,
+    extent: vk::Extent2D,
+    color: &[vk::RenderingAttachmentInfo],
+    depth: &vk::RenderingAttachmentInfo,
+) {
+    let info = vk::RenderingInfo::default()
+        .render_area(vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent,
+        })
+        .layer_count(1)
+        .color_attachments(color)
+        .depth_attachment(depth);
+    unsafe {
+        ctx.gpu.device.cmd_begin_rendering(ctx.cmd, &info);
+        ctx.gpu.set_viewport(ctx.cmd, extent);
+    }
 }
