@@ -212,7 +212,10 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         print!("{}", crate::filterbench::table(&rows));
         return Ok(validation_status(&gpu));
     }
+    // Preparation: scene to ready-to-run (assets loaded, plan compiled, passes built).
+    let t0 = Instant::now();
     let r = Renderer::new(&gpu, &scene)?;
+    let prepare_ms = t0.elapsed().as_secs_f64() * 1e3;
     // The first frame pays for the driver's shader compilation (lavapipe JITs at first submit).
     let warm = r.run()?;
     let frames: Vec<FrameStats> = (0..a.frames).map(|_| r.run()).collect::<Result<_>>()?;
@@ -254,7 +257,8 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     println!("{:<28} {gpu_med:>10.3}", "gpu total (first to last stamp)");
     println!("{:<28} {wall_med:>10.3}", "submit to fence (wall)");
     println!("{:<28} {rec_med:>10.3}", "cpu record");
-    println!("graph compile: {compile_us:.1} us (showcase), {compile_200_us:.1} us (synthetic 200 passes)");
+    println!("graph compile: {compile_us:.1} us (this scene), {compile_200_us:.1} us (synthetic 200 passes)");
+    println!("prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms");
     println!(
         "image memory: {:.2} MiB",
         r.image_bytes() as f64 / (1 << 20) as f64
@@ -265,7 +269,7 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
             "width": scene.output.width, "height": scene.output.height, "frames": a.frames,
             "passes": rows,
             "gpu_total_ms": gpu_med, "submit_wait_ms": wall_med, "record_ms": rec_med,
-            "compile_us": compile_us, "compile_200_passes_us": compile_200_us,
+            "compile_us": compile_us, "compile_200_passes_us": compile_200_us, "prepare_ms": prepare_ms,
             "image_bytes": r.image_bytes(),
         });
         image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
