@@ -135,7 +135,7 @@ fn measure(
         })
         .collect::<Result<_>>()?;
     let img = r.read_output()?;
-    Ok((specula::cli::summary(&mut ms).0, img))
+    Ok((specula::bench::summary(&mut ms).0, img))
 }
 
 fn main() -> Result<()> {

@@ -179,7 +179,6 @@ pub mod reference {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::camera_matrices;
 
     fn scene(src: &str) -> Scene {
         crate::scene::parse_str(src, std::path::Path::new("t.toml")).unwrap()
@@ -201,7 +200,8 @@ mod tests {
         let s = scene(
             "[output]\nsamples = 4\nantialias = false\n[camera]\naperture = 0.3\nfocus_distance = 4\nposition = [0, 0, 0]\nlook_at = [0, 0, -1]\n",
         );
-        let base = camera_matrices(&s);
+        let v = crate::camera::View::camera(&s);
+        let base = (v.view, v.proj);
         let j = Jitter::of(&s);
         assert!(j.lens && !j.pixel && !j.time);
         let pin = base.1 * base.0;
@@ -221,7 +221,8 @@ mod tests {
     #[test]
     fn unjittered_dimensions_keep_the_matrices_bit_for_bit() {
         let s = scene("[output]\nsamples = 4\nantialias = false\n");
-        let base = camera_matrices(&s);
+        let v = crate::camera::View::camera(&s);
+        let base = (v.view, v.proj);
         let c = camera_sample(
             &s,
             base,

@@ -7,64 +7,7 @@ use crate::vk::pipeline::Vertex;
 use anyhow::Result;
 use ash::vk;
 
-/// Mip 0 of a texture, in the format it is uploaded in.
-#[derive(Clone, Debug)]
-pub struct TextureData {
-    pub width: u32,
-    pub height: u32,
-    pub format: vk::Format,
-    pub bytes: Vec<u8>,
-    /// How many NaN/Inf texels were replaced on load (hard case 20: none reaches the output).
-    pub sanitized: usize,
-}
-
-impl TextureData {
-    pub const WHITE_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
-
-    pub fn white() -> Self {
-        TextureData {
-            width: 1,
-            height: 1,
-            format: Self::WHITE_FORMAT,
-            bytes: vec![255; 4],
-            sanitized: 0,
-        }
-    }
-
-    /// 8-bit texels: stored values, decoded by the sampler when the format is sRGB.
-    pub fn from_rgba8(img: &image_io::Rgba8, srgb: bool) -> Self {
-        TextureData {
-            width: img.width,
-            height: img.height,
-            format: if srgb {
-                vk::Format::R8G8B8A8_SRGB
-            } else {
-                vk::Format::R8G8B8A8_UNORM
-            },
-            bytes: img.pixels.iter().flatten().copied().collect(),
-            sanitized: 0,
-        }
-    }
-
-    /// Linear float texels as RGBA16F, with NaN and Inf replaced so filtering stays finite.
-    pub fn from_rgba32f(img: &image_io::Rgba32f) -> Self {
-        let mut img = img.clone();
-        let sanitized = image_io::sanitize(&mut img);
-        let bytes = img
-            .pixels
-            .iter()
-            .flatten()
-            .flat_map(|&v| half::f16::from_f32(v).to_le_bytes())
-            .collect();
-        TextureData {
-            width: img.width,
-            height: img.height,
-            format: vk::Format::R16G16B16A16_SFLOAT,
-            bytes,
-            sanitized,
-        }
-    }
-}
+pub use crate::texels::TextureData;
 
 pub struct Assets {
     /// One per scene texture (loaded even if unused, so errors surface the same way), then
@@ -74,18 +17,6 @@ pub struct Assets {
     pub meshes: Vec<MeshData>,
     /// One per triangle primitive of the scene's glTF objects.
     pub gltf: Vec<GltfDraw>,
-    /// Test-only: the shade pass writes (u, v, affine u, 2) instead of a colour, so tests can
-    /// read interpolated attributes exactly (hard cases 6 and 7). Not reachable from scenes.
-    pub show_uv: bool,
-    /// Build mips with the CPU box-filter fallback even where linear blits work (tests, and
-    /// `SPECULA_MIP_FALLBACK=1`); see `passes::mipfallback`.
-    pub force_mip_fallback: bool,
-    /// Sum accumulation samples by add passes even where RGBA32F blends (tests, and
-    /// `SPECULA_ACCUM_PINGPONG=1`); see `passes::accumulate::AddPass`.
-    pub force_accum_pingpong: bool,
-    /// Forces the curved mirrors' cube face size (`specula bench --mirror-sizes`); None sizes
-    /// each from its mirror on screen (`envmap::mirror_face_size`).
-    pub mirror_face_size: Option<u32>,
     /// The `[environment]` map, when the scene has one.
     pub environment: Option<crate::envmap::EnvAsset>,
 }
@@ -241,9 +172,5 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         meshes,
         gltf,
         environment,
-        show_uv: false,
-        mirror_face_size: None,
-        force_mip_fallback: std::env::var("SPECULA_MIP_FALLBACK").is_ok_and(|v| v == "1"),
-        force_accum_pingpong: std::env::var("SPECULA_ACCUM_PINGPONG").is_ok_and(|v| v == "1"),
     })
 }

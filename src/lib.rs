@@ -1,22 +1,30 @@
 //! specula: a renderer on raw Vulkan for the techniques of "Buffers and Mapping Techniques".
 //!
-//! Data flows one way: scene file -> [`scene::Scene`] -> [`frame::describe`] (which passes and
-//! images this scene needs) -> [`graph::compile()`] (order, barriers, lifetimes) ->
-//! [`graph::execute`] (recorded, submitted) -> images read back -> files.
+//! Data flows one way: scene file -> [`scene::Scene`] -> [`assets`] -> [`features::Features`]
+//! (decided once) and [`gpu_scene`] (built once) -> [`frame::describe`] (the nodes this scene
+//! needs) -> [`graph::compile()`] (order, barriers, lifetimes) -> [`node::Prepared`] (the kept
+//! passes built, recorded, submitted) -> images read back -> files.
 
 pub mod accum;
 pub mod assets;
+pub mod bench;
+pub mod camera;
 pub mod cli;
 pub mod envmap;
-pub mod filterbench;
+pub mod features;
 pub mod frame;
+pub mod gpu_scene;
 pub mod graph;
 pub mod image_io;
 pub mod metrics;
+pub mod mirror;
+pub mod node;
 pub mod passes;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod shading;
+pub mod texels;
 pub mod vk;
 
 /// The SPIR-V of every shader in `shaders/`, compiled by build.rs.

@@ -2,7 +2,7 @@
 //! failure, 2 bad input (scene, file, value, no device), 3 validation messages were reported.
 
 use clap::{Args, Parser, Subcommand};
-use specula::cli;
+use specula::{bench, cli};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -164,7 +164,7 @@ fn main() -> ExitCode {
             mirror_sizes,
             dev,
         } => {
-            let args = cli::BenchArgs {
+            let args = bench::BenchArgs {
                 scene,
                 filters,
                 frames,
@@ -174,15 +174,15 @@ fn main() -> ExitCode {
                 device: dev.device,
             };
             if mirror_sizes {
-                cli::bench_mirror_sizes(&args)
+                bench::mirror_sizes::bench_mirror_sizes(&args)
             } else if let Some(n) = accum_overhead {
-                cli::bench_accum_overhead(&args, n)
+                bench::accum_overhead::bench_accum_overhead(&args, n)
             } else if convergence {
-                cli::bench_convergence(&args, max_samples)
+                bench::convergence::bench_convergence(&args, max_samples)
             } else if transparency {
-                cli::bench_transparency(&args)
+                bench::transparency::bench_transparency(&args)
             } else {
-                cli::bench(&args)
+                bench::bench(&args)
             }
         }
         Command::Graph {

@@ -593,18 +593,21 @@ motion = { translate = [0.3, 0.0, 0.0] }
 "#,
     );
     let gpu = gpu();
-    let mut assets = specula::assets::load(&s).unwrap();
+    let assets = specula::assets::load(&s).unwrap();
     let blended = {
         let r = specula::render::Renderer::with_assets(&gpu, &s, &assets).unwrap();
-        assert!(!pass_names(&r.layout, &r.plan)
+        assert!(!pass_names(&r.layout, r.plan())
             .iter()
             .any(|n| n.contains("add")));
         r.run().unwrap();
         r.read_output().unwrap()
     };
-    assets.force_accum_pingpong = true;
-    let r = specula::render::Renderer::with_assets(&gpu, &s, &assets).unwrap();
-    let names = pass_names(&r.layout, &r.plan);
+    let options = specula::features::RenderOptions {
+        force_accum_pingpong: true,
+        ..Default::default()
+    };
+    let r = specula::render::Renderer::with_options(&gpu, &s, &assets, options).unwrap();
+    let names = pass_names(&r.layout, r.plan());
     assert_eq!(
         names
             .iter()

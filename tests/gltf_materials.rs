@@ -43,9 +43,17 @@ gltf = "{}"
 }
 
 fn render_assets(scene: &Scene, assets: &Assets) -> Rgba32f {
+    render_with(scene, assets, Default::default())
+}
+
+fn render_with(
+    scene: &Scene,
+    assets: &Assets,
+    options: specula::features::RenderOptions,
+) -> Rgba32f {
     let gpu = gpu();
     let img = {
-        let r = specula::render::Renderer::with_assets(&gpu, scene, assets)
+        let r = specula::render::Renderer::with_options(&gpu, scene, assets, options)
             .unwrap_or_else(|e| panic!("{e:#}"));
         r.run().unwrap();
         r.read_output().unwrap()
@@ -137,8 +145,11 @@ fn alpha_modes_follow_the_gltf_spec() {
     for g in &mut only.gltf {
         g.material.alpha_mode = AlphaMode::Opaque;
     }
-    only.show_uv = true;
-    let uvs = render_assets(&scene, &only);
+    let show_uv = specula::features::RenderOptions {
+        show_uv: true,
+        ..Default::default()
+    };
+    let uvs = render_with(&scene, &only, show_uv);
     // Without the panels: what lies behind them, Cd.
     a.gltf = a
         .gltf

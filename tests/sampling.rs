@@ -337,11 +337,14 @@ fn render_mesh(
 ) -> (Rgba32f, Vec<&'static str>) {
     let mut a: Assets = assets::load(scene).unwrap();
     a.meshes[0] = mesh;
-    a.show_uv = show_uv;
-    let r = Renderer::with_assets(gpu, scene, &a).unwrap_or_else(|e| panic!("{e:#}"));
+    let options = specula::features::RenderOptions {
+        show_uv,
+        ..Default::default()
+    };
+    let r = Renderer::with_options(gpu, scene, &a, options).unwrap_or_else(|e| panic!("{e:#}"));
     r.run().unwrap();
     let kinds = r
-        .plan
+        .plan()
         .order
         .iter()
         .map(|p| r.layout.desc.pass(*p).kind.as_str())
@@ -794,15 +797,19 @@ fn mip_fallback_matches_box_filter_reference() {
     let scene = scene_from_str(&toml);
     let reference = box_chain_srgb(tw as usize, th as usize, &px, 4);
     let mut a = assets::load(&scene).unwrap();
-    a.force_mip_fallback = true;
+    let fallback = specula::features::RenderOptions {
+        force_mip_fallback: true,
+        ..Default::default()
+    };
     #[allow(clippy::needless_range_loop)]
     for level in 1..4usize {
         // LOD exactly `level` along u (the larger axis): 12 * s / 64 = 2^level.
         let s = 2f64.powi(level as i32) * 64.0 / 12.0;
         a.meshes[0] = screen_quad(0.0, 0.0, s as f32, s as f32);
-        let r = Renderer::with_assets(&gpu, &scene, &a).unwrap_or_else(|e| panic!("{e:#}"));
+        let r = Renderer::with_options(&gpu, &scene, &a, fallback.clone())
+            .unwrap_or_else(|e| panic!("{e:#}"));
         let names: Vec<String> = r
-            .plan
+            .plan()
             .order
             .iter()
             .map(|p| r.layout.desc.pass(*p).name.clone())

@@ -17,6 +17,10 @@ pub trait Pass {
     fn record(&self, ctx: &RecordCtx) -> Result<()>;
     /// Free what the pass owns (pipelines, buffers). The device is idle when this runs.
     fn destroy(self: Box<Self>, gpu: &Gpu);
+    /// What the pass read back into host memory, after a run (the output pass).
+    fn readback(&self) -> Option<&[u8]> {
+        None
+    }
 }
 
 /// What a pass may look up while recording.
@@ -207,15 +211,13 @@ impl Executor {
         Ok(view)
     }
 
-    /// Record and run the whole plan once. `passes[i]` records `desc.passes[i]`
-    /// (culled passes are never called).
     /// Record pass `i` of the plan's order: start stamp, its barrier batch, the pass in a
     /// debug label, end stamp.
     fn record_pass(
         &self,
         ctx: &RecordCtx,
         plan: &Plan,
-        passes: &[Box<dyn Pass>],
+        passes: &[Option<Box<dyn Pass>>],
         i: usize,
     ) -> Result<()> {
         let (dev, cmd, desc) = (&ctx.gpu.device, ctx.cmd, ctx.desc);
@@ -246,6 +248,8 @@ impl Executor {
         unsafe { dev.cmd_pipeline_barrier2(cmd, &dep) };
         ctx.gpu.begin_label(cmd, &pass.name);
         passes[pid.0 as usize]
+            .as_ref()
+            .with_context(|| format!("pass {} was scheduled but not built", pass.name))?
             .record(ctx)
             .with_context(|| format!("recording pass {}", pass.name))?;
         ctx.gpu.end_label(cmd);
@@ -260,12 +264,14 @@ impl Executor {
         Ok(())
     }
 
+    /// Record and run the whole plan once. `passes[i]` records `desc.passes[i]` (culled
+    /// passes are None, never built).
     pub fn run(
         &self,
         gpu: &Gpu,
         desc: &FrameDesc,
         plan: &Plan,
-        passes: &[Box<dyn Pass>],
+        passes: &[Option<Box<dyn Pass>>],
     ) -> Result<FrameStats> {
         self.run_chunked(gpu, desc, plan, passes, usize::MAX, &mut |_, _| {})
     }
@@ -279,7 +285,7 @@ impl Executor {
         gpu: &Gpu,
         desc: &FrameDesc,
         plan: &Plan,
-        passes: &[Box<dyn Pass>],
+        passes: &[Option<Box<dyn Pass>>],
         chunk: usize,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<FrameStats> {

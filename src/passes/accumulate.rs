@@ -11,84 +11,24 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
-use crate::passes::fullscreen::FullscreenPipeline;
-use crate::passes::shade::ShadePass;
-use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
+use crate::node::{BuildCtx, Node, NodeGraph, Prepared};
+use crate::passes::fullscreen::{constant_pipeline, scaled_pipeline, FullscreenPipeline};
+use crate::passes::shade::node::{accumulating, destroy_shared};
+use crate::passes::shade::{ShadePass, ShadeView};
+use crate::vk::pipeline::BlendState;
 use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
 
 use std::rc::Rc;
 
-/// The accumulation image's format: RGBA32F, which must be blendable as a colour attachment.
-pub const ACCUM_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
-
-/// Whether the device can blend into the accumulation format (Vulkan does not guarantee it).
-pub fn can_blend(features: vk::FormatFeatureFlags) -> bool {
-    features.contains(
-        vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND,
-    )
-}
+pub use crate::features::{can_blend, ACCUM_FORMAT};
 
 const ADD: BlendState = BlendState {
     src: vk::BlendFactor::ONE,
     dst: vk::BlendFactor::ONE,
     op: vk::BlendOp::ADD,
 };
-
-/// A full-screen pipeline that writes a push-constant colour, blended with `blend`, optionally
-/// depth-tested (read only) against `depth`.
-pub fn constant_pipeline(
-    gpu: &Gpu,
-    color_format: vk::Format,
-    depth: Option<(vk::Format, vk::CompareOp)>,
-    blend: Option<BlendState>,
-) -> Result<(vk::PipelineLayout, vk::Pipeline)> {
-    let push = [vk::PushConstantRange {
-        stage_flags: vk::ShaderStageFlags::FRAGMENT,
-        offset: 0,
-        size: 16,
-    }];
-    let layout = unsafe {
-        gpu.device.create_pipeline_layout(
-            &vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&push),
-            None,
-        )?
-    };
-    let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
-        name: "accumulate constant",
-        vert: crate::shaders::FULLSCREEN_VERT,
-        frag: crate::shaders::ACCUM_CONST_FRAG,
-        layout,
-        color_formats: &[color_format],
-        depth_format: depth.map(|d| d.0),
-        depth_test: depth.map(|d| d.1),
-        depth_write: false,
-        blend,
-        logic_op: None,
-        input: VertexInput::None,
-        cull: vk::CullModeFlags::NONE,
-    })?;
-    Ok((layout, pipeline))
-}
-
-/// A fullscreen pipeline writing scale * (the source's texel at the pixel) into `format`,
-/// with `blend` (None: overwrite); the scale is a vec4 push constant.
-pub fn scaled_pipeline(
-    gpu: &Gpu,
-    format: vk::Format,
-    blend: Option<BlendState>,
-) -> Result<FullscreenPipeline> {
-    FullscreenPipeline::new(
-        gpu,
-        "accumulate scaled",
-        crate::shaders::ACCUM_SCALED_FRAG,
-        format,
-        blend,
-        None,
-        16,
-    )
-}
 
 /// Begin rendering to `target` alone, loading it, or clearing it to `clear`.
 pub(crate) fn begin_color(ctx: &RecordCtx, target: ImageId, clear: Option<[f32; 4]>) -> Result<()> {
@@ -196,6 +136,25 @@ impl AccumOpPass {
     }
 }
 
+/// A glAccum operation on `accum` as a node.
+pub struct AccumStep {
+    pub accum: ImageId,
+    pub op: AccumOp,
+}
+
+impl Node for AccumStep {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        AccumOpPass::declare(frame, self.accum, self.op)
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let format = ctx.desc.image(self.accum).format;
+        Ok(Box::new(AccumOpPass::new(
+            ctx.gpu, self.accum, format, self.op,
+        )?))
+    }
+}
+
 impl Pass for AccumOpPass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         match self.op {
@@ -248,27 +207,30 @@ impl AccumOpPass {
     }
 }
 
-/// One sample of the scene, shaded and added into the accumulation image.
-pub struct SamplePass {
-    pub shade: Rc<ShadePass>,
+/// Sample `sample` of `view` (an accumulating shade view): shaded and added into
+/// `view.targets.color`, the accumulation image (with `pingpong`, the sample's own image,
+/// which an [`AccumAdd`] then adds in).
+pub struct Sample {
     pub sample: usize,
+    pub pingpong: bool,
+    pub view: Rc<ShadeView>,
 }
 
-impl SamplePass {
-    /// Sample `sample` reads the pre-pass depth (EQUAL test) and adds into `accum`; the first
-    /// sample clears it (so it discards the old contents). With `pingpong` (no blending) it
-    /// clears and writes `accum`, the sample image, which an [`AddPass`] then adds in.
-    pub fn declare(
-        frame: &FrameDesc,
-        accum: ImageId,
-        depth: ImageId,
-        textures: &[ImageId],
-        sample: usize,
-        pingpong: bool,
-    ) -> PassDesc {
+pub struct SamplePass {
+    shade: Rc<ShadePass>,
+    sample: usize,
+}
+
+impl Node for Sample {
+    /// The sample reads the pre-pass depth (EQUAL test) and adds into the accumulation
+    /// image; the first sample clears it (so it discards the old contents). With `pingpong`
+    /// (no blending) it clears and writes its own image.
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        let (sample, pingpong) = (self.sample, self.pingpong);
+        let targets = self.view.targets;
         let mut uses = vec![
             ImageUse {
-                image: accum,
+                image: targets.color,
                 range: Subresource::mip(0),
                 access: if pingpong {
                     Access::ColorAttachmentWrite
@@ -278,13 +240,18 @@ impl SamplePass {
                 discard: sample == 0 || pingpong, // cleared
             },
             ImageUse {
-                image: depth,
+                image: targets.depth,
                 range: Subresource::mip(0),
                 access: Access::DepthAttachmentRead,
                 discard: false,
             },
         ];
-        uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
+        uses.extend(
+            self.view
+                .sampled
+                .iter()
+                .map(|&t| ImageUse::sampled(frame, t)),
+        );
         PassDesc {
             name: format!("accumulate {sample}"),
             kind: PassKind::Accumulate,
@@ -292,6 +259,13 @@ impl SamplePass {
             root: false,
             disabled: None,
         }
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        Ok(Box::new(SamplePass {
+            shade: accumulating(ctx, &self.view)?,
+            sample: self.sample,
+        }))
     }
 }
 
@@ -311,6 +285,32 @@ pub struct AddPass {
     pub sources: Vec<ImageId>,
     pub target: ImageId,
     pipe: FullscreenPipeline,
+}
+
+/// Without RGBA32F blending: sample `sample`'s image added to the previous sum into `target`.
+pub struct AccumAdd {
+    pub sample_image: ImageId,
+    /// None for the first sample.
+    pub previous: Option<ImageId>,
+    pub target: ImageId,
+    pub sample: usize,
+}
+
+impl Node for AccumAdd {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        AddPass::declare(
+            frame,
+            self.sample_image,
+            self.previous,
+            self.target,
+            self.sample,
+        )
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let pass = AddPass::new(ctx.gpu, self.sample_image, self.previous, self.target)?;
+        Ok(Box::new(pass))
+    }
 }
 
 impl AddPass {
@@ -392,13 +392,6 @@ impl Pass for AddPass {
     }
 }
 
-/// Destroy the shared shade pass with the last pass that holds it.
-pub fn destroy_shared(shade: Rc<ShadePass>, gpu: &Gpu) {
-    if let Ok(p) = Rc::try_unwrap(shade) {
-        Box::new(p).destroy(gpu);
-    }
-}
-
 /// One step of [`run_ops`]: an operation whose source (if any) is `sources[i]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum OpStep {
@@ -420,114 +413,80 @@ pub fn run_ops(
     steps: &[OpStep],
     ret_scale: f32,
 ) -> Result<crate::image_io::Rgba32f> {
-    use crate::graph::{self, ImageDesc};
-    use crate::passes::output::{readback_buffer, OutputPass};
-    use crate::passes::resolve::ResolvePass;
-    use crate::passes::upload::UploadPass;
-
-    let mut desc = FrameDesc::new();
-    let mut passes: Vec<Box<dyn Pass>> = Vec::new();
-    let src_ids: Vec<ImageId> = sources
-        .iter()
-        .enumerate()
-        .map(|(i, (f, _))| {
-            desc.add_image(ImageDesc::transient(
-                format!("source {i}"),
-                *f,
-                width,
-                height,
-            ))
-        })
+    use crate::graph::ImageDesc;
+    use crate::passes::upload::{Texels, Upload};
+    let mut g = NodeGraph::new();
+    let image = |g: &mut NodeGraph, name: String, format| {
+        g.desc
+            .add_image(ImageDesc::transient(name, format, width, height))
+    };
+    let src_ids: Vec<ImageId> = (0..sources.len())
+        .map(|i| image(&mut g, format!("source {i}"), sources[i].0))
         .collect();
-    let accum = desc.add_image(ImageDesc::transient(
-        "accumulation",
-        accum_format,
-        width,
-        height,
-    ));
-    let out = desc.add_image(ImageDesc::transient(
-        "returned",
-        ACCUM_FORMAT,
-        width,
-        height,
-    ));
-    let result = (|| -> Result<crate::image_io::Rgba32f> {
-        for (i, (_, bytes)) in sources.iter().enumerate() {
-            let p = UploadPass::declare(&desc, src_ids[i]);
-            desc.add_pass(p);
-            passes.push(Box::new(UploadPass::new(
-                gpu,
-                src_ids[i],
-                1,
-                bytes,
-                &format!("staging {i}"),
-            )?));
-        }
-        // Start from zero (glClear of the accumulation buffer).
-        let zero = PassDesc {
+    let accum = image(&mut g, "accumulation".into(), accum_format);
+    let out = image(&mut g, "returned".into(), ACCUM_FORMAT);
+    for (i, (_, bytes)) in sources.iter().enumerate() {
+        g.add(Upload {
+            image: src_ids[i],
+            texels: Texels::Owned(bytes.clone()),
+        });
+    }
+    // Start from zero (glClear of the accumulation buffer).
+    g.add(Clear { image: accum });
+    for s in steps {
+        let op = match *s {
+            OpStep::Accumulate { source, scale } => AccumOp::Accumulate {
+                source: src_ids[source],
+                scale,
+            },
+            OpStep::Load { source, scale } => AccumOp::Load {
+                source: src_ids[source],
+                scale,
+            },
+            OpStep::Multiply { scale } => AccumOp::Multiply { scale },
+            OpStep::Add { value } => AccumOp::Add { value },
+        };
+        g.add(AccumStep { accum, op });
+    }
+    g.add(crate::passes::resolve::Resolve {
+        sum: accum,
+        output: out,
+        scale: ret_scale,
+    });
+    g.add(crate::passes::output::Output { image: out });
+    let prepared = Prepared::new(gpu, g, None)?;
+    let result = prepared.run(gpu).map(|_| {
+        let bytes = prepared.readback().expect("an output pass");
+        crate::passes::output::decode_texels(ACCUM_FORMAT, width, height, bytes)
+    });
+    prepared.destroy(gpu);
+    result
+}
+
+/// Clears `image` to zero (glClear of the accumulation buffer).
+struct Clear {
+    image: ImageId,
+}
+
+impl Node for Clear {
+    fn declare(&self, _frame: &FrameDesc) -> PassDesc {
+        PassDesc {
             name: "accum clear".into(),
             kind: PassKind::Accumulate,
             uses: vec![ImageUse {
-                image: accum,
+                image: self.image,
                 range: Subresource::mip(0),
                 access: Access::ColorAttachmentWrite,
                 discard: true,
             }],
             root: false,
             disabled: None,
-        };
-        desc.add_pass(zero);
-        passes.push(Box::new(ClearPass { image: accum }));
-        for s in steps {
-            let op = match *s {
-                OpStep::Accumulate { source, scale } => AccumOp::Accumulate {
-                    source: src_ids[source],
-                    scale,
-                },
-                OpStep::Load { source, scale } => AccumOp::Load {
-                    source: src_ids[source],
-                    scale,
-                },
-                OpStep::Multiply { scale } => AccumOp::Multiply { scale },
-                OpStep::Add { value } => AccumOp::Add { value },
-            };
-            let p = AccumOpPass::declare(&desc, accum, op);
-            desc.add_pass(p);
-            passes.push(Box::new(AccumOpPass::new(gpu, accum, accum_format, op)?));
         }
-        desc.add_pass(ResolvePass::declare(&desc, accum, out));
-        passes.push(Box::new(ResolvePass::new(
-            gpu,
-            accum,
-            out,
-            ACCUM_FORMAT,
-            ret_scale,
-        )?));
-        desc.add_pass(OutputPass::declare(&desc, out));
-        let buffer = readback_buffer(gpu, &desc, out)?;
-        passes.push(Box::new(OutputPass {
-            image: out,
-            buffer: buffer.handle,
-        }));
-        let plan = graph::compile(&desc)?;
-        if let Err(p) = graph::check_hazards(&desc, &plan) {
-            anyhow::bail!("hazards: {}", p.join("\n"));
-        }
-        let exec = crate::graph::execute::Executor::new(gpu, &desc, &plan)?;
-        let r = exec.run(gpu, &desc, &plan, &passes);
-        let img =
-            r.map(|_| crate::render::decode_texels(ACCUM_FORMAT, width, height, buffer.bytes()));
-        unsafe {
-            let _ = gpu.device.device_wait_idle();
-        }
-        exec.destroy(gpu);
-        gpu.destroy_buffer(buffer);
-        img
-    })();
-    for p in passes.drain(..) {
-        p.destroy(gpu);
     }
-    result
+
+    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        Ok(Box::new(ClearPass { image: self.image }))
+    }
 }
 
 /// Clears an image to zero through a render pass's load op.

@@ -1,8 +1,11 @@
 //! The environment drawn as the background (`[environment] show = true`): a fullscreen pass
 //! before the shading pass, which then loads the colour target instead of clearing it.
 
+use crate::camera::View;
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::node::{BuildCtx, Node};
+use crate::passes::envset::EnvUniforms;
 use crate::passes::envset::{EnvImages, EnvPipeline, EnvSet};
 use crate::vk::Gpu;
 use anyhow::Result;
@@ -79,5 +82,41 @@ impl Pass for BackgroundPass {
             .draw(ctx, area, bytemuck::bytes_of(&self.inv_view_proj));
         self.pipeline.end(ctx);
         Ok(())
+    }
+}
+
+/// The environment (`images`, `uniforms`) as the background of layer `layer` of `target`,
+/// seen through `view`: the frame's background, or a mirror face's sky.
+pub struct Background {
+    pub target: ImageId,
+    pub layer: u32,
+    pub images: EnvImages,
+    pub uniforms: EnvUniforms,
+    pub view: View,
+    /// The pass's name and kind in the graph: "background" (Shade), or a mirror's sky (Mirror).
+    pub name: String,
+    pub kind: PassKind,
+}
+
+impl Node for Background {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        let mut p = BackgroundPass::declare(frame, self.target, &self.images);
+        p.name.clone_from(&self.name);
+        p.kind = self.kind;
+        if self.kind == PassKind::Mirror {
+            p.uses[0].range = Subresource::mip_layer(0, self.layer);
+        }
+        p
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let set = EnvSet::new(ctx.gpu, self.images, self.uniforms)?;
+        // The sky reconstructs each pixel's ray from depths 1 and 0 of `ray_proj`.
+        let inv = (self.view.ray_proj * self.view.view)
+            .inverse()
+            .to_cols_array_2d();
+        let format = ctx.desc.image(self.target).format;
+        let pass = BackgroundPass::new(ctx.gpu, self.target, self.layer, format, set, inv)?;
+        Ok(Box::new(pass))
     }
 }

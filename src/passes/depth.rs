@@ -3,20 +3,28 @@
 //! the front-most fragment of each pixel (EQUAL test).
 
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{Access, ImageId, ImageUse, PassDesc, PassKind, Subresource};
-use crate::passes::accumulate::destroy_shared;
-use crate::passes::shade::ShadePass;
+use crate::graph::{Access, FrameDesc, ImageUse, PassDesc, PassKind, Subresource};
+use crate::node::{BuildCtx, Node};
+use crate::passes::shade::node::{accumulating, destroy_shared};
+use crate::passes::shade::{ShadePass, ShadeView};
 use crate::vk::Gpu;
 use anyhow::Result;
 use std::rc::Rc;
 
-pub struct DepthPass {
-    pub shade: Rc<ShadePass>,
+/// Sample `sample`'s depth pre-pass into `view`'s depth target.
+pub struct SampleDepth {
     pub sample: usize,
+    pub view: Rc<ShadeView>,
 }
 
-impl DepthPass {
-    pub fn declare(depth: ImageId, sample: usize) -> PassDesc {
+pub struct DepthPass {
+    shade: Rc<ShadePass>,
+    sample: usize,
+}
+
+impl Node for SampleDepth {
+    fn declare(&self, _frame: &FrameDesc) -> PassDesc {
+        let (depth, sample) = (self.view.targets.depth, self.sample);
         PassDesc {
             name: format!("depth {sample}"),
             kind: PassKind::Shade,
@@ -29,6 +37,13 @@ impl DepthPass {
             root: false,
             disabled: None,
         }
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        Ok(Box::new(DepthPass {
+            shade: accumulating(ctx, &self.view)?,
+            sample: self.sample,
+        }))
     }
 }
 

@@ -4,6 +4,7 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::node::{BuildCtx, Node};
 use crate::passes::fullscreen::FullscreenPipeline;
 use crate::vk::Gpu;
 use anyhow::Result;
@@ -67,5 +68,21 @@ impl Pass for EncodePass {
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         self.pipe.draw(ctx, &[self.source], self.bits, false, &[])
+    }
+}
+
+/// The shading target `color` encoded into the stored `bits`.
+pub struct Encode {
+    pub color: ImageId,
+    pub bits: ImageId,
+}
+
+impl Node for Encode {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        EncodePass::declare(frame, self.color, self.bits)
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        Ok(Box::new(EncodePass::new(ctx.gpu, self.color, self.bits)?))
     }
 }

@@ -6,6 +6,8 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::node::{BuildCtx, Node};
+use crate::passes::envset::EnvUniforms;
 use crate::passes::envset::{EnvImages, EnvPipeline, EnvSet};
 use crate::vk::Gpu;
 use anyhow::Result;
@@ -148,5 +150,33 @@ impl Pass for EnvConvertPass {
         }
         self.pipeline.end(ctx);
         Ok(())
+    }
+}
+
+/// `target` (one face, for a cube) drawn from the environment in `source`, whose own layout
+/// is `layout` (envset::LAYOUT_*), lat-long directions on pixel centres when `centres`.
+pub struct EnvConvert {
+    pub target: ImageId,
+    pub kind: ConvertTarget,
+    pub source: EnvImages,
+    pub layout: u32,
+    pub centres: bool,
+}
+
+impl Node for EnvConvert {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        EnvConvertPass::declare(frame, self.target, self.kind, &self.source)
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let uniforms = EnvUniforms {
+            color: [0.0, 0.0, 0.0, self.layout as f32],
+            params: [f32::from(u8::from(self.centres)), 0.0, 0.0, 0.0],
+            ..Default::default()
+        };
+        let set = EnvSet::new(ctx.gpu, self.source, uniforms)?;
+        let format = ctx.desc.image(self.target).format;
+        let pass = EnvConvertPass::new(ctx.gpu, self.target, format, self.kind, self.layout, set)?;
+        Ok(Box::new(pass))
     }
 }

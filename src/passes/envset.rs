@@ -35,16 +35,28 @@ pub struct EnvImages {
 }
 
 impl EnvImages {
-    /// The pass's sampled reads of every bound image (each image once).
-    pub fn uses(&self, frame: &FrameDesc) -> Vec<ImageUse> {
+    /// Every bound image, each once, in id order.
+    pub fn ids(&self) -> Vec<ImageId> {
         let mut ids = vec![self.cube, self.latlong, self.sphere];
-        ids.dedup();
         ids.sort();
         ids.dedup();
-        ids.into_iter()
+        ids
+    }
+
+    /// The pass's sampled reads of every bound image (each image once).
+    pub fn uses(&self, frame: &FrameDesc) -> Vec<ImageUse> {
+        self.ids()
+            .into_iter()
             .map(|image| ImageUse::sampled(frame, image))
             .collect()
     }
+}
+
+/// What a pass binds as its environment set: the images and their uniforms.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnvBinding {
+    pub images: EnvImages,
+    pub uniforms: EnvUniforms,
 }
 
 pub struct EnvSet {

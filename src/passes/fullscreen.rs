@@ -261,3 +261,57 @@ impl FullscreenPipeline {
         }
     }
 }
+
+/// A full-screen pipeline that writes a push-constant colour, blended with `blend`, optionally
+/// depth-tested (read only) against `depth`.
+pub fn constant_pipeline(
+    gpu: &Gpu,
+    color_format: vk::Format,
+    depth: Option<(vk::Format, vk::CompareOp)>,
+    blend: Option<BlendState>,
+) -> Result<(vk::PipelineLayout, vk::Pipeline)> {
+    let push = [vk::PushConstantRange {
+        stage_flags: vk::ShaderStageFlags::FRAGMENT,
+        offset: 0,
+        size: 16,
+    }];
+    let layout = unsafe {
+        gpu.device.create_pipeline_layout(
+            &vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&push),
+            None,
+        )?
+    };
+    let pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
+        name: "accumulate constant",
+        vert: crate::shaders::FULLSCREEN_VERT,
+        frag: crate::shaders::ACCUM_CONST_FRAG,
+        layout,
+        color_formats: &[color_format],
+        depth_format: depth.map(|d| d.0),
+        depth_test: depth.map(|d| d.1),
+        depth_write: false,
+        blend,
+        logic_op: None,
+        input: VertexInput::None,
+        cull: vk::CullModeFlags::NONE,
+    })?;
+    Ok((layout, pipeline))
+}
+
+/// A fullscreen pipeline writing scale * (the source's texel at the pixel) into `format`,
+/// with `blend` (None: overwrite); the scale is a vec4 push constant.
+pub fn scaled_pipeline(
+    gpu: &Gpu,
+    format: vk::Format,
+    blend: Option<BlendState>,
+) -> Result<FullscreenPipeline> {
+    FullscreenPipeline::new(
+        gpu,
+        "accumulate scaled",
+        crate::shaders::ACCUM_SCALED_FRAG,
+        format,
+        blend,
+        None,
+        16,
+    )
+}

@@ -11,37 +11,21 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
-use crate::image_io::{linear_to_srgb8, srgb8_to_linear};
+use crate::image_io::linear_to_srgb8;
+use crate::node::{BuildCtx, Node};
 use crate::vk::{Buffer, Gpu};
 use anyhow::{bail, Result};
 use ash::vk;
 
 /// Level 0 decoded to linear RGBA.
 fn decode(format: vk::Format, bytes: &[u8]) -> Result<Vec<[f32; 4]>> {
-    Ok(match format {
-        vk::Format::R8G8B8A8_SRGB => bytes
-            .chunks_exact(4)
-            .map(|p| {
-                [
-                    srgb8_to_linear(p[0]),
-                    srgb8_to_linear(p[1]),
-                    srgb8_to_linear(p[2]),
-                    p[3] as f32 / 255.0,
-                ]
-            })
-            .collect(),
-        vk::Format::R8G8B8A8_UNORM => bytes
-            .chunks_exact(4)
-            .map(|p| [0, 1, 2, 3].map(|i| p[i] as f32 / 255.0))
-            .collect(),
-        vk::Format::R16G16B16A16_SFLOAT => bytes
-            .chunks_exact(8)
-            .map(|p| {
-                [0, 1, 2, 3].map(|i| half::f16::from_le_bytes([p[2 * i], p[2 * i + 1]]).to_f32())
-            })
-            .collect(),
+    let texel = match format {
+        vk::Format::R8G8B8A8_SRGB | vk::Format::R8G8B8A8_UNORM => 4,
+        vk::Format::R16G16B16A16_SFLOAT => 8,
         other => bail!("no mip fallback for {other:?}"),
-    })
+    };
+    let n = (bytes.len() / texel) as u32;
+    Ok(crate::passes::output::decode_texels(format, n, 1, bytes).pixels)
 }
 
 fn encode(format: vk::Format, px: &[[f32; 4]]) -> Vec<u8> {
@@ -134,41 +118,72 @@ pub struct MipFallbackPass {
     pub staging: Buffer,
 }
 
-impl MipFallbackPass {
-    /// Levels 1..mip_levels of `image`: (pass, level).
-    pub fn declare_chain(frame: &FrameDesc, image: ImageId) -> Vec<(PassDesc, u32)> {
-        let d = frame.image(image);
-        (1..d.mip_levels)
-            .map(|level| {
-                let pass = PassDesc {
-                    name: format!("mip fallback {} {}", d.name, level),
-                    kind: PassKind::Mipgen,
-                    uses: vec![ImageUse {
-                        image,
-                        range: Subresource {
-                            base_mip: level,
-                            mip_count: 1,
-                            base_layer: 0,
-                            layer_count: d.layers,
-                        },
-                        access: Access::CopyDst,
-                        discard: true,
-                    }],
-                    root: false,
-                    disabled: None,
-                };
-                (pass, level)
+/// Level `level` of `image`, which holds `Assets::textures[texture]`, copied in from the
+/// CPU-built chain (built once per texture, shared by its levels' passes).
+pub struct MipFallback {
+    pub image: ImageId,
+    pub texture: usize,
+    pub level: u32,
+}
+
+impl MipFallback {
+    /// Levels 1..mip_levels of `image`.
+    pub fn chain(frame: &FrameDesc, image: ImageId, texture: usize) -> Vec<MipFallback> {
+        let levels = frame.image(image).mip_levels;
+        (1..levels)
+            .map(|level| MipFallback {
+                image,
+                texture,
+                level,
             })
             .collect()
     }
+}
 
-    pub fn new(gpu: &Gpu, image: ImageId, level: u32, bytes: &[u8], name: &str) -> Result<Self> {
-        let staging = gpu.upload_buffer(bytes, vk::BufferUsageFlags::TRANSFER_SRC, name)?;
-        Ok(MipFallbackPass {
-            image,
-            level,
+impl Node for MipFallback {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        let d = frame.image(self.image);
+        PassDesc {
+            name: format!("mip fallback {} {}", d.name, self.level),
+            kind: PassKind::Mipgen,
+            uses: vec![ImageUse {
+                image: self.image,
+                range: Subresource {
+                    base_mip: self.level,
+                    mip_count: 1,
+                    base_layer: 0,
+                    layer_count: d.layers,
+                },
+                access: Access::CopyDst,
+                discard: true,
+            }],
+            root: false,
+            disabled: None,
+        }
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let d = ctx.desc.image(self.image);
+        let chain = ctx.shared(&format!("mip fallback chain {}", self.texture), || {
+            let data = &ctx.scene().assets.textures[self.texture];
+            cpu_chain(
+                data.format,
+                data.width,
+                data.height,
+                d.mip_levels,
+                &data.bytes,
+            )
+        })?;
+        let staging = ctx.gpu.upload_buffer(
+            &chain[self.level as usize - 1],
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            &format!("staging {} mip {}", d.name, self.level),
+        )?;
+        Ok(Box::new(MipFallbackPass {
+            image: self.image,
+            level: self.level,
             staging,
-        })
+        }))
     }
 }
 

@@ -8,6 +8,7 @@ use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{
     mip_extent, Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource,
 };
+use crate::node::{BuildCtx, Node};
 use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
@@ -17,50 +18,57 @@ pub struct MipPass {
     pub level: u32,
 }
 
-/// Whether the device can build mips of `format` by linear blits.
-pub fn can_blit_linear(features: vk::FormatFeatureFlags) -> bool {
-    features.contains(
-        vk::FormatFeatureFlags::BLIT_SRC
-            | vk::FormatFeatureFlags::BLIT_DST
-            | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR,
-    )
-}
+pub use crate::features::can_blit_linear;
 
 impl MipPass {
     /// One pass per level 1..mip_levels of `image`, all layers at once.
-    pub fn declare_chain(frame: &FrameDesc, image: ImageId) -> Vec<(PassDesc, MipPass)> {
+    pub fn chain(frame: &FrameDesc, image: ImageId) -> Vec<MipPass> {
+        let levels = frame.image(image).mip_levels;
+        (1..levels).map(|level| MipPass { image, level }).collect()
+    }
+}
+
+impl Node for MipPass {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        let (image, level) = (self.image, self.level);
         let d = frame.image(image);
-        (1..d.mip_levels)
-            .map(|level| {
-                let range = |mip| Subresource {
-                    base_mip: mip,
-                    mip_count: 1,
-                    base_layer: 0,
-                    layer_count: d.layers,
-                };
-                let pass = PassDesc {
-                    name: format!("mip {} {}", d.name, level),
-                    kind: PassKind::Mipgen,
-                    uses: vec![
-                        ImageUse {
-                            image,
-                            range: range(level - 1),
-                            access: Access::BlitSrc,
-                            discard: false,
-                        },
-                        ImageUse {
-                            image,
-                            range: range(level),
-                            access: Access::BlitDst,
-                            discard: true, // the blit covers the whole level
-                        },
-                    ],
-                    root: false,
-                    disabled: None,
-                };
-                (pass, MipPass { image, level })
-            })
-            .collect()
+        let range = |mip| Subresource {
+            base_mip: mip,
+            mip_count: 1,
+            base_layer: 0,
+            layer_count: d.layers,
+        };
+        PassDesc {
+            name: format!("mip {} {}", d.name, level),
+            kind: PassKind::Mipgen,
+            uses: vec![
+                ImageUse {
+                    image,
+                    range: range(level - 1),
+                    access: Access::BlitSrc,
+                    discard: false,
+                },
+                ImageUse {
+                    image,
+                    range: range(level),
+                    access: Access::BlitDst,
+                    discard: true, // the blit covers the whole level
+                },
+            ],
+            root: false,
+            disabled: None,
+        }
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let d = ctx.desc.image(self.image);
+        if !can_blit_linear(ctx.gpu.format_features(d.format)) {
+            anyhow::bail!("the device cannot build mips of {} by linear blits", d.name);
+        }
+        Ok(Box::new(MipPass {
+            image: self.image,
+            level: self.level,
+        }))
     }
 }
 

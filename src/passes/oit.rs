@@ -11,6 +11,7 @@ use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{
     Access, FrameDesc, ImageDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource,
 };
+use crate::node::{BuildCtx, Node};
 use crate::passes::fullscreen::FullscreenPipeline;
 use crate::vk::pipeline::BlendState;
 use crate::vk::Gpu;
@@ -155,5 +156,23 @@ impl Pass for CompositePass {
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {
         self.pipe.destroy(gpu);
+    }
+}
+
+/// The OIT targets composited over `color`.
+pub struct OitComposite {
+    pub images: OitImages,
+    pub color: ImageId,
+}
+
+impl Node for OitComposite {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        CompositePass::declare(frame, self.images, self.color)
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let format = ctx.desc.image(self.color).format;
+        let pass = CompositePass::new(ctx.gpu, self.images, self.color, format)?;
+        Ok(Box::new(pass))
     }
 }

@@ -4,15 +4,22 @@ use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{
     format_texel_bytes, Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource,
 };
+use crate::image_io::Rgba32f;
+use crate::node::{BuildCtx, Node};
 use crate::vk::{Buffer, Gpu};
 use anyhow::{Context as _, Result};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-/// Records the copy into `buffer`, which the renderer owns and reads after the frame.
-pub struct OutputPass {
+/// Copies mip 0 of `image` into a host-visible buffer of its own, read after the frame
+/// ([`Pass::readback`]).
+pub struct Output {
     pub image: ImageId,
-    pub buffer: vk::Buffer,
+}
+
+pub struct OutputPass {
+    image: ImageId,
+    buffer: Buffer,
 }
 
 /// A host-visible buffer that holds mip 0 of `image`.
@@ -27,8 +34,9 @@ pub fn readback_buffer(gpu: &Gpu, frame: &FrameDesc, image: ImageId) -> Result<B
     )
 }
 
-impl OutputPass {
-    pub fn declare(frame: &FrameDesc, image: ImageId) -> PassDesc {
+impl Node for Output {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        let image = self.image;
         PassDesc {
             name: format!("output {}", frame.image(image).name),
             kind: PassKind::Output,
@@ -42,10 +50,23 @@ impl OutputPass {
             disabled: None,
         }
     }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        Ok(Box::new(OutputPass {
+            image: self.image,
+            buffer: readback_buffer(ctx.gpu, ctx.desc, self.image)?,
+        }))
+    }
 }
 
 impl Pass for OutputPass {
-    fn destroy(self: Box<Self>, _gpu: &Gpu) {}
+    fn destroy(self: Box<Self>, gpu: &Gpu) {
+        gpu.destroy_buffer(self.buffer);
+    }
+
+    fn readback(&self) -> Option<&[u8]> {
+        Some(self.buffer.bytes())
+    }
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         let d = ctx.desc.image(self.image);
@@ -67,7 +88,7 @@ impl Pass for OutputPass {
                 ctx.cmd,
                 ctx.image(self.image),
                 vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                self.buffer,
+                self.buffer.handle,
                 &[region],
             );
             // Make the copy visible to the host once the fence has signalled.
@@ -78,7 +99,7 @@ impl Pass for OutputPass {
                 .dst_access_mask(vk::AccessFlags2::HOST_READ)
                 .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
                 .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .buffer(self.buffer)
+                .buffer(self.buffer.handle)
                 .size(vk::WHOLE_SIZE)];
             dev.cmd_pipeline_barrier2(
                 ctx.cmd,
@@ -86,5 +107,47 @@ impl Pass for OutputPass {
             );
         }
         Ok(())
+    }
+}
+
+/// Read back texels of `format` as linear RGBA float.
+pub fn decode_texels(format: vk::Format, width: u32, height: u32, bytes: &[u8]) -> Rgba32f {
+    let n = (width * height) as usize;
+    let pixels = match format {
+        vk::Format::R8G8B8A8_SRGB => bytes[..n * 4]
+            .chunks_exact(4)
+            .map(|p| {
+                [
+                    crate::image_io::srgb8_to_linear(p[0]),
+                    crate::image_io::srgb8_to_linear(p[1]),
+                    crate::image_io::srgb8_to_linear(p[2]),
+                    p[3] as f32 / 255.0,
+                ]
+            })
+            .collect(),
+        vk::Format::R8G8B8A8_UNORM => bytes[..n * 4]
+            .chunks_exact(4)
+            .map(|p| [0, 1, 2, 3].map(|i| p[i] as f32 / 255.0))
+            .collect(),
+        vk::Format::R16G16B16A16_SFLOAT => bytes[..n * 8]
+            .chunks_exact(8)
+            .map(|p| {
+                [0, 1, 2, 3].map(|i| half::f16::from_le_bytes([p[2 * i], p[2 * i + 1]]).to_f32())
+            })
+            .collect(),
+        vk::Format::R32G32B32A32_SFLOAT => bytes[..n * 16]
+            .chunks_exact(16)
+            .map(|p| {
+                [0, 1, 2, 3].map(|i| {
+                    f32::from_le_bytes([p[4 * i], p[4 * i + 1], p[4 * i + 2], p[4 * i + 3]])
+                })
+            })
+            .collect(),
+        other => panic!("no decoder for {other:?}"),
+    };
+    Rgba32f {
+        width,
+        height,
+        pixels,
     }
 }

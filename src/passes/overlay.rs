@@ -4,6 +4,7 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::node::{BuildCtx, Node};
 use crate::passes::encode::BITS_FORMAT;
 use crate::passes::fullscreen::FullscreenPipeline;
 use crate::vk::Gpu;
@@ -114,5 +115,26 @@ impl Pass for OverlayPass {
             dev.cmd_end_rendering(ctx.cmd);
         }
         Ok(())
+    }
+}
+
+/// `scene.overlays[index]`, its texture in `image`, written onto `bits`.
+pub struct Overlay {
+    pub index: usize,
+    pub image: ImageId,
+    pub bits: ImageId,
+}
+
+impl Node for Overlay {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        OverlayPass::declare(frame, self.index, self.image, self.bits)
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let o = &ctx.scene().scene.overlays[self.index];
+        let srgb = ctx.desc.image(self.image).format == vk::Format::R8G8B8A8_SRGB;
+        let op = vk::LogicOp::from_raw(o.op as i32);
+        let pass = OverlayPass::new(ctx.gpu, self.image, self.bits, o.at, srgb, op)?;
+        Ok(Box::new(pass))
     }
 }

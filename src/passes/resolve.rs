@@ -3,6 +3,7 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::node::{BuildCtx, Node};
 use crate::passes::fullscreen::FullscreenPipeline;
 use crate::vk::Gpu;
 use anyhow::Result;
@@ -45,7 +46,7 @@ impl ResolvePass {
             accum,
             output,
             scale,
-            pipeline: crate::passes::accumulate::scaled_pipeline(gpu, output_format, None)?,
+            pipeline: crate::passes::fullscreen::scaled_pipeline(gpu, output_format, None)?,
         })
     }
 }
@@ -65,5 +66,24 @@ impl Pass for ResolvePass {
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {
         self.pipeline.destroy(gpu);
+    }
+}
+
+/// glAccum's RETURN: `output = scale * sum`.
+pub struct Resolve {
+    pub sum: ImageId,
+    pub output: ImageId,
+    pub scale: f32,
+}
+
+impl Node for Resolve {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        ResolvePass::declare(frame, self.sum, self.output)
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let format = ctx.desc.image(self.output).format;
+        let pass = ResolvePass::new(ctx.gpu, self.sum, self.output, format, self.scale)?;
+        Ok(Box::new(pass))
     }
 }

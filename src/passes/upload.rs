@@ -1,7 +1,9 @@
 //! Upload: copies texels from a host-visible staging buffer into mip 0 of an image.
 
+use crate::assets::TextureData;
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::node::{BuildCtx, Node};
 use crate::vk::{Buffer, Gpu};
 use anyhow::Result;
 use ash::vk;
@@ -42,6 +44,61 @@ impl UploadPass {
             root: false,
             disabled: None,
         }
+    }
+}
+
+/// Where an upload's texels come from.
+#[derive(Clone, Debug)]
+pub enum Texels {
+    /// `Assets::textures[t]` of the prepared scene.
+    Texture(usize),
+    /// The 1x1 white texture.
+    White,
+    /// The prepared scene's environment map.
+    Environment,
+    /// Zeros, every layer (a 1x1 placeholder).
+    Zero,
+    /// Bytes of its own (graphs without a scene).
+    Owned(Vec<u8>),
+}
+
+/// Upload `texels` into mip 0 (every layer) of `image`.
+pub struct Upload {
+    pub image: ImageId,
+    pub texels: Texels,
+}
+
+impl Node for Upload {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        UploadPass::declare(frame, self.image)
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let d = ctx.desc.image(self.image);
+        let zeros;
+        let white;
+        let bytes: &[u8] = match &self.texels {
+            Texels::Texture(t) => &ctx.scene().assets.textures[*t].bytes,
+            Texels::White => {
+                white = TextureData::white();
+                &white.bytes
+            }
+            Texels::Environment => {
+                let env = ctx.scene().assets.environment.as_ref();
+                &env.and_then(|e| e.data.as_ref())
+                    .expect("environment texels")
+                    .bytes
+            }
+            Texels::Zero => {
+                zeros = vec![0u8; 4 * d.layers as usize];
+                &zeros
+            }
+            Texels::Owned(b) => b,
+        };
+        let name = format!("staging {}", d.name);
+        Ok(Box::new(UploadPass::new(
+            ctx.gpu, self.image, d.layers, bytes, &name,
+        )?))
     }
 }
 

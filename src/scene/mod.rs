@@ -32,6 +32,7 @@ mod gltf;
 mod mesh;
 mod parse;
 mod procedural;
+mod raw;
 mod spans;
 mod transform;
 mod types;

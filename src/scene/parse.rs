@@ -1,597 +1,13 @@
 //! TOML -> serde types (every table `deny_unknown_fields`, every default the
 //! contract's) -> `Scene` (names resolved, paths resolved and checked).
 
-use std::fmt;
 use std::path::{Path, PathBuf};
 
-use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
-use serde::Deserialize;
-
 use crate::scene::error::{ErrorKind, SceneError};
+use crate::scene::raw::*;
 use crate::scene::spans::{join_key, DocIndex, Lines, SpanMap};
 use crate::scene::types::*;
 use crate::scene::validate;
-
-// ---------------------------------------------------------------------------
-// The file as serde reads it.
-
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
-struct RawScene {
-    output: RawOutput,
-    camera: RawCamera,
-    ambient: RawAmbient,
-    lights: Vec<RawLight>,
-    environment: Option<RawEnvironment>,
-    fog: Option<RawFog>,
-    textures: Vec<RawTexture>,
-    materials: Vec<RawMaterial>,
-    objects: Vec<RawObject>,
-    overlays: Vec<RawOverlay>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawOutput {
-    width: u32,
-    height: u32,
-    color: ColorFormat,
-    depth: DepthFormat,
-    samples: u32,
-    pattern: SamplePattern,
-    antialias: bool,
-    seed: u64,
-    #[serde(deserialize_with = "exact")]
-    background: [f32; 3],
-    transparency: Transparency,
-}
-
-impl Default for RawOutput {
-    fn default() -> Self {
-        RawOutput {
-            width: 640,
-            height: 360,
-            color: ColorFormat::Rgba16f,
-            depth: DepthFormat::D32f,
-            samples: 1,
-            pattern: SamplePattern::Halton,
-            antialias: true,
-            seed: 0,
-            background: [0.0; 3],
-            transparency: Transparency::Sorted,
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawCamera {
-    #[serde(deserialize_with = "exact")]
-    position: [f32; 3],
-    #[serde(deserialize_with = "exact")]
-    look_at: [f32; 3],
-    #[serde(deserialize_with = "exact")]
-    up: [f32; 3],
-    fov_y: f32,
-    near: f32,
-    far: f32,
-    aperture: f32,
-    focus_distance: f32,
-    #[serde(deserialize_with = "exact")]
-    shutter: [f32; 2],
-}
-
-impl Default for RawCamera {
-    fn default() -> Self {
-        RawCamera {
-            position: [0.0, 1.5, 5.0],
-            look_at: [0.0, 0.5, 0.0],
-            up: [0.0, 1.0, 0.0],
-            fov_y: 45.0,
-            near: 0.1,
-            far: 100.0,
-            aperture: 0.0,
-            focus_distance: 5.0,
-            shutter: [0.0, 1.0],
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawAmbient {
-    #[serde(deserialize_with = "exact")]
-    color: [f32; 3],
-}
-
-impl Default for RawAmbient {
-    fn default() -> Self {
-        RawAmbient { color: [0.05; 3] }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawLight {
-    kind: LightKindName,
-    #[serde(deserialize_with = "exact_opt")]
-    direction: Option<[f32; 3]>,
-    #[serde(deserialize_with = "exact_opt")]
-    position: Option<[f32; 3]>,
-    #[serde(deserialize_with = "exact")]
-    color: [f32; 3],
-    intensity: f32,
-}
-
-impl Default for RawLight {
-    fn default() -> Self {
-        RawLight {
-            kind: LightKindName::Directional,
-            direction: None,
-            position: None,
-            color: [1.0; 3],
-            intensity: 1.0,
-        }
-    }
-}
-
-/// The contract's default light direction.
-pub const DEFAULT_LIGHT_DIRECTION: [f32; 3] = [-0.3, -1.0, -0.2];
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawEnvironment {
-    cube: Option<CubeValue>,
-    equirect: Option<String>,
-    sphere: Option<String>,
-    #[serde(deserialize_with = "exact_opt")]
-    color: Option<[f32; 3]>,
-    show: bool,
-}
-
-impl Default for RawEnvironment {
-    fn default() -> Self {
-        RawEnvironment {
-            cube: None,
-            equirect: None,
-            sphere: None,
-            color: None,
-            show: true,
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawFog {
-    mode: FogMode,
-    #[serde(deserialize_with = "exact")]
-    color: [f32; 3],
-    density: f32,
-    start: f32,
-    end: f32,
-    distance: FogDistance,
-}
-
-impl Default for RawFog {
-    fn default() -> Self {
-        RawFog {
-            mode: FogMode::Exp2,
-            color: [0.7, 0.7, 0.8],
-            density: 0.05,
-            start: 1.0,
-            end: 20.0,
-            distance: FogDistance::Radial,
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawTexture {
-    name: Option<String>,
-    path: Option<String>,
-    procedural: Option<RawProcedural>,
-    color_space: ColorSpace,
-    mipmaps: bool,
-}
-
-impl Default for RawTexture {
-    fn default() -> Self {
-        RawTexture {
-            name: None,
-            path: None,
-            procedural: None,
-            color_space: ColorSpace::Srgb,
-            mipmaps: true,
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawProcedural {
-    kind: ProceduralKind,
-    size: Option<u32>,
-    cells: Option<u32>,
-    #[serde(deserialize_with = "exact_colors")]
-    colors: Option<[[f32; 3]; 2]>,
-}
-
-impl Default for RawProcedural {
-    fn default() -> Self {
-        RawProcedural {
-            kind: ProceduralKind::Checker,
-            size: None,
-            cells: None,
-            colors: None,
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawMaterial {
-    name: Option<String>,
-    shading: Shading,
-    #[serde(deserialize_with = "exact")]
-    color: [f32; 3],
-    texture: Option<String>,
-    mapping: Mapping,
-    #[serde(deserialize_with = "exact")]
-    mapping_scale: [f32; 2],
-    interpolation: Interpolation,
-    filter: RawFilter,
-    #[serde(deserialize_with = "exact")]
-    specular: [f32; 3],
-    shininess: f32,
-    bump: Option<RawBump>,
-    normal_map: Option<String>,
-    reflect: Reflect,
-    reflectivity: f32,
-    mirror_size: u32,
-    lookup: Option<Lookup>,
-    opacity: f32,
-    blend: Option<BlendValue>,
-    logic_op: Option<LogicOp>,
-}
-
-impl Default for RawMaterial {
-    fn default() -> Self {
-        let m = Material::default();
-        RawMaterial {
-            name: None,
-            shading: m.shading,
-            color: m.color,
-            texture: None,
-            mapping: m.mapping,
-            mapping_scale: m.mapping_scale,
-            interpolation: m.interpolation,
-            filter: RawFilter::default(),
-            specular: m.specular,
-            shininess: m.shininess,
-            bump: None,
-            normal_map: None,
-            reflect: m.reflect,
-            reflectivity: m.reflectivity,
-            mirror_size: m.mirror_size,
-            lookup: None,
-            opacity: m.opacity,
-            blend: None,
-            logic_op: None,
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawFilter {
-    mag: FilterMode,
-    min: FilterMode,
-    mip: MipFilter,
-    anisotropy: u32,
-    wrap: WrapMode,
-}
-
-impl Default for RawFilter {
-    fn default() -> Self {
-        let f = Filter::default();
-        RawFilter {
-            mag: f.mag,
-            min: f.min,
-            mip: f.mip,
-            anisotropy: f.anisotropy,
-            wrap: f.wrap,
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawBump {
-    height: Option<String>,
-    scale: f32,
-}
-
-impl Default for RawBump {
-    fn default() -> Self {
-        RawBump {
-            height: None,
-            scale: 0.02,
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawBlendTable {
-    src: BlendFactor,
-    dst: BlendFactor,
-    op: BlendOp,
-}
-
-impl Default for RawBlendTable {
-    fn default() -> Self {
-        RawBlendTable {
-            src: Blend::ALPHA.src,
-            dst: Blend::ALPHA.dst,
-            op: Blend::ALPHA.op,
-        }
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawObject {
-    mesh: Option<MeshKind>,
-    gltf: Option<String>,
-    material: Option<String>,
-    #[serde(deserialize_with = "exact")]
-    translate: [f32; 3],
-    #[serde(deserialize_with = "exact")]
-    rotate: [f32; 3],
-    scale: ScaleValue,
-    motion: Option<RawMotion>,
-}
-
-impl Default for RawObject {
-    fn default() -> Self {
-        RawObject {
-            mesh: None,
-            gltf: None,
-            material: None,
-            translate: [0.0; 3],
-            rotate: [0.0; 3],
-            scale: ScaleValue([1.0; 3]),
-            motion: None,
-        }
-    }
-}
-
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
-struct RawMotion {
-    #[serde(deserialize_with = "exact")]
-    translate: [f32; 3],
-    #[serde(deserialize_with = "exact")]
-    rotate: [f32; 3],
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawOverlay {
-    image: Option<String>,
-    #[serde(deserialize_with = "exact")]
-    at: [i32; 2],
-    op: LogicOp,
-}
-
-impl Default for RawOverlay {
-    fn default() -> Self {
-        RawOverlay {
-            image: None,
-            at: [16, 16],
-            op: LogicOp::Xor,
-        }
-    }
-}
-
-/// The contract's default `overlays[].image`.
-pub const DEFAULT_OVERLAY_IMAGE: &str = "cursor";
-
-// --- fixed-length arrays ------------------------------------------------------
-
-/// serde's own `[T; N]` ignores extra elements in TOML; this one rejects them.
-#[derive(Clone, Copy)]
-struct Arr<T, const N: usize>([T; N]);
-
-/// How an array's elements are named in messages.
-trait Element: Copy + Default {
-    fn plural() -> String;
-}
-
-impl Element for f32 {
-    fn plural() -> String {
-        "numbers".into()
-    }
-}
-
-impl Element for i32 {
-    fn plural() -> String {
-        "integers".into()
-    }
-}
-
-impl<T: Element, const M: usize> Element for Arr<T, M> {
-    fn plural() -> String {
-        format!("arrays of {M} {}", T::plural())
-    }
-}
-
-impl<T: Copy + Default, const N: usize> Default for Arr<T, N> {
-    fn default() -> Self {
-        Arr([T::default(); N])
-    }
-}
-
-impl<'de, T: Element + Deserialize<'de>, const N: usize> Deserialize<'de> for Arr<T, N> {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V<T, const N: usize>(std::marker::PhantomData<T>);
-        impl<'de, T: Element + Deserialize<'de>, const N: usize> Visitor<'de> for V<T, N> {
-            type Value = Arr<T, N>;
-            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                write!(f, "an array of {N} {}", T::plural())
-            }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Arr<T, N>, A::Error> {
-                let mut out = [T::default(); N];
-                for (i, slot) in out.iter_mut().enumerate() {
-                    *slot = seq
-                        .next_element::<T>()?
-                        .ok_or_else(|| de::Error::invalid_length(i, &self))?;
-                }
-                let mut extra = 0;
-                while seq.next_element::<de::IgnoredAny>()?.is_some() {
-                    extra += 1;
-                }
-                if extra > 0 {
-                    return Err(de::Error::invalid_length(N + extra, &self));
-                }
-                Ok(Arr(out))
-            }
-        }
-        d.deserialize_seq(V::<T, N>(std::marker::PhantomData))
-    }
-}
-
-fn exact<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
-where
-    D: Deserializer<'de>,
-    T: Element + Deserialize<'de>,
-{
-    Arr::<T, N>::deserialize(d).map(|a| a.0)
-}
-
-fn exact_opt<'de, D, T, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error>
-where
-    D: Deserializer<'de>,
-    T: Element + Deserialize<'de>,
-{
-    exact(d).map(Some)
-}
-
-fn exact_colors<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[[f32; 3]; 2]>, D::Error> {
-    Arr::<Arr<f32, 3>, 2>::deserialize(d).map(|a| Some(a.0.map(|c| c.0)))
-}
-
-// --- values with more than one form ----------------------------------------
-
-/// `scale`: a number or [x, y, z].
-struct ScaleValue([f32; 3]);
-
-impl<'de> Deserialize<'de> for ScaleValue {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = ScaleValue;
-            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                f.write_str("a number or an array of 3 numbers")
-            }
-            fn visit_f64<E: de::Error>(self, v: f64) -> Result<ScaleValue, E> {
-                Ok(ScaleValue([v as f32; 3]))
-            }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<ScaleValue, E> {
-                Ok(ScaleValue([v as f32; 3]))
-            }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<ScaleValue, E> {
-                Ok(ScaleValue([v as f32; 3]))
-            }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<ScaleValue, A::Error> {
-                let mut out = [0.0f32; 3];
-                for (i, slot) in out.iter_mut().enumerate() {
-                    *slot = seq
-                        .next_element::<f32>()?
-                        .ok_or_else(|| de::Error::invalid_length(i, &self))?;
-                }
-                if seq.next_element::<de::IgnoredAny>()?.is_some() {
-                    return Err(de::Error::invalid_length(4, &self));
-                }
-                Ok(ScaleValue(out))
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
-
-/// `cube`: six file names or one.
-enum CubeValue {
-    Six([String; 6]),
-    One(String),
-}
-
-impl<'de> Deserialize<'de> for CubeValue {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = CubeValue;
-            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                f.write_str("a file name or an array of 6 file names (+X, -X, +Y, -Y, +Z, -Z)")
-            }
-            fn visit_str<E: de::Error>(self, v: &str) -> Result<CubeValue, E> {
-                Ok(CubeValue::One(v.to_string()))
-            }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<CubeValue, A::Error> {
-                let mut out: [String; 6] = Default::default();
-                for (i, slot) in out.iter_mut().enumerate() {
-                    *slot = seq
-                        .next_element::<String>()?
-                        .ok_or_else(|| de::Error::invalid_length(i, &self))?;
-                }
-                if seq.next_element::<de::IgnoredAny>()?.is_some() {
-                    return Err(de::Error::invalid_length(7, &self));
-                }
-                Ok(CubeValue::Six(out))
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
-
-/// `blend`: a preset name or a table of factors.
-enum BlendValue {
-    Preset(BlendPreset),
-    Table(RawBlendTable),
-}
-
-impl<'de> Deserialize<'de> for BlendValue {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = BlendValue;
-            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                write!(
-                    f,
-                    "one of {} or a table {{ src, dst, op }}",
-                    quoted_list(BlendPreset::NAMES)
-                )
-            }
-            fn visit_str<E: de::Error>(self, v: &str) -> Result<BlendValue, E> {
-                BlendPreset::from_name(v)
-                    .map(BlendValue::Preset)
-                    .ok_or_else(|| {
-                        E::custom(format!(
-                        "unknown value {v:?} (expected one of {} or a table {{ src, dst, op }})",
-                        quoted_list(BlendPreset::NAMES)
-                    ))
-                    })
-            }
-            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<BlendValue, A::Error> {
-                RawBlendTable::deserialize(de::value::MapAccessDeserializer::new(map))
-                    .map(BlendValue::Table)
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
 
 // ---------------------------------------------------------------------------
 // Entry point.
@@ -868,8 +284,74 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
         color: raw.ambient.color,
     };
 
-    let mut lights = Vec::with_capacity(raw.lights.len());
-    for (i, l) in raw.lights.into_iter().enumerate() {
+    let lights = lights(raw.lights, ctx)?;
+
+    let environment = environment(raw.environment, ctx)?;
+
+    let fog = raw.fog.map(|f| Fog {
+        mode: f.mode,
+        color: f.color,
+        density: f.density,
+        start: f.start,
+        end: f.end,
+        distance: f.distance,
+    });
+
+    let textures = textures(raw.textures, ctx)?;
+    let texture_names: Vec<&str> = textures.iter().map(|t| t.name.as_str()).collect();
+    unique_names(ctx, "textures", &texture_names)?;
+    let texture = |key: &str, name: &str| lookup_name(ctx, key, name, &texture_names, "texture");
+
+    let materials = materials(raw.materials, ctx, &texture)?;
+    let material_names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+    unique_names(ctx, "materials", &material_names)?;
+
+    let objects = objects(raw.objects, ctx, &material_names)?;
+
+    let mut overlays = Vec::with_capacity(raw.overlays.len());
+    for (i, ov) in raw.overlays.into_iter().enumerate() {
+        let key = format!("overlays[{i}].image");
+        let image = match &ov.image {
+            Some(n) => texture(&key, n)?,
+            None => texture_names
+                .iter()
+                .position(|n| *n == DEFAULT_OVERLAY_IMAGE)
+                .ok_or_else(|| {
+                    ctx.err(
+                        &key,
+                        ErrorKind::Reference,
+                        format!(
+                            "no texture named {DEFAULT_OVERLAY_IMAGE:?} (the default; name one with image = \"...\")"
+                        ),
+                    )
+                })?,
+        };
+        overlays.push(Overlay {
+            image,
+            at: ov.at,
+            op: ov.op,
+        });
+    }
+
+    Ok(Scene {
+        path: ctx.path.to_path_buf(),
+        output,
+        camera,
+        ambient,
+        lights,
+        environment,
+        fog,
+        textures,
+        materials,
+        objects,
+        overlays,
+        spans: ctx.spans.clone(),
+    })
+}
+
+fn lights(raw: Vec<RawLight>, ctx: &Ctx<'_>) -> Result<Vec<Light>, SceneError> {
+    let mut lights = Vec::with_capacity(raw.len());
+    for (i, l) in raw.into_iter().enumerate() {
         let key = format!("lights[{i}]");
         let kind = match l.kind {
             LightKindName::Directional => {
@@ -907,8 +389,14 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
             intensity: l.intensity,
         });
     }
+    Ok(lights)
+}
 
-    let environment = match raw.environment {
+fn environment(
+    raw: Option<RawEnvironment>,
+    ctx: &Ctx<'_>,
+) -> Result<Option<Environment>, SceneError> {
+    let environment = match raw {
         None => None,
         Some(e) => {
             let given: Vec<&str> = [
@@ -970,18 +458,12 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
             })
         }
     };
+    Ok(environment)
+}
 
-    let fog = raw.fog.map(|f| Fog {
-        mode: f.mode,
-        color: f.color,
-        density: f.density,
-        start: f.start,
-        end: f.end,
-        distance: f.distance,
-    });
-
-    let mut textures = Vec::with_capacity(raw.textures.len());
-    for (i, t) in raw.textures.into_iter().enumerate() {
+fn textures(raw: Vec<RawTexture>, ctx: &Ctx<'_>) -> Result<Vec<Texture>, SceneError> {
+    let mut textures = Vec::with_capacity(raw.len());
+    for (i, t) in raw.into_iter().enumerate() {
         let key = format!("textures[{i}]");
         let name = ctx.required(t.name, &format!("{key}.name"), "every texture needs a name")?;
         if name.is_empty() {
@@ -1033,12 +515,16 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
             mipmaps: t.mipmaps,
         });
     }
-    let texture_names: Vec<&str> = textures.iter().map(|t| t.name.as_str()).collect();
-    unique_names(ctx, "textures", &texture_names)?;
-    let texture = |key: &str, name: &str| lookup_name(ctx, key, name, &texture_names, "texture");
+    Ok(textures)
+}
 
-    let mut materials = Vec::with_capacity(raw.materials.len());
-    for (i, m) in raw.materials.into_iter().enumerate() {
+fn materials(
+    raw: Vec<RawMaterial>,
+    ctx: &Ctx<'_>,
+    texture: &dyn Fn(&str, &str) -> Result<usize, SceneError>,
+) -> Result<Vec<Material>, SceneError> {
+    let mut materials = Vec::with_capacity(raw.len());
+    for (i, m) in raw.into_iter().enumerate() {
         let key = format!("materials[{i}]");
         let name = ctx.required(
             m.name,
@@ -1112,11 +598,16 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
             logic_op: m.logic_op,
         });
     }
-    let material_names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
-    unique_names(ctx, "materials", &material_names)?;
+    Ok(materials)
+}
 
-    let mut objects = Vec::with_capacity(raw.objects.len());
-    for (i, o) in raw.objects.into_iter().enumerate() {
+fn objects(
+    raw: Vec<RawObject>,
+    ctx: &Ctx<'_>,
+    material_names: &[&str],
+) -> Result<Vec<Object>, SceneError> {
+    let mut objects = Vec::with_capacity(raw.len());
+    for (i, o) in raw.into_iter().enumerate() {
         let key = format!("objects[{i}]");
         let shape = match (o.mesh, o.gltf) {
             (Some(_), Some(_)) => {
@@ -1137,7 +628,7 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
                 ctx,
                 &format!("{key}.material"),
                 n,
-                &material_names,
+                material_names,
                 "material",
             )?),
             None => None,
@@ -1154,44 +645,5 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
             }),
         });
     }
-
-    let mut overlays = Vec::with_capacity(raw.overlays.len());
-    for (i, ov) in raw.overlays.into_iter().enumerate() {
-        let key = format!("overlays[{i}].image");
-        let image = match &ov.image {
-            Some(n) => texture(&key, n)?,
-            None => texture_names
-                .iter()
-                .position(|n| *n == DEFAULT_OVERLAY_IMAGE)
-                .ok_or_else(|| {
-                    ctx.err(
-                        &key,
-                        ErrorKind::Reference,
-                        format!(
-                            "no texture named {DEFAULT_OVERLAY_IMAGE:?} (the default; name one with image = \"...\")"
-                        ),
-                    )
-                })?,
-        };
-        overlays.push(Overlay {
-            image,
-            at: ov.at,
-            op: ov.op,
-        });
-    }
-
-    Ok(Scene {
-        path: ctx.path.to_path_buf(),
-        output,
-        camera,
-        ambient,
-        lights,
-        environment,
-        fog,
-        textures,
-        materials,
-        objects,
-        overlays,
-        spans: ctx.spans.clone(),
-    })
+    Ok(objects)
 }

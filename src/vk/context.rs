@@ -89,61 +89,8 @@ impl Gpu {
                     .into()
             ));
         }
-        let app = vk::ApplicationInfo::default()
-            .application_name(c"specula")
-            .api_version(vk::API_VERSION_1_3);
-        let mut layers: Vec<*const c_char> = Vec::new();
-        let mut exts: Vec<*const c_char> = Vec::new();
-        if opts.validate {
-            layers.push(VALIDATION_LAYER.as_ptr());
-        }
-        if debug_ext {
-            exts.push(ash::ext::debug_utils::NAME.as_ptr());
-        }
-        let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
-        let mut features =
-            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
-        // The messenger's user data: a pointer to the log, kept alive by `messages`.
-        let user = Arc::as_ptr(&messages) as *mut std::ffi::c_void;
-        let messenger_info = || {
-            vk::DebugUtilsMessengerCreateInfoEXT::default()
-                .message_severity(
-                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
-                        | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
-                )
-                .message_type(
-                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
-                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
-                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
-                )
-                .pfn_user_callback(Some(debug::callback))
-                .user_data(user)
-        };
-        // One copy chained into instance creation (catches its messages), one for the messenger.
-        let mut instance_messenger = messenger_info();
-        let mut info = vk::InstanceCreateInfo::default()
-            .application_info(&app)
-            .enabled_layer_names(&layers)
-            .enabled_extension_names(&exts);
-        if opts.validate {
-            info = info.push_next(&mut features);
-        }
-        if debug_ext {
-            // Also catches messages from instance creation itself.
-            info = info.push_next(&mut instance_messenger);
-        }
-        let instance = unsafe { entry.create_instance(&info, None) }.map_err(|e| {
-            NoDevice(format!(
-                "cannot create a Vulkan 1.3 instance ({e}); {INSTALL_HINT}"
-            ))
-        })?;
-        let debug_instance = if debug_ext {
-            let di = ash::ext::debug_utils::Instance::new(&entry, &instance);
-            let m = unsafe { di.create_debug_utils_messenger(&messenger_info(), None) }?;
-            Some((di, m))
-        } else {
-            None
-        };
+        let (instance, debug_instance) =
+            create_instance(&entry, opts.validate, debug_ext, &messages)?;
 
         let (physical, queue_family) = match pick_device(&instance, opts.device.as_deref()) {
             Ok(p) => p,
@@ -163,20 +110,7 @@ impl Gpu {
             .device_name_as_c_str()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
-        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver_props);
-        unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
-        let driver = format!(
-            "{} {}",
-            driver_props
-                .driver_name_as_c_str()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default(),
-            driver_props
-                .driver_info_as_c_str()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        );
+        let driver = driver_string(&instance, physical);
 
         // Optional core features we use when present; the scene checks them before relying on them.
         let features = vk::PhysicalDeviceFeatures {
@@ -236,7 +170,7 @@ impl Gpu {
             props,
             features,
             name,
-            driver: driver.trim().to_string(),
+            driver,
             debug_utils,
             debug_instance,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
@@ -298,6 +232,96 @@ impl Gpu {
             unsafe { du.cmd_end_debug_utils_label(cmd) };
         }
     }
+}
+
+/// The Vulkan 1.3 instance, with the validation layer and synchronization validation when
+/// `validate`, and a messenger that logs into `messages` where debug utils exist.
+#[allow(clippy::type_complexity)]
+fn create_instance(
+    entry: &ash::Entry,
+    validate: bool,
+    debug_ext: bool,
+    messages: &MessageLog,
+) -> Result<(
+    ash::Instance,
+    Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+)> {
+    let app = vk::ApplicationInfo::default()
+        .application_name(c"specula")
+        .api_version(vk::API_VERSION_1_3);
+    let mut layers: Vec<*const c_char> = Vec::new();
+    let mut exts: Vec<*const c_char> = Vec::new();
+    if validate {
+        layers.push(VALIDATION_LAYER.as_ptr());
+    }
+    if debug_ext {
+        exts.push(ash::ext::debug_utils::NAME.as_ptr());
+    }
+    let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+    let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+    // The messenger's user data: a pointer to the log, kept alive by `messages`.
+    let user = Arc::as_ptr(messages) as *mut std::ffi::c_void;
+    let messenger_info = || {
+        vk::DebugUtilsMessengerCreateInfoEXT::default()
+            .message_severity(
+                vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                    | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+            )
+            .message_type(
+                vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                    | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                    | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+            )
+            .pfn_user_callback(Some(debug::callback))
+            .user_data(user)
+    };
+    // One copy chained into instance creation (catches its messages), one for the messenger.
+    let mut instance_messenger = messenger_info();
+    let mut info = vk::InstanceCreateInfo::default()
+        .application_info(&app)
+        .enabled_layer_names(&layers)
+        .enabled_extension_names(&exts);
+    if validate {
+        info = info.push_next(&mut features);
+    }
+    if debug_ext {
+        // Also catches messages from instance creation itself.
+        info = info.push_next(&mut instance_messenger);
+    }
+    let instance = unsafe { entry.create_instance(&info, None) }.map_err(|e| {
+        NoDevice(format!(
+            "cannot create a Vulkan 1.3 instance ({e}); {INSTALL_HINT}"
+        ))
+    })?;
+    let debug_instance = if debug_ext {
+        let di = ash::ext::debug_utils::Instance::new(entry, &instance);
+        let m = unsafe { di.create_debug_utils_messenger(&messenger_info(), None) }?;
+        Some((di, m))
+    } else {
+        None
+    };
+
+    Ok((instance, debug_instance))
+}
+
+/// The driver's name and version, as the device reports them.
+fn driver_string(instance: &ash::Instance, physical: vk::PhysicalDevice) -> String {
+    let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver_props);
+    unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
+    format!(
+        "{} {}",
+        driver_props
+            .driver_name_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        driver_props
+            .driver_info_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    )
+    .trim()
+    .to_string()
 }
 
 /// The device named by `want` (a case-insensitive substring), else a discrete GPU, else any.

@@ -114,7 +114,7 @@ pub fn run(gpu: &Gpu, scene: &Scene, frames: u32, factor: u32) -> Result<Vec<Row
                     .sum()
             })
             .collect();
-        let (shade_ms, _, _) = crate::cli::summary(&mut t);
+        let (shade_ms, _, _) = super::summary(&mut t);
         let img = r.read_output()?;
         let stats = metrics::compare(&reference, &img)?;
         rows.push(Row {

@@ -1,0 +1,185 @@
+//! `bench --convergence`: error against samples and GPU time for each sample pattern.
+
+use super::BenchArgs;
+use crate::cli::{apply_size, load_scene, open_gpu, validation_status};
+use crate::render::Renderer;
+use crate::scene::Scene;
+use crate::vk::Gpu;
+use crate::{image_io, metrics, InputError};
+use anyhow::Result;
+use std::path::PathBuf;
+
+/// One row of `bench --convergence`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ConvergenceRow {
+    pub samples: u32,
+    pub pattern: String,
+    pub gpu_ms: f64,
+    pub rmse: f64,
+    pub psnr: f64,
+    pub flip: f64,
+}
+
+pub const PATTERNS: [crate::scene::SamplePattern; 4] = [
+    crate::scene::SamplePattern::Random,
+    crate::scene::SamplePattern::Stratified,
+    crate::scene::SamplePattern::Halton,
+    crate::scene::SamplePattern::R2,
+];
+
+/// Render `scene` with N = 1, 2, 4, ... `max` samples of each pattern and compare each with a
+/// reference of `16 * max` halton samples (seed + 1, so it shares no samples with the runs).
+pub fn convergence_rows(gpu: &Gpu, scene: &Scene, max: u32) -> Result<Vec<ConvergenceRow>> {
+    let mut reference = scene.clone();
+    reference.output.samples = 16 * max;
+    reference.output.pattern = crate::scene::SamplePattern::Halton;
+    reference.output.seed = scene.output.seed.wrapping_add(1);
+    let ref_img = {
+        let r = Renderer::new(gpu, &reference)?;
+        r.run()?;
+        r.read_output()?
+    };
+    let mut rows = Vec::new();
+    for p in PATTERNS {
+        let mut n = 1;
+        while n <= max {
+            let mut s = scene.clone();
+            s.output.samples = n;
+            s.output.pattern = p;
+            let r = Renderer::new(gpu, &s)?;
+            r.run()?; // warm-up (the driver compiles shaders at the first submit)
+            let stats = r.run()?;
+            let img = r.read_output()?;
+            let c = metrics::compare(&ref_img, &img).map_err(|e| anyhow::anyhow!("{e}"))?;
+            rows.push(ConvergenceRow {
+                samples: n,
+                pattern: p.as_str().to_string(),
+                gpu_ms: stats.gpu_total_ms,
+                rmse: c.rmse,
+                psnr: c.psnr,
+                flip: c.mean_flip,
+            });
+            n *= 2;
+        }
+    }
+    Ok(rows)
+}
+
+/// Least-squares slope and intercept of ln(rmse) against ln(samples) for `pattern`.
+pub fn convergence_fit(rows: &[ConvergenceRow], pattern: &str) -> (f64, f64) {
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.pattern == pattern && r.rmse > 0.0)
+        .map(|r| ((r.samples as f64).ln(), r.rmse.ln()))
+        .collect();
+    let n = pts.len() as f64;
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
+    let (mx, my) = (sx / n, sy / n);
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (x, y) in &pts {
+        sxy += (x - mx) * (y - my);
+        sxx += (x - mx) * (x - mx);
+    }
+    let slope = sxy / sxx;
+    (slope, my - slope * mx)
+}
+
+/// A hand-written SVG: RMSE against GPU time, both log scales, one line per pattern.
+pub fn convergence_svg(rows: &[ConvergenceRow]) -> String {
+    let (w, h, m) = (640.0, 420.0, 60.0);
+    let lx: Vec<f64> = rows.iter().map(|r| r.gpu_ms.max(1e-3).log10()).collect();
+    let ly: Vec<f64> = rows.iter().map(|r| r.rmse.max(1e-9).log10()).collect();
+    let (x0, x1) = lx
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    let (y0, y1) = ly
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    let px = |v: f64| m + (v - x0) / (x1 - x0).max(1e-9) * (w - 2.0 * m);
+    let py = |v: f64| h - m - (v - y0) / (y1 - y0).max(1e-9) * (h - 2.0 * m);
+    let colors = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd"];
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n<line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>\n<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">GPU ms per frame (log, {:.2} .. {:.2})</text>\n<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">RMSE vs reference (log, {:.2e} .. {:.2e})</text>\n",
+        h - m, w - m, h - m, h - m, w / 2.0, h - 20.0, 10f64.powf(x0), 10f64.powf(x1),
+        h / 2.0, h / 2.0, 10f64.powf(y0), 10f64.powf(y1)
+    );
+    for (k, p) in PATTERNS.iter().enumerate() {
+        let pts: Vec<String> = rows
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.pattern == p.as_str())
+            .map(|(i, _)| format!("{:.1},{:.1}", px(lx[i]), py(ly[i])))
+            .collect();
+        s += &format!(
+            "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"2\" points=\"{}\"/>\n<text x=\"{}\" y=\"{}\" fill=\"{}\">{}</text>\n",
+            colors[k],
+            pts.join(" "),
+            w - m - 70.0,
+            m + 16.0 * k as f64,
+            colors[k],
+            p.as_str()
+        );
+    }
+    s + "</svg>\n"
+}
+
+/// `bench --convergence`: rows printed and written (JSON), fitted slopes, an SVG plot.
+pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
+    let mut scene = load_scene(a.scene.as_deref())?;
+    apply_size(&mut scene, a.size)?;
+    if max == 0 || !max.is_power_of_two() {
+        return Err(InputError("--max-samples: must be a power of two".into()).into());
+    }
+    if !scene.output.antialias && scene.camera.aperture == 0.0 && !scene.has_motion() {
+        return Err(InputError(format!(
+            "{}: output.antialias: the scene varies nothing across samples (no antialiasing, lens or motion)",
+            scene.path.display()
+        ))
+        .into());
+    }
+    let gpu = open_gpu(a.validate, &a.device)?;
+    let rows = convergence_rows(&gpu, &scene, max)?;
+    println!(
+        "device: {} ({}); {}x{}, reference {} halton samples",
+        gpu.name,
+        gpu.driver,
+        scene.output.width,
+        scene.output.height,
+        16 * max
+    );
+    for r in &rows {
+        println!("{}", serde_json::to_string(r)?);
+    }
+    let target = rows
+        .iter()
+        .rfind(|r| r.pattern == "random")
+        .map_or(0.0, |r| r.rmse);
+    let mut fits = Vec::new();
+    for p in PATTERNS {
+        let (slope, b) = convergence_fit(&rows, p.as_str());
+        // Samples the fitted line needs to reach random's error at the largest N.
+        let needed = ((target.ln() - b) / slope).exp();
+        println!(
+            "{:<10} slope {slope:+.3}  reaches random's {max}-sample RMSE {target:.5} at ~{needed:.1} samples",
+            p.as_str()
+        );
+        fits.push(serde_json::json!({"pattern": p.as_str(), "slope": slope, "intercept": b, "samples_for_random_max_error": needed}));
+    }
+    let svg = convergence_svg(&rows);
+    let svg_path = a
+        .json
+        .as_ref()
+        .map(|j| j.with_extension("svg"))
+        .unwrap_or_else(|| PathBuf::from("convergence.svg"));
+    image_io::write_bytes_atomic(&svg_path, svg.as_bytes())?;
+    println!("plot: {}", svg_path.display());
+    if let Some(path) = &a.json {
+        let v = serde_json::json!({
+            "device": gpu.name, "driver": gpu.driver,
+            "width": scene.output.width, "height": scene.output.height,
+            "reference_samples": 16 * max, "rows": rows, "fits": fits,
+        });
+        image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
+    }
+    Ok(validation_status(&gpu))
+}

@@ -1,0 +1,96 @@
+//! The commands behind `specula render | bench | graph | diff | envmap`, one file each
+//! (the bench studies in `crate::bench`); here what they share.
+
+mod diff;
+mod envmap;
+mod graph;
+mod render;
+
+pub use diff::diff;
+pub use envmap::envmap;
+pub use graph::graph;
+pub use render::{render, RenderArgs};
+
+use crate::scene::{self, Scene};
+use crate::vk::{Gpu, GpuOptions};
+use crate::{image_io, InputError};
+use anyhow::{Context as _, Result};
+use std::path::{Path, PathBuf};
+
+/// Exit status for an error: 2 for input the user can fix, 1 for anything else.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    let user = e.chain().any(|c| {
+        c.is::<InputError>()
+            || c.is::<scene::SceneError>()
+            || c.is::<crate::vk::NoDevice>()
+            || c.is::<image_io::ImageError>()
+    });
+    if user {
+        2
+    } else {
+        1
+    }
+}
+
+/// An error and its causes on one line.
+pub fn one_line(e: &anyhow::Error) -> String {
+    format!("{e:#}").replace('\n', " ")
+}
+
+/// The scene at `path`, or the built-in showcase.
+pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
+    Ok(match path {
+        Some(p) => scene::load(p)?,
+        None => scene::parse_str(
+            crate::SHOWCASE,
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.toml"),
+        )?,
+    })
+}
+
+/// `--width`/`--height` over the scene's size.
+pub fn apply_size(scene: &mut Scene, size: Option<(u32, u32)>) -> Result<()> {
+    if let Some((w, h)) = size {
+        if w == 0 || h == 0 {
+            return Err(
+                InputError(format!("--width/--height: must be at least 1, got {w}x{h}")).into(),
+            );
+        }
+        scene.output.width = w;
+        scene.output.height = h;
+    }
+    Ok(())
+}
+
+/// The device the options name (validation on with `validate`).
+pub fn open_gpu(validate: bool, device: &Option<String>) -> Result<Gpu> {
+    let mut opts = GpuOptions::from_env();
+    opts.validate |= validate;
+    if device.is_some() {
+        opts.device = device.clone();
+    }
+    Gpu::new(&opts)
+}
+
+/// Exit status 3 when validation reported anything, after saying how much.
+pub fn validation_status(gpu: &Gpu) -> u8 {
+    let n = gpu.messages().len();
+    if n > 0 {
+        eprintln!("specula: the validation layer reported {n} message(s)");
+        3
+    } else {
+        0
+    }
+}
+
+/// `text` into `dest`, or on standard output.
+pub fn write_or_print(dest: &Option<PathBuf>, text: &str) -> Result<()> {
+    match dest {
+        Some(p) => image_io::write_bytes_atomic(p, text.as_bytes())
+            .with_context(|| format!("writing {}", p.display())),
+        None => {
+            println!("{text}");
+            Ok(())
+        }
+    }
+}

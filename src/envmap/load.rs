@@ -1,0 +1,139 @@
+//! Loading an environment: files of each layout into texels ready to upload (an OpenEXR cube
+//! strip is resampled into Vulkan's cube faces on the CPU, at OpenEXR's pixel positions).
+
+use super::lookup::openexr_cube_to_vulkan;
+use super::{is_exr, EnvAsset};
+use crate::image_io::{self, Rgba32f};
+use crate::passes::envset;
+use crate::scene::{EnvironmentSource, Scene};
+use crate::texels::TextureData;
+use crate::InputError;
+use anyhow::Result;
+use std::path::Path;
+
+fn stack_faces(faces: &[Rgba32f]) -> TextureData {
+    let mut data = TextureData::from_rgba32f(&faces[0]);
+    for f in &faces[1..] {
+        data.bytes.extend(TextureData::from_rgba32f(f).bytes);
+    }
+    data
+}
+
+fn input(path: &Path, key: &str, what: impl std::fmt::Display) -> anyhow::Error {
+    InputError(format!("{}: {key}: {what}", path.display())).into()
+}
+
+/// Load an OpenEXR cube strip as six Vulkan faces.
+pub fn load_openexr_cube(path: &Path, key: &str) -> Result<TextureData> {
+    let img = image_io::load_linear(path).map_err(|e| InputError(format!("{key}: {e}")))?;
+    if img.height != 6 * img.width || img.width == 0 {
+        return Err(input(
+            path,
+            key,
+            format!(
+                "a cube map is six square faces stacked vertically, {}x{} is not",
+                img.width, img.height
+            ),
+        ));
+    }
+    Ok(stack_faces(&openexr_cube_to_vulkan(&img)))
+}
+
+/// Load the scene's environment.
+pub fn load(scene: &Scene) -> Result<Option<EnvAsset>> {
+    let Some(env) = &scene.environment else {
+        return Ok(None);
+    };
+    let file = |p: &Path, key: &str| -> Result<Rgba32f> {
+        image_io::load_linear(p).map_err(|e| InputError(format!("{key}: {e}")).into())
+    };
+    let asset = match &env.source {
+        EnvironmentSource::Color(c) => EnvAsset {
+            layout: envset::LAYOUT_COLOR,
+            data: None,
+            centres: false,
+            color: *c,
+        },
+        EnvironmentSource::CubeExr(p) => EnvAsset {
+            layout: envset::LAYOUT_CUBE,
+            data: Some(load_openexr_cube(p, "environment.cube")?),
+            centres: false,
+            color: [0.0; 3],
+        },
+        EnvironmentSource::Cube6(paths) => {
+            let mut faces = Vec::new();
+            for (k, p) in paths.iter().enumerate() {
+                let key = format!("environment.cube[{k}]");
+                let img = file(p, &key)?;
+                if img.width != img.height
+                    || faces
+                        .first()
+                        .is_some_and(|f: &Rgba32f| f.width != img.width)
+                {
+                    return Err(input(
+                        p,
+                        &key,
+                        format!(
+                            "cube faces must be square and of one size, this one is {}x{}",
+                            img.width, img.height
+                        ),
+                    ));
+                }
+                faces.push(img);
+            }
+            EnvAsset {
+                layout: envset::LAYOUT_CUBE,
+                data: Some(stack_faces(&faces)),
+                centres: false,
+                color: [0.0; 3],
+            }
+        }
+        EnvironmentSource::Equirect(p) => EnvAsset {
+            layout: envset::LAYOUT_LATLONG,
+            data: Some(TextureData::from_rgba32f(&file(p, "environment.equirect")?)),
+            centres: is_exr(p),
+            color: [0.0; 3],
+        },
+        EnvironmentSource::Sphere(p) => EnvAsset {
+            layout: envset::LAYOUT_SPHERE,
+            data: Some(TextureData::from_rgba32f(&file(p, "environment.sphere")?)),
+            centres: false,
+            color: [0.0; 3],
+        },
+    };
+    Ok(Some(asset))
+}
+
+/// Read an environment map file, its layout from its EXR `envmap` attribute, else from its
+/// shape: 1:6 an OpenEXR cube strip, 2:1 a lat-long map, square a sphere map.
+pub fn load_file(path: &Path) -> Result<EnvAsset> {
+    let img = image_io::load_linear(path)?;
+    let kind = image_io::exr_env_kind(path);
+    let layout = match kind {
+        Some(image_io::EnvKind::Cube) => envset::LAYOUT_CUBE,
+        Some(image_io::EnvKind::LatLong) => envset::LAYOUT_LATLONG,
+        None if img.height == 6 * img.width => envset::LAYOUT_CUBE,
+        None if img.width == 2 * img.height => envset::LAYOUT_LATLONG,
+        None if img.width == img.height => envset::LAYOUT_SPHERE,
+        None => {
+            return Err(InputError(format!(
+                "{}: not an environment map: {}x{} is neither 1:6 (cube), 2:1 (lat-long) nor square (sphere)",
+                path.display(),
+                img.width,
+                img.height
+            ))
+            .into())
+        }
+    };
+    let data = if layout == envset::LAYOUT_CUBE {
+        load_openexr_cube(path, "cube")?
+    } else {
+        TextureData::from_rgba32f(&img)
+    };
+    Ok(EnvAsset {
+        layout,
+        data: Some(data),
+        centres: layout == envset::LAYOUT_LATLONG && is_exr(path),
+        color: [0.0; 3],
+    })
+}

@@ -1,0 +1,179 @@
+//! Decisions computed once, as data: what the device can do, the render options (test and
+//! bench switches, never scene keys), and what the scene needs of the frame. Every node reads
+//! these instead of working the facts out again.
+
+use crate::assets::Assets;
+use crate::scene::{self, Scene};
+use ash::vk;
+
+/// Switches that are not scene keys: tests, benches and environment variables set them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RenderOptions {
+    /// Test-only: the shade pass writes (u, v, affine u, 2) instead of a colour, so tests can
+    /// read interpolated attributes exactly (hard cases 6 and 7).
+    pub show_uv: bool,
+    /// Build mips with the CPU box-filter fallback even where linear blits work (tests, and
+    /// `SPECULA_MIP_FALLBACK=1`); see `passes::mipfallback`.
+    pub force_mip_fallback: bool,
+    /// Sum accumulation samples by add passes even where RGBA32F blends (tests, and
+    /// `SPECULA_ACCUM_PINGPONG=1`); see `passes::accumulate::AddPass`.
+    pub force_accum_pingpong: bool,
+    /// Forces the curved mirrors' cube face size (`specula bench --mirror-sizes`); None sizes
+    /// each from its mirror on screen (`mirror::mirror_face_size`).
+    pub mirror_face_size: Option<u32>,
+}
+
+impl RenderOptions {
+    /// The defaults, with the switches the environment sets (`SPECULA_MIP_FALLBACK=1`,
+    /// `SPECULA_ACCUM_PINGPONG=1`).
+    pub fn from_env() -> Self {
+        let on = |k: &str| std::env::var(k).is_ok_and(|v| v == "1");
+        RenderOptions {
+            force_mip_fallback: on("SPECULA_MIP_FALLBACK"),
+            force_accum_pingpong: on("SPECULA_ACCUM_PINGPONG"),
+            ..Default::default()
+        }
+    }
+}
+
+/// What the device can do, as far as the frame's shape depends on it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DeviceCaps {
+    /// Formats whose mips cannot be built by linear blits (`passes::mipfallback` builds them).
+    pub no_linear_blit: Vec<vk::Format>,
+    /// Whether the RGBA32F accumulation image blends (else add passes sum the samples).
+    pub accum_blend: bool,
+    pub sampler_anisotropy: bool,
+}
+
+impl DeviceCaps {
+    /// A device that can do everything specula asks (for `specula graph` and plan tests).
+    pub fn capable() -> Self {
+        DeviceCaps {
+            no_linear_blit: Vec::new(),
+            accum_blend: true,
+            sampler_anisotropy: true,
+        }
+    }
+
+    /// The capabilities of `gpu` for the texture formats of `assets`.
+    pub fn of(gpu: &crate::vk::Gpu, assets: &Assets) -> Self {
+        let mut no_linear_blit: Vec<vk::Format> = assets
+            .textures
+            .iter()
+            .map(|t| t.format)
+            .filter(|&f| !can_blit_linear(gpu.format_features(f)))
+            .collect();
+        no_linear_blit.sort_by_key(|f| f.as_raw());
+        no_linear_blit.dedup();
+        DeviceCaps {
+            no_linear_blit,
+            accum_blend: can_blend(gpu.format_features(ACCUM_FORMAT)),
+            sampler_anisotropy: gpu.features.sampler_anisotropy == vk::TRUE,
+        }
+    }
+}
+
+/// What the frame needs, decided once from the scene, its assets, the device and the options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Features {
+    pub caps: DeviceCaps,
+    pub options: RenderOptions,
+    /// The 1x1 white texture: some material or object samples no texture of its own.
+    pub white: bool,
+    /// Some built-in object has no material (it is drawn with plain white Phong).
+    pub default_material: bool,
+    /// Accumulation samples per frame (1: the single-sample plan).
+    pub samples: u32,
+    /// Samples are summed by add passes (no RGBA32F blending, or forced).
+    pub pingpong: bool,
+    /// Weighted blended OIT: asked for, something translucent to draw, one sample.
+    pub weighted_oit: bool,
+    /// Logic-op materials: their pass draws onto the stored bits.
+    pub logic_ops: bool,
+    /// The 8-bit output's stored bits (overlays or logic ops): an encode pass, the PNG from them.
+    pub bits: bool,
+    /// The main pass stores its depth for a later pass (logic ops, OIT) to test against.
+    pub keep_depth: bool,
+    /// Samplers may use anisotropy.
+    pub anisotropy: bool,
+}
+
+impl Features {
+    pub fn decide(
+        scene: &Scene,
+        assets: &Assets,
+        caps: DeviceCaps,
+        options: RenderOptions,
+    ) -> Self {
+        let file_material =
+            |g: &&crate::assets::GltfDraw| scene.objects[g.object].material.is_none();
+        let gltf_draws: Vec<_> = assets.gltf.iter().filter(file_material).collect();
+        let default_material = scene
+            .objects
+            .iter()
+            .any(|o| o.material.is_none() && matches!(o.shape, scene::Shape::Builtin(_)));
+        let white = scene.materials.iter().any(|m| m.texture.is_none())
+            || scene.materials.is_empty()
+            || gltf_draws.iter().any(|g| g.texture.is_none())
+            || default_material;
+        let samples = crate::accum::sample_count(scene);
+        let logic_ops = has_logic_ops(scene);
+        let translucent = scene.objects.iter().any(|o| {
+            o.material.is_some_and(|m| {
+                let m = &scene.materials[m];
+                m.is_translucent() && m.logic_op.is_none()
+            })
+        }) || gltf_draws
+            .iter()
+            .any(|g| g.material.alpha_mode == scene::AlphaMode::Blend);
+        let weighted_oit = samples <= 1
+            && scene.output.transparency == scene::Transparency::Weighted
+            && translucent;
+        Features {
+            pingpong: options.force_accum_pingpong || !caps.accum_blend,
+            anisotropy: caps.sampler_anisotropy,
+            caps,
+            options,
+            white,
+            default_material,
+            samples,
+            weighted_oit,
+            logic_ops,
+            bits: !scene.overlays.is_empty() || logic_ops,
+            keep_depth: logic_ops || weighted_oit,
+        }
+    }
+
+    /// Whether mips of `format` are built by linear blits (else by the CPU box filter).
+    pub fn blits_linear(&self, format: vk::Format) -> bool {
+        !self.options.force_mip_fallback && !self.caps.no_linear_blit.contains(&format)
+    }
+}
+
+/// Whether some object is drawn with a logic-op material.
+pub fn has_logic_ops(scene: &Scene) -> bool {
+    scene.objects.iter().any(|o| {
+        o.material
+            .is_some_and(|m| scene.materials[m].logic_op.is_some())
+    })
+}
+
+/// Whether the device can build mips of `format` by linear blits.
+pub fn can_blit_linear(features: vk::FormatFeatureFlags) -> bool {
+    features.contains(
+        vk::FormatFeatureFlags::BLIT_SRC
+            | vk::FormatFeatureFlags::BLIT_DST
+            | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR,
+    )
+}
+
+/// The accumulation image's format: RGBA32F, which must be blendable as a colour attachment.
+pub const ACCUM_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+
+/// Whether the device can blend into the accumulation format (Vulkan does not guarantee it).
+pub fn can_blend(features: vk::FormatFeatureFlags) -> bool {
+    features.contains(
+        vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND,
+    )
+}

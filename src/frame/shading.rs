@@ -1,0 +1,210 @@
+//! The frame's shading: the background, then one main pass, or per accumulation sample a
+//! depth pre-pass and the sample's shading (and, without RGBA32F blending, an add pass), then
+//! the resolve; weighted OIT's two passes; the logic-op pass onto the stored bits.
+
+use super::base::Base;
+use super::mirrors::MirrorLayout;
+use crate::camera::View;
+use crate::graph::{ImageDesc, ImageId, PassKind};
+use crate::node::NodeGraph;
+use crate::passes::accumulate::{AccumAdd, Sample, ACCUM_FORMAT};
+use crate::passes::background::Background;
+use crate::passes::depth::SampleDepth;
+use crate::passes::envset::{EnvBinding, EnvImages};
+use crate::passes::oit::{OitComposite, OitImages};
+use crate::passes::resolve::Resolve;
+use crate::passes::shade::node::placeholder_env;
+use crate::passes::shade::{DrawFilter, ShadeNode, ShadeOutput, ShadeView, Targets};
+use std::rc::Rc;
+
+/// A view of the scene's camera drawing into `targets`, seeing the mirrors' pre-passes.
+fn camera_view(base: &Base, targets: Targets, mirrors: &[MirrorLayout]) -> ShadeView {
+    let env = base.env.filter(|e| e.shade);
+    let mut sampled = base.sampled(env);
+    for m in mirrors {
+        sampled.extend([m.color, m.dummy2d, m.dummycube]);
+    }
+    let uniforms = base.env.map(|e| e.uniforms).unwrap_or_default();
+    ShadeView {
+        view: View::camera(base.scene),
+        targets,
+        sampled,
+        white: base.white.unwrap_or(base.color),
+        filter: DrawFilter::Main { opaque_only: false },
+        output: ShadeOutput::Color,
+        env: env.map(|e| e.binding()),
+        own_env: mirrors
+            .iter()
+            .map(|m| (m.object, mirror_env(base, m)))
+            .collect(),
+        fallback_env: mirrors
+            .first()
+            .map(|m| placeholder_env(m.dummy2d, m.dummycube, uniforms)),
+        env_background: false,
+        keep_depth: false,
+        pre_pass: false,
+    }
+}
+
+/// What a mirror's own draws bind as set 2: a curved mirror's cube (the environment's
+/// other layouts beside it), or a flat mirror's image and the flag that reads it.
+fn mirror_env(base: &Base, m: &MirrorLayout) -> EnvBinding {
+    let mut uniforms = base.env.map(|e| e.uniforms).unwrap_or_default();
+    let images = match &m.flat {
+        None => {
+            let base = base.env.map(|e| e.images);
+            EnvImages {
+                cube: m.color,
+                latlong: base.map_or(m.dummy2d, |b| b.latlong),
+                sphere: base.map_or(m.dummy2d, |b| b.sphere),
+            }
+        }
+        Some(f) => {
+            uniforms.params[1] = 1.0;
+            uniforms.mirror_view_proj = (f.proj * f.view).to_cols_array_2d();
+            EnvImages {
+                cube: m.dummycube,
+                latlong: m.color,
+                sphere: m.dummy2d,
+            }
+        }
+    };
+    EnvBinding { images, uniforms }
+}
+
+/// What the main shading declared.
+pub struct Main {
+    /// The accumulation image (the sample image with add passes), when accumulating.
+    pub accum: Option<ImageId>,
+    pub oit: Option<OitImages>,
+}
+
+/// Declare the background, the main shading (one pass, or the samples and the resolve) and
+/// weighted OIT's passes.
+pub fn declare(g: &mut NodeGraph, base: &Base, mirrors: &[MirrorLayout]) -> Main {
+    let features = base.features;
+    // With accumulation each sample adds its own view of the background (jittered, through
+    // the lens), so the background pass is for single-sample frames only.
+    let show = base.env.filter(|e| e.show);
+    if let Some(e) = show.filter(|_| features.samples <= 1) {
+        g.add(Background {
+            target: base.color,
+            layer: 0,
+            images: e.images,
+            uniforms: e.uniforms,
+            view: View::camera(base.scene),
+            name: "background".into(),
+            kind: PassKind::Shade,
+        });
+    }
+    if features.samples > 1 {
+        let accum = declare_samples(g, base, mirrors, show.is_some());
+        return Main {
+            accum: Some(accum),
+            oit: None,
+        };
+    }
+    let mut view = camera_view(base, base.targets(base.color, show.is_some()), mirrors);
+    view.filter = DrawFilter::Main {
+        opaque_only: features.weighted_oit,
+    };
+    view.keep_depth = features.keep_depth;
+    g.add(ShadeNode {
+        name: "shade".into(),
+        kind: PassKind::Shade,
+        view,
+    });
+    // Weighted blended OIT: the translucent draws leave the shade pass for these two.
+    let oit = features.weighted_oit.then(|| {
+        let (w, h) = (base.scene.output.width, base.scene.output.height);
+        let images = OitImages::declare(&mut g.desc, w, h);
+        let mut view = camera_view(base, base.targets(images.accum, false), mirrors);
+        view.filter = DrawFilter::Translucent;
+        view.output = ShadeOutput::Oit {
+            revealage: images.revealage,
+        };
+        g.add(ShadeNode {
+            name: "oit accumulate".into(),
+            kind: PassKind::Oit,
+            view,
+        });
+        g.add(OitComposite {
+            images,
+            color: base.color,
+        });
+        images
+    });
+    Main { accum: None, oit }
+}
+
+/// Per sample a depth pre-pass and its shading added into the accumulation image (or, with
+/// `pingpong`, into a sample image that add passes sum into two images in turn), then the
+/// resolve. Returns the image the samples draw into.
+fn declare_samples(
+    g: &mut NodeGraph,
+    base: &Base,
+    mirrors: &[MirrorLayout],
+    show: bool,
+) -> ImageId {
+    let (w, h) = (base.scene.output.width, base.scene.output.height);
+    let pingpong = base.features.pingpong;
+    let mut image = |name: &str| {
+        g.desc
+            .add_image(ImageDesc::transient(name, ACCUM_FORMAT, w, h))
+    };
+    let accum = image(if pingpong { "sample" } else { "accumulation" });
+    let sums = pingpong.then(|| [image("accumulation"), image("accumulation 2")]);
+    let mut view = camera_view(base, base.targets(accum, false), mirrors);
+    view.output = ShadeOutput::Accumulate { pingpong };
+    // Accumulated samples draw the environment background themselves.
+    view.env_background = show;
+    if show {
+        let env = base.env.expect("a shown environment");
+        view.env = Some(env.binding());
+        view.sampled = base.sampled(Some(env));
+        for m in mirrors {
+            view.sampled.extend([m.color, m.dummy2d, m.dummycube]);
+        }
+    }
+    let view = Rc::new(view);
+    let mut sum = accum;
+    for sample in 0..base.features.samples as usize {
+        let v = view.clone();
+        g.add(SampleDepth { sample, view: v });
+        g.add(Sample {
+            sample,
+            pingpong,
+            view: view.clone(),
+        });
+        if let Some(sums) = sums {
+            let previous = (sample > 0).then_some(sum);
+            let target = sums[sample % 2];
+            g.add(AccumAdd {
+                sample_image: accum,
+                previous,
+                target,
+                sample,
+            });
+            sum = target;
+        }
+    }
+    g.add(Resolve {
+        sum,
+        output: base.color,
+        scale: 1.0 / base.features.samples as f32,
+    });
+    accum
+}
+
+/// The logic-op materials' objects, drawn onto the stored `bits` after the encode pass,
+/// depth-tested against the kept depth.
+pub fn declare_logic_ops(g: &mut NodeGraph, base: &Base, mirrors: &[MirrorLayout], bits: ImageId) {
+    let mut view = camera_view(base, base.targets(bits, false), mirrors);
+    view.filter = DrawFilter::LogicOps;
+    view.output = ShadeOutput::LogicOps;
+    g.add(ShadeNode {
+        name: "logic ops".into(),
+        kind: PassKind::Shade,
+        view,
+    });
+}

@@ -1,0 +1,221 @@
+//! Nodes: a pass declared and built in the same file. A node's `declare` is pure (what the
+//! pass reads and writes, for `graph::compile` and for `specula graph` without a GPU); its
+//! `build` makes the pass's pipelines and buffers, and runs only for passes the compiled plan
+//! keeps. [`NodeGraph`] collects nodes; [`Prepared`] is the one way to run one: compile,
+//! hazard check (always in debug builds), build the kept nodes, execute.
+
+use crate::assets::Assets;
+use crate::features::Features;
+use crate::gpu_scene::GpuScene;
+use crate::graph::execute::{Executor, FrameStats, Pass};
+use crate::graph::{self, FrameDesc, PassDesc, Plan};
+use crate::scene::Scene;
+use crate::vk::Gpu;
+use anyhow::{Context as _, Result};
+use std::any::Any;
+use std::cell::RefCell;
+use std::rc::Rc;
+use std::time::Instant;
+
+pub trait Node {
+    /// The pass as the graph sees it.
+    fn declare(&self, frame: &FrameDesc) -> PassDesc;
+    /// The pass's GPU objects (only for passes the plan keeps).
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>>;
+}
+
+/// What a node's `build` may use.
+pub struct BuildCtx<'a> {
+    pub gpu: &'a Gpu,
+    pub desc: &'a FrameDesc,
+    /// The prepared scene; None in graphs without one (`specula envmap`, the glAccum harness).
+    scene: Option<&'a SceneRes<'a>>,
+    shared: &'a Shared,
+}
+
+/// A prepared scene, shared by every node that needs it.
+pub struct SceneRes<'a> {
+    pub scene: &'a Scene,
+    pub assets: &'a Assets,
+    pub features: &'a Features,
+    pub gpu_scene: &'a GpuScene,
+}
+
+impl<'a> BuildCtx<'a> {
+    /// The prepared scene (a scene node in a graph without a scene is a programming error).
+    pub fn scene(&self) -> &'a SceneRes<'a> {
+        self.scene.expect("a scene node in a graph without a scene")
+    }
+
+    /// The object several passes share (the accumulation samples' shading), built by the
+    /// first pass that asks for `key`.
+    pub fn shared<T: 'static>(&self, key: &str, make: impl FnOnce() -> Result<T>) -> Result<Rc<T>> {
+        self.shared.get_or_make(key, make)
+    }
+}
+
+/// Objects shared between the passes of one graph, by key.
+#[derive(Default)]
+pub struct Shared(RefCell<Vec<(String, Rc<dyn Any>)>>);
+
+impl Shared {
+    fn get_or_make<T: 'static>(
+        &self,
+        key: &str,
+        make: impl FnOnce() -> Result<T>,
+    ) -> Result<Rc<T>> {
+        if let Some((_, v)) = self.0.borrow().iter().find(|(k, _)| *k == key) {
+            return v
+                .clone()
+                .downcast::<T>()
+                .map_err(|_| anyhow::anyhow!("shared {key}: another type"));
+        }
+        let v = Rc::new(make()?);
+        self.0.borrow_mut().push((key.to_string(), v.clone()));
+        Ok(v)
+    }
+}
+
+/// Nodes in the order they were added, and the frame they declared.
+#[derive(Default)]
+pub struct NodeGraph {
+    pub desc: FrameDesc,
+    pub nodes: Vec<Box<dyn Node>>,
+}
+
+impl NodeGraph {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Declare `node`'s pass and keep the node to build it later.
+    pub fn add(&mut self, node: impl Node + 'static) -> graph::PassId {
+        let pass = node.declare(&self.desc);
+        let id = self.desc.add_pass(pass);
+        self.nodes.push(Box::new(node));
+        id
+    }
+}
+
+/// A compiled graph with its kept passes built and its images allocated, ready to run.
+pub struct Prepared {
+    pub desc: FrameDesc,
+    pub plan: Plan,
+    /// Time `graph::compile` took, in microseconds.
+    pub compile_us: f64,
+    /// `passes[i]` records `desc.passes[i]`; None for culled passes (never built).
+    passes: Vec<Option<Box<dyn Pass>>>,
+    exec: Option<Executor>,
+}
+
+impl Prepared {
+    pub fn new(gpu: &Gpu, graph: NodeGraph, scene: Option<&SceneRes>) -> Result<Self> {
+        let NodeGraph { desc, nodes } = graph;
+        let t0 = Instant::now();
+        let plan = graph::compile(&desc).context("compiling the frame graph")?;
+        let compile_us = t0.elapsed().as_secs_f64() * 1e6;
+        // Debug builds (every test) replay each plan against its declared accesses.
+        if cfg!(debug_assertions) {
+            if let Err(problems) = graph::check_hazards(&desc, &plan) {
+                anyhow::bail!(
+                    "the frame graph's plan has hazards:\n{}",
+                    problems.join("\n")
+                );
+            }
+        }
+        let mut p = Prepared {
+            desc,
+            plan,
+            compile_us,
+            passes: Vec::new(),
+            exec: None,
+        };
+        let shared = Shared::default();
+        let mut kept = vec![false; nodes.len()];
+        for id in &p.plan.order {
+            kept[id.0 as usize] = true;
+        }
+        let mut failed = None;
+        let mut passes = Vec::with_capacity(nodes.len());
+        {
+            let ctx = BuildCtx {
+                gpu,
+                desc: &p.desc,
+                scene,
+                shared: &shared,
+            };
+            for (node, keep) in nodes.iter().zip(kept) {
+                if !keep || failed.is_some() {
+                    passes.push(None);
+                    continue;
+                }
+                match node.build(&ctx) {
+                    Ok(pass) => passes.push(Some(pass)),
+                    Err(e) => {
+                        failed = Some(e);
+                        passes.push(None);
+                    }
+                }
+            }
+        }
+        // Only the passes hold shared objects from here on: the last to go frees them.
+        drop(shared);
+        p.passes = passes;
+        if let Some(e) = failed {
+            p.destroy_passes(gpu);
+            return Err(e);
+        }
+        match Executor::new(gpu, &p.desc, &p.plan) {
+            Ok(exec) => p.exec = Some(exec),
+            Err(e) => {
+                p.destroy_passes(gpu);
+                return Err(e);
+            }
+        }
+        Ok(p)
+    }
+
+    /// Run the plan once.
+    pub fn run(&self, gpu: &Gpu) -> Result<FrameStats> {
+        self.run_with_progress(gpu, usize::MAX, &mut |_, _| {})
+    }
+
+    /// Run the plan once in `chunk`-pass submissions, calling `progress(done, total)` after
+    /// each (see [`Executor::run_chunked`]).
+    pub fn run_with_progress(
+        &self,
+        gpu: &Gpu,
+        chunk: usize,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<FrameStats> {
+        let exec = self.exec.as_ref().expect("an executor");
+        exec.run_chunked(gpu, &self.desc, &self.plan, &self.passes, chunk, progress)
+    }
+
+    /// The bytes the output pass read back, after a run.
+    pub fn readback(&self) -> Option<&[u8]> {
+        self.passes.iter().flatten().find_map(|p| p.readback())
+    }
+
+    /// Image memory the plan allocated, in bytes.
+    pub fn image_bytes(&self) -> u64 {
+        self.exec.as_ref().map_or(0, |e| e.image_bytes)
+    }
+
+    fn destroy_passes(&mut self, gpu: &Gpu) {
+        for p in self.passes.drain(..).flatten() {
+            p.destroy(gpu);
+        }
+    }
+
+    /// Free everything (waits for the device first).
+    pub fn destroy(mut self, gpu: &Gpu) {
+        unsafe {
+            let _ = gpu.device.device_wait_idle();
+        }
+        self.destroy_passes(gpu);
+        if let Some(e) = self.exec.take() {
+            e.destroy(gpu);
+        }
+    }
+}

@@ -1,0 +1,754 @@
+//! The shading passes: the scene's draw list, depth-tested (reversed Z), Blinn-Phong lit,
+//! textured through each material's mapping and sampler, with fog. One `ShadePass` draws the
+//! main view, a mirror's face, the logic-op objects or the OIT layers (`node.rs` says which);
+//! an accumulating one draws every sample (`samples.rs`).
+
+pub mod node;
+mod samples;
+
+pub use crate::shading::{FrameUniforms, LightUniform, MaterialUniforms, ObjectPush, MAX_LIGHTS};
+pub use node::{DrawFilter, ShadeNode, ShadeOutput, ShadeView};
+pub use samples::SampleData;
+
+use crate::gpu_scene::{MeshRef, ShadeMaterial};
+use crate::graph::execute::{Pass, RecordCtx};
+use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
+use crate::vk::{Buffer, Gpu};
+use anyhow::Result;
+use ash::vk;
+use std::cell::Cell;
+
+pub struct Draw {
+    /// The scene object drawn (its motion moves it across accumulation samples).
+    pub object: usize,
+    pub mesh: usize,
+    pub material: usize,
+    pub push: ObjectPush,
+    /// 0: the opaque pipeline; i > 0: translucent, blended with `ShadeSetup::blends[i - 1]`.
+    pub pipeline: usize,
+}
+
+/// What the pass draws into.
+#[derive(Clone, Copy, Debug)]
+pub struct Targets {
+    pub color: ImageId,
+    pub depth: ImageId,
+    pub clear: [f32; 4],
+    /// Load the colour target (a background pass drew it) instead of clearing it.
+    pub load: bool,
+    /// The colour target's layer (a cube face of a mirror pre-pass).
+    pub layer: u32,
+}
+
+pub struct ShadePass {
+    targets: Targets,
+    white: ImageId,
+    set_layouts: [vk::DescriptorSetLayout; 2],
+    layout: vk::PipelineLayout,
+    /// Every pipeline the draws use, and each draw's (`draw_pipelines[k]` for `draws[k]`).
+    pipelines: Vec<(PipelineKey, vk::Pipeline)>,
+    draw_pipelines: Vec<vk::Pipeline>,
+    pool: vk::DescriptorPool,
+    frame_set: vk::DescriptorSet,
+    material_sets: Vec<vk::DescriptorSet>,
+    samplers: Vec<vk::Sampler>,
+    frame_ubo: Buffer,
+    material_ubos: Vec<Buffer>,
+    materials_tex: Vec<Option<ImageId>>,
+    /// Per material: (height map, normal map).
+    materials_surface: Vec<(Option<ImageId>, Option<ImageId>)>,
+    /// The meshes the draws bind (the GPU scene owns their buffers).
+    pub meshes: Vec<MeshRef>,
+    pub draws: Vec<Draw>,
+    written: Cell<bool>,
+    /// Set when the pass adds accumulation samples (see `new_accumulating`).
+    accum: Option<samples::AccumState>,
+    /// The environment (set 2) when some material reflects it.
+    env: Option<crate::passes::envset::EnvSet>,
+    /// Per mesh: its own set 2 (a mirror's cube), bound in place of `env`.
+    draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
+    /// Draw onto what the targets hold (load colour, read depth): the logic-op pass.
+    load: bool,
+    /// Store the depth for a later pass (the logic-op and OIT draws test against it).
+    pub keep_depth: bool,
+    /// The revealage target of an OIT accumulation pass (`ShadeSetup::oit`).
+    oit: Option<ImageId>,
+}
+
+pub struct ShadeSetup<'a> {
+    pub targets: Targets,
+    /// A 1x1 white texture, sampled where a material has none.
+    pub white: ImageId,
+    pub color_format: vk::Format,
+    pub depth_format: vk::Format,
+    pub frame: FrameUniforms,
+    pub materials: &'a [ShadeMaterial],
+    pub meshes: Vec<MeshRef>,
+    pub draws: Vec<Draw>,
+    /// The environment's set, bound as set 2 (the REFLECT variant reads it).
+    pub env: Option<crate::passes::envset::EnvSet>,
+    /// Per mesh (or empty): a set 2 of its own (a mirror's cube map).
+    pub draw_env: Vec<Option<crate::passes::envset::EnvSet>>,
+    /// The blend state of each translucent pipeline; draws come opaque first, then
+    /// translucent back to front (the caller sorts).
+    pub blends: Vec<BlendState>,
+    /// The logic op of each logic-op pipeline (`Draw::pipeline` - 1 - blends.len()): drawn
+    /// onto the stored bits (an RGBA8_UNORM target), depth-tested, not depth-writing.
+    pub logic_ops: Vec<vk::LogicOp>,
+    /// Draw onto what the targets hold (load colour, read depth) instead of clearing them.
+    pub load: bool,
+    /// Weighted blended OIT accumulation (src/passes/oit.rs): `targets.color` is the
+    /// accumulation target, this the revealage target; depth is read, not written.
+    pub oit: Option<ImageId>,
+}
+
+impl ShadePass {
+    /// The logic-op pass: draws the scene's logic-op objects onto `bits`, depth-tested
+    /// against the shade pass's depth.
+    pub fn declare_logic(
+        frame: &FrameDesc,
+        bits: ImageId,
+        depth: ImageId,
+        textures: &[ImageId],
+    ) -> PassDesc {
+        let mut uses = vec![
+            ImageUse {
+                image: bits,
+                range: Subresource::mip(0),
+                access: Access::ColorAttachmentBlend, // the logic op reads the bits
+                discard: false,
+            },
+            ImageUse {
+                image: depth,
+                range: Subresource::mip(0),
+                access: Access::DepthAttachmentRead,
+                discard: false,
+            },
+        ];
+        uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
+        PassDesc {
+            name: "logic ops".into(),
+            kind: PassKind::Shade,
+            uses,
+            root: false,
+            disabled: None,
+        }
+    }
+
+    /// The pass's accesses: it clears and draws the targets and samples every texture.
+    pub fn declare(frame: &FrameDesc, targets: Targets, textures: &[ImageId]) -> PassDesc {
+        let mut uses = vec![
+            ImageUse {
+                image: targets.color,
+                range: Subresource::mip(0),
+                access: Access::ColorAttachmentWrite,
+                discard: !targets.load, // cleared unless a background pass drew it
+            },
+            ImageUse {
+                image: targets.depth,
+                range: Subresource::mip(0),
+                access: Access::DepthAttachmentWrite,
+                discard: true, // cleared
+            },
+        ];
+        uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
+        PassDesc {
+            name: "shade".into(),
+            kind: PassKind::Shade,
+            uses,
+            root: false,
+            disabled: None,
+        }
+    }
+
+    pub fn new(gpu: &Gpu, s: ShadeSetup) -> Result<Self> {
+        Self::build(gpu, s, None)
+    }
+
+    /// A pass that adds samples into `s.targets.color` (the accumulation image) with additive
+    /// blending after a depth pre-pass (EQUAL test), one sample's uniforms at a time.
+    pub fn new_accumulating(gpu: &Gpu, s: ShadeSetup, samples: SampleData) -> Result<Self> {
+        Self::build(gpu, s, Some(samples))
+    }
+
+    fn build(gpu: &Gpu, s: ShadeSetup, samples: Option<SampleData>) -> Result<Self> {
+        let (set_layouts, layout) = layouts(gpu, &s, samples.is_some())?;
+        let (pipelines, draw_pipelines) = pipelines(gpu, &s, layout, samples.as_ref())?;
+        let n = s.materials.len() as u32;
+        let (pool, sets) = descriptor_sets(gpu, set_layouts, n)?;
+        let (frame_ubo, accum) = match samples {
+            None => (
+                gpu.upload_buffer(
+                    bytemuck::bytes_of(&s.frame),
+                    vk::BufferUsageFlags::UNIFORM_BUFFER,
+                    "frame uniforms",
+                )?,
+                None,
+            ),
+            Some(d) => {
+                let (ubo, state) = samples::AccumState::new(gpu, &s, layout, d)?;
+                (ubo, Some(state))
+            }
+        };
+        let mut material_ubos = Vec::new();
+        let mut samplers = Vec::new();
+        for (i, m) in s.materials.iter().enumerate() {
+            material_ubos.push(gpu.upload_buffer(
+                bytemuck::bytes_of(&m.uniforms),
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                &format!("material {i} uniforms"),
+            )?);
+            samplers.push(unsafe { gpu.device.create_sampler(&m.sampler, None)? });
+        }
+        Ok(ShadePass {
+            targets: s.targets,
+            white: s.white,
+            set_layouts,
+            layout,
+            pipelines,
+            draw_pipelines,
+            pool,
+            frame_set: sets[0],
+            material_sets: sets[1..].to_vec(),
+            samplers,
+            frame_ubo,
+            material_ubos,
+            materials_tex: s.materials.iter().map(|m| m.texture).collect(),
+            materials_surface: s.materials.iter().map(|m| (m.height, m.normal)).collect(),
+            meshes: s.meshes,
+            draws: s.draws,
+            written: Cell::new(false),
+            accum,
+            env: s.env,
+            draw_env: s.draw_env,
+            load: s.load,
+            keep_depth: false,
+            oit: s.oit,
+        })
+    }
+
+    /// Point the descriptor sets at the executor's image views (once).
+    fn write_descriptors(&self, ctx: &RecordCtx) -> Result<()> {
+        let frame_info = [vk::DescriptorBufferInfo {
+            buffer: self.frame_ubo.handle,
+            offset: 0,
+            range: if self.accum.is_some() {
+                std::mem::size_of::<FrameUniforms>() as u64
+            } else {
+                vk::WHOLE_SIZE
+            },
+        }];
+        let mut buffer_infos = Vec::new();
+        let mut image_infos = Vec::new();
+        let mut sampler_infos = Vec::new();
+        let mut surface_infos = Vec::new();
+        for (i, tex) in self.materials_tex.iter().enumerate() {
+            buffer_infos.push([vk::DescriptorBufferInfo {
+                buffer: self.material_ubos[i].handle,
+                offset: 0,
+                range: vk::WHOLE_SIZE,
+            }]);
+            image_infos.push([vk::DescriptorImageInfo {
+                sampler: vk::Sampler::null(),
+                image_view: ctx.sampled_view(tex.unwrap_or(self.white))?,
+                image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            }]);
+            let (height, normal) = self.materials_surface[i];
+            let mut pair = Vec::new();
+            for t in [height, normal] {
+                // Unused slots (flags off) still need a sampled image: the base texture is
+                // one, so the white texture is only needed where a material has neither.
+                pair.push([vk::DescriptorImageInfo {
+                    sampler: vk::Sampler::null(),
+                    image_view: ctx.sampled_view(t.or(*tex).unwrap_or(self.white))?,
+                    image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                }]);
+            }
+            surface_infos.push(pair);
+            sampler_infos.push([vk::DescriptorImageInfo {
+                sampler: self.samplers[i],
+                image_view: vk::ImageView::null(),
+                image_layout: vk::ImageLayout::UNDEFINED,
+            }]);
+        }
+        let mut writes = vec![vk::WriteDescriptorSet::default()
+            .dst_set(self.frame_set)
+            .dst_binding(0)
+            .descriptor_type(if self.accum.is_some() {
+                vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC
+            } else {
+                vk::DescriptorType::UNIFORM_BUFFER
+            })
+            .buffer_info(&frame_info)];
+        for (i, set) in self.material_sets.iter().enumerate() {
+            writes.push(
+                vk::WriteDescriptorSet::default()
+                    .dst_set(*set)
+                    .dst_binding(0)
+                    .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                    .buffer_info(&buffer_infos[i]),
+            );
+            writes.push(
+                vk::WriteDescriptorSet::default()
+                    .dst_set(*set)
+                    .dst_binding(1)
+                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                    .image_info(&image_infos[i]),
+            );
+            writes.push(
+                vk::WriteDescriptorSet::default()
+                    .dst_set(*set)
+                    .dst_binding(2)
+                    .descriptor_type(vk::DescriptorType::SAMPLER)
+                    .image_info(&sampler_infos[i]),
+            );
+            for (k, info) in surface_infos[i].iter().enumerate() {
+                writes.push(
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(*set)
+                        .dst_binding(3 + k as u32)
+                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                        .image_info(info),
+                );
+            }
+        }
+        unsafe { ctx.gpu.device.update_descriptor_sets(&writes, &[]) };
+        Ok(())
+    }
+}
+
+impl Pass for ShadePass {
+    fn destroy(self: Box<Self>, gpu: &Gpu) {
+        let dev = &gpu.device;
+        if let Some(a) = self.accum {
+            unsafe {
+                dev.destroy_pipeline(a.depth_pipeline, None);
+                dev.destroy_pipeline(a.background_pipeline, None);
+                dev.destroy_pipeline_layout(a.background_layout, None);
+            }
+            if let Some((p, _)) = a.env_background {
+                p.destroy(gpu);
+            }
+        }
+        unsafe {
+            for (_, p) in self.pipelines {
+                dev.destroy_pipeline(p, None);
+            }
+            dev.destroy_pipeline_layout(self.layout, None);
+            for l in self.set_layouts {
+                dev.destroy_descriptor_set_layout(l, None);
+            }
+            dev.destroy_descriptor_pool(self.pool, None);
+            for s in self.samplers {
+                dev.destroy_sampler(s, None);
+            }
+        }
+        gpu.destroy_buffer(self.frame_ubo);
+        for b in self.material_ubos {
+            gpu.destroy_buffer(b);
+        }
+        if let Some(e) = self.env {
+            e.destroy(gpu);
+        }
+        for e in self.draw_env.into_iter().flatten() {
+            e.destroy(gpu);
+        }
+    }
+
+    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        if !self.written.get() {
+            self.write_descriptors(ctx)?;
+            self.written.set(true);
+        }
+        let dev = &ctx.gpu.device;
+        let cmd = ctx.cmd;
+        let extent = ctx.extent(self.targets.color, 0);
+        let attachment = |image, clear| -> Result<_> {
+            Ok(vk::RenderingAttachmentInfo::default()
+                .image_view(ctx.attachment_view(image, 0, self.targets.layer)?)
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(if (self.targets.load || self.load) && self.oit.is_none() {
+                    vk::AttachmentLoadOp::LOAD
+                } else {
+                    vk::AttachmentLoadOp::CLEAR
+                })
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue {
+                    color: vk::ClearColorValue { float32: clear },
+                }))
+        };
+        let color = match self.oit {
+            Some(revealage) => vec![
+                attachment(self.targets.color, crate::passes::oit::CLEARS[0])?,
+                attachment(revealage, crate::passes::oit::CLEARS[1])?,
+            ],
+            None => vec![attachment(self.targets.color, self.targets.clear)?],
+        };
+        let depth = vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
+            .image_layout(if self.load {
+                vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL
+            } else {
+                vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL
+            })
+            .load_op(if self.load {
+                vk::AttachmentLoadOp::LOAD
+            } else {
+                vk::AttachmentLoadOp::CLEAR
+            })
+            .store_op(if self.keep_depth {
+                vk::AttachmentStoreOp::STORE
+            } else if self.load {
+                vk::AttachmentStoreOp::NONE
+            } else {
+                vk::AttachmentStoreOp::DONT_CARE
+            })
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 0.0,
+                    stencil: 0,
+                },
+            });
+        begin_rendering(ctx, extent, &color, &depth);
+        unsafe {
+            dev.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout,
+                0,
+                &[self.frame_set],
+                &[],
+            );
+            let mut bound = vk::Pipeline::null();
+            for (k, d) in self.draws.iter().enumerate() {
+                bind_if_new(ctx, &mut bound, self.draw_pipelines[k]);
+                self.draw(ctx, d, &d.push, true)?;
+            }
+            dev.cmd_end_rendering(cmd);
+        }
+        Ok(())
+    }
+}
+
+impl ShadePass {
+    /// Draw `d` with matrices `push`, binding its material and environment sets when
+    /// `materials` (the depth pre-pass binds none).
+    fn draw(&self, ctx: &RecordCtx, d: &Draw, push: &ObjectPush, materials: bool) -> Result<()> {
+        let (dev, cmd) = (&ctx.gpu.device, ctx.cmd);
+        let mesh = &self.meshes[d.mesh];
+        if materials {
+            self.bind_draw_env(ctx, d)?;
+            unsafe {
+                dev.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.layout,
+                    1,
+                    &[self.material_sets[d.material]],
+                    &[],
+                )
+            };
+        }
+        unsafe {
+            dev.cmd_push_constants(
+                cmd,
+                self.layout,
+                vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(push),
+            );
+            dev.cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices], &[0]);
+            dev.cmd_bind_index_buffer(cmd, mesh.indices, 0, vk::IndexType::UINT32);
+            dev.cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);
+        }
+        Ok(())
+    }
+
+    /// Bind draw `d`'s environment set (a mirror's own cube, else the scene's), if any.
+    fn bind_draw_env(&self, ctx: &RecordCtx, d: &Draw) -> Result<()> {
+        match (
+            self.draw_env.get(d.mesh).and_then(|e| e.as_ref()),
+            &self.env,
+        ) {
+            (Some(e), _) | (None, Some(e)) => e.bind(ctx, self.layout, 2),
+            (None, None) => Ok(()),
+        }
+    }
+}
+
+/// Bind `p` unless it is the one bound already.
+fn bind_if_new(ctx: &RecordCtx, bound: &mut vk::Pipeline, p: vk::Pipeline) {
+    if *bound != p {
+        unsafe {
+            ctx.gpu
+                .device
+                .cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, p)
+        };
+        *bound = p;
+    }
+}
+
+/// The shader variant (`SHADE_FRAG_VARIANTS` index) for a material: bit 0 REFLECT (only
+/// where the pass binds an environment set), bit 1 BUMP, bit 2 NORMAL_MAP, bit 3 GRAD (the
+/// cylindrical and spherical mappings, whose longitude wraps), bit 4 OIT (the pass writes the
+/// weighted blended OIT targets).
+pub fn variant(m: &MaterialUniforms, has_env: bool, oit: bool) -> usize {
+    let reflect = has_env && m.reflection[1] != 0.0;
+    let grad = m.mapping[2] == 2.0 || m.mapping[2] == 3.0;
+    usize::from(reflect)
+        | (m.flags[1] as usize) << 1
+        | (m.flags[2] as usize) << 2
+        | usize::from(grad) << 3
+        | usize::from(oit) << 4
+}
+
+/// ONE + ONE: a sample added into the accumulation image; None (overwrite) with `pingpong`.
+fn additive(pingpong: bool) -> Option<BlendState> {
+    (!pingpong).then_some(BlendState {
+        src: vk::BlendFactor::ONE,
+        dst: vk::BlendFactor::ONE,
+        op: vk::BlendOp::ADD,
+    })
+}
+
+/// Begin rendering `extent` into `color` and `depth`, with the shading passes' y-flipped
+/// viewport.
+fn begin_rendering(
+    ctx: &RecordCtx,
+    extent: vk::Extent2D,
+    color: &[vk::RenderingAttachmentInfo],
+    depth: &vk::RenderingAttachmentInfo,
+) {
+    let info = vk::RenderingInfo::default()
+        .render_area(vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent,
+        })
+        .layer_count(1)
+        .color_attachments(color)
+        .depth_attachment(depth);
+    unsafe {
+        ctx.gpu.device.cmd_begin_rendering(ctx.cmd, &info);
+        ctx.gpu.set_viewport(ctx.cmd, extent);
+    }
+}
+
+/// The frame and material set layouts, and the pipeline layout (with the environment's set 2
+/// where the pass binds one).
+fn layouts(
+    gpu: &Gpu,
+    s: &ShadeSetup,
+    accumulating: bool,
+) -> Result<([vk::DescriptorSetLayout; 2], vk::PipelineLayout)> {
+    let dev = &gpu.device;
+    let frame_type = if accumulating {
+        vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC
+    } else {
+        vk::DescriptorType::UNIFORM_BUFFER
+    };
+    let frame_bindings = [vk::DescriptorSetLayoutBinding::default()
+        .binding(0)
+        .descriptor_type(frame_type)
+        .descriptor_count(1)
+        .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)];
+    let material_bindings = [
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(0)
+            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(1)
+            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(2)
+            .descriptor_type(vk::DescriptorType::SAMPLER)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        // 3: bump height map, 4: normal map (shaders/common/material.glsl).
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(3)
+            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(4)
+            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+    ];
+    let set_layouts = unsafe {
+        [
+            dev.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&frame_bindings),
+                None,
+            )?,
+            dev.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&material_bindings),
+                None,
+            )?,
+        ]
+    };
+    let push_ranges = [vk::PushConstantRange {
+        // The fragment stage reads the normal matrix for bump mapping.
+        stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+        offset: 0,
+        size: std::mem::size_of::<ObjectPush>() as u32,
+    }];
+    let mut all_layouts = set_layouts.to_vec();
+    let env_layout = s
+        .env
+        .as_ref()
+        .or(s.draw_env.iter().flatten().next())
+        .map(|e| e.layout);
+    all_layouts.extend(env_layout);
+    let layout = unsafe {
+        dev.create_pipeline_layout(
+            &vk::PipelineLayoutCreateInfo::default()
+                .set_layouts(&all_layouts)
+                .push_constant_ranges(&push_ranges),
+            None,
+        )?
+    };
+    Ok((set_layouts, layout))
+}
+
+/// A pipeline's (state, shader variant): state 0 opaque (or the accumulation's additive
+/// state), then the blend states, then the logic ops; the variant is [`variant`]'s.
+type PipelineKey = (usize, usize);
+
+/// Every pipeline by key, and each draw's.
+type Pipelines = (Vec<(PipelineKey, vk::Pipeline)>, Vec<vk::Pipeline>);
+
+/// One pipeline per (state, shader variant) the draws use, and each draw's.
+fn pipelines(
+    gpu: &Gpu,
+    s: &ShadeSetup,
+    layout: vk::PipelineLayout,
+    samples: Option<&SampleData>,
+) -> Result<Pipelines> {
+    // One pipeline per (state, shader variant) the draws use. State 0 is opaque (or, when
+    // accumulating, additive with an EQUAL test against the depth pre-pass); 1.. are the
+    // blend states, then the logic ops. The variant is the material's features.
+    let has_env = s.env.is_some() || s.draw_env.iter().any(|e| e.is_some());
+    let oit = s.oit.is_some();
+    // An OIT pass draws its (translucent) draws with state 0 into both targets, blended.
+    let oit_formats = [s.color_format, crate::passes::oit::REVEALAGE_FORMAT];
+    let oit_blends = crate::passes::oit::BLENDS.map(Some);
+    let mut keys: Vec<(usize, usize)> = s
+        .draws
+        .iter()
+        .map(|d| {
+            (
+                d.pipeline,
+                variant(&s.materials[d.material].uniforms, has_env, oit),
+            )
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.dedup();
+    let mut pipelines = Vec::new();
+    for &(state, var) in &keys {
+        let mut g = GraphicsDesc {
+            name: "shade opaque",
+            vert: crate::shaders::SHADE_VERT,
+            frag: crate::shaders::SHADE_FRAG_VARIANTS[var],
+            layout,
+            color_formats: &[s.color_format],
+            depth_format: Some(s.depth_format),
+            depth_test: Some(vk::CompareOp::GREATER), // reversed Z: near is 1
+            depth_write: false,
+            blend: None,
+            logic_op: None,
+            input: VertexInput::Mesh,
+            cull: vk::CullModeFlags::NONE,
+        };
+        match state {
+            0 if oit => g.color_formats = &oit_formats,
+            0 if samples.is_some() => {
+                g.depth_test = Some(vk::CompareOp::EQUAL); // the pre-pass's front-most
+                g.blend = additive(samples.is_some_and(|d| d.pingpong));
+            }
+            0 => g.depth_write = true,
+            i if i <= s.blends.len() => {
+                g.name = "shade translucent";
+                g.blend = Some(s.blends[i - 1]);
+            }
+            i => {
+                g.name = "shade logic op";
+                g.logic_op = Some(s.logic_ops[i - 1 - s.blends.len()]);
+            }
+        }
+        let p = if oit && state == 0 {
+            gpu.create_graphics_pipeline_blends(&g, &oit_blends)?
+        } else {
+            gpu.create_graphics_pipeline(&g)?
+        };
+        pipelines.push(((state, var), p));
+    }
+    let draw_pipelines: Vec<vk::Pipeline> = s
+        .draws
+        .iter()
+        .map(|d| {
+            let key = (
+                d.pipeline,
+                variant(&s.materials[d.material].uniforms, has_env, oit),
+            );
+            pipelines
+                .iter()
+                .find(|(k, _)| *k == key)
+                .expect("made above")
+                .1
+        })
+        .collect();
+
+    Ok((pipelines, draw_pipelines))
+}
+
+/// The pool, the frame set and one set per material.
+fn descriptor_sets(
+    gpu: &Gpu,
+    set_layouts: [vk::DescriptorSetLayout; 2],
+    n: u32,
+) -> Result<(vk::DescriptorPool, Vec<vk::DescriptorSet>)> {
+    let dev = &gpu.device;
+    let sizes = [
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::UNIFORM_BUFFER,
+            descriptor_count: n + 1,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC,
+            descriptor_count: 1,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::SAMPLED_IMAGE,
+            descriptor_count: 3 * n.max(1),
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::SAMPLER,
+            descriptor_count: n.max(1),
+        },
+    ];
+    let pool = unsafe {
+        dev.create_descriptor_pool(
+            &vk::DescriptorPoolCreateInfo::default()
+                .max_sets(n + 1)
+                .pool_sizes(&sizes),
+            None,
+        )?
+    };
+    let mut layouts = vec![set_layouts[0]];
+    layouts.extend(std::iter::repeat_n(set_layouts[1], n as usize));
+    let sets = unsafe {
+        dev.allocate_descriptor_sets(
+            &vk::DescriptorSetAllocateInfo::default()
+                .descriptor_pool(pool)
+                .set_layouts(&layouts),
+        )?
+    };
+    Ok((pool, sets))
+}

@@ -1,0 +1,282 @@
+//! A shading pass as a node: a view (the camera, a cube face, a mirrored camera), its
+//! targets, and a filter over the scene's draw list. The same description serves the main
+//! pass, each mirror face, the logic ops, the OIT layers and the accumulation samples.
+
+use super::{Draw, SampleData, ShadePass, ShadeSetup, Targets};
+use crate::camera::View;
+use crate::gpu_scene::ShadeMaterial;
+use crate::graph::execute::Pass;
+use crate::graph::{FrameDesc, ImageId, PassDesc, PassKind, Subresource};
+use crate::node::{BuildCtx, Node};
+use crate::passes::envset::{EnvBinding, EnvImages, EnvSet};
+use crate::shading::{blend_state, frame_uniforms, ObjectPush};
+use crate::vk::Gpu;
+use anyhow::Result;
+use ash::vk;
+use glam::Mat4;
+
+/// Which items of the draw list a pass draws (logic-op items only ever by the logic-op pass).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DrawFilter {
+    /// Every item but the logic-op ones; without the translucent ones when `opaque_only`
+    /// (weighted OIT draws those).
+    Main { opaque_only: bool },
+    /// A mirror's pre-pass: every item but the logic-op ones and the mirror object's own.
+    AllBut(usize),
+    /// Only the logic-op items.
+    LogicOps,
+    /// Only the translucent items, unblended by their own state (the OIT targets blend).
+    Translucent,
+}
+
+/// What the pass writes, which decides its pipelines' state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ShadeOutput {
+    /// Depth-tested colour: the main pass and the mirror faces.
+    Color,
+    /// Accumulation samples, added after each sample's depth pre-pass (EQUAL test); `pingpong`
+    /// writes each sample into its own image instead.
+    Accumulate { pingpong: bool },
+    /// Logic ops onto the stored bits, tested against the kept depth.
+    LogicOps,
+    /// Weighted blended OIT: `targets.color` is the accumulation target, this the revealage.
+    Oit { revealage: ImageId },
+}
+
+/// A shading pass's view, targets and draws.
+#[derive(Clone, Debug)]
+pub struct ShadeView {
+    pub view: View,
+    pub targets: Targets,
+    /// Every image its draws sample (textures, environment, mirrors' pre-pass images).
+    pub sampled: Vec<ImageId>,
+    /// Bound where a material has no texture (the 1x1 white texture, when the frame has it).
+    pub white: ImageId,
+    pub filter: DrawFilter,
+    pub output: ShadeOutput,
+    /// Set 2 for every draw without one of its own: the environment, where a material
+    /// reflects it or accumulated samples draw it behind the objects.
+    pub env: Option<EnvBinding>,
+    /// Set 2 for a draw whose object has one of its own (a mirror reads its pre-pass), and
+    /// the bindings that fill set 2 for the others where `env` is None.
+    pub own_env: Vec<(usize, EnvBinding)>,
+    pub fallback_env: Option<EnvBinding>,
+    /// Accumulated samples draw the environment as their background.
+    pub env_background: bool,
+    /// Store the depth for a later pass (logic ops, OIT).
+    pub keep_depth: bool,
+    /// Inside a mirror's pre-pass, mirrors show the environment (one bounce).
+    pub pre_pass: bool,
+}
+
+/// A shading pass of the frame: `view` under a name and kind.
+pub struct ShadeNode {
+    pub name: String,
+    pub kind: PassKind,
+    pub view: ShadeView,
+}
+
+impl Node for ShadeNode {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+        let v = &self.view;
+        let mut p = match v.output {
+            ShadeOutput::LogicOps => {
+                ShadePass::declare_logic(frame, v.targets.color, v.targets.depth, &v.sampled)
+            }
+            ShadeOutput::Oit { revealage } => crate::passes::oit::declare_accumulate(
+                frame,
+                crate::passes::oit::OitImages {
+                    accum: v.targets.color,
+                    revealage,
+                },
+                v.targets.depth,
+                &v.sampled,
+            ),
+            _ => ShadePass::declare(frame, v.targets, &v.sampled),
+        };
+        p.name.clone_from(&self.name);
+        p.kind = self.kind;
+        if self.kind == PassKind::Mirror {
+            p.uses[0].range = Subresource::mip_layer(0, v.targets.layer);
+        }
+        p
+    }
+
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        Ok(Box::new(self.view.build(ctx)?))
+    }
+}
+
+/// The index of `v` in `list`, appended when absent (one pipeline per distinct state).
+fn index_of<T: PartialEq>(list: &mut Vec<T>, v: T) -> usize {
+    list.iter().position(|x| *x == v).unwrap_or_else(|| {
+        list.push(v);
+        list.len() - 1
+    })
+}
+
+/// Opaque draws first in list order, then the others back to front by the view depth
+/// `view_z[draw.mesh]` (more negative is farther). The sort is stable: layers at equal depth
+/// keep scene order, so a tie resolves the same every run.
+pub fn translucent_order(draws: Vec<Draw>, view_z: &[f32]) -> Vec<Draw> {
+    let (opaque, mut translucent): (Vec<_>, Vec<_>) =
+        draws.into_iter().partition(|d| d.pipeline == 0);
+    translucent.sort_by(|a, b| view_z[a.mesh].total_cmp(&view_z[b.mesh]));
+    opaque.into_iter().chain(translucent).collect()
+}
+
+impl ShadeView {
+    /// The pass: the draw list filtered, each draw's pipeline state and set 2, the frame
+    /// uniforms of the view (and each sample's, when accumulating).
+    pub fn build(&self, ctx: &BuildCtx) -> Result<ShadePass> {
+        let gpu = ctx.gpu;
+        let res = ctx.scene();
+        let (scene, list) = (res.scene, &res.gpu_scene.draws);
+        let materials: Vec<ShadeMaterial> = list
+            .materials
+            .iter()
+            .map(|m| {
+                let mut m = m.clone();
+                if self.pre_pass {
+                    m.uniforms.reflection = m.pre_pass_reflection;
+                }
+                m
+            })
+            .collect();
+        let logic = self.filter == DrawFilter::LogicOps;
+        let oit = self.filter == DrawFilter::Translucent;
+        let mut meshes = Vec::new();
+        let mut draws = Vec::new();
+        let mut draw_env = Vec::new();
+        let mut view_z = Vec::new();
+        let mut blends: Vec<crate::scene::Blend> = Vec::new();
+        let mut logic_ops: Vec<vk::LogicOp> = Vec::new();
+        for (k, item) in list.items.iter().enumerate() {
+            let keep = match self.filter {
+                DrawFilter::AllBut(object) => item.object != object,
+                DrawFilter::Main { opaque_only } => !(opaque_only && item.blend.is_some()),
+                DrawFilter::Translucent => item.blend.is_some(),
+                DrawFilter::LogicOps => true,
+            };
+            if !keep || item.logic_op.is_some() != logic {
+                continue;
+            }
+            let blend = item.blend.filter(|_| !oit);
+            // A pass holds either logic-op draws or opaque and translucent ones.
+            let pipeline = match (item.logic_op, blend) {
+                (Some(op), _) => 1 + index_of(&mut logic_ops, op),
+                (None, Some(b)) => 1 + index_of(&mut blends, b),
+                (None, None) => 0,
+            };
+            meshes.push(res.gpu_scene.meshes[k].handle());
+            view_z.push(item.view_z);
+            let own = self.own_env.iter().find(|(o, _)| *o == item.object);
+            draw_env.push(match own {
+                Some((_, b)) => Some(EnvSet::new(gpu, b.images, b.uniforms)?),
+                None => None,
+            });
+            let o = &scene.objects[item.object];
+            draws.push(Draw {
+                object: item.object,
+                mesh: meshes.len() - 1,
+                material: item.material,
+                push: ObjectPush {
+                    model: o.model_matrix(0.0).to_cols_array_2d(),
+                    normal_matrix: Mat4::from_mat3(o.normal_matrix(0.0)).to_cols_array_2d(),
+                },
+                pipeline,
+            });
+        }
+        let draws = translucent_order(draws, &view_z);
+        let mut env = match &self.env {
+            Some(b) => Some(EnvSet::new(gpu, b.images, b.uniforms)?),
+            None => None,
+        };
+        if env.is_none() && draw_env.iter().any(|e| e.is_some()) {
+            // Draws without a set 2 of their own still need one bound.
+            if let Some(b) = &self.fallback_env {
+                env = Some(EnvSet::new(gpu, b.images, b.uniforms)?);
+            }
+        }
+        let samples = match self.output {
+            ShadeOutput::Accumulate { pingpong } => Some(self.samples(scene, &draws, pingpong)?),
+            _ => None,
+        };
+        let desc = ctx.desc;
+        let setup = ShadeSetup {
+            targets: self.targets,
+            white: self.white,
+            color_format: desc.image(self.targets.color).format,
+            depth_format: desc.image(self.targets.depth).format,
+            frame: frame_uniforms(scene, &self.view)?,
+            materials: &materials,
+            meshes,
+            draws,
+            env,
+            draw_env,
+            blends: blends.iter().map(blend_state).collect(),
+            logic_ops,
+            load: matches!(self.output, ShadeOutput::LogicOps | ShadeOutput::Oit { .. }),
+            oit: match self.output {
+                ShadeOutput::Oit { revealage } => Some(revealage),
+                _ => None,
+            },
+        };
+        let mut pass = match samples {
+            Some(d) => ShadePass::new_accumulating(gpu, setup, d)?,
+            None => ShadePass::new(gpu, setup)?,
+        };
+        pass.keep_depth = self.keep_depth;
+        Ok(pass)
+    }
+
+    /// Each sample's uniforms and matrices, with the environment background's inverse
+    /// view-projections where the samples draw it.
+    fn samples(
+        &self,
+        scene: &crate::scene::Scene,
+        draws: &[Draw],
+        pingpong: bool,
+    ) -> Result<SampleData> {
+        let mut d = super::samples::sample_data(scene, draws, pingpong)?;
+        if self.env_background {
+            let inverse = |f: &crate::shading::FrameUniforms| {
+                Mat4::from_cols_array_2d(&f.view_proj)
+                    .inverse()
+                    .to_cols_array_2d()
+            };
+            d.env_background = Some(d.frames.iter().map(inverse).collect());
+        }
+        Ok(d)
+    }
+}
+
+/// The accumulating shade pass the samples' depth and shading passes share (built by the
+/// first of them).
+pub fn accumulating(ctx: &BuildCtx, view: &ShadeView) -> Result<std::rc::Rc<ShadePass>> {
+    ctx.shared("accumulation samples", || view.build(ctx))
+}
+
+/// Free `pass` with the last holder of it.
+pub fn destroy_shared(pass: std::rc::Rc<ShadePass>, gpu: &Gpu) {
+    if let Ok(p) = std::rc::Rc::try_unwrap(pass) {
+        Box::new(p).destroy(gpu);
+    }
+}
+
+/// Set 2 of a draw that has none of its own, where the pass binds no environment: 1x1
+/// placeholders.
+pub fn placeholder_env(
+    dummy2d: ImageId,
+    dummycube: ImageId,
+    uniforms: crate::passes::envset::EnvUniforms,
+) -> EnvBinding {
+    EnvBinding {
+        images: EnvImages {
+            cube: dummycube,
+            latlong: dummy2d,
+            sphere: dummy2d,
+        },
+        uniforms,
+    }
+}

@@ -1,0 +1,276 @@
+//! Accumulation samples: one shading pass that draws every sample's depth pre-pass and
+//! its shading (EQUAL-tested, added into the accumulation image), each sample with its own
+//! camera (lens, sub-pixel jitter) and object matrices (motion), from one uniform buffer.
+
+use super::{additive, begin_rendering, bind_if_new, Draw, ShadePass, ShadeSetup};
+use crate::camera::View;
+use crate::graph::execute::RecordCtx;
+use crate::scene::Scene;
+use crate::shading::{frame_uniforms, FrameUniforms, ObjectPush};
+use crate::vk::pipeline::{GraphicsDesc, VertexInput};
+use crate::vk::{Buffer, Gpu};
+use anyhow::Result;
+use ash::vk;
+use glam::Mat4;
+
+/// What an accumulating shade pass draws per sample (src/passes/accumulate.rs records it).
+pub struct SampleData {
+    /// Each sample's frame uniforms (camera on the lens, sub-pixel jitter).
+    pub frames: Vec<FrameUniforms>,
+    /// `pushes[sample][draw]`: each draw's matrices at the sample's time.
+    pub pushes: Vec<Vec<ObjectPush>>,
+    /// Added where no object covers the pixel.
+    pub background: [f32; 4],
+    /// With `[environment] show`: each sample's inverse view-projection, for the environment
+    /// background drawn (instead of `background`) where no object covers the pixel.
+    pub env_background: Option<Vec<[[f32; 4]; 4]>>,
+    /// Write each sample into its own image without blending (the device cannot blend into
+    /// RGBA32F; an add pass sums the samples): every draw overwrites, every sample clears.
+    pub pingpong: bool,
+}
+
+/// Each accumulation sample's frame uniforms and object matrices.
+pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<SampleData> {
+    let camera = View::camera(scene);
+    let base = frame_uniforms(scene, &camera)?;
+    let cams = (camera.view, camera.proj);
+    let jitter = crate::accum::Jitter::of(scene);
+    let mut frames = Vec::new();
+    let mut pushes = Vec::new();
+    for s in crate::accum::scene_samples(scene) {
+        let c = crate::accum::camera_sample(scene, cams, jitter, &s);
+        let mut u = base;
+        if jitter.lens || jitter.pixel {
+            u.view_proj = c.view_proj().to_cols_array_2d();
+            u.view = c.view.to_cols_array_2d();
+            u.camera_pos = [c.eye.x, c.eye.y, c.eye.z, 1.0];
+        }
+        frames.push(u);
+        pushes.push(
+            draws
+                .iter()
+                .map(|d| {
+                    let o = &scene.objects[d.object];
+                    ObjectPush {
+                        model: o.model_matrix(c.time).to_cols_array_2d(),
+                        normal_matrix: Mat4::from_mat3(o.normal_matrix(c.time)).to_cols_array_2d(),
+                    }
+                })
+                .collect(),
+        );
+    }
+    let bg = scene.output.background;
+    Ok(SampleData {
+        frames,
+        pushes,
+        background: [bg[0], bg[1], bg[2], 1.0],
+        env_background: None,
+        pingpong,
+    })
+}
+
+pub(super) struct AccumState {
+    /// Bytes between samples' frame uniforms (a dynamic offset).
+    pub(super) stride: u32,
+    pub(super) depth_pipeline: vk::Pipeline,
+    pub(super) background_pipeline: vk::Pipeline,
+    pub(super) background_layout: vk::PipelineLayout,
+    pub(super) pushes: Vec<Vec<ObjectPush>>,
+    pub(super) background: [f32; 4],
+    /// Samples overwrite their own image (see `SampleData::pingpong`).
+    pub(super) pingpong: bool,
+    /// The environment background's pipeline and each sample's inverse view-projection.
+    pub(super) env_background: Option<(crate::passes::envset::EnvPipeline, Vec<[[f32; 4]; 4]>)>,
+}
+
+impl AccumState {
+    /// The per-sample uniform buffer and the pre-pass and background pipelines.
+    pub(super) fn new(
+        gpu: &Gpu,
+        s: &ShadeSetup,
+        layout: vk::PipelineLayout,
+        d: SampleData,
+    ) -> Result<(Buffer, AccumState)> {
+        let align = gpu.limits().min_uniform_buffer_offset_alignment.max(16) as usize;
+        let size = std::mem::size_of::<FrameUniforms>();
+        let stride = size.div_ceil(align) * align;
+        let mut bytes = vec![0u8; stride * d.frames.len()];
+        for (i, f) in d.frames.iter().enumerate() {
+            bytes[i * stride..i * stride + size].copy_from_slice(bytemuck::bytes_of(f));
+        }
+        let ubo = gpu.upload_buffer(
+            &bytes,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            "sample frame uniforms",
+        )?;
+        let depth_pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
+            name: "depth pre-pass",
+            vert: crate::shaders::DEPTH_VERT,
+            frag: crate::shaders::DEPTH_FRAG,
+            layout,
+            color_formats: &[],
+            depth_format: Some(s.depth_format),
+            depth_test: Some(vk::CompareOp::GREATER),
+            depth_write: true,
+            blend: None,
+            logic_op: None,
+            input: VertexInput::MeshPosition,
+            cull: vk::CullModeFlags::NONE,
+        })?;
+        let (background_layout, background_pipeline) =
+            crate::passes::fullscreen::constant_pipeline(
+                gpu,
+                s.color_format,
+                Some((s.depth_format, vk::CompareOp::EQUAL)),
+                additive(d.pingpong),
+            )?;
+        let env_background = match (d.env_background, s.env.as_ref()) {
+            (Some(m), Some(env)) => Some((
+                crate::passes::envset::EnvPipeline::with_state(
+                    gpu,
+                    "environment background (accumulated)",
+                    env,
+                    crate::shaders::ENV_BACKGROUND_FRAG,
+                    64,
+                    s.color_format,
+                    Some((s.depth_format, vk::CompareOp::EQUAL)),
+                    additive(d.pingpong),
+                )?,
+                m,
+            )),
+            (Some(_), None) => {
+                anyhow::bail!("an environment background without an environment set")
+            }
+            (None, _) => None,
+        };
+        Ok((
+            ubo,
+            AccumState {
+                pingpong: d.pingpong,
+                env_background,
+                stride: stride as u32,
+                depth_pipeline,
+                background_pipeline,
+                background_layout,
+                pushes: d.pushes,
+                background: d.background,
+            },
+        ))
+    }
+}
+
+impl ShadePass {
+    /// The number of samples an accumulating pass holds (0 for a plain pass).
+    pub fn sample_count(&self) -> usize {
+        self.accum.as_ref().map_or(0, |a| a.pushes.len())
+    }
+
+    /// Sample `sample`'s draws with its matrices: all through `pipeline` (the depth
+    /// pre-pass), or each through its own with its material (`pipeline` None).
+    fn draw_sample(
+        &self,
+        ctx: &RecordCtx,
+        pipeline: Option<vk::Pipeline>,
+        sample: usize,
+    ) -> Result<()> {
+        if !self.written.get() {
+            self.write_descriptors(ctx)?;
+            self.written.set(true);
+        }
+        let a = self.accum.as_ref().expect("an accumulating shade pass");
+        let dev = &ctx.gpu.device;
+        let cmd = ctx.cmd;
+        let mut bound = vk::Pipeline::null();
+        unsafe {
+            dev.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout,
+                0,
+                &[self.frame_set],
+                &[a.stride * sample as u32],
+            );
+            for (k, d) in self.draws.iter().enumerate() {
+                bind_if_new(ctx, &mut bound, pipeline.unwrap_or(self.draw_pipelines[k]));
+                self.draw(ctx, d, &a.pushes[sample][k], pipeline.is_none())?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Sample `sample`'s depth pre-pass: clears and fills the depth target.
+    pub fn record_depth(&self, ctx: &RecordCtx, sample: usize) -> Result<()> {
+        let a = self.accum.as_ref().expect("an accumulating shade pass");
+        let extent = ctx.extent(self.targets.depth, 0);
+        let depth = vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
+            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 0.0,
+                    stencil: 0,
+                },
+            });
+        begin_rendering(ctx, extent, &[], &depth);
+        self.draw_sample(ctx, Some(a.depth_pipeline), sample)?;
+        unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
+        Ok(())
+    }
+
+    /// Sample `sample`'s shading, added into the accumulation image (cleared first when
+    /// `clear`), the background added where the pre-pass left the far plane.
+    pub fn record_sample(&self, ctx: &RecordCtx, sample: usize, clear: bool) -> Result<()> {
+        let clear = clear || self.accum.as_ref().is_some_and(|a| a.pingpong);
+        let a = self.accum.as_ref().expect("an accumulating shade pass");
+        let dev = &ctx.gpu.device;
+        let cmd = ctx.cmd;
+        let extent = ctx.extent(self.targets.color, 0);
+        let color = [vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(self.targets.color, 0, 0)?)
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(if clear {
+                vk::AttachmentLoadOp::CLEAR
+            } else {
+                vk::AttachmentLoadOp::LOAD
+            })
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .clear_value(vk::ClearValue {
+                color: vk::ClearColorValue { float32: [0.0; 4] },
+            })];
+        let depth = vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
+            .image_layout(vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::LOAD)
+            .store_op(vk::AttachmentStoreOp::NONE);
+        begin_rendering(ctx, extent, &color, &depth);
+        self.draw_sample(ctx, None, sample)?;
+        if let (Some((p, inv)), Some(env)) = (&a.env_background, &self.env) {
+            unsafe {
+                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.pipeline);
+            }
+            env.bind(ctx, p.layout, 2)?;
+            let area = vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            };
+            p.draw(ctx, area, bytemuck::bytes_of(&inv[sample]));
+            unsafe { dev.cmd_end_rendering(cmd) };
+            return Ok(());
+        }
+        unsafe {
+            dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, a.background_pipeline);
+            dev.cmd_push_constants(
+                cmd,
+                a.background_layout,
+                vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(&a.background),
+            );
+            dev.cmd_draw(cmd, 3, 1, 0, 0);
+            dev.cmd_end_rendering(cmd);
+        }
+        Ok(())
+    }
+}
