@@ -50,9 +50,36 @@ enum Command {
     /// Time every pass of the frame graph on the GPU (medians over frames).
     Bench {
         scene: Option<PathBuf>,
-        /// Frames to run.
+        /// Frames to measure.
         #[arg(long, default_value_t = 20)]
         frames: u32,
+        /// Frames to run first, unmeasured (the first pays for the driver's shader JIT).
+        #[arg(long, default_value_t = 1)]
+        warmup: u32,
+        /// Keep measuring past --frames until this many seconds have passed.
+        #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+        min_time: f64,
+        /// Write one row per frame and pass as CSV.
+        #[arg(long, value_name = "FILE")]
+        csv: Option<PathBuf>,
+        /// Write the measured frames as Chrome trace / Perfetto JSON.
+        #[arg(long, value_name = "FILE")]
+        trace: Option<PathBuf>,
+        /// Store this run as baseline NAME (specula-baselines/NAME.json).
+        #[arg(long, value_name = "NAME")]
+        save_baseline: Option<String>,
+        /// Compare with baseline NAME, or a bench JSON file: per pass the change, its 95% interval, a verdict.
+        #[arg(long, value_name = "NAME|FILE")]
+        baseline: Option<String>,
+        /// Interleave the frames of OTHER.toml with this scene's and compare the two.
+        #[arg(long, value_name = "OTHER.toml")]
+        versus: Option<PathBuf>,
+        /// The change, in percent, that a verdict of regressed or improved needs.
+        #[arg(long, value_name = "PCT", default_value_t = 5.0)]
+        threshold: f64,
+        /// Exit 1 when a pass regressed against --baseline or --versus.
+        #[arg(long)]
+        fail_on_regression: bool,
         /// Also write the results as JSON.
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
@@ -153,6 +180,15 @@ fn main() -> ExitCode {
         Command::Bench {
             scene,
             frames,
+            warmup,
+            min_time,
+            csv,
+            trace,
+            save_baseline,
+            baseline,
+            versus,
+            threshold,
+            fail_on_regression,
             json,
             filters,
             width,
@@ -168,6 +204,15 @@ fn main() -> ExitCode {
                 scene,
                 filters,
                 frames,
+                warmup,
+                min_time,
+                csv,
+                trace,
+                save_baseline,
+                baseline,
+                versus,
+                threshold,
+                fail_on_regression,
                 json,
                 size: width.zip(height),
                 validate: dev.validate,

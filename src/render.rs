@@ -150,6 +150,11 @@ impl<'g> Renderer<'g> {
         })
     }
 
+    /// The scene's draw list and meshes, shared by every pass that draws objects.
+    pub fn gpu_scene(&self) -> &GpuScene {
+        self.gpu_scene.as_ref().expect("a GPU scene")
+    }
+
     /// Image memory the plan allocated, in bytes.
     pub fn image_bytes(&self) -> u64 {
         self.prepared().image_bytes()

@@ -164,3 +164,172 @@ fn bench_transparency_compares_sorted_and_weighted() {
     let rmse = v["rmse"].as_f64().unwrap();
     assert!(rmse > 1e-3 && rmse < 0.1, "rmse {rmse}");
 }
+
+/// `bench --trace` writes Chrome trace JSON whose GPU events are the compiled plan's passes,
+/// in order, once per measured frame; `--csv` has a row per frame and pass; the JSON carries
+/// its schema, raw samples and provenance.
+#[test]
+fn bench_trace_csv_and_json_match_the_plan() {
+    let dir = out_dir("bench_trace");
+    let (trace, csv, json) = (dir.join("t.json"), dir.join("t.csv"), dir.join("b.json"));
+    let (code, _, err) = specula(
+        &[
+            "bench",
+            "--frames",
+            "3",
+            "--warmup",
+            "1",
+            "--width",
+            "160",
+            "--height",
+            "90",
+            "--trace",
+            path_str(&trace),
+            "--csv",
+            path_str(&csv),
+            "--json",
+            path_str(&json),
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    // The plan the showcase compiles to, at that size.
+    let mut scene = specula::cli::load_scene(None).unwrap();
+    (scene.output.width, scene.output.height) = (160, 90);
+    let assets = specula::assets::load(&scene).unwrap();
+    let layout = specula::frame::describe(&scene, &assets);
+    let plan = specula::graph::compile(&layout.desc).unwrap();
+    let order: Vec<String> = plan
+        .order
+        .iter()
+        .map(|p| layout.desc.pass(*p).name.clone())
+        .collect();
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).unwrap();
+    let gpu: Vec<&serde_json::Value> = t["traceEvents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["ph"] == "X" && e["pid"] == 1)
+        .collect();
+    assert_eq!(gpu.len(), 3 * order.len(), "one event per pass per frame");
+    for (k, e) in gpu.iter().enumerate() {
+        assert_eq!(e["name"], order[k % order.len()].as_str(), "event {k}");
+        assert_eq!(e["args"]["frame"], k / order.len());
+        assert!(e["dur"].as_f64().unwrap() >= 0.0);
+    }
+    // Within a frame the passes start in plan order.
+    for f in gpu.chunks(order.len()) {
+        let ts: Vec<f64> = f.iter().map(|e| e["ts"].as_f64().unwrap()).collect();
+        assert!(ts.windows(2).all(|w| w[0] <= w[1]), "{ts:?}");
+    }
+    let shade = gpu.iter().find(|e| e["name"] == "shade").unwrap();
+    assert!(shade["args"]["writes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|w| w == "color"));
+    let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
+    assert_eq!(rows, 1 + 3 * order.len());
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["schema"], "specula-bench/2");
+    assert_eq!(v["frames"], 3);
+    assert!(v["timestamp_period_ns"].as_f64().unwrap() > 0.0);
+    let shade = v["passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "shade")
+        .unwrap();
+    assert_eq!(shade["samples_ms"].as_array().unwrap().len(), 3);
+    let p = |k: &str| shade[k].as_f64().unwrap();
+    assert!(p("p5_ms") <= p("median_ms") && p("median_ms") <= p("p95_ms"));
+}
+
+/// `--versus` interleaves two scenes: eight lights instead of one make the shade pass (and the
+/// frame) regress, and leave the upload and the output within noise; a saved baseline compared
+/// with a run of the same scene names a verdict per pass; a missing baseline is one line, exit 2.
+#[test]
+fn bench_versus_and_baselines_give_verdicts() {
+    let dir = out_dir("bench_versus");
+    let one = "[output]\nwidth = 160\nheight = 90\n[camera]\nposition = [0.0, 2.0, 6.0]\nlook_at = [0.0, 0.5, 0.0]\n[[lights]]\nkind = \"point\"\nposition = [0.0, 4.0, 2.0]\n[[materials]]\nname = \"red\"\ncolor = [0.9, 0.2, 0.1]\n[[objects]]\nmesh = \"plane\"\nmaterial = \"red\"\nscale = 8.0\n";
+    let lights: String = (1..8)
+        .map(|i| format!("[[lights]]\nkind = \"point\"\nposition = [{i}.0, 4.0, 2.0]\n"))
+        .collect();
+    let eight = one.replace("[[materials]]", &format!("{lights}[[materials]]"));
+    let (a, b) = (dir.join("one.toml"), dir.join("eight.toml"));
+    std::fs::write(&a, one).unwrap();
+    std::fs::write(&b, eight).unwrap();
+    let (code, out, err) = specula(
+        &[
+            "bench",
+            path_str(&a),
+            "--frames",
+            "15",
+            "--versus",
+            path_str(&b),
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    let verdict = |out: &str, pass: &str| {
+        let tail = out
+            .split("against this scene")
+            .nth(1)
+            .expect("a comparison");
+        let line = tail
+            .lines()
+            .find(|l| l.split("  ").next() == Some(pass))
+            .unwrap_or_else(|| panic!("no {pass} in {tail}"))
+            .to_string();
+        line
+    };
+    assert!(verdict(&out, "shade").ends_with("regressed"), "{out}");
+    for pass in ["upload white", "output color"] {
+        assert!(
+            verdict(&out, pass).ends_with("within noise"),
+            "{pass}: {out}"
+        );
+    }
+    // A saved baseline, then the same scene against it.
+    let run = |args: &[&str]| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_specula"));
+        cmd.current_dir(&dir).args(args);
+        let o = cmd.output().unwrap();
+        (
+            o.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, out, err) = run(&[
+        "bench",
+        "one.toml",
+        "--frames",
+        "8",
+        "--save-baseline",
+        "one",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("saved baseline one"), "{out}");
+    assert!(dir.join("specula-baselines/one.json").is_file());
+    let (code, out, err) = run(&["bench", "one.toml", "--frames", "8", "--baseline", "one"]);
+    assert_eq!(code, 0, "{err}");
+    let tail = out
+        .split("against baseline one")
+        .nth(1)
+        .expect("a comparison");
+    let shade = tail
+        .lines()
+        .find(|l| l.starts_with("shade "))
+        .expect("shade");
+    assert!(shade.contains('[') && shade.contains('%'), "{shade}");
+    let (code, _, err) = run(&["bench", "one.toml", "--frames", "2", "--baseline", "nope"]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("nope.json") && err.contains("--baseline"),
+        "{err}"
+    );
+}

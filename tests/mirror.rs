@@ -205,3 +205,26 @@ fn mirror_size_overrides_the_pre_pass_size() {
     let (a0, a) = (w0 as f64 / h0 as f64, w as f64 / h as f64);
     assert!((a - a0).abs() / a0 < 0.05, "aspect {a0} -> {a}");
 }
+
+/// The GPU scene is built once: a curved mirror's six face passes and the main pass draw the
+/// same uploaded meshes, one per object (the mirror's passes skip it, they do not copy).
+#[test]
+fn a_curved_mirror_uploads_each_mesh_once() {
+    let scene = specula::scene::load(&manifest().join("scenes/envmap-room.toml")).unwrap();
+    let gpu = gpu();
+    {
+        let r = specula::render::Renderer::new(&gpu, &scene).unwrap();
+        let faces = r
+            .plan()
+            .order
+            .iter()
+            .filter(|p| r.desc().pass(**p).name.contains(" face "))
+            .count();
+        assert_eq!(faces, 6, "six face passes draw the scene");
+        let s = r.gpu_scene();
+        assert_eq!(s.meshes.len(), scene.objects.len(), "one upload per object");
+        assert_eq!(s.meshes.len(), s.draws.items.len());
+        r.run().unwrap();
+    }
+    assert_clean(&gpu);
+}

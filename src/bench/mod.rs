@@ -3,10 +3,15 @@
 //! `transparency`. Here the frame bench and the statistics they share.
 
 pub mod accum_overhead;
+pub mod compare;
 pub mod convergence;
 pub mod filters;
 pub mod mirror_sizes;
+pub mod stats;
+pub mod trace;
 pub mod transparency;
+
+pub use stats::Spread;
 
 use crate::cli::{apply_size, load_scene, open_gpu, validation_status};
 use crate::graph::{self, execute::FrameStats};
@@ -15,12 +20,31 @@ use crate::{image_io, InputError};
 use anyhow::Result;
 use std::path::PathBuf;
 use std::time::Instant;
+use trace::TracedFrame;
 
 pub struct BenchArgs {
     pub scene: Option<PathBuf>,
     /// Speed against error of the filter modes (`filters`) instead of per-pass times.
     pub filters: bool,
     pub frames: u32,
+    /// Frames run before measuring (the first pays for the driver's shader compilation).
+    pub warmup: u32,
+    /// Keep measuring past `frames` until this many seconds have passed.
+    pub min_time: f64,
+    /// One row per frame and pass.
+    pub csv: Option<PathBuf>,
+    /// Chrome trace / Perfetto JSON of the measured frames.
+    pub trace: Option<PathBuf>,
+    /// Store this run under a name (`specula-baselines/NAME.json`).
+    pub save_baseline: Option<String>,
+    /// Compare with a saved run (a name, or a bench JSON file).
+    pub baseline: Option<String>,
+    /// Interleave the frames of another scene and compare it with this one.
+    pub versus: Option<PathBuf>,
+    /// The change, in percent, a verdict needs.
+    pub threshold: f64,
+    /// Exit 1 when something regressed.
+    pub fail_on_regression: bool,
     pub json: Option<PathBuf>,
     pub size: Option<(u32, u32)>,
     pub validate: bool,
@@ -79,14 +103,37 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         print!("{}", filters::table(&rows));
         return Ok(validation_status(&gpu));
     }
+    if !(a.min_time.is_finite() && a.min_time >= 0.0) {
+        return Err(InputError(format!(
+            "--min-time: must be a number of seconds >= 0, got {}",
+            a.min_time
+        ))
+        .into());
+    }
+    if let Some(n) = a
+        .save_baseline
+        .as_deref()
+        .filter(|n| !compare::valid_name(n))
+    {
+        return Err(InputError(format!(
+            "--save-baseline: {n:?}: a name of letters, digits, '-', '_' and '.'"
+        ))
+        .into());
+    }
+    let baseline = a.baseline.as_deref().map(load_baseline).transpose()?;
     // Preparation: scene to ready-to-run (assets loaded, plan compiled, passes built).
     let t0 = Instant::now();
     let r = Renderer::new(&gpu, &scene)?;
     let prepare_ms = t0.elapsed().as_secs_f64() * 1e3;
-    // The first frame pays for the driver's shader compilation (lavapipe JITs at first submit).
-    let warm = r.run()?;
-    let frames: Vec<FrameStats> = (0..a.frames).map(|_| r.run()).collect::<Result<_>>()?;
-
+    let versus = match &a.versus {
+        Some(p) => {
+            let mut other = load_scene(Some(p))?;
+            apply_size(&mut other, a.size)?;
+            Some(Renderer::new(&gpu, &other)?)
+        }
+        None => None,
+    };
+    let (frames, other_frames) = measure(&r, versus.as_ref(), a)?;
     let compile_us = time_us(200, || {
         let _ = graph::compile(&r.layout.desc);
     });
@@ -95,52 +142,308 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         let _ = graph::compile(&synthetic);
     });
 
-    let mut rows = Vec::new();
     println!(
-        "device: {} ({}); {}x{}, {} frames (after 1 warm-up frame of {:.1} ms)",
+        "device: {} ({}); {}x{}, {} frames after {} warm-up frame(s){}",
         gpu.name,
         gpu.driver,
         scene.output.width,
         scene.output.height,
-        a.frames,
-        warm.submit_wait_ms
+        frames.len(),
+        a.warmup,
+        if versus.is_some() {
+            ", interleaved with --versus"
+        } else {
+            ""
+        },
     );
-    println!(
-        "{:<28} {:>10} {:>10} {:>10}",
-        "pass", "median ms", "min ms", "max ms"
-    );
-    for (i, p) in frames[0].passes.iter().enumerate() {
-        let mut t: Vec<f64> = frames.iter().map(|f| f.passes[i].gpu_ms).collect();
-        let (med, min, max) = summary(&mut t);
-        println!("{:<28} {med:>10.3} {min:>10.3} {max:>10.3}", p.name);
-        rows.push(serde_json::json!({"name": p.name, "kind": p.kind, "median_ms": med, "min_ms": min, "max_ms": max}));
-    }
-    let mut gpu_total: Vec<f64> = frames.iter().map(|f| f.gpu_total_ms).collect();
-    let mut wall: Vec<f64> = frames.iter().map(|f| f.submit_wait_ms).collect();
-    let mut record: Vec<f64> = frames.iter().map(|f| f.record_ms).collect();
-    let (gpu_med, _, _) = summary(&mut gpu_total);
-    let (wall_med, _, _) = summary(&mut wall);
-    let (rec_med, _, _) = summary(&mut record);
-    println!("{:<28} {gpu_med:>10.3}", "gpu total (first to last stamp)");
-    println!("{:<28} {wall_med:>10.3}", "submit to fence (wall)");
-    println!("{:<28} {rec_med:>10.3}", "cpu record");
+    let series = series_of(&frames);
+    let rows = print_table(&series);
     println!("graph compile: {compile_us:.1} us (this scene), {compile_200_us:.1} us (synthetic 200 passes)");
     println!("prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms");
     println!(
         "image memory: {:.2} MiB",
         r.image_bytes() as f64 / (1 << 20) as f64
     );
-    if let Some(path) = &a.json {
-        let v = serde_json::json!({
-            "device": gpu.name, "driver": gpu.driver,
-            "width": scene.output.width, "height": scene.output.height, "frames": a.frames,
-            "passes": rows,
-            "gpu_total_ms": gpu_med, "submit_wait_ms": wall_med, "record_ms": rec_med,
-            "compile_us": compile_us, "compile_200_passes_us": compile_200_us, "prepare_ms": prepare_ms,
-            "image_bytes": r.image_bytes(),
-        });
-        image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
+    if let Some(path) = &a.csv {
+        image_io::write_bytes_atomic(path, csv(&frames).as_bytes())?;
     }
+    if let Some(path) = &a.trace {
+        let t = trace::trace(r.desc(), &frames);
+        image_io::write_bytes_atomic(path, serde_json::to_string(&t)?.as_bytes())?;
+    }
+    let total = |k: &str| {
+        series
+            .iter()
+            .find(|s| s.name == k)
+            .map_or(0.0, |s| Spread::of(&s.samples).p50)
+    };
+    let hash = scene_hash(a.scene.as_deref());
+    let v = serde_json::json!({
+        "schema": SCHEMA,
+        "revision": revision(),
+        "arguments": std::env::args().skip(1).collect::<Vec<_>>(),
+        "scene": scene.path.display().to_string(),
+        "scene_hash": hash,
+        "device": gpu.name, "driver": gpu.driver,
+        "timestamp_period_ns": gpu.timestamp_period(),
+        "width": scene.output.width, "height": scene.output.height,
+        "frames": frames.len(), "warmup": a.warmup,
+        "passes": rows,
+        "gpu_total_ms": total(GPU_TOTAL), "submit_wait_ms": total(WALL), "record_ms": total(RECORD),
+        "compile_us": compile_us, "compile_200_passes_us": compile_200_us, "prepare_ms": prepare_ms,
+        "image_bytes": r.image_bytes(),
+    });
+    let text = serde_json::to_string_pretty(&v)?;
+    if let Some(path) = &a.json {
+        image_io::write_bytes_atomic(path, text.as_bytes())?;
+    }
+    if let Some(name) = &a.save_baseline {
+        let dir = compare::baseline_dir();
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| InputError(format!("{}: --save-baseline: {e}", dir.display())))?;
+        let path = compare::baseline_path(name);
+        image_io::write_bytes_atomic(&path, text.as_bytes())?;
+        println!("saved baseline {name} ({})", path.display());
+    }
+    let mut regressed = false;
+    if let Some((name, base)) = &baseline {
+        if base.hash != hash {
+            eprintln!("warning: baseline {name} is of another scene (hash {} here {hash}): the comparison is across scenes", base.hash);
+        }
+        println!("against baseline {name} (change of the median, 95% interval):");
+        regressed |= print_comparison(&base.series, &series, a.threshold);
+    }
+    if let (Some(other), Some(path)) = (&other_frames, &a.versus) {
+        println!(
+            "{} against this scene, frames interleaved (change of the median, 95% interval):",
+            path.display()
+        );
+        regressed |= print_comparison(&series, &series_of(other), a.threshold);
+    }
+    drop(versus);
     drop(r);
-    Ok(validation_status(&gpu))
+    let status = validation_status(&gpu);
+    Ok(if status == 0 && regressed && a.fail_on_regression {
+        1
+    } else {
+        status
+    })
+}
+
+/// The version of `bench --json`'s layout (2: percentiles, raw samples and provenance).
+pub const SCHEMA: &str = "specula-bench/2";
+
+/// Run the warm-up frames, then measure `frames` frames (and more until `min_time`); with
+/// `other`, its frames alternate with this scene's (A B A B ...), so load from elsewhere
+/// biases neither.
+fn measure(
+    r: &Renderer,
+    other: Option<&Renderer>,
+    a: &BenchArgs,
+) -> Result<(Vec<TracedFrame>, Option<Vec<TracedFrame>>)> {
+    for _ in 0..a.warmup {
+        r.run()?;
+        if let Some(o) = other {
+            o.run()?;
+        }
+    }
+    let start = Instant::now();
+    let mut frames = Vec::new();
+    let mut others = other.map(|_| Vec::new());
+    let run = |r: &Renderer| -> Result<TracedFrame> {
+        let start_us = start.elapsed().as_secs_f64() * 1e6;
+        Ok(TracedFrame {
+            start_us,
+            stats: r.run()?,
+        })
+    };
+    while frames.len() < a.frames as usize || start.elapsed().as_secs_f64() < a.min_time {
+        frames.push(run(r)?);
+        if let (Some(o), Some(v)) = (other, others.as_mut()) {
+            v.push(run(o)?);
+        }
+    }
+    Ok((frames, others))
+}
+
+/// One measured quantity: a pass, or a frame total, and its samples in ms.
+pub struct Series {
+    pub name: String,
+    pub kind: String,
+    pub samples: Vec<f64>,
+}
+
+const GPU_TOTAL: &str = "gpu total (first to last stamp)";
+const WALL: &str = "submit to fence (wall)";
+const RECORD: &str = "cpu record";
+
+/// Every pass's samples, then the frame's totals.
+fn series_of(frames: &[TracedFrame]) -> Vec<Series> {
+    let stats: Vec<&FrameStats> = frames.iter().map(|f| &f.stats).collect();
+    let mut v: Vec<Series> = stats[0]
+        .passes
+        .iter()
+        .enumerate()
+        .map(|(i, p)| Series {
+            name: p.name.clone(),
+            kind: p.kind.into(),
+            samples: stats.iter().map(|f| f.passes[i].gpu_ms).collect(),
+        })
+        .collect();
+    let totals: [(&str, fn(&FrameStats) -> f64); 3] = [
+        (GPU_TOTAL, |f| f.gpu_total_ms),
+        (WALL, |f| f.submit_wait_ms),
+        (RECORD, |f| f.record_ms),
+    ];
+    for (name, get) in totals {
+        v.push(Series {
+            name: name.into(),
+            kind: "frame".into(),
+            samples: stats.iter().map(|f| get(f)).collect(),
+        });
+    }
+    v
+}
+
+/// The percentile table, a noise warning, and the JSON rows.
+fn print_table(series: &[Series]) -> Vec<serde_json::Value> {
+    println!(
+        "{:<28} {:>9} {:>9} {:>9} {:>9}",
+        "pass", "p50 ms", "p5 ms", "p95 ms", "MAD ms"
+    );
+    let mut rows = Vec::new();
+    let mut noisy = Vec::new();
+    for Series {
+        name,
+        kind,
+        samples,
+    } in series
+    {
+        let s = Spread::of(samples);
+        let mark = if s.relative_mad() > stats::NOISY {
+            noisy.push(format!("{name} ({:.1}%)", 100.0 * s.relative_mad()));
+            " !"
+        } else {
+            ""
+        };
+        println!(
+            "{name:<28} {:>9.3} {:>9.3} {:>9.3} {:>9.3}{mark}",
+            s.p50, s.p5, s.p95, s.mad
+        );
+        rows.push(serde_json::json!({
+            "name": name, "kind": kind, "median_ms": s.p50, "min_ms": s.min, "max_ms": s.max,
+            "p5_ms": s.p5, "p95_ms": s.p95, "mad_ms": s.mad, "samples_ms": samples,
+        }));
+    }
+    if !noisy.is_empty() {
+        eprintln!(
+            "warning: MAD over {:.0}% of the median (noisy; more --frames or a quieter machine): {}",
+            100.0 * stats::NOISY,
+            noisy.join(", ")
+        );
+    }
+    rows
+}
+
+/// Per quantity of `candidate` that `baseline` has too: the change and its verdict. True when
+/// something regressed.
+fn print_comparison(baseline: &[Series], candidate: &[Series], threshold: f64) -> bool {
+    let mut regressed = false;
+    for c in candidate {
+        let Some(b) = baseline.iter().find(|b| b.name == c.name) else {
+            println!("{:<28} (not in the baseline)", c.name);
+            continue;
+        };
+        let Some(ch) = compare::compare(&b.samples, &c.samples, threshold) else {
+            continue;
+        };
+        regressed |= ch.verdict == compare::Verdict::Regressed;
+        println!(
+            "{:<28} {:>+8.1}%  [{:>+7.1}%, {:>+7.1}%]  {}",
+            c.name,
+            ch.pct,
+            ch.lo,
+            ch.hi,
+            ch.verdict.as_str()
+        );
+    }
+    regressed
+}
+
+/// A saved run: its scene hash and its series.
+struct Baseline {
+    hash: String,
+    series: Vec<Series>,
+}
+
+/// Read baseline `name_or_file` (exit 2, one line, when it is missing or not a bench JSON).
+fn load_baseline(name_or_file: &str) -> Result<(String, Baseline)> {
+    let path = compare::baseline_path(name_or_file);
+    let bad = |what: String| InputError(format!("{}: --baseline: {what}", path.display()));
+    let text = std::fs::read_to_string(&path).map_err(|e| bad(e.to_string()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    if v["schema"] != SCHEMA {
+        return Err(bad(format!(
+            "not a {SCHEMA} file (bench --json or --save-baseline writes one)"
+        ))
+        .into());
+    }
+    let series = v["passes"]
+        .as_array()
+        .ok_or_else(|| bad("no passes".into()))?
+        .iter()
+        .map(|p| Series {
+            name: p["name"].as_str().unwrap_or_default().to_string(),
+            kind: p["kind"].as_str().unwrap_or_default().to_string(),
+            samples: p["samples_ms"]
+                .as_array()
+                .map(|s| s.iter().filter_map(|x| x.as_f64()).collect())
+                .unwrap_or_default(),
+        })
+        .collect();
+    let hash = v["scene_hash"].as_str().unwrap_or_default().to_string();
+    Ok((name_or_file.to_string(), Baseline { hash, series }))
+}
+
+/// `frame,pass,kind,start_ms,gpu_ms`, one row per frame and pass.
+fn csv(frames: &[TracedFrame]) -> String {
+    let mut s = String::from("frame,pass,kind,start_ms,gpu_ms\n");
+    for (k, f) in frames.iter().enumerate() {
+        for p in &f.stats.passes {
+            let name = p.name.replace('"', "\"\"");
+            s += &format!(
+                "{k},\"{name}\",{},{:.6},{:.6}\n",
+                p.kind, p.start_ms, p.gpu_ms
+            );
+        }
+    }
+    s
+}
+
+/// FNV-1a (64-bit) of the scene file's bytes (the built-in showcase's text without one), so
+/// runs of different scenes are not compared by mistake.
+pub fn scene_hash(path: Option<&std::path::Path>) -> String {
+    let bytes = match path {
+        Some(p) => std::fs::read(p).unwrap_or_default(),
+        None => crate::SHOWCASE.as_bytes().to_vec(),
+    };
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The git revision of the source this binary was built from (`git describe` in the source
+/// tree at run time, `-dirty` with uncommitted changes), or "unknown".
+pub fn revision() -> String {
+    std::process::Command::new("git")
+        .args(["describe", "--always", "--dirty", "--abbrev=12"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
 }

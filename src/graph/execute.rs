@@ -82,6 +82,8 @@ pub struct PassTime {
     pub name: String,
     pub kind: &'static str,
     pub gpu_ms: f64,
+    /// When the pass started, after the frame's first timestamp.
+    pub start_ms: f64,
 }
 
 /// What one run of the plan cost.
@@ -370,6 +372,7 @@ impl Executor {
                 name: desc.pass(pid).name.clone(),
                 kind: desc.pass(pid).kind.as_str(),
                 gpu_ms: stamps[2 * i + 1].saturating_sub(stamps[2 * i]) as f64 * tick_ms,
+                start_ms: stamps[2 * i].saturating_sub(stamps[0]) as f64 * tick_ms,
             })
             .collect();
         let gpu_total_ms = if n > 0 {
