@@ -290,7 +290,8 @@ fn series_of(frames: &[TracedFrame]) -> Vec<Series> {
             samples: stats.iter().map(|f| f.passes[i].gpu_ms).collect(),
         })
         .collect();
-    let totals: [(&str, fn(&FrameStats) -> f64); 3] = [
+    type Total = (&'static str, fn(&FrameStats) -> f64);
+    let totals: [Total; 3] = [
         (GPU_TOTAL, |f| f.gpu_total_ms),
         (WALL, |f| f.submit_wait_ms),
         (RECORD, |f| f.record_ms),
