@@ -157,10 +157,20 @@ pub fn load_texture(t: &scene::Texture) -> Result<TextureData> {
 }
 
 pub fn load(scene: &Scene) -> Result<Assets> {
+    // An image that does not load names the scene key that named it.
     let textures = scene
         .textures
         .iter()
-        .map(load_texture)
+        .enumerate()
+        .map(|(i, t)| {
+            load_texture(t).map_err(|e| {
+                let key = match t.source {
+                    scene::TextureSource::Path(_) => format!("textures[{i}].path"),
+                    _ => format!("textures[{i}]"),
+                };
+                scene.error_at(&key, format!("{e:#}")).into()
+            })
+        })
         .collect::<Result<Vec<_>>>()?;
     let mut textures = textures;
     let mut meshes = Vec::new();

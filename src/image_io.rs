@@ -6,11 +6,24 @@
 //! goes to a temporary file in the target's directory, which is then renamed over
 //! the target, so a reader never sees a half-written image and a failed save
 //! leaves no file behind (and any previous file untouched).
+//!
+//! Hostile paths (README, "Hostile input"): every input is opened through [`open_input`]
+//! (without blocking, then checked to be a regular file, so a FIFO, device or directory is
+//! refused in one line); an image's size is checked from its header against
+//! [`MAX_IMAGE_SIDE`] and [`MAX_IMAGE_PIXELS`] before anything is decoded. Only a regular
+//! file (or a new path) is replaced by the rename: a FIFO or character device (`/dev/null`,
+//! `/dev/stdout`) is written directly, a symbolic link is followed to its target (and a
+//! dangling link or a loop refused), and a directory, block device or socket refused. A
+//! temporary file is removed on SIGINT, SIGTERM, SIGHUP and SIGQUIT once
+//! [`remove_temporaries_on_signals`] is installed.
 
+use std::ffi::CString;
 use std::fs::{self, File};
-use std::io::{BufWriter, Read, Write};
+use std::io::{BufReader, BufWriter, Read, Seek, Write};
+use std::os::unix::ffi::OsStrExt;
+use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicPtr, AtomicU64, Ordering};
 use std::sync::LazyLock;
 
 use image::ImageEncoder;
@@ -240,17 +253,134 @@ pub fn sanitize(img: &mut Rgba32f) -> usize {
 }
 
 // ---------------------------------------------------------------------------
+// Opening inputs
+
+/// The largest side of an image file that loads (a texture, an environment, a `diff` or
+/// `envmap` input, a glTF image): the scene format's output and texture limit.
+pub const MAX_IMAGE_SIDE: u32 = crate::scene::MAX_IMAGE_SIDE;
+/// The most pixels an image file may have (8192 x 8192), whatever its format and channels.
+pub const MAX_IMAGE_PIXELS: u64 = 1 << 26;
+/// The most bytes of samples an EXR file's layers and channels may hold together.
+pub const MAX_EXR_SAMPLE_BYTES: u64 = 1 << 30;
+
+/// What is at `path` when it is not a regular file, in words (`None` for a regular file).
+/// Follows symbolic links; a loop or a dangling link is described as such.
+pub fn input_problem(path: &Path) -> Option<String> {
+    match fs::metadata(path) {
+        Ok(m) => kind_problem(&m.file_type()),
+        Err(e) => Some(describe_open_error(path, &e)),
+    }
+}
+
+fn kind_problem(t: &fs::FileType) -> Option<String> {
+    let what = if t.is_file() {
+        return None;
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a file"
+    };
+    Some(format!("is {what}, not a regular file"))
+}
+
+fn describe_open_error(path: &Path, e: &std::io::Error) -> String {
+    match e.raw_os_error() {
+        Some(libc::ELOOP) => "is a symbolic link loop".to_owned(),
+        Some(libc::ENOENT) if fs::symlink_metadata(path).is_ok() => {
+            "is a dangling symbolic link (its target does not exist)".to_owned()
+        }
+        Some(libc::ENOENT) => "file not found".to_owned(),
+        _ => e.to_string(),
+    }
+}
+
+/// Opens an input file for reading, refusing anything but a regular file before a byte is
+/// read: the open does not block (a FIFO with no writer), and the open file is checked, so
+/// nothing can be swapped in between. Returns the file and its size. The error's message
+/// says what is there ("is a FIFO (named pipe), not a regular file", "file not found", ...).
+pub fn open_input(path: &Path) -> std::io::Result<(File, u64)> {
+    let fail = |message: String| std::io::Error::other(message);
+    let file = fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
+        .open(path)
+        .map_err(|e| fail(describe_open_error(path, &e)))?;
+    let meta = file.metadata()?;
+    if let Some(problem) = kind_problem(&meta.file_type()) {
+        return Err(fail(problem));
+    }
+    Ok((file, meta.len()))
+}
+
+/// Reads a whole input file of at most `limit` bytes (a larger one is refused unread).
+/// `what` names it in the error ("scene file", ...).
+pub fn read_input(path: &Path, limit: u64, what: &str) -> std::io::Result<Vec<u8>> {
+    let (file, len) = open_input(path)?;
+    if len > limit {
+        return Err(std::io::Error::other(format!(
+            "{len} bytes is over the {limit}-byte limit for a {what}"
+        )));
+    }
+    let mut bytes = Vec::new();
+    bytes
+        .try_reserve_exact(len as usize)
+        .map_err(|_| std::io::Error::other(format!("not enough memory for {len} bytes")))?;
+    file.take(limit + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(std::io::Error::other(format!(
+            "grew past the {limit}-byte limit for a {what} while read"
+        )));
+    }
+    Ok(bytes)
+}
+
+/// Whether a `width` x `height` image may be decoded (see [`MAX_IMAGE_SIDE`], [`MAX_IMAGE_PIXELS`]);
+/// the error message says which rule it breaks.
+pub fn check_image_size(width: u64, height: u64) -> Result<(), String> {
+    let side = u64::from(MAX_IMAGE_SIDE);
+    if width == 0 || height == 0 {
+        return Err(format!("image is {width}x{height}: it has no pixels"));
+    }
+    if width > side || height > side || width * height > MAX_IMAGE_PIXELS {
+        return Err(format!(
+            "image is {width}x{height}: each side must be at most {side} and the image at most \
+             {MAX_IMAGE_PIXELS} pixels (8192x8192)"
+        ));
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
 // Loading
 
 /// Loads a PNG, JPEG, Radiance .hdr or OpenEXR file, recognised by its content
-/// (the extension is only a fallback).
+/// (the extension is only a fallback). The file must be a regular file ([`open_input`]) and
+/// its size within [`check_image_size`], checked from the header before decoding.
 pub fn load(path: &Path) -> Result<LoadedImage, ImageError> {
     use image::ImageFormat;
 
-    match guess_format(path)? {
-        Some(ImageFormat::OpenExr) => load_exr(path).map(LoadedImage::Hdr),
+    let (mut file, _) = open_input(path).map_err(io_error(path, "read"))?;
+    let mut head = Vec::with_capacity(32);
+    (&mut file)
+        .take(32)
+        .read_to_end(&mut head)
+        .and_then(|_| file.rewind())
+        .map_err(io_error(path, "read"))?;
+    let format = image::guess_format(&head)
+        .ok()
+        .or_else(|| ImageFormat::from_path(path).ok());
+    match format {
+        Some(ImageFormat::OpenExr) => load_exr(path, file).map(LoadedImage::Hdr),
         Some(ImageFormat::Hdr) => {
-            let img = decode_with_image(path, "Radiance HDR")?.into_rgba32f();
+            let img = decode_with_image(path, BufReader::new(file), "Radiance HDR")?.into_rgba32f();
             let (width, height) = img.dimensions();
             let pixels = img.pixels().map(|p| p.0).collect();
             Ok(LoadedImage::Hdr(Rgba32f {
@@ -259,8 +389,8 @@ pub fn load(path: &Path) -> Result<LoadedImage, ImageError> {
                 pixels,
             }))
         }
-        Some(ImageFormat::Png) => load_ldr(path, "PNG"),
-        Some(ImageFormat::Jpeg) => load_ldr(path, "JPEG"),
+        Some(ImageFormat::Png) => load_ldr(path, file, "PNG"),
+        Some(ImageFormat::Jpeg) => load_ldr(path, file, "JPEG"),
         other => Err(ImageError::Unsupported {
             path: path.to_owned(),
             message: match other {
@@ -281,32 +411,41 @@ fn io_error(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) ->
     move |err| ImageError::Io { path, action, err }
 }
 
-/// The file's format from its first bytes, else from its extension.
-fn guess_format(path: &Path) -> Result<Option<image::ImageFormat>, ImageError> {
-    let mut head = Vec::with_capacity(32);
-    File::open(path)
-        .and_then(|f| f.take(32).read_to_end(&mut head))
+/// Decodes a PNG, JPEG or .hdr stream with the `image` crate, its size checked against
+/// [`check_image_size`] from the header first (the crate's own allocation limit is set just
+/// above what that allows, so the one rule decides). `path` names it in errors (for a glTF's
+/// embedded image, the glTF file).
+pub fn decode_with_image<R: std::io::BufRead + Seek>(
+    path: &Path,
+    reader: R,
+    format: &'static str,
+) -> Result<image::DynamicImage, ImageError> {
+    let decode_error = |e: image::ImageError| ImageError::Decode {
+        path: path.to_owned(),
+        format,
+        message: e.to_string(),
+    };
+    let mut reader = image::ImageReader::new(reader)
+        .with_guessed_format()
         .map_err(io_error(path, "read"))?;
-    Ok(image::guess_format(&head)
-        .ok()
-        .or_else(|| image::ImageFormat::from_path(path).ok()))
-}
-
-fn decode_with_image(path: &Path, format: &'static str) -> Result<image::DynamicImage, ImageError> {
-    image::ImageReader::open(path)
-        .and_then(image::ImageReader::with_guessed_format)
-        .map_err(io_error(path, "read"))?
-        .decode()
-        .map_err(|e| ImageError::Decode {
-            path: path.to_owned(),
-            format,
-            message: e.to_string(),
-        })
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
+    // RGBA 32-bit float of the largest image, and room for the decoder's own buffers.
+    limits.max_alloc = Some(MAX_IMAGE_PIXELS * 16 + (64 << 20));
+    reader.limits(limits);
+    let decoder = reader.into_decoder().map_err(decode_error)?;
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
+    check_image_size(w.into(), h.into()).map_err(|message| ImageError::Invalid {
+        path: path.to_owned(),
+        message,
+    })?;
+    image::DynamicImage::from_decoder(decoder).map_err(decode_error)
 }
 
 /// PNG or JPEG as stored 8-bit RGBA (16-bit rounded, fewer channels expanded).
-fn load_ldr(path: &Path, format: &'static str) -> Result<LoadedImage, ImageError> {
-    let img = decode_with_image(path, format)?.into_rgba8();
+fn load_ldr(path: &Path, file: File, format: &'static str) -> Result<LoadedImage, ImageError> {
+    let img = decode_with_image(path, BufReader::new(file), format)?.into_rgba8();
     let (width, height) = img.dimensions();
     let pixels = img.pixels().map(|p| p.0).collect();
     Ok(LoadedImage::Ldr(Rgba8 {
@@ -316,25 +455,54 @@ fn load_ldr(path: &Path, format: &'static str) -> Result<LoadedImage, ImageError
     }))
 }
 
+/// Every part's data window against [`check_image_size`], and all their samples together
+/// against [`MAX_EXR_SAMPLE_BYTES`], from the headers alone.
+fn check_exr_headers(path: &Path, meta: &exr::meta::MetaData) -> Result<(), ImageError> {
+    let invalid = |message: String| ImageError::Invalid {
+        path: path.to_owned(),
+        message,
+    };
+    let mut bytes: u64 = 0;
+    for (i, h) in meta.headers.iter().enumerate() {
+        let (w, hgt) = (h.layer_size.0 as u64, h.layer_size.1 as u64);
+        check_image_size(w, hgt).map_err(|m| invalid(format!("EXR part {i}: {m}")))?;
+        // Counted as 4 bytes a sample (f32 and u32; f16 is smaller, and the copy to RGBA
+        // f32 that follows is not counted).
+        let channels = h.channels.list.len() as u64;
+        bytes = bytes.saturating_add(w * hgt * channels * 4);
+    }
+    if bytes > MAX_EXR_SAMPLE_BYTES {
+        return Err(invalid(format!(
+            "EXR channels hold {bytes} bytes of samples, over the {MAX_EXR_SAMPLE_BYTES}-byte limit"
+        )));
+    }
+    Ok(())
+}
+
 /// The first layer with colour (R, G, B) or luminance (Y) channels, at its largest
 /// resolution level (level 0 of a mip or rip map). The image is the layer's data window.
 /// Missing R/G/B channels are 0 and a missing A is 1 (as OpenEXR's RgbaInputFile does);
 /// a luminance-only layer gives grey.
-fn load_exr(path: &Path) -> Result<Rgba32f, ImageError> {
+fn load_exr(path: &Path, mut file: File) -> Result<Rgba32f, ImageError> {
     use exr::prelude::{read, ReadChannels, ReadLayers};
 
+    let decode_error = |e: exr::error::Error| ImageError::Decode {
+        path: path.to_owned(),
+        format: "EXR",
+        message: e.to_string(),
+    };
+    let meta = exr::meta::MetaData::read_from_buffered(BufReader::new(&file), false)
+        .map_err(decode_error)?;
+    check_exr_headers(path, &meta)?;
+    file.rewind().map_err(io_error(path, "read"))?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .all_layers()
         .all_attributes()
-        .from_file(path)
-        .map_err(|e| ImageError::Decode {
-            path: path.to_owned(),
-            format: "EXR",
-            message: e.to_string(),
-        })?;
+        .from_buffered(BufReader::new(file))
+        .map_err(decode_error)?;
 
     for layer in &image.layer_data {
         let channels = &layer.channel_data.list;
@@ -407,7 +575,8 @@ fn load_exr(path: &Path) -> Result<Rgba32f, ImageError> {
 /// The projection declared by an EXR file's `envmap` attribute (first part), or None
 /// when the attribute is absent or the file cannot be read as EXR.
 pub fn exr_env_kind(path: &Path) -> Option<EnvKind> {
-    let meta = exr::meta::MetaData::read_from_file(path, false).ok()?;
+    let (file, _) = open_input(path).ok()?;
+    let meta = exr::meta::MetaData::read_from_buffered(BufReader::new(file), false).ok()?;
     let kind = meta.headers.first()?.own_attributes.environment_map?;
     Some(match kind {
         exr::meta::attribute::EnvironmentMap::LatitudeLongitude => EnvKind::LatLong,
@@ -486,8 +655,10 @@ fn check_size(path: &Path, width: u32, height: u32, len: usize) -> Result<(), Im
     Ok(())
 }
 
-/// Where a save of `path` writes first: `<dir>/.<name>.tmp-<pid>-<n>`. The same directory
-/// makes the rename atomic; the counter keeps two saves in one process apart.
+/// Where a save of `path` writes first: `<dir>/.<name>.tmp-<pid>-<n>`, the name shortened
+/// (at a byte, not a character: the name is only for the moment) so the whole stays within
+/// 255 bytes. The same directory makes the rename atomic; the counter keeps two saves in one
+/// process apart.
 fn temp_path(path: &Path) -> Result<PathBuf, ImageError> {
     static NEXT: AtomicU64 = AtomicU64::new(0);
     let name = path.file_name().ok_or_else(|| ImageError::Invalid {
@@ -495,8 +666,13 @@ fn temp_path(path: &Path) -> Result<PathBuf, ImageError> {
         message: "cannot save: not a file name".to_owned(),
     })?;
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    let temp = format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id());
-    Ok(path.with_file_name(temp))
+    let suffix = format!(".tmp-{}-{n}", std::process::id());
+    let keep = 255usize.saturating_sub(1 + suffix.len());
+    let bytes = name.as_bytes();
+    let mut temp = b".".to_vec();
+    temp.extend_from_slice(&bytes[..bytes.len().min(keep)]);
+    temp.extend_from_slice(suffix.as_bytes());
+    Ok(path.with_file_name(std::ffi::OsStr::from_bytes(&temp)))
 }
 
 /// Writes `bytes` (a report, JSON, Graphviz) to `path` atomically, like the images.
@@ -506,7 +682,78 @@ pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), ImageError> {
     })
 }
 
-/// Runs `encode` into a temporary file beside `path`, then renames it over `path`.
+/// How a save reaches `path` (module docs).
+#[derive(Debug, PartialEq)]
+enum Destination {
+    /// A regular file or a new path (symbolic links resolved): temporary file, then rename.
+    Replace(PathBuf),
+    /// A FIFO or character device: opened and written as it is.
+    Direct,
+}
+
+fn destination(path: &Path) -> Result<Destination, ImageError> {
+    let refuse = |what: String| ImageError::Io {
+        path: path.to_owned(),
+        action: "write",
+        err: std::io::Error::other(what),
+    };
+    let link = match fs::symlink_metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(Destination::Replace(path.to_owned()))
+        }
+        Err(e) => return Err(refuse(e.to_string())),
+    };
+    let is_link = link.file_type().is_symlink();
+    let target = if is_link {
+        fs::metadata(path).map_err(|e| refuse(describe_open_error(path, &e)))?
+    } else {
+        link
+    };
+    let t = target.file_type();
+    if t.is_file() {
+        if is_link {
+            // Replace the link's target, not the link.
+            let real = fs::canonicalize(path).map_err(|e| refuse(e.to_string()))?;
+            Ok(Destination::Replace(real))
+        } else {
+            Ok(Destination::Replace(path.to_owned()))
+        }
+    } else if t.is_fifo() || t.is_char_device() {
+        Ok(Destination::Direct)
+    } else {
+        Err(refuse(format!(
+            "{}; refusing to write there",
+            kind_problem(&t).unwrap_or_default()
+        )))
+    }
+}
+
+/// Opens a FIFO or device for writing without blocking (a FIFO nobody reads is an error,
+/// not a hang), then makes the writes blocking again.
+fn open_direct(path: &Path) -> std::io::Result<File> {
+    use std::os::fd::AsRawFd;
+    let file = fs::OpenOptions::new()
+        .write(true)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
+        .open(path)
+        .map_err(|e| match e.raw_os_error() {
+            Some(libc::ENXIO) => std::io::Error::other("FIFO has no reader"),
+            _ => e,
+        })?;
+    let fd = file.as_raw_fd();
+    // SAFETY: fcntl on a descriptor this function owns.
+    unsafe {
+        let flags = libc::fcntl(fd, libc::F_GETFL);
+        if flags >= 0 {
+            libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK);
+        }
+    }
+    Ok(file)
+}
+
+/// Runs `encode` into a temporary file beside `path` (beside its target, for a symbolic
+/// link), then renames it over that; a FIFO or character device is written directly.
 /// On any error the temporary file is removed and `path` is left as it was.
 /// (No fsync: the point is that readers never see a partial file, not crash durability.)
 fn write_atomic(
@@ -514,23 +761,114 @@ fn write_atomic(
     format: &'static str,
     encode: impl FnOnce(&mut BufWriter<File>) -> Result<(), String>,
 ) -> Result<(), ImageError> {
-    let temp = temp_path(path)?;
-    let file = File::create(&temp).map_err(io_error(path, "write (create temporary file)"))?;
+    let encode_error = |message| ImageError::Encode {
+        path: path.to_owned(),
+        format,
+        message,
+    };
+    let real = match destination(path)? {
+        Destination::Direct => {
+            let file = open_direct(path).map_err(io_error(path, "write"))?;
+            let mut w = BufWriter::new(file);
+            encode(&mut w).map_err(encode_error)?;
+            return w.flush().map_err(io_error(path, "write"));
+        }
+        Destination::Replace(real) => real,
+    };
+    let temp = temp_path(&real)?;
+    let guard = TempGuard::register(&temp);
+    let file = fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&temp)
+        .map_err(io_error(path, "write (create temporary file)"))?;
     let result = (|| {
         let mut w = BufWriter::new(file);
-        encode(&mut w).map_err(|message| ImageError::Encode {
-            path: path.to_owned(),
-            format,
-            message,
-        })?;
+        encode(&mut w).map_err(encode_error)?;
         w.flush().map_err(io_error(path, "write"))?;
         drop(w);
-        fs::rename(&temp, path).map_err(io_error(path, "write (rename temporary file)"))
+        fs::rename(&temp, &real).map_err(io_error(path, "write (rename temporary file)"))
     })();
     if result.is_err() {
         let _ = fs::remove_file(&temp);
     }
+    drop(guard);
     result
+}
+
+// ---------------------------------------------------------------------------
+// Temporary files and signals
+
+/// Temporary files being written, for the signal handler: each slot holds a leaked C string
+/// (never freed, so a handler that read the pointer can always use it) or null.
+static TEMPS: [AtomicPtr<libc::c_char>; 16] = [const { AtomicPtr::new(std::ptr::null_mut()) }; 16];
+
+/// A registered temporary file; unregistered on drop (the file itself is the writer's).
+struct TempGuard(Option<usize>);
+
+impl TempGuard {
+    fn register(path: &Path) -> TempGuard {
+        let Ok(c) = CString::new(path.as_os_str().as_bytes()) else {
+            return TempGuard(None);
+        };
+        let ptr = c.into_raw();
+        for (i, slot) in TEMPS.iter().enumerate() {
+            if slot
+                .compare_exchange(
+                    std::ptr::null_mut(),
+                    ptr,
+                    Ordering::SeqCst,
+                    Ordering::SeqCst,
+                )
+                .is_ok()
+            {
+                return TempGuard(Some(i));
+            }
+        }
+        // More than 16 saves at once: this one is not cleaned up on a signal.
+        // SAFETY: `ptr` came from `into_raw` above and was not shared.
+        drop(unsafe { CString::from_raw(ptr) });
+        TempGuard(None)
+    }
+}
+
+impl Drop for TempGuard {
+    fn drop(&mut self) {
+        if let Some(i) = self.0 {
+            // Leaked on purpose (see TEMPS).
+            TEMPS[i].store(std::ptr::null_mut(), Ordering::SeqCst);
+        }
+    }
+}
+
+extern "C" fn on_signal(sig: libc::c_int) {
+    for slot in &TEMPS {
+        let p = slot.load(Ordering::SeqCst);
+        if !p.is_null() {
+            // SAFETY: unlink, signal and raise are async-signal-safe; `p` is a leaked,
+            // NUL-terminated string.
+            unsafe { libc::unlink(p) };
+        }
+    }
+    unsafe {
+        libc::signal(sig, libc::SIG_DFL);
+        libc::raise(sig);
+    }
+}
+
+/// On SIGINT, SIGTERM, SIGHUP and SIGQUIT, remove the temporary files of the saves under way,
+/// then die of the signal as before. Call once, early in `main`.
+pub fn remove_temporaries_on_signals() {
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGQUIT] {
+        // SAFETY: installs a handler that only calls async-signal-safe functions.
+        unsafe {
+            let mut action: libc::sigaction = std::mem::zeroed();
+            action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
+            libc::sigemptyset(&mut action.sa_mask);
+            action.sa_flags = libc::SA_RESTART;
+            libc::sigaction(sig, &action, std::ptr::null_mut());
+        }
+    }
 }
 
 #[cfg(test)]

@@ -115,8 +115,8 @@ enum Command {
     Diff {
         a: PathBuf,
         b: PathBuf,
-        /// Exit 1 when the mean FLIP exceeds this.
-        #[arg(long)]
+        /// Exit 1 when the mean FLIP exceeds this (a number in [0, 1]).
+        #[arg(long, value_parser = parse_max_flip)]
         max_flip: Option<f64>,
         /// Write the FLIP heat map here.
         #[arg(long, value_name = "FILE")]
@@ -131,8 +131,46 @@ enum EnvTo {
     Sphere,
 }
 
+/// `--max-flip`: a number in [0, 1] (NaN would pass every image).
+fn parse_max_flip(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|e| format!("{e}"))?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("must be a number in [0, 1], got {s}"))
+    }
+}
+
+/// The longest error line printed; a longer one is cut (its end said how long it was).
+const MAX_ERROR_CHARS: usize = 2000;
+
+fn cap(line: String) -> String {
+    match line.char_indices().nth(MAX_ERROR_CHARS) {
+        Some((cut, _)) => format!("{}... ({} more bytes)", &line[..cut], line.len() - cut),
+        None => line,
+    }
+}
+
 fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    specula::image_io::remove_temporaries_on_signals();
+    // A bug must still be one line, not a backtrace.
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        eprintln!(
+            "specula: internal error (a bug){at}: {}",
+            cap(msg.replace('\n', " "))
+        );
+    }));
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render {
@@ -220,7 +258,7 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("specula: {}", cli::one_line(&e));
+            eprintln!("specula: {}", cap(cli::one_line(&e)));
             ExitCode::from(cli::exit_code(&e))
         }
     }

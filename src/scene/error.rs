@@ -73,8 +73,16 @@ impl SceneError {
     }
 }
 
-/// Messages from other crates may span lines; the error is always one line.
+/// The longest message kept; a longer one (a huge name echoed back) is cut there.
+pub const MAX_MESSAGE_CHARS: usize = 400;
+
+/// Messages from other crates may span lines; the error is always one line, and at most
+/// [`MAX_MESSAGE_CHARS`] characters of message (then how much was cut).
 fn one_line(s: &str) -> String {
+    if let Some((cut, _)) = s.char_indices().nth(MAX_MESSAGE_CHARS) {
+        let rest = s.len() - cut;
+        return format!("{}... ({rest} more bytes)", one_line(&s[..cut]));
+    }
     let mut out = String::with_capacity(s.len());
     for (i, part) in s
         .lines()

@@ -20,6 +20,20 @@
 //! `gltf` crate does not expose a normal texture's own transform). A transform
 //! that cannot be baked (it reads another set) stays in
 //! `GltfTextureRef::transform` for the shader.
+//!
+//! Hostile files: the file, its buffers and its images are read here (not by
+//! `gltf::import`): each file through `image_io::open_input` (a regular file, or
+//! refused), a buffer's file only up to its `byteLength` (and refused when shorter),
+//! images decoded within `image_io::check_image_size`. The node graph must be a
+//! tree, as glTF requires (no node its own child, none with two parents, a scene's
+//! nodes roots), and is walked without recursion. Every accessor a primitive uses is
+//! checked before the `gltf` crate's reader sees it: its type (POSITION and NORMAL
+//! float VEC3, TANGENT float VEC4, TEXCOORD_0 float or normalised VEC2, indices
+//! unsigned integer SCALAR), no sparse storage, and its bytes inside its buffer
+//! view and buffer; TRIANGLES need a multiple of 3 indices, and every value must be
+//! finite (before and after the node transform). Triangles of zero area (collapsed
+//! by the file or by a zero scale) are dropped before MikkTSpace sees them, counted
+//! in `GltfModel::degenerate_triangles`; a primitive left with none is skipped.
 
 use std::path::{Path, PathBuf};
 
@@ -35,8 +49,11 @@ pub struct GltfModel {
     pub primitives: Vec<GltfPrimitive>,
     /// The file's images in its own order (`GltfTextureRef::image` indexes them).
     pub images: Vec<GltfImage>,
-    /// Point and line primitives, which are not drawn.
+    /// Point and line primitives, and triangle primitives with no triangle of nonzero
+    /// area, which are not drawn.
     pub skipped_primitives: usize,
+    /// Triangles of zero area dropped (module docs).
+    pub degenerate_triangles: usize,
 }
 
 /// One triangle primitive in the scene's object space (node transforms baked).
@@ -196,26 +213,58 @@ impl Scene {
     }
 }
 
+/// The largest .gltf or .glb file read (the GLB format's own limit).
+pub const MAX_GLTF_BYTES: u64 = u32::MAX as u64;
+
 /// Load a .gltf or .glb file: see the module docs.
 pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
-    let (doc, buffers, images) = gltf::import(path).map_err(|source| GltfError::Import {
+    let invalid = |message: String| GltfError::Invalid {
+        path: path.to_path_buf(),
+        message,
+    };
+    let bytes = crate::image_io::read_input(path, MAX_GLTF_BYTES, "glTF file")
+        .map_err(|e| invalid(format!("cannot read: {e}")))?;
+    let gltf::Gltf {
+        document: doc,
+        blob,
+    } = gltf::Gltf::from_slice(&bytes).map_err(|source| GltfError::Import {
         path: path.to_path_buf(),
         source,
     })?;
+    drop(bytes);
+    let base = path.parent().unwrap_or(Path::new("."));
+    let buffers = load_buffers(&doc, base, blob).map_err(invalid)?;
+    let images = doc
+        .images()
+        .map(|img| load_image(&img, base, &buffers, path))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut model = GltfModel {
         primitives: Vec::new(),
-        images: images
-            .into_iter()
-            .enumerate()
-            .map(|(i, d)| to_rgba8(i, d))
-            .collect(),
+        images,
         skipped_primitives: 0,
+        degenerate_triangles: 0,
     };
-    let scene = doc.default_scene().or_else(|| doc.scenes().next());
-    match scene {
-        Some(scene) => {
-            for node in scene.nodes() {
-                visit(&node, Mat4::IDENTITY, &buffers, &mut model, path)?;
+    match check_tree(&doc).map_err(invalid)? {
+        Some(roots) => {
+            // Depth first, without recursion (a legal chain may be 100,000 nodes deep).
+            let mut stack: Vec<(gltf::Node<'_>, Mat4)> = roots
+                .into_iter()
+                .rev()
+                .map(|n| (n, Mat4::IDENTITY))
+                .collect();
+            while let Some((node, parent)) = stack.pop() {
+                let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+                if !world.is_finite() {
+                    return Err(invalid(format!(
+                        "nodes[{}]: its transform (with its parents') is not finite",
+                        node.index()
+                    )));
+                }
+                if let Some(mesh) = node.mesh() {
+                    add_mesh(&mesh, world, &buffers, &mut model, path)?;
+                }
+                let children: Vec<_> = node.children().collect();
+                stack.extend(children.into_iter().rev().map(|c| (c, world)));
             }
         }
         // No scene: every mesh, untransformed.
@@ -225,35 +274,268 @@ pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
             }
         }
     }
+    if model.degenerate_triangles > 0 {
+        log::warn!(
+            "{}: skipped {} triangle(s) of zero area",
+            path.display(),
+            model.degenerate_triangles
+        );
+    }
     Ok(model)
 }
 
-fn visit(
-    node: &gltf::Node<'_>,
-    parent: Mat4,
-    buffers: &[gltf::buffer::Data],
-    model: &mut GltfModel,
+/// The root nodes of the scene to draw (`None` when the file has no scene), after checking
+/// that the node graph is a tree (module docs).
+fn check_tree(doc: &gltf::Document) -> Result<Option<Vec<gltf::Node<'_>>>, String> {
+    let mut parent: Vec<Option<usize>> = vec![None; doc.nodes().len()];
+    for node in doc.nodes() {
+        let i = node.index();
+        for child in node.children() {
+            let c = child.index();
+            if c == i {
+                return Err(format!(
+                    "nodes[{i}].children: node {i} is its own child (glTF requires a tree)"
+                ));
+            }
+            if let Some(p) = parent[c] {
+                return Err(if p == i {
+                    format!("nodes[{i}].children: lists node {c} twice (glTF requires a tree)")
+                } else {
+                    format!(
+                        "nodes[{c}] is a child of both nodes[{p}] and nodes[{i}] (glTF requires \
+                         a tree: one parent at most)"
+                    )
+                });
+            }
+            parent[c] = Some(i);
+        }
+    }
+    // With one parent at most, a cycle is a set of nodes that all have parents: walking
+    // up from each node must end at a root. 0: not seen, 1: on this walk, 2: reaches a root.
+    let mut state = vec![0u8; parent.len()];
+    for start in 0..parent.len() {
+        let mut walk = Vec::new();
+        let mut n = start;
+        loop {
+            match state[n] {
+                2 => break,
+                1 => {
+                    return Err(format!(
+                        "nodes[{n}]: is its own ancestor (a cycle; glTF requires a tree)"
+                    ))
+                }
+                _ => {}
+            }
+            state[n] = 1;
+            walk.push(n);
+            match parent[n] {
+                Some(p) => n = p,
+                None => break,
+            }
+        }
+        for w in walk {
+            state[w] = 2;
+        }
+    }
+    let Some(scene) = doc.default_scene().or_else(|| doc.scenes().next()) else {
+        return Ok(None);
+    };
+    let mut seen = vec![false; parent.len()];
+    let mut roots = Vec::new();
+    for node in scene.nodes() {
+        let i = node.index();
+        if let Some(p) = parent[i] {
+            return Err(format!(
+                "scenes[{}].nodes: nodes[{i}] is not a root (it is a child of nodes[{p}])",
+                scene.index()
+            ));
+        }
+        if std::mem::replace(&mut seen[i], true) {
+            return Err(format!(
+                "scenes[{}].nodes: lists nodes[{i}] twice",
+                scene.index()
+            ));
+        }
+        roots.push(node);
+    }
+    Ok(Some(roots))
+}
+
+/// `data:[...];base64,<data>` -> its bytes; `None` when `uri` is not a data URI.
+fn data_uri(uri: &str) -> Option<Result<Vec<u8>, String>> {
+    let rest = uri.strip_prefix("data:")?;
+    let Some((_, data)) = rest.split_once(";base64,") else {
+        return Some(Err(
+            "a data URI without ;base64, is not supported".to_owned()
+        ));
+    };
+    Some(base64::decode(data).map_err(|e| format!("bad base64 in its data URI: {e}")))
+}
+
+/// A relative URI, its percent-escapes decoded, as a path under `base`.
+fn uri_path(base: &Path, uri: &str) -> Result<PathBuf, String> {
+    use std::os::unix::ffi::OsStrExt;
+    if uri.contains("://") || uri.starts_with("file:") {
+        return Err(format!(
+            "URI scheme not supported (a relative path or a data URI): {}",
+            short(uri)
+        ));
+    }
+    let raw = uri.as_bytes();
+    let mut out = Vec::with_capacity(raw.len());
+    let mut i = 0;
+    while i < raw.len() {
+        if raw[i] == b'%' && i + 2 < raw.len() {
+            let hex = std::str::from_utf8(&raw[i + 1..i + 3]).ok();
+            if let Some(b) = hex.and_then(|h| u8::from_str_radix(h, 16).ok()) {
+                out.push(b);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(raw[i]);
+        i += 1;
+    }
+    Ok(base.join(std::ffi::OsStr::from_bytes(&out)))
+}
+
+/// At most 200 characters of a string from the file, for a message.
+fn short(s: &str) -> String {
+    match s.char_indices().nth(200) {
+        Some((cut, _)) => format!("{}...", &s[..cut]),
+        None => s.to_owned(),
+    }
+}
+
+/// The first `len` bytes of a file, which must hold at least that many.
+fn read_prefix(path: &Path, len: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let (file, size) = crate::image_io::open_input(path).map_err(|e| e.to_string())?;
+    if size < len {
+        return Err(format!(
+            "the file has {size} bytes, fewer than byteLength {len}"
+        ));
+    }
+    let mut bytes = Vec::new();
+    bytes
+        .try_reserve_exact(len as usize)
+        .map_err(|_| format!("not enough memory for byteLength {len}"))?;
+    file.take(len)
+        .read_to_end(&mut bytes)
+        .map_err(|e| e.to_string())?;
+    if (bytes.len() as u64) < len {
+        return Err(format!("the file ended after {} bytes", bytes.len()));
+    }
+    Ok(bytes)
+}
+
+/// Every buffer, each exactly its `byteLength` long.
+fn load_buffers(
+    doc: &gltf::Document,
+    base: &Path,
+    mut blob: Option<Vec<u8>>,
+) -> Result<Vec<Vec<u8>>, String> {
+    let mut out = Vec::new();
+    for b in doc.buffers() {
+        let i = b.index();
+        let len = b.length() as u64;
+        let mut data = match b.source() {
+            gltf::buffer::Source::Bin => blob
+                .take()
+                .ok_or_else(|| format!("buffers[{i}]: refers to a GLB BIN chunk the file lacks"))?,
+            gltf::buffer::Source::Uri(uri) => match data_uri(uri) {
+                Some(d) => d.map_err(|e| format!("buffers[{i}].uri: {e}"))?,
+                None => {
+                    let p = uri_path(base, uri).map_err(|e| format!("buffers[{i}].uri: {e}"))?;
+                    read_prefix(&p, len)
+                        .map_err(|e| format!("buffers[{i}].uri: {}: {e}", p.display()))?
+                }
+            },
+        };
+        if (data.len() as u64) < len {
+            return Err(format!(
+                "buffers[{i}]: holds {} bytes, fewer than its byteLength {len}",
+                data.len()
+            ));
+        }
+        data.truncate(len as usize);
+        out.push(data);
+    }
+    Ok(out)
+}
+
+/// A buffer view's bytes, checked against its buffer.
+fn view_bytes<'b>(
+    view: &gltf::buffer::View<'_>,
+    buffers: &'b [Vec<u8>],
+) -> Result<&'b [u8], String> {
+    let data = buffers
+        .get(view.buffer().index())
+        .ok_or_else(|| format!("bufferViews[{}]: no such buffer", view.index()))?;
+    let start = view.offset() as u64;
+    let end = start + view.length() as u64;
+    if end > data.len() as u64 {
+        return Err(format!(
+            "bufferViews[{}]: bytes {start}..{end} are outside buffers[{}] ({} bytes)",
+            view.index(),
+            view.buffer().index(),
+            data.len()
+        ));
+    }
+    Ok(&data[start as usize..end as usize])
+}
+
+fn load_image(
+    img: &gltf::Image<'_>,
+    base: &Path,
+    buffers: &[Vec<u8>],
     path: &Path,
-) -> Result<(), GltfError> {
-    let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-    if let Some(mesh) = node.mesh() {
-        add_mesh(&mesh, world, buffers, model, path)?;
-    }
-    for child in node.children() {
-        visit(&child, world, buffers, model, path)?;
-    }
-    Ok(())
+) -> Result<GltfImage, GltfError> {
+    let i = img.index();
+    let invalid = |message: String| GltfError::Invalid {
+        path: path.to_path_buf(),
+        message: format!("images[{i}]: {message}"),
+    };
+    let decode = |bytes: &[u8], label: &Path| {
+        crate::image_io::decode_with_image(label, std::io::Cursor::new(bytes), "image")
+            .map_err(|e| invalid(e.to_string()))
+    };
+    let decoded = match img.source() {
+        gltf::image::Source::View { view, .. } => {
+            let bytes = view_bytes(&view, buffers).map_err(invalid)?;
+            decode(bytes, Path::new(&format!("bufferViews[{}]", view.index())))?
+        }
+        gltf::image::Source::Uri { uri, .. } => match data_uri(uri) {
+            Some(d) => decode(&d.map_err(invalid)?, Path::new("data URI"))?,
+            None => {
+                let p = uri_path(base, uri).map_err(|e| invalid(format!("uri: {e}")))?;
+                let (file, _) = crate::image_io::open_input(&p)
+                    .map_err(|e| invalid(format!("uri: {}: {e}", p.display())))?;
+                crate::image_io::decode_with_image(&p, std::io::BufReader::new(file), "image")
+                    .map_err(|e| invalid(format!("uri: {e}")))?
+            }
+        },
+    };
+    Ok(to_rgba8(i, decoded))
 }
 
 fn add_mesh(
     mesh: &gltf::Mesh<'_>,
     world: Mat4,
-    buffers: &[gltf::buffer::Data],
+    buffers: &[Vec<u8>],
     model: &mut GltfModel,
     path: &Path,
 ) -> Result<(), GltfError> {
     for prim in mesh.primitives() {
-        match load_primitive(&prim, world, buffers, path)? {
+        let at = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
+        match load_primitive(
+            &prim,
+            world,
+            buffers,
+            path,
+            &at,
+            &mut model.degenerate_triangles,
+        )? {
             Some(m) => model.primitives.push(GltfPrimitive {
                 name: mesh.name().map(str::to_string),
                 mesh: m.0,
@@ -347,42 +629,170 @@ fn normalize_or(v: Vec3, fallback: Vec3) -> Vec3 {
     }
 }
 
-/// One primitive -> (mesh, material); `None` for points and lines.
+/// Checks what the `gltf` crate's reader assumes of an accessor (module docs): `types` are
+/// the (dimensions, component types) allowed, `what` names it in the message.
+fn check_accessor(
+    acc: &gltf::Accessor<'_>,
+    buffers: &[Vec<u8>],
+    what: &str,
+    dims: gltf::accessor::Dimensions,
+    types: &[gltf::accessor::DataType],
+) -> Result<(), String> {
+    let name = format!("{what} (accessors[{}])", acc.index());
+    if acc.dimensions() != dims || !types.contains(&acc.data_type()) {
+        return Err(format!(
+            "{name}: is {:?} {:?}, must be {dims:?} of {types:?}",
+            acc.dimensions(),
+            acc.data_type()
+        ));
+    }
+    if acc.sparse().is_some() {
+        return Err(format!("{name}: sparse accessors are not supported"));
+    }
+    let Some(view) = acc.view() else {
+        return Err(format!("{name}: has no bufferView"));
+    };
+    let data = view_bytes(&view, buffers).map_err(|e| format!("{name}: {e}"))?;
+    let count = acc.count() as u64;
+    if count == 0 {
+        return Ok(());
+    }
+    let size = acc.size() as u64;
+    let stride = view.stride().map_or(size, |s| s as u64);
+    if stride < size {
+        return Err(format!(
+            "{name}: bufferViews[{}].byteStride {stride} is less than an element ({size} bytes)",
+            view.index()
+        ));
+    }
+    let end = (count - 1)
+        .checked_mul(stride)
+        .and_then(|v| v.checked_add(acc.offset() as u64 + size));
+    match end {
+        Some(end) if end <= data.len() as u64 => Ok(()),
+        _ => Err(format!(
+            "{name}: {count} elements from byte {} run past the end of bufferViews[{}] ({} bytes)",
+            acc.offset(),
+            view.index(),
+            data.len()
+        )),
+    }
+}
+
+fn check_finite<const N: usize>(what: &str, values: &[[f32; N]]) -> Result<(), String> {
+    match values.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
+        Some(k) => Err(format!(
+            "{what}: element {k} is not finite ({:?})",
+            values[k]
+        )),
+        None => Ok(()),
+    }
+}
+
+/// One primitive -> (mesh, material); `None` for points and lines, and for a primitive with
+/// no triangle of nonzero area. `at` names it in errors.
 fn load_primitive(
     prim: &gltf::Primitive<'_>,
     world: Mat4,
-    buffers: &[gltf::buffer::Data],
+    buffers: &[Vec<u8>],
     path: &Path,
+    at: &str,
+    degenerate: &mut usize,
 ) -> Result<Option<(Mesh, GltfMaterial)>, GltfError> {
-    use gltf::mesh::Mode;
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    use gltf::mesh::{Mode, Semantic};
     let invalid = |message: String| GltfError::Invalid {
         path: path.to_path_buf(),
-        message,
+        message: format!("{at}: {message}"),
     };
-    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+    if matches!(
+        prim.mode(),
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip
+    ) {
+        return Ok(None);
+    }
+    let Some(pos_acc) = prim.get(&Semantic::Positions) else {
+        return Err(invalid("has no POSITION attribute".to_owned()));
+    };
+    check_accessor(&pos_acc, buffers, "POSITION", D::Vec3, &[T::F32]).map_err(invalid)?;
+    let n = pos_acc.count();
+    for (semantic, label, dims, types) in [
+        (Semantic::Normals, "NORMAL", D::Vec3, &[T::F32][..]),
+        (Semantic::Tangents, "TANGENT", D::Vec4, &[T::F32][..]),
+        (
+            Semantic::TexCoords(0),
+            "TEXCOORD_0",
+            D::Vec2,
+            &[T::F32, T::U8, T::U16][..],
+        ),
+    ] {
+        if let Some(acc) = prim.get(&semantic) {
+            check_accessor(&acc, buffers, label, dims, types).map_err(invalid)?;
+            if acc.count() != n {
+                return Err(invalid(format!(
+                    "{label} has {} elements, POSITION {n}",
+                    acc.count()
+                )));
+            }
+            if acc.data_type() != T::F32 && !acc.normalized() {
+                return Err(invalid(format!("{label}: integer UVs must be normalized")));
+            }
+        }
+    }
+    if let Some(acc) = prim.indices() {
+        check_accessor(
+            &acc,
+            buffers,
+            "indices",
+            D::Scalar,
+            &[T::U8, T::U16, T::U32],
+        )
+        .map_err(invalid)?;
+    }
+    if n == 0 {
+        return Ok(None);
+    }
+    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
+    let missing = |what: &str| invalid(format!("{what} could not be read"));
     let positions: Vec<[f32; 3]> = reader
         .read_positions()
-        .ok_or_else(|| invalid(format!("primitive {} has no POSITION", prim.index())))?
+        .ok_or_else(|| missing("POSITION"))?
         .collect();
-    let n = positions.len();
+    check_finite("POSITION", &positions).map_err(invalid)?;
     let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(Iterator::collect);
+    if let Some(v) = &normals {
+        check_finite("NORMAL", v).map_err(invalid)?;
+    }
     let uvs: Vec<[f32; 2]> = reader
         .read_tex_coords(0)
         .map(|t| t.into_f32().collect())
         .unwrap_or_else(|| vec![[0.0; 2]; n]);
+    check_finite("TEXCOORD_0", &uvs).map_err(invalid)?;
     let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(Iterator::collect);
-    let raw_indices: Vec<u32> = reader
-        .read_indices()
-        .map(|i| i.into_u32().collect())
-        .unwrap_or_else(|| (0..n as u32).collect());
-    if let Some(bad) = raw_indices.iter().find(|&&i| i as usize >= n) {
-        return Err(invalid(format!(
-            "primitive {}: index {bad} out of range ({n} vertices)",
-            prim.index()
-        )));
+    if let Some(v) = &tangents {
+        check_finite("TANGENT", v).map_err(invalid)?;
     }
-    let mut indices = match prim.mode() {
-        Mode::Triangles => raw_indices,
+    let raw_indices: Vec<u32> = match prim.indices() {
+        Some(_) => reader
+            .read_indices()
+            .ok_or_else(|| missing("indices"))?
+            .into_u32()
+            .collect(),
+        None => (0..n as u32).collect(),
+    };
+    if let Some(bad) = raw_indices.iter().find(|&&i| i as usize >= n) {
+        return Err(invalid(format!("index {bad} out of range ({n} vertices)")));
+    }
+    let indices: Vec<u32> = match prim.mode() {
+        Mode::Triangles => {
+            if raw_indices.len() % 3 != 0 {
+                return Err(invalid(format!(
+                    "TRIANGLES with {} indices, not a multiple of 3",
+                    raw_indices.len()
+                )));
+            }
+            raw_indices
+        }
         Mode::TriangleStrip => (2..raw_indices.len())
             .flat_map(|k| {
                 let (a, b, c) = (raw_indices[k - 2], raw_indices[k - 1], raw_indices[k]);
@@ -398,26 +808,40 @@ fn load_primitive(
             .collect(),
         Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => return Ok(None),
     };
-    indices.truncate(indices.len() / 3 * 3);
     if uvs.len() != n
         || normals.as_ref().is_some_and(|v| v.len() != n)
         || tangents.as_ref().is_some_and(|v| v.len() != n)
     {
-        return Err(invalid(format!(
-            "primitive {}: attributes of different lengths",
-            prim.index()
-        )));
+        return Err(invalid("attributes of different lengths".to_owned()));
     }
 
     // Bake the node transform.
     let linear = Mat3::from_mat4(world);
     let normal_matrix = linear.inverse().transpose();
     let mirrored = linear.determinant() < 0.0;
+    let world_positions: Vec<[f32; 3]> = positions
+        .iter()
+        .map(|&p| world.transform_point3(Vec3::from(p)).to_array())
+        .collect();
+    check_finite("POSITION after the node transform", &world_positions).map_err(invalid)?;
+    // Triangles of zero area draw nothing and stall or break MikkTSpace: drop them.
+    let before = indices.len() / 3;
+    let indices: Vec<u32> = indices
+        .chunks_exact(3)
+        .filter(|f| {
+            let p = |k: usize| Vec3::from(world_positions[f[k] as usize]).as_dvec3();
+            let area2 = (p(1) - p(0)).cross(p(2) - p(0)).length_squared();
+            area2.is_finite() && area2 > 0.0
+        })
+        .flatten()
+        .copied()
+        .collect();
+    *degenerate += before - indices.len() / 3;
+    if indices.is_empty() {
+        return Ok(None);
+    }
     let mut mesh = Mesh {
-        positions: positions
-            .iter()
-            .map(|&p| world.transform_point3(Vec3::from(p)).to_array())
-            .collect(),
+        positions: world_positions,
         normals: Vec::new(),
         uvs,
         tangents: Vec::new(),
@@ -487,40 +911,34 @@ fn flatten(mesh: &mut Mesh) {
     *mesh = out;
 }
 
-fn to_rgba8(index: usize, d: gltf::image::Data) -> GltfImage {
-    use gltf::image::Format;
-    let px = d.width as usize * d.height as usize;
-    let u16s = |bytes: &[u8]| -> Vec<u8> {
-        bytes
-            .chunks_exact(2)
-            .map(|b| (u16::from_ne_bytes([b[0], b[1]]) >> 8) as u8)
+/// A decoded image as RGBA8: 8-bit channels as stored, 16-bit ones' high bytes, floats
+/// clamped to [0, 1] and rounded; grey (and grey + alpha) as PNG means them.
+fn to_rgba8(index: usize, d: image::DynamicImage) -> GltfImage {
+    use image::DynamicImage as I;
+    let (width, height) = (d.width(), d.height());
+    let px = width as usize * height as usize;
+    let high = |v: &[u16]| -> Vec<u8> { v.iter().map(|&x| (x >> 8) as u8).collect() };
+    let unit = |v: &[f32]| -> Vec<u8> {
+        v.iter()
+            .map(|&x| (x.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
             .collect()
     };
-    let f32s = |bytes: &[u8]| -> Vec<u8> {
-        bytes
-            .chunks_exact(4)
-            .map(|b| {
-                let v = f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
-                (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
-            })
-            .collect()
-    };
-    let (channels, bytes): (usize, Vec<u8>) = match d.format {
-        Format::R8 => (1, d.pixels),
-        Format::R8G8 => (2, d.pixels),
-        Format::R8G8B8 => (3, d.pixels),
-        Format::R8G8B8A8 => (4, d.pixels),
-        Format::R16 => (1, u16s(&d.pixels)),
-        Format::R16G16 => (2, u16s(&d.pixels)),
-        Format::R16G16B16 => (3, u16s(&d.pixels)),
-        Format::R16G16B16A16 => (4, u16s(&d.pixels)),
-        Format::R32G32B32FLOAT => (3, f32s(&d.pixels)),
-        Format::R32G32B32A32FLOAT => (4, f32s(&d.pixels)),
+    let (channels, bytes): (usize, Vec<u8>) = match d {
+        I::ImageLuma8(b) => (1, b.into_raw()),
+        I::ImageLumaA8(b) => (2, b.into_raw()),
+        I::ImageRgb8(b) => (3, b.into_raw()),
+        I::ImageRgba8(b) => (4, b.into_raw()),
+        I::ImageLuma16(b) => (1, high(&b)),
+        I::ImageLumaA16(b) => (2, high(&b)),
+        I::ImageRgb16(b) => (3, high(&b)),
+        I::ImageRgba16(b) => (4, high(&b)),
+        I::ImageRgb32F(b) => (3, unit(&b)),
+        I::ImageRgba32F(b) => (4, unit(&b)),
+        other => (4, other.into_rgba8().into_raw()),
     };
     let mut rgba8 = Vec::with_capacity(px * 4);
     for p in bytes.chunks_exact(channels).take(px) {
         let texel = match channels {
-            // Grey (and grey + alpha), as PNG means them.
             1 => [p[0], p[0], p[0], 255],
             2 => [p[0], p[0], p[0], p[1]],
             3 => [p[0], p[1], p[2], 255],
@@ -531,8 +949,8 @@ fn to_rgba8(index: usize, d: gltf::image::Data) -> GltfImage {
     rgba8.resize(px * 4, 0);
     GltfImage {
         index,
-        width: d.width,
-        height: d.height,
+        width,
+        height,
         rgba8,
     }
 }

@@ -52,19 +52,24 @@ pub use self::procedural::{generate as generate_procedural, ProceduralImage};
 pub use self::spans::SpanMap;
 pub use self::transform::rotation_xyz;
 pub use self::types::*;
-pub use self::validate::{check_limits, DeviceLimits, MAX_ANISOTROPY, MAX_IMAGE_SIDE};
+pub use self::validate::{
+    check_limits, check_texture_size, DeviceLimits, MAX_ANISOTROPY, MAX_IMAGE_SIDE, MAX_LIGHTS,
+};
+
+/// The largest scene file read (16 MiB); a larger one is refused before it is read.
+pub const MAX_SCENE_BYTES: u64 = 16 << 20;
 
 /// Read, parse and validate the scene file at `path`; every file it names
-/// must exist.
+/// must exist. The scene file must be a regular file of at most [`MAX_SCENE_BYTES`].
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        SceneError::at(
-            path,
-            None,
-            "",
-            ErrorKind::Io,
-            format!("cannot read the scene file: {e}"),
-        )
+    let io = |message: String| SceneError::at(path, None, "", ErrorKind::Io, message);
+    let bytes = crate::image_io::read_input(path, MAX_SCENE_BYTES, "scene file")
+        .map_err(|e| io(format!("cannot read the scene file: {e}")))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        io(format!(
+            "cannot read the scene file: not UTF-8 (at byte {})",
+            e.utf8_error().valid_up_to()
+        ))
     })?;
     parse_str(&text, path)
 }

@@ -789,8 +789,11 @@ impl Ctx<'_> {
             ));
         }
         let resolved = self.base.join(written);
-        if self.check_files && !resolved.is_file() {
-            let mut msg = format!("file not found: {written}");
+        let problem = self
+            .check_files
+            .then(|| crate::image_io::input_problem(&resolved));
+        if let Some(Some(problem)) = problem {
+            let mut msg = format!("{problem}: {written}");
             if resolved != Path::new(written) {
                 msg.push_str(&format!(" (looked for {})", resolved.display()));
             }

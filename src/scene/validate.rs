@@ -12,6 +12,10 @@ use crate::scene::types::*;
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 /// The largest `filter.anisotropy` the format accepts.
 pub const MAX_ANISOTROPY: u32 = 16;
+/// The most lights a scene may have: the shade pass's uniform array
+/// (`passes::shade::MAX_LIGHTS`, which a unit test keeps equal to this). Checked here so a
+/// scene with more is refused before any device is created.
+pub const MAX_LIGHTS: usize = 8;
 
 /// What the device can hold, from `VkPhysicalDeviceLimits` (pass
 /// `max_sampler_anisotropy = 1.0` when the `samplerAnisotropy` feature is off).
@@ -184,6 +188,16 @@ pub(crate) fn validate(scene: &Scene) -> R {
     }
 
     c.color("ambient.color", &scene.ambient.color)?;
+
+    if scene.lights.len() > MAX_LIGHTS {
+        return Err(c.err(
+            &format!("lights[{MAX_LIGHTS}]"),
+            format!(
+                "at most {MAX_LIGHTS} lights are supported, the scene has {}",
+                scene.lights.len()
+            ),
+        ));
+    }
 
     for (i, l) in scene.lights.iter().enumerate() {
         let key = format!("lights[{i}]");
@@ -383,6 +397,30 @@ pub fn check_limits(scene: &Scene, limits: &DeviceLimits) -> Result<(), SceneErr
                 "maxSamplerAnisotropy",
             ));
         }
+    }
+    Ok(())
+}
+
+/// For the caller that knows the device: a loaded texture's size against the largest 2D
+/// image (`maxImageDimension2D`). `key` is the scene key that named the image (for a
+/// texture, `textures[i].path`; for a glTF's image, `objects[i].gltf`) and `what` the file.
+pub fn check_texture_size(
+    scene: &Scene,
+    key: &str,
+    what: &str,
+    (width, height): (u32, u32),
+    max_image_dimension_2d: u32,
+) -> Result<(), SceneError> {
+    if width > max_image_dimension_2d || height > max_image_dimension_2d {
+        let mut e = scene.error_at(
+            key,
+            format!(
+                "{what} is {width}x{height}, over the device's limit of {max_image_dimension_2d} \
+                 a side (maxImageDimension2D)"
+            ),
+        );
+        e.kind = ErrorKind::DeviceLimit;
+        return Err(e);
     }
     Ok(())
 }
