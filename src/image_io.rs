@@ -428,18 +428,18 @@ pub fn decode_with_image<R: std::io::BufRead + Seek>(
     let mut reader = image::ImageReader::new(reader)
         .with_guessed_format()
         .map_err(io_error(path, "read"))?;
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(MAX_IMAGE_SIDE);
-    limits.max_image_height = Some(MAX_IMAGE_SIDE);
-    // RGBA 32-bit float of the largest image, and room for the decoder's own buffers.
-    limits.max_alloc = Some(MAX_IMAGE_PIXELS * 16 + (64 << 20));
-    reader.limits(limits);
-    let decoder = reader.into_decoder().map_err(decode_error)?;
+    // The size rule first (so it, not the crate's limit, words the error), then the crate's
+    // allocation limit, set just above what the rule allows.
+    reader.no_limits();
+    let mut decoder = reader.into_decoder().map_err(decode_error)?;
     let (w, h) = image::ImageDecoder::dimensions(&decoder);
     check_image_size(w.into(), h.into()).map_err(|message| ImageError::Invalid {
         path: path.to_owned(),
         message,
     })?;
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(MAX_IMAGE_PIXELS * 16 + (64 << 20));
+    image::ImageDecoder::set_limits(&mut decoder, limits).map_err(decode_error)?;
     image::DynamicImage::from_decoder(decoder).map_err(decode_error)
 }
 

@@ -171,7 +171,20 @@ fn main() -> ExitCode {
             cap(msg.replace('\n', " "))
         );
     }));
-    let cli = Cli::parse();
+    // Usage errors on one line too (help and --version print as clap does).
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(),
+        Err(e) => {
+            let text = e.render().to_string();
+            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+            eprintln!(
+                "specula: {}",
+                cap(first.trim_start_matches("error: ").to_string())
+            );
+            return ExitCode::from(2);
+        }
+    };
     let result = match cli.command {
         Command::Render {
             scene,
