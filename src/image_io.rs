@@ -406,6 +406,15 @@ pub fn load_linear(path: &Path) -> Result<Rgba32f, ImageError> {
     Ok(load(path)?.into_linear(ColorSpace::Srgb))
 }
 
+/// A decoder's message on one line (some end theirs with a newline).
+fn flat(s: &str) -> String {
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
 fn io_error(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> ImageError {
     let path = path.to_owned();
     move |err| ImageError::Io { path, action, err }
@@ -423,7 +432,7 @@ pub fn decode_with_image<R: std::io::BufRead + Seek>(
     let decode_error = |e: image::ImageError| ImageError::Decode {
         path: path.to_owned(),
         format,
-        message: e.to_string(),
+        message: flat(&e.to_string()),
     };
     let mut reader = image::ImageReader::new(reader)
         .with_guessed_format()
@@ -489,7 +498,7 @@ fn load_exr(path: &Path, mut file: File) -> Result<Rgba32f, ImageError> {
     let decode_error = |e: exr::error::Error| ImageError::Decode {
         path: path.to_owned(),
         format: "EXR",
-        message: e.to_string(),
+        message: flat(&e.to_string()),
     };
     let meta = exr::meta::MetaData::read_from_buffered(BufReader::new(&file), false)
         .map_err(decode_error)?;

@@ -224,14 +224,42 @@ pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
     };
     let bytes = crate::image_io::read_input(path, MAX_GLTF_BYTES, "glTF file")
         .map_err(|e| invalid(format!("cannot read: {e}")))?;
-    let gltf::Gltf {
-        document: doc,
-        blob,
-    } = gltf::Gltf::from_slice(&bytes).map_err(|source| GltfError::Import {
+    let import = |source| GltfError::Import {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice_without_validation(&bytes).map_err(import)?;
     drop(bytes);
+    // The gltf crate's own validation indexes accessors by POSITION unchecked (a panic
+    // the fuzzer found): check that first.
+    let root = document.into_json();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for index in prim.attributes.values() {
+                if index.value() >= root.accessors.len() {
+                    return Err(invalid(format!(
+                        "meshes[{m}].primitives[{p}].attributes: accessor {} does not exist \
+                         ({} accessors)",
+                        index.value(),
+                        root.accessors.len()
+                    )));
+                }
+            }
+        }
+    }
+    for (i, img) in root.images.iter().enumerate() {
+        let problem = match (&img.uri, &img.buffer_view, &img.mime_type) {
+            (Some(_), None, _) | (None, Some(_), Some(_)) => None,
+            (None, None, _) => Some("has neither uri nor bufferView"),
+            (Some(_), Some(_), _) => Some("has both uri and bufferView"),
+            (None, Some(_), None) => Some("has a bufferView but no mimeType"),
+        };
+        if let Some(problem) = problem {
+            return Err(invalid(format!("images[{i}]: {problem}")));
+        }
+    }
+    let doc = gltf::Document::from_json(root).map_err(import)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = load_buffers(&doc, base, blob).map_err(invalid)?;
     let images = doc
@@ -773,6 +801,8 @@ fn load_primitive(
         check_finite("TANGENT", v).map_err(invalid)?;
     }
     let raw_indices: Vec<u32> = match prim.indices() {
+        // (The reader underflows on an empty accessor.)
+        Some(acc) if acc.count() == 0 => Vec::new(),
         Some(_) => reader
             .read_indices()
             .ok_or_else(|| missing("indices"))?
