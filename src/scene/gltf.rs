@@ -854,18 +854,21 @@ fn load_primitive(
         .map(|&p| world.transform_point3(Vec3::from(p)).to_array())
         .collect();
     check_finite("POSITION after the node transform", &world_positions).map_err(invalid)?;
-    // Triangles of zero area draw nothing and stall or break MikkTSpace: drop them.
+    drop(positions);
+    // Triangles of zero area draw nothing and stall or break MikkTSpace: drop them (in place).
     let before = indices.len() / 3;
-    let indices: Vec<u32> = indices
-        .chunks_exact(3)
-        .filter(|f| {
-            let p = |k: usize| Vec3::from(world_positions[f[k] as usize]).as_dvec3();
-            let area2 = (p(1) - p(0)).cross(p(2) - p(0)).length_squared();
-            area2.is_finite() && area2 > 0.0
-        })
-        .flatten()
-        .copied()
-        .collect();
+    let mut indices = indices;
+    let mut kept = 0;
+    for t in 0..before {
+        let f = [indices[3 * t], indices[3 * t + 1], indices[3 * t + 2]];
+        let p = |k: usize| Vec3::from(world_positions[f[k] as usize]).as_dvec3();
+        let area2 = (p(1) - p(0)).cross(p(2) - p(0)).length_squared();
+        if area2.is_finite() && area2 > 0.0 {
+            indices[3 * kept..3 * kept + 3].copy_from_slice(&f);
+            kept += 1;
+        }
+    }
+    indices.truncate(3 * kept);
     *degenerate += before - indices.len() / 3;
     if indices.is_empty() {
         return Ok(None);
