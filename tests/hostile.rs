@@ -112,7 +112,7 @@ impl Gltf {
         })];
         let mut prim = serde_json::json!({ "attributes": { "POSITION": 0 } });
         if let Some((ty, bytes)) = &self.indices {
-            while bin.len() % 4 != 0 {
+            while !bin.len().is_multiple_of(4) {
                 bin.push(0);
             }
             let off = bin.len();
@@ -528,7 +528,7 @@ fn scene_file_that_is_a_fifo_a_device_or_too_big() {
     assert_exit2(&run(&["graph", path_str(&a)], 10), "symbolic link loop");
     mkfifo(&d.join("t.png"));
     std::fs::write(
-        &f.with_file_name("tex.toml"),
+        f.with_file_name("tex.toml"),
         "[[textures]]\nname = \"t\"\npath = \"t.png\"\n",
     )
     .unwrap();

@@ -815,7 +815,7 @@ fn load_primitive(
     }
     let indices: Vec<u32> = match prim.mode() {
         Mode::Triangles => {
-            if raw_indices.len() % 3 != 0 {
+            if !raw_indices.len().is_multiple_of(3) {
                 return Err(invalid(format!(
                     "TRIANGLES with {} indices, not a multiple of 3",
                     raw_indices.len()
