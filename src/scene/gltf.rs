@@ -228,6 +228,19 @@ pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
         path: path.to_path_buf(),
         source,
     };
+    // The gltf crate underflows on a GLB header whose length is under the header's own
+    // 12 bytes (a panic the fuzzer found).
+    if bytes.starts_with(b"glTF") {
+        let length = bytes
+            .get(8..12)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+        if length.is_none_or(|l| l < 12) {
+            return Err(invalid(format!(
+                "GLB header: length {} is less than the 12-byte header",
+                length.map_or("missing".to_owned(), |l| l.to_string())
+            )));
+        }
+    }
     let gltf::Gltf { document, blob } =
         gltf::Gltf::from_slice_without_validation(&bytes).map_err(import)?;
     drop(bytes);
