@@ -175,6 +175,7 @@ fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
         max_framebuffer_height: l.max_framebuffer_height,
     };
     scene::check_limits(scene, &limits).map_err(|e| InputError(e.to_string()))?;
+    check_texture_sizes(scene, assets, l.max_image_dimension2_d)?;
     let checks = [
         (
             crate::shading::color_format(scene.output.color),
@@ -236,6 +237,37 @@ fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
             ))
             .into());
         }
+    }
+    Ok(())
+}
+
+/// Every loaded image against the device's largest 2D image side, the error naming the
+/// scene key that brought it in.
+fn check_texture_sizes(scene: &Scene, assets: &Assets, max: u32) -> Result<()> {
+    for (t, data) in assets.textures.iter().enumerate() {
+        let (key, what) = match scene.textures.get(t) {
+            Some(st) => (
+                format!("textures[{t}].path"),
+                format!("texture {}", st.name),
+            ),
+            None => {
+                // A glTF image: the object whose file holds it.
+                let o = assets
+                    .gltf
+                    .iter()
+                    .find(|g| g.texture == Some(t) || g.normal == Some(t))
+                    .map_or(0, |g| g.object);
+                (
+                    format!("objects[{o}].gltf"),
+                    "an image of the glTF file".into(),
+                )
+            }
+        };
+        scene::check_texture_size(scene, &key, &what, (data.width, data.height), max)?;
+    }
+    if let Some(data) = assets.environment.as_ref().and_then(|e| e.data.as_ref()) {
+        let size = (data.width, data.height);
+        scene::check_texture_size(scene, "environment", "the environment map", size, max)?;
     }
     Ok(())
 }
