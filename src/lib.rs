@@ -6,6 +6,7 @@
 
 pub mod accum;
 pub mod assets;
+pub mod check;
 pub mod cli;
 pub mod envmap;
 pub mod filterbench;

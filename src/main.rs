@@ -118,10 +118,75 @@ enum Command {
         /// Exit 1 when the mean FLIP exceeds this.
         #[arg(long)]
         max_flip: Option<f64>,
+        /// Exit 1 when the P-th percentile of the per-pixel FLIP error exceeds T (e.g. 99:0.1).
+        #[arg(long, value_name = "P:T", value_parser = specula::metrics::parse_percentile)]
+        percentile: Option<(f64, f64)>,
+        /// Exit 1 when more pixels than this (a count, or a percentage like 0.5%) have a FLIP
+        /// error over --delta.
+        #[arg(long, value_name = "N|F%")]
+        max_pixels: Option<specula::metrics::PixelLimit>,
+        /// The per-pixel FLIP error over which --max-pixels counts a pixel.
+        #[arg(long, default_value_t = specula::metrics::DEFAULT_DELTA)]
+        delta: f64,
+        /// Compare only this rectangle: X,Y,W,H (or WxH+X+Y).
+        #[arg(long, value_name = "X,Y,W,H")]
+        crop: Option<specula::metrics::Crop>,
         /// Write the FLIP heat map here.
         #[arg(long, value_name = "FILE")]
         heatmap: Option<PathBuf>,
     },
+    /// Run a regression suite: render each case, compare with its expectation for this device, report.
+    Check(CheckCli),
+    /// One case of a suite, rendered in a process of its own (used by `check`).
+    #[command(hide = true)]
+    CheckCase {
+        suite: PathBuf,
+        #[arg(long)]
+        case: String,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        device: Option<String>,
+        #[arg(long, default_value_t = 1)]
+        attempt: u32,
+    },
+}
+
+#[derive(Args)]
+struct CheckCli {
+    /// The suite file (see docs/SUITE-FORMAT.md).
+    suite: Option<PathBuf>,
+    /// Use the Vulkan device whose name contains NAME (also SPECULA_DEVICE).
+    #[arg(long, value_name = "NAME")]
+    device: Option<String>,
+    /// Cases at once, each in its own process (default: the core count).
+    #[arg(long, short)]
+    jobs: Option<usize>,
+    /// Only the cases whose name matches this regular expression.
+    #[arg(long, value_name = "REGEX")]
+    filter: Option<String>,
+    /// The report directory: index.html, results.csv, results.json, junit.xml, images/.
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
+    /// Also write the JUnit XML here.
+    #[arg(long, value_name = "FILE")]
+    junit: Option<PathBuf>,
+    /// Also write the CSV here.
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// Rewrite only failing or missing goldens (those whose name matches REGEX, if given);
+    /// refused under CI=true.
+    #[arg(long, value_name = "REGEX", num_args = 0..=1)]
+    bless: Option<Option<String>>,
+    /// Run every N-th case starting at the K-th (1 <= K <= N).
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// Join the reports in these directories (from --shard runs) into --report.
+    #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["filter", "bless", "shard", "jobs", "device"])]
+    merge: Vec<PathBuf>,
+    /// Reruns of a failing case before it is a failure (a pass on a rerun is a flake).
+    #[arg(long)]
+    reruns: Option<u32>,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -214,8 +279,43 @@ fn main() -> ExitCode {
             a,
             b,
             max_flip,
+            percentile,
+            max_pixels,
+            delta,
+            crop,
             heatmap,
-        } => cli::diff(&a, &b, max_flip, heatmap.as_deref()),
+        } => specula::check::diff(
+            &a,
+            &b,
+            &specula::metrics::Limits {
+                max_mean_flip: max_flip,
+                percentile,
+                max_pixels,
+                delta: Some(delta),
+            },
+            crop,
+            heatmap.as_deref(),
+        ),
+        Command::Check(c) => specula::check::run(&specula::check::CheckArgs {
+            suite: c.suite,
+            device: c.device,
+            jobs: c.jobs,
+            filter: c.filter,
+            report: c.report,
+            junit: c.junit,
+            csv: c.csv,
+            bless: c.bless,
+            shard: c.shard,
+            merge: c.merge,
+            reruns: c.reruns,
+        }),
+        Command::CheckCase {
+            suite,
+            case,
+            out,
+            device,
+            attempt,
+        } => specula::check::case_child(&suite, &case, &out, device, attempt),
     };
     match result {
         Ok(code) => ExitCode::from(code),

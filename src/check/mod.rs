@@ -1,0 +1,822 @@
+//! `specula check`: a regression suite driven by data (docs/SUITE-FORMAT.md).
+//!
+//! The parent parses the suite, asks the device its name once, decides each case's
+//! expectation, and runs every case in a child process of its own (`specula check-case`,
+//! hidden): a panic, a non-zero exit, a lost device or a timeout in one case is that case's
+//! `crash`, and no two cases share a Vulkan device. The child renders with the validation
+//! layer on, compares, writes its images into the report directory and prints one JSON line.
+//! The parent reruns failures (flakes), applies the known failures, blesses, and writes the
+//! reports (HTML, JUnit, CSV, JSON).
+
+mod overrides;
+pub mod report;
+pub mod suite;
+
+pub use overrides::apply_override;
+pub use suite::{Case, Expect, Suite};
+
+use crate::metrics::{self, Crop, Figures, Limits};
+use crate::scene::Scene;
+use crate::vk::{Gpu, GpuOptions};
+use crate::{image_io, InputError};
+use anyhow::{Context as _, Result};
+use serde::{Deserialize, Serialize};
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// A case's outcome.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Outcome {
+    Pass,
+    /// Over a limit, a wrong hash, or a missing golden.
+    Fail,
+    /// A non-zero exit, a panic, a lost device, a timeout, or a scene that does not load.
+    Crash,
+    /// The validation layer reported something.
+    Validation,
+    Skip,
+    /// Failed, then passed on a rerun.
+    Flake,
+}
+
+impl Outcome {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Pass => "pass",
+            Outcome::Fail => "fail",
+            Outcome::Crash => "crash",
+            Outcome::Validation => "validation",
+            Outcome::Skip => "skip",
+            Outcome::Flake => "flake",
+        }
+    }
+    pub fn is_failure(self) -> bool {
+        matches!(self, Outcome::Fail | Outcome::Crash | Outcome::Validation)
+    }
+}
+
+/// One case's result, as the child reports it and the parent completes it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CaseResult {
+    pub name: String,
+    pub outcome: Outcome,
+    /// A failure listed in this device's known failures.
+    #[serde(default)]
+    pub expected: bool,
+    /// Listed in the known failures, yet it passed.
+    #[serde(default)]
+    pub unexpected_pass: bool,
+    pub message: String,
+    /// The expectation entry used (`default`, a device pattern, or the device's own golden).
+    #[serde(default)]
+    pub entry: String,
+    pub limits: Option<Limits>,
+    pub figures: Option<Figures>,
+    pub hash: Option<String>,
+    pub expected_hash: Option<String>,
+    pub gpu_ms: Option<f64>,
+    #[serde(default)]
+    pub wall_s: f64,
+    #[serde(default)]
+    pub attempts: u32,
+    /// Image files in the report's `images/` directory.
+    pub actual: Option<String>,
+    pub golden: Option<String>,
+    pub heat: Option<String>,
+    /// The golden file compared against (where `--bless` writes).
+    pub golden_path: Option<String>,
+    #[serde(default)]
+    pub golden_missing: bool,
+    /// Set when `--bless` rewrote the golden.
+    #[serde(default)]
+    pub blessed: bool,
+}
+
+impl CaseResult {
+    fn new(name: &str, outcome: Outcome, message: impl Into<String>) -> CaseResult {
+        CaseResult {
+            name: name.to_string(),
+            outcome,
+            expected: false,
+            unexpected_pass: false,
+            message: message.into(),
+            entry: String::new(),
+            limits: None,
+            figures: None,
+            hash: None,
+            expected_hash: None,
+            gpu_ms: None,
+            wall_s: 0.0,
+            attempts: 0,
+            actual: None,
+            golden: None,
+            heat: None,
+            golden_path: None,
+            golden_missing: false,
+            blessed: false,
+        }
+    }
+
+    /// Whether this result makes the run's exit status 1.
+    pub fn unexpected(&self) -> bool {
+        self.unexpected_pass || (self.outcome.is_failure() && !self.expected && !self.blessed)
+    }
+}
+
+/// A whole run, as results.json holds it (and `--merge` reads it).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunRecord {
+    pub suite: String,
+    pub suite_path: String,
+    pub device: String,
+    pub driver: String,
+    pub jobs: usize,
+    pub shard: Option<String>,
+    pub wall_s: f64,
+    pub cases: Vec<CaseResult>,
+    /// The command that blesses this run's failing or missing goldens.
+    pub bless_command: Option<String>,
+}
+
+pub struct CheckArgs {
+    pub suite: Option<PathBuf>,
+    pub device: Option<String>,
+    pub jobs: Option<usize>,
+    pub filter: Option<String>,
+    pub report: Option<PathBuf>,
+    pub junit: Option<PathBuf>,
+    pub csv: Option<PathBuf>,
+    /// `--bless` (Some(None)) or `--bless REGEX`.
+    pub bless: Option<Option<String>>,
+    pub shard: Option<String>,
+    pub merge: Vec<PathBuf>,
+    pub reruns: Option<u32>,
+}
+
+fn input(msg: impl Into<String>) -> anyhow::Error {
+    InputError(msg.into()).into()
+}
+
+fn regex_arg(flag: &str, r: &str) -> Result<regex::Regex> {
+    regex::Regex::new(r).map_err(|e| {
+        input(format!(
+            "{flag}: not a regular expression: {}",
+            e.to_string().replace('\n', " ")
+        ))
+    })
+}
+
+/// `K/N`, 1 <= K <= N.
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("--shard: expected K/N with 1 <= K <= N (e.g. 2/4), got {s:?}");
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let k: usize = k.trim().parse().map_err(|_| bad())?;
+    let n: usize = n.trim().parse().map_err(|_| bad())?;
+    if k == 0 || n == 0 || k > n {
+        return Err(bad());
+    }
+    Ok((k, n))
+}
+
+/// The shell word for `s` (single-quoted when it needs to be).
+fn shell_word(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./:=+,".contains(c))
+    {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+/// `specula check`: returns the exit status (0 nothing unexpected, 1 something was).
+pub fn run(a: &CheckArgs) -> Result<u8> {
+    if !a.merge.is_empty() {
+        if a.suite.is_some() {
+            return Err(input(
+                "--merge joins report directories: give no SUITE with it",
+            ));
+        }
+        return report::merge(
+            &a.merge,
+            a.report.as_deref().unwrap_or(Path::new("check-report")),
+            a.junit.as_deref(),
+            a.csv.as_deref(),
+        );
+    }
+    let suite_path = a
+        .suite
+        .clone()
+        .ok_or_else(|| input("specula check: give a SUITE.toml (or --merge DIR...)"))?;
+    let suite = suite::load(&suite_path)?;
+    let filter = a
+        .filter
+        .as_deref()
+        .map(|f| regex_arg("--filter", f))
+        .transpose()?;
+    let bless = match &a.bless {
+        None => None,
+        Some(r) => {
+            if std::env::var("CI").is_ok_and(|v| v == "true") {
+                return Err(input(
+                    "--bless: nothing is blessed under CI=true (bless on your own machine)",
+                ));
+            }
+            Some(r.as_deref().map(|r| regex_arg("--bless", r)).transpose()?)
+        }
+    };
+    let shard = a
+        .shard
+        .as_deref()
+        .map(parse_shard)
+        .transpose()
+        .map_err(input)?;
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 {
+        return Err(input("--jobs: must be at least 1"));
+    }
+    let reruns = a.reruns.unwrap_or(suite.reruns);
+    let report_dir = a
+        .report
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("check-report"));
+    let images = report_dir.join("images");
+    std::fs::create_dir_all(&images)
+        .with_context(|| format!("cannot create {}", images.display()))?;
+
+    // The device's name, from a device of our own that is closed before any case runs.
+    let (device, driver) = {
+        let gpu = Gpu::new(&GpuOptions {
+            validate: false,
+            device: a.device.clone().or_else(|| GpuOptions::from_env().device),
+        })?;
+        (gpu.name.clone(), gpu.driver.clone())
+    };
+    let known = suite::known_failures(&suite, &device, &driver)?;
+
+    let selected: Vec<&Case> = suite
+        .cases
+        .iter()
+        .filter(|c| filter.as_ref().is_none_or(|f| f.is_match(&c.name)))
+        .enumerate()
+        .filter(|(i, _)| shard.is_none_or(|(k, n)| i % n == k - 1))
+        .map(|(_, c)| c)
+        .collect();
+
+    let started = Instant::now();
+    let results: Vec<Mutex<Option<CaseResult>>> =
+        selected.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let runner = Runner {
+        suite: &suite,
+        device_arg: a.device.clone(),
+        device: &device,
+        driver: &driver,
+        images: &images,
+        reruns,
+    };
+    std::thread::scope(|s| {
+        for _ in 0..jobs.min(selected.len().max(1)) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(case) = selected.get(i) else { break };
+                let r = runner.case(case);
+                eprintln!(
+                    "check: {:<32} {}{}",
+                    r.name,
+                    r.outcome.as_str(),
+                    if r.outcome == Outcome::Pass {
+                        String::new()
+                    } else {
+                        format!(": {}", r.message)
+                    }
+                );
+                *results[i].lock().unwrap() = Some(r);
+            });
+        }
+    });
+    let mut cases: Vec<CaseResult> = results
+        .into_iter()
+        .map(|m| m.into_inner().unwrap().expect("every case ran"))
+        .collect();
+    for c in &mut cases {
+        if known.contains(&c.name) {
+            if c.outcome.is_failure() {
+                c.expected = true;
+                c.message = format!("expected failure (known failures): {}", c.message);
+            } else if matches!(c.outcome, Outcome::Pass | Outcome::Flake) {
+                c.unexpected_pass = true;
+                c.message = format!(
+                    "unexpected pass: listed in this device's known failures{}",
+                    if c.message.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; {}", c.message)
+                    }
+                );
+            }
+        }
+    }
+
+    // What blessing would write: failing or missing goldens of golden expectations.
+    let blessable = |c: &CaseResult| {
+        c.golden_path.is_some()
+            && c.actual.is_some()
+            && (c.golden_missing || c.outcome == Outcome::Fail)
+    };
+    if let Some(re) = &bless {
+        for c in cases.iter_mut() {
+            if blessable(c) && re.as_ref().is_none_or(|r| r.is_match(&c.name)) {
+                let to = PathBuf::from(c.golden_path.as_ref().unwrap());
+                if let Some(dir) = to.parent() {
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("cannot create {}", dir.display()))?;
+                }
+                let from = images.join(c.actual.as_ref().unwrap());
+                let bytes = std::fs::read(&from)
+                    .with_context(|| format!("cannot read {}", from.display()))?;
+                image_io::write_bytes_atomic(&to, &bytes)?;
+                c.blessed = true;
+                c.message = format!("blessed {}: {}", to.display(), c.message);
+                eprintln!("check: blessed {}", to.display());
+            }
+        }
+    }
+    let to_bless: Vec<&str> = cases
+        .iter()
+        .filter(|c| blessable(c) && !c.blessed)
+        .map(|c| c.name.as_str())
+        .collect();
+    let bless_command = (!to_bless.is_empty()).then(|| {
+        let mut cmd = format!(
+            "specula check {}",
+            shell_word(&suite_path.to_string_lossy())
+        );
+        if let Some(d) = &a.device {
+            cmd += &format!(" --device {}", shell_word(d));
+        }
+        let names: Vec<String> = to_bless.iter().map(|n| regex::escape(n)).collect();
+        cmd += &format!(
+            " --bless {}",
+            shell_word(&format!("^({})$", names.join("|")))
+        );
+        cmd
+    });
+    let record = RunRecord {
+        suite: suite.name.clone(),
+        suite_path: suite_path.to_string_lossy().into_owned(),
+        device,
+        driver,
+        jobs,
+        shard: a.shard.clone(),
+        wall_s: started.elapsed().as_secs_f64(),
+        cases,
+        bless_command,
+    };
+    report::write_all(&record, &report_dir, a.junit.as_deref(), a.csv.as_deref())?;
+    Ok(report::summarise(&record, &report_dir))
+}
+
+struct Runner<'a> {
+    suite: &'a Suite,
+    device_arg: Option<String>,
+    device: &'a str,
+    driver: &'a str,
+    images: &'a Path,
+    reruns: u32,
+}
+
+impl Runner<'_> {
+    /// Run one case, rerunning a failure up to `reruns` times.
+    fn case(&self, case: &Case) -> CaseResult {
+        let t = Instant::now();
+        if suite::resolve(self.suite, case, self.device, self.driver).is_none() {
+            let mut r = CaseResult::new(
+                &case.name,
+                Outcome::Skip,
+                format!(
+                    "skipped: no expectation for this device ({}, driver {})",
+                    self.device, self.driver
+                ),
+            );
+            r.entry = "none".into();
+            return r;
+        }
+        for d in &case.data {
+            let p = self.suite.data_dir.join(d);
+            if !p.exists() {
+                return CaseResult::new(
+                    &case.name,
+                    Outcome::Skip,
+                    format!(
+                        "skipped: data file {} not found (set SPECULA_DATA)",
+                        p.display()
+                    ),
+                );
+            }
+        }
+        let mut first = self.child(case, 1);
+        let mut attempts = 1;
+        if first.outcome.is_failure() {
+            for k in 1..=self.reruns {
+                attempts += 1;
+                let again = self.child(case, k + 1);
+                if !again.outcome.is_failure() {
+                    let mut r = again;
+                    r.outcome = Outcome::Flake;
+                    r.message = format!(
+                        "{} on attempt 1, then passed on rerun {k}: {}",
+                        first.outcome.as_str(),
+                        first.message
+                    );
+                    first = r;
+                    break;
+                }
+            }
+        }
+        first.attempts = attempts;
+        first.wall_s = t.elapsed().as_secs_f64();
+        first
+    }
+
+    /// One child process for the case.
+    fn child(&self, case: &Case, attempt: u32) -> CaseResult {
+        let exe = match std::env::current_exe() {
+            Ok(e) => e,
+            Err(e) => return CaseResult::new(&case.name, Outcome::Crash, format!("{e}")),
+        };
+        let mut cmd = Command::new(exe);
+        cmd.arg("check-case")
+            .arg(&self.suite.path)
+            .arg("--case")
+            .arg(&case.name)
+            .arg("--out")
+            .arg(self.images)
+            .arg("--attempt")
+            .arg(attempt.to_string())
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        if let Some(d) = &self.device_arg {
+            cmd.arg("--device").arg(d);
+        }
+        let mut child = match cmd.spawn() {
+            Ok(c) => c,
+            Err(e) => {
+                return CaseResult::new(&case.name, Outcome::Crash, format!("cannot start: {e}"))
+            }
+        };
+        let mut out_pipe = child.stdout.take().expect("piped");
+        let mut err_pipe = child.stderr.take().expect("piped");
+        let out_t = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = out_pipe.read_to_string(&mut s);
+            s
+        });
+        let err_t = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = err_pipe.read_to_string(&mut s);
+            s
+        });
+        let deadline = Instant::now() + Duration::from_secs_f64(self.suite.timeout_s);
+        let status = loop {
+            match child.try_wait() {
+                Ok(Some(s)) => break Some(s),
+                Ok(None) if Instant::now() > deadline => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    break None;
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(20)),
+                Err(_) => break None,
+            }
+        };
+        let stdout = out_t.join().unwrap_or_default();
+        let stderr = err_t.join().unwrap_or_default();
+        let Some(status) = status else {
+            return CaseResult::new(
+                &case.name,
+                Outcome::Crash,
+                format!("timed out after {} s", self.suite.timeout_s),
+            );
+        };
+        let line = stdout
+            .lines()
+            .rev()
+            .find_map(|l| l.strip_prefix(RESULT_PREFIX));
+        if status.success() {
+            if let Some(r) = line.and_then(|l| serde_json::from_str::<CaseResult>(l).ok()) {
+                return r;
+            }
+        }
+        let why = match status.code() {
+            Some(c) => format!("exit status {c}"),
+            None => {
+                use std::os::unix::process::ExitStatusExt as _;
+                format!("killed by signal {}", status.signal().unwrap_or(0))
+            }
+        };
+        CaseResult::new(
+            &case.name,
+            Outcome::Crash,
+            format!(
+                "{}: {why}",
+                error_line(&stderr).unwrap_or_else(|| "no result".into())
+            ),
+        )
+    }
+}
+
+const RESULT_PREFIX: &str = "SPECULA-CASE ";
+
+/// The line that says why a child failed: its panic, its `specula:` error, or its last line.
+pub fn error_line(stderr: &str) -> Option<String> {
+    let lines: Vec<&str> = stderr
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    if let Some(i) = lines.iter().position(|l| l.contains("panicked at")) {
+        let what = lines.get(i + 1).copied().unwrap_or("");
+        return Some(format!("{} {what}", lines[i]).trim().to_string());
+    }
+    if let Some(l) = lines.iter().rev().find(|l| l.starts_with("specula: ")) {
+        return Some(l.trim_start_matches("specula: ").to_string());
+    }
+    lines.last().map(|l| l.to_string())
+}
+
+/// The scene of a case with its overrides applied to the TOML table before parsing, so
+/// that errors name the scene file and the key. `{data}` in an override is the data directory.
+pub fn case_scene(suite: &Suite, case: &Case) -> Result<Scene> {
+    if case.set.is_empty() {
+        return Ok(crate::scene::load(&case.scene)?);
+    }
+    let text = std::fs::read_to_string(&case.scene).map_err(|e| {
+        input(format!(
+            "{}: cannot read the scene file: {e}",
+            case.scene.display()
+        ))
+    })?;
+    let Ok(mut table) = toml::from_str::<toml::Table>(&text) else {
+        // Let the scene parser say where the syntax is broken.
+        crate::scene::parse_str(&text, &case.scene)?;
+        unreachable!("text that is not TOML does not parse as a scene");
+    };
+    let data = suite.data_dir.to_string_lossy().replace('\\', "/");
+    for s in &case.set {
+        apply_override(&mut table, &s.replace("{data}", &data))
+            .map_err(|e| input(format!("{}: case {}: {e}", suite.path.display(), case.name)))?;
+    }
+    let text = toml::to_string(&table).context("cannot write the overridden scene")?;
+    Ok(crate::scene::parse_str(&text, &case.scene)?)
+}
+
+/// FNV-1a (64-bit) of the RGBA8 bytes, row-major: `fnv1a64:` and 16 hex digits.
+pub fn hash_rgba8(img: &image_io::Rgba8) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in img.pixels.as_flattened() {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("fnv1a64:{h:016x}")
+}
+
+/// A file name for a case's image.
+fn image_name(case: &str, what: &str) -> String {
+    format!("{case}-{what}.png")
+}
+
+/// Test hooks (`SPECULA_CHECK_INJECT=CASE:MODE`) so the tests can reach the crash, flake and
+/// validation paths on a correct renderer: `panic`, `exit` (status 1 after a `specula:`
+/// line), `panic-once` (panics on the first attempt only), `validation` (adds one message).
+fn injected(case: &str) -> Option<String> {
+    let v = std::env::var("SPECULA_CHECK_INJECT").ok()?;
+    v.split(',').find_map(|item| {
+        let (c, mode) = item.split_once(':')?;
+        (c == case).then(|| mode.to_string())
+    })
+}
+
+/// `specula check-case` (hidden): render one case and print its result as one JSON line.
+pub fn case_child(
+    suite_path: &Path,
+    case_name: &str,
+    out: &Path,
+    device: Option<String>,
+    attempt: u32,
+) -> Result<u8> {
+    let suite = suite::load(suite_path)?;
+    let case = suite
+        .cases
+        .iter()
+        .find(|c| c.name == case_name)
+        .ok_or_else(|| input(format!("{}: no case {case_name:?}", suite_path.display())))?;
+    let inject = injected(case_name);
+    match inject.as_deref() {
+        Some("panic") => panic!("injected panic in case {case_name}"),
+        Some("panic-once") if attempt == 1 => panic!("injected panic on attempt 1"),
+        Some("exit") => anyhow::bail!("injected failure in case {case_name}"),
+        _ => {}
+    }
+    let gpu = Gpu::new(&GpuOptions {
+        validate: true,
+        device: device.or_else(|| GpuOptions::from_env().device),
+    })?;
+    let mut r = CaseResult::new(case_name, Outcome::Pass, "");
+    let Some((entry, expect)) = suite::resolve(&suite, case, &gpu.name, &gpu.driver) else {
+        r.outcome = Outcome::Skip;
+        r.message = format!("skipped: no expectation for this device ({})", gpu.name);
+        println!("{RESULT_PREFIX}{}", serde_json::to_string(&r)?);
+        return Ok(0);
+    };
+    r.entry = entry;
+    if let Expect::Skip(why) = &expect {
+        r.outcome = Outcome::Skip;
+        r.message = format!("skipped: {why}");
+        println!("{RESULT_PREFIX}{}", serde_json::to_string(&r)?);
+        return Ok(0);
+    }
+    let scene = case_scene(&suite, case)?;
+    let (img, bits, gpu_ms) = {
+        let renderer = crate::render::Renderer::new(&gpu, &scene)?;
+        let stats = renderer.run()?;
+        (
+            renderer.read_output()?,
+            renderer.read_output_bits(),
+            stats.gpu_total_ms,
+        )
+    };
+    r.gpu_ms = Some(gpu_ms);
+    let bytes = bits.unwrap_or_else(|| img.to_srgb8());
+    let actual_name = image_name(case_name, "actual");
+    let actual_path = out.join(&actual_name);
+    image_io::save_png8(&actual_path, &bytes)?;
+    r.actual = Some(actual_name);
+    let mut problems: Vec<String> = Vec::new();
+    match &expect {
+        Expect::Skip(_) => unreachable!("returned above"),
+        Expect::Hash(want) => {
+            let got = hash_rgba8(&bytes);
+            if &got != want {
+                problems.push(format!("hash {got} != expected {want}"));
+            }
+            r.hash = Some(got);
+            r.expected_hash = Some(want.clone());
+        }
+        Expect::Golden { path, limits } => {
+            r.limits = Some(*limits);
+            r.golden_path = Some(path.to_string_lossy().into_owned());
+            r.hash = Some(hash_rgba8(&bytes));
+            if !path.exists() {
+                r.golden_missing = true;
+                problems.push(format!("missing golden {}", path.display()));
+            } else {
+                let golden = image_io::load_linear(path)?;
+                let golden_name = image_name(case_name, "golden");
+                std::fs::copy(path, out.join(&golden_name))
+                    .with_context(|| format!("cannot copy {}", path.display()))?;
+                r.golden = Some(golden_name);
+                // What the PNG holds, as the golden does.
+                let actual = image_io::load_linear(&actual_path)?;
+                match metrics::measure(&golden, &actual, limits) {
+                    Err(e) => problems.push(format!("{e} (golden {})", path.display())),
+                    Ok((figures, heat)) => {
+                        let heat_name = image_name(case_name, "flip");
+                        image_io::save_png_srgb(&out.join(&heat_name), &heat)?;
+                        r.heat = Some(heat_name);
+                        problems.extend(limits.violations(&figures));
+                        r.figures = Some(figures);
+                    }
+                }
+            }
+        }
+    }
+    let mut messages: Vec<String> = gpu.messages().iter().map(|m| m.to_string()).collect();
+    if inject.as_deref() == Some("validation") {
+        messages
+            .push("validation error: [injected] a message injected by SPECULA_CHECK_INJECT".into());
+    }
+    if !messages.is_empty() {
+        r.outcome = Outcome::Validation;
+        let more = if messages.len() > 1 {
+            format!(" (and {} more)", messages.len() - 1)
+        } else {
+            String::new()
+        };
+        r.message = format!("{}{more}", messages[0].replace('\n', " "));
+        if !problems.is_empty() {
+            r.message += &format!("; also {}", problems.join(", "));
+        }
+    } else if !problems.is_empty() {
+        r.outcome = Outcome::Fail;
+        r.message = problems.join(", ");
+    }
+    println!("{RESULT_PREFIX}{}", serde_json::to_string(&r)?);
+    Ok(0)
+}
+
+/// `specula diff A B` with limits: prints the figures; 1 when over a limit.
+pub fn diff(
+    a: &Path,
+    b: &Path,
+    limits: &Limits,
+    crop: Option<Crop>,
+    heatmap: Option<&Path>,
+) -> Result<u8> {
+    let mut ia = image_io::load_linear(a)?;
+    let mut ib = image_io::load_linear(b)?;
+    if let Some(c) = crop {
+        ia =
+            metrics::crop(&ia, c).map_err(|e| input(format!("--crop: {} ({})", e, a.display())))?;
+        ib =
+            metrics::crop(&ib, c).map_err(|e| input(format!("--crop: {} ({})", e, b.display())))?;
+    }
+    let (f, heat) = metrics::measure(&ia, &ib, limits).map_err(|e| input(format!("{e}")))?;
+    let mut line = format!(
+        "rmse {:.6}  psnr {:.2} dB  flip {:.6}",
+        f.rmse,
+        metrics::psnr(f.rmse),
+        f.mean_flip
+    );
+    if let (Some((p, _)), Some(v)) = (limits.percentile, f.percentile) {
+        line += &format!("  p{p} {v:.6}");
+    }
+    if limits.max_pixels.is_some() {
+        line += &format!("  pixels>{} {} of {}", f.delta, f.pixels_over, f.pixels);
+    }
+    println!("{line}");
+    if let Some(h) = heatmap {
+        image_io::save(h, &heat)?;
+    }
+    let v = limits.violations(&f);
+    for x in &v {
+        println!("over the limit: {x}");
+    }
+    Ok(if v.is_empty() { 0 } else { 1 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse() {
+        assert_eq!(parse_shard("1/1"), Ok((1, 1)));
+        assert_eq!(parse_shard("3/4"), Ok((3, 4)));
+        for bad in ["0/4", "5/4", "1", "a/b", "1/0"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn fnv1a64_of_known_bytes() {
+        // FNV-1a 64 of the bytes "a", "b", "c", "d" (one RGBA pixel) is 0xce7b7a9af21b6a3c...
+        // checked here against the definition computed by hand below in u128 arithmetic.
+        let img = image_io::Rgba8 {
+            width: 1,
+            height: 1,
+            pixels: vec![*b"abcd"],
+        };
+        let mut h: u128 = 14_695_981_039_346_656_037;
+        for b in b"abcd" {
+            h ^= u128::from(*b);
+            h = (h * 1_099_511_628_211) % (1u128 << 64);
+        }
+        assert_eq!(hash_rgba8(&img), format!("fnv1a64:{:016x}", h as u64));
+        // The empty input is the offset basis.
+        let empty = image_io::Rgba8 {
+            width: 0,
+            height: 0,
+            pixels: vec![],
+        };
+        assert_eq!(hash_rgba8(&empty), "fnv1a64:cbf29ce484222325");
+    }
+
+    #[test]
+    fn error_lines_from_children() {
+        let panic = "thread 'main' panicked at src/x.rs:3:4:\ninjected panic\nnote: run with RUST_BACKTRACE=1\n";
+        assert_eq!(
+            error_line(panic).unwrap(),
+            "thread 'main' panicked at src/x.rs:3:4: injected panic"
+        );
+        let scene = "warn something\nspecula: /s/a.toml:1:8: expected `]`\n";
+        assert_eq!(error_line(scene).unwrap(), "/s/a.toml:1:8: expected `]`");
+        assert_eq!(error_line("").as_deref(), None);
+    }
+
+    #[test]
+    fn shell_words_quote_what_they_must() {
+        assert_eq!(shell_word("tests/suite.toml"), "tests/suite.toml");
+        assert_eq!(shell_word("^(a|b)$"), "'^(a|b)$'");
+        assert_eq!(shell_word("it's"), "'it'\\''s'");
+    }
+}

@@ -1,0 +1,646 @@
+//! The suite file (docs/SUITE-FORMAT.md): cases, overrides, expectations keyed by device.
+
+use crate::metrics::{parse_percentile, Limits, PixelLimit};
+use crate::InputError;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct SuiteToml {
+    #[serde(default)]
+    suite: MetaToml,
+    #[serde(default)]
+    defaults: LimitsFlat,
+    #[serde(default, rename = "case")]
+    cases: Vec<Spanned<CaseToml>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct MetaToml {
+    name: Option<String>,
+    golden_dir: Option<String>,
+    default_device: Option<Spanned<String>>,
+    reruns: Option<u32>,
+    timeout: Option<f64>,
+    data_dir: Option<String>,
+    #[serde(default)]
+    known_failures: BTreeMap<String, Spanned<String>>,
+}
+
+#[derive(Deserialize, Clone)]
+#[serde(untagged)]
+enum PixelsToml {
+    Count(i64),
+    Text(String),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExpectToml {
+    golden: Option<Spanned<String>>,
+    hash: Option<Spanned<String>>,
+    skip: Option<String>,
+    max_mean_flip: Option<Spanned<f64>>,
+    percentile: Option<Spanned<String>>,
+    max_pixels: Option<Spanned<PixelsToml>>,
+    delta: Option<Spanned<f64>>,
+}
+
+/// The limit keys.
+#[derive(Deserialize, Default, Clone)]
+#[serde(deny_unknown_fields)]
+struct LimitsFlat {
+    max_mean_flip: Option<Spanned<f64>>,
+    percentile: Option<Spanned<String>>,
+    max_pixels: Option<Spanned<PixelsToml>>,
+    delta: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CaseToml {
+    name: Spanned<String>,
+    scene: Spanned<String>,
+    #[serde(default)]
+    set: Vec<Spanned<String>>,
+    #[serde(default)]
+    data: Vec<String>,
+    golden: Option<Spanned<String>>,
+    hash: Option<Spanned<String>>,
+    max_mean_flip: Option<Spanned<f64>>,
+    percentile: Option<Spanned<String>>,
+    max_pixels: Option<Spanned<PixelsToml>>,
+    delta: Option<Spanned<f64>>,
+    #[serde(default)]
+    expect: BTreeMap<String, Spanned<ExpectToml>>,
+}
+
+/// What a case expects on a device.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Expect {
+    /// Compare with this golden image within these limits.
+    Golden { path: PathBuf, limits: Limits },
+    /// The 8-bit output hashes to exactly this (`fnv1a64:` and 16 hex digits).
+    Hash(String),
+    /// Explicitly skipped on this device, with the reason.
+    Skip(String),
+}
+
+/// One expectation entry: the pattern it is keyed by (`default` for the default entry).
+#[derive(Clone, Debug)]
+pub struct Entry {
+    pub pattern: String,
+    pub expect: Expect,
+}
+
+#[derive(Clone, Debug)]
+pub struct Case {
+    pub name: String,
+    pub scene: PathBuf,
+    pub set: Vec<String>,
+    /// Files under the data directory the case needs (skipped, saying so, without them).
+    pub data: Vec<String>,
+    /// Device entries in lookup order (most literal characters first), then the default.
+    pub entries: Vec<Entry>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Suite {
+    pub path: PathBuf,
+    pub name: String,
+    pub golden_dir: PathBuf,
+    pub default_device: Option<String>,
+    pub reruns: u32,
+    pub timeout_s: f64,
+    pub data_dir: PathBuf,
+    /// Device pattern -> known-failures file.
+    pub known_failures: Vec<(String, PathBuf)>,
+    pub cases: Vec<Case>,
+}
+
+/// 1-based line and column of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+struct Ctx<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    fn err(&self, offset: usize, key: &str, msg: impl std::fmt::Display) -> InputError {
+        let (l, c) = line_col(self.text, offset);
+        InputError(format!("{}:{l}:{c}: {key}: {msg}", self.path.display()))
+    }
+
+    fn limits(&self, l: &LimitsFlat, base: &Limits, key: &str) -> Result<Limits, InputError> {
+        let mut out = *base;
+        if let Some(m) = &l.max_mean_flip {
+            if !(*m.get_ref() >= 0.0) {
+                return Err(self.err(
+                    m.span().start,
+                    &format!("{key}max_mean_flip"),
+                    "must be >= 0",
+                ));
+            }
+            out.max_mean_flip = Some(*m.get_ref());
+        }
+        if let Some(p) = &l.percentile {
+            out.percentile = Some(
+                parse_percentile(p.get_ref())
+                    .map_err(|e| self.err(p.span().start, &format!("{key}percentile"), e))?,
+            );
+        }
+        if let Some(p) = &l.max_pixels {
+            let k = format!("{key}max_pixels");
+            out.max_pixels = Some(match p.get_ref() {
+                PixelsToml::Count(n) if *n >= 0 => PixelLimit::Count(*n as u64),
+                PixelsToml::Count(n) => {
+                    return Err(self.err(p.span().start, &k, format!("must be >= 0, got {n}")))
+                }
+                PixelsToml::Text(s) => s.parse().map_err(|e| self.err(p.span().start, &k, e))?,
+            });
+        }
+        if let Some(d) = &l.delta {
+            if !(0.0..1.0).contains(d.get_ref()) {
+                return Err(self.err(d.span().start, &format!("{key}delta"), "must be in [0, 1)"));
+            }
+            out.delta = Some(*d.get_ref());
+        }
+        Ok(out)
+    }
+}
+
+fn check_hash(ctx: &Ctx, h: &Spanned<String>, key: &str) -> Result<String, InputError> {
+    let s = h.get_ref().to_ascii_lowercase();
+    let ok = s
+        .strip_prefix("fnv1a64:")
+        .is_some_and(|x| x.len() == 16 && x.chars().all(|c| c.is_ascii_hexdigit()));
+    if !ok {
+        return Err(ctx.err(
+            h.span().start,
+            key,
+            format!("expected fnv1a64: and 16 hex digits, got {:?}", h.get_ref()),
+        ));
+    }
+    Ok(s)
+}
+
+/// How many characters of a pattern are not wildcards: more is more specific.
+fn literal_len(p: &str) -> usize {
+    p.chars().filter(|c| *c != '*' && *c != '?').count()
+}
+
+/// Read and check the suite file. Every problem is one line naming the file, line and key.
+pub fn load(path: &Path) -> Result<Suite, InputError> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        InputError(format!(
+            "{}: cannot read the suite file: {e}",
+            path.display()
+        ))
+    })?;
+    parse(&text, path)
+}
+
+pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
+    let ctx = Ctx { path, text };
+    let raw: SuiteToml = toml::from_str(text).map_err(|e| {
+        let at = e.span().map_or(0, |s| s.start);
+        let (l, c) = line_col(text, at);
+        InputError(format!(
+            "{}:{l}:{c}: {}",
+            path.display(),
+            e.message().replace('\n', " ")
+        ))
+    })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let golden_dir = dir.join(raw.suite.golden_dir.as_deref().unwrap_or("golden"));
+    let data_dir = std::env::var_os("SPECULA_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| dir.join(raw.suite.data_dir.as_deref().unwrap_or("data")));
+    let base = ctx.limits(&raw.defaults, &Limits::default(), "defaults.")?;
+    let base = if base == Limits::default() {
+        Limits {
+            max_mean_flip: Some(0.02),
+            ..base
+        }
+    } else {
+        base
+    };
+    let mut cases: Vec<Case> = Vec::new();
+    for (i, c) in raw.cases.iter().enumerate() {
+        let key = format!("case[{i}].");
+        let c = c.get_ref();
+        let name = c.name.get_ref().clone();
+        if name.is_empty()
+            || !name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch))
+        {
+            return Err(ctx.err(
+                c.name.span().start,
+                &format!("{key}name"),
+                format!("{name:?}: use letters, digits, '-', '_' and '.'"),
+            ));
+        }
+        if let Some(prev) = cases.iter().find(|p| p.name == name) {
+            return Err(ctx.err(
+                c.name.span().start,
+                &format!("{key}name"),
+                format!("{:?} is the name of another case", prev.name),
+            ));
+        }
+        for s in &c.set {
+            if !s.get_ref().contains('=') {
+                return Err(ctx.err(
+                    s.span().start,
+                    &format!("{key}set"),
+                    format!("expected key=value, got {:?}", s.get_ref()),
+                ));
+            }
+        }
+        let golden_of = |g: &Option<Spanned<String>>| {
+            golden_dir.join(
+                g.as_ref()
+                    .map_or(format!("{name}.png"), |g| g.get_ref().clone()),
+            )
+        };
+        let mut entries = Vec::new();
+        for (pattern, e) in &c.expect {
+            let k = format!("{key}expect.{pattern:?}.");
+            let ex = e.get_ref();
+            let expect = if let Some(reason) = &ex.skip {
+                Expect::Skip(reason.clone())
+            } else if let Some(h) = &ex.hash {
+                Expect::Hash(check_hash(&ctx, h, &format!("{k}hash"))?)
+            } else {
+                Expect::Golden {
+                    path: golden_of(&ex.golden),
+                    limits: ctx.limits(
+                        &LimitsFlat {
+                            max_mean_flip: ex.max_mean_flip.clone(),
+                            percentile: ex.percentile.clone(),
+                            max_pixels: ex.max_pixels.clone(),
+                            delta: ex.delta.clone(),
+                        },
+                        &base,
+                        &k,
+                    )?,
+                }
+            };
+            entries.push(Entry {
+                pattern: pattern.clone(),
+                expect,
+            });
+        }
+        // The case's own keys are its default entry.
+        let own = LimitsFlat {
+            max_mean_flip: c.max_mean_flip.clone(),
+            percentile: c.percentile.clone(),
+            max_pixels: c.max_pixels.clone(),
+            delta: c.delta.clone(),
+        };
+        let has_own = c.golden.is_some()
+            || c.hash.is_some()
+            || own.max_mean_flip.is_some()
+            || own.percentile.is_some()
+            || own.max_pixels.is_some()
+            || own.delta.is_some();
+        if has_own && entries.iter().any(|e| e.pattern == "default") {
+            return Err(ctx.err(
+                c.name.span().start,
+                &format!("{key}expect.default"),
+                "the case's own golden/hash/limit keys are its default entry: give one or the other",
+            ));
+        }
+        if has_own || c.expect.is_empty() {
+            let expect = if let Some(h) = &c.hash {
+                Expect::Hash(check_hash(&ctx, h, &format!("{key}hash"))?)
+            } else {
+                Expect::Golden {
+                    path: golden_of(&c.golden),
+                    limits: ctx.limits(&own, &base, &key)?,
+                }
+            };
+            entries.push(Entry {
+                pattern: "default".into(),
+                expect,
+            });
+        }
+        // Lookup order: device entries, most specific first (ties by name), then default.
+        entries.sort_by(|a, b| {
+            (a.pattern == "default")
+                .cmp(&(b.pattern == "default"))
+                .then(literal_len(&b.pattern).cmp(&literal_len(&a.pattern)))
+                .then(a.pattern.cmp(&b.pattern))
+        });
+        cases.push(Case {
+            name,
+            scene: dir.join(c.scene.get_ref()),
+            set: c.set.iter().map(|s| s.get_ref().clone()).collect(),
+            data: c.data.clone(),
+            entries,
+        });
+    }
+    Ok(Suite {
+        path: path.to_path_buf(),
+        name: raw.suite.name.unwrap_or_else(|| {
+            path.file_stem()
+                .map_or("suite".into(), |s| s.to_string_lossy().into_owned())
+        }),
+        golden_dir,
+        default_device: raw.suite.default_device.map(|d| d.into_inner()),
+        reruns: raw.suite.reruns.unwrap_or(1),
+        timeout_s: raw.suite.timeout.unwrap_or(600.0),
+        data_dir,
+        known_failures: raw
+            .suite
+            .known_failures
+            .into_iter()
+            .map(|(p, f)| (p, dir.join(f.get_ref())))
+            .collect(),
+        cases,
+    })
+}
+
+/// A device pattern (`*` any run, `?` one character; case-insensitive) against the device
+/// name or the driver name.
+pub fn device_matches(pattern: &str, device: &str, driver: &str) -> bool {
+    glob(pattern, device) || glob(pattern, driver)
+}
+
+pub fn glob(pattern: &str, s: &str) -> bool {
+    let p: Vec<char> = pattern.to_lowercase().chars().collect();
+    let s: Vec<char> = s.to_lowercase().chars().collect();
+    // Iterative wildcard match with backtracking to the last '*'.
+    let (mut i, mut j, mut star, mut mark) = (0, 0, None, 0);
+    while j < s.len() {
+        if i < p.len() && (p[i] == '?' || p[i] == s[j]) {
+            i += 1;
+            j += 1;
+        } else if i < p.len() && p[i] == '*' {
+            star = Some(i);
+            mark = j;
+            i += 1;
+        } else if let Some(st) = star {
+            i = st + 1;
+            mark += 1;
+            j = mark;
+        } else {
+            return false;
+        }
+    }
+    p[i..].iter().all(|c| *c == '*')
+}
+
+/// A file-name form of a device name: lower case, runs of other characters as '-'.
+pub fn device_slug(device: &str) -> String {
+    let mut s = String::new();
+    for c in device.to_lowercase().chars() {
+        if c.is_ascii_alphanumeric() {
+            s.push(c);
+        } else if !s.ends_with('-') {
+            s.push('-');
+        }
+    }
+    s.trim_matches('-').to_string()
+}
+
+/// What a case expects on this device, and which entry said so; `None` when no entry applies.
+///
+/// Order: the first device entry whose pattern matches; then, when the suite has a
+/// `default_device` that this device does not match, a golden of this device's own under
+/// `golden_dir/<device-slug>/` (what `--bless` writes there), if it exists; then the default.
+pub fn resolve<'c>(
+    suite: &Suite,
+    case: &'c Case,
+    device: &str,
+    driver: &str,
+) -> Option<(String, Expect)> {
+    for e in &case.entries {
+        if e.pattern != "default" && device_matches(&e.pattern, device, driver) {
+            return Some((e.pattern.clone(), e.expect.clone()));
+        }
+    }
+    let default = case.entries.iter().find(|e| e.pattern == "default")?;
+    if let (Some(own), Expect::Golden { path, limits }) = (
+        device_golden(suite, &default.expect, device, driver),
+        &default.expect,
+    ) {
+        if own.exists() {
+            let _ = path;
+            return Some((
+                format!("{} (own golden)", device_slug(device)),
+                Expect::Golden {
+                    path: own,
+                    limits: *limits,
+                },
+            ));
+        }
+    }
+    Some(("default".into(), default.expect.clone()))
+}
+
+/// Where this device's own copy of a default golden lives, when the device is not the
+/// suite's default device (None when it is, or when the suite names none).
+pub fn device_golden(
+    suite: &Suite,
+    expect: &Expect,
+    device: &str,
+    driver: &str,
+) -> Option<PathBuf> {
+    let d = suite.default_device.as_ref()?;
+    if device_matches(d, device, driver) {
+        return None;
+    }
+    let Expect::Golden { path, .. } = expect else {
+        return None;
+    };
+    let rel = path.strip_prefix(&suite.golden_dir).ok()?;
+    Some(suite.golden_dir.join(device_slug(device)).join(rel))
+}
+
+/// The known failures for this device: case names, one a line (`#` comments).
+pub fn known_failures(
+    suite: &Suite,
+    device: &str,
+    driver: &str,
+) -> Result<Vec<String>, InputError> {
+    let mut out = Vec::new();
+    for (pattern, file) in &suite.known_failures {
+        if !device_matches(pattern, device, driver) {
+            continue;
+        }
+        let text = std::fs::read_to_string(file).map_err(|e| {
+            InputError(format!(
+                "{}: suite.known_failures.{pattern:?}: cannot read {}: {e}",
+                suite.path.display(),
+                file.display()
+            ))
+        })?;
+        for (n, line) in text.lines().enumerate() {
+            let name = line.split('#').next().unwrap_or("").trim();
+            if name.is_empty() {
+                continue;
+            }
+            if !suite.cases.iter().any(|c| c.name == name) {
+                return Err(InputError(format!(
+                    "{}:{}: {name:?} is not a case of {}",
+                    file.display(),
+                    n + 1,
+                    suite.path.display()
+                )));
+            }
+            out.push(name.to_string());
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse_ok(s: &str) -> Suite {
+        parse(s, Path::new("/s/suite.toml")).unwrap_or_else(|e| panic!("{e}"))
+    }
+    fn parse_err(s: &str) -> String {
+        parse(s, Path::new("/s/suite.toml")).unwrap_err().0
+    }
+
+    #[test]
+    fn globs() {
+        assert!(glob("llvmpipe*", "llvmpipe (LLVM 15.0.6, 256 bits)"));
+        assert!(glob("*LLVM*", "llvmpipe (LLVM 15.0.6, 256 bits)"));
+        assert!(!glob("radv*", "llvmpipe"));
+        assert!(glob("a?c", "ABC"));
+        assert!(!glob("a?c", "ac"));
+        assert!(glob("*", ""));
+        assert!(glob("*a*b", "xxaxxb"));
+        assert!(!glob("*a*b", "xxaxxbc"));
+        assert!(device_matches("llvmpipe*", "NVIDIA", "llvmpipe"));
+        assert_eq!(
+            device_slug("llvmpipe (LLVM 15.0.6, 256 bits)"),
+            "llvmpipe-llvm-15-0-6-256-bits"
+        );
+    }
+
+    #[test]
+    fn lookup_order_device_then_default_then_nothing() {
+        let s = parse_ok(
+            r#"
+[defaults]
+max_mean_flip = 0.01
+[[case]]
+name = "a"
+scene = "a.toml"
+set = ["output.width=64"]
+percentile = "99:0.1"
+[case.expect."llvmpipe*"]
+golden = "lp/a.png"
+max_pixels = "0.5%"
+[case.expect."*pipe*"]
+hash = "fnv1a64:0123456789ABCDEF"
+[[case]]
+name = "b"
+scene = "b.toml"
+[case.expect."radv*"]
+max_pixels = 30
+"#,
+        );
+        let a = &s.cases[0];
+        assert_eq!(a.scene, Path::new("/s/a.toml"));
+        let (k, e) = resolve(&s, a, "llvmpipe (LLVM 15)", "llvmpipe").unwrap();
+        assert_eq!(k, "llvmpipe*");
+        assert_eq!(
+            e,
+            Expect::Golden {
+                path: "/s/golden/lp/a.png".into(),
+                limits: Limits {
+                    max_mean_flip: Some(0.01),
+                    percentile: None,
+                    max_pixels: Some(PixelLimit::Fraction(0.005)),
+                    delta: None
+                }
+            }
+        );
+        let (k, e) = resolve(&s, a, "softpipe", "x").unwrap();
+        assert_eq!(
+            (k.as_str(), e),
+            ("*pipe*", Expect::Hash("fnv1a64:0123456789abcdef".into()))
+        );
+        let (k, e) = resolve(&s, a, "NVIDIA RTX", "nvidia").unwrap();
+        assert_eq!(k, "default");
+        assert_eq!(
+            e,
+            Expect::Golden {
+                path: "/s/golden/a.png".into(),
+                limits: Limits {
+                    max_mean_flip: Some(0.01),
+                    percentile: Some((99.0, 0.1)),
+                    ..Limits::default()
+                }
+            }
+        );
+        // b has an entry for radv only: no expectation elsewhere.
+        assert!(resolve(&s, &s.cases[1], "llvmpipe", "llvmpipe").is_none());
+        assert!(resolve(&s, &s.cases[1], "AMD RADV", "radv").is_some());
+    }
+
+    #[test]
+    fn a_bare_case_expects_its_named_golden_at_mean_flip_0_02() {
+        let s = parse_ok("[[case]]\nname = \"x\"\nscene = \"x.toml\"\n");
+        let (k, e) = resolve(&s, &s.cases[0], "d", "d").unwrap();
+        assert_eq!(k, "default");
+        assert_eq!(
+            e,
+            Expect::Golden {
+                path: "/s/golden/x.png".into(),
+                limits: Limits {
+                    max_mean_flip: Some(0.02),
+                    ..Limits::default()
+                }
+            }
+        );
+        assert_eq!(s.reruns, 1);
+    }
+
+    #[test]
+    fn errors_name_file_line_and_key() {
+        let e = parse_err("[[case]]\nname = \"x\"\nscen = \"x.toml\"\n");
+        assert!(e.starts_with("/s/suite.toml:3:1: "), "{e}");
+        assert!(e.contains("scen"), "{e}");
+        let e = parse_err("[[case]]\nname = \"x\"\nscene = \"x.toml\"\npercentile = \"99\"\n");
+        assert!(
+            e.starts_with("/s/suite.toml:4:14: case[0].percentile: expected P:T"),
+            "{e}"
+        );
+        let e = parse_err(
+            "[[case]]\nname = \"x\"\nscene = \"x\"\n[[case]]\nname = \"x\"\nscene = \"y\"\n",
+        );
+        assert!(e.starts_with("/s/suite.toml:5:8: case[1].name:"), "{e}");
+        let e = parse_err("[[case]]\nname = \"x\"\nscene = \"x\"\nset = [\"output.width\"]\n");
+        assert!(e.contains(":4:8: case[0].set: expected key=value"), "{e}");
+        let e = parse_err(
+            "[[case]]\nname = \"x\"\nscene = \"x\"\n[case.expect.\"lp*\"]\nhash = \"abc\"\n",
+        );
+        assert!(
+            e.contains(":5:8: case[0].expect.\"lp*\".hash: expected fnv1a64:"),
+            "{e}"
+        );
+        let e = parse_err("[[case]]\nname = \"x\"\nscene = \"x\"\nmax_pixels = -4\n");
+        assert!(e.contains(":4:14: case[0].max_pixels: must be >= 0"), "{e}");
+        let e = parse_err("[suite]\nreruns = \"two\"\n");
+        assert!(e.starts_with("/s/suite.toml:2:10: "), "{e}");
+        let e = parse_err("[[case]]\nname = \"x\"\n");
+        assert!(e.contains("scene"), "{e}");
+    }
+}
