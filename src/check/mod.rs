@@ -571,7 +571,11 @@ pub fn case_scene(suite: &Suite, case: &Case) -> Result<Scene> {
         crate::scene::parse_str(&text, &case.scene)?;
         unreachable!("text that is not TOML does not parse as a scene");
     };
-    let data = suite.data_dir.to_string_lossy().replace('\\', "/");
+    // Absolute, since the scene resolves relative paths against its own directory.
+    let data = std::path::absolute(&suite.data_dir)
+        .unwrap_or_else(|_| suite.data_dir.clone())
+        .to_string_lossy()
+        .replace('\\', "/");
     for s in &case.set {
         apply_override(&mut table, &s.replace("{data}", &data))
             .map_err(|e| input(format!("{}: case {}: {e}", suite.path.display(), case.name)))?;

@@ -279,7 +279,10 @@ const SCRIPT: &str = "document.querySelectorAll('img.swap').forEach(function(i){
 var a=i.getAttribute('data-actual'),g=i.getAttribute('data-golden'),cap=i.parentNode.querySelector('figcaption');\
 function show(x){i.src=x?g:a;i.setAttribute('data-showing',x?'golden':'actual');if(cap)cap.textContent=(x?'golden':'actual')+' (hover or click to swap)';}\
 var pinned=false;i.addEventListener('mouseenter',function(){show(!pinned)});i.addEventListener('mouseleave',function(){show(pinned)});\
-i.addEventListener('click',function(){pinned=!pinned;show(pinned)});});";
+i.addEventListener('click',function(){pinned=!pinned;show(pinned)});});\
+window.addEventListener('load',function(){var ok=0,bad=0;document.querySelectorAll('img').forEach(function(i){\
+if(i.complete&&i.naturalWidth>0)ok++;else bad++;});document.body.setAttribute('data-images-loaded',ok);\
+document.body.setAttribute('data-images-broken',bad);});";
 
 fn figures_table(c: &CaseResult) -> String {
     let mut t = String::from(
