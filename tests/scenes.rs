@@ -4,24 +4,90 @@
 mod common;
 use common::*;
 use specula::image_io;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
-fn scene_file(name: &str) -> specula::scene::Scene {
-    specula::scene::load(&manifest().join("scenes").join(name)).unwrap_or_else(|e| panic!("{e}"))
+/// The project's goldens run as a suite (tests/suite.toml) through `specula check`, once per
+/// test binary: every case in a child process with the validation layer on. With
+/// SPECULA_BLESS=1 the failing or missing goldens are rewritten (`--bless`).
+fn suite_report() -> &'static Path {
+    static REPORT: OnceLock<PathBuf> = OnceLock::new();
+    REPORT.get_or_init(|| {
+        let report = out_dir("suite");
+        let mut args = vec![
+            "check",
+            "tests/suite.toml",
+            "--report",
+            path_str(&report),
+            "--jobs",
+            "2",
+        ];
+        if std::env::var("SPECULA_BLESS").is_ok_and(|v| v == "1") {
+            args.push("--bless");
+        }
+        let (code, out, err) = specula(&args, &[]);
+        eprintln!("{out}");
+        assert_eq!(code, 0, "tests/suite.toml: {out}{err}");
+        report
+    })
 }
 
-/// Render a scene file at a small size and compare with its golden.
-fn golden_scene(file: &str, golden: &str, w: u32, h: u32) -> image_io::Rgba32f {
-    let mut scene = scene_file(file);
-    scene.output.width = w;
-    scene.output.height = h;
-    let img = render(&scene);
-    check_golden(golden, &img, 0.02);
+/// A case of the suite: it passed (or was skipped, saying so: None); the image it rendered.
+fn suite_case(name: &str) -> Option<image_io::Rgba32f> {
+    let report = suite_report();
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("results.json")).unwrap())
+            .unwrap();
+    let case = results["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == name)
+        .unwrap_or_else(|| panic!("no case {name} in tests/suite.toml"));
+    match case["outcome"].as_str().unwrap() {
+        "pass" => {}
+        "skip" => {
+            eprintln!("{name}: {}", case["message"].as_str().unwrap());
+            return None;
+        }
+        o => panic!("{name}: {o}: {}", case["message"]),
+    }
+    let actual = report.join("images").join(case["actual"].as_str().unwrap());
+    Some(image_io::load_linear(&actual).unwrap())
+}
+
+/// A scene file's case in the suite (at the size the suite sets), compared with its golden.
+fn golden_scene(name: &str, w: u32, h: u32) -> image_io::Rgba32f {
+    let img = suite_case(name).expect("scene-file cases are never skipped");
+    assert_eq!((img.width, img.height), (w, h), "{name}: the suite's size");
     img
 }
 
 #[test]
+fn the_project_suite_passes_on_this_device() {
+    let report = suite_report();
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("results.json")).unwrap())
+            .unwrap();
+    let cases = results["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 16, "every scene-file golden is a case");
+    for c in cases {
+        let o = c["outcome"].as_str().unwrap();
+        assert!(
+            o == "pass" || o == "skip",
+            "{}: {o}: {}",
+            c["name"],
+            c["message"]
+        );
+        if o == "pass" {
+            assert!(c["gpu_ms"].as_f64().unwrap() > 0.0, "{c}");
+        }
+    }
+}
+
+#[test]
 fn filtering_scene_matches_golden() {
-    let img = golden_scene("filtering.toml", "filtering", 320, 180);
+    let img = golden_scene("filtering", 320, 180);
     // Far away the unfiltered strips keep full contrast (aliasing) while the trilinear one
     // has averaged towards grey (where the cells are finer than the pixels, grey is right).
     let row = 100;
@@ -56,18 +122,18 @@ fn filtering_scene_matches_golden() {
 
 #[test]
 fn mappings_scene_matches_golden() {
-    golden_scene("mappings.toml", "mappings", 320, 180);
+    golden_scene("mappings", 320, 180);
 }
 
 #[test]
 fn interpolation_scene_matches_golden() {
-    golden_scene("interpolation.toml", "interpolation", 320, 180);
+    golden_scene("interpolation", 320, 180);
 }
 
 #[test]
 fn fog_scenes_match_goldens() {
     for m in ["linear", "exp", "exp2"] {
-        golden_scene(&format!("fog-{m}.toml"), &format!("fog-{m}"), 240, 135);
+        golden_scene(&format!("fog-{m}"), 240, 135);
     }
 }
 
@@ -193,8 +259,21 @@ fn gltf_box_textured_draws_with_its_texture() {
         kinds.iter().any(|k| k == "mipgen"),
         "the glb's texture is mipmapped: {kinds:?}"
     );
-    let img = render(&scene);
-    check_golden("gltf-box-textured", &img, 0.02);
+    // The suite's case renders tests/suite-scenes/gltf-box.toml, this same scene: the
+    // suite's override points it at the file.
+    let suite = specula::check::suite::load(&manifest().join("tests/suite.toml")).unwrap();
+    let case = suite
+        .cases
+        .iter()
+        .find(|c| c.name == "gltf-box-textured")
+        .unwrap();
+    let from_suite = specula::check::case_scene(&suite, case).unwrap();
+    assert_eq!(pass_kinds(&from_suite), kinds);
+    assert_eq!(from_suite.output.width, scene.output.width);
+    let Some(img) = suite_case("gltf-box-textured") else {
+        return;
+    };
+    assert_eq!((img.width, img.height), (160, 120));
     // Sanity: the box covers the centre, and its texture (not flat colour) shows: the
     // covered pixels vary a lot, and differ from the same box drawn with a plain material.
     let covered: Vec<[f32; 4]> = img
