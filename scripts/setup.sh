@@ -1,16 +1,27 @@
 #!/usr/bin/env bash
 # Installs what specula needs on Debian/Ubuntu: the lavapipe Vulkan driver, the Vulkan loader,
-# the Khronos validation layer and spirv-tools. Quietly does nothing when all are present.
+# the Khronos validation layer and spirv-tools; and Debian's chromium, for the test that opens
+# `specula check`'s HTML report in a browser (optional: that test is skipped without it).
+# Quietly does nothing when all are present.
 set -euo pipefail
 need=()
 have() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
 for p in mesa-vulkan-drivers libvulkan1 vulkan-validationlayers spirv-tools; do
   have "$p" || need+=("$p")
 done
-[ ${#need[@]} -eq 0 ] && exit 0
+browser=()
+have chromium || [ -x /usr/bin/chromium ] || browser=(chromium)
+[ ${#need[@]} -eq 0 ] && [ ${#browser[@]} -eq 0 ] && exit 0
 sudo=""
 [ "$(id -u)" -ne 0 ] && sudo="sudo"
-echo "setup: installing ${need[*]}" >&2
+echo "setup: installing ${need[*]} ${browser[*]}" >&2
 export DEBIAN_FRONTEND=noninteractive
 $sudo apt-get update -qq
-$sudo apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
+if [ ${#need[@]} -gt 0 ]; then
+  $sudo apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
+fi
+# Not every distribution has a `chromium` package (Ubuntu ships a snap): go on without it.
+if [ ${#browser[@]} -gt 0 ]; then
+  $sudo apt-get install -y -qq --no-install-recommends chromium >/dev/null 2>&1 ||
+    echo "setup: chromium not installed; the HTML report's browser test will be skipped" >&2
+fi
