@@ -282,7 +282,9 @@ pub fn parse_percentile(s: &str) -> Result<(f64, f64), String> {
     let (p, t) = s.split_once(':').ok_or_else(bad)?;
     let p: f64 = p.trim().parse().map_err(|_| bad())?;
     let t: f64 = t.trim().parse().map_err(|_| bad())?;
-    if !(p > 0.0 && p <= 100.0) || !(t >= 0.0) || !t.is_finite() {
+    let p_ok = p > 0.0 && p <= 100.0;
+    let t_ok = t.is_finite() && t >= 0.0;
+    if !p_ok || !t_ok {
         return Err(bad());
     }
     Ok((p, t))

@@ -148,8 +148,8 @@ max_pixels = 100
     // change (20x15, a yellow patch on the floor) that the mean lets through.
     let mut inv = image_io::load_linear(&golden("wrong")).unwrap();
     for p in &mut inv.pixels {
-        for c in 0..3 {
-            p[c] = 1.0 - p[c];
+        for v in &mut p[..3] {
+            *v = 1.0 - *v;
         }
     }
     image_io::save_png_srgb(&golden("wrong"), &inv).unwrap();

@@ -144,7 +144,7 @@ impl Ctx<'_> {
     fn limits(&self, l: &LimitsFlat, base: &Limits, key: &str) -> Result<Limits, InputError> {
         let mut out = *base;
         if let Some(m) = &l.max_mean_flip {
-            if !(*m.get_ref() >= 0.0) {
+            if m.get_ref().is_nan() || *m.get_ref() < 0.0 {
                 return Err(self.err(
                     m.span().start,
                     &format!("{key}max_mean_flip"),
@@ -419,31 +419,24 @@ pub fn device_slug(device: &str) -> String {
 /// Order: the first device entry whose pattern matches; then, when the suite has a
 /// `default_device` that this device does not match, a golden of this device's own under
 /// `golden_dir/<device-slug>/` (what `--bless` writes there), if it exists; then the default.
-pub fn resolve<'c>(
-    suite: &Suite,
-    case: &'c Case,
-    device: &str,
-    driver: &str,
-) -> Option<(String, Expect)> {
+pub fn resolve(suite: &Suite, case: &Case, device: &str, driver: &str) -> Option<(String, Expect)> {
     for e in &case.entries {
         if e.pattern != "default" && device_matches(&e.pattern, device, driver) {
             return Some((e.pattern.clone(), e.expect.clone()));
         }
     }
     let default = case.entries.iter().find(|e| e.pattern == "default")?;
-    if let (Some(own), Expect::Golden { path, limits }) = (
-        device_golden(suite, &default.expect, device, driver),
-        &default.expect,
-    ) {
-        if own.exists() {
-            let _ = path;
-            return Some((
-                format!("{} (own golden)", device_slug(device)),
-                Expect::Golden {
-                    path: own,
-                    limits: *limits,
-                },
-            ));
+    if let Expect::Golden { limits, .. } = &default.expect {
+        if let Some(own) = device_golden(suite, &default.expect, device, driver) {
+            if own.exists() {
+                return Some((
+                    format!("{} (own golden)", device_slug(device)),
+                    Expect::Golden {
+                        path: own,
+                        limits: *limits,
+                    },
+                ));
+            }
         }
     }
     Some(("default".into(), default.expect.clone()))
