@@ -690,3 +690,40 @@ fn html_report_loads_in_chromium_with_the_failure_first_and_its_images() {
     let img = image_io::load_linear(&shot).unwrap();
     assert_eq!((img.width, img.height), (1280, 900));
 }
+
+#[test]
+fn bless_on_another_device_writes_that_devices_own_golden() {
+    let dir = fresh("own-golden");
+    write(&dir.join("flat.toml"), FLAT);
+    flat_golden(&dir.join("golden/x.png"));
+    // The default goldens belong to another device; here the background differs from it.
+    write(
+        &dir.join("suite.toml"),
+        "[suite]\ndefault_device = \"no-such-gpu*\"\n[[case]]\nname = \"x\"\nscene = \"flat.toml\"\nset = [\"output.background=[0.6, 0.4, 0.2]\"]\n",
+    );
+    let s = dir.join("suite.toml");
+    let report = dir.join("report");
+    let r = path_str(&report);
+    let default_bytes = std::fs::read(dir.join("golden/x.png")).unwrap();
+    let (code, out, _) = check(&[path_str(&s), "--report", r], &[]);
+    assert_eq!(code, 1, "{out}");
+    let (code, out, err) = check(&[path_str(&s), "--report", r, "--bless", "^x$"], &[]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert_eq!(
+        std::fs::read(dir.join("golden/x.png")).unwrap(),
+        default_bytes
+    );
+    let own: Vec<PathBuf> = std::fs::read_dir(dir.join("golden"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .collect();
+    assert_eq!(own.len(), 1, "one directory for this device: {own:?}");
+    assert!(own[0].join("x.png").exists());
+    // The device's own golden is used from now on; the default one is left as it was.
+    let (code, out, err) = check(&[path_str(&s), "--report", r], &[]);
+    assert_eq!(code, 0, "{out}{err}");
+    let res = results(&report);
+    let entry = res["cases"][0]["entry"].as_str().unwrap();
+    assert!(entry.ends_with("(own golden)"), "{entry}");
+}

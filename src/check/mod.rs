@@ -88,8 +88,12 @@ pub struct CaseResult {
     pub actual: Option<String>,
     pub golden: Option<String>,
     pub heat: Option<String>,
-    /// The golden file compared against (where `--bless` writes).
+    /// The golden file compared against.
     pub golden_path: Option<String>,
+    /// Where `--bless` writes: the golden compared against, or, for the default golden on a
+    /// device other than the suite's `default_device`, this device's own copy.
+    #[serde(default)]
+    pub bless_to: Option<String>,
     #[serde(default)]
     pub golden_missing: bool,
     /// Set when `--bless` rewrote the golden.
@@ -117,6 +121,7 @@ impl CaseResult {
             golden: None,
             heat: None,
             golden_path: None,
+            bless_to: None,
             golden_missing: false,
             blessed: false,
         }
@@ -328,14 +333,14 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
 
     // What blessing would write: failing or missing goldens of golden expectations.
     let blessable = |c: &CaseResult| {
-        c.golden_path.is_some()
+        c.bless_to.is_some()
             && c.actual.is_some()
             && (c.golden_missing || c.outcome == Outcome::Fail)
     };
     if let Some(re) = &bless {
         for c in cases.iter_mut() {
             if blessable(c) && re.as_ref().is_none_or(|r| r.is_match(&c.name)) {
-                let to = PathBuf::from(c.golden_path.as_ref().unwrap());
+                let to = PathBuf::from(c.bless_to.as_ref().unwrap());
                 if let Some(dir) = to.parent() {
                     std::fs::create_dir_all(dir)
                         .with_context(|| format!("cannot create {}", dir.display()))?;
@@ -679,6 +684,10 @@ pub fn case_child(
         Expect::Golden { path, limits } => {
             r.limits = Some(*limits);
             r.golden_path = Some(path.to_string_lossy().into_owned());
+            let own = (r.entry == "default")
+                .then(|| suite::device_golden(&suite, &expect, &gpu.name, &gpu.driver))
+                .flatten();
+            r.bless_to = Some(own.as_ref().unwrap_or(path).to_string_lossy().into_owned());
             r.hash = Some(hash_rgba8(&bytes));
             if !path.exists() {
                 r.golden_missing = true;

@@ -413,11 +413,18 @@ pub fn html(r: &RunRecord, images: &Path) -> String {
         if !c.entry.is_empty() {
             let _ = write!(
                 h,
-                "<p class=\"meta\">expectation: {}{}</p>",
+                "<p class=\"meta\">expectation: {}{}{}</p>",
                 xml_escape(&c.entry),
                 c.golden_path
                     .as_ref()
-                    .map_or(String::new(), |g| format!(", golden {}", xml_escape(g)))
+                    .map_or(String::new(), |g| format!(", golden {}", xml_escape(g))),
+                c.bless_to
+                    .as_ref()
+                    .filter(|b| Some(*b) != c.golden_path.as_ref())
+                    .map_or(String::new(), |b| format!(
+                        "; --bless writes {}",
+                        xml_escape(b)
+                    ))
             );
         }
         h += &figures_table(c);

@@ -636,4 +636,41 @@ max_pixels = 30
         let e = parse_err("[[case]]\nname = \"x\"\n");
         assert!(e.contains("scene"), "{e}");
     }
+    #[test]
+    fn another_device_prefers_its_own_copy_of_a_default_golden() {
+        let dir = std::env::temp_dir().join(format!("specula-suite-own-{}", std::process::id()));
+        let suite_path = dir.join("suite.toml");
+        let text =
+            "[suite]\ndefault_device = \"llvmpipe*\"\n[[case]]\nname = \"x\"\nscene = \"x.toml\"\n";
+        let s = parse(text, &suite_path).unwrap();
+        let c = &s.cases[0];
+        let own = dir.join("golden/amd-radv-navi/x.png");
+        // The default device, or no own copy yet: the default golden.
+        assert_eq!(
+            resolve(&s, c, "llvmpipe (LLVM 15)", "llvmpipe").unwrap().0,
+            "default"
+        );
+        assert_eq!(
+            resolve(&s, c, "AMD RADV NAVI", "radv").unwrap().0,
+            "default"
+        );
+        assert_eq!(
+            device_golden(&s, &c.entries[0].expect, "AMD RADV NAVI", "radv"),
+            Some(own.clone())
+        );
+        assert_eq!(
+            device_golden(&s, &c.entries[0].expect, "llvmpipe", "llvmpipe"),
+            None
+        );
+        std::fs::create_dir_all(own.parent().unwrap()).unwrap();
+        std::fs::write(&own, b"png").unwrap();
+        let (k, e) = resolve(&s, c, "AMD RADV NAVI", "radv").unwrap();
+        assert_eq!(k, "amd-radv-navi (own golden)");
+        assert!(matches!(e, Expect::Golden { path, .. } if path == own));
+        assert_eq!(
+            resolve(&s, c, "llvmpipe (LLVM 15)", "llvmpipe").unwrap().0,
+            "default"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
