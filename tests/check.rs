@@ -727,3 +727,32 @@ fn bless_on_another_device_writes_that_devices_own_golden() {
     let entry = res["cases"][0]["entry"].as_str().unwrap();
     assert!(entry.ends_with("(own golden)"), "{entry}");
 }
+
+#[test]
+fn a_case_past_the_timeout_is_a_crash_and_the_others_still_run() {
+    let dir = fresh("timeout");
+    write(&dir.join("flat.toml"), FLAT);
+    flat_golden(&dir.join("golden/ok.png"));
+    write(
+        &dir.join("suite.toml"),
+        "[suite]\ntimeout = 3\nreruns = 0\n[[case]]\nname = \"stuck\"\nscene = \"flat.toml\"\n[[case]]\nname = \"ok\"\nscene = \"flat.toml\"\n",
+    );
+    let report = dir.join("report");
+    let t = std::time::Instant::now();
+    let (code, out, err) = check(
+        &[
+            path_str(&dir.join("suite.toml")),
+            "--report",
+            path_str(&report),
+            "--jobs",
+            "2",
+        ],
+        &[("SPECULA_CHECK_INJECT", "stuck:hang")],
+    );
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(t.elapsed().as_secs() < 60, "the hung child was killed");
+    let r = results(&report);
+    let (o, m) = outcome(&r, "stuck");
+    assert_eq!((o.as_str(), m.as_str()), ("crash", "timed out after 3 s"));
+    assert_eq!(outcome(&r, "ok").0, "pass");
+}

@@ -606,7 +606,8 @@ fn image_name(case: &str, what: &str) -> String {
 
 /// Test hooks (`SPECULA_CHECK_INJECT=CASE:MODE`) so the tests can reach the crash, flake and
 /// validation paths on a correct renderer: `panic`, `exit` (status 1 after a `specula:`
-/// line), `panic-once` (panics on the first attempt only), `validation` (adds one message).
+/// line), `panic-once` (panics on the first attempt only), `validation` (adds one message),
+/// `hang` (sleeps an hour: the suite's timeout).
 fn injected(case: &str) -> Option<String> {
     let v = std::env::var("SPECULA_CHECK_INJECT").ok()?;
     v.split(',').find_map(|item| {
@@ -634,6 +635,7 @@ pub fn case_child(
         Some("panic") => panic!("injected panic in case {case_name}"),
         Some("panic-once") if attempt == 1 => panic!("injected panic on attempt 1"),
         Some("exit") => anyhow::bail!("injected failure in case {case_name}"),
+        Some("hang") => std::thread::sleep(Duration::from_secs(3600)),
         _ => {}
     }
     let gpu = Gpu::new(&GpuOptions {
