@@ -9,6 +9,7 @@ pub mod accum;
 pub mod assets;
 pub mod bench;
 pub mod camera;
+pub mod check;
 pub mod cli;
 pub mod envmap;
 pub mod features;

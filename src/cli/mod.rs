@@ -1,12 +1,10 @@
-//! The commands behind `specula render | bench | graph | diff | envmap`, one file each
-//! (the bench studies in `crate::bench`); here what they share.
+//! The commands behind `specula render | graph | envmap`, one file each (the bench studies
+//! in `crate::bench`, `check` and `diff` in `crate::check`); here what they share.
 
-mod diff;
 mod envmap;
 mod graph;
 mod render;
 
-pub use diff::diff;
 pub use envmap::envmap;
 pub use graph::graph;
 pub use render::{render, RenderArgs};
