@@ -8,6 +8,7 @@
 #include "common/object.glsl"
 #include "common/surface.glsl"
 #include "common/srgb.glsl"
+#include "common/range.glsl"
 #ifdef REFLECT
 #include "common/envmap.glsl"
 #endif
@@ -120,6 +121,11 @@ void main() {
 #endif
     float f = fog_factor(v_world);
     color = f * color + (1.0 - f) * frame.fog_color.rgb;
+    // The targets this pass writes (the shading target, a mirror's RGBA16F faces) are 16-bit
+    // float unless frame.counts.z = 1 (a 32-bit float target): clamp so no Inf is stored.
+    if (frame.counts.z != 1u) {
+        color = clamp_half(color);
+    }
     out_color = vec4(color, alpha);
     if (material.flags.w == 1u) {
         // A logic-op material draws onto the stored bits: its source is what the PNG would store.
@@ -147,6 +153,12 @@ void main() {
     float z = abs((frame.view * vec4(v_world, 1.0)).z);
     float w = a * clamp(10.0 / (1e-5 + pow(z / 5.0, 2.0) + pow(z / 200.0, 6.0)), 1e-2, 3e3);
     out_color = vec4(out_color.rgb * a, a) * w;
+    // The accumulation target is RGBA16F: scale the whole (C a w, a w) so no channel exceeds
+    // 65504, which keeps this fragment's colour (the composite divides rgb by a).
+    float peak = max(max(out_color.r, out_color.g), max(out_color.b, out_color.a));
+    if (peak > HALF_MAX) {
+        out_color *= HALF_MAX / peak;
+    }
     out_revealage = a;
 #endif
 }

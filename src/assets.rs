@@ -46,7 +46,9 @@ impl TextureData {
         }
     }
 
-    /// Linear float texels as RGBA16F, with NaN and Inf replaced so filtering stays finite.
+    /// Linear float texels as RGBA16F, with NaN and Inf replaced so filtering stays finite,
+    /// and finite values clamped to the format's range ([`to_half`]): a valid texel above
+    /// 65504 (a real sky's sun) would otherwise become Inf, and Inf NaN once filtered.
     pub fn from_rgba32f(img: &image_io::Rgba32f) -> Self {
         let mut img = img.clone();
         let sanitized = image_io::sanitize(&mut img);
@@ -54,7 +56,7 @@ impl TextureData {
             .pixels
             .iter()
             .flatten()
-            .flat_map(|&v| half::f16::from_f32(v).to_le_bytes())
+            .flat_map(|&v| to_half(v).to_le_bytes())
             .collect();
         TextureData {
             width: img.width,
@@ -64,6 +66,16 @@ impl TextureData {
             sanitized,
         }
     }
+}
+
+/// The largest finite value of RGBA16F.
+pub const HALF_MAX: f32 = 65504.0;
+
+/// A finite f32 as the nearest half, clamped to [-65504, 65504] first (the README's range
+/// rule: a finite value stored in a narrower float format becomes that format's largest
+/// finite value, never Inf). NaN stays NaN (callers sanitize first).
+pub fn to_half(v: f32) -> half::f16 {
+    half::f16::from_f32(v.clamp(-HALF_MAX, HALF_MAX))
 }
 
 pub struct Assets {

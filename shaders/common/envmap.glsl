@@ -81,7 +81,8 @@ vec3 env_lookup(uint layout_kind, vec3 r) {
     if (layout_kind == 3u) {
         return env_sphere_lookup(r).rgb;
     }
-    return env.color.rgb;
+    // A constant colour keeps the range of the maps (RGBA16F uploads, clamped to 65504).
+    return clamp(env.color.rgb, vec3(-65504.0), vec3(65504.0));
 }
 
 // A flat mirror's reflection: its pre-pass image (the camera mirrored in the plane) at the
