@@ -78,6 +78,41 @@ pub fn to_half(v: f32) -> half::f16 {
     half::f16::from_f32(v.clamp(-HALF_MAX, HALF_MAX))
 }
 
+impl TextureData {
+    /// A bump height map at full precision: its first channel as R32_SFLOAT, the value the
+    /// sampler would have returned (sRGB-decoded for an sRGB texture). Filtered and
+    /// mipmapped in f32, the central differences of an 8-bit ramp stay exact: lavapipe filters
+    /// 8-bit texels to 8-bit results, which quantised them into stripes (issue 11 item 3), and
+    /// RGBA16F would still leave 6% steps near h = 1. Formats it does not know stay as they are.
+    pub fn to_height(&self) -> TextureData {
+        let values: Vec<f32> = match self.format {
+            vk::Format::R8G8B8A8_UNORM => self
+                .bytes
+                .chunks_exact(4)
+                .map(|t| t[0] as f32 / 255.0)
+                .collect(),
+            vk::Format::R8G8B8A8_SRGB => self
+                .bytes
+                .chunks_exact(4)
+                .map(|t| image_io::srgb8_to_linear(t[0]))
+                .collect(),
+            vk::Format::R16G16B16A16_SFLOAT => self
+                .bytes
+                .chunks_exact(8)
+                .map(|t| half::f16::from_le_bytes([t[0], t[1]]).to_f32())
+                .collect(),
+            _ => return self.clone(),
+        };
+        TextureData {
+            width: self.width,
+            height: self.height,
+            format: vk::Format::R32_SFLOAT,
+            bytes: values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+            sanitized: self.sanitized,
+        }
+    }
+}
+
 pub struct Assets {
     /// One per scene texture (loaded even if unused, so errors surface the same way), then
     /// the images of the glTF files (sRGB), which only [`GltfDraw::texture`] refers to.
@@ -175,6 +210,26 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         .map(load_texture)
         .collect::<Result<Vec<_>>>()?;
     let mut textures = textures;
+    let force_mip_fallback = std::env::var("SPECULA_MIP_FALLBACK").is_ok_and(|v| v == "1");
+    // Bump height maps at full precision (TextureData::to_height), unless a material also
+    // reads the same texture as a colour or normal map (then it keeps its 8-bit texels), or
+    // the CPU mip fallback is forced (passes::mipfallback has no R32_SFLOAT yet).
+    for (t, data) in textures.iter_mut().enumerate() {
+        if force_mip_fallback {
+            break;
+        }
+        let height = scene
+            .materials
+            .iter()
+            .any(|m| m.bump.as_ref().is_some_and(|b| b.height == t));
+        let other = scene
+            .materials
+            .iter()
+            .any(|m| m.texture == Some(t) || m.normal_map == Some(t));
+        if height && !other {
+            *data = data.to_height();
+        }
+    }
     let mut meshes = Vec::new();
     let mut gltf = Vec::new();
     for (i, o) in scene.objects.iter().enumerate() {
@@ -255,7 +310,42 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         environment,
         show_uv: false,
         mirror_face_size: None,
-        force_mip_fallback: std::env::var("SPECULA_MIP_FALLBACK").is_ok_and(|v| v == "1"),
+        force_mip_fallback,
         force_accum_pingpong: std::env::var("SPECULA_ACCUM_PINGPONG").is_ok_and(|v| v == "1"),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn height_maps_keep_what_the_sampler_returned_in_f32() {
+        let img = image_io::Rgba8 {
+            width: 3,
+            height: 1,
+            pixels: vec![[0, 9, 9, 9], [128, 0, 0, 0], [255, 1, 2, 3]],
+        };
+        let read = |t: &TextureData| -> Vec<f32> {
+            assert_eq!(t.format, vk::Format::R32_SFLOAT);
+            t.bytes
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect()
+        };
+        let unorm = TextureData::from_rgba8(&img, false).to_height();
+        assert_eq!(read(&unorm), vec![0.0, 128.0 / 255.0, 1.0]);
+        let srgb = TextureData::from_rgba8(&img, true).to_height();
+        let want = [0.0, ((128.0 / 255.0 + 0.055) / 1.055f64).powf(2.4), 1.0];
+        for (g, w) in read(&srgb).iter().zip(want) {
+            assert!((*g as f64 - w).abs() < 1e-6, "{g} vs {w}");
+        }
+        let f = image_io::Rgba32f {
+            width: 1,
+            height: 1,
+            pixels: vec![[0.3, 0.0, 0.0, 1.0]],
+        };
+        let half = TextureData::from_rgba32f(&f).to_height();
+        assert_eq!(read(&half), vec![half::f16::from_f32(0.3).to_f32()]);
+    }
 }
