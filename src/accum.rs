@@ -65,10 +65,12 @@ impl CameraSample {
 
 /// The sample sequence of the scene's pattern and seed, `sample_count` long.
 pub fn scene_samples(scene: &Scene) -> Vec<Sample> {
-    sampling::samples(
+    let j = Jitter::of(scene);
+    sampling::samples_varying(
         scene.output.pattern,
         sample_count(scene) as usize,
         scene.output.seed,
+        [j.pixel, j.lens, j.time],
     )
 }
 

@@ -359,11 +359,12 @@ pub struct ConvergenceRow {
     pub flip: f64,
 }
 
-pub const PATTERNS: [crate::scene::SamplePattern; 4] = [
+pub const PATTERNS: [crate::scene::SamplePattern; 5] = [
     crate::scene::SamplePattern::Random,
     crate::scene::SamplePattern::Stratified,
     crate::scene::SamplePattern::Halton,
     crate::scene::SamplePattern::R2,
+    crate::scene::SamplePattern::Sobol,
 ];
 
 /// Render `scene` with N = 1, 2, 4, ... `max` samples of each pattern and compare each with a
@@ -436,7 +437,7 @@ pub fn convergence_svg(rows: &[ConvergenceRow]) -> String {
         .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
     let px = |v: f64| m + (v - x0) / (x1 - x0).max(1e-9) * (w - 2.0 * m);
     let py = |v: f64| h - m - (v - y0) / (y1 - y0).max(1e-9) * (h - 2.0 * m);
-    let colors = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd"];
+    let colors = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"];
     let mut s = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n<line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>\n<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">GPU ms per frame (log, {:.2} .. {:.2})</text>\n<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">RMSE vs reference (log, {:.2e} .. {:.2e})</text>\n",
         h - m, w - m, h - m, h - m, w / 2.0, h - 20.0, 10f64.powf(x0), 10f64.powf(x1),

@@ -7,10 +7,15 @@
 //!   strata of each group are shuffled independently (pbrt's way) so the groups don't correlate.
 //! - `halton`: the radical inverse in bases 2, 3 (sub-pixel), 5, 7 (lens) and 11 (time), each
 //!   dimension with its own seeded Cranley-Patterson rotation.
-//! - `r2`: the generalised golden-ratio sequence (Roberts' R_d) for d = 5, seeded by a rotation:
-//!   one additive recurrence over the joint domain, so the dimensions decorrelate by construction.
-//!
-//! Owen-scrambled Sobol is not here: halton and r2 already reach the targets on our scenes.
+//! - `r2`: Roberts' R_2 sequence (the plastic constant's additive recurrence) for each 2D group
+//!   (sub-pixel, lens) and the golden-ratio R_1 for time, each with its own seeded rotation; the
+//!   lens and time groups read their sequence through a seeded shuffle of the sample index, so
+//!   the groups do not correlate. (One R_5 over the joint domain, as before, projects onto the
+//!   sub-pixel pair as a near-lattice that converges no better than random past 64 samples.)
+//! - `sobol`: Sobol' points over the dimensions the scene varies, each dimension Owen-scrambled
+//!   by a hash (Burley, "Practical Hash-based Owen Scrambling", JCGT 2020): one joint sequence,
+//!   its first dimensions given to the varying groups in the order sub-pixel, lens, time, so the
+//!   (0, 2)-sequence pair goes to whichever 2D group varies first. See [`samples_varying`].
 
 use crate::scene::SamplePattern;
 
@@ -81,17 +86,105 @@ pub fn grid(n: usize) -> (usize, usize) {
     (nx, n / nx)
 }
 
-/// The R_5 generator: 1 / phi_5^k, phi_5 the root of x^6 = x + 1.
-fn r5_alpha() -> [f64; 5] {
+/// The R_2 generator (1/rho, 1/rho^2), rho the plastic constant (rho^3 = rho + 1).
+fn r2_alpha() -> [f64; 2] {
     let mut g = 1.5f64;
     for _ in 0..64 {
-        g = (1.0 + g).powf(1.0 / 6.0);
+        g = (1.0 + g).powf(1.0 / 3.0);
     }
-    [1, 2, 3, 4, 5].map(|k| 1.0 / g.powi(k))
+    [1.0 / g, 1.0 / (g * g)]
 }
 
-/// `n` samples of `pattern`, seeded by `seed`.
+/// The golden ratio's conjugate, the R_1 generator.
+const R1_ALPHA: f64 = 0.618_033_988_749_894_8;
+
+/// Sobol' direction numbers (Joe and Kuo's primitive polynomials and initial m_k) for
+/// dimensions 1 to 4, as (degree s, coefficients a, m_1..m_s); dimension 0 is the van der
+/// Corput sequence in base 2.
+const SOBOL_POLYS: [(u32, u32, [u32; 3]); 4] = [
+    (1, 0, [1, 0, 0]),
+    (2, 1, [1, 3, 0]),
+    (3, 1, [1, 3, 1]),
+    (3, 2, [1, 1, 1]),
+];
+
+/// The 32 direction numbers v_k (as 0.32 fixed point) of Sobol' dimension `d` (0..5).
+pub fn sobol_directions(d: usize) -> [u32; 32] {
+    let mut v = [0u32; 32];
+    if d == 0 {
+        for (k, x) in v.iter_mut().enumerate() {
+            *x = 1u32 << (31 - k);
+        }
+        return v;
+    }
+    let (s, a, m) = SOBOL_POLYS[d - 1];
+    let s = s as usize;
+    for k in 0..32 {
+        v[k] = if k < s {
+            m[k] << (31 - k)
+        } else {
+            // v_k = a_1 v_{k-1} ^ ... ^ a_{s-1} v_{k-s+1} ^ v_{k-s} ^ (v_{k-s} >> s)
+            let mut x = v[k - s] ^ (v[k - s] >> s);
+            for j in 1..s {
+                if (a >> (s - 1 - j)) & 1 == 1 {
+                    x ^= v[k - j];
+                }
+            }
+            x
+        };
+    }
+    v
+}
+
+/// Point `i` of Sobol' dimension `d` as 0.32 fixed point (the XOR of the direction numbers of
+/// i's set bits).
+pub fn sobol_u32(dirs: &[u32; 32], mut i: u32) -> u32 {
+    let mut x = 0;
+    let mut k = 0;
+    while i != 0 {
+        if i & 1 == 1 {
+            x ^= dirs[k];
+        }
+        i >>= 1;
+        k += 1;
+    }
+    x
+}
+
+/// Hash-based Owen scrambling of a 0.32 fixed-point value (Burley 2020, after Laine and
+/// Karras): on the bit-reversed value every step lets a bit change only the bits above it
+/// (adding the seed; XOR with a product by an even constant), so in the value's own order
+/// each digit is flipped by a hash of the digits before it: a nested uniform scramble, which
+/// keeps every (t, m, s)-net property of the points it scrambles.
+pub fn owen_scramble(x: u32, seed: u32) -> u32 {
+    let mut v = x.reverse_bits();
+    v = v.wrapping_add(seed);
+    v ^= v.wrapping_mul(0x6c50_b47c);
+    v ^= v.wrapping_mul(0xb82f_1e52);
+    v ^= v.wrapping_mul(0xc7af_e638);
+    v ^= v.wrapping_mul(0x8d22_f6e6);
+    v.reverse_bits()
+}
+
+fn unit(x: u32) -> f64 {
+    x as f64 * (1.0 / 4_294_967_296.0)
+}
+
+/// `n` samples of `pattern`, seeded by `seed`, for a scene that varies every dimension.
 pub fn samples(pattern: SamplePattern, n: usize, seed: u64) -> Vec<Sample> {
+    samples_varying(pattern, n, seed, [true; 3])
+}
+
+/// `n` samples of `pattern`, seeded by `seed`, for a scene that varies the groups `varying`
+/// (sub-pixel, lens, time). Only `sobol` uses it: it gives its leading dimensions to the
+/// groups that vary (the others read further dimensions, unused); the other patterns are the
+/// same whatever varies.
+pub fn samples_varying(
+    pattern: SamplePattern,
+    n: usize,
+    seed: u64,
+    varying: [bool; 3],
+) -> Vec<Sample> {
     match pattern {
         SamplePattern::Random => (0..n as u64)
             .map(|i| {
@@ -138,12 +231,44 @@ pub fn samples(pattern: SamplePattern, n: usize, seed: u64) -> Vec<Sample> {
                 .collect()
         }
         SamplePattern::R2 => {
-            let a = r5_alpha();
+            let a = r2_alpha();
             let shift = |k| hash01(seed, u64::MAX - 1, k);
             let s = [shift(0), shift(1), shift(2), shift(3), shift(4)];
-            (0..n as u64)
+            let lens = permutation(seed, 201, n);
+            let time = permutation(seed, 202, n);
+            (0..n)
                 .map(|i| {
-                    let d = |k: usize| frac(s[k] + a[k] * i as f64);
+                    let (l, t) = (lens[i] as f64, time[i] as f64);
+                    let i = i as f64;
+                    Sample {
+                        pixel: [frac(s[0] + a[0] * i), frac(s[1] + a[1] * i)],
+                        lens: [frac(s[2] + a[0] * l), frac(s[3] + a[1] * l)],
+                        time: frac(s[4] + R1_ALPHA * t),
+                    }
+                })
+                .collect()
+        }
+        SamplePattern::Sobol => {
+            // Sobol' dimension of each of the five sample dimensions: the varying groups first.
+            let mut order = [0usize; 5];
+            let mut next = 0;
+            for pass in [true, false] {
+                for (group, dims) in [(0, &[0usize, 1][..]), (1, &[2, 3]), (2, &[4])] {
+                    if varying[group] == pass {
+                        for &d in dims {
+                            order[d] = next;
+                            next += 1;
+                        }
+                    }
+                }
+            }
+            let dirs: Vec<[u32; 32]> = order.iter().map(|&d| sobol_directions(d)).collect();
+            let seeds: Vec<u32> = (0..5)
+                .map(|k| (mix(seed ^ mix(0x50b0_1000 + k)) >> 32) as u32)
+                .collect();
+            (0..n as u32)
+                .map(|i| {
+                    let d = |k: usize| unit(owen_scramble(sobol_u32(&dirs[k], i), seeds[k]));
                     Sample {
                         pixel: [d(0), d(1)],
                         lens: [d(2), d(3)],
@@ -177,11 +302,12 @@ pub fn concentric_disk(u: [f64; 2]) -> [f64; 2] {
 mod tests {
     use super::*;
 
-    const ALL: [SamplePattern; 4] = [
+    const ALL: [SamplePattern; 5] = [
         SamplePattern::Random,
         SamplePattern::Stratified,
         SamplePattern::Halton,
         SamplePattern::R2,
+        SamplePattern::Sobol,
     ];
 
     fn dims(s: &Sample) -> [f64; 5] {
@@ -293,6 +419,7 @@ mod tests {
             SamplePattern::Stratified,
             SamplePattern::Halton,
             SamplePattern::R2,
+            SamplePattern::Sobol,
         ] {
             let s = samples(p, n, 1);
             // The groups, and pairs across groups (decorrelation across dimensions).
@@ -361,6 +488,7 @@ mod tests {
             SamplePattern::Stratified,
             SamplePattern::Halton,
             SamplePattern::R2,
+            SamplePattern::Sobol,
         ] {
             let s = slope(p);
             eprintln!("{p:?}: slope {s:.3} (random {random:.3})");
@@ -377,9 +505,178 @@ mod tests {
     }
 
     #[test]
-    fn r5_generator_solves_its_equation() {
-        let a = r5_alpha();
+    fn r2_generator_solves_its_equation() {
+        let a = r2_alpha();
         let g = 1.0 / a[0];
-        assert!((g.powi(6) - g - 1.0).abs() < 1e-12);
+        assert!((g.powi(3) - g - 1.0).abs() < 1e-12);
+        assert!((a[1] - a[0] * a[0]).abs() < 1e-15);
+        assert!((R1_ALPHA * R1_ALPHA + R1_ALPHA - 1.0).abs() < 1e-15);
+    }
+
+    /// The t of the 2D projection (a, b) of points 0..2^m of `f`: the smallest t such that
+    /// every elementary box of volume 2^(t - m) holds exactly 2^t points.
+    fn net_t(m: u32, f: impl Fn(u32) -> (f64, f64)) -> u32 {
+        let n = 1u32 << m;
+        let pts: Vec<(f64, f64)> = (0..n).map(&f).collect();
+        'next: for t in 0..=m {
+            for ka in 0..=(m - t) {
+                let kb = m - t - ka;
+                let mut count = vec![0u32; 1 << (m - t)];
+                for &(x, y) in &pts {
+                    let i = (x * (1u64 << ka) as f64) as usize;
+                    let j = (y * (1u64 << kb) as f64) as usize;
+                    count[i + (j << ka)] += 1;
+                }
+                if count.iter().any(|&c| c != 1 << t) {
+                    continue 'next;
+                }
+            }
+            return t;
+        }
+        m
+    }
+
+    #[test]
+    fn sobol_dimensions_are_0_1_sequences_and_the_first_pair_a_0_2_sequence() {
+        let dirs: Vec<[u32; 32]> = (0..5).map(sobol_directions).collect();
+        let x = |d: usize, i: u32| unit(sobol_u32(&dirs[d], i));
+        // Each dimension alone: every aligned block of 2^m points has one in each 1/2^m.
+        for (d, dir) in dirs.iter().enumerate() {
+            for m in 0..10u32 {
+                for block in 0..4u32 {
+                    let mut seen = vec![false; 1 << m];
+                    for i in 0..1u32 << m {
+                        let v = unit(sobol_u32(dir, (block << m) + i));
+                        let c = (v * (1u64 << m) as f64) as usize;
+                        assert!(!seen[c], "dim {d}, m {m}, block {block}");
+                        seen[c] = true;
+                    }
+                }
+            }
+        }
+        // Dimensions 0 and 1: a (0, m, 2)-net for every m (Sobol's (0, 2)-sequence).
+        for m in 0..=10 {
+            assert_eq!(net_t(m, |i| (x(0, i), x(1, i))), 0, "m {m}");
+        }
+        // Every other pair: a net with small t (Joe and Kuo's polynomials keep it low).
+        for a in 0..5 {
+            for b in a + 1..5 {
+                let t = net_t(10, |i| (x(a, i), x(b, i)));
+                eprintln!("sobol dims {a},{b}: t = {t} at 1024 points");
+                assert!(t <= 3, "dims {a},{b}: t {t}");
+            }
+        }
+        // Dimension 1 (x + 1, m_1 = 1): v_k is row k of Pascal's triangle mod 2 as binary
+        // fractions, v = 1/2, 3/4, 5/8; point i XORs the v of i's set bits.
+        let want = [0.0, 0.5, 0.75, 0.25, 0.625, 0.125, 0.375, 0.875];
+        for (i, w) in want.iter().enumerate() {
+            assert_eq!(x(1, i as u32), *w, "dim 1 point {i}");
+        }
+    }
+
+    #[test]
+    fn owen_scrambling_keeps_the_nets_and_randomises_each_point() {
+        let d0 = sobol_directions(0);
+        let d1 = sobol_directions(1);
+        for seed in [1u32, 0xdead_beef, 12345] {
+            let f = |i| {
+                (
+                    unit(owen_scramble(sobol_u32(&d0, i), seed)),
+                    unit(owen_scramble(sobol_u32(&d1, i), seed.wrapping_mul(3))),
+                )
+            };
+            for m in 0..=10 {
+                assert_eq!(net_t(m, f), 0, "seed {seed}, m {m}");
+            }
+            assert_ne!(f(1), (0.5, 0.5), "seed {seed} scrambles");
+        }
+        // One point over many seeds is uniform: 16 bins of 4096 seeds, within 5 sigma.
+        let mut bins = [0u32; 16];
+        for seed in 0..4096u32 {
+            let v = unit(owen_scramble(0x8000_0000, mix(seed as u64) as u32));
+            bins[(v * 16.0) as usize] += 1;
+        }
+        for b in bins {
+            assert!((b as f64 - 256.0).abs() < 5.0 * 15.5, "{bins:?}");
+        }
+    }
+
+    #[test]
+    fn sobol_gives_its_best_pair_to_the_first_varying_group() {
+        // Lens only (depth of field without antialiasing): the lens reads dimensions 0 and 1.
+        let s = samples_varying(SamplePattern::Sobol, 256, 5, [false, true, false]);
+        let t = net_t(8, |i| (s[i as usize].lens[0], s[i as usize].lens[1]));
+        assert_eq!(t, 0);
+        // Time with the sub-pixel offset: time reads dimension 2, a 1D (0, 1)-sequence.
+        let s = samples_varying(SamplePattern::Sobol, 64, 5, [true, false, true]);
+        let mut seen = [false; 64];
+        for x in &s {
+            let c = (x.time * 64.0) as usize;
+            assert!(!seen[c]);
+            seen[c] = true;
+        }
+        assert_eq!(
+            net_t(6, |i| (s[i as usize].pixel[0], s[i as usize].pixel[1])),
+            0
+        );
+    }
+
+    /// RMS error over random 4D half-spaces (a defocused straight edge: the sub-pixel offset
+    /// plus the lens point, concentric-mapped, shift the edge) of the covered fraction against
+    /// an exact reference by fine quadrature.
+    fn defocus_rmse(p: SamplePattern, n: usize) -> f64 {
+        let edges = 120;
+        let mut se = 0.0;
+        for e in 0..edges {
+            let ang = hash01(77, e, 0) * std::f64::consts::TAU;
+            let off = (hash01(77, e, 1) - 0.5) * 1.5;
+            let blur = 1.0 + 2.0 * hash01(77, e, 2);
+            let (nx, ny) = (ang.cos(), ang.sin());
+            let inside = |px: [f64; 2], lens: [f64; 2]| {
+                let d = concentric_disk(lens);
+                (px[0] - 0.5 + blur * d[0]) * nx + (px[1] - 0.5 + blur * d[1]) * ny < off
+            };
+            // Exact: with u = (p - 1/2).n (a sum of two centred uniforms of widths |nx|, |ny|)
+            // and v = d.n (the disk's projection, density 2/pi sqrt(1 - v^2), v = sin(theta)),
+            // the fraction is the integral of P(u < off - blur v); both by fine midpoint sums
+            // of continuous integrands.
+            let (a, b) = (nx.abs(), ny.abs());
+            let cdf_u = |z: f64| {
+                let q = 400;
+                (0..q)
+                    .map(|i| {
+                        let x = ((i as f64 + 0.5) / q as f64 - 0.5) * a;
+                        ((z - x) / b.max(1e-12) + 0.5).clamp(0.0, 1.0)
+                    })
+                    .sum::<f64>()
+                    / q as f64
+            };
+            let q = 400;
+            let exact = (0..q)
+                .map(|i| {
+                    let th = ((i as f64 + 0.5) / q as f64 - 0.5) * std::f64::consts::PI;
+                    let w = 2.0 / std::f64::consts::PI * th.cos().powi(2);
+                    cdf_u(off - blur * th.sin()) * w * std::f64::consts::PI / q as f64
+                })
+                .sum::<f64>();
+            let est = samples(p, n, e)
+                .iter()
+                .filter(|s| inside(s.pixel, s.lens))
+                .count() as f64
+                / n as f64;
+            se += (est - exact).powi(2);
+        }
+        (se / edges as f64).sqrt()
+    }
+
+    #[test]
+    fn sobol_integrates_a_defocused_edge_best() {
+        let r: Vec<(SamplePattern, f64)> = ALL.iter().map(|&p| (p, defocus_rmse(p, 64))).collect();
+        eprintln!("defocused edge, RMSE at 64 samples: {r:?}");
+        let get = |q| r.iter().find(|x| x.0 == q).unwrap().1;
+        let sobol = get(SamplePattern::Sobol);
+        assert!(sobol < 0.6 * get(SamplePattern::Random), "{r:?}");
+        assert!(sobol < get(SamplePattern::Halton), "{r:?}");
+        assert!(sobol < get(SamplePattern::R2), "{r:?}");
     }
 }
