@@ -7,11 +7,10 @@
 //!   strata of each group are shuffled independently (pbrt's way) so the groups don't correlate.
 //! - `halton`: the radical inverse in bases 2, 3 (sub-pixel), 5, 7 (lens) and 11 (time), each
 //!   dimension with its own seeded Cranley-Patterson rotation.
-//! - `r2`: Roberts' R_2 sequence (the plastic constant's additive recurrence) for each 2D group
-//!   (sub-pixel, lens) and the golden-ratio R_1 for time, each with its own seeded rotation; the
-//!   lens and time groups read their sequence through a seeded shuffle of the sample index, so
-//!   the groups do not correlate. (One R_5 over the joint domain, as before, projects onto the
-//!   sub-pixel pair as a near-lattice that converges no better than random past 64 samples.)
+//! - `r2`: Roberts' generalised golden-ratio sequence R_5 over the joint domain, seeded by a
+//!   rotation, except where only one 2D group varies (antialiasing alone, or a lens alone): R_2
+//!   there, since R_5's pair projections are near-lattices (the sub-pixel pair converged no
+//!   better than random past 64 samples).
 //! - `sobol`: Sobol' points over the dimensions the scene varies, each dimension Owen-scrambled
 //!   by a hash (Burley, "Practical Hash-based Owen Scrambling", JCGT 2020): one joint sequence,
 //!   its first dimensions given to the varying groups in the order sub-pixel, lens, time, so the
@@ -86,17 +85,15 @@ pub fn grid(n: usize) -> (usize, usize) {
     (nx, n / nx)
 }
 
-/// The R_2 generator (1/rho, 1/rho^2), rho the plastic constant (rho^3 = rho + 1).
-fn r2_alpha() -> [f64; 2] {
+/// Roberts' R_d generator: 1 / phi_d^k for k = 1..d, phi_d the root of x^(d+1) = x + 1
+/// (d = 1: the golden ratio; d = 2: the plastic constant).
+fn rd_alpha(d: usize) -> Vec<f64> {
     let mut g = 1.5f64;
     for _ in 0..64 {
-        g = (1.0 + g).powf(1.0 / 3.0);
+        g = (1.0 + g).powf(1.0 / (d as f64 + 1.0));
     }
-    [1.0 / g, 1.0 / (g * g)]
+    (1..=d as i32).map(|k| 1.0 / g.powi(k)).collect()
 }
-
-/// The golden ratio's conjugate, the R_1 generator.
-const R1_ALPHA: f64 = 0.618_033_988_749_894_8;
 
 /// Sobol' direction numbers (Joe and Kuo's primitive polynomials and initial m_k) for
 /// dimensions 1 to 4, as (degree s, coefficients a, m_1..m_s); dimension 0 is the van der
@@ -176,9 +173,9 @@ pub fn samples(pattern: SamplePattern, n: usize, seed: u64) -> Vec<Sample> {
 }
 
 /// `n` samples of `pattern`, seeded by `seed`, for a scene that varies the groups `varying`
-/// (sub-pixel, lens, time). Only `sobol` uses it: it gives its leading dimensions to the
-/// groups that vary (the others read further dimensions, unused); the other patterns are the
-/// same whatever varies.
+/// (sub-pixel, lens, time). `sobol` and `r2` use it: they give their leading dimensions to
+/// the groups that vary (the others read further dimensions, unused); with every group varying
+/// they are [`samples`]. The other patterns are the same whatever varies.
 pub fn samples_varying(
     pattern: SamplePattern,
     n: usize,
@@ -231,25 +228,44 @@ pub fn samples_varying(
                 .collect()
         }
         SamplePattern::R2 => {
-            let a = r2_alpha();
+            // One R_5 over the joint domain, except where a single 2D group varies (the
+            // sub-pixel offset alone, or the lens alone): R_5's 2D projections are near-lattices
+            // (the sub-pixel pair converged no better than random from 64 to 256 samples on
+            // scenes/antialias.toml), and R_2 is that group's own sequence. With three or more
+            // dimensions R_5 stays: on scenes/motion_blur.toml it measured better than R_3
+            // (RMSE 0.0070 against 0.0095 at 32 samples, mean of 5 seeds).
+            let groups: [&[usize]; 3] = [&[0, 1], &[2, 3], &[4]];
+            let d = (0..3)
+                .filter(|&g| varying[g])
+                .map(|g| groups[g].len())
+                .sum::<usize>();
+            let mut a = [0.0; 5];
+            a.copy_from_slice(&rd_alpha(5));
+            if d == 2 {
+                let g = (0..3).find(|&g| varying[g]).expect("d = 2");
+                let a2 = rd_alpha(2);
+                for (j, &k) in groups[g].iter().enumerate() {
+                    a[k] = a2[j];
+                }
+            }
             let shift = |k| hash01(seed, u64::MAX - 1, k);
             let s = [shift(0), shift(1), shift(2), shift(3), shift(4)];
-            let lens = permutation(seed, 201, n);
-            let time = permutation(seed, 202, n);
-            (0..n)
+            (0..n as u64)
                 .map(|i| {
-                    let (l, t) = (lens[i] as f64, time[i] as f64);
-                    let i = i as f64;
+                    let d = |k: usize| frac(s[k] + a[k] * i as f64);
                     Sample {
-                        pixel: [frac(s[0] + a[0] * i), frac(s[1] + a[1] * i)],
-                        lens: [frac(s[2] + a[0] * l), frac(s[3] + a[1] * l)],
-                        time: frac(s[4] + R1_ALPHA * t),
+                        pixel: [d(0), d(1)],
+                        lens: [d(2), d(3)],
+                        time: d(4),
                     }
                 })
                 .collect()
         }
         SamplePattern::Sobol => {
-            // Sobol' dimension of each of the five sample dimensions: the varying groups first.
+            // Sobol' dimension of each of the five sample dimensions: the varying groups first,
+            // in the order sub-pixel, lens, time, so the (0, 2)-sequence pair (dimensions 0, 1)
+            // goes to the first 2D group that varies. (Lens first measured worse on
+            // scenes/defocus_edge.toml: 93 samples to random's 256-sample error, against 78.)
             let mut order = [0usize; 5];
             let mut next = 0;
             for pass in [true, false] {
@@ -440,6 +456,10 @@ mod tests {
     /// RMS error, over many half-plane edges through the pixel, of the covered fraction that
     /// `n` sub-pixel samples estimate against the exact (analytic, by fine quadrature) area.
     fn edge_rmse(p: SamplePattern, n: usize) -> f64 {
+        edge_rmse_varying(p, n, [true; 3])
+    }
+
+    fn edge_rmse_varying(p: SamplePattern, n: usize, varying: [bool; 3]) -> f64 {
         let edges = 200;
         let mut se = 0.0;
         for e in 0..edges {
@@ -456,7 +476,7 @@ mod tests {
                 }
             }
             let exact = exact as f64 / (q * q) as f64;
-            let est = samples(p, n, e)
+            let est = samples_varying(p, n, e, varying)
                 .iter()
                 .filter(|s| inside(s.pixel[0], s.pixel[1]))
                 .count() as f64
@@ -497,6 +517,24 @@ mod tests {
     }
 
     #[test]
+    fn r2_keeps_converging_past_64_samples_on_antialiasing_alone() {
+        // R_5's sub-pixel projection (every dimension varying) against R_2 (antialiasing
+        // alone): from 64 to 256 samples the error of R_2 falls well below half.
+        let pix = [true, false, false];
+        let (r5_64, r5_256) = (
+            edge_rmse(SamplePattern::R2, 64),
+            edge_rmse(SamplePattern::R2, 256),
+        );
+        let (r2_64, r2_256) = (
+            edge_rmse_varying(SamplePattern::R2, 64, pix),
+            edge_rmse_varying(SamplePattern::R2, 256, pix),
+        );
+        eprintln!("R5 projection: {r5_64:.5} -> {r5_256:.5}; R2: {r2_64:.5} -> {r2_256:.5}");
+        assert!(r2_256 < 0.4 * r2_64, "R2 {r2_64} -> {r2_256}");
+        assert!(r2_256 < r5_256, "R2 {r2_256} vs R5 {r5_256}");
+    }
+
+    #[test]
     fn radical_inverse_known_values() {
         assert_eq!(radical_inverse(2, 1), 0.5);
         assert_eq!(radical_inverse(2, 3), 0.75);
@@ -505,12 +543,44 @@ mod tests {
     }
 
     #[test]
-    fn r2_generator_solves_its_equation() {
-        let a = r2_alpha();
-        let g = 1.0 / a[0];
-        assert!((g.powi(3) - g - 1.0).abs() < 1e-12);
-        assert!((a[1] - a[0] * a[0]).abs() < 1e-15);
-        assert!((R1_ALPHA * R1_ALPHA + R1_ALPHA - 1.0).abs() < 1e-15);
+    fn rd_generators_solve_their_equations() {
+        for d in 1..=5 {
+            let a = rd_alpha(d);
+            let g = 1.0 / a[0];
+            assert!((g.powi(d as i32 + 1) - g - 1.0).abs() < 1e-12, "d {d}");
+            for k in 1..d {
+                assert!((a[k] - a[0].powi(k as i32 + 1)).abs() < 1e-14);
+            }
+        }
+        // The golden ratio's conjugate and the plastic constant.
+        assert!((rd_alpha(1)[0] - 0.618_033_988_749_894_8).abs() < 1e-15);
+        assert!((1.0 / rd_alpha(2)[0] - 1.324_717_957_244_746).abs() < 1e-14);
+    }
+
+    #[test]
+    fn r2_over_every_dimension_is_the_r5_sequence_and_over_two_the_r2() {
+        // All five vary: one R_5 (as before this change: existing r2 renders are unchanged).
+        let g5 = rd_alpha(5);
+        let s = samples(SamplePattern::R2, 8, 3);
+        let s0 = s[0];
+        for (i, x) in s.iter().enumerate() {
+            let want = frac(s0.time + g5[4] * i as f64);
+            assert!((x.time - want).abs() < 1e-12);
+        }
+        // Sub-pixel and time (scenes/motion_blur.toml): the same R_5 samples as before.
+        assert_eq!(
+            samples_varying(SamplePattern::R2, 8, 3, [true, false, true]),
+            samples(SamplePattern::R2, 8, 3)
+        );
+        // Only the sub-pixel offset: R_2 there, the plastic constant's generator.
+        let g2 = rd_alpha(2);
+        let s = samples_varying(SamplePattern::R2, 8, 3, [true, false, false]);
+        for (i, x) in s.iter().enumerate() {
+            for k in 0..2 {
+                let want = frac(s[0].pixel[k] + g2[k] * i as f64);
+                assert!((x.pixel[k] - want).abs() < 1e-12);
+            }
+        }
     }
 
     /// The t of the 2D projection (a, b) of points 0..2^m of `f`: the smallest t such that
@@ -603,11 +673,14 @@ mod tests {
 
     #[test]
     fn sobol_gives_its_best_pair_to_the_first_varying_group() {
-        // Lens only (depth of field without antialiasing): the lens reads dimensions 0 and 1.
+        let pair = |s: &[Sample], f: fn(&Sample) -> (f64, f64)| net_t(8, |i| f(&s[i as usize]));
+        // Sub-pixel and lens: the sub-pixel offset reads dimensions 0 and 1, a (0, 2)-sequence.
+        let s = samples_varying(SamplePattern::Sobol, 256, 5, [true, true, false]);
+        assert_eq!(pair(&s, |x| (x.pixel[0], x.pixel[1])), 0);
+        // The lens alone: the lens gets it.
         let s = samples_varying(SamplePattern::Sobol, 256, 5, [false, true, false]);
-        let t = net_t(8, |i| (s[i as usize].lens[0], s[i as usize].lens[1]));
-        assert_eq!(t, 0);
-        // Time with the sub-pixel offset: time reads dimension 2, a 1D (0, 1)-sequence.
+        assert_eq!(pair(&s, |x| (x.lens[0], x.lens[1])), 0);
+        // Time with the sub-pixel offset: time reads dimension 2, a (0, 1)-sequence.
         let s = samples_varying(SamplePattern::Sobol, 64, 5, [true, false, true]);
         let mut seen = [false; 64];
         for x in &s {
@@ -615,10 +688,6 @@ mod tests {
             assert!(!seen[c]);
             seen[c] = true;
         }
-        assert_eq!(
-            net_t(6, |i| (s[i as usize].pixel[0], s[i as usize].pixel[1])),
-            0
-        );
     }
 
     /// RMS error over random 4D half-spaces (a defocused straight edge: the sub-pixel offset
