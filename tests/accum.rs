@@ -503,7 +503,7 @@ fn bench_convergence_writes_rows_and_a_plot() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 4 * 3); // 4 patterns x N = 1, 2, 4
+    assert_eq!(rows.len(), 5 * 3); // 5 patterns x N = 1, 2, 4
     for r in rows {
         for k in ["samples", "pattern", "gpu_ms", "rmse", "psnr", "flip"] {
             assert!(!r[k].is_null(), "{k} missing in {r}");
@@ -511,7 +511,7 @@ fn bench_convergence_writes_rows_and_a_plot() {
     }
     assert_eq!(v["reference_samples"], 64);
     let svg = std::fs::read_to_string(json.with_extension("svg")).unwrap();
-    assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() == 4);
+    assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() == 5);
     // A bad maximum is the user's to fix: exit 2, one line.
     let (code, _, err) = specula(&["bench", "--convergence", "--max-samples", "3"], &[]);
     assert_eq!(code, 2, "{err}");
