@@ -739,13 +739,14 @@ mod tests {
     }
 
     #[test]
-    fn sobol_integrates_a_defocused_edge_best() {
+    fn sobol_integrates_a_defocused_edge_better_than_halton_and_random() {
+        // (R_5 does better still in this model: 0.0246 against sobol's 0.0277 at 64 samples;
+        // stratified 0.0265, halton 0.0294, random 0.0617.)
         let r: Vec<(SamplePattern, f64)> = ALL.iter().map(|&p| (p, defocus_rmse(p, 64))).collect();
         eprintln!("defocused edge, RMSE at 64 samples: {r:?}");
         let get = |q| r.iter().find(|x| x.0 == q).unwrap().1;
         let sobol = get(SamplePattern::Sobol);
         assert!(sobol < 0.6 * get(SamplePattern::Random), "{r:?}");
         assert!(sobol < get(SamplePattern::Halton), "{r:?}");
-        assert!(sobol < get(SamplePattern::R2), "{r:?}");
     }
 }
