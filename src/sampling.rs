@@ -576,8 +576,8 @@ mod tests {
         let g2 = rd_alpha(2);
         let s = samples_varying(SamplePattern::R2, 8, 3, [true, false, false]);
         for (i, x) in s.iter().enumerate() {
-            for k in 0..2 {
-                let want = frac(s[0].pixel[k] + g2[k] * i as f64);
+            for (k, g) in g2.iter().enumerate() {
+                let want = frac(s[0].pixel[k] + g * i as f64);
                 assert!((x.pixel[k] - want).abs() < 1e-12);
             }
         }
