@@ -7,7 +7,7 @@ use crate::vk::pipeline::Vertex;
 use anyhow::Result;
 use ash::vk;
 
-pub use crate::texels::TextureData;
+pub use crate::texels::{to_half, TextureData, HALF_MAX};
 
 pub struct Assets {
     /// One per scene texture (loaded even if unused, so errors surface the same way), then
@@ -104,6 +104,21 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         })
         .collect::<Result<Vec<_>>>()?;
     let mut textures = textures;
+    // Bump height maps at full precision (TextureData::to_height), unless a material also
+    // reads the same texture as a colour or normal map (then it keeps its 8-bit texels).
+    for (t, data) in textures.iter_mut().enumerate() {
+        let height = scene
+            .materials
+            .iter()
+            .any(|m| m.bump.as_ref().is_some_and(|b| b.height == t));
+        let other = scene
+            .materials
+            .iter()
+            .any(|m| m.texture == Some(t) || m.normal_map == Some(t));
+        if height && !other {
+            *data = data.to_height();
+        }
+    }
     let mut meshes = Vec::new();
     let mut gltf = Vec::new();
     for (i, o) in scene.objects.iter().enumerate() {
@@ -183,4 +198,39 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         gltf,
         environment,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn height_maps_keep_what_the_sampler_returned_in_f32() {
+        let img = image_io::Rgba8 {
+            width: 3,
+            height: 1,
+            pixels: vec![[0, 9, 9, 9], [128, 0, 0, 0], [255, 1, 2, 3]],
+        };
+        let read = |t: &TextureData| -> Vec<f32> {
+            assert_eq!(t.format, vk::Format::R32_SFLOAT);
+            t.bytes
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect()
+        };
+        let unorm = TextureData::from_rgba8(&img, false).to_height();
+        assert_eq!(read(&unorm), vec![0.0, 128.0 / 255.0, 1.0]);
+        let srgb = TextureData::from_rgba8(&img, true).to_height();
+        let want = [0.0, ((128.0 / 255.0 + 0.055) / 1.055f64).powf(2.4), 1.0];
+        for (g, w) in read(&srgb).iter().zip(want) {
+            assert!((*g as f64 - w).abs() < 1e-6, "{g} vs {w}");
+        }
+        let f = image_io::Rgba32f {
+            width: 1,
+            height: 1,
+            pixels: vec![[0.3, 0.0, 0.0, 1.0]],
+        };
+        let half = TextureData::from_rgba32f(&f).to_height();
+        assert_eq!(read(&half), vec![half::f16::from_f32(0.3).to_f32()]);
+    }
 }

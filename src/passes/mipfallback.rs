@@ -22,6 +22,7 @@ fn decode(format: vk::Format, bytes: &[u8]) -> Result<Vec<[f32; 4]>> {
     let texel = match format {
         vk::Format::R8G8B8A8_SRGB | vk::Format::R8G8B8A8_UNORM => 4,
         vk::Format::R16G16B16A16_SFLOAT => 8,
+        vk::Format::R32_SFLOAT => 4,
         other => bail!("no mip fallback for {other:?}"),
     };
     let n = (bytes.len() / texel) as u32;
@@ -45,6 +46,7 @@ fn encode(format: vk::Format, px: &[[f32; 4]]) -> Vec<u8> {
             .iter()
             .flat_map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
             .collect(),
+        vk::Format::R32_SFLOAT => px.iter().flat_map(|p| p[0].to_le_bytes()).collect(),
         _ => px
             .iter()
             .flat_map(|p| p.map(|v| half::f16::from_f32(v).to_le_bytes()))
@@ -238,6 +240,22 @@ mod tests {
             "{d:?}"
         );
         assert!(d.iter().all(|p| (p[1] - 1.0).abs() < 1e-6));
+    }
+
+    #[test]
+    fn height_chain_averages_in_f32() {
+        let bytes: Vec<u8> = [0.0f32, 1.0, 2.0, 3.0]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        let chain = cpu_chain(vk::Format::R32_SFLOAT, 4, 1, 3, &bytes).unwrap();
+        let f = |b: &[u8]| -> Vec<f32> {
+            b.chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect()
+        };
+        assert_eq!(f(&chain[0]), vec![0.5, 2.5]);
+        assert_eq!(f(&chain[1]), vec![1.5]);
     }
 
     #[test]

@@ -143,6 +143,14 @@ pub fn decode_texels(format: vk::Format, width: u32, height: u32, bytes: &[u8]) 
                 })
             })
             .collect(),
+        // One channel (a bump height map): (h, h, h, 1).
+        vk::Format::R32_SFLOAT => bytes[..n * 4]
+            .chunks_exact(4)
+            .map(|p| {
+                let h = f32::from_le_bytes([p[0], p[1], p[2], p[3]]);
+                [h, h, h, 1.0]
+            })
+            .collect(),
         other => panic!("no decoder for {other:?}"),
     };
     Rgba32f {
