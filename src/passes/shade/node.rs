@@ -198,17 +198,28 @@ impl ShadeView {
                 env = Some(EnvSet::new(gpu, b.images, b.uniforms)?);
             }
         }
+        let desc = ctx.desc;
+        // A 32-bit float target keeps the whole range; the shader clamps to 65504 elsewhere.
+        let target_format = desc.image(self.targets.color).format;
+        let wide = u32::from(target_format == vk::Format::R32G32B32A32_SFLOAT);
+        let mut frame = frame_uniforms(scene, &self.view)?;
+        frame.counts[2] = wide;
         let samples = match self.output {
-            ShadeOutput::Accumulate { pingpong } => Some(self.samples(scene, &draws, pingpong)?),
+            ShadeOutput::Accumulate { pingpong } => {
+                let mut d = self.samples(scene, &draws, pingpong)?;
+                for f in &mut d.frames {
+                    f.counts[2] = wide;
+                }
+                Some(d)
+            }
             _ => None,
         };
-        let desc = ctx.desc;
         let setup = ShadeSetup {
             targets: self.targets,
             white: self.white,
             color_format: desc.image(self.targets.color).format,
             depth_format: desc.image(self.targets.depth).format,
-            frame: frame_uniforms(scene, &self.view)?,
+            frame,
             materials: &materials,
             meshes,
             draws,
