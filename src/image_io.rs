@@ -257,7 +257,7 @@ pub fn sanitize(img: &mut Rgba32f) -> usize {
 
 /// The largest side of an image file that loads (a texture, an environment, a `diff` or
 /// `envmap` input, a glTF image): the scene format's output and texture limit.
-pub const MAX_IMAGE_SIDE: u32 = crate::scene::MAX_IMAGE_SIDE;
+pub const MAX_IMAGE_SIDE: u32 = 16384;
 /// The most pixels an image file may have (8192 x 8192), whatever its format and channels.
 pub const MAX_IMAGE_PIXELS: u64 = 1 << 26;
 /// The most bytes of samples an EXR file's layers and channels may hold together.

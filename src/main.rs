@@ -48,70 +48,7 @@ enum Command {
         dev: DeviceArgs,
     },
     /// Time every pass of the frame graph on the GPU (medians over frames).
-    Bench {
-        scene: Option<PathBuf>,
-        /// Frames to measure.
-        #[arg(long, default_value_t = 20)]
-        frames: u32,
-        /// Frames to run first, unmeasured (the first pays for the driver's shader JIT).
-        #[arg(long, default_value_t = 1)]
-        warmup: u32,
-        /// Keep measuring past --frames until this many seconds have passed.
-        #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
-        min_time: f64,
-        /// Write one row per frame and pass as CSV.
-        #[arg(long, value_name = "FILE")]
-        csv: Option<PathBuf>,
-        /// Write the measured frames as Chrome trace / Perfetto JSON.
-        #[arg(long, value_name = "FILE")]
-        trace: Option<PathBuf>,
-        /// Store this run as baseline NAME (specula-baselines/NAME.json).
-        #[arg(long, value_name = "NAME")]
-        save_baseline: Option<String>,
-        /// Compare with baseline NAME, or a bench JSON file: per pass the change, its 95% interval, a verdict.
-        #[arg(long, value_name = "NAME|FILE")]
-        baseline: Option<String>,
-        /// Interleave the frames of OTHER.toml with this scene's and compare the two.
-        #[arg(long, value_name = "OTHER.toml")]
-        versus: Option<PathBuf>,
-        /// The change, in percent, that a verdict of regressed or improved needs.
-        #[arg(long, value_name = "PCT", default_value_t = 5.0)]
-        threshold: f64,
-        /// Exit 1 when a pass regressed against --baseline or --versus.
-        #[arg(long)]
-        fail_on_regression: bool,
-        /// Also write the results as JSON.
-        #[arg(long, value_name = "FILE")]
-        json: Option<PathBuf>,
-        /// Render once per filter mode against a supersampled reference: GPU ms, RMSE, PSNR, FLIP.
-        #[arg(long)]
-        filters: bool,
-        #[arg(long, requires = "height")]
-        width: Option<u32>,
-        #[arg(long, requires = "width")]
-        height: Option<u32>,
-        /// Error against a 16x-samples reference for N = 1, 2, 4, ... samples of each pattern
-        /// (rows, fitted slopes, and an SVG plot beside --json or convergence.svg).
-        #[arg(long)]
-        convergence: bool,
-        /// GPU ms of the translucent work, sorted against weighted blended OIT, and the
-        /// weighted image's RMSE / PSNR / FLIP against the sorted one.
-        #[arg(long)]
-        transparency: bool,
-        /// The largest N of --convergence (a power of two).
-        #[arg(long, default_value_t = 256, requires = "convergence")]
-        max_samples: u32,
-        /// Time the scene at 1 and at N samples, frames alternated: the accumulation's cost
-        /// per sample against the main pass.
-        #[arg(long, value_name = "N")]
-        accum_overhead: Option<u32>,
-        /// Force the first curved mirror's cube face to 64, 128, 256, 512 and 1024: GPU ms of
-        /// its pre-pass and mips, and its reflection's error against the 1024 render.
-        #[arg(long)]
-        mirror_sizes: bool,
-        #[command(flatten)]
-        dev: DeviceArgs,
-    },
+    Bench(BenchCmd),
     /// Print the compiled frame graph: passes, images, barriers.
     Graph {
         scene: Option<PathBuf>,
@@ -216,6 +153,107 @@ struct CheckCli {
     reruns: Option<u32>,
 }
 
+#[derive(Args)]
+struct BenchCmd {
+    scene: Option<PathBuf>,
+    /// Frames to measure.
+    #[arg(long, default_value_t = 20)]
+    frames: u32,
+    /// Frames to run first, unmeasured (the first pays for the driver's shader JIT).
+    #[arg(long, default_value_t = 1)]
+    warmup: u32,
+    /// Keep measuring past --frames until this many seconds have passed.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    min_time: f64,
+    /// Write one row per frame and pass as CSV.
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// Write the measured frames as Chrome trace / Perfetto JSON.
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+    /// Store this run as baseline NAME (specula-baselines/NAME.json).
+    #[arg(long, value_name = "NAME")]
+    save_baseline: Option<String>,
+    /// Compare with baseline NAME, or a bench JSON file: per pass the change, its 95% interval, a verdict.
+    #[arg(long, value_name = "NAME|FILE")]
+    baseline: Option<String>,
+    /// Interleave the frames of OTHER.toml with this scene's and compare the two.
+    #[arg(long, value_name = "OTHER.toml")]
+    versus: Option<PathBuf>,
+    /// The change, in percent, that a verdict of regressed or improved needs.
+    #[arg(long, value_name = "PCT", default_value_t = 5.0)]
+    threshold: f64,
+    /// Exit 1 when a pass regressed against --baseline or --versus.
+    #[arg(long)]
+    fail_on_regression: bool,
+    /// Also write the results as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Render once per filter mode against a supersampled reference: GPU ms, RMSE, PSNR, FLIP.
+    #[arg(long)]
+    filters: bool,
+    #[arg(long, requires = "height")]
+    width: Option<u32>,
+    #[arg(long, requires = "width")]
+    height: Option<u32>,
+    /// Error against a 16x-samples reference for N = 1, 2, 4, ... samples of each pattern
+    /// (rows, fitted slopes, and an SVG plot beside --json or convergence.svg).
+    #[arg(long)]
+    convergence: bool,
+    /// GPU ms of the translucent work, sorted against weighted blended OIT, and the
+    /// weighted image's RMSE / PSNR / FLIP against the sorted one.
+    #[arg(long)]
+    transparency: bool,
+    /// The largest N of --convergence (a power of two).
+    #[arg(long, default_value_t = 256, requires = "convergence")]
+    max_samples: u32,
+    /// Time the scene at 1 and at N samples, frames alternated: the accumulation's cost
+    /// per sample against the main pass.
+    #[arg(long, value_name = "N")]
+    accum_overhead: Option<u32>,
+    /// Force the first curved mirror's cube face to 64, 128, 256, 512 and 1024: GPU ms of
+    /// its pre-pass and mips, and its reflection's error against the 1024 render.
+    #[arg(long)]
+    mirror_sizes: bool,
+    #[command(flatten)]
+    dev: DeviceArgs,
+}
+
+impl BenchCmd {
+    /// The study the flags ask for, or the frame bench.
+    fn run(self) -> anyhow::Result<u8> {
+        let args = bench::BenchArgs {
+            scene: self.scene,
+            filters: self.filters,
+            frames: self.frames,
+            warmup: self.warmup,
+            min_time: self.min_time,
+            csv: self.csv,
+            trace: self.trace,
+            save_baseline: self.save_baseline,
+            baseline: self.baseline,
+            versus: self.versus,
+            threshold: self.threshold,
+            fail_on_regression: self.fail_on_regression,
+            json: self.json,
+            size: self.width.zip(self.height),
+            validate: self.dev.validate,
+            device: self.dev.device,
+        };
+        if self.mirror_sizes {
+            bench::mirror_sizes::bench_mirror_sizes(&args)
+        } else if let Some(n) = self.accum_overhead {
+            bench::accum_overhead::bench_accum_overhead(&args, n)
+        } else if self.convergence {
+            bench::convergence::bench_convergence(&args, self.max_samples)
+        } else if self.transparency {
+            bench::transparency::bench_transparency(&args)
+        } else {
+            bench::bench(&args)
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum EnvTo {
     Cube,
@@ -243,10 +281,8 @@ fn cap(line: String) -> String {
     }
 }
 
-fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    specula::image_io::remove_temporaries_on_signals();
-    // A bug must still be one line, not a backtrace.
+/// A bug must still be one line, not a backtrace.
+fn one_line_panics() {
     std::panic::set_hook(Box::new(|info| {
         let msg = info
             .payload()
@@ -263,6 +299,12 @@ fn main() -> ExitCode {
             cap(msg.replace('\n', " "))
         );
     }));
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    specula::image_io::remove_temporaries_on_signals();
+    one_line_panics();
     // Usage errors on one line too (help and --version print as clap does).
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
@@ -293,59 +335,7 @@ fn main() -> ExitCode {
             validate: dev.validate,
             device: dev.device,
         }),
-        Command::Bench {
-            scene,
-            frames,
-            warmup,
-            min_time,
-            csv,
-            trace,
-            save_baseline,
-            baseline,
-            versus,
-            threshold,
-            fail_on_regression,
-            json,
-            filters,
-            width,
-            height,
-            convergence,
-            transparency,
-            max_samples,
-            accum_overhead,
-            mirror_sizes,
-            dev,
-        } => {
-            let args = bench::BenchArgs {
-                scene,
-                filters,
-                frames,
-                warmup,
-                min_time,
-                csv,
-                trace,
-                save_baseline,
-                baseline,
-                versus,
-                threshold,
-                fail_on_regression,
-                json,
-                size: width.zip(height),
-                validate: dev.validate,
-                device: dev.device,
-            };
-            if mirror_sizes {
-                bench::mirror_sizes::bench_mirror_sizes(&args)
-            } else if let Some(n) = accum_overhead {
-                bench::accum_overhead::bench_accum_overhead(&args, n)
-            } else if convergence {
-                bench::convergence::bench_convergence(&args, max_samples)
-            } else if transparency {
-                bench::transparency::bench_transparency(&args)
-            } else {
-                bench::bench(&args)
-            }
-        }
+        Command::Bench(b) => b.run(),
         Command::Graph {
             scene,
             dot,

@@ -316,8 +316,9 @@ set = ["output.background=[0.9, 0.1, 0.1]"]
     );
     let (o, m) = outcome(&r, "panics");
     assert_eq!(o, "crash");
+    // The binary's panic hook says a panic in one line (issue 12).
     assert!(
-        m.contains("panicked at") && m.contains("injected panic"),
+        m.contains("internal error (a bug)") && m.contains("injected panic"),
         "{m}"
     );
     let (o, m) = outcome(&r, "quits");

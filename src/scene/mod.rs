@@ -29,6 +29,7 @@
 
 mod error;
 mod gltf;
+mod gltf_files;
 mod mesh;
 mod parse;
 mod procedural;

@@ -9,7 +9,7 @@ use crate::scene::error::{ErrorKind, SceneError};
 use crate::scene::types::*;
 
 /// The largest output and texture side accepted before the device is known.
-pub const MAX_IMAGE_SIDE: u32 = 16384;
+pub const MAX_IMAGE_SIDE: u32 = crate::image_io::MAX_IMAGE_SIDE;
 /// The largest `filter.anisotropy` the format accepts.
 pub const MAX_ANISOTROPY: u32 = 16;
 /// The most lights a scene may have: the shade pass's uniform array
@@ -125,7 +125,18 @@ impl Check<'_> {
 
 pub(crate) fn validate(scene: &Scene) -> R {
     let c = Check { scene };
+    output(&c, scene)?;
+    camera(&c, scene)?;
+    lights(&c, scene)?;
+    environment_and_fog(&c, scene)?;
+    textures(&c, scene)?;
+    materials(&c, scene)?;
+    objects(&c, scene)?;
+    Ok(())
+}
 
+/// The output table.
+fn output(c: &Check, scene: &Scene) -> R {
     let o = &scene.output;
     c.int_range("output.width", o.width, 1, MAX_IMAGE_SIDE)?;
     c.int_range("output.height", o.height, 1, MAX_IMAGE_SIDE)?;
@@ -133,7 +144,11 @@ pub(crate) fn validate(scene: &Scene) -> R {
         return Err(c.err("output.samples", "must be >= 1, got 0"));
     }
     c.color("output.background", &o.background)?;
+    Ok(())
+}
 
+/// The camera: finite, a real frustum and a view that is not degenerate.
+fn camera(c: &Check, scene: &Scene) -> R {
     let cam = &scene.camera;
     c.finite_all("camera.position", &cam.position)?;
     c.finite_all("camera.look_at", &cam.look_at)?;
@@ -186,7 +201,11 @@ pub(crate) fn validate(scene: &Scene) -> R {
             ),
         ));
     }
+    Ok(())
+}
 
+/// Ambient and the lights.
+fn lights(c: &Check, scene: &Scene) -> R {
     c.color("ambient.color", &scene.ambient.color)?;
 
     if scene.lights.len() > MAX_LIGHTS {
@@ -214,7 +233,11 @@ pub(crate) fn validate(scene: &Scene) -> R {
             LightKind::Point { position } => c.finite_all(&format!("{key}.position"), position)?,
         }
     }
+    Ok(())
+}
 
+/// The environment and fog.
+fn environment_and_fog(c: &Check, scene: &Scene) -> R {
     if let Some(env) = &scene.environment {
         if let EnvironmentSource::Color(col) = &env.source {
             c.color("environment.color", col)?;
@@ -244,7 +267,11 @@ pub(crate) fn validate(scene: &Scene) -> R {
             return Err(c.err(key, msg));
         }
     }
+    Ok(())
+}
 
+/// The textures.
+fn textures(c: &Check, scene: &Scene) -> R {
     for (i, t) in scene.textures.iter().enumerate() {
         let key = format!("textures[{i}].procedural");
         match &t.source {
@@ -266,11 +293,15 @@ pub(crate) fn validate(scene: &Scene) -> R {
             }
         }
     }
+    Ok(())
+}
 
+/// The materials.
+fn materials(c: &Check, scene: &Scene) -> R {
     for (i, m) in scene.materials.iter().enumerate() {
         let key = format!("materials[{i}]");
         // Weighted blended OIT composites "over" only: other blends have no weighted form.
-        if o.transparency == Transparency::Weighted
+        if scene.output.transparency == Transparency::Weighted
             && m.is_translucent()
             && m.logic_op.is_none()
             && m.blend != Blend::ALPHA
@@ -312,7 +343,11 @@ pub(crate) fn validate(scene: &Scene) -> R {
             ));
         }
     }
+    Ok(())
+}
 
+/// The objects.
+fn objects(c: &Check, scene: &Scene) -> R {
     for (i, o) in scene.objects.iter().enumerate() {
         let key = format!("objects[{i}]");
         c.finite_all(&format!("{key}.translate"), &o.translate)?;
