@@ -277,9 +277,6 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
         .collect();
 
     let started = Instant::now();
-    let results: Vec<Mutex<Option<CaseResult>>> =
-        selected.iter().map(|_| Mutex::new(None)).collect();
-    let next = AtomicUsize::new(0);
     let runner = Runner {
         suite: &suite,
         device_arg: a.device.clone(),
@@ -288,48 +285,8 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
         images: &images,
         reruns,
     };
-    std::thread::scope(|s| {
-        for _ in 0..jobs.min(selected.len().max(1)) {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                let Some(case) = selected.get(i) else { break };
-                let r = runner.case(case);
-                eprintln!(
-                    "check: {:<32} {}{}",
-                    r.name,
-                    r.outcome.as_str(),
-                    if r.outcome == Outcome::Pass {
-                        String::new()
-                    } else {
-                        format!(": {}", r.message)
-                    }
-                );
-                *results[i].lock().unwrap() = Some(r);
-            });
-        }
-    });
-    let mut cases: Vec<CaseResult> = results
-        .into_iter()
-        .map(|m| m.into_inner().unwrap().expect("every case ran"))
-        .collect();
-    for c in &mut cases {
-        if known.contains(&c.name) {
-            if c.outcome.is_failure() {
-                c.expected = true;
-                c.message = format!("expected failure (known failures): {}", c.message);
-            } else if matches!(c.outcome, Outcome::Pass | Outcome::Flake) {
-                c.unexpected_pass = true;
-                c.message = format!(
-                    "unexpected pass: listed in this device's known failures{}",
-                    if c.message.is_empty() {
-                        String::new()
-                    } else {
-                        format!("; {}", c.message)
-                    }
-                );
-            }
-        }
-    }
+    let mut cases = run_cases(&runner, &selected, jobs);
+    mark_known(&mut cases, &known);
 
     // What blessing would write: failing or missing goldens of golden expectations.
     let blessable = |c: &CaseResult| {
@@ -338,22 +295,7 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
             && (c.golden_missing || c.outcome == Outcome::Fail)
     };
     if let Some(re) = &bless {
-        for c in cases.iter_mut() {
-            if blessable(c) && re.as_ref().is_none_or(|r| r.is_match(&c.name)) {
-                let to = PathBuf::from(c.bless_to.as_ref().unwrap());
-                if let Some(dir) = to.parent() {
-                    std::fs::create_dir_all(dir)
-                        .with_context(|| format!("cannot create {}", dir.display()))?;
-                }
-                let from = images.join(c.actual.as_ref().unwrap());
-                let bytes = std::fs::read(&from)
-                    .with_context(|| format!("cannot read {}", from.display()))?;
-                image_io::write_bytes_atomic(&to, &bytes)?;
-                c.blessed = true;
-                c.message = format!("blessed {}: {}", to.display(), c.message);
-                eprintln!("check: blessed {}", to.display());
-            }
-        }
+        bless_cases(&mut cases, re.as_ref(), &images, &blessable)?;
     }
     let to_bless: Vec<&str> = cases
         .iter()
@@ -388,6 +330,85 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
     };
     report::write_all(&record, &report_dir, a.junit.as_deref(), a.csv.as_deref())?;
     Ok(report::summarise(&record, &report_dir))
+}
+
+/// Run `selected` on `jobs` threads, each case in its own child process.
+fn run_cases(runner: &Runner, selected: &[&Case], jobs: usize) -> Vec<CaseResult> {
+    let results: Vec<Mutex<Option<CaseResult>>> =
+        selected.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|s| {
+        for _ in 0..jobs.min(selected.len().max(1)) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(case) = selected.get(i) else { break };
+                let r = runner.case(case);
+                eprintln!(
+                    "check: {:<32} {}{}",
+                    r.name,
+                    r.outcome.as_str(),
+                    if r.outcome == Outcome::Pass {
+                        String::new()
+                    } else {
+                        format!(": {}", r.message)
+                    }
+                );
+                *results[i].lock().unwrap() = Some(r);
+            });
+        }
+    });
+    results
+        .into_iter()
+        .map(|m| m.into_inner().unwrap().expect("every case ran"))
+        .collect()
+}
+
+/// Turn listed failures into expected ones, and listed passes into unexpected passes.
+fn mark_known(cases: &mut [CaseResult], known: &[String]) {
+    for c in cases.iter_mut() {
+        if known.contains(&c.name) {
+            if c.outcome.is_failure() {
+                c.expected = true;
+                c.message = format!("expected failure (known failures): {}", c.message);
+            } else if matches!(c.outcome, Outcome::Pass | Outcome::Flake) {
+                c.unexpected_pass = true;
+                c.message = format!(
+                    "unexpected pass: listed in this device's known failures{}",
+                    if c.message.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; {}", c.message)
+                    }
+                );
+            }
+        }
+    }
+}
+
+/// Write each blessable case's actual image over its golden (those `re` matches, or all).
+fn bless_cases(
+    cases: &mut [CaseResult],
+    re: Option<&regex::Regex>,
+    images: &Path,
+    blessable: &dyn Fn(&CaseResult) -> bool,
+) -> Result<()> {
+    for c in cases.iter_mut() {
+        if blessable(c) && re.is_none_or(|r| r.is_match(&c.name)) {
+            let to = PathBuf::from(c.bless_to.as_ref().unwrap());
+            if let Some(dir) = to.parent() {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("cannot create {}", dir.display()))?;
+            }
+            let from = images.join(c.actual.as_ref().unwrap());
+            let bytes =
+                std::fs::read(&from).with_context(|| format!("cannot read {}", from.display()))?;
+            image_io::write_bytes_atomic(&to, &bytes)?;
+            c.blessed = true;
+            c.message = format!("blessed {}: {}", to.display(), c.message);
+            eprintln!("check: blessed {}", to.display());
+        }
+    }
+    Ok(())
 }
 
 struct Runner<'a> {
