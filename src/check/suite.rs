@@ -210,6 +210,86 @@ pub fn load(path: &Path) -> Result<Suite, InputError> {
     parse(&text, path)
 }
 
+/// A case's expectations: its per-device entries, then its own keys as the default entry.
+fn case_entries(
+    ctx: &Ctx,
+    c: &CaseToml,
+    key: &str,
+    name: &str,
+    golden_dir: &Path,
+    base: &Limits,
+) -> Result<Vec<Entry>, InputError> {
+    let golden_of = |g: &Option<Spanned<String>>| {
+        golden_dir.join(
+            g.as_ref()
+                .map_or(format!("{name}.png"), |g| g.get_ref().clone()),
+        )
+    };
+    let mut entries = Vec::new();
+    for (pattern, e) in &c.expect {
+        let k = format!("{key}expect.{pattern:?}.");
+        let ex = e.get_ref();
+        let expect = if let Some(reason) = &ex.skip {
+            Expect::Skip(reason.clone())
+        } else if let Some(h) = &ex.hash {
+            Expect::Hash(check_hash(ctx, h, &format!("{k}hash"))?)
+        } else {
+            Expect::Golden {
+                path: golden_of(&ex.golden),
+                limits: ctx.limits(
+                    &LimitsFlat {
+                        max_mean_flip: ex.max_mean_flip.clone(),
+                        percentile: ex.percentile.clone(),
+                        max_pixels: ex.max_pixels.clone(),
+                        delta: ex.delta.clone(),
+                    },
+                    base,
+                    &k,
+                )?,
+            }
+        };
+        entries.push(Entry {
+            pattern: pattern.clone(),
+            expect,
+        });
+    }
+    // The case's own keys are its default entry.
+    let own = LimitsFlat {
+        max_mean_flip: c.max_mean_flip.clone(),
+        percentile: c.percentile.clone(),
+        max_pixels: c.max_pixels.clone(),
+        delta: c.delta.clone(),
+    };
+    let has_own = c.golden.is_some()
+        || c.hash.is_some()
+        || own.max_mean_flip.is_some()
+        || own.percentile.is_some()
+        || own.max_pixels.is_some()
+        || own.delta.is_some();
+    if has_own && entries.iter().any(|e| e.pattern == "default") {
+        return Err(ctx.err(
+            c.name.span().start,
+            &format!("{key}expect.default"),
+            "the case's own golden/hash/limit keys are its default entry: give one or the other",
+        ));
+    }
+    if has_own || c.expect.is_empty() {
+        let expect = if let Some(h) = &c.hash {
+            Expect::Hash(check_hash(ctx, h, &format!("{key}hash"))?)
+        } else {
+            Expect::Golden {
+                path: golden_of(&c.golden),
+                limits: ctx.limits(&own, base, key)?,
+            }
+        };
+        entries.push(Entry {
+            pattern: "default".into(),
+            expect,
+        });
+    }
+    Ok(entries)
+}
+
 pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
     let ctx = Ctx { path, text };
     let raw: SuiteToml = toml::from_str(text).map_err(|e| {
@@ -267,74 +347,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
                 ));
             }
         }
-        let golden_of = |g: &Option<Spanned<String>>| {
-            golden_dir.join(
-                g.as_ref()
-                    .map_or(format!("{name}.png"), |g| g.get_ref().clone()),
-            )
-        };
-        let mut entries = Vec::new();
-        for (pattern, e) in &c.expect {
-            let k = format!("{key}expect.{pattern:?}.");
-            let ex = e.get_ref();
-            let expect = if let Some(reason) = &ex.skip {
-                Expect::Skip(reason.clone())
-            } else if let Some(h) = &ex.hash {
-                Expect::Hash(check_hash(&ctx, h, &format!("{k}hash"))?)
-            } else {
-                Expect::Golden {
-                    path: golden_of(&ex.golden),
-                    limits: ctx.limits(
-                        &LimitsFlat {
-                            max_mean_flip: ex.max_mean_flip.clone(),
-                            percentile: ex.percentile.clone(),
-                            max_pixels: ex.max_pixels.clone(),
-                            delta: ex.delta.clone(),
-                        },
-                        &base,
-                        &k,
-                    )?,
-                }
-            };
-            entries.push(Entry {
-                pattern: pattern.clone(),
-                expect,
-            });
-        }
-        // The case's own keys are its default entry.
-        let own = LimitsFlat {
-            max_mean_flip: c.max_mean_flip.clone(),
-            percentile: c.percentile.clone(),
-            max_pixels: c.max_pixels.clone(),
-            delta: c.delta.clone(),
-        };
-        let has_own = c.golden.is_some()
-            || c.hash.is_some()
-            || own.max_mean_flip.is_some()
-            || own.percentile.is_some()
-            || own.max_pixels.is_some()
-            || own.delta.is_some();
-        if has_own && entries.iter().any(|e| e.pattern == "default") {
-            return Err(ctx.err(
-                c.name.span().start,
-                &format!("{key}expect.default"),
-                "the case's own golden/hash/limit keys are its default entry: give one or the other",
-            ));
-        }
-        if has_own || c.expect.is_empty() {
-            let expect = if let Some(h) = &c.hash {
-                Expect::Hash(check_hash(&ctx, h, &format!("{key}hash"))?)
-            } else {
-                Expect::Golden {
-                    path: golden_of(&c.golden),
-                    limits: ctx.limits(&own, &base, &key)?,
-                }
-            };
-            entries.push(Entry {
-                pattern: "default".into(),
-                expect,
-            });
-        }
+        let mut entries = case_entries(&ctx, c, &key, &name, &golden_dir, &base)?;
         // Lookup order: device entries, most specific first (ties by name), then default.
         entries.sort_by(|a, b| {
             (a.pattern == "default")
