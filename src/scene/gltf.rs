@@ -568,6 +568,40 @@ fn check_attributes(prim: &gltf::Primitive<'_>, buffers: &[Vec<u8>]) -> Result<u
     Ok(n)
 }
 
+/// The primitive's indices as a triangle list (strips and fans unrolled, each triangle
+/// wound as the first); None for points and lines.
+fn triangle_list(
+    mode: gltf::mesh::Mode,
+    raw_indices: Vec<u32>,
+) -> Result<Option<Vec<u32>>, String> {
+    use gltf::mesh::Mode;
+    Ok(Some(match mode {
+        Mode::Triangles => {
+            if !raw_indices.len().is_multiple_of(3) {
+                return Err(format!(
+                    "TRIANGLES with {} indices, not a multiple of 3",
+                    raw_indices.len()
+                ));
+            }
+            raw_indices
+        }
+        Mode::TriangleStrip => (2..raw_indices.len())
+            .flat_map(|k| {
+                let (a, b, c) = (raw_indices[k - 2], raw_indices[k - 1], raw_indices[k]);
+                if k % 2 == 0 {
+                    [a, b, c]
+                } else {
+                    [b, a, c]
+                }
+            })
+            .collect(),
+        Mode::TriangleFan => (2..raw_indices.len())
+            .flat_map(|k| [raw_indices[k - 1], raw_indices[k], raw_indices[0]])
+            .collect(),
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => return Ok(None),
+    }))
+}
+
 /// One primitive -> (mesh, material); `None` for points and lines, and for a primitive with
 /// no triangle of nonzero area. `at` names it in errors.
 fn load_primitive(
@@ -626,30 +660,8 @@ fn load_primitive(
     if let Some(bad) = raw_indices.iter().find(|&&i| i as usize >= n) {
         return Err(invalid(format!("index {bad} out of range ({n} vertices)")));
     }
-    let indices: Vec<u32> = match prim.mode() {
-        Mode::Triangles => {
-            if !raw_indices.len().is_multiple_of(3) {
-                return Err(invalid(format!(
-                    "TRIANGLES with {} indices, not a multiple of 3",
-                    raw_indices.len()
-                )));
-            }
-            raw_indices
-        }
-        Mode::TriangleStrip => (2..raw_indices.len())
-            .flat_map(|k| {
-                let (a, b, c) = (raw_indices[k - 2], raw_indices[k - 1], raw_indices[k]);
-                if k % 2 == 0 {
-                    [a, b, c]
-                } else {
-                    [b, a, c]
-                }
-            })
-            .collect(),
-        Mode::TriangleFan => (2..raw_indices.len())
-            .flat_map(|k| [raw_indices[k - 1], raw_indices[k], raw_indices[0]])
-            .collect(),
-        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => return Ok(None),
+    let Some(indices) = triangle_list(prim.mode(), raw_indices).map_err(invalid)? else {
+        return Ok(None);
     };
     if uvs.len() != n
         || normals.as_ref().is_some_and(|v| v.len() != n)
