@@ -22,10 +22,23 @@ fn write(p: &Path, s: &str) {
 }
 
 /// Run `specula check` with these arguments (and environment).
+/// `specula check ARGS` with `env`. CI's own `CI=true` is removed first: these tests bless
+/// suites of their own under target/ (the refusal under CI=true has a test that sets it).
 fn check(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
-    let mut a = vec!["check"];
-    a.extend_from_slice(args);
-    specula(&a, env)
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_specula"));
+    cmd.arg("check")
+        .args(args)
+        .current_dir(manifest())
+        .env_remove("CI");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out = cmd.output().expect("run specula");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 fn results(report: &Path) -> serde_json::Value {
