@@ -228,6 +228,15 @@ impl ShadePass {
         })
     }
 
+    /// Write the descriptor sets the first time the pass records (the views exist then).
+    fn ensure_descriptors(&self, ctx: &RecordCtx) -> Result<()> {
+        if !self.written.get() {
+            self.write_descriptors(ctx)?;
+            self.written.set(true);
+        }
+        Ok(())
+    }
+
     /// Point the descriptor sets at the executor's image views (once).
     fn write_descriptors(&self, ctx: &RecordCtx) -> Result<()> {
         let frame_info = [vk::DescriptorBufferInfo {
@@ -357,10 +366,7 @@ impl Pass for ShadePass {
     }
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        if !self.written.get() {
-            self.write_descriptors(ctx)?;
-            self.written.set(true);
-        }
+        self.ensure_descriptors(ctx)?;
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
         let extent = ctx.extent(self.targets.color, 0);

@@ -173,10 +173,7 @@ impl ShadePass {
         pipeline: Option<vk::Pipeline>,
         sample: usize,
     ) -> Result<()> {
-        if !self.written.get() {
-            self.write_descriptors(ctx)?;
-            self.written.set(true);
-        }
+        self.ensure_descriptors(ctx)?;
         let a = self.accum.as_ref().expect("an accumulating shade pass");
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
