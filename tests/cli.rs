@@ -314,7 +314,15 @@ fn bench_versus_and_baselines_give_verdicts() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("saved baseline one"), "{out}");
     assert!(dir.join("specula-baselines/one.json").is_file());
-    let (code, out, err) = run(&["bench", "one.toml", "--frames", "8", "--baseline", "one"]);
+    let (code, out, err) = run(&[
+        "bench",
+        "one.toml",
+        "--validate",
+        "--frames",
+        "8",
+        "--baseline",
+        "one",
+    ]);
     assert_eq!(code, 0, "{err}");
     let tail = out
         .split("against baseline one")
