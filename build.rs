@@ -75,44 +75,43 @@ fn locate(map: &[Origin], line: usize) -> String {
     }
 }
 
-/// The names after `// variants:` on one of the file's first lines: the file is compiled once
-/// per subset of them, each subset `#define`d (a material's features become dead code the
-/// driver never sees instead of branches a software rasteriser may execute masked).
-fn variants_of(path: &Path) -> Vec<String> {
+/// A shader with `// specialized:` on one of its first lines is compiled at run time with the
+/// defines of each variant a scene uses (src/shader_compile.rs); here its expanded source is
+/// embedded, and it is compiled once per `// check: NAME=VALUE ...` line so a mistake in any
+/// branch fails the build with the file and line.
+fn specialization_of(path: &Path) -> Option<Vec<Vec<(String, String)>>> {
     let text = std::fs::read_to_string(path).unwrap_or_default();
-    text.lines()
-        .take(8)
-        .find_map(|l| l.trim().strip_prefix("// variants:"))
-        .map(|v| v.split_whitespace().map(str::to_string).collect())
-        .unwrap_or_default()
+    let head: Vec<&str> = text.lines().take(16).collect();
+    if !head.iter().any(|l| l.trim().starts_with("// specialized:")) {
+        return None;
+    }
+    Some(
+        head.iter()
+            .filter_map(|l| l.trim().strip_prefix("// check:"))
+            .map(|c| {
+                c.split_whitespace()
+                    .map(|kv| {
+                        let (k, v) = kv.split_once('=').unwrap_or((kv, "1"));
+                        (k.to_string(), v.to_string())
+                    })
+                    .collect()
+            })
+            .collect(),
+    )
 }
 
-fn compile(path: &Path, stage: naga::ShaderStage, defines: &[&str]) -> Result<Vec<u32>, String> {
+fn compile(
+    path: &Path,
+    stage: naga::ShaderStage,
+    defines: &[(String, String)],
+) -> Result<Vec<u32>, String> {
     let mut source = String::new();
     let mut map = Vec::new();
     expand(path, &mut source, &mut map, 0)?;
-    if !defines.is_empty() {
-        // After the #version line, which GLSL wants first.
-        let at = source
-            .lines()
-            .position(|l| l.trim_start().starts_with("#version"));
-        let at = at.map_or(0, |i| i + 1);
-        let mut lines: Vec<String> = source.lines().map(str::to_string).collect();
-        for (k, d) in defines.iter().enumerate() {
-            lines.insert(at + k, format!("#define {d} 1"));
-            map.insert(
-                at + k,
-                Origin {
-                    file: path.to_path_buf(),
-                    line: 1,
-                },
-            );
-        }
-        source = lines.join("\n") + "\n";
-    }
-
+    let mut options = naga::front::glsl::Options::from(stage);
+    options.defines = defines.iter().cloned().collect();
     let module = naga::front::glsl::Frontend::default()
-        .parse(&naga::front::glsl::Options::from(stage), &source)
+        .parse(&options, &source)
         .map_err(|errors| {
             let mut msg = String::new();
             for e in &errors.errors {
@@ -173,43 +172,35 @@ fn main() {
         let stage = stage_of(path).unwrap();
         let file = path.file_name().unwrap().to_str().unwrap().to_string();
         let ident = file.replace(['.', '-'], "_").to_uppercase();
-        let names = variants_of(path);
-        let mut variant_idents = Vec::new();
-        for mask in 0..1u32 << names.len() {
-            let defines: Vec<&str> = (0..names.len())
-                .filter(|k| mask & (1 << k) != 0)
-                .map(|k| names[k].as_str())
-                .collect();
-            let (name, id) = if mask == 0 {
-                (file.clone(), ident.clone())
-            } else {
-                (
-                    format!("{file}+{}", defines.join("+")),
-                    format!("{ident}_{mask}"),
-                )
-            };
-            match compile(path, stage, &defines) {
+        match specialization_of(path) {
+            None => match compile(path, stage, &[]) {
                 Ok(words) => {
-                    let spv = out_dir.join(format!("{name}.spv"));
+                    let spv = out_dir.join(format!("{file}.spv"));
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
                     std::fs::write(&spv, bytes).expect("write SPIR-V");
                     let _ = writeln!(
                         table,
-                        "pub static {id}: &[u8] = include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{name}.spv\"));"
+                        "pub static {ident}: &[u8] = include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{file}.spv\"));"
                     );
-                    let _ = writeln!(all, "    (\"{name}\", {id}),");
-                    variant_idents.push(id);
+                    let _ = writeln!(all, "    (\"{file}\", {ident}),");
                 }
-                Err(e) => failed.push(format!("{e} (variant {name})")),
+                Err(e) => failed.push(e),
+            },
+            Some(checks) => {
+                for (k, defines) in checks.iter().enumerate() {
+                    if let Err(e) = compile(path, stage, defines) {
+                        failed.push(format!("{e} (check {} of {file})", k + 1));
+                    }
+                }
+                let mut source = String::new();
+                expand(path, &mut source, &mut Vec::new(), 0).expect("expanded above");
+                std::fs::write(out_dir.join(format!("{file}.glsl")), source)
+                    .expect("write expanded source");
+                let _ = writeln!(
+                    table,
+                    "/// {file}, its includes expanded: compiled at run time per variant.\npub static {ident}_SOURCE: &str = include_str!(concat!(env!(\"OUT_DIR\"), \"/{file}.glsl\"));"
+                );
             }
-        }
-        if !names.is_empty() && variant_idents.len() == 1 << names.len() {
-            let _ = writeln!(
-                table,
-                "/// {file} by variant mask (bit k: `{}`).\npub static {ident}_VARIANTS: &[&[u8]] = &[{}];",
-                names.join("`, `"),
-                variant_idents.join(", ")
-            );
         }
     }
     if !failed.is_empty() {

@@ -1,6 +1,10 @@
 #version 450
-// variants: REFLECT BUMP NORMAL_MAP GRAD OIT
-// (build.rs compiles one module per subset; each material's pipeline uses its own.)
+// specialized: src/passes/shade/variant.rs defines every switch below as a number (0 or 1, or
+// the kind), so each material and pass gets a module with only what it uses: a software
+// rasteriser runs both sides of a branch on a uniform, and interpolates every input declared.
+// check: MAPPING=0 AFFINE=0 TEXTURE=0 UNLIT=0 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0
+// check: MAPPING=3 AFFINE=1 TEXTURE=1 UNLIT=0 NUM_LIGHTS=8 POINT_LIGHTS=85 FOG_MODE=1 FOG_DEPTH=1 ALPHA_MODE=2 LOGIC_OP=1 REFLECT=2 BUMP=1 NORMAL_MAP=1 OIT=1 MIRRORED=1 WIDE=0 SHOW_UV=1
+// check: MAPPING=4 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=1 POINT_LIGHTS=1 FOG_MODE=3 FOG_DEPTH=0 ALPHA_MODE=1 LOGIC_OP=0 REFLECT=5 BUMP=0 NORMAL_MAP=1 OIT=0 MIRRORED=0 WIDE=1 SHOW_UV=0
 // Blinn-Phong shading with the scene's lights, textures through the material's mapping, and fog.
 #include "common/frame.glsl"
 #include "common/material.glsl"
@@ -9,54 +13,91 @@
 #include "common/surface.glsl"
 #include "common/srgb.glsl"
 #include "common/range.glsl"
-#ifdef REFLECT
+#if REFLECT != 0
 #include "common/envmap.glsl"
 #endif
-
-layout(location = 0) in vec3 v_world;
-layout(location = 1) in vec3 v_normal;
-layout(location = 2) in vec2 v_uv;
-layout(location = 3) noperspective in vec2 v_uv_affine;
-layout(location = 4) in vec3 v_object;
-layout(location = 5) noperspective in vec3 v_object_affine;
-layout(location = 6) in vec3 v_object_normal;
-layout(location = 7) in vec4 v_object_tangent;
+#define VARYING in
+#include "common/varyings.glsl"
 
 layout(location = 0) out vec4 out_color;
-#ifdef OIT
+#if OIT == 1
 layout(location = 1) out float out_revealage;
 #endif
 
 // f = 1 keeps the surface colour, f = 0 is all fog (SCENE-FORMAT.md [fog]).
 float fog_factor(vec3 world) {
-    uint mode = uint(frame.fog_color.w);
-    if (mode == 0u) {
-        return 1.0;
-    }
-    float d = frame.fog_params.w > 0.5 ? -(frame.view * vec4(world, 1.0)).z : distance(world, frame.camera_pos.xyz);
-    float density = frame.fog_params.x;
-    float f;
-    if (mode == 1u) {
-        f = (frame.fog_params.z - d) / (frame.fog_params.z - frame.fog_params.y);
-    } else if (mode == 2u) {
-        f = exp(-density * d);
-    } else {
-        float x = density * d;
-        f = exp(-x * x);
-    }
+#if FOG_DEPTH == 1
+    float d = -(frame.view * vec4(world, 1.0)).z;
+#else
+    float d = distance(world, frame.camera_pos.xyz);
+#endif
+#if FOG_MODE == 1
+    float f = (frame.fog_params.z - d) / (frame.fog_params.z - frame.fog_params.y);
+#elif FOG_MODE == 2
+    float f = exp(-frame.fog_params.x * d);
+#else
+    float x = frame.fog_params.x * d;
+    float f = exp(-x * x);
+#endif
     return clamp(f, 0.0, 1.0);
 }
 
+#if UNLIT == 0
+// The Blinn-Phong sum over the scene's lights (bit i of POINT_LIGHTS: light i is a point light).
+vec3 lights(vec3 base, vec3 n) {
+    vec3 v = normalize(frame.camera_pos.xyz - v_world);
+    vec3 color = frame.ambient.rgb * base;
+    for (uint i = 0u; i < uint(NUM_LIGHTS); i++) {
+        Light light = frame.lights[i];
+        vec3 l;
+        float falloff = 1.0;
+        if (((uint(POINT_LIGHTS) >> i) & 1u) != 0u) {
+            vec3 to_light = light.position.xyz - v_world;
+            float d2 = max(dot(to_light, to_light), 1e-12);
+            l = to_light * inversesqrt(d2);
+            falloff = 1.0 / d2;
+        } else {
+            l = -normalize(light.position.xyz);
+        }
+        vec3 h = normalize(l + v);
+        float spec = pow(max(dot(n, h), 0.0), material.specular.w);
+        color += light.color.rgb * falloff * (base * max(dot(n, l), 0.0) + material.specular.rgb * spec);
+    }
+    return color;
+}
+#endif
+
 void main() {
-    bool affine = material.mapping.w > 0.5;
-    vec2 uv = affine ? v_uv_affine : v_uv;
-    vec3 p = affine ? v_object_affine : v_object;
+    vec3 base = material.color.rgb;
+    float alpha = material.color.a;
+#if NEEDS_ST
+#if MAPPING == 0
+#if AFFINE == 1
+    vec2 uv = v_uv_affine;
+#else
+    vec2 uv = v_uv;
+#endif
+    vec3 p = vec3(0.0);
+#else
+    vec2 uv = vec2(0.0);
+#if AFFINE == 1
+    vec3 p = v_object_affine;
+#else
+    vec3 p = v_object;
+#endif
+#endif
+#if NEEDS_OBJECT_NORMAL
+    vec3 n_object = normalize(v_object_normal);
+#else
+    vec3 n_object = vec3(0.0, 0.0, 1.0);
+#endif
     vec2 st;
     vec2 dx;
     vec2 dy;
-    mapping_st(uint(material.mapping.z), uv, p, normalize(v_object_normal), st, dx, dy);
+    mapping_st(uint(MAPPING), uv, p, n_object, st, dx, dy);
     vec2 scale = material.mapping.xy;
-#ifdef GRAD
+#if TEXTURE == 1
+#if MAPPING == 2 || MAPPING == 3
     // Longitude mappings: explicit gradients, continuous across the seam.
     vec4 tex = textureGrad(sampler2D(base_texture, base_sampler), st * scale, dx * scale, dy * scale);
 #else
@@ -64,88 +105,73 @@ void main() {
     // costs a quarter less than textureGrad.
     vec4 tex = texture(sampler2D(base_texture, base_sampler), st * scale);
 #endif
-    vec3 base = material.color.rgb * tex.rgb;
-    float alpha = material.color.a * tex.a;
+    base *= tex.rgb;
+    alpha *= tex.a;
+#endif
+#endif
 
     // The shading normal: the mesh's, perturbed by the bump or normal map, facing the eye.
+#if NEEDS_NORMAL
     vec3 n = normalize(v_normal);
-#ifdef BUMP
-    vec2 hd = height_derivatives(st * scale, dx * scale, dy * scale, material.surface.x);
-    vec3 n_obj = bump_normal_object(p, normalize(v_object_normal), hd.x, hd.y);
-    n = normalize(mat3(object.normal_matrix) * n_obj);
+#else
+    vec3 n = vec3(0.0, 0.0, 1.0);
 #endif
-#ifdef NORMAL_MAP
+#if BUMP == 1
+    vec2 hd = height_derivatives(st * scale, dx * scale, dy * scale, material.surface.x);
+    n = normalize(mat3(object.normal_matrix) * bump_normal_object(p, n_object, hd.x, hd.y));
+#endif
+#if NORMAL_MAP == 1
     vec3 m = textureGrad(sampler2D(normal_texture, base_sampler), st * scale, dx * scale, dy * scale).rgb;
     n = normal_map_world(n, v_object_tangent, m, material.surface.y);
 #endif
-    if (!gl_FrontFacing != (frame.counts.y == 1u)) {
-        n = -n;  // two-sided: light the side the eye sees (counts.y = 1: a mirrored view)
+    // Two-sided: light the side the eye sees (a mirrored view turns the winding over).
+    if (gl_FrontFacing == (MIRRORED == 1)) {
+        n = -n;
     }
 
-    vec3 color;
-    if (material.flags.x == 1u) {
-        color = base;
-    } else {
-        vec3 v = normalize(frame.camera_pos.xyz - v_world);
-        color = frame.ambient.rgb * base;
-        for (uint i = 0u; i < frame.counts.x; i++) {
-            Light light = frame.lights[i];
-            vec3 l;
-            float falloff = 1.0;
-            if (light.position.w > 0.5) {
-                vec3 to_light = light.position.xyz - v_world;
-                float d2 = max(dot(to_light, to_light), 1e-12);
-                l = to_light * inversesqrt(d2);
-                falloff = 1.0 / d2;
-            } else {
-                l = -normalize(light.position.xyz);
-            }
-            vec3 h = normalize(l + v);
-            float spec = pow(max(dot(n, h), 0.0), material.specular.w);
-            color += light.color.rgb * falloff * (base * max(dot(n, l), 0.0) + material.specular.rgb * spec);
-        }
-    }
-#ifdef REFLECT
+#if UNLIT == 1
+    vec3 color = base;
+#else
+    vec3 color = lights(base, n);
+#endif
+#if REFLECT != 0
     // Reflection: r = e - 2 (n . e) n; C = (1 - reflectivity) * shaded + reflectivity * env(r).
-    uint lookup = uint(material.reflection.y);
-    vec3 e = normalize(v_world - frame.camera_pos.xyz);
-    vec3 r = e - 2.0 * dot(n, e) * n;
     float k = material.reflection.x;
-    vec3 reflection;
-    if (env.params.y > 0.5) {
-        reflection = env_flat_mirror_lookup(v_world);  // a flat mirror's own set
-    } else {
-        reflection = env_lookup(lookup == 4u ? 0u : lookup, r);
-    }
+#if REFLECT == 5
+    vec3 reflection = env_flat_mirror_lookup(v_world);  // a flat mirror's own set
+#else
+    vec3 e = normalize(v_world - frame.camera_pos.xyz);
+    vec3 reflection = env_lookup(uint(REFLECT == 4 ? 0 : REFLECT), e - 2.0 * dot(n, e) * n);
+#endif
     color = (1.0 - k) * color + k * reflection;
 #endif
+#if FOG_MODE != 0
     float f = fog_factor(v_world);
     color = f * color + (1.0 - f) * frame.fog_color.rgb;
-    // The targets this pass writes (the shading target, a mirror's RGBA16F faces) are 16-bit
-    // float unless frame.counts.z = 1 (a 32-bit float target): clamp so no Inf is stored.
-    if (frame.counts.z != 1u) {
-        color = clamp_half(color);
-    }
+#endif
+#if WIDE == 0
+    // The target is 16-bit float (the shading target, a mirror's faces): clamp so no Inf is stored.
+    color = clamp_half(color);
+#endif
     out_color = vec4(color, alpha);
-    if (material.flags.w == 1u) {
-        // A logic-op material draws onto the stored bits: its source is what the PNG would store.
-        out_color.rgb = srgb_encode(color);
-    }
+#if LOGIC_OP == 1
+    // A logic-op material draws onto the stored bits: its source is what the PNG would store.
+    out_color.rgb = srgb_encode(color);
+#endif
     // glTF alpha modes: OPAQUE ignores alpha; MASK keeps alpha >= alphaCutoff fully opaque and
     // drops the rest. Last, so no derivative above is taken in a quad with a killed lane.
-    uint alpha_mode = uint(material.alpha.x);
-    if (alpha_mode == 1u) {
-        out_color.a = 1.0;
-    } else if (alpha_mode == 2u) {
-        if (alpha < material.alpha.y) {
-            discard;
-        }
-        out_color.a = 1.0;
+#if ALPHA_MODE == 1
+    out_color.a = 1.0;
+#elif ALPHA_MODE == 2
+    if (alpha < material.alpha.y) {
+        discard;
     }
-    if (material.surface.w == 1.0) {
-        out_color = vec4(v_uv, v_uv_affine.x, 2.0);  // test-only: Assets::show_uv
-    }
-#ifdef OIT
+    out_color.a = 1.0;
+#endif
+#if SHOW_UV == 1
+    out_color = vec4(v_uv, v_uv_affine.x, 2.0);  // test-only: Assets::show_uv
+#endif
+#if OIT == 1
     // Weighted blended OIT (McGuire and Bavoil 2013, weight eq. 7 of the view depth z, which
     // reversed Z leaves alone): add (C a, a) w with w = a clamp(10 / (1e-5 + (z/5)^2 +
     // (z/200)^6), 1e-2, 3e3); the revealage target multiplies by (1 - a).

@@ -24,6 +24,7 @@ pub mod passes;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod shader_compile;
 pub mod shading;
 pub mod texels;
 pub mod vk;

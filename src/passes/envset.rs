@@ -67,6 +67,8 @@ pub struct EnvSet {
     samplers: [vk::Sampler; 2],
     images: EnvImages,
     written: Cell<bool>,
+    /// A flat mirror's own set (its image in the lat-long slot): the REFLECT variant reads it.
+    pub flat_mirror: bool,
 }
 
 impl EnvSet {
@@ -156,6 +158,7 @@ impl EnvSet {
             samplers,
             images,
             written: Cell::new(false),
+            flat_mirror: uniforms.params[1] > 0.5,
         })
     }
 

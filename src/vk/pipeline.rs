@@ -30,6 +30,8 @@ pub enum VertexInput {
     Mesh,
     /// One buffer of [`Vertex`], only its position read (location 0): depth-only passes.
     MeshPosition,
+    /// One buffer of [`Vertex`], the attributes of mask bit k (location k) read.
+    Attributes(u32),
 }
 
 pub struct GraphicsDesc<'a> {
@@ -97,6 +99,14 @@ impl Gpu {
                 offset,
             },
         );
+        let picked: Vec<_> = match d.input {
+            VertexInput::Attributes(mask) => attrs
+                .iter()
+                .filter(|a| mask & 1 << a.location != 0)
+                .copied()
+                .collect(),
+            _ => Vec::new(),
+        };
         let vertex_input = match d.input {
             VertexInput::None => vk::PipelineVertexInputStateCreateInfo::default(),
             VertexInput::Mesh => vk::PipelineVertexInputStateCreateInfo::default()
@@ -105,6 +115,9 @@ impl Gpu {
             VertexInput::MeshPosition => vk::PipelineVertexInputStateCreateInfo::default()
                 .vertex_binding_descriptions(&bindings)
                 .vertex_attribute_descriptions(&attrs[..1]),
+            VertexInput::Attributes(_) => vk::PipelineVertexInputStateCreateInfo::default()
+                .vertex_binding_descriptions(&bindings)
+                .vertex_attribute_descriptions(&picked),
         };
         let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
             .topology(vk::PrimitiveTopology::TRIANGLE_LIST);

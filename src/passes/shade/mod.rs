@@ -5,6 +5,7 @@
 
 pub mod node;
 mod samples;
+pub mod variant;
 
 pub use crate::shading::{FrameUniforms, LightUniform, MaterialUniforms, ObjectPush, MAX_LIGHTS};
 pub use node::{DrawFilter, ShadeNode, ShadeOutput, ShadeView};
@@ -18,6 +19,7 @@ use crate::vk::{Buffer, Gpu};
 use anyhow::Result;
 use ash::vk;
 use std::cell::Cell;
+use variant::ShadeVariant;
 
 pub struct Draw {
     /// The scene object drawn (its motion moves it across accumulation samples).
@@ -174,7 +176,19 @@ impl ShadePass {
 
     fn build(gpu: &Gpu, s: ShadeSetup, samples: Option<SampleData>) -> Result<Self> {
         let (set_layouts, layout) = layouts(gpu, &s, samples.is_some())?;
-        let (pipelines, draw_pipelines) = pipelines(gpu, &s, layout, samples.as_ref())?;
+        let (pipelines, draw_pipelines) = match pipelines(gpu, &s, layout, samples.as_ref()) {
+            Ok(p) => p,
+            Err(e) => {
+                // Leave nothing behind for the device's teardown to report.
+                unsafe {
+                    gpu.device.destroy_pipeline_layout(layout, None);
+                    for l in set_layouts {
+                        gpu.device.destroy_descriptor_set_layout(l, None);
+                    }
+                }
+                return Err(e);
+            }
+        };
         let n = s.materials.len() as u32;
         let (pool, sets) = descriptor_sets(gpu, set_layouts, n)?;
         let (frame_ubo, accum) = match samples {
@@ -495,20 +509,6 @@ fn bind_if_new(ctx: &RecordCtx, bound: &mut vk::Pipeline, p: vk::Pipeline) {
     }
 }
 
-/// The shader variant (`SHADE_FRAG_VARIANTS` index) for a material: bit 0 REFLECT (only
-/// where the pass binds an environment set), bit 1 BUMP, bit 2 NORMAL_MAP, bit 3 GRAD (the
-/// cylindrical and spherical mappings, whose longitude wraps), bit 4 OIT (the pass writes the
-/// weighted blended OIT targets).
-pub fn variant(m: &MaterialUniforms, has_env: bool, oit: bool) -> usize {
-    let reflect = has_env && m.reflection[1] != 0.0;
-    let grad = m.mapping[2] == 2.0 || m.mapping[2] == 3.0;
-    usize::from(reflect)
-        | (m.flags[1] as usize) << 1
-        | (m.flags[2] as usize) << 2
-        | usize::from(grad) << 3
-        | usize::from(oit) << 4
-}
-
 /// ONE + ONE: a sample added into the accumulation image; None (overwrite) with `pingpong`.
 fn additive(pingpong: bool) -> Option<BlendState> {
     (!pingpong).then_some(BlendState {
@@ -623,11 +623,34 @@ fn layouts(
 }
 
 /// A pipeline's (state, shader variant): state 0 opaque (or the accumulation's additive
-/// state), then the blend states, then the logic ops; the variant is [`variant`]'s.
-type PipelineKey = (usize, usize);
+/// state), then the blend states, then the logic ops.
+type PipelineKey = (usize, ShadeVariant);
 
 /// Every pipeline by key, and each draw's.
 type Pipelines = (Vec<(PipelineKey, vk::Pipeline)>, Vec<vk::Pipeline>);
+
+/// The variant draw `d` uses: its material's features, the frame's lights and fog, and the
+/// lookup its set 2 serves.
+fn draw_variant(s: &ShadeSetup, d: &Draw) -> ShadeVariant {
+    let m = &s.materials[d.material];
+    let set = s
+        .draw_env
+        .get(d.mesh)
+        .and_then(|e| e.as_ref())
+        .or(s.env.as_ref());
+    let reflect = match set {
+        Some(e) if e.flat_mirror => variant::REFLECT_FLAT_MIRROR,
+        Some(_) => m.uniforms.reflection[1] as u32,
+        None => 0,
+    };
+    ShadeVariant::of(
+        &s.frame,
+        &m.uniforms,
+        m.texture.is_some(),
+        reflect,
+        s.oit.is_some(),
+    )
+}
 
 /// One pipeline per (state, shader variant) the draws use, and each draw's.
 fn pipelines(
@@ -636,32 +659,38 @@ fn pipelines(
     layout: vk::PipelineLayout,
     samples: Option<&SampleData>,
 ) -> Result<Pipelines> {
-    // One pipeline per (state, shader variant) the draws use. State 0 is opaque (or, when
-    // accumulating, additive with an EQUAL test against the depth pre-pass); 1.. are the
-    // blend states, then the logic ops. The variant is the material's features.
-    let has_env = s.env.is_some() || s.draw_env.iter().any(|e| e.is_some());
+    // State 0 is opaque (or, when accumulating, additive with an EQUAL test against the
+    // depth pre-pass); 1.. are the blend states, then the logic ops.
     let oit = s.oit.is_some();
     // An OIT pass draws its (translucent) draws with state 0 into both targets, blended.
     let oit_formats = [s.color_format, crate::passes::oit::REVEALAGE_FORMAT];
     let oit_blends = crate::passes::oit::BLENDS.map(Some);
-    let mut keys: Vec<(usize, usize)> = s
+    let draw_keys: Vec<PipelineKey> = s
         .draws
         .iter()
-        .map(|d| {
-            (
-                d.pipeline,
-                variant(&s.materials[d.material].uniforms, has_env, oit),
-            )
-        })
+        .map(|d| (d.pipeline, draw_variant(s, d)))
         .collect();
+    let mut keys = draw_keys.clone();
     keys.sort_unstable();
     keys.dedup();
-    let mut pipelines = Vec::new();
+    let mut pipelines: Vec<(PipelineKey, vk::Pipeline)> = Vec::new();
+    let destroy = |made: Vec<(PipelineKey, vk::Pipeline)>| unsafe {
+        for (_, p) in made {
+            gpu.device.destroy_pipeline(p, None);
+        }
+    };
     for &(state, var) in &keys {
+        let (vert, frag) = match var.modules() {
+            Ok(m) => m,
+            Err(e) => {
+                destroy(pipelines);
+                return Err(e);
+            }
+        };
         let mut g = GraphicsDesc {
             name: "shade opaque",
-            vert: crate::shaders::SHADE_VERT,
-            frag: crate::shaders::SHADE_FRAG_VARIANTS[var],
+            vert: &vert,
+            frag: &frag,
             layout,
             color_formats: &[s.color_format],
             depth_format: Some(s.depth_format),
@@ -669,7 +698,7 @@ fn pipelines(
             depth_write: false,
             blend: None,
             logic_op: None,
-            input: VertexInput::Mesh,
+            input: VertexInput::Attributes(var.attributes()),
             cull: vk::CullModeFlags::NONE,
         };
         match state {
@@ -688,29 +717,29 @@ fn pipelines(
                 g.logic_op = Some(s.logic_ops[i - 1 - s.blends.len()]);
             }
         }
-        let p = if oit && state == 0 {
-            gpu.create_graphics_pipeline_blends(&g, &oit_blends)?
+        let made = if oit && state == 0 {
+            gpu.create_graphics_pipeline_blends(&g, &oit_blends)
         } else {
-            gpu.create_graphics_pipeline(&g)?
+            gpu.create_graphics_pipeline(&g)
         };
-        pipelines.push(((state, var), p));
+        match made {
+            Ok(p) => pipelines.push(((state, var), p)),
+            Err(e) => {
+                destroy(pipelines);
+                return Err(e);
+            }
+        }
     }
-    let draw_pipelines: Vec<vk::Pipeline> = s
-        .draws
+    let draw_pipelines = draw_keys
         .iter()
-        .map(|d| {
-            let key = (
-                d.pipeline,
-                variant(&s.materials[d.material].uniforms, has_env, oit),
-            );
+        .map(|key| {
             pipelines
                 .iter()
-                .find(|(k, _)| *k == key)
+                .find(|(k, _)| k == key)
                 .expect("made above")
                 .1
         })
         .collect();
-
     Ok((pipelines, draw_pipelines))
 }
 
