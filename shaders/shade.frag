@@ -71,20 +71,19 @@ void main() {
     vec3 base = material.color.rgb;
     float alpha = material.color.a;
 #if NEEDS_ST
-#if MAPPING == 0
-#if AFFINE == 1
+#if NEEDS_UV && AFFINE == 1
     vec2 uv = v_uv_affine;
-#else
+#elif NEEDS_UV
     vec2 uv = v_uv;
-#endif
-    vec3 p = vec3(0.0);
 #else
     vec2 uv = vec2(0.0);
-#if AFFINE == 1
-    vec3 p = v_object_affine;
-#else
-    vec3 p = v_object;
 #endif
+#if NEEDS_OBJECT && AFFINE == 1
+    vec3 p = v_object_affine;
+#elif NEEDS_OBJECT
+    vec3 p = v_object;
+#else
+    vec3 p = vec3(0.0);
 #endif
 #if NEEDS_OBJECT_NORMAL
     vec3 n_object = normalize(v_object_normal);

@@ -56,6 +56,37 @@ pub struct DrawItem {
     /// The view depth, from the scene's camera, of the point translucent items sort by (the
     /// object's centre, or a glTF primitive's own bounding-box centre).
     pub view_z: f32,
+    /// That point in object space (opaque items draw nearest first from each pass's eye).
+    pub centre: Vec3,
+    pub back_faces: BackFaces,
+}
+
+/// Whether a pass may cull an item's back faces (they cost rasterisation and, drawn before
+/// the front ones, shading that is then overwritten).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BackFaces {
+    /// Drawn and lit two-sided: open meshes, translucent items, double-sided glTF materials.
+    Shown,
+    /// A closed, opaque mesh wound counter-clockwise outside: its back faces are hidden
+    /// behind its front ones while the eye is outside the sphere of this radius about the
+    /// object-space origin.
+    HiddenOutside(f32),
+    /// A single-sided glTF material: the file asks for them to be culled.
+    Culled,
+}
+
+impl BackFaces {
+    /// Whether back faces are culled for an eye at `eye` (world) and the object at `model`.
+    pub fn cull(self, model: glam::Mat4, eye: Vec3) -> bool {
+        match self {
+            BackFaces::Shown => false,
+            BackFaces::Culled => true,
+            BackFaces::HiddenOutside(r) => {
+                let local = model.inverse().transform_point3(eye);
+                local.is_finite() && local.length() > r * 1.0001
+            }
+        }
+    }
 }
 
 /// The scene's materials and draw items, decided once (no GPU objects).
@@ -137,6 +168,16 @@ impl DrawList {
                     .and_then(|m| m.logic_op)
                     .map(|op| vk::LogicOp::from_raw(op as i32)),
                 view_z: view_z(i, Vec3::ZERO),
+                centre: Vec3::ZERO,
+                back_faces: match (&o.shape, sm.is_some_and(|m| m.is_translucent())) {
+                    (scene::Shape::Builtin(scene::MeshKind::Sphere), false) => {
+                        BackFaces::HiddenOutside(1.0)
+                    }
+                    (scene::Shape::Builtin(scene::MeshKind::Cube), false) => {
+                        BackFaces::HiddenOutside(3f32.sqrt())
+                    }
+                    _ => BackFaces::Shown,
+                },
             });
         }
         for (k, g) in assets.gltf.iter().enumerate() {
@@ -164,6 +205,12 @@ impl DrawList {
                 logic_op,
                 // One object holds many primitives: each sorts by its own centre.
                 view_z: view_z(g.object, bounds_centre(&g.mesh)),
+                centre: bounds_centre(&g.mesh),
+                back_faces: if g.material.double_sided || blend.is_some() {
+                    BackFaces::Shown
+                } else {
+                    BackFaces::Culled
+                },
             });
         }
         if features.options.show_uv {

@@ -1,4 +1,5 @@
-//! Every SPIR-V module build.rs emits passes spirv-val for Vulkan 1.3.
+//! Every SPIR-V module build.rs emits, and a spread of the shading variants compiled at run
+//! time, passes spirv-val for Vulkan 1.3.
 
 #[test]
 fn every_module_passes_spirv_val() {
@@ -14,7 +15,19 @@ fn every_module_passes_spirv_val() {
     let dir = std::env::temp_dir().join(format!("specula-spirv-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut failures = Vec::new();
-    for (name, spv) in specula::shaders::ALL {
+    let mut modules: Vec<(String, Vec<u8>)> = specula::shaders::ALL
+        .iter()
+        .map(|(n, s)| (n.to_string(), s.to_vec()))
+        .collect();
+    for (k, v) in specula::passes::shade::variant::ShadeVariant::spread(24)
+        .iter()
+        .enumerate()
+    {
+        let (vert, frag) = v.modules().unwrap();
+        modules.push((format!("shade.vert variant {k}"), vert.to_vec()));
+        modules.push((format!("shade.frag variant {k}"), frag.to_vec()));
+    }
+    for (name, spv) in &modules {
         let path = dir.join(format!("{name}.spv"));
         std::fs::write(&path, spv).unwrap();
         let out = std::process::Command::new("spirv-val")

@@ -29,6 +29,10 @@ pub struct Draw {
     pub push: ObjectPush,
     /// 0: the opaque pipeline; i > 0: translucent, blended with `ShadeSetup::blends[i - 1]`.
     pub pipeline: usize,
+    /// Its index in the draw list.
+    pub item: usize,
+    /// Cull its back faces in this pass (`gpu_scene::BackFaces`).
+    pub cull_back: bool,
 }
 
 /// What the pass draws into.
@@ -622,9 +626,24 @@ fn layouts(
     Ok((set_layouts, layout))
 }
 
-/// A pipeline's (state, shader variant): state 0 opaque (or the accumulation's additive
-/// state), then the blend states, then the logic ops.
-type PipelineKey = (usize, ShadeVariant);
+/// A pipeline's (state, shader variant, cull mode): state 0 opaque (or the accumulation's
+/// additive state), then the blend states, then the logic ops.
+type PipelineKey = (usize, ShadeVariant, u32);
+
+/// The faces draw `d` culls: the back ones where it may, which are the clockwise ones unless
+/// the view or the model matrix mirrors the winding.
+fn cull_mode(s: &ShadeSetup, d: &Draw) -> vk::CullModeFlags {
+    if !d.cull_back {
+        return vk::CullModeFlags::NONE;
+    }
+    let model = glam::Mat4::from_cols_array_2d(&d.push.model);
+    let flipped = (s.frame.counts[1] == 1) != (model.determinant() < 0.0);
+    if flipped {
+        vk::CullModeFlags::FRONT
+    } else {
+        vk::CullModeFlags::BACK
+    }
+}
 
 /// Every pipeline by key, and each draw's.
 type Pipelines = (Vec<(PipelineKey, vk::Pipeline)>, Vec<vk::Pipeline>);
@@ -668,7 +687,7 @@ fn pipelines(
     let draw_keys: Vec<PipelineKey> = s
         .draws
         .iter()
-        .map(|d| (d.pipeline, draw_variant(s, d)))
+        .map(|d| (d.pipeline, draw_variant(s, d), cull_mode(s, d).as_raw()))
         .collect();
     let mut keys = draw_keys.clone();
     keys.sort_unstable();
@@ -679,7 +698,7 @@ fn pipelines(
             gpu.device.destroy_pipeline(p, None);
         }
     };
-    for &(state, var) in &keys {
+    for &(state, var, cull) in &keys {
         let (vert, frag) = match var.modules() {
             Ok(m) => m,
             Err(e) => {
@@ -699,7 +718,7 @@ fn pipelines(
             blend: None,
             logic_op: None,
             input: VertexInput::Attributes(var.attributes()),
-            cull: vk::CullModeFlags::NONE,
+            cull: vk::CullModeFlags::from_raw(cull),
         };
         match state {
             0 if oit => g.color_formats = &oit_formats,
@@ -723,7 +742,7 @@ fn pipelines(
             gpu.create_graphics_pipeline(&g)
         };
         match made {
-            Ok(p) => pipelines.push(((state, var), p)),
+            Ok(p) => pipelines.push(((state, var, cull), p)),
             Err(e) => {
                 destroy(pipelines);
                 return Err(e);

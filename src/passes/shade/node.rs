@@ -115,12 +115,14 @@ fn index_of<T: PartialEq>(list: &mut Vec<T>, v: T) -> usize {
     })
 }
 
-/// Opaque draws first in list order, then the others back to front by the view depth
-/// `view_z[draw.mesh]` (more negative is farther). The sort is stable: layers at equal depth
-/// keep scene order, so a tie resolves the same every run.
-pub fn translucent_order(draws: Vec<Draw>, view_z: &[f32]) -> Vec<Draw> {
-    let (opaque, mut translucent): (Vec<_>, Vec<_>) =
+/// Opaque draws first, nearest first by `eye_distance[draw.mesh]` (so the depth test rejects
+/// what they hide before it is shaded), then the others back to front by the view depth
+/// `view_z[draw.mesh]` (more negative is farther). Both sorts are stable: ties keep scene
+/// order, so they resolve the same every run.
+pub fn draw_order(draws: Vec<Draw>, eye_distance: &[f32], view_z: &[f32]) -> Vec<Draw> {
+    let (mut opaque, mut translucent): (Vec<_>, Vec<_>) =
         draws.into_iter().partition(|d| d.pipeline == 0);
+    opaque.sort_by(|a, b| eye_distance[a.mesh].total_cmp(&eye_distance[b.mesh]));
     translucent.sort_by(|a, b| view_z[a.mesh].total_cmp(&view_z[b.mesh]));
     opaque.into_iter().chain(translucent).collect()
 }
@@ -149,6 +151,7 @@ impl ShadeView {
         let mut draws = Vec::new();
         let mut draw_env = Vec::new();
         let mut view_z = Vec::new();
+        let mut eye_distance = Vec::new();
         let mut blends: Vec<crate::scene::Blend> = Vec::new();
         let mut logic_ops: Vec<vk::LogicOp> = Vec::new();
         for (k, item) in list.items.iter().enumerate() {
@@ -170,6 +173,8 @@ impl ShadeView {
             };
             meshes.push(res.gpu_scene.meshes[k].handle());
             view_z.push(item.view_z);
+            let model = scene.objects[item.object].model_matrix(0.0);
+            eye_distance.push(model.transform_point3(item.centre).distance(self.view.eye));
             let own = self.own_env.iter().find(|(o, _)| *o == item.object);
             draw_env.push(match own {
                 Some((_, b)) => Some(EnvSet::new(gpu, b.images, b.uniforms)?),
@@ -178,6 +183,7 @@ impl ShadeView {
             let o = &scene.objects[item.object];
             draws.push(Draw {
                 object: item.object,
+                item: k,
                 mesh: meshes.len() - 1,
                 material: item.material,
                 push: ObjectPush {
@@ -185,9 +191,15 @@ impl ShadeView {
                     normal_matrix: Mat4::from_mat3(o.normal_matrix(0.0)).to_cols_array_2d(),
                 },
                 pipeline,
+                cull_back: item.back_faces.cull(model, self.view.eye),
             });
         }
-        let draws = translucent_order(draws, &view_z);
+        // Logic ops draw in scene order: each writes onto what the ones before it left.
+        let mut draws = if logic {
+            draws
+        } else {
+            draw_order(draws, &eye_distance, &view_z)
+        };
         let mut env = match &self.env {
             Some(b) => Some(EnvSet::new(gpu, b.images, b.uniforms)?),
             None => None,
@@ -209,6 +221,16 @@ impl ShadeView {
                 let mut d = self.samples(scene, &draws, pingpong)?;
                 for f in &mut d.frames {
                     f.counts[2] = wide;
+                }
+                // A back face stays hidden only if it is hidden from every sample's eye
+                // (the lens) at every sample's time (motion).
+                for (k, draw) in draws.iter_mut().enumerate() {
+                    let faces = list.items[draw.item].back_faces;
+                    draw.cull_back = d.frames.iter().zip(&d.pushes).all(|(f, p)| {
+                        let model = Mat4::from_cols_array_2d(&p[k].model);
+                        let eye = glam::Vec3::from_slice(&f.camera_pos[..3]);
+                        faces.cull(model, eye)
+                    });
                 }
                 Some(d)
             }

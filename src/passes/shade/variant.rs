@@ -138,13 +138,10 @@ impl ShadeVariant {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A deterministic spread of variants: every value of every switch appears, in varied
-    /// company (a 64-bit LCG picks the rest).
-    fn spread() -> Vec<ShadeVariant> {
+impl ShadeVariant {
+    /// `n` variants for tests (unit tests and spirv-val): a deterministic spread in which
+    /// every value of every switch appears in varied company (a 64-bit LCG picks them).
+    pub fn spread(n: usize) -> Vec<ShadeVariant> {
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = |n: u32| {
             state = state
@@ -152,7 +149,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((state >> 33) % u64::from(n)) as u32
         };
-        (0..48)
+        (0..n)
             .map(|_| {
                 let lights = next(9);
                 ShadeVariant {
@@ -177,10 +174,15 @@ mod tests {
             })
             .collect()
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
 
     #[test]
     fn every_variant_in_the_spread_compiles_and_validates() {
-        for v in spread() {
+        for v in ShadeVariant::spread(48) {
             if let Err(e) = v.modules() {
                 panic!("{v:?}: {e:#}");
             }
