@@ -98,14 +98,42 @@ impl NodeGraph {
 }
 
 /// A compiled graph with its kept passes built and its images allocated, ready to run.
+/// The first run records every kept pass; later runs record the steady frame, without the
+/// passes whose output is kept from the first (`graph::steady_state`).
 pub struct Prepared {
+    /// The first frame's declaration and plan.
     pub desc: FrameDesc,
     pub plan: Plan,
+    /// Every later frame's, where some pass runs once per scene.
+    pub steady: Option<(FrameDesc, Plan)>,
     /// Time `graph::compile` took, in microseconds.
     pub compile_us: f64,
     /// `passes[i]` records `desc.passes[i]`; None for culled passes (never built).
     passes: Vec<Option<Box<dyn Pass>>>,
     exec: Option<Executor>,
+    /// Whether the first frame has run.
+    ran: std::cell::Cell<bool>,
+}
+
+/// Compile `desc` (see [`checked`]).
+fn compile_checked(desc: &FrameDesc) -> Result<Plan> {
+    checked(
+        desc,
+        graph::compile(desc).context("compiling the frame graph")?,
+    )
+}
+
+/// `plan`, after debug builds (every test) replay it against its declared accesses.
+fn checked(desc: &FrameDesc, plan: Plan) -> Result<Plan> {
+    if cfg!(debug_assertions) {
+        if let Err(problems) = graph::check_hazards(desc, &plan) {
+            anyhow::bail!(
+                "the frame graph's plan has hazards:\n{}",
+                problems.join("\n")
+            );
+        }
+    }
+    Ok(plan)
 }
 
 impl Prepared {
@@ -114,21 +142,25 @@ impl Prepared {
         let t0 = Instant::now();
         let plan = graph::compile(&desc).context("compiling the frame graph")?;
         let compile_us = t0.elapsed().as_secs_f64() * 1e6;
-        // Debug builds (every test) replay each plan against its declared accesses.
-        if cfg!(debug_assertions) {
-            if let Err(problems) = graph::check_hazards(&desc, &plan) {
-                anyhow::bail!(
-                    "the frame graph's plan has hazards:\n{}",
-                    problems.join("\n")
-                );
+        let (desc, plan, steady) = match graph::steady_state(&desc, &plan) {
+            Some((first, steady)) => {
+                let first_plan = compile_checked(&first)?;
+                let steady_plan = compile_checked(&steady)?;
+                (first, first_plan, Some((steady, steady_plan)))
             }
-        }
+            None => {
+                let plan = checked(&desc, plan)?;
+                (desc, plan, None)
+            }
+        };
         let mut p = Prepared {
             desc,
             plan,
+            steady,
             compile_us,
             passes: Vec::new(),
             exec: None,
+            ran: std::cell::Cell::new(false),
         };
         let shared = Shared::default();
         let mut kept = vec![false; nodes.len()];
@@ -189,7 +221,21 @@ impl Prepared {
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<FrameStats> {
         let exec = self.exec.as_ref().expect("an executor");
-        exec.run_chunked(gpu, &self.desc, &self.plan, &self.passes, chunk, progress)
+        let (desc, plan) = match &self.steady {
+            Some((desc, plan)) if self.ran.get() => (desc, plan),
+            _ => (&self.desc, &self.plan),
+        };
+        let stats = exec.run_chunked(gpu, desc, plan, &self.passes, chunk, progress)?;
+        self.ran.set(true);
+        Ok(stats)
+    }
+
+    /// The plan the next run records: the first frame's, then the steady one.
+    pub fn next_plan(&self) -> &Plan {
+        match &self.steady {
+            Some((_, plan)) if self.ran.get() => plan,
+            _ => &self.plan,
+        }
     }
 
     /// The bytes the output pass read back, after a run.

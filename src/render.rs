@@ -92,6 +92,12 @@ impl<'g> Renderer<'g> {
         &self.prepared().plan
     }
 
+    /// The steady frame's declaration and plan (every run after the first), where some pass
+    /// runs once per scene.
+    pub fn steady(&self) -> Option<&(FrameDesc, Plan)> {
+        self.prepared().steady.as_ref()
+    }
+
     /// Time `graph::compile` took for this frame, in microseconds.
     pub fn compile_us(&self) -> f64 {
         self.prepared().compile_us

@@ -133,7 +133,7 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         }
         None => None,
     };
-    let (frames, other_frames) = measure(&r, versus.as_ref(), a)?;
+    let (first, frames, other_frames) = measure(&r, versus.as_ref(), a)?;
     let compile_us = time_us(200, || {
         let _ = graph::compile(&r.layout.desc);
     });
@@ -158,6 +158,8 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     );
     let series = series_of(&frames);
     let rows = print_table(&series);
+    let once = once_per_scene(&r, &first);
+    print_once(&once, &first);
     println!("graph compile: {compile_us:.1} us (this scene), {compile_200_us:.1} us (synthetic 200 passes)");
     println!("prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms");
     println!(
@@ -192,6 +194,8 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         "gpu_total_ms": total(GPU_TOTAL), "submit_wait_ms": total(WALL), "record_ms": total(RECORD),
         "compile_us": compile_us, "compile_200_passes_us": compile_200_us, "prepare_ms": prepare_ms,
         "image_bytes": r.image_bytes(),
+        "first_frame_gpu_ms": first.gpu_total_ms,
+        "once_per_scene": once.iter().map(|(name, ms)| serde_json::json!({"name": name, "gpu_ms": ms})).collect::<Vec<_>>(),
     });
     let text = serde_json::to_string_pretty(&v)?;
     if let Some(path) = &a.json {
@@ -233,14 +237,18 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
 /// The version of `bench --json`'s layout (2: percentiles, raw samples and provenance).
 pub const SCHEMA: &str = "specula-bench/2";
 
-/// Run the warm-up frames, then measure `frames` frames (and more until `min_time`); with
-/// `other`, its frames alternate with this scene's (A B A B ...), so load from elsewhere
-/// biases neither.
+/// Run the first frame (the once-per-scene passes run in it alone), the warm-up frames,
+/// then measure `frames` steady frames (and more until `min_time`); with `other`, its frames
+/// alternate with this scene's (A B A B ...), so load from elsewhere biases neither.
 fn measure(
     r: &Renderer,
     other: Option<&Renderer>,
     a: &BenchArgs,
-) -> Result<(Vec<TracedFrame>, Option<Vec<TracedFrame>>)> {
+) -> Result<(FrameStats, Vec<TracedFrame>, Option<Vec<TracedFrame>>)> {
+    let first = r.run()?;
+    if let Some(o) = other {
+        o.run()?;
+    }
     for _ in 0..a.warmup {
         r.run()?;
         if let Some(o) = other {
@@ -263,7 +271,41 @@ fn measure(
             v.push(run(o)?);
         }
     }
-    Ok((frames, others))
+    Ok((first, frames, others))
+}
+
+/// The passes of the first frame that steady frames skip, with their GPU time in it.
+fn once_per_scene(r: &Renderer, first: &FrameStats) -> Vec<(String, f64)> {
+    let Some((_, steady)) = r.steady() else {
+        return Vec::new();
+    };
+    first
+        .passes
+        .iter()
+        .filter(|p| {
+            steady
+                .culled
+                .iter()
+                .any(|c| c.pass == p.pass && c.reason == graph::steady::RAN_ONCE)
+        })
+        .map(|p| (p.name.clone(), p.gpu_ms))
+        .collect()
+}
+
+/// The once-per-scene lines: each pass the first frame alone runs, and their sum.
+fn print_once(once: &[(String, f64)], first: &FrameStats) {
+    if once.is_empty() {
+        return;
+    }
+    let sum: f64 = once.iter().map(|(_, ms)| ms).sum();
+    println!(
+        "once per scene, in the first frame only ({} passes, {sum:.3} ms GPU; that frame {:.3} ms):",
+        once.len(),
+        first.gpu_total_ms
+    );
+    for (name, ms) in once {
+        println!("  {name:<26} {ms:>9.3}");
+    }
 }
 
 /// One measured quantity: a pass, or a frame total, and its samples in ms.

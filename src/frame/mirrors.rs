@@ -1,13 +1,12 @@
 //! Mirrors in the frame: the scene without the mirror, into a cube map from a curved mirror's
 //! centre (six faces, then mips), or into a 2D image from the camera mirrored in a flat
-//! mirror's plane; each face first gets the sky when the environment is shown.
+//! mirror's plane; each face's pass draws the sky first when the environment is shown.
 
 use super::base::Base;
 use crate::camera::View;
 use crate::graph::{ImageDesc, ImageId, PassKind};
 use crate::mirror::{flat_mirror_view, mirror_face_size, object_centre, FlatMirrorView};
 use crate::node::NodeGraph;
-use crate::passes::background::Background;
 use crate::passes::mipgen::MipPass;
 use crate::passes::shade::{DrawFilter, ShadeNode, ShadeOutput, ShadeView, Targets};
 use crate::passes::upload::{Texels, Upload};
@@ -102,20 +101,11 @@ fn declare_one(
                 scene.camera.far,
             ),
         };
+        let mut sampled = sampled.clone();
         if let Some(e) = sky {
-            g.add(Background {
-                target: color,
-                layer: face,
-                images: e.images,
-                uniforms: e.uniforms,
-                view,
-                name: if cube {
-                    format!("mirror {i} sky {face}")
-                } else {
-                    format!("mirror {i} sky")
-                },
-                kind: PassKind::Mirror,
-            });
+            sampled.extend(e.images.ids());
+            sampled.sort();
+            sampled.dedup();
         }
         g.add(ShadeNode {
             name: if cube {
@@ -130,10 +120,10 @@ fn declare_one(
                     color,
                     depth,
                     clear: [bg[0], bg[1], bg[2], 1.0],
-                    load: sky.is_some(), // the sky pass drew it
+                    load: false,
                     layer: face,
                 },
-                sampled: sampled.clone(),
+                sampled,
                 white: base.white.unwrap_or(base.color),
                 filter: DrawFilter::AllBut(i),
                 output: ShadeOutput::Color,
@@ -141,6 +131,8 @@ fn declare_one(
                 own_env: Vec::new(),
                 fallback_env: None,
                 env_background: false,
+                // The shown environment behind the scene, drawn first in the face's pass.
+                sky: sky.map(|e| e.binding()),
                 keep_depth: false,
                 pre_pass: true,
             },

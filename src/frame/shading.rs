@@ -8,7 +8,6 @@ use crate::camera::View;
 use crate::graph::{ImageDesc, ImageId, PassKind};
 use crate::node::NodeGraph;
 use crate::passes::accumulate::{AccumAdd, Sample, ACCUM_FORMAT};
-use crate::passes::background::Background;
 use crate::passes::depth::SampleDepth;
 use crate::passes::envset::{EnvBinding, EnvImages};
 use crate::passes::oit::{OitComposite, OitImages};
@@ -41,6 +40,7 @@ fn camera_view(base: &Base, targets: Targets, mirrors: &[MirrorLayout]) -> Shade
             .first()
             .map(|m| placeholder_env(m.dummy2d, m.dummycube, uniforms)),
         env_background: false,
+        sky: None,
         keep_depth: false,
         pre_pass: false,
     }
@@ -84,19 +84,8 @@ pub struct Main {
 pub fn declare(g: &mut NodeGraph, base: &Base, mirrors: &[MirrorLayout]) -> Main {
     let features = base.features;
     // With accumulation each sample adds its own view of the background (jittered, through
-    // the lens), so the background pass is for single-sample frames only.
+    // the lens); a single-sample frame's shading pass draws the sky first.
     let show = base.env.filter(|e| e.show);
-    if let Some(e) = show.filter(|_| features.samples <= 1) {
-        g.add(Background {
-            target: base.color,
-            layer: 0,
-            images: e.images,
-            uniforms: e.uniforms,
-            view: View::camera(base.scene),
-            name: "background".into(),
-            kind: PassKind::Shade,
-        });
-    }
     if features.samples > 1 {
         let accum = declare_samples(g, base, mirrors, show.is_some());
         return Main {
@@ -104,7 +93,13 @@ pub fn declare(g: &mut NodeGraph, base: &Base, mirrors: &[MirrorLayout]) -> Main
             oit: None,
         };
     }
-    let mut view = camera_view(base, base.targets(base.color, show.is_some()), mirrors);
+    let mut view = camera_view(base, base.targets(base.color, false), mirrors);
+    if let Some(e) = show {
+        view.sky = Some(e.binding());
+        view.sampled.extend(e.images.ids());
+        view.sampled.sort();
+        view.sampled.dedup();
+    }
     view.filter = DrawFilter::Main {
         opaque_only: features.weighted_oit,
     };

@@ -298,6 +298,10 @@ pub struct PassDesc {
     pub root: bool,
     /// Declare-time condition: `Some(reason)` = culled with that reason.
     pub disabled: Option<String>,
+    /// What it writes is a function of what it reads alone (an upload of the scene's
+    /// assets, a mip chain, an environment conversion): where those do not change, it runs
+    /// in the first frame only ([`crate::graph::steady_state`]).
+    pub pure: bool,
 }
 
 impl PassDesc {
@@ -308,6 +312,7 @@ impl PassDesc {
             uses: Vec::new(),
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 
@@ -342,6 +347,12 @@ impl PassDesc {
 
     pub fn root(mut self) -> Self {
         self.root = true;
+        self
+    }
+
+    /// Mark the pass [`PassDesc::pure`].
+    pub fn pure(mut self) -> Self {
+        self.pure = true;
         self
     }
 

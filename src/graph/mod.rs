@@ -9,6 +9,7 @@ pub mod declare;
 pub mod dump;
 pub mod execute;
 pub mod hazard;
+pub mod steady;
 pub mod synthetic;
 
 #[cfg(test)]
@@ -22,4 +23,5 @@ pub use declare::{
 };
 pub use dump::{format_name, to_dot, to_json};
 pub use hazard::check_hazards;
+pub use steady::steady_state;
 pub use synthetic::synthetic;

@@ -106,6 +106,7 @@ impl AccumOpPass {
             uses,
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 
@@ -258,6 +259,7 @@ impl Node for Sample {
             uses,
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 
@@ -339,6 +341,7 @@ impl AddPass {
             uses,
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 
@@ -481,6 +484,7 @@ impl Node for Clear {
             }],
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 

@@ -36,6 +36,7 @@ impl Node for SampleDepth {
             }],
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 

@@ -41,6 +41,7 @@ impl EncodePass {
             ],
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 

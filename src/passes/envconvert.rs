@@ -66,6 +66,7 @@ impl EnvConvertPass {
             uses,
             root: false,
             disabled: None,
+            pure: true, // its output depends on its inputs alone
         }
     }
 

@@ -161,6 +161,7 @@ impl Node for MipFallback {
             }],
             root: false,
             disabled: None,
+            pure: true, // its output depends on its inputs alone
         }
     }
 

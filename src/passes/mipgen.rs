@@ -57,6 +57,7 @@ impl Node for MipPass {
             ],
             root: false,
             disabled: None,
+            pure: true, // its output depends on its inputs alone
         }
     }
 

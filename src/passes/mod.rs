@@ -2,7 +2,6 @@
 //! and records its commands (through [`crate::graph::execute::Pass`]).
 
 pub mod accumulate;
-pub mod background;
 pub mod depth;
 pub mod encode;
 pub mod envconvert;

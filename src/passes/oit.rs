@@ -93,6 +93,7 @@ pub fn declare_accumulate(
         uses,
         root: false,
         disabled: None,
+        pure: false,
     }
 }
 
@@ -121,6 +122,7 @@ impl CompositePass {
             uses,
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 

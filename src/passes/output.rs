@@ -48,6 +48,7 @@ impl Node for Output {
             }],
             root: true, // its effect (the host's copy) is outside the graph
             disabled: None,
+            pure: false,
         }
     }
 

@@ -61,6 +61,7 @@ impl OverlayPass {
             ],
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 

@@ -32,6 +32,7 @@ impl ResolvePass {
             ],
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 

@@ -43,6 +43,7 @@ impl UploadPass {
             }],
             root: false,
             disabled: None,
+            pure: true, // its output depends on its inputs alone
         }
     }
 }

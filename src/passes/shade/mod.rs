@@ -80,10 +80,20 @@ pub struct ShadePass {
     pub keep_depth: bool,
     /// The revealage target of an OIT accumulation pass (`ShadeSetup::oit`).
     oit: Option<ImageId>,
+    sky: Option<(Sky, crate::passes::envset::EnvPipeline)>,
+}
+
+/// The environment drawn first in a pass, behind everything (src/passes/envset.rs's set and
+/// shaders/env_background.frag).
+pub struct Sky {
+    pub set: crate::passes::envset::EnvSet,
+    pub inv_view_proj: [[f32; 4]; 4],
 }
 
 pub struct ShadeSetup<'a> {
     pub targets: Targets,
+    /// Draw the environment before the draws, where the colour target would be cleared.
+    pub sky: Option<Sky>,
     /// A 1x1 white texture, sampled where a material has none.
     pub white: ImageId,
     pub color_format: vk::Format,
@@ -139,17 +149,24 @@ impl ShadePass {
             uses,
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 
-    /// The pass's accesses: it clears and draws the targets and samples every texture.
-    pub fn declare(frame: &FrameDesc, targets: Targets, textures: &[ImageId]) -> PassDesc {
+    /// The pass's accesses: it clears (or draws the sky over) and draws the targets and
+    /// samples every texture.
+    pub fn declare(
+        frame: &FrameDesc,
+        targets: Targets,
+        textures: &[ImageId],
+        sky: bool,
+    ) -> PassDesc {
         let mut uses = vec![
             ImageUse {
                 image: targets.color,
                 range: Subresource::mip(0),
                 access: Access::ColorAttachmentWrite,
-                discard: !targets.load, // cleared unless a background pass drew it
+                discard: sky || !targets.load, // cleared unless it draws onto what is there
             },
             ImageUse {
                 image: targets.depth,
@@ -165,6 +182,7 @@ impl ShadePass {
             uses,
             root: false,
             disabled: None,
+            pure: false,
         }
     }
 
@@ -209,6 +227,22 @@ impl ShadePass {
                 (ubo, Some(state))
             }
         };
+        let sky = match s.sky {
+            Some(sky) => {
+                let pipeline = crate::passes::envset::EnvPipeline::with_state(
+                    gpu,
+                    "sky",
+                    &sky.set,
+                    crate::shaders::ENV_BACKGROUND_FRAG,
+                    64,
+                    s.color_format,
+                    Some((s.depth_format, vk::CompareOp::ALWAYS)),
+                    None,
+                )?;
+                Some((sky, pipeline))
+            }
+            None => None,
+        };
         let mut material_ubos = Vec::new();
         let mut samplers = Vec::new();
         for (i, m) in s.materials.iter().enumerate() {
@@ -243,6 +277,7 @@ impl ShadePass {
             load: s.load,
             keep_depth: false,
             oit: s.oit,
+            sky,
         })
     }
 
@@ -378,6 +413,10 @@ impl Pass for ShadePass {
         if let Some(e) = self.env {
             e.destroy(gpu);
         }
+        if let Some((sky, pipeline)) = self.sky {
+            pipeline.destroy(gpu);
+            sky.set.destroy(gpu);
+        }
         for e in self.draw_env.into_iter().flatten() {
             e.destroy(gpu);
         }
@@ -392,7 +431,9 @@ impl Pass for ShadePass {
             Ok(vk::RenderingAttachmentInfo::default()
                 .image_view(ctx.attachment_view(image, 0, self.targets.layer)?)
                 .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-                .load_op(if (self.targets.load || self.load) && self.oit.is_none() {
+                .load_op(if self.sky.is_some() {
+                    vk::AttachmentLoadOp::DONT_CARE // the sky covers every pixel
+                } else if (self.targets.load || self.load) && self.oit.is_none() {
                     vk::AttachmentLoadOp::LOAD
                 } else {
                     vk::AttachmentLoadOp::CLEAR
@@ -435,6 +476,19 @@ impl Pass for ShadePass {
                 },
             });
         begin_rendering(ctx, extent, &color, &depth);
+        if let Some((sky, pipeline)) = &self.sky {
+            let area = vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent,
+            };
+            unsafe {
+                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline.pipeline);
+            }
+            sky.set.bind(ctx, pipeline.layout, 2)?;
+            pipeline.draw(ctx, area, bytemuck::bytes_of(&sky.inv_view_proj));
+            // Back to the shading passes' y-flipped viewport.
+            ctx.gpu.set_viewport(cmd, extent);
+        }
         unsafe {
             dev.cmd_bind_descriptor_sets(
                 cmd,

@@ -63,6 +63,9 @@ pub struct ShadeView {
     pub fallback_env: Option<EnvBinding>,
     /// Accumulated samples draw the environment as their background.
     pub env_background: bool,
+    /// Draw the environment behind everything first, inside this pass (the shown sky of a
+    /// single-sample frame or of a mirror's face): the colour target is not cleared.
+    pub sky: Option<EnvBinding>,
     /// Store the depth for a later pass (logic ops, OIT).
     pub keep_depth: bool,
     /// Inside a mirror's pre-pass, mirrors show the environment (one bounce).
@@ -92,7 +95,7 @@ impl Node for ShadeNode {
                 v.targets.depth,
                 &v.sampled,
             ),
-            _ => ShadePass::declare(frame, v.targets, &v.sampled),
+            _ => ShadePass::declare(frame, v.targets, &v.sampled, v.sky.is_some()),
         };
         p.name.clone_from(&self.name);
         p.kind = self.kind;
@@ -236,8 +239,20 @@ impl ShadeView {
             }
             _ => None,
         };
+        let sky = match &self.sky {
+            Some(b) => Some(super::Sky {
+                set: EnvSet::new(gpu, b.images, b.uniforms)?,
+                // Each pixel's ray from depths 1 and 0 of `ray_proj` (a flat mirror's has no
+                // oblique near plane).
+                inv_view_proj: (self.view.ray_proj * self.view.view)
+                    .inverse()
+                    .to_cols_array_2d(),
+            }),
+            None => None,
+        };
         let setup = ShadeSetup {
             targets: self.targets,
+            sky,
             white: self.white,
             color_format: desc.image(self.targets.color).format,
             depth_format: desc.image(self.targets.depth).format,

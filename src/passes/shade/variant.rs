@@ -8,6 +8,9 @@ use crate::shading::{FrameUniforms, MaterialUniforms};
 use anyhow::Result;
 use std::sync::Arc;
 
+/// A compiled module, shared with the process's cache.
+pub type Spirv = Arc<[u8]>;
+
 /// Reflection lookups (REFLECT): the environment's layouts, a constant colour, a flat mirror.
 pub const REFLECT_COLOR: u32 = 4;
 pub const REFLECT_FLAT_MIRROR: u32 = 5;
@@ -119,7 +122,7 @@ impl ShadeVariant {
     }
 
     /// The (vertex, fragment) SPIR-V of this variant.
-    pub fn modules(&self) -> Result<(Arc<[u8]>, Arc<[u8]>)> {
+    pub fn modules(&self) -> Result<(Spirv, Spirv)> {
         let d = self.defines();
         Ok((
             shader_compile::compile(
