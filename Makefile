@@ -1,9 +1,10 @@
-# Quick start: `make render` draws the built-in showcase to showcase.png; `make test` runs the tests.
+# Quick start: `make render` draws the built-in showcase to showcase.png; `make test` runs the tests;
+# `make gallery` re-renders the README's pictures (docs/gallery/*.png) whose scenes changed.
 # Both first install what is missing (lavapipe, the Vulkan loader, the validation layer, spirv-tools).
 
 CARGO ?= cargo
 
-.PHONY: setup render test bench
+.PHONY: setup render test bench gallery
 
 setup:
 	@bash scripts/setup.sh
@@ -20,3 +21,8 @@ test: setup
 
 bench: setup
 	$(CARGO) run --release -- bench --frames 20
+
+# Every scene in scenes/ at 480x270 into docs/gallery/NAME.png (the README's pictures): the
+# gallery suite blesses only the pictures that no longer match their scene, or are missing.
+gallery: setup
+	$(CARGO) run --release -- check docs/gallery/gallery.toml --bless --report target/gallery-report

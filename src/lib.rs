@@ -38,5 +38,6 @@ pub mod shaders {
 #[error("{0}")]
 pub struct InputError(pub String);
 
-/// The built-in showcase scene (also `scenes/showcase.toml`).
+/// The built-in showcase scene (also `scenes/showcase.toml`): every technique of the lecture
+/// in one picture. The tests and benches use `scenes/simple.toml`, the showcase before it.
 pub const SHOWCASE: &str = include_str!("../scenes/showcase.toml");

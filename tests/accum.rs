@@ -28,7 +28,7 @@ fn image_names(l: &specula::frame::FrameLayout) -> Vec<String> {
 
 #[test]
 fn one_sample_pinhole_static_is_exactly_the_plain_plan() {
-    let plain = specula::cli::load_scene(None).unwrap();
+    let plain = simple_scene();
     let (l0, p0) = plan_of(&plain);
     assert!(l0.accum.is_none());
     // The same scene with samples but nothing to vary, or one sample with a lens and motion.
@@ -52,7 +52,7 @@ fn one_sample_pinhole_static_is_exactly_the_plain_plan() {
 
 #[test]
 fn accumulating_plan_repeats_only_the_per_sample_passes() {
-    let mut s = specula::cli::load_scene(None).unwrap();
+    let mut s = simple_scene();
     s.output.samples = 4;
     let (l, p) = plan_of(&s);
     let names = pass_names(&l, &p);
@@ -486,6 +486,7 @@ fn bench_convergence_writes_rows_and_a_plot() {
     let (code, out, err) = specula(
         &[
             "bench",
+            "scenes/simple.toml",
             "--convergence",
             "--max-samples",
             "4",
@@ -513,7 +514,16 @@ fn bench_convergence_writes_rows_and_a_plot() {
     let svg = std::fs::read_to_string(json.with_extension("svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() == 5);
     // A bad maximum is the user's to fix: exit 2, one line.
-    let (code, _, err) = specula(&["bench", "--convergence", "--max-samples", "3"], &[]);
+    let (code, _, err) = specula(
+        &[
+            "bench",
+            "scenes/simple.toml",
+            "--convergence",
+            "--max-samples",
+            "3",
+        ],
+        &[],
+    );
     assert_eq!(code, 2, "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }

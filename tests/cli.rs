@@ -175,6 +175,7 @@ fn bench_trace_csv_and_json_match_the_plan() {
     let (code, _, err) = specula(
         &[
             "bench",
+            "scenes/simple.toml",
             "--frames",
             "3",
             "--warmup",
@@ -193,8 +194,8 @@ fn bench_trace_csv_and_json_match_the_plan() {
         &[],
     );
     assert_eq!(code, 0, "{err}");
-    // The plan the showcase compiles to, at that size.
-    let mut scene = specula::cli::load_scene(None).unwrap();
+    // The plan the simple scene compiles to, at that size.
+    let mut scene = simple_scene();
     (scene.output.width, scene.output.height) = (160, 90);
     let assets = specula::assets::load(&scene).unwrap();
     let layout = specula::frame::describe(&scene, &assets);

@@ -35,7 +35,7 @@ pub fn one_line(e: &anyhow::Error) -> String {
     format!("{e:#}").replace('\n', " ")
 }
 
-/// The scene at `path`, or the built-in showcase.
+/// The scene at `path`, or the built-in showcase (`scenes/showcase.toml`, embedded).
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
     Ok(match path {
         Some(p) => scene::load(p)?,

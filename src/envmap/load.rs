@@ -94,6 +94,12 @@ pub fn load(scene: &Scene) -> Result<Option<EnvAsset>> {
             centres: is_exr(p),
             color: [0.0; 3],
         },
+        EnvironmentSource::Sky(sky) => EnvAsset {
+            layout: envset::LAYOUT_LATLONG,
+            data: Some(TextureData::from_rgba32f(&super::sky::image(sky))),
+            centres: false,
+            color: [0.0; 3],
+        },
         EnvironmentSource::Sphere(p) => EnvAsset {
             layout: envset::LAYOUT_SPHERE,
             data: Some(TextureData::from_rgba32f(&file(p, "environment.sphere")?)),

@@ -5,6 +5,7 @@
 pub mod convert;
 pub mod load;
 pub mod lookup;
+pub mod sky;
 
 pub use convert::{convert, ToLayout};
 pub use load::{load, load_file, load_openexr_cube};

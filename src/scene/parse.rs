@@ -407,6 +407,7 @@ fn environment(
                 ("equirect", e.equirect.is_some()),
                 ("sphere", e.sphere.is_some()),
                 ("color", e.color.is_some()),
+                ("sky", e.sky.is_some()),
             ]
             .iter()
             .filter(|(_, g)| *g)
@@ -417,7 +418,7 @@ fn environment(
                     &format!("environment.{}", given[1]),
                     ErrorKind::Conflict,
                     format!(
-                        "give only one of cube, equirect, sphere, color ({} is also given)",
+                        "give only one of cube, equirect, sphere, color, sky ({} is also given)",
                         given[0]
                     ),
                 ));
@@ -448,11 +449,22 @@ fn environment(
                 EnvironmentSource::Sphere(ctx.file("environment.sphere", &p, IMAGE_EXTENSIONS)?)
             } else if let Some(c) = e.color {
                 EnvironmentSource::Color(c)
+            } else if let Some(k) = e.sky {
+                EnvironmentSource::Sky(Sky {
+                    zenith: k.zenith,
+                    horizon: k.horizon,
+                    ground: k.ground,
+                    sun_direction: k.sun_direction,
+                    sun_size: k.sun_size,
+                    sun_intensity: k.sun_intensity,
+                    sun_color: k.sun_color,
+                    resolution: k.resolution,
+                })
             } else {
                 return Err(ctx.err(
                     "environment",
                     ErrorKind::MissingKey,
-                    "needs one of cube, equirect, sphere, color",
+                    "needs one of cube, equirect, sphere, color, sky",
                 ));
             };
             Some(Environment {

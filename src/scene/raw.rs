@@ -142,7 +142,41 @@ pub(super) struct RawEnvironment {
     pub(super) sphere: Option<String>,
     #[serde(deserialize_with = "exact_opt")]
     pub(super) color: Option<[f32; 3]>,
+    pub(super) sky: Option<RawSky>,
     pub(super) show: bool,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct RawSky {
+    #[serde(deserialize_with = "exact")]
+    pub(super) zenith: [f32; 3],
+    #[serde(deserialize_with = "exact")]
+    pub(super) horizon: [f32; 3],
+    #[serde(deserialize_with = "exact")]
+    pub(super) ground: [f32; 3],
+    #[serde(deserialize_with = "exact")]
+    pub(super) sun_direction: [f32; 3],
+    pub(super) sun_size: f32,
+    pub(super) sun_intensity: f32,
+    #[serde(deserialize_with = "exact")]
+    pub(super) sun_color: [f32; 3],
+    pub(super) resolution: u32,
+}
+
+impl Default for RawSky {
+    fn default() -> Self {
+        RawSky {
+            zenith: [0.15, 0.3, 0.7],
+            horizon: [0.8, 0.85, 0.95],
+            ground: [0.3, 0.28, 0.26],
+            sun_direction: [0.3, 0.5, -0.8],
+            sun_size: 3.0,
+            sun_intensity: 20.0,
+            sun_color: [1.0, 0.95, 0.85],
+            resolution: 1024,
+        }
+    }
 }
 
 impl Default for RawEnvironment {
@@ -152,6 +186,7 @@ impl Default for RawEnvironment {
             equirect: None,
             sphere: None,
             color: None,
+            sky: None,
             show: true,
         }
     }

@@ -297,6 +297,26 @@ pub enum EnvironmentSource {
     Sphere(PathBuf),
     /// `color = [r, g, b]`: one colour in every direction.
     Color([f32; 3]),
+    /// `sky = { ... }`: a procedural sky, made into a lat-long map on the CPU at load time.
+    Sky(Sky),
+}
+
+/// `[environment] sky`: a gradient from the horizon up to the zenith (and down to the
+/// ground) with a sun disc; `envmap::sky` evaluates it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sky {
+    pub zenith: [f32; 3],
+    pub horizon: [f32; 3],
+    pub ground: [f32; 3],
+    /// Towards the sun (normalised when evaluated); not the direction light travels.
+    pub sun_direction: [f32; 3],
+    /// The sun disc's angular diameter, degrees.
+    pub sun_size: f32,
+    /// The disc's radiance: `sun_color * sun_intensity`, added to the gradient.
+    pub sun_intensity: f32,
+    pub sun_color: [f32; 3],
+    /// The lat-long map's width; its height is half of it.
+    pub resolution: u32,
 }
 
 impl EnvironmentSource {
@@ -305,7 +325,7 @@ impl EnvironmentSource {
     pub fn layout(&self) -> Option<Lookup> {
         match self {
             EnvironmentSource::Cube6(_) | EnvironmentSource::CubeExr(_) => Some(Lookup::Cube),
-            EnvironmentSource::Equirect(_) => Some(Lookup::Latlong),
+            EnvironmentSource::Equirect(_) | EnvironmentSource::Sky(_) => Some(Lookup::Latlong),
             EnvironmentSource::Sphere(_) => Some(Lookup::Sphere),
             EnvironmentSource::Color(_) => None,
         }
@@ -318,7 +338,7 @@ impl EnvironmentSource {
             EnvironmentSource::CubeExr(p)
             | EnvironmentSource::Equirect(p)
             | EnvironmentSource::Sphere(p) => vec![p],
-            EnvironmentSource::Color(_) => Vec::new(),
+            EnvironmentSource::Color(_) | EnvironmentSource::Sky(_) => Vec::new(),
         }
     }
 }

@@ -236,11 +236,34 @@ fn lights(c: &Check, scene: &Scene) -> R {
     Ok(())
 }
 
+/// `environment.sky`: colours, a sun direction that has one, a disc the map can show.
+fn sky(c: &Check, s: &Sky) -> R {
+    c.color("environment.sky.zenith", &s.zenith)?;
+    c.color("environment.sky.horizon", &s.horizon)?;
+    c.color("environment.sky.ground", &s.ground)?;
+    c.color("environment.sky.sun_color", &s.sun_color)?;
+    c.finite_all("environment.sky.sun_direction", &s.sun_direction)?;
+    if Vec3::from(s.sun_direction).length() == 0.0 {
+        return Err(c.err("environment.sky.sun_direction", "must not be zero"));
+    }
+    if !(s.sun_size.is_finite() && (0.0..=180.0).contains(&s.sun_size)) {
+        return Err(c.err(
+            "environment.sky.sun_size",
+            format!("must be in [0, 180] degrees, got {}", num(s.sun_size)),
+        ));
+    }
+    c.non_negative("environment.sky.sun_intensity", s.sun_intensity)?;
+    c.int_range("environment.sky.resolution", s.resolution, 8, 8192)
+}
+
 /// The environment and fog.
 fn environment_and_fog(c: &Check, scene: &Scene) -> R {
     if let Some(env) = &scene.environment {
         if let EnvironmentSource::Color(col) = &env.source {
             c.color("environment.color", col)?;
+        }
+        if let EnvironmentSource::Sky(sky) = &env.source {
+            self::sky(c, sky)?;
         }
     }
 

@@ -116,6 +116,12 @@ pub fn roundtrip_png(img: &Rgba32f) -> Rgba32f {
     }
 }
 
+/// scenes/simple.toml, the scene most tests and benches use (the built-in showcase until
+/// issue 15; its golden is tests/golden/simple.png).
+pub fn simple_scene() -> specula::scene::Scene {
+    specula::scene::load(&manifest().join("scenes/simple.toml")).unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// Run the specula binary; returns (status, stdout, stderr).
 pub fn specula(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
     let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_specula"));

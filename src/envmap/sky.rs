@@ -1,0 +1,164 @@
+//! The procedural sky of `[environment] sky`: evaluated in f64 per direction and made into a
+//! lat-long map on the CPU when the scene loads, so the GPU reads it as any lat-long file
+//! (no shader of its own).
+
+use super::lookup::latlong_st;
+use crate::image_io::Rgba32f;
+use crate::scene::Sky;
+use glam::DVec3;
+use std::f64::consts::PI;
+
+fn v3(c: [f32; 3]) -> DVec3 {
+    DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64)
+}
+
+/// The sky's radiance towards `d` (any length): above the horizon mix(horizon, zenith, sqrt(y)),
+/// below it mix(horizon, ground, sqrt(-y)) for the unit direction's y; plus
+/// `sun_color * sun_intensity` within `sun_size / 2` degrees of the sun direction, the disc's
+/// edge ramped over one texel of the map (360 / resolution degrees) so it is not jagged.
+pub fn radiance(sky: &Sky, d: DVec3) -> DVec3 {
+    let d = d.normalize();
+    let y = d.y.clamp(-1.0, 1.0);
+    let (far, w) = if y >= 0.0 {
+        (v3(sky.zenith), y.sqrt())
+    } else {
+        (v3(sky.ground), (-y).sqrt())
+    };
+    let base = v3(sky.horizon).lerp(far, w);
+    let sun = v3(sky.sun_direction).normalize();
+    let half = (sky.sun_size as f64 / 2.0).to_radians();
+    let edge = (360.0 / sky.resolution.max(2) as f64).to_radians();
+    let angle = d.dot(sun).clamp(-1.0, 1.0).acos();
+    let cover = ((half - angle) / edge + 0.5).clamp(0.0, 1.0);
+    if sky.sun_size > 0.0 {
+        base + v3(sky.sun_color) * (sky.sun_intensity as f64 * cover)
+    } else {
+        base
+    }
+}
+
+/// The unit direction at lat-long (s, t) in [0, 1]: the inverse of [`latlong_st`]
+/// (s = 1/2 - atan2(x, z) / 2 pi, t = acos(y) / pi).
+pub fn latlong_dir(s: f64, t: f64) -> DVec3 {
+    let phi = (0.5 - s) * 2.0 * PI;
+    let theta = t * PI;
+    DVec3::new(
+        theta.sin() * phi.sin(),
+        theta.cos(),
+        theta.sin() * phi.cos(),
+    )
+}
+
+/// The sky as a `resolution` x `resolution / 2` lat-long map, one direction per texel centre
+/// (the PNG convention, `EnvAsset::centres` false).
+pub fn image(sky: &Sky) -> Rgba32f {
+    let w = sky.resolution.max(2);
+    let h = (w / 2).max(1);
+    let mut pixels = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let d = latlong_dir((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
+            let c = radiance(sky, d);
+            pixels.push([c.x as f32, c.y as f32, c.z as f32, 1.0]);
+        }
+    }
+    Rgba32f {
+        width: w,
+        height: h,
+        pixels,
+    }
+}
+
+/// Where [`image`] puts direction `d`: (x, y) in texels.
+pub fn texel_of(sky: &Sky, d: DVec3) -> (f64, f64) {
+    let w = sky.resolution.max(2) as f64;
+    let (s, t) = latlong_st(d);
+    (s * w, t * (w / 2.0).floor())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sky() -> Sky {
+        Sky {
+            zenith: [0.1, 0.2, 0.8],
+            horizon: [0.9, 0.9, 1.0],
+            ground: [0.3, 0.2, 0.1],
+            sun_direction: [0.0, 1.0, -1.0],
+            sun_size: 10.0,
+            sun_intensity: 5.0,
+            sun_color: [1.0, 1.0, 1.0],
+            resolution: 256,
+        }
+    }
+
+    #[test]
+    fn latlong_dir_inverts_latlong_st() {
+        for (s, t) in [(0.1, 0.2), (0.5, 0.5), (0.9, 0.7), (0.3, 0.95)] {
+            let (s2, t2) = latlong_st(latlong_dir(s, t));
+            assert!((s - s2).abs() < 1e-12 && (t - t2).abs() < 1e-12, "{s} {t}");
+        }
+        // +Z at the centre, +X a quarter to the left, +Y at the top.
+        assert!((latlong_dir(0.5, 0.5) - DVec3::Z).length() < 1e-12);
+        assert!((latlong_dir(0.25, 0.5) - DVec3::X).length() < 1e-12);
+        assert!((latlong_dir(0.3, 0.0) - DVec3::Y).length() < 1e-12);
+    }
+
+    #[test]
+    fn gradient_ends_and_sun_disc() {
+        let k = sky();
+        let at = |d: DVec3| radiance(&k, d);
+        assert!((at(DVec3::Y) - v3(k.zenith)).length() < 1e-7);
+        assert!((at(DVec3::X) - v3(k.horizon)).length() < 1e-7);
+        assert!((at(-DVec3::Y) - v3(k.ground)).length() < 1e-7);
+        // Halfway up (y = 1/4 gives sqrt = 1/2): the mean of horizon and zenith.
+        let d = DVec3::new(1.0, 0.0, 0.0) * (1.0f64 - 0.0625).sqrt() + DVec3::Y * 0.25;
+        let mid = (v3(k.horizon) + v3(k.zenith)) / 2.0;
+        assert!((at(d) - mid).length() < 1e-6, "{:?}", at(d));
+        // The disc: 5 degrees in radius around (0, 1, -1), its edge ramped over one texel
+        // (360 / 256 = 1.4 degrees): full inside 4.2, half at 5, none past 5.8.
+        let sun = DVec3::new(0.0, 1.0, -1.0).normalize();
+        let tilt = |deg: f64| {
+            let a = (45.0f64 + deg).to_radians();
+            DVec3::new(0.0, a.sin(), -a.cos())
+        };
+        let sky_at = |deg: f64| {
+            radiance(
+                &Sky {
+                    sun_size: 0.0,
+                    ..k.clone()
+                },
+                tilt(deg),
+            )
+            .x
+        };
+        assert!((at(sun).x - 5.0 - sky_at(0.0)).abs() < 1e-9);
+        for deg in [4.2, -4.2] {
+            assert!((at(tilt(deg)).x - 5.0 - sky_at(deg)).abs() < 1e-9, "{deg}");
+        }
+        assert!((at(tilt(5.0)).x - 2.5 - sky_at(5.0)).abs() < 1e-6);
+        for deg in [5.8, -5.8, 30.0] {
+            assert!((at(tilt(deg)).x - sky_at(deg)).abs() < 1e-9, "{deg}");
+        }
+    }
+
+    #[test]
+    fn image_puts_each_texel_at_its_direction() {
+        let k = sky();
+        let img = image(&k);
+        assert_eq!((img.width, img.height), (256, 128));
+        // The top row is the zenith's colour, the middle rows the horizon's.
+        let px = |x: u32, y: u32| img.pixels[(y * img.width + x) as usize];
+        assert!((px(17, 0)[2] - 0.8).abs() < 0.01);
+        let e = radiance(&k, latlong_dir(0.5, 63.5 / 128.0));
+        assert!((px(128, 63)[0] as f64 - e.x).abs() < 1e-6);
+        // The sun's texel is bright, and where texel_of says.
+        let (x, y) = texel_of(&k, DVec3::new(0.0, 1.0, -1.0));
+        assert!(px(x as u32, y as u32)[0] > 5.0, "({x}, {y})");
+        assert!(
+            (y - 32.0).abs() < 1e-9,
+            "45 degrees up is a quarter down the map"
+        );
+    }
+}

@@ -1,0 +1,115 @@
+//! The procedural sky (`[environment] sky`) as the renderer draws it, against the sky's own
+//! formula evaluated in f64 along each pixel's view ray: checks the lat-long map's texel
+//! placement, the GPU lookup and the camera together.
+
+mod common;
+use common::*;
+use glam::DVec3;
+use specula::envmap::sky;
+use specula::scene::EnvironmentSource;
+
+const SCENE: &str = r#"
+[output]
+width = 192
+height = 108
+color = "rgba16f"
+
+[camera]
+position = [0.0, 0.0, 0.0]
+look_at = [0.2, 0.45, -1.0]
+fov_y = 70.0
+
+[environment]
+sky = { zenith = [0.1, 0.25, 0.8], horizon = [0.9, 0.85, 0.7], ground = [0.2, 0.15, 0.1], sun_direction = [0.35, 0.5, -1.0], sun_size = 6.0, sun_intensity = 8.0 }
+"#;
+
+/// The world direction through the centre of pixel (x, y), row 0 at the top.
+fn ray(c: &specula::scene::Camera, w: u32, h: u32, x: u32, y: u32) -> DVec3 {
+    let v = |a: [f32; 3]| DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+    let f = (v(c.look_at) - v(c.position)).normalize();
+    let r = f.cross(v(c.up)).normalize();
+    let u = r.cross(f);
+    let t = (c.fov_y as f64).to_radians() / 2.0;
+    let t = t.tan();
+    let nx = 2.0 * (x as f64 + 0.5) / w as f64 - 1.0;
+    let ny = 1.0 - 2.0 * (y as f64 + 0.5) / h as f64;
+    (f + r * nx * t * (w as f64 / h as f64) + u * ny * t).normalize()
+}
+
+#[test]
+fn sky_background_matches_the_formula_per_pixel() {
+    let scene = scene_from_str(SCENE);
+    let Some(EnvironmentSource::Sky(k)) = scene.environment.as_ref().map(|e| e.source.clone())
+    else {
+        panic!("a sky")
+    };
+    let img = render(&scene);
+    let (w, h) = (img.width, img.height);
+    let sun = DVec3::new(0.35, 0.5, -1.0).normalize();
+    let (mut sum, mut n, mut worst) = (0.0f64, 0usize, (0.0f64, 0, 0));
+    let mut sun_pixels = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let d = ray(&scene.camera, w, h, x, y);
+            let p = img.pixels[(y * w + x) as usize];
+            let angle = d.dot(sun).clamp(-1.0, 1.0).acos().to_degrees();
+            if angle < 2.0 {
+                // Well inside the 3-degree radius: the disc's radiance on top of the sky.
+                assert!(p[0] > 7.0, "sun pixel ({x}, {y}) {p:?}");
+                sun_pixels += 1;
+            }
+            // Filtering (the map's mips at this pixel size) spreads the disc over a few texels,
+            // and the horizon's kink: compare the gradient away from both.
+            if angle < 6.0 || d.y.abs() < 0.05 {
+                continue;
+            }
+            let e = sky::radiance(&k, d);
+            for (c, want) in [e.x, e.y, e.z].into_iter().enumerate() {
+                let err = (p[c] as f64 - want).abs();
+                sum += err;
+                n += 1;
+                if err > worst.0 {
+                    worst = (err, x, y);
+                }
+            }
+        }
+    }
+    assert!(
+        sun_pixels > 20,
+        "the sun disc is in view ({sun_pixels} pixels)"
+    );
+    let mean = sum / n as f64;
+    assert!(n > 40_000, "compared {n} values");
+    assert!(mean < 0.003, "mean error {mean}");
+    assert!(
+        worst.0 < 0.02,
+        "worst error {} at {:?}",
+        worst.0,
+        (worst.1, worst.2)
+    );
+}
+
+#[test]
+fn sky_keys_are_checked() {
+    for (bad, key) in [
+        (
+            "sky = { sun_direction = [0.0, 0.0, 0.0] }",
+            "environment.sky.sun_direction",
+        ),
+        ("sky = { sun_size = 200.0 }", "environment.sky.sun_size"),
+        (
+            "sky = { zenith = [-1.0, 0.0, 0.0] }",
+            "environment.sky.zenith[0]",
+        ),
+        ("sky = { resolution = 4 }", "environment.sky.resolution"),
+        ("sky = { colour = [1.0, 1.0, 1.0] }", "colour"),
+        ("sky = {}\ncolor = [1.0, 1.0, 1.0]", "environment.sky"),
+    ] {
+        let toml = format!("[environment]\n{bad}\n");
+        let e = specula::scene::parse_str(&toml, std::path::Path::new("s.toml"))
+            .expect_err(bad)
+            .to_string();
+        assert!(e.contains(key), "{bad}: {e}");
+        assert!(e.starts_with("s.toml:"), "{bad}: names the file: {e}");
+    }
+}
