@@ -26,6 +26,7 @@ pub mod sampling;
 pub mod scene;
 pub mod shading;
 pub mod texels;
+pub mod view;
 pub mod vk;
 
 /// The SPIR-V of every shader in `shaders/`, compiled by build.rs.

@@ -49,6 +49,8 @@ enum Command {
     },
     /// Time every pass of the frame graph on the GPU (medians over frames).
     Bench(BenchCmd),
+    /// Open a scene in a window: progressive refinement, orbit/pan/zoom, reload on save.
+    View(cli::ViewCmd),
     /// Print the compiled frame graph: passes, images, barriers.
     Graph {
         scene: Option<PathBuf>,
@@ -336,6 +338,7 @@ fn main() -> ExitCode {
             device: dev.device,
         }),
         Command::Bench(b) => b.run(),
+        Command::View(v) => v.run(),
         Command::Graph {
             scene,
             dot,

@@ -4,10 +4,12 @@
 mod envmap;
 mod graph;
 mod render;
+mod view;
 
 pub use envmap::envmap;
 pub use graph::graph;
 pub use render::{render, RenderArgs};
+pub use view::ViewCmd;
 
 use crate::scene::{self, Scene};
 use crate::vk::{Gpu, GpuOptions};

@@ -77,6 +77,22 @@ const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 
 impl Gpu {
     pub fn new(opts: &GpuOptions) -> Result<Gpu> {
+        Self::open(opts, None)
+    }
+
+    /// A device that can also present to windows on `display` (`specula view`): the surface
+    /// instance extensions and VK_KHR_swapchain on top of what [`Gpu::new`] enables.
+    pub fn with_display(
+        opts: &GpuOptions,
+        display: raw_window_handle::RawDisplayHandle,
+    ) -> Result<Gpu> {
+        Self::open(opts, Some(display))
+    }
+
+    fn open(
+        opts: &GpuOptions,
+        display: Option<raw_window_handle::RawDisplayHandle>,
+    ) -> Result<Gpu> {
         let entry = unsafe { ash::Entry::load() }
             .map_err(|e| NoDevice(format!("no Vulkan loader ({e}); {INSTALL_HINT}")))?;
 
@@ -89,8 +105,14 @@ impl Gpu {
                     .into()
             ));
         }
+        let surface_exts: &[*const c_char] = match display {
+            Some(d) => ash_window::enumerate_required_extensions(d).map_err(|e| {
+                NoDevice(format!("no Vulkan surface support for this display ({e})"))
+            })?,
+            None => &[],
+        };
         let (instance, debug_instance) =
-            create_instance(&entry, opts.validate, debug_ext, &messages)?;
+            create_instance(&entry, opts.validate, debug_ext, surface_exts, &messages)?;
 
         let (physical, queue_family) = match pick_device(&instance, opts.device.as_deref()) {
             Ok(p) => p,
@@ -132,8 +154,11 @@ impl Gpu {
         let queue_info = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
+        let device_exts = [ash::khr::swapchain::NAME.as_ptr()];
+        let device_exts: &[*const c_char] = if display.is_some() { &device_exts } else { &[] };
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
+            .enabled_extension_names(device_exts)
             .enabled_features(&features)
             .push_next(&mut f12)
             .push_next(&mut f13);
@@ -241,6 +266,7 @@ fn create_instance(
     entry: &ash::Entry,
     validate: bool,
     debug_ext: bool,
+    surface_exts: &[*const c_char],
     messages: &MessageLog,
 ) -> Result<(
     ash::Instance,
@@ -257,6 +283,7 @@ fn create_instance(
     if debug_ext {
         exts.push(ash::ext::debug_utils::NAME.as_ptr());
     }
+    exts.extend_from_slice(surface_exts);
     let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
     let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
     // The messenger's user data: a pointer to the log, kept alive by `messages`.

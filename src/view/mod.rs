@@ -1,0 +1,100 @@
+//! `specula view SCENE`: a window that renders the scene through the same `Renderer` as
+//! `specula render` and refines it progressively (1, 2, 4, ... accumulation samples of the
+//! scene's own pattern, up to `output.samples`), with orbit, pan and zoom, keys to reset the
+//! camera, print it as TOML and save the image, and watch mode (the scene and its files
+//! reloaded on change; a bad edit keeps the last good image and shows its error line).
+
+mod app;
+pub mod orbit;
+mod present;
+pub mod watch;
+
+pub use orbit::{camera_toml, Orbit};
+
+use crate::image_io::{self, Rgba32f, Rgba8};
+use crate::InputError;
+use anyhow::{Context as _, Result};
+use std::path::{Path, PathBuf};
+
+pub struct ViewArgs {
+    pub scene: PathBuf,
+    /// Save the image here once refinement reaches its target, then exit.
+    pub screenshot: Option<PathBuf>,
+    /// With `screenshot`: save after every finished refinement and stay open (for tests).
+    pub keep_open: bool,
+    /// Where the save key writes (`.png` and `.exr` beside each other).
+    pub output: PathBuf,
+    /// Refine past `output.samples` (up to [`MAX_REFINE`]).
+    pub keep_refining: bool,
+    pub validate: bool,
+    pub device: Option<String>,
+}
+
+/// The most samples `--keep-refining` goes to.
+pub const MAX_REFINE: u32 = 4096;
+
+/// Open the window and run until it is closed (or the screenshot is saved).
+pub fn view(a: ViewArgs) -> Result<u8> {
+    let display = std::env::var("DISPLAY").unwrap_or_default();
+    if display.is_empty() {
+        return Err(InputError(
+            "specula view: no display (DISPLAY is not set): run it in a desktop session, or under Xvfb (xvfb-run specula view SCENE)".into(),
+        )
+        .into());
+    }
+    if let Some(p) = &a.screenshot {
+        check_extension(p, "--screenshot")?;
+    }
+    let scene = crate::scene::load(&a.scene)?;
+    app::run(a, scene, &display)
+}
+
+fn check_extension(p: &Path, flag: &str) -> Result<()> {
+    match p.extension().and_then(|e| e.to_str()) {
+        Some("png") | Some("exr") => Ok(()),
+        _ => Err(InputError(format!(
+            "{}: {flag}: the file must end in .png or .exr",
+            p.display()
+        ))
+        .into()),
+    }
+}
+
+/// The sample counts refinement shows: doubling from 1, the last one `target`.
+pub fn next_level(done: u32, target: u32) -> Option<u32> {
+    if done >= target {
+        None
+    } else if done == 0 {
+        Some(1)
+    } else {
+        Some((done * 2).min(target))
+    }
+}
+
+/// Write what `render` would: the stored bits of an 8-bit output when the scene works on
+/// them (overlays), else the image as PNG or EXR; atomically, as `render` does.
+pub fn save_image(path: &Path, image: &Rgba32f, bits: Option<&Rgba8>) -> Result<()> {
+    match bits {
+        Some(b) => image_io::save_png8(path, b),
+        None => image_io::save(path, image),
+    }
+    .with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_level;
+
+    #[test]
+    fn levels_double_up_to_the_target() {
+        let mut seen = Vec::new();
+        let mut done = 0;
+        while let Some(n) = next_level(done, 12) {
+            seen.push(n);
+            done = n;
+        }
+        assert_eq!(seen, [1, 2, 4, 8, 12]);
+        assert_eq!(next_level(0, 1), Some(1));
+        assert_eq!(next_level(1, 1), None);
+    }
+}
