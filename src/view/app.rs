@@ -225,6 +225,7 @@ impl App {
         (s.output.width, s.output.height) = st.size;
         s.output.samples = n;
         let assets = self.assets.as_ref().expect("assets");
+        let t0 = Instant::now();
         let rendered = Renderer::with_assets(&st.gpu, &s, assets).and_then(|r| {
             let stats = r.run()?;
             Ok((r.read_output()?, r.read_output_bits(), stats))
@@ -241,6 +242,14 @@ impl App {
         st.image = Some((img, bits, n));
         self.done = n;
         self.show()?;
+        // RUST_LOG=specula=info: what each refinement step cost, for measuring the view.
+        log::info!(
+            "{n} samples at {}x{}: {:.1} ms to the screen (GPU {:.1} ms)",
+            s.output.width,
+            s.output.height,
+            t0.elapsed().as_secs_f64() * 1e3,
+            stats.gpu_total_ms
+        );
         if let Some(t0) = self.changed_first.take() {
             eprintln!(
                 "specula view: reloaded, first frame {:.0} ms after the save",
