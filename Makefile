@@ -19,8 +19,9 @@ test: setup
 	$(CARGO) clippy --all-targets -- -D warnings
 	$(CARGO) test -- --test-threads=2
 
+# The bench keeps the scene it always measured (the built-in showcase before issue 15).
 bench: setup
-	$(CARGO) run --release -- bench --frames 20
+	$(CARGO) run --release -- bench scenes/simple.toml --frames 20
 
 # Every scene in scenes/ at 480x270 into docs/gallery/NAME.png (the README's pictures): the
 # gallery suite blesses only the pictures that no longer match their scene, or are missing.
