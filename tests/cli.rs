@@ -73,6 +73,7 @@ fn bench_writes_per_pass_json() {
     let (code, out, err) = specula(
         &[
             "bench",
+            "scenes/simple.toml",
             "--frames",
             "3",
             "--width",

@@ -616,10 +616,10 @@ const BAD: &[(&str, &str)] = &[
     ("[[objects]]\nmesh = \"cube\"\ngltf = \"a.glb\"\n", "scenes/a.toml:3:1: objects[0].gltf: give either mesh or gltf, not both"),
     ("\n[[objects]]\nmaterial = \"m\"\n", "scenes/a.toml:2:1: objects[0]: needs mesh or gltf"),
     ("[[objects]]\ngltf = \"a.obj\"\n", "scenes/a.toml:2:1: objects[0].gltf: unsupported file type \".obj\" (expected .gltf, .glb)"),
-    ("[environment]\nshow = true\n", "scenes/a.toml:1:2: environment: needs one of cube, equirect, sphere, color"),
+    ("[environment]\nshow = true\n", "scenes/a.toml:1:2: environment: needs one of cube, equirect, sphere, color, sky"),
     (
         "[environment]\ncube = \"a.exr\"\ncolor = [1, 1, 1]\n",
-        "scenes/a.toml:3:1: environment.color: give only one of cube, equirect, sphere, color (cube is also given)",
+        "scenes/a.toml:3:1: environment.color: give only one of cube, equirect, sphere, color, sky (cube is also given)",
     ),
     ("[environment]\ncube = [\"a.png\", \"b.png\"]\n", "scenes/a.toml:2:1: environment.cube: wrong length: expected a file name or an array of 6 file names (+X, -X, +Y, -Y, +Z, -Z), got 2 elements"),
     (
