@@ -76,7 +76,7 @@ pub fn run(args: ViewArgs, scene: Scene, display: &str) -> Result<u8> {
     let scene = for_view(scene, args.keep_refining);
     let event_loop = EventLoop::<Changed>::with_user_event()
         .build()
-        .map_err(|e| InputError(format!("specula view: cannot open display {display}: {e}")))?;
+        .map_err(|e| InputError(format!("view: cannot open display {display}: {e}")))?;
     let assets = assets::load(&scene)?;
     let mut app = App {
         proxy: event_loop.create_proxy(),

@@ -38,7 +38,7 @@ pub fn view(a: ViewArgs) -> Result<u8> {
     let display = std::env::var("DISPLAY").unwrap_or_default();
     if display.is_empty() {
         return Err(InputError(
-            "specula view: no display (DISPLAY is not set): run it in a desktop session, or under Xvfb (xvfb-run specula view SCENE)".into(),
+            "view: no display (DISPLAY is not set): run it in a desktop session, or under Xvfb (xvfb-run specula view SCENE)".into(),
         )
         .into());
     }
