@@ -27,6 +27,7 @@ pub mod scene;
 pub mod shader_compile;
 pub mod shading;
 pub mod texels;
+pub mod view;
 pub mod vk;
 
 /// The SPIR-V of every shader in `shaders/`, compiled by build.rs.
@@ -39,5 +40,6 @@ pub mod shaders {
 #[error("{0}")]
 pub struct InputError(pub String);
 
-/// The built-in showcase scene (also `scenes/showcase.toml`).
+/// The built-in showcase scene (also `scenes/showcase.toml`): every technique of the lecture
+/// in one picture. The tests and benches use `scenes/simple.toml`, the showcase before it.
 pub const SHOWCASE: &str = include_str!("../scenes/showcase.toml");

@@ -4,10 +4,12 @@
 mod envmap;
 mod graph;
 mod render;
+mod view;
 
 pub use envmap::envmap;
 pub use graph::graph;
 pub use render::{render, RenderArgs};
+pub use view::ViewCmd;
 
 use crate::scene::{self, Scene};
 use crate::vk::{Gpu, GpuOptions};
@@ -35,7 +37,7 @@ pub fn one_line(e: &anyhow::Error) -> String {
     format!("{e:#}").replace('\n', " ")
 }
 
-/// The scene at `path`, or the built-in showcase.
+/// The scene at `path`, or the built-in showcase (`scenes/showcase.toml`, embedded).
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
     Ok(match path {
         Some(p) => scene::load(p)?,
