@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicPtr, AtomicU64, Ordering};
 use std::sync::LazyLock;
 
-use image::ImageEncoder;
+use crate::provenance::Provenance;
 
 /// A linear-light RGBA float image, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]
@@ -599,27 +599,64 @@ pub fn exr_env_kind(path: &Path) -> Option<EnvKind> {
 /// Writes linear `img` as an 8-bit sRGB PNG: colour through the exact sRGB curve,
 /// alpha as linear * 255; both clamped to [0, 1] and rounded, NaN -> 0.
 pub fn save_png_srgb(path: &Path, img: &Rgba32f) -> Result<(), ImageError> {
+    save_png_srgb_with(path, img, None)
+}
+
+fn save_png_srgb_with(
+    path: &Path,
+    img: &Rgba32f,
+    prov: Option<&Provenance>,
+) -> Result<(), ImageError> {
     check_size(path, img.width, img.height, img.pixels.len())?;
-    save_png8(path, &img.to_srgb8())
+    save_png8_with(path, &img.to_srgb8(), prov)
 }
 
 /// Writes the stored 8-bit values as they are, as an RGBA PNG.
 pub fn save_png8(path: &Path, img: &Rgba8) -> Result<(), ImageError> {
+    save_png8_with(path, img, None)
+}
+
+/// As [`save_png8`], with the provenance as text chunks before the image data.
+pub fn save_png8_with(
+    path: &Path,
+    img: &Rgba8,
+    prov: Option<&Provenance>,
+) -> Result<(), ImageError> {
     check_size(path, img.width, img.height, img.pixels.len())?;
     write_atomic(path, "PNG", |w| {
-        image::codecs::png::PngEncoder::new(w)
-            .write_image(
-                img.pixels.as_flattened(),
-                img.width,
-                img.height,
-                image::ExtendedColorType::Rgba8,
-            )
-            .map_err(|e| e.to_string())
+        let mut enc = png::Encoder::new(w, img.width, img.height);
+        enc.set_color(png::ColorType::Rgba);
+        enc.set_depth(png::BitDepth::Eight);
+        let text = |e: png::EncodingError| e.to_string();
+        if let Some(p) = prov {
+            for (k, v) in p.png_chunks() {
+                // tEXt is Latin-1; anything else (a device name in UTF-8) goes in iTXt.
+                if v.chars().all(|c| (c as u32) < 256 && c != '\0') {
+                    enc.add_text_chunk(k, v).map_err(text)?;
+                } else {
+                    enc.add_itxt_chunk(k, v).map_err(text)?;
+                }
+            }
+        }
+        let mut writer = enc.write_header().map_err(text)?;
+        writer
+            .write_image_data(img.pixels.as_flattened())
+            .map_err(text)?;
+        writer.finish().map_err(text)
     })
 }
 
 /// Writes linear f32 RGBA as OpenEXR (ZIP, scan lines); values, NaN and Inf included, are kept bit for bit.
 pub fn save_exr(path: &Path, img: &Rgba32f) -> Result<(), ImageError> {
+    save_exr_with(path, img, None)
+}
+
+/// As [`save_exr`], with the provenance as header attributes.
+pub fn save_exr_with(
+    path: &Path,
+    img: &Rgba32f,
+    prov: Option<&Provenance>,
+) -> Result<(), ImageError> {
     use exr::prelude::{Encoding, Image, SpecificChannels, Vec2, WritableImage};
 
     check_size(path, img.width, img.height, img.pixels.len())?;
@@ -628,11 +665,14 @@ pub fn save_exr(path: &Path, img: &Rgba32f) -> Result<(), ImageError> {
         let [r, g, b, a] = img.pixels[y * width + x];
         (r, g, b, a)
     });
-    let image = Image::from_encoded_channels(
+    let mut image = Image::from_encoded_channels(
         (width, img.height as usize),
         Encoding::SMALL_LOSSLESS,
         channels,
     );
+    if let Some(p) = prov {
+        p.set_exr_attributes(&mut image.layer_data.attributes);
+    }
     write_atomic(path, "EXR", |w| {
         image.write().to_buffered(w).map_err(|e| e.to_string())
     })
@@ -640,13 +680,18 @@ pub fn save_exr(path: &Path, img: &Rgba32f) -> Result<(), ImageError> {
 
 /// Saves by extension: `.png` (sRGB 8-bit) or `.exr` (linear float), case-insensitive.
 pub fn save(path: &Path, img: &Rgba32f) -> Result<(), ImageError> {
+    save_with(path, img, None)
+}
+
+/// As [`save`], with the provenance in the file (`crate::provenance`).
+pub fn save_with(path: &Path, img: &Rgba32f, prov: Option<&Provenance>) -> Result<(), ImageError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
     match ext.as_deref() {
-        Some("png") => save_png_srgb(path, img),
-        Some("exr") => save_exr(path, img),
+        Some("png") => save_png_srgb_with(path, img, prov),
+        Some("exr") => save_exr_with(path, img, prov),
         _ => Err(ImageError::Unsupported {
             path: path.to_owned(),
             message: "cannot save: unsupported extension (supported: .png, .exr)".to_owned(),
@@ -883,6 +928,7 @@ pub fn remove_temporaries_on_signals() {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use image::ImageEncoder;
 
     /// A fresh empty directory for one test, removed by the caller.
     fn scratch_dir(name: &str) -> PathBuf {

@@ -21,6 +21,7 @@ pub mod metrics;
 pub mod mirror;
 pub mod node;
 pub mod passes;
+pub mod provenance;
 pub mod render;
 pub mod sampling;
 pub mod scene;

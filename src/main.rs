@@ -31,19 +31,8 @@ struct DeviceArgs {
 enum Command {
     /// Render a scene (the built-in showcase when none is given) to a PNG or EXR.
     Render {
-        scene: Option<PathBuf>,
-        /// Output file: .png (8-bit sRGB) or .exr (linear float).
-        #[arg(short, long, default_value = "specula.png")]
-        output: PathBuf,
-        /// Override the scene's accumulation sample count.
-        #[arg(long)]
-        samples: Option<u32>,
-        /// Override the output width (with --height).
-        #[arg(long, requires = "height")]
-        width: Option<u32>,
-        /// Override the output height (with --width).
-        #[arg(long, requires = "width")]
-        height: Option<u32>,
+        #[command(flatten)]
+        r: cli::RenderCli,
         #[command(flatten)]
         dev: DeviceArgs,
     },
@@ -62,6 +51,14 @@ enum Command {
         width: Option<u32>,
         #[arg(long, requires = "width")]
         height: Option<u32>,
+        #[command(flatten)]
+        scene_flags: cli::SceneFlags,
+    },
+    /// List the Vulkan devices with their drivers and versions.
+    Devices {
+        /// As JSON, one object per device.
+        #[arg(long)]
+        json: bool,
     },
     /// Convert an environment map between the cube, lat-long and sphere layouts on the GPU.
     Envmap {
@@ -113,6 +110,8 @@ enum Command {
         device: Option<String>,
         #[arg(long, default_value_t = 1)]
         attempt: u32,
+        #[arg(long = "set")]
+        sets: Vec<String>,
     },
 }
 
@@ -151,6 +150,9 @@ struct CheckCli {
     /// Reruns of a failing case before it is a failure (a pass on a rerun is a flake).
     #[arg(long)]
     reruns: Option<u32>,
+    /// Set a scene key in every case, after the case's own (KEY=VALUE; repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
 }
 
 #[derive(Args)]
@@ -215,6 +217,14 @@ struct BenchCmd {
     /// its pre-pass and mips, and its reflection's error against the 1024 render.
     #[arg(long)]
     mirror_sizes: bool,
+    /// One row per value of a scene key: KEY=V1,V2,... (commas inside [] or {} stay).
+    #[arg(long, value_name = "KEY=V1,V2,...")]
+    sweep: Option<String>,
+    /// With --sweep: an image each value's render is compared with (RMSE, PSNR, FLIP).
+    #[arg(long, value_name = "IMAGE", requires = "sweep")]
+    reference: Option<PathBuf>,
+    #[command(flatten)]
+    scene_flags: cli::SceneFlags,
     #[command(flatten)]
     dev: DeviceArgs,
 }
@@ -237,10 +247,14 @@ impl BenchCmd {
             fail_on_regression: self.fail_on_regression,
             json: self.json,
             size: self.width.zip(self.height),
+            sets: self.scene_flags.sets,
+            seed: self.scene_flags.seed,
             validate: self.dev.validate,
             device: self.dev.device,
         };
-        if self.mirror_sizes {
+        if let Some(spec) = &self.sweep {
+            bench::sweep::bench_sweep(&args, spec, self.reference.as_deref())
+        } else if self.mirror_sizes {
             bench::mirror_sizes::bench_mirror_sizes(&args)
         } else if let Some(n) = self.accum_overhead {
             bench::accum_overhead::bench_accum_overhead(&args, n)
@@ -320,21 +334,8 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
-        Command::Render {
-            scene,
-            output,
-            samples,
-            width,
-            height,
-            dev,
-        } => cli::render(&cli::RenderArgs {
-            scene,
-            output,
-            samples,
-            size: width.zip(height),
-            validate: dev.validate,
-            device: dev.device,
-        }),
+        Command::Render { r, dev } => cli::render(&r, dev.validate, &dev.device),
+        Command::Devices { json } => cli::devices(json),
         Command::Bench(b) => b.run(),
         Command::Graph {
             scene,
@@ -342,7 +343,13 @@ fn main() -> ExitCode {
             json,
             width,
             height,
-        } => cli::graph(scene.as_deref(), dot, json, width.zip(height)),
+            scene_flags,
+        } => cli::graph(
+            scene.as_deref(),
+            dot,
+            json,
+            &scene_flags.overrides(width.zip(height)),
+        ),
         Command::Envmap {
             input,
             output,
@@ -394,6 +401,7 @@ fn main() -> ExitCode {
             shard: c.shard,
             merge: c.merge,
             reruns: c.reruns,
+            sets: c.sets,
         }),
         Command::CheckCase {
             suite,
@@ -401,7 +409,8 @@ fn main() -> ExitCode {
             out,
             device,
             attempt,
-        } => specula::check::case_child(&suite, &case, &out, device, attempt),
+            sets,
+        } => specula::check::case_child(&suite, &case, &out, device, attempt, &sets),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -1,7 +1,7 @@
 //! `bench --accum-overhead N`: what accumulation costs per sample against the main pass.
 
 use super::{summary, BenchArgs};
-use crate::cli::{apply_size, load_scene, open_gpu, validation_status};
+use crate::cli::{open_gpu, validation_status};
 use crate::render::Renderer;
 use crate::{image_io, InputError};
 use anyhow::Result;
@@ -11,8 +11,7 @@ use anyhow::Result;
 /// depth pre-pass + shading added into RGBA32F + resolve / N; the plain frame costs its main
 /// pass. Prints medians of both and the median over frame pairs of the overhead ratio.
 pub fn bench_accum_overhead(a: &BenchArgs, samples: u32) -> Result<u8> {
-    let mut scene = load_scene(a.scene.as_deref())?;
-    apply_size(&mut scene, a.size)?;
+    let mut scene = a.load_scene(a.scene.as_deref())?;
     if samples < 2 || !scene.output.antialias {
         return Err(InputError(
             "--accum-overhead: needs at least 2 samples and an antialiased scene".into(),

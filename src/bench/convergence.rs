@@ -1,7 +1,7 @@
 //! `bench --convergence`: error against samples and GPU time for each sample pattern.
 
 use super::BenchArgs;
-use crate::cli::{apply_size, load_scene, open_gpu, validation_status};
+use crate::cli::{open_gpu, validation_status};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::vk::Gpu;
@@ -126,8 +126,7 @@ pub fn convergence_svg(rows: &[ConvergenceRow]) -> String {
 
 /// `bench --convergence`: rows printed and written (JSON), fitted slopes, an SVG plot.
 pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
-    let mut scene = load_scene(a.scene.as_deref())?;
-    apply_size(&mut scene, a.size)?;
+    let scene = a.load_scene(a.scene.as_deref())?;
     if max == 0 || !max.is_power_of_two() {
         return Err(InputError("--max-samples: must be a power of two".into()).into());
     }

@@ -2,7 +2,7 @@
 //! pre-pass and the error of its reflection.
 
 use super::{summary, BenchArgs};
-use crate::cli::{apply_size, load_scene, open_gpu, validation_status};
+use crate::cli::{open_gpu, validation_status};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::{image_io, metrics, InputError};
@@ -29,8 +29,7 @@ pub struct MirrorSizeRow {
 /// reflection against the largest size. The error is taken over the square that bounds the
 /// mirror's sphere on screen (its corners hold a little of the scene around it, alike in all).
 pub fn bench_mirror_sizes(a: &BenchArgs) -> Result<u8> {
-    let mut scene = load_scene(a.scene.as_deref())?;
-    apply_size(&mut scene, a.size)?;
+    let scene = a.load_scene(a.scene.as_deref())?;
     if a.frames == 0 {
         return Err(InputError("--frames: must be at least 1".into()).into());
     }

@@ -7,13 +7,15 @@ pub mod compare;
 pub mod convergence;
 pub mod filters;
 pub mod mirror_sizes;
+pub mod scene_args;
 pub mod stats;
+pub mod sweep;
 pub mod trace;
 pub mod transparency;
 
 pub use stats::Spread;
 
-use crate::cli::{apply_size, load_scene, open_gpu, validation_status};
+use crate::cli::{open_gpu, validation_status};
 use crate::graph::{self, execute::FrameStats};
 use crate::render::Renderer;
 use crate::{image_io, InputError};
@@ -47,6 +49,9 @@ pub struct BenchArgs {
     pub fail_on_regression: bool,
     pub json: Option<PathBuf>,
     pub size: Option<(u32, u32)>,
+    /// `--set key=value` on every scene, then `--seed` as `output.seed`.
+    pub sets: Vec<String>,
+    pub seed: Option<u64>,
     pub validate: bool,
     pub device: Option<String>,
 }
@@ -82,8 +87,7 @@ fn time_us(n: usize, mut f: impl FnMut()) -> f64 {
 }
 
 pub fn bench(a: &BenchArgs) -> Result<u8> {
-    let mut scene = load_scene(a.scene.as_deref())?;
-    apply_size(&mut scene, a.size)?;
+    let scene = a.load_scene(a.scene.as_deref())?;
     if a.frames == 0 {
         return Err(InputError("--frames: must be at least 1".into()).into());
     }
@@ -126,11 +130,7 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     let r = Renderer::new(&gpu, &scene)?;
     let prepare_ms = t0.elapsed().as_secs_f64() * 1e3;
     let versus = match &a.versus {
-        Some(p) => {
-            let mut other = load_scene(Some(p))?;
-            apply_size(&mut other, a.size)?;
-            Some(Renderer::new(&gpu, &other)?)
-        }
+        Some(p) => Some(Renderer::new(&gpu, &a.load_scene(Some(p))?)?),
         None => None,
     };
     let (frames, other_frames) = measure(&r, versus.as_ref(), a)?;
@@ -236,7 +236,7 @@ pub const SCHEMA: &str = "specula-bench/2";
 /// Run the warm-up frames, then measure `frames` frames (and more until `min_time`); with
 /// `other`, its frames alternate with this scene's (A B A B ...), so load from elsewhere
 /// biases neither.
-fn measure(
+pub(crate) fn measure(
     r: &Renderer,
     other: Option<&Renderer>,
     a: &BenchArgs,
@@ -273,12 +273,12 @@ pub struct Series {
     pub samples: Vec<f64>,
 }
 
-const GPU_TOTAL: &str = "gpu total (first to last stamp)";
+pub(crate) const GPU_TOTAL: &str = "gpu total (first to last stamp)";
 const WALL: &str = "submit to fence (wall)";
 const RECORD: &str = "cpu record";
 
 /// Every pass's samples, then the frame's totals.
-fn series_of(frames: &[TracedFrame]) -> Vec<Series> {
+pub(crate) fn series_of(frames: &[TracedFrame]) -> Vec<Series> {
     let stats: Vec<&FrameStats> = frames.iter().map(|f| &f.stats).collect();
     let mut v: Vec<Series> = stats[0]
         .passes

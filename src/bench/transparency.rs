@@ -1,7 +1,7 @@
 //! `bench --transparency`: sorted translucency against weighted blended OIT, cost and error.
 
 use super::{summary, BenchArgs};
-use crate::cli::{apply_size, load_scene, open_gpu, validation_status};
+use crate::cli::{open_gpu, validation_status};
 use crate::graph::execute::FrameStats;
 use crate::render::Renderer;
 use crate::scene::Scene;
@@ -71,8 +71,7 @@ fn transparency_runs(gpu: &Gpu, scenes: &[&Scene], frames: u32) -> Result<Vec<Tr
 /// without its translucent objects; weighted adds its two passes to its own difference.
 pub fn bench_transparency(a: &BenchArgs) -> Result<u8> {
     use crate::scene::Transparency;
-    let mut scene = load_scene(a.scene.as_deref())?;
-    apply_size(&mut scene, a.size)?;
+    let scene = a.load_scene(a.scene.as_deref())?;
     if a.frames == 0 {
         return Err(InputError("--frames: must be at least 1".into()).into());
     }

@@ -8,11 +8,10 @@
 //! The parent reruns failures (flakes), applies the known failures, blesses, and writes the
 //! reports (HTML, JUnit, CSV, JSON).
 
-mod overrides;
 pub mod report;
 pub mod suite;
 
-pub use overrides::apply_override;
+pub use crate::scene::apply_override;
 pub use suite::{Case, Expect, Suite};
 
 use crate::metrics::{self, Crop, Figures, Limits};
@@ -161,6 +160,8 @@ pub struct CheckArgs {
     pub shard: Option<String>,
     pub merge: Vec<PathBuf>,
     pub reruns: Option<u32>,
+    /// `--set key=value` on every case, after the case's own.
+    pub sets: Vec<String>,
 }
 
 fn input(msg: impl Into<String>) -> anyhow::Error {
@@ -220,6 +221,7 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
         .clone()
         .ok_or_else(|| input("specula check: give a SUITE.toml (or --merge DIR...)"))?;
     let suite = suite::load(&suite_path)?;
+    check_sets(&a.sets)?;
     let filter = a
         .filter
         .as_deref()
@@ -280,6 +282,7 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
     let runner = Runner {
         suite: &suite,
         device_arg: a.device.clone(),
+        sets: &a.sets,
         device: &device,
         driver: &driver,
         images: &images,
@@ -414,6 +417,7 @@ fn bless_cases(
 struct Runner<'a> {
     suite: &'a Suite,
     device_arg: Option<String>,
+    sets: &'a [String],
     device: &'a str,
     driver: &'a str,
     images: &'a Path,
@@ -493,6 +497,9 @@ impl Runner<'_> {
             .stderr(Stdio::piped());
         if let Some(d) = &self.device_arg {
             cmd.arg("--device").arg(d);
+        }
+        for s in self.sets {
+            cmd.arg("--set").arg(s);
         }
         let mut child = match cmd.spawn() {
             Ok(c) => c,
@@ -610,6 +617,22 @@ pub fn case_scene(suite: &Suite, case: &Case) -> Result<Scene> {
     Ok(crate::scene::parse_str(&text, &case.scene)?)
 }
 
+/// `--set`s that cannot apply to any scene (no `=`, a malformed key or value) fail before a
+/// case runs, exit 2 with the key.
+fn check_sets(sets: &[String]) -> Result<()> {
+    for s in sets {
+        let mut probe = toml::Table::new();
+        match apply_override(&mut probe, s) {
+            // An index into an array this empty table lacks is for the case's scene to say.
+            Err(e) if !e.contains("does not exist") && !e.contains("is not an array") => {
+                return Err(input(format!("--set: {e}")))
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// FNV-1a (64-bit) of the RGBA8 bytes, row-major: `fnv1a64:` and 16 hex digits.
 pub fn hash_rgba8(img: &image_io::Rgba8) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -644,13 +667,17 @@ pub fn case_child(
     out: &Path,
     device: Option<String>,
     attempt: u32,
+    sets: &[String],
 ) -> Result<u8> {
     let suite = suite::load(suite_path)?;
-    let case = suite
+    let mut case = suite
         .cases
         .iter()
         .find(|c| c.name == case_name)
-        .ok_or_else(|| input(format!("{}: no case {case_name:?}", suite_path.display())))?;
+        .ok_or_else(|| input(format!("{}: no case {case_name:?}", suite_path.display())))?
+        .clone();
+    case.set.extend(sets.iter().cloned());
+    let case = &case;
     let inject = injected(case_name);
     match inject.as_deref() {
         Some("panic") => panic!("injected panic in case {case_name}"),
@@ -790,6 +817,13 @@ pub fn diff(
         line += &format!("  pixels>{} {} of {}", f.delta, f.pixels_over, f.pixels);
     }
     println!("{line}");
+    // Where the files' provenance (render's header attributes or text chunks) differs.
+    let (pa, pb) = (crate::provenance::read(a), crate::provenance::read(b));
+    if !pa.is_empty() || !pb.is_empty() {
+        for d in crate::provenance::differences(&pa, &pb) {
+            println!("provenance differs: {d}");
+        }
+    }
     if let Some(h) = heatmap {
         image_io::save(h, &heat)?;
     }

@@ -1,6 +1,6 @@
 //! `specula graph`: the compiled frame graph, as a table, Graphviz or JSON (no GPU needed).
 
-use super::{apply_size, load_scene, write_or_print};
+use super::{load_scene_with, write_or_print, SceneOverrides};
 use crate::{assets, frame, graph};
 use anyhow::Result;
 use std::path::{Path, PathBuf};
@@ -9,10 +9,9 @@ pub fn graph(
     scene_path: Option<&Path>,
     dot: Option<Option<PathBuf>>,
     json: Option<Option<PathBuf>>,
-    size: Option<(u32, u32)>,
+    overrides: &SceneOverrides,
 ) -> Result<u8> {
-    let mut scene = load_scene(scene_path)?;
-    apply_size(&mut scene, size)?;
+    let scene = load_scene_with(scene_path, overrides)?;
     let assets = assets::load(&scene)?;
     let layout = frame::describe(&scene, &assets);
     let plan = graph::compile(&layout.desc)?;

@@ -1,13 +1,15 @@
 //! The commands behind `specula render | graph | envmap`, one file each (the bench studies
 //! in `crate::bench`, `check` and `diff` in `crate::check`); here what they share.
 
+mod devices;
 mod envmap;
 mod graph;
 mod render;
 
+pub use devices::{devices, list_devices, DeviceInfo};
 pub use envmap::envmap;
 pub use graph::graph;
-pub use render::{render, RenderArgs};
+pub use render::{render, RenderCli, SceneFlags};
 
 use crate::scene::{self, Scene};
 use crate::vk::{Gpu, GpuOptions};
@@ -37,13 +39,43 @@ pub fn one_line(e: &anyhow::Error) -> String {
 
 /// The scene at `path`, or the built-in showcase.
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
-    Ok(match path {
-        Some(p) => scene::load(p)?,
-        None => scene::parse_str(
+    load_scene_with(path, &SceneOverrides::default())
+}
+
+/// What the command line changes in a scene before it is validated.
+#[derive(Clone, Debug, Default)]
+pub struct SceneOverrides {
+    /// `--set key=value`, in order (a later one wins).
+    pub sets: Vec<String>,
+    /// `--seed N`: `output.seed`, after the `--set`s.
+    pub seed: Option<u64>,
+    /// `--width W --height H`.
+    pub size: Option<(u32, u32)>,
+}
+
+impl SceneOverrides {
+    /// The `key=value` list, `--seed` last.
+    pub fn all_sets(&self) -> Vec<String> {
+        let mut v = self.sets.clone();
+        v.extend(self.seed.map(|s| format!("output.seed={s}")));
+        v
+    }
+}
+
+/// The scene at `path` (or the built-in showcase) with the command line's overrides: the
+/// `--set`s and `--seed` on its TOML before validation, so errors name their key.
+pub fn load_scene_with(path: Option<&Path>, o: &SceneOverrides) -> Result<Scene> {
+    let sets = o.all_sets();
+    let mut s = match path {
+        Some(p) => scene::load_with_overrides(p, &sets)?,
+        None => scene::parse_with_overrides(
             crate::SHOWCASE,
             &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.toml"),
+            &sets,
         )?,
-    })
+    };
+    apply_size(&mut s, o.size)?;
+    Ok(s)
 }
 
 /// `--width`/`--height` over the scene's size.

@@ -1,43 +1,149 @@
-//! `specula render`: a scene to a PNG or EXR file.
+//! `specula render`: scenes to PNG or EXR files, with their provenance (`crate::provenance`).
 
-use super::{apply_size, load_scene, open_gpu, validation_status};
+use super::{load_scene_with, open_gpu, validation_status, SceneOverrides};
+use crate::provenance::Provenance;
 use crate::render::Renderer;
+use crate::scene::Scene;
+use crate::vk::Gpu;
 use crate::{image_io, InputError};
 use anyhow::{Context as _, Result};
 use std::io::IsTerminal as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-pub struct RenderArgs {
-    pub scene: Option<PathBuf>,
-    pub output: PathBuf,
+/// `specula render`'s own flags (the device flags are the command line's shared ones).
+#[derive(clap::Args, Clone, Debug)]
+pub struct RenderCli {
+    /// Scene files (the built-in showcase when none is given).
+    pub scenes: Vec<PathBuf>,
+    /// Output file: .png (8-bit sRGB) or .exr (linear float). `{stem}` is the scene file's
+    /// name without its extension (needed with several scenes; the default is then {stem}.png).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Override the scene's accumulation sample count.
+    #[arg(long)]
     pub samples: Option<u32>,
-    pub size: Option<(u32, u32)>,
-    pub validate: bool,
-    pub device: Option<String>,
+    /// Override the output width (with --height).
+    #[arg(long, requires = "height")]
+    pub width: Option<u32>,
+    /// Override the output height (with --width).
+    #[arg(long, requires = "width")]
+    pub height: Option<u32>,
+    #[command(flatten)]
+    pub scene: SceneFlags,
+    /// No progress bar and no warnings; errors only.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Print one JSON summary line per image on standard output.
+    #[arg(long)]
+    pub json: bool,
 }
 
-pub fn render(a: &RenderArgs) -> Result<u8> {
-    let mut scene = load_scene(a.scene.as_deref())?;
-    apply_size(&mut scene, a.size)?;
-    if let Some(n) = a.samples {
-        if n == 0 {
-            return Err(InputError("--samples: must be at least 1".into()).into());
+/// `--set` and `--seed`, shared by the commands that load scenes.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct SceneFlags {
+    /// Set a scene key before validation (e.g. camera.fov_y=40, 'materials[2].filter.min=nearest'); repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Override output.seed (the sample patterns' seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+impl SceneFlags {
+    pub fn overrides(&self, size: Option<(u32, u32)>) -> SceneOverrides {
+        SceneOverrides {
+            sets: self.sets.clone(),
+            seed: self.seed,
+            size,
         }
-        scene.output.samples = n;
     }
-    match a.output.extension().and_then(|e| e.to_str()) {
+}
+
+/// Every scene is loaded and checked before the first is rendered, so a bad one among
+/// several writes nothing.
+pub fn render(a: &RenderCli, validate: bool, device: &Option<String>) -> Result<u8> {
+    if a.quiet {
+        log::set_max_level(log::LevelFilter::Error);
+    }
+    let paths: Vec<Option<&Path>> = if a.scenes.is_empty() {
+        vec![None]
+    } else {
+        a.scenes.iter().map(|p| Some(p.as_path())).collect()
+    };
+    let outputs = output_paths(a.output.as_deref(), &paths)?;
+    let overrides = a.scene.overrides(a.width.zip(a.height));
+    let mut jobs = Vec::new();
+    for (path, out) in paths.iter().zip(&outputs) {
+        let mut scene = load_scene_with(*path, &overrides)?;
+        if let Some(n) = a.samples {
+            if n == 0 {
+                return Err(InputError("--samples: must be at least 1".into()).into());
+            }
+            scene.output.samples = n;
+        }
+        check_output(&scene, out)?;
+        jobs.push((scene, *path, out));
+    }
+    let gpu = open_gpu(validate, device)?;
+    for (scene, path, out) in &jobs {
+        let prov = render_one(&gpu, scene, *path, &overrides.all_sets(), out, a.quiet)?;
+        if a.json {
+            println!("{}", serde_json::to_string(&prov.summary(out))?);
+        }
+    }
+    Ok(validation_status(&gpu))
+}
+
+/// The output path of each scene: `-o` with `{stem}` replaced. Several scenes need `{stem}`
+/// (or no `-o`), and two scenes may not write one file.
+fn output_paths(output: Option<&Path>, scenes: &[Option<&Path>]) -> Result<Vec<PathBuf>> {
+    let pattern = match output {
+        Some(o) => o.to_string_lossy().into_owned(),
+        None if scenes.len() > 1 => "{stem}.png".to_string(),
+        None => "specula.png".to_string(),
+    };
+    if scenes.len() > 1 && !pattern.contains("{stem}") {
+        return Err(InputError(format!(
+            "-o {pattern}: {} scenes would write one file: put {{stem}} in it (e.g. out/{{stem}}.png)",
+            scenes.len()
+        ))
+        .into());
+    }
+    let mut outs: Vec<PathBuf> = Vec::new();
+    for s in scenes {
+        let stem = s
+            .and_then(|p| p.file_stem())
+            .map_or("showcase".into(), |x| x.to_string_lossy());
+        let out = PathBuf::from(pattern.replace("{stem}", &stem));
+        if let Some(i) = outs.iter().position(|o| *o == out) {
+            return Err(InputError(format!(
+                "-o {pattern}: scenes {} and {} both write {}",
+                i + 1,
+                outs.len() + 1,
+                out.display()
+            ))
+            .into());
+        }
+        outs.push(out);
+    }
+    Ok(outs)
+}
+
+/// The extension, and what an EXR cannot hold (exit 2 before the device opens).
+fn check_output(scene: &Scene, out: &Path) -> Result<()> {
+    let ext = out.extension().and_then(|e| e.to_str());
+    match ext {
         Some("png") | Some("exr") => {}
         _ => {
             return Err(InputError(format!(
                 "{}: -o: the output must end in .png or .exr",
-                a.output.display()
+                out.display()
             ))
             .into())
         }
     }
-    if (!scene.overlays.is_empty() || crate::features::has_logic_ops(&scene))
-        && a.output.extension().and_then(|e| e.to_str()) == Some("exr")
-    {
+    if (!scene.overlays.is_empty() || crate::features::has_logic_ops(scene)) && ext == Some("exr") {
         let key = if scene.overlays.is_empty() {
             let m = scene.materials.iter().position(|m| m.logic_op.is_some());
             format!("materials[{}].logic_op", m.unwrap_or(0))
@@ -47,15 +153,27 @@ pub fn render(a: &RenderArgs) -> Result<u8> {
         return Err(InputError(format!(
             "{}: {key}: writing modes work on the 8-bit output's stored bits: -o {} must be a .png",
             scene.path.display(),
-            a.output.display()
+            out.display()
         ))
         .into());
     }
-    let gpu = open_gpu(a.validate, &a.device)?;
+    Ok(())
+}
+
+/// Render `scene` into `out` (its directory made when missing); its provenance.
+fn render_one(
+    gpu: &Gpu,
+    scene: &Scene,
+    path: Option<&Path>,
+    sets: &[String],
+    out: &Path,
+    quiet: bool,
+) -> Result<Provenance> {
+    let t0 = Instant::now();
     let (image, bits) = {
-        let r = Renderer::new(&gpu, &scene)?;
-        let samples = crate::accum::sample_count(&scene);
-        if samples > 1 && std::io::stderr().is_terminal() {
+        let r = Renderer::new(gpu, scene)?;
+        let samples = crate::accum::sample_count(scene);
+        if samples > 1 && !quiet && std::io::stderr().is_terminal() {
             // A bar over the plan's passes, submitted a few samples at a time.
             let bar = indicatif::ProgressBar::new(r.plan().order.len() as u64);
             bar.set_style(
@@ -73,11 +191,16 @@ pub fn render(a: &RenderArgs) -> Result<u8> {
         }
         (r.read_output()?, r.read_output_bits())
     };
+    let prov = Provenance::of(gpu, scene, path, sets, t0.elapsed().as_secs_f64());
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| InputError(format!("{}: -o: {e}", dir.display())))?;
+    }
     match bits {
         // The PNG holds exactly the bits the overlays wrote.
-        Some(bits) => image_io::save_png8(&a.output, &bits),
-        None => image_io::save(&a.output, &image),
+        Some(bits) => image_io::save_png8_with(out, &bits, Some(&prov)),
+        None => image_io::save_with(out, &image, Some(&prov)),
     }
-    .with_context(|| format!("writing {}", a.output.display()))?;
-    Ok(validation_status(&gpu))
+    .with_context(|| format!("writing {}", out.display()))?;
+    Ok(prov)
 }

@@ -31,6 +31,7 @@ mod error;
 mod gltf;
 mod gltf_files;
 mod mesh;
+mod overrides;
 mod parse;
 mod procedural;
 mod raw;
@@ -50,6 +51,7 @@ pub use self::gltf::{
     GltfSampler, GltfTextureRef, UvTransform,
 };
 pub use self::mesh::{builtin, generate_tangents, grid, lon, Mesh};
+pub use self::overrides::{apply_override, parse_with_overrides};
 pub use self::procedural::{generate as generate_procedural, ProceduralImage};
 pub use self::spans::SpanMap;
 pub use self::transform::rotation_xyz;
@@ -64,6 +66,12 @@ pub const MAX_SCENE_BYTES: u64 = 16 << 20;
 /// Read, parse and validate the scene file at `path`; every file it names
 /// must exist. The scene file must be a regular file of at most [`MAX_SCENE_BYTES`].
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    load_with_overrides(path, &[])
+}
+
+/// As [`load`], with `key=value` overrides (`--set`) applied before validation
+/// ([`parse_with_overrides`]).
+pub fn load_with_overrides(path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
     let io = |message: String| SceneError::at(path, None, "", ErrorKind::Io, message);
     let bytes = crate::image_io::read_input(path, MAX_SCENE_BYTES, "scene file")
         .map_err(|e| io(format!("cannot read the scene file: {e}")))?;
@@ -73,7 +81,7 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
             e.utf8_error().valid_up_to()
         ))
     })?;
-    parse_str(&text, path)
+    parse_with_overrides(&text, path, sets)
 }
 
 /// Parse and validate scene text; `path` names the file in errors and is the

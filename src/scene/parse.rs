@@ -53,6 +53,13 @@ pub(crate) fn parse_scene(text: &str, path: &Path, check_files: bool) -> Result<
     Ok(scene)
 }
 
+/// Where each key path of `text` is written (an empty map for broken TOML).
+pub(crate) fn span_map_of(text: &str) -> SpanMap {
+    let lines = Lines::new(text);
+    let (doc, _) = toml::de::DeTable::parse_recoverable(text);
+    DocIndex::build(doc.get_ref()).span_map(&lines)
+}
+
 /// A serde error -> one line at the key its span points to, in our words.
 fn serde_error(
     e: &toml::de::Error,

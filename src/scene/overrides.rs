@@ -5,6 +5,12 @@
 //! `materials[1].shininess`, `objects[0].material`. Missing tables on the way are created;
 //! array elements must exist. The value is TOML (`4`, `40.0`, `[0.0, 1.0, 0.0]`, `"red"`,
 //! `{ kind = "checker" }`); a bare word that is not TOML (`weighted`) is taken as a string.
+//! `specula check` cases and `--set` on the command line both come here.
+
+use std::path::Path;
+
+use super::error::{ErrorKind, SceneError};
+use super::types::Scene;
 
 /// One segment of a key path: a table key, then any `[i]` indices.
 fn segments(key: &str) -> Result<Vec<(String, Vec<usize>)>, String> {
@@ -66,6 +72,11 @@ fn parse_value(text: &str) -> Result<toml::Value, String> {
 /// Set `key` to `value` in `table` from a `key=value` override. The error is one line that
 /// names the key.
 pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), String> {
+    apply_override_key(table, spec).map(|_| ())
+}
+
+/// As [`apply_override`], returning the key it set.
+fn apply_override_key(table: &mut toml::Table, spec: &str) -> Result<String, String> {
     let (key, value) = spec
         .split_once('=')
         .ok_or_else(|| format!("override {spec:?}: expected key=value"))?;
@@ -84,7 +95,7 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), String>
         let last = k + 1 == n;
         if last && idx.is_empty() {
             cur.insert(name, value);
-            return Ok(());
+            return Ok(key.to_string());
         }
         let mut slot: &mut toml::Value = cur
             .entry(name)
@@ -100,7 +111,7 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), String>
             path.push_str(&format!("[{i}]"));
             if last && j + 1 == idx.len() {
                 *slot = value;
-                return Ok(());
+                return Ok(key.to_string());
             }
         }
         cur = match slot {
@@ -109,6 +120,66 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), String>
         };
     }
     unreachable!("the last segment returns")
+}
+
+/// Parse and validate `text` with `sets` (`key=value`) applied to its TOML table first. An
+/// override that does not apply is an error at its key; an error in the result is placed at
+/// its key in `text`, or, for a key an override set, said to come from that override.
+pub fn parse_with_overrides(text: &str, path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
+    if sets.is_empty() {
+        return super::parse_str(text, path);
+    }
+    // Broken TOML: the parser says where, before any override.
+    let Ok(mut table) = toml::from_str::<toml::Table>(text) else {
+        return super::parse_str(text, path);
+    };
+    let mut keys = Vec::new();
+    for spec in sets {
+        if !spec.contains('=') {
+            let m = format!("--set {spec:?}: expected key=value");
+            return Err(SceneError::at(path, None, "", ErrorKind::Syntax, m));
+        }
+        let key = apply_override_key(&mut table, spec).map_err(|m| {
+            let (key, message) = split_message(&m);
+            SceneError::at(
+                path,
+                None,
+                key,
+                ErrorKind::Syntax,
+                format!("--set: {message}"),
+            )
+        })?;
+        keys.push((key, spec.trim().to_string()));
+    }
+    let merged = toml::to_string(&table)
+        .map_err(|e| SceneError::at(path, None, "", ErrorKind::Syntax, format!("--set: {e}")))?;
+    super::parse_str(&merged, path).map_err(|mut e| {
+        let set = keys.iter().rev().find(|(k, _)| covers(k, &e.key));
+        match set {
+            Some((_, spec)) => {
+                e.pos = None;
+                e.message = format!("{} (from --set {spec})", e.message);
+            }
+            // The merged text's lines are not the file's: place the key in the file.
+            None => e.pos = super::parse::span_map_of(text).locate(&e.key),
+        }
+        e
+    })
+}
+
+/// Whether an error at `error_key` is about what the override of `key` set.
+fn covers(key: &str, error_key: &str) -> bool {
+    error_key == key
+        || error_key
+            .strip_prefix(key)
+            .is_some_and(|rest| rest.starts_with(['.', '[']))
+}
+
+/// "override KEY: MESSAGE" -> (KEY, MESSAGE).
+fn split_message(m: &str) -> (&str, &str) {
+    m.strip_prefix("override ")
+        .and_then(|r| r.split_once(": "))
+        .unwrap_or(("", m))
 }
 
 #[cfg(test)]
