@@ -511,7 +511,17 @@ fn bench_convergence_writes_rows_and_a_plot() {
     }
     assert_eq!(v["reference_samples"], 64);
     let svg = std::fs::read_to_string(json.with_extension("svg")).unwrap();
-    assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() == 5);
+    assert!(svg.starts_with("<svg"), "{svg}");
+    // A point per row in each of the two panels, and each pattern's fitted slope in the legend.
+    assert_eq!(svg.matches("<circle").count(), 2 * rows.len());
+    for f in v["fits"].as_array().unwrap() {
+        let want = format!(
+            "{}: slope {:+.2}",
+            f["pattern"].as_str().unwrap(),
+            f["slope"].as_f64().unwrap()
+        );
+        assert!(svg.contains(&want), "{want} missing");
+    }
     // A bad maximum is the user's to fix: exit 2, one line.
     let (code, _, err) = specula(&["bench", "--convergence", "--max-samples", "3"], &[]);
     assert_eq!(code, 2, "{err}");

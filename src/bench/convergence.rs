@@ -85,45 +85,6 @@ pub fn convergence_fit(rows: &[ConvergenceRow], pattern: &str) -> (f64, f64) {
     (slope, my - slope * mx)
 }
 
-/// A hand-written SVG: RMSE against GPU time, both log scales, one line per pattern.
-pub fn convergence_svg(rows: &[ConvergenceRow]) -> String {
-    let (w, h, m) = (640.0, 420.0, 60.0);
-    let lx: Vec<f64> = rows.iter().map(|r| r.gpu_ms.max(1e-3).log10()).collect();
-    let ly: Vec<f64> = rows.iter().map(|r| r.rmse.max(1e-9).log10()).collect();
-    let (x0, x1) = lx
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
-    let (y0, y1) = ly
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
-    let px = |v: f64| m + (v - x0) / (x1 - x0).max(1e-9) * (w - 2.0 * m);
-    let py = |v: f64| h - m - (v - y0) / (y1 - y0).max(1e-9) * (h - 2.0 * m);
-    let colors = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"];
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n<line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>\n<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">GPU ms per frame (log, {:.2} .. {:.2})</text>\n<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">RMSE vs reference (log, {:.2e} .. {:.2e})</text>\n",
-        h - m, w - m, h - m, h - m, w / 2.0, h - 20.0, 10f64.powf(x0), 10f64.powf(x1),
-        h / 2.0, h / 2.0, 10f64.powf(y0), 10f64.powf(y1)
-    );
-    for (k, p) in PATTERNS.iter().enumerate() {
-        let pts: Vec<String> = rows
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.pattern == p.as_str())
-            .map(|(i, _)| format!("{:.1},{:.1}", px(lx[i]), py(ly[i])))
-            .collect();
-        s += &format!(
-            "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"2\" points=\"{}\"/>\n<text x=\"{}\" y=\"{}\" fill=\"{}\">{}</text>\n",
-            colors[k],
-            pts.join(" "),
-            w - m - 70.0,
-            m + 16.0 * k as f64,
-            colors[k],
-            p.as_str()
-        );
-    }
-    s + "</svg>\n"
-}
-
 /// `bench --convergence`: rows printed and written (JSON), fitted slopes, an SVG plot.
 pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
     let scene = a.load_scene(a.scene.as_deref())?;
@@ -165,7 +126,18 @@ pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
         );
         fits.push(serde_json::json!({"pattern": p.as_str(), "slope": slope, "intercept": b, "samples_for_random_max_error": needed}));
     }
-    let svg = convergence_svg(&rows);
+    let title = format!(
+        "{} ({}x{}, reference {} halton samples) on {}",
+        scene
+            .path
+            .file_name()
+            .map_or("".into(), |n| n.to_string_lossy()),
+        scene.output.width,
+        scene.output.height,
+        16 * max,
+        gpu.name
+    );
+    let svg = super::plot::convergence_svg(&rows, &title)?;
     let svg_path = a
         .json
         .as_ref()

@@ -7,6 +7,7 @@ pub mod compare;
 pub mod convergence;
 pub mod filters;
 pub mod mirror_sizes;
+pub mod plot;
 pub mod scene_args;
 pub mod stats;
 pub mod sweep;
@@ -105,6 +106,9 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
             gpu.name, gpu.driver, scene.output.width, scene.output.height, a.frames
         );
         print!("{}", filters::table(&rows));
+        if let Some(plot) = filters::write_outputs(&rows, a, &gpu)? {
+            println!("plot: {}", plot.display());
+        }
         return Ok(validation_status(&gpu));
     }
     if !(a.min_time.is_finite() && a.min_time >= 0.0) {
