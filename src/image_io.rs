@@ -623,8 +623,25 @@ pub fn save_png8_with(
     prov: Option<&Provenance>,
 ) -> Result<(), ImageError> {
     check_size(path, img.width, img.height, img.pixels.len())?;
+    let w = img.width as usize;
+    save_png_rows(path, img.width, img.height, prov, |y, row| {
+        let y = y as usize;
+        row.extend_from_slice(img.pixels[y * w..(y + 1) * w].as_flattened());
+    })
+}
+
+/// Writes an 8-bit RGBA PNG whose rows `row(y, buf)` appends (4 bytes a pixel) to an empty
+/// `buf`, one at a time: a large image needs no second copy of itself, only a row.
+pub fn save_png_rows(
+    path: &Path,
+    width: u32,
+    height: u32,
+    prov: Option<&Provenance>,
+    mut row: impl FnMut(u32, &mut Vec<u8>),
+) -> Result<(), ImageError> {
+    check_size(path, width, height, width as usize * height as usize)?;
     write_atomic(path, "PNG", |w| {
-        let mut enc = png::Encoder::new(w, img.width, img.height);
+        let mut enc = png::Encoder::new(w, width, height);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
         let text = |e: png::EncodingError| e.to_string();
@@ -639,9 +656,21 @@ pub fn save_png8_with(
             }
         }
         let mut writer = enc.write_header().map_err(text)?;
-        writer
-            .write_image_data(img.pixels.as_flattened())
-            .map_err(text)?;
+        let mut stream = writer.stream_writer().map_err(text)?;
+        let mut buf = Vec::with_capacity(width as usize * 4);
+        for y in 0..height {
+            buf.clear();
+            row(y, &mut buf);
+            if buf.len() != width as usize * 4 {
+                return Err(format!(
+                    "row {y} has {} bytes, not {}",
+                    buf.len(),
+                    width * 4
+                ));
+            }
+            stream.write_all(&buf).map_err(|e| e.to_string())?;
+        }
+        stream.finish().map_err(text)?;
         writer.finish().map_err(text)
     })
 }

@@ -133,6 +133,23 @@ impl<'g> Renderer<'g> {
         Ok(decode_texels(d.format, d.width, d.height, bytes))
     }
 
+    /// The output as stored, for writers that convert it a band at a time instead of holding
+    /// a float copy of the whole image: the stored bits (sRGB-encoded, `R8G8B8A8_SRGB`) when
+    /// the scene works on them, else the colour image; (format, width, height, bytes).
+    pub fn stored_output(&self) -> (vk::Format, u32, u32, &[u8]) {
+        if let Some(bits) = self.layout.bits {
+            let d = self.layout.desc.image(bits);
+            return (
+                vk::Format::R8G8B8A8_SRGB,
+                d.width,
+                d.height,
+                self.readback(),
+            );
+        }
+        let d = self.layout.desc.image(self.layout.color);
+        (d.format, d.width, d.height, self.readback())
+    }
+
     /// The 8-bit output's stored bits (what the PNG holds), when the scene works on them
     /// (overlays); None otherwise.
     pub fn read_output_bits(&self) -> Option<crate::image_io::Rgba8> {

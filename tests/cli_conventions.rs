@@ -486,3 +486,36 @@ fn bench_sweep_one_row_per_value_with_the_error_against_a_reference() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("camera.fov_y") && err.contains("500"), "{err}");
 }
+
+#[test]
+fn png_written_row_by_row_has_the_bytes_of_the_whole_image_path() {
+    let dir = fresh("rows");
+    for color in ["rgba8", "rgba16f", "rgba32f"] {
+        let set = format!("output.color={color}");
+        let out = dir.join(format!("{color}.png"));
+        let args = [
+            "render",
+            FOG,
+            "-o",
+            path_str(&out),
+            "--width",
+            "40",
+            "--height",
+            "23",
+            "--set",
+            &set,
+        ];
+        let (code, _, err) = specula(&args, &[]);
+        assert_eq!(code, 0, "{err}");
+        let o = specula::cli::SceneOverrides {
+            sets: vec![set.clone()],
+            seed: None,
+            size: Some((40, 23)),
+        };
+        let scene = specula::cli::load_scene_with(Some(&manifest().join(FOG)), &o).unwrap();
+        let want = render(&scene).to_srgb8();
+        let got = image::open(&out).unwrap().to_rgba8();
+        assert_eq!(got.dimensions(), (40, 23));
+        assert_eq!(got.as_raw(), want.pixels.as_flattened(), "{color}");
+    }
+}

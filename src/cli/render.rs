@@ -170,37 +170,63 @@ fn render_one(
     quiet: bool,
 ) -> Result<Provenance> {
     let t0 = Instant::now();
-    let (image, bits) = {
-        let r = Renderer::new(gpu, scene)?;
-        let samples = crate::accum::sample_count(scene);
-        if samples > 1 && !quiet && std::io::stderr().is_terminal() {
-            // A bar over the plan's passes, submitted a few samples at a time.
-            let bar = indicatif::ProgressBar::new(r.plan().order.len() as u64);
-            bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{elapsed_precise} [{bar:40}] {percent}% of {msg}",
-                )
-                .expect("a valid template")
-                .progress_chars("=> "),
-            );
-            bar.set_message(format!("{samples} samples"));
-            r.run_with_progress(8, &mut |done, _| bar.set_position(done as u64))?;
-            bar.finish_and_clear();
-        } else {
-            r.run()?;
-        }
-        (r.read_output()?, r.read_output_bits())
-    };
+    let r = Renderer::new(gpu, scene)?;
+    let samples = crate::accum::sample_count(scene);
+    if samples > 1 && !quiet && std::io::stderr().is_terminal() {
+        // A bar over the plan's passes, submitted a few samples at a time.
+        let bar = indicatif::ProgressBar::new(r.plan().order.len() as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {percent}% of {msg}",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_message(format!("{samples} samples"));
+        r.run_with_progress(8, &mut |done, _| bar.set_position(done as u64))?;
+        bar.finish_and_clear();
+    } else {
+        r.run()?;
+    }
     let prov = Provenance::of(gpu, scene, path, sets, t0.elapsed().as_secs_f64());
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .map_err(|e| InputError(format!("{}: -o: {e}", dir.display())))?;
     }
-    match bits {
-        // The PNG holds exactly the bits the overlays wrote.
-        Some(bits) => image_io::save_png8_with(out, &bits, Some(&prov)),
-        None => image_io::save_with(out, &image, Some(&prov)),
+    let png = out.extension().and_then(|e| e.to_str()) == Some("png");
+    if png {
+        save_png_banded(&r, out, &prov)
+    } else {
+        image_io::save_with(out, &r.read_output()?, Some(&prov))
     }
     .with_context(|| format!("writing {}", out.display()))?;
     Ok(prov)
+}
+
+/// The PNG from the stored output a row at a time (the overlays' bits as they are, other
+/// formats decoded and sRGB-encoded row by row, as `read_output` then `to_srgb8` would), so a
+/// 16384x16384 output needs no float copy of itself (4 GiB) nor an 8-bit one (1 GiB).
+fn save_png_banded(
+    r: &Renderer,
+    out: &Path,
+    prov: &Provenance,
+) -> Result<(), image_io::ImageError> {
+    use ash::vk::Format;
+    let (format, w, h, bytes) = r.stored_output();
+    let bits = r.layout.bits.is_some();
+    let texel = match format {
+        Format::R16G16B16A16_SFLOAT => 8,
+        Format::R32G32B32A32_SFLOAT => 16,
+        _ => 4,
+    };
+    let stride = w as usize * texel;
+    image_io::save_png_rows(out, w, h, Some(prov), |y, row| {
+        let src = &bytes[y as usize * stride..(y as usize + 1) * stride];
+        if bits {
+            row.extend_from_slice(src);
+        } else {
+            let line = crate::passes::output::decode_texels(format, w, 1, src).to_srgb8();
+            row.extend_from_slice(line.pixels.as_flattened());
+        }
+    })
 }
