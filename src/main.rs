@@ -29,7 +29,7 @@ struct DeviceArgs {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene (the built-in showcase when none is given) to a PNG or EXR.
+    /// Render scenes (the built-in showcase when none is given) to PNG or EXR, with provenance.
     Render {
         #[command(flatten)]
         r: cli::RenderCli,
