@@ -504,14 +504,22 @@ fn load_exr(path: &Path, mut file: File) -> Result<Rgba32f, ImageError> {
         .map_err(decode_error)?;
     check_exr_headers(path, &meta)?;
     file.rewind().map_err(io_error(path, "read"))?;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .all_layers()
-        .all_attributes()
-        .from_buffered(BufReader::new(file))
-        .map_err(decode_error)?;
+    // The exr crate asserts on some inconsistent files instead of returning an error.
+    let image = crate::panic_guard::catch(|| {
+        read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .all_layers()
+            .all_attributes()
+            .from_buffered(BufReader::new(file))
+    })
+    .map_err(|why| ImageError::Decode {
+        path: path.to_owned(),
+        format: "EXR",
+        message: flat(&format!("inconsistent file ({why})")),
+    })?
+    .map_err(decode_error)?;
 
     for layer in &image.layer_data {
         let channels = &layer.channel_data.list;

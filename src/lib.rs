@@ -20,6 +20,7 @@ pub mod image_io;
 pub mod metrics;
 pub mod mirror;
 pub mod node;
+pub mod panic_guard;
 pub mod passes;
 pub mod provenance;
 pub mod render;

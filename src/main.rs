@@ -300,6 +300,9 @@ fn cap(line: String) -> String {
 /// A bug must still be one line, not a backtrace.
 fn one_line_panics() {
     std::panic::set_hook(Box::new(|info| {
+        if specula::panic_guard::catching() {
+            return; // caught and reported as bad input by the caller
+        }
         let msg = info
             .payload()
             .downcast_ref::<&str>()

@@ -195,16 +195,20 @@ fn bench_trace_csv_and_json_match_the_plan() {
         &[],
     );
     assert_eq!(code, 0, "{err}");
-    // The plan the simple scene compiles to, at that size.
+    // The steady frame the simple scene compiles to at that size (the measured frames come
+    // after the first, which alone uploads and mip-maps the textures).
     let mut scene = simple_scene();
     (scene.output.width, scene.output.height) = (160, 90);
     let assets = specula::assets::load(&scene).unwrap();
     let layout = specula::frame::describe(&scene, &assets);
     let plan = specula::graph::compile(&layout.desc).unwrap();
+    let (_, steady) = specula::graph::steady_state(&layout.desc, &plan).expect("a steady frame");
+    let plan = specula::graph::compile(&steady).unwrap();
+    assert!(!plan.order.iter().any(|p| steady.pass(*p).kind == specula::graph::PassKind::Upload));
     let order: Vec<String> = plan
         .order
         .iter()
-        .map(|p| layout.desc.pass(*p).name.clone())
+        .map(|p| steady.pass(*p).name.clone())
         .collect();
     let t: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).unwrap();
@@ -288,12 +292,16 @@ fn bench_versus_and_baselines_give_verdicts() {
         line
     };
     assert!(verdict(&out, "shade").ends_with("regressed"), "{out}");
-    for pass in ["upload white", "output color"] {
-        assert!(
-            verdict(&out, pass).ends_with("within noise"),
-            "{pass}: {out}"
-        );
-    }
+    assert!(
+        verdict(&out, "output color").ends_with("within noise"),
+        "{out}"
+    );
+    // The upload runs in the first frame only: reported once, not compared per frame.
+    let once = out
+        .split("once per scene")
+        .nth(1)
+        .expect("a once-per-scene section");
+    assert!(once.lines().any(|l| l.trim_start().starts_with("upload white")), "{out}");
     // A saved baseline, then the same scene against it.
     let run = |args: &[&str]| {
         let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_specula"));
