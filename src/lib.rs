@@ -17,6 +17,7 @@ pub mod frame;
 pub mod gpu_scene;
 pub mod graph;
 pub mod image_io;
+pub mod ktx;
 pub mod metrics;
 pub mod mirror;
 pub mod node;
