@@ -4,8 +4,10 @@
 use crate::image_io::{self, LoadedImage};
 use crate::scene::{self, Scene};
 use crate::vk::pipeline::Vertex;
+use crate::InputError;
 use anyhow::Result;
 use ash::vk;
+use std::path::Path;
 
 pub use crate::texels::{to_half, TextureData, HALF_MAX};
 
@@ -63,8 +65,13 @@ impl MeshData {
 }
 
 pub fn load_texture(t: &scene::Texture) -> Result<TextureData> {
+    load_texture_keyed(t).map_err(|(_, e)| InputError(e).into())
+}
+
+/// A texture's texels, or the error with the key it concerns (`path`, `mipmaps`, `channel`).
+fn load_texture_keyed(t: &scene::Texture) -> Result<TextureData, (&'static str, String)> {
     let srgb = t.color_space == scene::ColorSpace::Srgb;
-    if let Some(p) = scene::generate_procedural(&t.source) {
+    let mut data = if let Some(p) = scene::generate_procedural(&t.source) {
         // Procedural texels are values as a file would store them: 8 bits, read per color_space.
         let pixels = p
             .texels
@@ -76,12 +83,66 @@ pub fn load_texture(t: &scene::Texture) -> Result<TextureData> {
             height: p.height,
             pixels,
         };
-        return Ok(TextureData::from_rgba8(&img, srgb));
-    }
-    let scene::TextureSource::Path(path) = &t.source else {
-        unreachable!("generate_procedural covers every procedural source")
+        TextureData::from_rgba8(&img, srgb)
+    } else {
+        let scene::TextureSource::Path(path) = &t.source else {
+            unreachable!("generate_procedural covers every procedural source")
+        };
+        load_file(path, srgb, t.mipmaps).map_err(|e| ("path", e))?
     };
-    Ok(match image_io::load(path)? {
+    let levels = data.stored_levels();
+    match t.mipmaps {
+        scene::Mipmaps::File if levels == 1 && data.width.max(data.height) > 1 => {
+            return Err((
+                "mipmaps",
+                "mipmaps = \"file\": the file stores no mip levels (only level 0); use true to generate them".into(),
+            ))
+        }
+        scene::Mipmaps::File => {}
+        // Stored levels unused: level 0 only, or a chain generated from it.
+        _ => data.mips.clear(),
+    }
+    if t.mipmaps == scene::Mipmaps::Generate && data.compressed() {
+        return Err((
+            "mipmaps",
+            format!(
+                "mipmaps = true: the mips of block-compressed {:?} cannot be generated; use \"file\" (its stored levels) or false",
+                data.format
+            ),
+        ));
+    }
+    if let Some(c) = t.channel {
+        let index = scene::Channel::ALL.iter().position(|&x| x == c).unwrap_or(0);
+        data = data.channel(index).map_err(|e| ("channel", e))?;
+    }
+    Ok(data)
+}
+
+/// A texture file: a KTX or KTX2 container (as stored), an EXR's mip levels (for
+/// `mipmaps = "file"`), or level 0 of a PNG, JPEG, EXR or HDR file.
+fn load_file(path: &Path, srgb: bool, mipmaps: scene::Mipmaps) -> Result<TextureData, String> {
+    if crate::ktx::is_container(path) {
+        let c = crate::ktx::load(path).map_err(|e| e.to_string())?;
+        if c.faces != 1 {
+            return Err(format!(
+                "{}: a cube map (6 faces) is an environment (environment.cube), not a texture",
+                path.display()
+            ));
+        }
+        return Ok(TextureData::from_container(c, srgb));
+    }
+    let exr = image::ImageFormat::from_path(path).ok() == Some(image::ImageFormat::OpenExr);
+    if mipmaps == scene::Mipmaps::File && exr {
+        let levels = crate::exr_levels::load(path).map_err(|e| e.to_string())?;
+        let mut data = TextureData::from_rgba32f(&levels[0]);
+        for l in &levels[1..] {
+            let d = TextureData::from_rgba32f(l);
+            data.sanitized += d.sanitized;
+            data.mips.push(d.bytes);
+        }
+        return Ok(data);
+    }
+    Ok(match image_io::load(path).map_err(|e| e.to_string())? {
         LoadedImage::Ldr(img) => TextureData::from_rgba8(&img, srgb),
         LoadedImage::Hdr(img) => TextureData::from_rgba32f(&img),
     })
@@ -94,12 +155,13 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         .iter()
         .enumerate()
         .map(|(i, t)| {
-            load_texture(t).map_err(|e| {
-                let key = match t.source {
-                    scene::TextureSource::Path(_) => format!("textures[{i}].path"),
-                    _ => format!("textures[{i}]"),
+            load_texture_keyed(t).map_err(|(what, e)| {
+                let key = match (what, &t.source) {
+                    ("path", scene::TextureSource::Path(_)) => format!("textures[{i}].path"),
+                    ("path", _) => format!("textures[{i}]"),
+                    (what, _) => format!("textures[{i}].{what}"),
                 };
-                scene.error_at(&key, format!("{e:#}")).into()
+                scene.error_at(&key, e).into()
             })
         })
         .collect::<Result<Vec<_>>>()?;
@@ -135,6 +197,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                     format,
                     bytes: img.rgba8.clone(),
                     sanitized: 0,
+                    mips: Vec::new(),
                 };
                 textures.extend(
                     model

@@ -407,7 +407,7 @@ pub fn load_linear(path: &Path) -> Result<Rgba32f, ImageError> {
 }
 
 /// A decoder's message on one line (some end theirs with a newline).
-fn flat(s: &str) -> String {
+pub(crate) fn flat(s: &str) -> String {
     s.lines()
         .map(str::trim)
         .filter(|l| !l.is_empty())
@@ -466,7 +466,7 @@ fn load_ldr(path: &Path, file: File, format: &'static str) -> Result<LoadedImage
 
 /// Every part's data window against [`check_image_size`], and all their samples together
 /// against [`MAX_EXR_SAMPLE_BYTES`], from the headers alone.
-fn check_exr_headers(path: &Path, meta: &exr::meta::MetaData) -> Result<(), ImageError> {
+pub(crate) fn check_exr_headers(path: &Path, meta: &exr::meta::MetaData) -> Result<(), ImageError> {
     let invalid = |message: String| ImageError::Invalid {
         path: path.to_owned(),
         message,

@@ -12,6 +12,7 @@ pub mod camera;
 pub mod check;
 pub mod cli;
 pub mod envmap;
+pub mod exr_levels;
 pub mod features;
 pub mod frame;
 pub mod gpu_scene;

@@ -44,28 +44,43 @@ pub fn declare(
         if !used {
             continue;
         }
-        let (name, mipmaps) = match scene.textures.get(t) {
-            Some(st) => (
-                format!("texture {}", st.name),
-                st.mipmaps
-                    && scene
-                        .materials
-                        .iter()
-                        .any(|m| material_samples(m, t) && m.filter.mip != scene::MipFilter::None),
-            ),
-            None => (
-                format!("gltf image {}", t - scene.textures.len()),
-                gltf_samples(t).any(|g| g.filter.mip != scene::MipFilter::None),
-            ),
-        };
-        let mips = if mipmaps {
-            mip_count(data.width, data.height)
-        } else {
-            1
+        // Levels past 0 where something filters across them: generated, or as the file stored.
+        let (name, mips, stored) = match scene.textures.get(t) {
+            Some(st) => {
+                let filtered = scene
+                    .materials
+                    .iter()
+                    .any(|m| material_samples(m, t) && m.filter.mip != scene::MipFilter::None);
+                let mips = match st.mipmaps {
+                    _ if !filtered => 1,
+                    scene::Mipmaps::Off => 1,
+                    scene::Mipmaps::Generate => mip_count(data.width, data.height),
+                    scene::Mipmaps::File => data.stored_levels(),
+                };
+                let stored = st.mipmaps == scene::Mipmaps::File && mips > 1;
+                (format!("texture {}", st.name), mips, stored)
+            }
+            None => {
+                let filtered = gltf_samples(t).any(|g| g.filter.mip != scene::MipFilter::None);
+                let mips = if filtered {
+                    mip_count(data.width, data.height)
+                } else {
+                    1
+                };
+                (format!("gltf image {}", t - scene.textures.len()), mips, false)
+            }
         };
         let d = ImageDesc::transient(name, data.format, data.width, data.height).with_mips(mips);
         let image = g.desc.add_image(d);
         textures[t] = Some(image);
+        if stored {
+            // The file's own levels, uploaded as stored: no mip pass.
+            g.add(Upload {
+                image,
+                texels: Texels::Levels(t),
+            });
+            continue;
+        }
         g.add(Upload {
             image,
             texels: Texels::Texture(t),

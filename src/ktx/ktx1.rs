@@ -1,7 +1,7 @@
 //! KTX 1.1 (Khronos' original container for GL textures), read by hand: a 64-byte header,
 //! key/value data, then per level a u32 imageSize and the faces, rows padded to 4 bytes.
 
-use super::formats::{self, Layout};
+use super::formats::Layout;
 use super::{check_shape, face_bytes, layout_of, Container};
 use ash::vk;
 
@@ -270,5 +270,5 @@ pub(super) fn gl_internal_format(format: vk::Format) -> Option<u32> {
 pub(super) fn every_mapped_format_has_a_layout() -> bool {
     (0u32..0x10000)
         .filter_map(vk_format)
-        .all(|f| formats::layout(f).is_some())
+        .all(|f| super::formats::layout(f).is_some())
 }

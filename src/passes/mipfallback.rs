@@ -11,48 +11,21 @@
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
-use crate::image_io::linear_to_srgb8;
 use crate::node::{BuildCtx, Node};
 use crate::vk::{Buffer, Gpu};
 use anyhow::{bail, Result};
 use ash::vk;
 
-/// Level 0 decoded to linear RGBA.
+/// A level decoded to linear RGBA (every uncompressed format `ktx::formats` knows).
 fn decode(format: vk::Format, bytes: &[u8]) -> Result<Vec<[f32; 4]>> {
-    let texel = match format {
-        vk::Format::R8G8B8A8_SRGB | vk::Format::R8G8B8A8_UNORM => 4,
-        vk::Format::R16G16B16A16_SFLOAT => 8,
-        vk::Format::R32_SFLOAT => 4,
-        other => bail!("no mip fallback for {other:?}"),
-    };
-    let n = (bytes.len() / texel) as u32;
-    Ok(crate::passes::output::decode_texels(format, n, 1, bytes).pixels)
+    match crate::ktx::formats::decode(format, bytes) {
+        Some(px) => Ok(px),
+        None => bail!("no mip fallback for {format:?}"),
+    }
 }
 
 fn encode(format: vk::Format, px: &[[f32; 4]]) -> Vec<u8> {
-    match format {
-        vk::Format::R8G8B8A8_SRGB => px
-            .iter()
-            .flat_map(|p| {
-                [
-                    linear_to_srgb8(p[0]),
-                    linear_to_srgb8(p[1]),
-                    linear_to_srgb8(p[2]),
-                    (p[3].clamp(0.0, 1.0) * 255.0).round() as u8,
-                ]
-            })
-            .collect(),
-        vk::Format::R8G8B8A8_UNORM => px
-            .iter()
-            .flat_map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
-            .collect(),
-        vk::Format::R32_SFLOAT => px.iter().flat_map(|p| p[0].to_le_bytes()).collect(),
-        _ => px
-            .iter()
-            .flat_map(|p| p.map(|v| half::f16::from_f32(v).to_le_bytes()))
-            .flatten()
-            .collect(),
-    }
+    crate::ktx::formats::encode(format, px).expect("decode knew the format")
 }
 
 /// One level down: the area-weighted box filter of `src` (sw x sh) to dw x dh.

@@ -1,4 +1,5 @@
-//! Upload: copies texels from a host-visible staging buffer into mip 0 of an image.
+//! Upload: copies texels from a host-visible staging buffer into mip 0 of an image, or into
+//! every level of it where a file stored its own mip levels (`mipmaps = "file"`).
 
 use crate::assets::TextureData;
 use crate::graph::execute::{Pass, RecordCtx};
@@ -12,20 +13,44 @@ pub struct UploadPass {
     pub staging: Buffer,
     pub image: ImageId,
     pub layers: u32,
+    /// Where each level starts in the staging buffer (level 0 first).
+    pub offsets: Vec<u64>,
 }
 
 impl UploadPass {
     /// `bytes` holds every layer of mip 0, tightly packed, layer after layer.
     pub fn new(gpu: &Gpu, image: ImageId, layers: u32, bytes: &[u8], name: &str) -> Result<Self> {
-        let staging = gpu.upload_buffer(bytes, vk::BufferUsageFlags::TRANSFER_SRC, name)?;
+        Self::with_levels(gpu, image, layers, &[bytes], 4, name)
+    }
+
+    /// `levels[i]` holds every layer of mip i, tightly packed. Each starts at a multiple of
+    /// `align` bytes in the staging buffer (Vulkan: of the texel block size and of 4).
+    pub fn with_levels(
+        gpu: &Gpu,
+        image: ImageId,
+        layers: u32,
+        levels: &[&[u8]],
+        align: u64,
+        name: &str,
+    ) -> Result<Self> {
+        let mut packed = Vec::with_capacity(levels.iter().map(|l| l.len() + 16).sum());
+        let mut offsets = Vec::with_capacity(levels.len());
+        for l in levels {
+            packed.resize((packed.len() as u64).div_ceil(align) as usize * align as usize, 0);
+            offsets.push(packed.len() as u64);
+            packed.extend_from_slice(l);
+        }
+        let staging = gpu.upload_buffer(&packed, vk::BufferUsageFlags::TRANSFER_SRC, name)?;
         Ok(UploadPass {
             staging,
             image,
             layers,
+            offsets,
         })
     }
 
-    pub fn declare(frame: &FrameDesc, image: ImageId) -> PassDesc {
+    /// Writes mip 0, or every level when `all_levels`.
+    pub fn declare_levels(frame: &FrameDesc, image: ImageId, all_levels: bool) -> PassDesc {
         let d = frame.image(image);
         PassDesc {
             name: format!("upload {}", d.name),
@@ -34,16 +59,20 @@ impl UploadPass {
                 image,
                 range: Subresource {
                     base_mip: 0,
-                    mip_count: 1,
+                    mip_count: if all_levels { d.mip_levels } else { 1 },
                     base_layer: 0,
                     layer_count: d.layers,
                 },
                 access: Access::CopyDst,
-                discard: true, // the copy overwrites all of mip 0
+                discard: true, // the copy overwrites all of what it writes
             }],
             root: false,
             disabled: None,
         }
+    }
+
+    pub fn declare(frame: &FrameDesc, image: ImageId) -> PassDesc {
+        Self::declare_levels(frame, image, false)
     }
 }
 
@@ -52,6 +81,8 @@ impl UploadPass {
 pub enum Texels {
     /// `Assets::textures[t]` of the prepared scene.
     Texture(usize),
+    /// `Assets::textures[t]` with its stored mip levels, one per level of the image.
+    Levels(usize),
     /// The 1x1 white texture.
     White,
     /// The prepared scene's environment map.
@@ -70,15 +101,31 @@ pub struct Upload {
 
 impl Node for Upload {
     fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        UploadPass::declare(frame, self.image)
+        UploadPass::declare_levels(frame, self.image, matches!(self.texels, Texels::Levels(_)))
     }
 
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let d = ctx.desc.image(self.image);
+        if let Texels::Levels(t) = self.texels {
+            let data = &ctx.scene().assets.textures[t];
+            let levels = data.levels().take(d.mip_levels as usize).collect::<Vec<_>>();
+            anyhow::ensure!(
+                levels.len() == d.mip_levels as usize,
+                "{}: {} stored levels for {} image levels",
+                d.name,
+                levels.len(),
+                d.mip_levels
+            );
+            let align = data.block_bytes().max(4);
+            let name = format!("staging {}", d.name);
+            return Ok(Box::new(UploadPass::with_levels(
+                ctx.gpu, self.image, d.layers, &levels, align, &name,
+            )?));
+        }
         let zeros;
         let white;
         let bytes: &[u8] = match &self.texels {
-            Texels::Texture(t) => &ctx.scene().assets.textures[*t].bytes,
+            Texels::Texture(t) | Texels::Levels(t) => &ctx.scene().assets.textures[*t].bytes,
             Texels::White => {
                 white = TextureData::white();
                 &white.bytes
@@ -109,25 +156,32 @@ impl Pass for UploadPass {
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         let d = ctx.desc.image(self.image);
-        let region = vk::BufferImageCopy::default()
-            .image_subresource(vk::ImageSubresourceLayers {
-                aspect_mask: d.aspect(),
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: self.layers,
+        let regions: Vec<_> = (0u32..)
+            .zip(&self.offsets)
+            .map(|(level, &offset)| {
+                let (width, height) = crate::graph::mip_extent(d.width, d.height, level);
+                vk::BufferImageCopy::default()
+                    .buffer_offset(offset)
+                    .image_subresource(vk::ImageSubresourceLayers {
+                        aspect_mask: d.aspect(),
+                        mip_level: level,
+                        base_array_layer: 0,
+                        layer_count: self.layers,
+                    })
+                    .image_extent(vk::Extent3D {
+                        width,
+                        height,
+                        depth: 1,
+                    })
             })
-            .image_extent(vk::Extent3D {
-                width: d.width,
-                height: d.height,
-                depth: 1,
-            });
+            .collect();
         unsafe {
             ctx.gpu.device.cmd_copy_buffer_to_image(
                 ctx.cmd,
                 self.staging.handle,
                 ctx.image(self.image),
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &[region],
+                &regions,
             )
         };
         Ok(())

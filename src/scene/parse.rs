@@ -169,7 +169,7 @@ struct Ctx<'a> {
     check_files: bool,
 }
 
-const IMAGE_EXTENSIONS: &[&str] = &["png", "jpg", "jpeg", "exr", "hdr"];
+const IMAGE_EXTENSIONS: &[&str] = &["png", "jpg", "jpeg", "exr", "hdr", "ktx", "ktx2"];
 const GLTF_EXTENSIONS: &[&str] = &["gltf", "glb"];
 
 impl Ctx<'_> {
@@ -511,11 +511,20 @@ fn textures(raw: Vec<RawTexture>, ctx: &Ctx<'_>) -> Result<Vec<Texture>, SceneEr
                 }
             },
         };
+        let mipmaps = t.mipmaps.0;
+        if mipmaps == Mipmaps::File && !matches!(source, TextureSource::Path(_)) {
+            return Err(ctx.err(
+                &format!("{key}.mipmaps"),
+                ErrorKind::Conflict,
+                "a procedural texture stores no mip levels: use true to generate them",
+            ));
+        }
         textures.push(Texture {
             name,
             source,
             color_space: t.color_space,
-            mipmaps: t.mipmaps,
+            mipmaps,
+            channel: t.channel,
         });
     }
     Ok(textures)

@@ -189,7 +189,8 @@ pub(super) struct RawTexture {
     pub(super) path: Option<String>,
     pub(super) procedural: Option<RawProcedural>,
     pub(super) color_space: ColorSpace,
-    pub(super) mipmaps: bool,
+    pub(super) mipmaps: MipmapsValue,
+    pub(super) channel: Option<Channel>,
 }
 
 impl Default for RawTexture {
@@ -199,7 +200,8 @@ impl Default for RawTexture {
             path: None,
             procedural: None,
             color_space: ColorSpace::Srgb,
-            mipmaps: true,
+            mipmaps: MipmapsValue(Mipmaps::Generate),
+            channel: None,
         }
     }
 }
@@ -514,6 +516,33 @@ impl<'de> Deserialize<'de> for ScaleValue {
                     return Err(de::Error::invalid_length(4, &self));
                 }
                 Ok(ScaleValue(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `mipmaps`: true, false or "file".
+pub(super) struct MipmapsValue(pub(super) Mipmaps);
+
+impl<'de> Deserialize<'de> for MipmapsValue {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = MipmapsValue;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("true, false or \"file\"")
+            }
+            fn visit_bool<E: de::Error>(self, v: bool) -> Result<MipmapsValue, E> {
+                Ok(MipmapsValue(if v { Mipmaps::Generate } else { Mipmaps::Off }))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<MipmapsValue, E> {
+                match v {
+                    "file" => Ok(MipmapsValue(Mipmaps::File)),
+                    _ => Err(E::custom(format!(
+                        "unknown value {v:?} (expected true, false or \"file\")"
+                    ))),
+                }
             }
         }
         d.deserialize_any(V)

@@ -214,7 +214,8 @@ fn example_reads_every_value_as_written() {
             name: "checker".into(),
             source: TextureSource::Path(base.join("textures/checker.png")),
             color_space: ColorSpace::Srgb,
-            mipmaps: true,
+            mipmaps: Mipmaps::Generate,
+            channel: None,
         }
     );
     assert_eq!(
@@ -233,7 +234,7 @@ fn example_reads_every_value_as_written() {
             colors: [[1.0, 1.0, 1.0], [0.5, 0.25, 0.0]],
         }
     );
-    assert!(!s.textures[2].mipmaps);
+    assert_eq!(s.textures[2].mipmaps, Mipmaps::Off);
     assert_eq!(
         s.materials,
         vec![Material {
@@ -608,7 +609,10 @@ const BAD: &[(&str, &str)] = &[
         "[[textures]]\nname = \"t\"\nprocedural = { kind = \"dimples\", colors = [[1, 1, 1], [0, 0, 0]] }\n",
         "scenes/a.toml:3:34: textures[0].procedural.colors: only kind = \"checker\" has colors",
     ),
-    ("[[textures]]\nname = \"t\"\npath = \"a.bmp\"\n", "scenes/a.toml:3:1: textures[0].path: unsupported file type \".bmp\" (expected .png, .jpg, .jpeg, .exr, .hdr)"),
+    ("[[textures]]\nname = \"t\"\npath = \"a.bmp\"\n", "scenes/a.toml:3:1: textures[0].path: unsupported file type \".bmp\" (expected .png, .jpg, .jpeg, .exr, .hdr, .ktx, .ktx2)"),
+    ("[[textures]]\nname = \"t\"\nprocedural = { kind = \"checker\" }\nmipmaps = \"sometimes\"\n", "scenes/a.toml:4:1: textures[0].mipmaps: unknown value \"sometimes\" (expected true, false or \"file\")"),
+    ("[[textures]]\nname = \"t\"\nprocedural = { kind = \"checker\" }\nmipmaps = \"file\"\n", "scenes/a.toml:4:1: textures[0].mipmaps: a procedural texture stores no mip levels: use true to generate them"),
+    ("[[textures]]\nname = \"t\"\nprocedural = { kind = \"checker\" }\nchannel = \"alpha\"\n", "scenes/a.toml:4:1: textures[0].channel: unknown value \"alpha\" (expected one of \"r\", \"g\", \"b\", \"a\")"),
     (
         "[[textures]]\nname = \"t\"\npath = \"a.png\"\n[[textures]]\nname = \"t\"\npath = \"b.png\"\n",
         "scenes/a.toml:5:1: textures[1].name: duplicate name \"t\" (also textures[0].name)",

@@ -104,6 +104,10 @@ string_enum! {
     ColorSpace { Srgb = "srgb", Linear = "linear" }
 }
 string_enum! {
+    /// `textures[].channel`: the one channel of the file the texture holds.
+    Channel { R = "r", G = "g", B = "b", A = "a" }
+}
+string_enum! {
     /// `textures[].procedural.kind`.
     ProceduralKind { Checker = "checker", Dimples = "dimples" }
 }
@@ -348,8 +352,29 @@ pub struct Texture {
     pub source: TextureSource,
     /// srgb.
     pub color_space: ColorSpace,
-    /// Generate a mip chain on the GPU; true.
-    pub mipmaps: bool,
+    /// `mipmaps`: true (generate a chain on the GPU), false, or "file" (the file's own
+    /// levels, uploaded as stored); true.
+    pub mipmaps: Mipmaps,
+    /// `channel`: the texture is this one channel of the file (a height in alpha); None, all.
+    pub channel: Option<Channel>,
+}
+
+/// `textures[].mipmaps`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mipmaps {
+    /// `false`: level 0 only.
+    Off,
+    /// `true`: generated from level 0 (blits, or the CPU box filter).
+    Generate,
+    /// `"file"`: the levels the file stores (KTX, KTX2, EXR mipmaps), no mip pass.
+    File,
+}
+
+impl Mipmaps {
+    /// Whether the texture has levels past 0 (where a material's filter uses them).
+    pub fn any(self) -> bool {
+        self != Mipmaps::Off
+    }
 }
 
 /// Exactly one of `path` and `procedural`.
