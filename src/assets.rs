@@ -112,7 +112,10 @@ fn load_texture_keyed(t: &scene::Texture) -> Result<TextureData, (&'static str, 
         ));
     }
     if let Some(c) = t.channel {
-        let index = scene::Channel::ALL.iter().position(|&x| x == c).unwrap_or(0);
+        let index = scene::Channel::ALL
+            .iter()
+            .position(|&x| x == c)
+            .unwrap_or(0);
         data = data.channel(index).map_err(|e| ("channel", e))?;
     }
     Ok(data)

@@ -64,7 +64,10 @@ pub fn load(path: &Path) -> Result<Vec<Rgba32f>, ImageError> {
                 let Some(channel) = channel else { continue };
                 let samples = levels_of(channel, path)?;
                 let s = samples.get(level).ok_or_else(|| {
-                    invalid(format!("EXR channel {} has fewer levels than the others", channel.name))
+                    invalid(format!(
+                        "EXR channel {} has fewer levels than the others",
+                        channel.name
+                    ))
                 })?;
                 if s.len() != pixels.len() {
                     return Err(invalid(format!(

@@ -176,6 +176,7 @@ fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
     };
     scene::check_limits(scene, &limits).map_err(|e| InputError(e.to_string()))?;
     check_texture_sizes(scene, assets, l.max_image_dimension2_d)?;
+    check_texture_formats(gpu, scene, assets)?;
     let checks = [
         (
             crate::shading::color_format(scene.output.color),
@@ -268,6 +269,36 @@ fn check_texture_sizes(scene: &Scene, assets: &Assets, max: u32) -> Result<()> {
     if let Some(data) = assets.environment.as_ref().and_then(|e| e.data.as_ref()) {
         let size = (data.width, data.height);
         scene::check_texture_size(scene, "environment", "the environment map", size, max)?;
+    }
+    Ok(())
+}
+
+/// Every scene texture's format (as a KTX file stored it) against what the device samples,
+/// the error naming the key and the format: a block-compressed level is uploaded as it is,
+/// never decoded, so a device without that format cannot show it.
+fn check_texture_formats(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
+    let need = vk::FormatFeatureFlags::SAMPLED_IMAGE | vk::FormatFeatureFlags::TRANSFER_DST;
+    for (t, data) in assets
+        .textures
+        .iter()
+        .enumerate()
+        .take(scene.textures.len())
+    {
+        if !gpu.format_features(data.format).contains(need) {
+            let kind = if data.compressed() {
+                "block-compressed, uploaded as stored"
+            } else {
+                "uncompressed"
+            };
+            let e = scene.error_at(
+                &format!("textures[{t}].path"),
+                format!(
+                    "the device cannot sample {:?} ({kind}); convert the file to a format it samples",
+                    data.format
+                ),
+            );
+            return Err(InputError(e.to_string()).into());
+        }
     }
     Ok(())
 }

@@ -111,10 +111,17 @@ impl TextureData {
     pub fn channel(&self, c: usize) -> Result<TextureData, String> {
         use crate::ktx::formats;
         let n = formats::channels(self.format).ok_or_else(|| {
-            format!("a channel of {:?} cannot be taken (block-compressed)", self.format)
+            format!(
+                "a channel of {:?} cannot be taken (block-compressed)",
+                self.format
+            )
         })?;
         if c >= n {
-            return Err(format!("{:?} has no channel {}", self.format, ["r", "g", "b", "a"][c]));
+            return Err(format!(
+                "{:?} has no channel {}",
+                self.format,
+                ["r", "g", "b", "a"][c]
+            ));
         }
         let unorm16 = matches!(
             self.format,
@@ -180,10 +187,9 @@ impl TextureData {
     /// One level's first channel as R32_SFLOAT bytes (None for a format left as it is).
     fn height_values(&self, level: &[u8]) -> Option<Vec<u8>> {
         let values: Vec<f32> = match self.format {
-            vk::Format::R8G8B8A8_UNORM => level
-                .chunks_exact(4)
-                .map(|t| t[0] as f32 / 255.0)
-                .collect(),
+            vk::Format::R8G8B8A8_UNORM => {
+                level.chunks_exact(4).map(|t| t[0] as f32 / 255.0).collect()
+            }
             vk::Format::R8G8B8A8_SRGB => level
                 .chunks_exact(4)
                 .map(|t| image_io::srgb8_to_linear(t[0]))

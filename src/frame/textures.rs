@@ -67,7 +67,11 @@ pub fn declare(
                 } else {
                     1
                 };
-                (format!("gltf image {}", t - scene.textures.len()), mips, false)
+                (
+                    format!("gltf image {}", t - scene.textures.len()),
+                    mips,
+                    false,
+                )
             }
         };
         let d = ImageDesc::transient(name, data.format, data.width, data.height).with_mips(mips);

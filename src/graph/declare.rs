@@ -172,10 +172,11 @@ impl ImageDesc {
     /// Bytes of texel data over all levels and layers (0 for a format `compile` rejects).
     pub fn bytes(&self) -> u64 {
         let texel = u64::from(format_texel_bytes(self.format).unwrap_or(0));
+        let (bw, bh, _) = format_block(self.format).unwrap_or((1, 1, 0));
         let texels: u64 = (0..self.mip_levels)
             .map(|level| {
                 let (w, h) = mip_extent(self.width, self.height, level);
-                u64::from(w) * u64::from(h)
+                u64::from(w.div_ceil(bw)) * u64::from(h.div_ceil(bh))
             })
             .sum();
         texels * texel * u64::from(self.layers)
@@ -189,18 +190,80 @@ impl ImageDesc {
     }
 }
 
-/// Bytes per texel of the formats the renderer uses; `None` for the rest.
+/// Bytes per texel (per block of a block-compressed format) of the formats the renderer
+/// uses; `None` for the rest.
 pub fn format_texel_bytes(f: vk::Format) -> Option<u32> {
     use vk::Format as F;
+    if let Some((_, _, bytes)) = format_block(f) {
+        return Some(bytes);
+    }
     Some(match f {
         F::R8G8B8A8_UNORM | F::R8G8B8A8_SRGB | F::B8G8R8A8_UNORM | F::B8G8R8A8_SRGB => 4,
-        F::R16G16B16A16_SFLOAT => 8,
+        F::R16G16B16A16_SFLOAT | F::R16G16B16A16_UNORM | F::R32G32_SFLOAT => 8,
         F::R32G32B32A32_SFLOAT => 16,
-        F::R16_SFLOAT => 2,
-        F::R32_SFLOAT => 4,
+        F::R16_SFLOAT | F::R16_UNORM | F::R8G8_UNORM => 2,
+        F::R32_SFLOAT | F::R16G16_UNORM | F::R16G16_SFLOAT => 4,
         F::R8_UNORM => 1,
         F::D16_UNORM => 2,
         F::X8_D24_UNORM_PACK32 | F::D24_UNORM_S8_UINT | F::D32_SFLOAT => 4,
+        _ => return None,
+    })
+}
+
+/// ASTC block sizes in Vulkan's (and GL's) order; each has a UNORM and an SRGB format.
+pub const ASTC_BLOCKS: [(u32, u32); 14] = [
+    (4, 4),
+    (5, 4),
+    (5, 5),
+    (6, 5),
+    (6, 6),
+    (8, 5),
+    (8, 6),
+    (8, 8),
+    (10, 5),
+    (10, 6),
+    (10, 8),
+    (10, 10),
+    (12, 10),
+    (12, 12),
+];
+
+/// (width, height, bytes) of a block of the block-compressed formats a KTX file may bring
+/// (BC1-7, ETC2/EAC, ASTC); `None` for uncompressed and other formats.
+pub fn format_block(f: vk::Format) -> Option<(u32, u32, u32)> {
+    use vk::Format as F;
+    let astc = f.as_raw() - F::ASTC_4X4_UNORM_BLOCK.as_raw();
+    if (0..28).contains(&astc) {
+        let (w, h) = ASTC_BLOCKS[astc as usize / 2];
+        return Some((w, h, 16));
+    }
+    Some(match f {
+        F::BC1_RGB_UNORM_BLOCK
+        | F::BC1_RGB_SRGB_BLOCK
+        | F::BC1_RGBA_UNORM_BLOCK
+        | F::BC1_RGBA_SRGB_BLOCK
+        | F::BC4_UNORM_BLOCK
+        | F::BC4_SNORM_BLOCK
+        | F::ETC2_R8G8B8_UNORM_BLOCK
+        | F::ETC2_R8G8B8_SRGB_BLOCK
+        | F::ETC2_R8G8B8A1_UNORM_BLOCK
+        | F::ETC2_R8G8B8A1_SRGB_BLOCK
+        | F::EAC_R11_UNORM_BLOCK
+        | F::EAC_R11_SNORM_BLOCK => (4, 4, 8),
+        F::BC2_UNORM_BLOCK
+        | F::BC2_SRGB_BLOCK
+        | F::BC3_UNORM_BLOCK
+        | F::BC3_SRGB_BLOCK
+        | F::BC5_UNORM_BLOCK
+        | F::BC5_SNORM_BLOCK
+        | F::BC6H_UFLOAT_BLOCK
+        | F::BC6H_SFLOAT_BLOCK
+        | F::BC7_UNORM_BLOCK
+        | F::BC7_SRGB_BLOCK
+        | F::ETC2_R8G8B8A8_UNORM_BLOCK
+        | F::ETC2_R8G8B8A8_SRGB_BLOCK
+        | F::EAC_R11G11_UNORM_BLOCK
+        | F::EAC_R11G11_SNORM_BLOCK => (4, 4, 16),
         _ => return None,
     })
 }

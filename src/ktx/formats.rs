@@ -59,61 +59,16 @@ pub fn layout(format: vk::Format) -> Option<Layout> {
         F::R32_SFLOAT => plain(4, 4),
         F::R32G32_SFLOAT => plain(8, 4),
         F::R32G32B32A32_SFLOAT => plain(16, 4),
-        F::BC1_RGB_UNORM_BLOCK
-        | F::BC1_RGB_SRGB_BLOCK
-        | F::BC1_RGBA_UNORM_BLOCK
-        | F::BC1_RGBA_SRGB_BLOCK
-        | F::BC4_UNORM_BLOCK
-        | F::BC4_SNORM_BLOCK
-        | F::ETC2_R8G8B8_UNORM_BLOCK
-        | F::ETC2_R8G8B8_SRGB_BLOCK
-        | F::ETC2_R8G8B8A1_UNORM_BLOCK
-        | F::ETC2_R8G8B8A1_SRGB_BLOCK
-        | F::EAC_R11_UNORM_BLOCK
-        | F::EAC_R11_SNORM_BLOCK => block(4, 4, 8),
-        F::BC2_UNORM_BLOCK
-        | F::BC2_SRGB_BLOCK
-        | F::BC3_UNORM_BLOCK
-        | F::BC3_SRGB_BLOCK
-        | F::BC5_UNORM_BLOCK
-        | F::BC5_SNORM_BLOCK
-        | F::BC6H_UFLOAT_BLOCK
-        | F::BC6H_SFLOAT_BLOCK
-        | F::BC7_UNORM_BLOCK
-        | F::BC7_SRGB_BLOCK
-        | F::ETC2_R8G8B8A8_UNORM_BLOCK
-        | F::ETC2_R8G8B8A8_SRGB_BLOCK
-        | F::EAC_R11G11_UNORM_BLOCK
-        | F::EAC_R11G11_SNORM_BLOCK => block(4, 4, 16),
-        f if astc_index(f).is_some() => {
-            let (w, h) = ASTC_BLOCKS[astc_index(f)?];
-            block(w, h, 16)
+        f => {
+            let (w, h, bytes) = crate::graph::format_block(f)?;
+            block(w, h, bytes)
         }
-        _ => return None,
     })
 }
 
-/// ASTC block sizes in Vulkan's (and GL's) order; each has a UNORM and an SRGB format.
-pub const ASTC_BLOCKS: [(u32, u32); 14] = [
-    (4, 4),
-    (5, 4),
-    (5, 5),
-    (6, 5),
-    (6, 6),
-    (8, 5),
-    (8, 6),
-    (8, 8),
-    (10, 5),
-    (10, 6),
-    (10, 8),
-    (10, 10),
-    (12, 10),
-    (12, 12),
-];
-
+/// Which ASTC block size `f` is (its index in [`crate::graph::ASTC_BLOCKS`]).
 fn astc_index(f: vk::Format) -> Option<usize> {
-    let first = vk::Format::ASTC_4X4_UNORM_BLOCK.as_raw();
-    let i = f.as_raw() - first;
+    let i = f.as_raw() - vk::Format::ASTC_4X4_UNORM_BLOCK.as_raw();
     (0..28).contains(&i).then_some(i as usize / 2)
 }
 
@@ -232,8 +187,9 @@ pub fn encode(format: vk::Format, px: &[[f32; 4]]) -> Option<Vec<u8>> {
                 F::R8_UNORM | F::R8G8_UNORM | F::R8G8B8A8_UNORM | F::R8G8B8A8_SRGB => {
                     out.push((v.clamp(0.0, 1.0) * 255.0).round() as u8)
                 }
-                F::R16_UNORM | F::R16G16_UNORM | F::R16G16B16A16_UNORM => out
-                    .extend(((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes()),
+                F::R16_UNORM | F::R16G16_UNORM | F::R16G16B16A16_UNORM => {
+                    out.extend(((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes())
+                }
                 F::R16_SFLOAT | F::R16G16_SFLOAT | F::R16G16B16A16_SFLOAT => {
                     out.extend(crate::texels::to_half(v).to_le_bytes())
                 }
@@ -304,7 +260,10 @@ mod tests {
     fn srgb_twins_follow_the_color_space() {
         use vk::Format as F;
         assert_eq!(with_color_space(F::R8G8B8A8_UNORM, true), F::R8G8B8A8_SRGB);
-        assert_eq!(with_color_space(F::BC7_SRGB_BLOCK, false), F::BC7_UNORM_BLOCK);
+        assert_eq!(
+            with_color_space(F::BC7_SRGB_BLOCK, false),
+            F::BC7_UNORM_BLOCK
+        );
         assert_eq!(
             with_color_space(F::ASTC_6X5_UNORM_BLOCK, true),
             F::ASTC_6X5_SRGB_BLOCK

@@ -11,45 +11,45 @@ const HEADER: usize = 64;
 fn vk_format(internal: u32) -> Option<vk::Format> {
     use vk::Format as F;
     Some(match internal {
-        0x8229 => F::R8_UNORM,              // GL_R8
-        0x822B => F::R8G8_UNORM,            // GL_RG8
-        0x8058 => F::R8G8B8A8_UNORM,        // GL_RGBA8
-        0x8C43 => F::R8G8B8A8_SRGB,         // GL_SRGB8_ALPHA8
-        0x822A => F::R16_UNORM,             // GL_R16
-        0x822C => F::R16G16_UNORM,          // GL_RG16
-        0x805B => F::R16G16B16A16_UNORM,    // GL_RGBA16
-        0x822D => F::R16_SFLOAT,            // GL_R16F
-        0x822F => F::R16G16_SFLOAT,         // GL_RG16F
-        0x881A => F::R16G16B16A16_SFLOAT,   // GL_RGBA16F
-        0x822E => F::R32_SFLOAT,            // GL_R32F
-        0x8230 => F::R32G32_SFLOAT,         // GL_RG32F
-        0x8814 => F::R32G32B32A32_SFLOAT,   // GL_RGBA32F
-        0x83F0 => F::BC1_RGB_UNORM_BLOCK,   // GL_COMPRESSED_RGB_S3TC_DXT1_EXT
-        0x83F1 => F::BC1_RGBA_UNORM_BLOCK,  // GL_COMPRESSED_RGBA_S3TC_DXT1_EXT
-        0x83F2 => F::BC2_UNORM_BLOCK,       // DXT3
-        0x83F3 => F::BC3_UNORM_BLOCK,       // DXT5
-        0x8C4C => F::BC1_RGB_SRGB_BLOCK,    // GL_COMPRESSED_SRGB_S3TC_DXT1_EXT
-        0x8C4D => F::BC1_RGBA_SRGB_BLOCK,   // ..._ALPHA_S3TC_DXT1
-        0x8C4E => F::BC2_SRGB_BLOCK,        // ..._ALPHA_S3TC_DXT3
-        0x8C4F => F::BC3_SRGB_BLOCK,        // ..._ALPHA_S3TC_DXT5
-        0x8DBB => F::BC4_UNORM_BLOCK,       // GL_COMPRESSED_RED_RGTC1
-        0x8DBC => F::BC4_SNORM_BLOCK,       // GL_COMPRESSED_SIGNED_RED_RGTC1
-        0x8DBD => F::BC5_UNORM_BLOCK,       // GL_COMPRESSED_RG_RGTC2
-        0x8DBE => F::BC5_SNORM_BLOCK,       // GL_COMPRESSED_SIGNED_RG_RGTC2
-        0x8E8C => F::BC7_UNORM_BLOCK,       // GL_COMPRESSED_RGBA_BPTC_UNORM
-        0x8E8D => F::BC7_SRGB_BLOCK,        // GL_COMPRESSED_SRGB_ALPHA_BPTC_UNORM
-        0x8E8E => F::BC6H_SFLOAT_BLOCK,     // GL_COMPRESSED_RGB_BPTC_SIGNED_FLOAT
-        0x8E8F => F::BC6H_UFLOAT_BLOCK,     // GL_COMPRESSED_RGB_BPTC_UNSIGNED_FLOAT
-        0x9270 => F::EAC_R11_UNORM_BLOCK,   // GL_COMPRESSED_R11_EAC
-        0x9271 => F::EAC_R11_SNORM_BLOCK,   // GL_COMPRESSED_SIGNED_R11_EAC
-        0x9272 => F::EAC_R11G11_UNORM_BLOCK, // GL_COMPRESSED_RG11_EAC
-        0x9273 => F::EAC_R11G11_SNORM_BLOCK, // GL_COMPRESSED_SIGNED_RG11_EAC
-        0x9274 => F::ETC2_R8G8B8_UNORM_BLOCK, // GL_COMPRESSED_RGB8_ETC2
-        0x9275 => F::ETC2_R8G8B8_SRGB_BLOCK, // GL_COMPRESSED_SRGB8_ETC2
+        0x8229 => F::R8_UNORM,                  // GL_R8
+        0x822B => F::R8G8_UNORM,                // GL_RG8
+        0x8058 => F::R8G8B8A8_UNORM,            // GL_RGBA8
+        0x8C43 => F::R8G8B8A8_SRGB,             // GL_SRGB8_ALPHA8
+        0x822A => F::R16_UNORM,                 // GL_R16
+        0x822C => F::R16G16_UNORM,              // GL_RG16
+        0x805B => F::R16G16B16A16_UNORM,        // GL_RGBA16
+        0x822D => F::R16_SFLOAT,                // GL_R16F
+        0x822F => F::R16G16_SFLOAT,             // GL_RG16F
+        0x881A => F::R16G16B16A16_SFLOAT,       // GL_RGBA16F
+        0x822E => F::R32_SFLOAT,                // GL_R32F
+        0x8230 => F::R32G32_SFLOAT,             // GL_RG32F
+        0x8814 => F::R32G32B32A32_SFLOAT,       // GL_RGBA32F
+        0x83F0 => F::BC1_RGB_UNORM_BLOCK,       // GL_COMPRESSED_RGB_S3TC_DXT1_EXT
+        0x83F1 => F::BC1_RGBA_UNORM_BLOCK,      // GL_COMPRESSED_RGBA_S3TC_DXT1_EXT
+        0x83F2 => F::BC2_UNORM_BLOCK,           // DXT3
+        0x83F3 => F::BC3_UNORM_BLOCK,           // DXT5
+        0x8C4C => F::BC1_RGB_SRGB_BLOCK,        // GL_COMPRESSED_SRGB_S3TC_DXT1_EXT
+        0x8C4D => F::BC1_RGBA_SRGB_BLOCK,       // ..._ALPHA_S3TC_DXT1
+        0x8C4E => F::BC2_SRGB_BLOCK,            // ..._ALPHA_S3TC_DXT3
+        0x8C4F => F::BC3_SRGB_BLOCK,            // ..._ALPHA_S3TC_DXT5
+        0x8DBB => F::BC4_UNORM_BLOCK,           // GL_COMPRESSED_RED_RGTC1
+        0x8DBC => F::BC4_SNORM_BLOCK,           // GL_COMPRESSED_SIGNED_RED_RGTC1
+        0x8DBD => F::BC5_UNORM_BLOCK,           // GL_COMPRESSED_RG_RGTC2
+        0x8DBE => F::BC5_SNORM_BLOCK,           // GL_COMPRESSED_SIGNED_RG_RGTC2
+        0x8E8C => F::BC7_UNORM_BLOCK,           // GL_COMPRESSED_RGBA_BPTC_UNORM
+        0x8E8D => F::BC7_SRGB_BLOCK,            // GL_COMPRESSED_SRGB_ALPHA_BPTC_UNORM
+        0x8E8E => F::BC6H_SFLOAT_BLOCK,         // GL_COMPRESSED_RGB_BPTC_SIGNED_FLOAT
+        0x8E8F => F::BC6H_UFLOAT_BLOCK,         // GL_COMPRESSED_RGB_BPTC_UNSIGNED_FLOAT
+        0x9270 => F::EAC_R11_UNORM_BLOCK,       // GL_COMPRESSED_R11_EAC
+        0x9271 => F::EAC_R11_SNORM_BLOCK,       // GL_COMPRESSED_SIGNED_R11_EAC
+        0x9272 => F::EAC_R11G11_UNORM_BLOCK,    // GL_COMPRESSED_RG11_EAC
+        0x9273 => F::EAC_R11G11_SNORM_BLOCK,    // GL_COMPRESSED_SIGNED_RG11_EAC
+        0x9274 => F::ETC2_R8G8B8_UNORM_BLOCK,   // GL_COMPRESSED_RGB8_ETC2
+        0x9275 => F::ETC2_R8G8B8_SRGB_BLOCK,    // GL_COMPRESSED_SRGB8_ETC2
         0x9276 => F::ETC2_R8G8B8A1_UNORM_BLOCK, // ..._PUNCHTHROUGH_ALPHA1_ETC2
         0x9277 => F::ETC2_R8G8B8A1_SRGB_BLOCK,
         0x9278 => F::ETC2_R8G8B8A8_UNORM_BLOCK, // GL_COMPRESSED_RGBA8_ETC2_EAC
-        0x9279 => F::ETC2_R8G8B8A8_SRGB_BLOCK, // GL_COMPRESSED_SRGB8_ALPHA8_ETC2_EAC
+        0x9279 => F::ETC2_R8G8B8A8_SRGB_BLOCK,  // GL_COMPRESSED_SRGB8_ALPHA8_ETC2_EAC
         // GL_COMPRESSED_RGBA_ASTC_4x4_KHR.. and the SRGB8_ALPHA8 ones, in Vulkan's order.
         0x93B0..=0x93BD => {
             F::from_raw(F::ASTC_4X4_UNORM_BLOCK.as_raw() + 2 * (internal - 0x93B0) as i32)
@@ -87,7 +87,11 @@ fn header(b: &[u8]) -> Result<Header, String> {
     let swap = match raw(12) {
         0x0403_0201 => false,
         0x0102_0304 => true,
-        v => return Err(format!("endianness is {v:#010x}, neither 0x04030201 nor 0x01020304")),
+        v => {
+            return Err(format!(
+                "endianness is {v:#010x}, neither 0x04030201 nor 0x01020304"
+            ))
+        }
     };
     let f = |i: usize| if swap { raw(i).swap_bytes() } else { raw(i) };
     Ok(Header {
@@ -151,7 +155,10 @@ pub(super) fn parse(b: &[u8]) -> Result<Container, String> {
         ));
     }
     let format = vk_format(h.internal).ok_or_else(|| {
-        format!("glInternalFormat {:#06x} is not a supported format", h.internal)
+        format!(
+            "glInternalFormat {:#06x} is not a supported format",
+            h.internal
+        )
     })?;
     let layout = layout_of(format)?;
     let compressed = layout.compressed();
@@ -204,9 +211,12 @@ fn read_level(
     up: bool,
 ) -> Result<Vec<u8>, String> {
     let size_at = *pos;
-    let word = b
-        .get(size_at..size_at + 4)
-        .ok_or_else(|| format!("truncated: level {level}'s imageSize at byte {size_at} is past the end ({} bytes)", b.len()))?;
+    let word = b.get(size_at..size_at + 4).ok_or_else(|| {
+        format!(
+            "truncated: level {level}'s imageSize at byte {size_at} is past the end ({} bytes)",
+            b.len()
+        )
+    })?;
     let raw = u32::from_le_bytes([word[0], word[1], word[2], word[3]]);
     let image_size = if h.swap { raw.swap_bytes() } else { raw } as u64;
     let (w, hh) = crate::graph::mip_extent(h.width, h.height, level);
@@ -221,7 +231,11 @@ fn read_level(
     let face = pitch * rows;
     debug_assert_eq!(row * rows, face_bytes(layout, h.width, h.height, level));
     // A cube map's imageSize is one face's; otherwise the whole level's.
-    let expected = if h.faces == 6 { face } else { face * h.faces as u64 };
+    let expected = if h.faces == 6 {
+        face
+    } else {
+        face * h.faces as u64
+    };
     if image_size != expected {
         return Err(format!(
             "level {level}: imageSize {image_size}, a {w}x{hh} {:?} level{} is {expected} bytes",
@@ -242,7 +256,13 @@ fn read_level(
                     b.len()
                 )
             })?;
-        data.extend(unpad(stored, row as usize, pitch as usize, rows as usize, up));
+        data.extend(unpad(
+            stored,
+            row as usize,
+            pitch as usize,
+            rows as usize,
+            up,
+        ));
         // cubePadding and mipPadding: to 4 bytes.
         *pos = (start + face as usize).div_ceil(4) * 4;
     }

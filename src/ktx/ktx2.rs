@@ -41,7 +41,8 @@ pub(super) fn parse(b: &[u8]) -> Result<Container, String> {
     for (level, stored) in reader.levels().enumerate() {
         let level = level as u32;
         let (w, hh) = crate::graph::mip_extent(h.pixel_width, h.pixel_height, level);
-        let expected = face_bytes(&layout, h.pixel_width, h.pixel_height, level) * h.face_count as u64;
+        let expected =
+            face_bytes(&layout, h.pixel_width, h.pixel_height, level) * h.face_count as u64;
         let data = match scheme {
             None => stored.data.to_vec(),
             Some(s) if s == ::ktx2::SupercompressionScheme::Zstandard => {
@@ -49,9 +50,12 @@ pub(super) fn parse(b: &[u8]) -> Result<Container, String> {
                     .map_err(|e| format!("level {level}: Zstandard: {e}"))?;
                 inflate(d, expected, level, "Zstandard")?
             }
-            Some(s) if s == ::ktx2::SupercompressionScheme::ZLIB => {
-                inflate(flate2::read::ZlibDecoder::new(stored.data), expected, level, "ZLIB")?
-            }
+            Some(s) if s == ::ktx2::SupercompressionScheme::ZLIB => inflate(
+                flate2::read::ZlibDecoder::new(stored.data),
+                expected,
+                level,
+                "ZLIB",
+            )?,
             Some(s) => {
                 return Err(format!(
                     "KTX2 supercompression {s:?} is not supported (Zstandard and ZLIB are)"

@@ -71,13 +71,12 @@ pub fn is_container(path: &Path) -> bool {
 
 /// Reads a KTX 1.1 or KTX2 file.
 pub fn load(path: &Path) -> Result<Container, ImageError> {
-    let bytes = image_io::read_input(path, MAX_KTX_BYTES, "KTX file").map_err(|err| {
-        ImageError::Io {
+    let bytes =
+        image_io::read_input(path, MAX_KTX_BYTES, "KTX file").map_err(|err| ImageError::Io {
             path: path.to_owned(),
             action: "read",
             err,
-        }
-    })?;
+        })?;
     parse(&bytes).map_err(|message| ImageError::Invalid {
         path: path.to_owned(),
         message,

@@ -141,7 +141,10 @@ fn ktx1_orientation_up_flips_rows() {
         kvd,
         ..K1::rgba8(1, 2, vec![vec![1, 1, 1, 1, 2, 2, 2, 2]])
     };
-    assert_eq!(parse(&k.bytes()).unwrap().levels[0], vec![2, 2, 2, 2, 1, 1, 1, 1]);
+    assert_eq!(
+        parse(&k.bytes()).unwrap().levels[0],
+        vec![2, 2, 2, 2, 1, 1, 1, 1]
+    );
 }
 
 #[test]
@@ -281,7 +284,14 @@ fn ktx2_uncompressed_levels_read_back_as_written() {
         .flat_map(|f| [f as f32, 0.5, 0.25, 1.0])
         .flat_map(|v| v.to_le_bytes())
         .collect();
-    let b = ktx2_file(vk::Format::R32G32B32A32_SFLOAT, 1, 1, 6, 0, &plain(&[face.clone()]));
+    let b = ktx2_file(
+        vk::Format::R32G32B32A32_SFLOAT,
+        1,
+        1,
+        6,
+        0,
+        &plain(&[face.clone()]),
+    );
     let c = parse(&b).unwrap();
     assert_eq!((c.faces, c.levels.clone()), (6, vec![face]));
 }

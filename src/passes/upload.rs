@@ -36,7 +36,10 @@ impl UploadPass {
         let mut packed = Vec::with_capacity(levels.iter().map(|l| l.len() + 16).sum());
         let mut offsets = Vec::with_capacity(levels.len());
         for l in levels {
-            packed.resize((packed.len() as u64).div_ceil(align) as usize * align as usize, 0);
+            packed.resize(
+                (packed.len() as u64).div_ceil(align) as usize * align as usize,
+                0,
+            );
             offsets.push(packed.len() as u64);
             packed.extend_from_slice(l);
         }
@@ -108,7 +111,10 @@ impl Node for Upload {
         let d = ctx.desc.image(self.image);
         if let Texels::Levels(t) = self.texels {
             let data = &ctx.scene().assets.textures[t];
-            let levels = data.levels().take(d.mip_levels as usize).collect::<Vec<_>>();
+            let levels = data
+                .levels()
+                .take(d.mip_levels as usize)
+                .collect::<Vec<_>>();
             anyhow::ensure!(
                 levels.len() == d.mip_levels as usize,
                 "{}: {} stored levels for {} image levels",

@@ -534,7 +534,11 @@ impl<'de> Deserialize<'de> for MipmapsValue {
                 f.write_str("true, false or \"file\"")
             }
             fn visit_bool<E: de::Error>(self, v: bool) -> Result<MipmapsValue, E> {
-                Ok(MipmapsValue(if v { Mipmaps::Generate } else { Mipmaps::Off }))
+                Ok(MipmapsValue(if v {
+                    Mipmaps::Generate
+                } else {
+                    Mipmaps::Off
+                }))
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<MipmapsValue, E> {
                 match v {
