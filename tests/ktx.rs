@@ -457,3 +457,75 @@ fn hostile_containers_are_one_line_and_exit_2() {
         assert!(!out.exists(), "{name}");
     }
 }
+
+/// A KTX2 cube map (RGBA32F, six 4x4 faces of one colour each, Vulkan's face order) as
+/// `environment.cube`: looking along each axis, the background is that face's colour.
+#[test]
+fn ktx2_cube_map_environment_shows_each_face() {
+    let colours: [[f32; 4]; 6] = [
+        [1.0, 0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0, 1.0],
+        [0.0, 0.0, 1.0, 1.0],
+        [1.0, 1.0, 0.0, 1.0],
+        [0.0, 1.0, 1.0, 1.0],
+        [1.0, 0.0, 1.0, 1.0],
+    ];
+    let level: Vec<u8> = colours
+        .iter()
+        .flat_map(|c| std::iter::repeat_n(*c, 16))
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    let path = write("cube.ktx2", &ktx2(109, 4, 4, 6, 4, &[level]));
+    let gpu = gpu();
+    let dirs = [
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.001],
+        [0.0, -1.0, 0.001],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    for (face, d) in dirs.iter().enumerate() {
+        let scene = scene_from_str(&format!(
+            r#"
+[output]
+width = 16
+height = 16
+color = "rgba32f"
+[camera]
+position = [0.0, 0.0, 0.0]
+look_at = [{}, {}, {}]
+fov_y = 20.0
+[environment]
+cube = {:?}
+show = true
+"#,
+            d[0],
+            d[1],
+            d[2],
+            path_str(&path)
+        ));
+        let r = specula::render::Renderer::new(&gpu, &scene).unwrap_or_else(|e| panic!("{e:#}"));
+        r.run().unwrap();
+        let p = r.read_output().unwrap().pixels[8 * 16 + 8];
+        for c in 0..3 {
+            assert!((p[c] - colours[face][c]).abs() < 1e-3, "face {face}: {p:?}");
+        }
+    }
+    assert_clean(&gpu);
+    // A 2D file where a cube is needed, and a cube where a 2D map is, name the key.
+    let flat = write("flat.ktx2", &ktx2(109, 4, 4, 1, 4, &[vec![0; 256]]));
+    for (key, file, want) in [
+        ("cube", &flat, "environment.cube needs a cube map"),
+        ("equirect", &path, "a 2D image"),
+    ] {
+        let toml = format!("[environment]\n{key} = {:?}\n", path_str(file));
+        let scene = scene_from_str(&toml);
+        let e = assets::load(&scene).err().unwrap().to_string();
+        assert!(
+            e.contains(want) && e.contains(&format!("environment.{key}")),
+            "{e}"
+        );
+    }
+}

@@ -1,5 +1,6 @@
 //! Loading an environment: files of each layout into texels ready to upload (an OpenEXR cube
-//! strip is resampled into Vulkan's cube faces on the CPU, at OpenEXR's pixel positions).
+//! strip is resampled into Vulkan's cube faces on the CPU, at OpenEXR's pixel positions; a
+//! KTX or KTX2 cube map's six faces are Vulkan's already).
 
 use super::lookup::openexr_cube_to_vulkan;
 use super::{is_exr, EnvAsset};
@@ -23,8 +24,48 @@ fn input(path: &Path, key: &str, what: impl std::fmt::Display) -> anyhow::Error 
     InputError(format!("{}: {key}: {what}", path.display())).into()
 }
 
-/// Load an OpenEXR cube strip as six Vulkan faces.
+/// Level 0 of a KTX or KTX2 file, each face as linear RGBA (uncompressed formats: an
+/// environment is uploaded as RGBA16F); `faces` says how many it must have.
+fn ktx_faces(path: &Path, key: &str, faces: u32) -> Result<Vec<Rgba32f>> {
+    let c = crate::ktx::load(path).map_err(|e| InputError(format!("{key}: {e}")))?;
+    if c.faces != faces {
+        let want = if faces == 6 {
+            "a cube map (6 faces)"
+        } else {
+            "a 2D image (a cube map goes in environment.cube)"
+        };
+        return Err(input(
+            path,
+            key,
+            format!("has {} face(s), {key} needs {want}", c.faces),
+        ));
+    }
+    let px = crate::ktx::formats::decode(c.format, &c.levels[0]).ok_or_else(|| {
+        input(
+            path,
+            key,
+            format!(
+                "{:?} is block-compressed; an environment is converted to RGBA16F, so it must be uncompressed",
+                c.format
+            ),
+        )
+    })?;
+    let n = (c.width * c.height) as usize;
+    Ok(px
+        .chunks_exact(n)
+        .map(|f| Rgba32f {
+            width: c.width,
+            height: c.height,
+            pixels: f.to_vec(),
+        })
+        .collect())
+}
+
+/// Load an OpenEXR cube strip as six Vulkan faces (or a KTX cube map's six faces).
 pub fn load_openexr_cube(path: &Path, key: &str) -> Result<TextureData> {
+    if crate::ktx::is_container(path) {
+        return Ok(stack_faces(&ktx_faces(path, key, 6)?));
+    }
     let img = image_io::load_linear(path).map_err(|e| InputError(format!("{key}: {e}")))?;
     if img.height != 6 * img.width || img.width == 0 {
         return Err(input(
@@ -45,6 +86,9 @@ pub fn load(scene: &Scene) -> Result<Option<EnvAsset>> {
         return Ok(None);
     };
     let file = |p: &Path, key: &str| -> Result<Rgba32f> {
+        if crate::ktx::is_container(p) {
+            return Ok(ktx_faces(p, key, 1)?.remove(0));
+        }
         image_io::load_linear(p).map_err(|e| InputError(format!("{key}: {e}")).into())
     };
     let asset = match &env.source {
