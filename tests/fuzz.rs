@@ -1,6 +1,7 @@
 //! A coverage-free mutational fuzzer, in-process and on the stable toolchain, for the inputs
 //! a user hands specula: scene files (parser and validator), glTF files (loader, with its
-//! buffers and images), and PNG, JPEG, OpenEXR and Radiance HDR images.
+//! buffers and images), PNG, JPEG, OpenEXR (level 0 and stored mip levels) and Radiance HDR
+//! images, and KTX 1.1 / KTX2 containers (with what a texture makes of them).
 //!
 //! Each target mutates the files of its corpus (`tests/fuzz/<target>/`: seeds, and every
 //! crash found, kept as a regression case) for `SPECULA_FUZZ_SECS` seconds (default 10, so
@@ -376,6 +377,7 @@ enum Kind {
     Jpeg,
     Exr,
     Hdr,
+    Ktx,
 }
 
 impl Kind {
@@ -387,6 +389,7 @@ impl Kind {
             Kind::Jpeg => "jpeg",
             Kind::Exr => "exr",
             Kind::Hdr => "hdr",
+            Kind::Ktx => "ktx",
         }
     }
     fn ext(self) -> &'static str {
@@ -397,6 +400,7 @@ impl Kind {
             Kind::Jpeg => "jpg",
             Kind::Exr => "exr",
             Kind::Hdr => "hdr",
+            Kind::Ktx => "ktx",
         }
     }
 }
@@ -434,6 +438,22 @@ fn exec(kind: Kind, input: &Path, bytes: &[u8]) -> Result<(), String> {
         Kind::Gltf => specula::scene::load_gltf(input)
             .map(|_| ())
             .map_err(|e| e.to_string()),
+        Kind::Ktx => {
+            // The container, then what a texture (one channel of it) makes of its levels.
+            let c = specula::ktx::load(input).map_err(|e| e.to_string())?;
+            let t = specula::texels::TextureData::from_container(c, true);
+            match t.channel(0) {
+                Ok(h) => assert_eq!(h.stored_levels(), t.stored_levels()),
+                Err(e) => assert!(t.compressed(), "{e}"),
+            }
+            Ok(())
+        }
+        Kind::Exr => {
+            specula::image_io::load(input).map_err(|e| e.to_string())?;
+            specula::exr_levels::load(input)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        }
         _ => specula::image_io::load(input)
             .map(|_| ())
             .map_err(|e| e.to_string()),
@@ -628,6 +648,11 @@ fn fuzz_exr() {
 #[test]
 fn fuzz_hdr() {
     fuzz(Kind::Hdr);
+}
+
+#[test]
+fn fuzz_ktx() {
+    fuzz(Kind::Ktx);
 }
 
 /// Writes the seed corpus (run once with `--ignored`; the files are committed).

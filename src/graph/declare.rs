@@ -232,7 +232,7 @@ pub const ASTC_BLOCKS: [(u32, u32); 14] = [
 /// (BC1-7, ETC2/EAC, ASTC); `None` for uncompressed and other formats.
 pub fn format_block(f: vk::Format) -> Option<(u32, u32, u32)> {
     use vk::Format as F;
-    let astc = f.as_raw() - F::ASTC_4X4_UNORM_BLOCK.as_raw();
+    let astc = i64::from(f.as_raw()) - i64::from(F::ASTC_4X4_UNORM_BLOCK.as_raw());
     if (0..28).contains(&astc) {
         let (w, h) = ASTC_BLOCKS[astc as usize / 2];
         return Some((w, h, 16));

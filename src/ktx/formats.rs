@@ -68,7 +68,7 @@ pub fn layout(format: vk::Format) -> Option<Layout> {
 
 /// Which ASTC block size `f` is (its index in [`crate::graph::ASTC_BLOCKS`]).
 fn astc_index(f: vk::Format) -> Option<usize> {
-    let i = f.as_raw() - vk::Format::ASTC_4X4_UNORM_BLOCK.as_raw();
+    let i = i64::from(f.as_raw()) - i64::from(vk::Format::ASTC_4X4_UNORM_BLOCK.as_raw());
     (0..28).contains(&i).then_some(i as usize / 2)
 }
 
