@@ -529,3 +529,124 @@ show = true
         );
     }
 }
+
+/// Measurements for the closing note (`cargo test --release --test ktx -- --ignored
+/// --nocapture`): per shared KTX file, the load (file to texels) and prepare + first frame
+/// (upload and mips on the GPU) against the same level 0 as a PNG with generated mips; and
+/// the glass texture's stored levels against the levels the CPU box filter generates.
+#[test]
+#[ignore]
+fn measure_ktx_against_png() {
+    let Some(data) = data_dir() else { return };
+    let dir = data.join("vulkan-samples-assets");
+    let gpu = gpu();
+    for (file, mipmaps) in [
+        ("checkerboard_rgba.ktx", "true"),
+        ("transparent_glass_rgba.ktx", "\"file\""),
+        ("crate01_color_height_rgba.ktx", "\"file\""),
+        ("terrain_heightmap_r16.ktx", "true"),
+    ] {
+        let ktx = dir.join(file);
+        let t = assets::load(&scene_from_str(&scene_with(
+            &format!("path = {:?}\nmipmaps = {mipmaps}", path_str(&ktx)),
+            "texture = \"t\"",
+        )))
+        .unwrap()
+        .textures
+        .remove(0);
+        // The same level 0 as a PNG (16-bit grey for the R16 map).
+        let png = out_dir("ktx").join(file.replace(".ktx", ".png"));
+        if t.format == ash::vk::Format::R16_UNORM {
+            let px: Vec<u16> = t
+                .bytes
+                .chunks_exact(2)
+                .map(|c| u16::from_le_bytes([c[0], c[1]]))
+                .collect();
+            image::ImageBuffer::<image::Luma<u16>, _>::from_raw(t.width, t.height, px)
+                .unwrap()
+                .save(&png)
+                .unwrap();
+        } else {
+            image::RgbaImage::from_raw(t.width, t.height, t.bytes.clone())
+                .unwrap()
+                .save(&png)
+                .unwrap();
+        }
+        let time = |path: &Path, mipmaps: &str| -> (f64, f64, f64) {
+            let mut loads = Vec::new();
+            let mut frames = Vec::new();
+            let mut gpu_ms = 0.0;
+            for _ in 0..5 {
+                let scene = scene_from_str(&scene_with(
+                    &format!(
+                        "path = {:?}\nmipmaps = {mipmaps}\ncolor_space = \"linear\"",
+                        path_str(path)
+                    ),
+                    "texture = \"t\"",
+                ));
+                let t0 = std::time::Instant::now();
+                let a = assets::load(&scene).unwrap();
+                loads.push(t0.elapsed().as_secs_f64() * 1e3);
+                let t1 = std::time::Instant::now();
+                let r = specula::render::Renderer::with_assets(&gpu, &scene, &a).unwrap();
+                let stats = r.run().unwrap();
+                frames.push(t1.elapsed().as_secs_f64() * 1e3);
+                gpu_ms = stats
+                    .passes
+                    .iter()
+                    .filter(|p| p.kind == "upload" || p.kind == "mipgen")
+                    .map(|p| p.gpu_ms)
+                    .sum();
+            }
+            loads.sort_by(f64::total_cmp);
+            frames.sort_by(f64::total_cmp);
+            (loads[2], frames[2], gpu_ms)
+        };
+        let (kl, kf, kg) = time(&ktx, mipmaps);
+        let (pl, pf, pg) = time(&png, "true");
+        eprintln!(
+            "{file} (mipmaps = {mipmaps}): KTX load {kl:.1} ms, prepare + frame {kf:.1} ms (upload + mip passes {kg:.2} GPU ms); PNG load {pl:.1} ms, prepare + frame {pf:.1} ms ({pg:.2} GPU ms)"
+        );
+    }
+    assert_clean(&gpu);
+    // Stored against generated (CPU box filter, as SPECULA_MIP_FALLBACK=1 builds them).
+    let glass = assets::load(&scene_from_str(&scene_with(
+        &format!(
+            "path = {:?}\nmipmaps = \"file\"\ncolor_space = \"linear\"",
+            path_str(&dir.join("transparent_glass_rgba.ktx"))
+        ),
+        "texture = \"t\"",
+    )))
+    .unwrap()
+    .textures
+    .remove(0);
+    for srgb in [false, true] {
+        let format = if srgb {
+            ash::vk::Format::R8G8B8A8_SRGB
+        } else {
+            ash::vk::Format::R8G8B8A8_UNORM
+        };
+        let generated =
+            specula::passes::mipfallback::cpu_chain(format, 512, 512, 10, &glass.bytes).unwrap();
+        let mut line = String::new();
+        for (l, (g, s)) in generated.iter().zip(&glass.mips).enumerate() {
+            let n = g.len() as f64;
+            let mse = g
+                .iter()
+                .zip(s)
+                .map(|(a, b)| (*a as f64 - *b as f64).powi(2))
+                .sum::<f64>()
+                / n;
+            let max = g.iter().zip(s).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+            line += &format!(" L{}: rmse {:.2} max {max};", l + 1, mse.sqrt());
+        }
+        eprintln!(
+            "glass, generated ({}) vs stored, 8-bit steps:{line}",
+            if srgb {
+                "box filter in linear light, sRGB"
+            } else {
+                "box filter on the stored values"
+            }
+        );
+    }
+}
