@@ -8,6 +8,8 @@ use exr::image::{AnyChannel, FlatSamples, Levels};
 use std::io::{BufReader, Seek};
 use std::path::Path;
 
+type Channel = AnyChannel<Levels<FlatSamples>>;
+
 /// Every level of the file, level 0 first (one when the file has no mipmaps).
 pub fn load(path: &Path) -> Result<Vec<Rgba32f>, ImageError> {
     use exr::prelude::{read, ReadChannels, ReadLayers};
@@ -49,12 +51,12 @@ pub fn load(path: &Path) -> Result<Vec<Rgba32f>, ImageError> {
             continue;
         }
         let (w, h) = (layer.size.0 as u32, layer.size.1 as u32);
-        let colour: Vec<(Option<&AnyChannel<Levels<FlatSamples>>>, &[usize])> =
-            if r.is_some() || g.is_some() || b.is_some() {
-                vec![(r, &[0]), (g, &[1]), (b, &[2]), (a, &[3])]
-            } else {
-                vec![(y, &[0, 1, 2]), (a, &[3])]
-            };
+        let colour: Vec<(Option<&Channel>, &[usize])> = if r.is_some() || g.is_some() || b.is_some()
+        {
+            vec![(r, &[0]), (g, &[1]), (b, &[2]), (a, &[3])]
+        } else {
+            vec![(y, &[0, 1, 2]), (a, &[3])]
+        };
         let count = levels_of(list.first().expect("a channel"), path)?.len();
         let mut out = Vec::with_capacity(count);
         for level in 0..count {
@@ -96,10 +98,7 @@ pub fn load(path: &Path) -> Result<Vec<Rgba32f>, ImageError> {
 }
 
 /// A channel's levels, level 0 first.
-fn levels_of<'a>(
-    c: &'a AnyChannel<Levels<FlatSamples>>,
-    path: &Path,
-) -> Result<Vec<&'a FlatSamples>, ImageError> {
+fn levels_of<'a>(c: &'a Channel, path: &Path) -> Result<Vec<&'a FlatSamples>, ImageError> {
     match &c.sample_data {
         Levels::Singular(s) => Ok(vec![s]),
         Levels::Mip { level_data, .. } => Ok(level_data.iter().collect()),

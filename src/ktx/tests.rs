@@ -290,7 +290,7 @@ fn ktx2_uncompressed_levels_read_back_as_written() {
         1,
         6,
         0,
-        &plain(&[face.clone()]),
+        &plain(std::slice::from_ref(&face)),
     );
     let c = parse(&b).unwrap();
     assert_eq!((c.faces, c.levels.clone()), (6, vec![face]));
