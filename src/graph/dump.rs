@@ -391,7 +391,10 @@ mod tests {
         assert_eq!(format_name(vk::Format::R16G16B16A16_SFLOAT), "rgba16f");
         assert_eq!(format_name(vk::Format::D32_SFLOAT), "d32f");
         assert_eq!(format_name(vk::Format::R16_UNORM), "r16");
-        assert_eq!(format_name(vk::Format::BC1_RGB_UNORM_BLOCK), "block-compressed");
+        assert_eq!(
+            format_name(vk::Format::BC1_RGB_UNORM_BLOCK),
+            "block-compressed"
+        );
         assert_eq!(format_name(vk::Format::R8G8B8_UNORM), "unknown");
         assert_eq!(
             layout_name(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL),
