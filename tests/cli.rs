@@ -204,7 +204,10 @@ fn bench_trace_csv_and_json_match_the_plan() {
     let plan = specula::graph::compile(&layout.desc).unwrap();
     let (_, steady) = specula::graph::steady_state(&layout.desc, &plan).expect("a steady frame");
     let plan = specula::graph::compile(&steady).unwrap();
-    assert!(!plan.order.iter().any(|p| steady.pass(*p).kind == specula::graph::PassKind::Upload));
+    assert!(!plan
+        .order
+        .iter()
+        .any(|p| steady.pass(*p).kind == specula::graph::PassKind::Upload));
     let order: Vec<String> = plan
         .order
         .iter()
@@ -301,7 +304,11 @@ fn bench_versus_and_baselines_give_verdicts() {
         .split("once per scene")
         .nth(1)
         .expect("a once-per-scene section");
-    assert!(once.lines().any(|l| l.trim_start().starts_with("upload white")), "{out}");
+    assert!(
+        once.lines()
+            .any(|l| l.trim_start().starts_with("upload white")),
+        "{out}"
+    );
     // A saved baseline, then the same scene against it.
     let run = |args: &[&str]| {
         let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_specula"));

@@ -22,6 +22,13 @@ pub fn format_name(f: vk::Format) -> &'static str {
         F::R16_SFLOAT => "r16f",
         F::R32_SFLOAT => "r32f",
         F::R8_UNORM => "r8",
+        F::R8G8_UNORM => "rg8",
+        F::R16_UNORM => "r16",
+        F::R16G16_UNORM => "rg16",
+        F::R16G16B16A16_UNORM => "rgba16",
+        F::R16G16_SFLOAT => "rg16f",
+        F::R32G32_SFLOAT => "rg32f",
+        f if crate::graph::format_block(f).is_some() => "block-compressed",
         F::D16_UNORM => "d16",
         F::X8_D24_UNORM_PACK32 => "x8d24",
         F::D24_UNORM_S8_UINT => "d24s8",
@@ -383,7 +390,12 @@ mod tests {
         assert_eq!(format_name(vk::Format::R8G8B8A8_SRGB), "rgba8_srgb");
         assert_eq!(format_name(vk::Format::R16G16B16A16_SFLOAT), "rgba16f");
         assert_eq!(format_name(vk::Format::D32_SFLOAT), "d32f");
-        assert_eq!(format_name(vk::Format::BC1_RGB_UNORM_BLOCK), "unknown");
+        assert_eq!(format_name(vk::Format::R16_UNORM), "r16");
+        assert_eq!(
+            format_name(vk::Format::BC1_RGB_UNORM_BLOCK),
+            "block-compressed"
+        );
+        assert_eq!(format_name(vk::Format::R8G8B8_UNORM), "unknown");
         assert_eq!(
             layout_name(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL),
             "COLOR_ATTACHMENT"
