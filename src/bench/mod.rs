@@ -167,6 +167,10 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     println!("graph compile: {compile_us:.1} us (this scene), {compile_200_us:.1} us (synthetic 200 passes)");
     println!("prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms");
     println!(
+        "shading modules translated at run time: {} (one per stage and variant)",
+        crate::shader_compile::modules_compiled()
+    );
+    println!(
         "image memory: {:.2} MiB",
         r.image_bytes() as f64 / (1 << 20) as f64
     );
