@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicPtr, AtomicU64, Ordering};
 use std::sync::LazyLock;
 
-use crate::provenance::Provenance;
+use crate::provenance::record::Provenance;
 
 /// A linear-light RGBA float image, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]

@@ -25,6 +25,7 @@ pub mod node;
 pub mod panic_guard;
 pub mod passes;
 pub mod provenance;
+pub mod range;
 pub mod render;
 pub mod sampling;
 pub mod scene;

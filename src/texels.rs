@@ -148,15 +148,7 @@ impl TextureData {
     }
 }
 
-/// The largest finite value of RGBA16F.
-pub const HALF_MAX: f32 = 65504.0;
-
-/// A finite f32 as the nearest half, clamped to [-65504, 65504] first (the README's range
-/// rule: a finite value stored in a narrower float format becomes that format's largest
-/// finite value, never Inf). NaN stays NaN (callers sanitize first).
-pub fn to_half(v: f32) -> half::f16 {
-    half::f16::from_f32(v.clamp(-HALF_MAX, HALF_MAX))
-}
+pub use crate::range::{to_half, HALF_MAX};
 
 impl TextureData {
     /// A bump height map at full precision: its first channel as R32_SFLOAT, the value the

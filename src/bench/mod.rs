@@ -471,20 +471,7 @@ fn csv(frames: &[TracedFrame]) -> String {
     s
 }
 
-/// FNV-1a (64-bit) of the scene file's bytes (the built-in showcase's text without one), so
-/// runs of different scenes are not compared by mistake.
-pub fn scene_hash(path: Option<&std::path::Path>) -> String {
-    let bytes = match path {
-        Some(p) => std::fs::read(p).unwrap_or_default(),
-        None => crate::SHOWCASE.as_bytes().to_vec(),
-    };
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
+pub use crate::provenance::scene_hash;
 
 /// The git revision of the source this binary was built from (`git describe` in the source
 /// tree at run time, `-dirty` with uncommitted changes), or "unknown".

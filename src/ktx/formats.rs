@@ -191,7 +191,7 @@ pub fn encode(format: vk::Format, px: &[[f32; 4]]) -> Option<Vec<u8>> {
                     out.extend(((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes())
                 }
                 F::R16_SFLOAT | F::R16G16_SFLOAT | F::R16G16B16A16_SFLOAT => {
-                    out.extend(crate::texels::to_half(v).to_le_bytes())
+                    out.extend(crate::range::to_half(v).to_le_bytes())
                 }
                 _ => out.extend(v.to_le_bytes()),
             }

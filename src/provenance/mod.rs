@@ -13,27 +13,9 @@ use crate::vk::Gpu;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// The text keys beside the matrices and `software`, in the order they are written.
-pub const KEYS: [&str; 8] = [
-    "renderTimeSeconds",
-    "samples",
-    "seed",
-    "device",
-    "driver",
-    "sceneFile",
-    "sceneHash",
-    "overrides",
-];
+pub use record::{Provenance, KEYS};
 
-#[derive(Clone, Debug, PartialEq)]
-pub struct Provenance {
-    /// "specula 0.1.0".
-    pub software: String,
-    pub world_to_camera: [f32; 16],
-    pub world_to_ndc: [f32; 16],
-    /// `KEYS` -> value (all present).
-    pub text: BTreeMap<String, String>,
-}
+pub mod record;
 
 impl Provenance {
     /// The provenance of `scene` rendered on `gpu` in `seconds`; `path`: its file (None:
@@ -53,7 +35,7 @@ impl Provenance {
             gpu.name.clone(),
             gpu.driver.clone(),
             path.map_or("(built-in showcase)".into(), |p| p.display().to_string()),
-            crate::bench::scene_hash(path),
+            scene_hash(path),
             sets.join(" "),
         ];
         Provenance {
@@ -209,6 +191,21 @@ pub fn differences(a: &BTreeMap<String, String>, b: &BTreeMap<String, String>) -
             })
         })
         .collect()
+}
+
+/// FNV-1a (64-bit) of the scene file's bytes (the built-in showcase's text without one), so
+/// runs of different scenes are not compared by mistake.
+pub fn scene_hash(path: Option<&std::path::Path>) -> String {
+    let bytes = match path {
+        Some(p) => std::fs::read(p).unwrap_or_default(),
+        None => crate::SHOWCASE.as_bytes().to_vec(),
+    };
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
 }
 
 #[cfg(test)]
