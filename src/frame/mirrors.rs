@@ -90,7 +90,13 @@ fn declare_one(
     }
     let sky = base.env.filter(|e| e.show);
     let bg = scene.output.background;
-    let sampled = base.sampled(base.env.filter(|e| e.shade));
+    // What every face samples: the textures, the reflected environment, the shown sky.
+    let mut sampled = base.sampled(base.env.filter(|e| e.shade));
+    if let Some(e) = sky {
+        sampled.extend(e.images.ids());
+        sampled.sort();
+        sampled.dedup();
+    }
     for face in 0..if cube { 6 } else { 1 } {
         let view = match &flat {
             Some(f) => f.view(),
@@ -101,12 +107,6 @@ fn declare_one(
                 scene.camera.far,
             ),
         };
-        let mut sampled = sampled.clone();
-        if let Some(e) = sky {
-            sampled.extend(e.images.ids());
-            sampled.sort();
-            sampled.dedup();
-        }
         g.add(ShadeNode {
             name: if cube {
                 format!("mirror {i} face {face}")
@@ -123,7 +123,7 @@ fn declare_one(
                     load: false,
                     layer: face,
                 },
-                sampled,
+                sampled: sampled.clone(),
                 white: base.white.unwrap_or(base.color),
                 filter: DrawFilter::AllBut(i),
                 output: ShadeOutput::Color,

@@ -183,15 +183,15 @@ impl ShadeView {
                 Some((_, b)) => Some(EnvSet::new(gpu, b.images, b.uniforms)?),
                 None => None,
             });
-            let o = &scene.objects[item.object];
             draws.push(Draw {
                 object: item.object,
                 item: k,
                 mesh: meshes.len() - 1,
                 material: item.material,
                 push: ObjectPush {
-                    model: o.model_matrix(0.0).to_cols_array_2d(),
-                    normal_matrix: Mat4::from_mat3(o.normal_matrix(0.0)).to_cols_array_2d(),
+                    model: model.to_cols_array_2d(),
+                    normal_matrix: Mat4::from_mat3(scene.objects[item.object].normal_matrix(0.0))
+                        .to_cols_array_2d(),
                 },
                 pipeline,
                 cull_back: item.back_faces.cull(model, self.view.eye),
