@@ -190,9 +190,12 @@ struct BenchCmd {
     /// Exit 1 when a pass regressed against --baseline or --versus.
     #[arg(long)]
     fail_on_regression: bool,
-    /// Also write the results as JSON.
-    #[arg(long, value_name = "FILE")]
+    /// Also write the results as JSON (`-`: to standard output, instead of the text).
+    #[arg(long, value_name = "FILE|-")]
     json: Option<PathBuf>,
+    /// Print nothing on standard output (warnings and errors still go to standard error).
+    #[arg(long, short)]
+    quiet: bool,
     /// Render once per filter mode against a supersampled reference: GPU ms, RMSE, PSNR, FLIP.
     #[arg(long)]
     filters: bool,
@@ -248,6 +251,7 @@ impl BenchCmd {
             threshold: self.threshold,
             fail_on_regression: self.fail_on_regression,
             json: self.json,
+            quiet: self.quiet,
             size: self.width.zip(self.height),
             sets: self.scene_flags.sets,
             seed: self.scene_flags.seed,

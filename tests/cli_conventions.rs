@@ -487,6 +487,48 @@ fn bench_sweep_one_row_per_value_with_the_error_against_a_reference() {
     assert!(err.contains("camera.fov_y") && err.contains("500"), "{err}");
 }
 
+/// For scripts: `bench --quiet` prints nothing on standard output, and `--json -` makes
+/// standard output one JSON document (no table around it) with the frame bench's header, its
+/// passes and, with `--versus`, every comparison's verdict; a study's JSON has the same header.
+#[test]
+fn bench_quiet_and_json_to_standard_output() {
+    let small = ["--width", "64", "--height", "36", "--frames", "3"];
+    let with = |extra: &[&str]| {
+        let mut args = vec!["bench", FOG, "--validate"];
+        args.extend_from_slice(&small);
+        args.extend_from_slice(extra);
+        let (code, out, err) = specula(&args, &[]);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        out
+    };
+    assert_eq!(with(&["--quiet"]), "", "--quiet printed on stdout");
+    let out = with(&["--json", "-", "--versus", FOG]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["schema"], "specula-bench/2");
+    assert_eq!(v["study"], "frame");
+    assert_eq!(v["frames"], 3);
+    assert!(v["scene_hash"].as_str().is_some_and(|h| !h.is_empty()), "{v}");
+    let passes = v["passes"].as_array().unwrap();
+    assert!(passes.iter().any(|p| p["name"] == "shade"), "{v}");
+    let cmp = v["comparisons"].as_array().unwrap();
+    assert_eq!(cmp.len(), 1, "{v}");
+    assert_eq!(cmp[0]["against"], "versus");
+    let rows = cmp[0]["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), passes.len(), "one verdict per measured quantity: {v}");
+    for r in rows {
+        let verdict = r["change"]["verdict"].as_str().unwrap_or_default();
+        assert!(
+            ["regressed", "improved", "within_noise"].contains(&verdict),
+            "{r}"
+        );
+    }
+    let out = with(&["--sweep", "camera.fov_y=40,60", "--json", "-"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!((v["schema"].as_str(), v["study"].as_str()), (Some("specula-bench/2"), Some("sweep")));
+    assert_eq!(v["rows"].as_array().map(Vec::len), Some(2), "{v}");
+    assert!(v["device"].as_str().is_some() && v["revision"].as_str().is_some(), "{v}");
+}
+
 #[test]
 fn png_written_row_by_row_has_the_bytes_of_the_whole_image_path() {
     let dir = fresh("rows");

@@ -3,7 +3,8 @@
 use super::{summary, BenchArgs};
 use crate::cli::{open_gpu, validation_status};
 use crate::render::Renderer;
-use crate::{image_io, InputError};
+use crate::InputError;
+use super::output::say;
 use anyhow::Result;
 
 /// `bench --accum-overhead N`: the scene at 1 sample and at N samples, frames alternated in one
@@ -54,26 +55,26 @@ pub fn bench_accum_overhead(a: &BenchArgs, samples: u32) -> Result<u8> {
     let (p, _, _) = summary(&mut per);
     let (r, rmin, rmax) = summary(&mut ratio);
     let (rs, _, _) = summary(&mut res);
-    println!(
+    say!(
+        a,
         "device: {} ({}); {}x{}, {} frame pairs, {samples} samples",
         gpu.name, gpu.driver, scene.output.width, scene.output.height, a.frames
     );
-    println!("main pass (1 sample)                 {m:>9.3} ms median");
-    println!("per sample (depth + accumulate + resolve/{samples}) {p:>9.3} ms median (resolve {rs:.3} ms)");
-    println!(
+    say!(a, "main pass (1 sample)                 {m:>9.3} ms median");
+    say!(a, "per sample (depth + accumulate + resolve/{samples}) {p:>9.3} ms median (resolve {rs:.3} ms)");
+    say!(
+        a,
         "accumulation overhead per sample     {:>+8.1} % median over pairs (min {:+.1} %, max {:+.1} %)",
         100.0 * r,
         100.0 * rmin,
         100.0 * rmax
     );
-    if let Some(path) = &a.json {
-        let v = serde_json::json!({
-            "device": gpu.name, "driver": gpu.driver, "samples": samples,
-            "width": scene.output.width, "height": scene.output.height, "frames": a.frames,
-            "main_pass_ms": m, "per_sample_ms": p, "resolve_ms": rs, "overhead": r,
-        });
-        image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
-    }
+    let v = serde_json::json!({
+        "samples": samples,
+        "width": scene.output.width, "height": scene.output.height, "frames": a.frames,
+        "main_pass_ms": m, "per_sample_ms": p, "resolve_ms": rs, "overhead": r,
+    });
+    a.write_json(&gpu, "accum-overhead", &scene.path, v)?;
     drop(acc);
     drop(plain);
     Ok(validation_status(&gpu))

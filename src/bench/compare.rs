@@ -14,6 +14,7 @@ pub const THRESHOLD_PCT: f64 = 5.0;
 
 /// What a comparison says of one pass (or of the frame).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Verdict {
     Regressed,
     Improved,

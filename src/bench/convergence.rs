@@ -6,6 +6,7 @@ use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::vk::Gpu;
 use crate::{image_io, metrics, InputError};
+use super::output::say;
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -100,7 +101,8 @@ pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
     }
     let gpu = open_gpu(a.validate, &a.device)?;
     let rows = convergence_rows(&gpu, &scene, max)?;
-    println!(
+    say!(
+        a,
         "device: {} ({}); {}x{}, reference {} halton samples",
         gpu.name,
         gpu.driver,
@@ -109,7 +111,7 @@ pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
         16 * max
     );
     for r in &rows {
-        println!("{}", serde_json::to_string(r)?);
+        say!(a, "{}", serde_json::to_string(r)?);
     }
     let target = rows
         .iter()
@@ -120,7 +122,8 @@ pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
         let (slope, b) = convergence_fit(&rows, p.as_str());
         // Samples the fitted line needs to reach random's error at the largest N.
         let needed = ((target.ln() - b) / slope).exp();
-        println!(
+        say!(
+            a,
             "{:<10} slope {slope:+.3}  reaches random's {max}-sample RMSE {target:.5} at ~{needed:.1} samples",
             p.as_str()
         );
@@ -139,19 +142,15 @@ pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
     );
     let svg = super::plot::convergence_svg(&rows, &title)?;
     let svg_path = a
-        .json
-        .as_ref()
+        .json_file()
         .map(|j| j.with_extension("svg"))
         .unwrap_or_else(|| PathBuf::from("convergence.svg"));
     image_io::write_bytes_atomic(&svg_path, svg.as_bytes())?;
-    println!("plot: {}", svg_path.display());
-    if let Some(path) = &a.json {
-        let v = serde_json::json!({
-            "device": gpu.name, "driver": gpu.driver,
-            "width": scene.output.width, "height": scene.output.height,
-            "reference_samples": 16 * max, "rows": rows, "fits": fits,
-        });
-        image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
-    }
+    say!(a, "plot: {}", svg_path.display());
+    let v = serde_json::json!({
+        "width": scene.output.width, "height": scene.output.height,
+        "reference_samples": 16 * max, "rows": rows, "fits": fits,
+    });
+    a.write_json(&gpu, "convergence", &scene.path, v)?;
     Ok(validation_status(&gpu))
 }

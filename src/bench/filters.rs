@@ -142,27 +142,25 @@ pub fn table(rows: &[Row]) -> String {
     s
 }
 
-/// With `--json FILE`: the rows as JSON there and their plot (`plot::filters_svg`) beside
-/// it, FILE with .svg; the plot's path.
+/// With `--json`: the rows as JSON there (a file or `-`), and with a file their plot
+/// (`plot::filters_svg`) beside it, FILE with .svg; the plot's path.
 pub fn write_outputs(
     rows: &[Row],
     a: &super::BenchArgs,
     gpu: &Gpu,
+    scene: &std::path::Path,
 ) -> Result<Option<std::path::PathBuf>> {
-    let Some(json) = &a.json else {
-        return Ok(None);
-    };
     let v = serde_json::json!({
-        "schema": super::SCHEMA, "study": "filters",
-        "revision": super::revision(),
-        "arguments": std::env::args().skip(1).collect::<Vec<_>>(),
-        "device": gpu.name, "driver": gpu.driver, "frames": a.frames,
+        "frames": a.frames,
         "rows": rows.iter().map(|r| serde_json::json!({
             "mode": r.mode, "anisotropy": r.anisotropy, "shade_median_ms": r.shade_ms,
             "rmse": r.stats.rmse, "psnr": r.stats.psnr, "mean_flip": r.stats.mean_flip,
         })).collect::<Vec<_>>(),
     });
-    crate::image_io::write_bytes_atomic(json, serde_json::to_string_pretty(&v)?.as_bytes())?;
+    a.write_json(gpu, "filters", scene, v)?;
+    let Some(json) = a.json_file() else {
+        return Ok(None);
+    };
     let path = json.with_extension("svg");
     let title = format!("Texture filters: speed against error ({})", gpu.name);
     let svg = super::plot::filters_svg(rows, &title)?;

@@ -6,6 +6,7 @@ use crate::cli::{open_gpu, validation_status};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::{image_io, metrics, InputError};
+use super::output::say;
 use anyhow::Result;
 
 /// The cube face sizes `bench --mirror-sizes` forces; the last is the reference.
@@ -71,7 +72,8 @@ pub fn bench_mirror_sizes(a: &BenchArgs) -> Result<u8> {
         timed.push((size, summary(&mut faces).0, summary(&mut mips).0, image));
     }
     let reference = &timed.last().expect("sizes").3;
-    println!(
+    say!(
+        a,
         "device: {} ({}); {}x{}, object {mirror}'s cube face forced, medians over {} frames; error of the reflection against {}",
         gpu.name,
         gpu.driver,
@@ -80,14 +82,16 @@ pub fn bench_mirror_sizes(a: &BenchArgs) -> Result<u8> {
         a.frames,
         MIRROR_SIZES[MIRROR_SIZES.len() - 1]
     );
-    println!(
+    say!(
+        a,
         "{:>6} {:>12} {:>10} {:>10} {:>10} {:>10}",
         "size", "pre-pass ms", "mips ms", "rmse", "psnr dB", "flip"
     );
     let mut rows = Vec::new();
     for (size, prepass_ms, mips_ms, image) in &timed {
         let e = metrics::compare(reference, image).map_err(|e| anyhow::anyhow!("{e}"))?;
-        println!(
+        say!(
+            a,
             "{size:>6} {prepass_ms:>12.3} {mips_ms:>10.3} {:>10.5} {:>10.2} {:>10.5}",
             e.rmse, e.psnr, e.mean_flip
         );
@@ -100,10 +104,8 @@ pub fn bench_mirror_sizes(a: &BenchArgs) -> Result<u8> {
             flip: e.mean_flip,
         });
     }
-    if let Some(path) = &a.json {
-        let v = serde_json::json!({"device": gpu.name, "driver": gpu.driver, "rows": rows});
-        image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
-    }
+    let v = serde_json::json!({"object": mirror, "rows": rows});
+    a.write_json(&gpu, "mirror-sizes", &scene.path, v)?;
     Ok(validation_status(&gpu))
 }
 

@@ -7,6 +7,7 @@ pub mod compare;
 pub mod convergence;
 pub mod filters;
 pub mod mirror_sizes;
+pub mod output;
 pub mod plot;
 pub mod scene_args;
 pub mod stats;
@@ -23,6 +24,7 @@ use crate::{image_io, InputError};
 use anyhow::Result;
 use std::path::PathBuf;
 use std::time::Instant;
+use output::say;
 use trace::TracedFrame;
 
 pub struct BenchArgs {
@@ -48,7 +50,10 @@ pub struct BenchArgs {
     pub threshold: f64,
     /// Exit 1 when something regressed.
     pub fail_on_regression: bool,
+    /// Where the JSON goes: a file, or `-` for standard output (then no text goes there).
     pub json: Option<PathBuf>,
+    /// No text for people on standard output (warnings and errors still go to stderr).
+    pub quiet: bool,
     pub size: Option<(u32, u32)>,
     /// `--set key=value` on every scene, then `--seed` as `output.seed`.
     pub sets: Vec<String>,
@@ -101,13 +106,14 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
             .unwrap_or(8u32)
             .max(1);
         let rows = filters::run(&gpu, &scene, a.frames, factor)?;
-        println!(
+        say!(
+            a,
             "device: {} ({}); {}x{}, shade pass median over {} frames; reference {factor}x{factor} supersampled, mip off",
             gpu.name, gpu.driver, scene.output.width, scene.output.height, a.frames
         );
-        print!("{}", filters::table(&rows));
-        if let Some(plot) = filters::write_outputs(&rows, a, &gpu)? {
-            println!("plot: {}", plot.display());
+        say!(a, "{}", filters::table(&rows).trim_end());
+        if let Some(plot) = filters::write_outputs(&rows, a, &gpu, &scene.path)? {
+            say!(a, "plot: {}", plot.display());
         }
         return Ok(validation_status(&gpu));
     }
@@ -146,7 +152,8 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         let _ = graph::compile(&synthetic);
     });
 
-    println!(
+    say!(
+        a,
         "device: {} ({}); {}x{}, {} frames after {} warm-up frame(s){}",
         gpu.name,
         gpu.driver,
@@ -161,16 +168,17 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         },
     );
     let series = series_of(&frames);
-    let rows = print_table(&series);
+    let rows = print_table(&series, a.talk());
     let once = once_per_scene(&r, &first);
-    print_once(&once, &first);
-    println!("graph compile: {compile_us:.1} us (this scene), {compile_200_us:.1} us (synthetic 200 passes)");
-    println!("prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms");
-    println!(
-        "shading modules translated at run time: {} (one per stage and variant)",
-        crate::shader_compile::modules_compiled()
-    );
-    println!(
+    if a.talk() {
+        print_once(&once, &first);
+    }
+    let modules = crate::shader_compile::modules_compiled();
+    say!(a, "graph compile: {compile_us:.1} us (this scene), {compile_200_us:.1} us (synthetic 200 passes)");
+    say!(a, "prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms");
+    say!(a, "shading modules translated at run time: {modules} (one per stage and variant)");
+    say!(
+        a,
         "image memory: {:.2} MiB",
         r.image_bytes() as f64 / (1 << 20) as f64
     );
@@ -188,13 +196,24 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
             .map_or(0.0, |s| Spread::of(&s.samples).p50)
     };
     let hash = scene_hash(a.scene.as_deref());
-    let v = serde_json::json!({
-        "schema": SCHEMA,
-        "revision": revision(),
-        "arguments": std::env::args().skip(1).collect::<Vec<_>>(),
-        "scene": scene.path.display().to_string(),
-        "scene_hash": hash,
-        "device": gpu.name, "driver": gpu.driver,
+    // The comparisons first: their verdicts go into the JSON as well as onto the screen.
+    let mut comparisons = Vec::new();
+    if let Some((name, base)) = &baseline {
+        if base.hash != hash {
+            eprintln!("warning: baseline {name} is of another scene (hash {} here {hash}): the comparison is across scenes", base.hash);
+        }
+        let title = format!("against baseline {name} (change of the median, 95% interval):");
+        comparisons.push(("baseline", name.clone(), title, comparison(&base.series, &series, a.threshold)));
+    }
+    if let (Some(other), Some(path)) = (&other_frames, &a.versus) {
+        let title = format!(
+            "{} against this scene, frames interleaved (change of the median, 95% interval):",
+            path.display()
+        );
+        let rows = comparison(&series, &series_of(other), a.threshold);
+        comparisons.push(("versus", path.display().to_string(), title, rows));
+    }
+    let body = serde_json::json!({
         "timestamp_period_ns": gpu.timestamp_period(),
         "width": scene.output.width, "height": scene.output.height,
         "frames": frames.len(), "warmup": a.warmup,
@@ -202,36 +221,33 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         "gpu_total_ms": total(GPU_TOTAL), "submit_wait_ms": total(WALL), "record_ms": total(RECORD),
         "compile_us": compile_us, "compile_200_passes_us": compile_200_us, "prepare_ms": prepare_ms,
         "image_bytes": r.image_bytes(),
+        "shading_modules": modules,
         "first_frame_gpu_ms": first.gpu_total_ms,
         "once_per_scene": once.iter().map(|(name, ms)| serde_json::json!({"name": name, "gpu_ms": ms})).collect::<Vec<_>>(),
+        "comparisons": comparisons.iter().map(|(against, name, _, rows)| serde_json::json!({
+            "against": against, "name": name, "threshold_pct": a.threshold, "rows": rows,
+        })).collect::<Vec<_>>(),
     });
-    let text = serde_json::to_string_pretty(&v)?;
-    if let Some(path) = &a.json {
-        image_io::write_bytes_atomic(path, text.as_bytes())?;
-    }
+    let text = BenchArgs::json_text(a.json_header(&gpu, "frame", &scene.path), body)?;
     if let Some(name) = &a.save_baseline {
         let dir = compare::baseline_dir();
         std::fs::create_dir_all(&dir)
             .map_err(|e| InputError(format!("{}: --save-baseline: {e}", dir.display())))?;
         let path = compare::baseline_path(name);
         image_io::write_bytes_atomic(&path, text.as_bytes())?;
-        println!("saved baseline {name} ({})", path.display());
+        say!(a, "saved baseline {name} ({})", path.display());
     }
     let mut regressed = false;
-    if let Some((name, base)) = &baseline {
-        if base.hash != hash {
-            eprintln!("warning: baseline {name} is of another scene (hash {} here {hash}): the comparison is across scenes", base.hash);
+    for (_, _, title, rows) in &comparisons {
+        say!(a, "{title}");
+        if a.talk() {
+            print_comparison(rows);
         }
-        println!("against baseline {name} (change of the median, 95% interval):");
-        regressed |= print_comparison(&base.series, &series, a.threshold);
+        regressed |= rows
+            .iter()
+            .any(|r| r.change.is_some_and(|c| c.verdict == compare::Verdict::Regressed));
     }
-    if let (Some(other), Some(path)) = (&other_frames, &a.versus) {
-        println!(
-            "{} against this scene, frames interleaved (change of the median, 95% interval):",
-            path.display()
-        );
-        regressed |= print_comparison(&series, &series_of(other), a.threshold);
-    }
+    a.emit_json(&text)?;
     drop(versus);
     drop(r);
     let status = validation_status(&gpu);
@@ -357,11 +373,13 @@ pub(crate) fn series_of(frames: &[TracedFrame]) -> Vec<Series> {
 }
 
 /// The percentile table, a noise warning, and the JSON rows.
-fn print_table(series: &[Series]) -> Vec<serde_json::Value> {
-    println!(
-        "{:<28} {:>9} {:>9} {:>9} {:>9}",
-        "pass", "p50 ms", "p5 ms", "p95 ms", "MAD ms"
-    );
+fn print_table(series: &[Series], talk: bool) -> Vec<serde_json::Value> {
+    if talk {
+        println!(
+            "{:<28} {:>9} {:>9} {:>9} {:>9}",
+            "pass", "p50 ms", "p5 ms", "p95 ms", "MAD ms"
+        );
+    }
     let mut rows = Vec::new();
     let mut noisy = Vec::new();
     for Series {
@@ -377,10 +395,12 @@ fn print_table(series: &[Series]) -> Vec<serde_json::Value> {
         } else {
             ""
         };
-        println!(
-            "{name:<28} {:>9.3} {:>9.3} {:>9.3} {:>9.3}{mark}",
-            s.p50, s.p5, s.p95, s.mad
-        );
+        if talk {
+            println!(
+                "{name:<28} {:>9.3} {:>9.3} {:>9.3} {:>9.3}{mark}",
+                s.p50, s.p5, s.p95, s.mad
+            );
+        }
         rows.push(serde_json::json!({
             "name": name, "kind": kind, "median_ms": s.p50, "min_ms": s.min, "max_ms": s.max,
             "p5_ms": s.p5, "p95_ms": s.p95, "mad_ms": s.mad, "samples_ms": samples,
@@ -396,29 +416,44 @@ fn print_table(series: &[Series]) -> Vec<serde_json::Value> {
     rows
 }
 
-/// Per quantity of `candidate` that `baseline` has too: the change and its verdict. True when
-/// something regressed.
-fn print_comparison(baseline: &[Series], candidate: &[Series], threshold: f64) -> bool {
-    let mut regressed = false;
-    for c in candidate {
-        let Some(b) = baseline.iter().find(|b| b.name == c.name) else {
-            println!("{:<28} (not in the baseline)", c.name);
-            continue;
-        };
-        let Some(ch) = compare::compare(&b.samples, &c.samples, threshold) else {
-            continue;
-        };
-        regressed |= ch.verdict == compare::Verdict::Regressed;
-        println!(
-            "{:<28} {:>+8.1}%  [{:>+7.1}%, {:>+7.1}%]  {}",
-            c.name,
-            ch.pct,
-            ch.lo,
-            ch.hi,
-            ch.verdict.as_str()
-        );
+/// One quantity's line of a comparison: its change, or none when the baseline lacks it.
+#[derive(serde::Serialize)]
+struct Compared {
+    name: String,
+    change: Option<compare::Change>,
+}
+
+/// Per quantity of `candidate`: the change against `baseline` and its verdict.
+fn comparison(baseline: &[Series], candidate: &[Series], threshold: f64) -> Vec<Compared> {
+    candidate
+        .iter()
+        .filter_map(|c| {
+            let change = match baseline.iter().find(|b| b.name == c.name) {
+                Some(b) => Some(compare::compare(&b.samples, &c.samples, threshold)?),
+                None => None,
+            };
+            Some(Compared {
+                name: c.name.clone(),
+                change,
+            })
+        })
+        .collect()
+}
+
+fn print_comparison(rows: &[Compared]) {
+    for r in rows {
+        match r.change {
+            None => println!("{:<28} (not in the baseline)", r.name),
+            Some(ch) => println!(
+                "{:<28} {:>+8.1}%  [{:>+7.1}%, {:>+7.1}%]  {}",
+                r.name,
+                ch.pct,
+                ch.lo,
+                ch.hi,
+                ch.verdict.as_str()
+            ),
+        }
     }
-    regressed
 }
 
 /// A saved run: its scene hash and its series.
@@ -433,7 +468,7 @@ fn load_baseline(name_or_file: &str) -> Result<(String, Baseline)> {
     let bad = |what: String| InputError(format!("{}: --baseline: {what}", path.display()));
     let text = std::fs::read_to_string(&path).map_err(|e| bad(e.to_string()))?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
-    if v["schema"] != SCHEMA {
+    if v["schema"] != SCHEMA || !matches!(v["study"].as_str(), None | Some("frame")) {
         return Err(bad(format!(
             "not a {SCHEMA} file (bench --json or --save-baseline writes one)"
         ))

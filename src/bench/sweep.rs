@@ -3,12 +3,13 @@
 //! (p50, p5, p95, MAD over the measured frames), its most expensive pass, and with
 //! `--reference IMAGE` the render's RMSE, PSNR and mean FLIP against that image.
 
-use super::{measure, series_of, stats::Spread, BenchArgs, GPU_TOTAL, SCHEMA};
+use super::{measure, series_of, stats::Spread, BenchArgs, GPU_TOTAL};
 use crate::cli::{open_gpu, validation_status};
 use crate::image_io::{self, Rgba32f};
 use crate::metrics::{self, ErrorStats};
 use crate::render::Renderer;
 use crate::InputError;
+use super::output::say;
 use anyhow::Result;
 use std::path::Path;
 
@@ -107,7 +108,8 @@ pub fn bench_sweep(a: &BenchArgs, spec: &str, reference: Option<&Path>) -> Resul
             error,
         });
     }
-    println!(
+    say!(
+        a,
         "device: {} ({}); {key} swept over {} values, {} frames each after {} warm-up frame(s)",
         gpu.name,
         gpu.driver,
@@ -115,11 +117,9 @@ pub fn bench_sweep(a: &BenchArgs, spec: &str, reference: Option<&Path>) -> Resul
         a.frames,
         a.warmup
     );
-    print!("{}", table(&key, &rows));
-    if let Some(path) = &a.json {
-        let v = json(&key, &rows, &gpu.name, &gpu.driver);
-        image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
-    }
+    say!(a, "{}", table(&key, &rows).trim_end());
+    let scene_path = scenes.first().map(|s| s.path.clone()).unwrap_or_default();
+    a.write_json(&gpu, "sweep", &scene_path, json(&key, &rows))?;
     Ok(validation_status(&gpu))
 }
 
@@ -158,7 +158,7 @@ fn table(key: &str, rows: &[Row]) -> String {
     s
 }
 
-fn json(key: &str, rows: &[Row], device: &str, driver: &str) -> serde_json::Value {
+fn json(key: &str, rows: &[Row]) -> serde_json::Value {
     let rows: Vec<_> = rows
         .iter()
         .map(|r| {
@@ -172,12 +172,7 @@ fn json(key: &str, rows: &[Row], device: &str, driver: &str) -> serde_json::Valu
             })
         })
         .collect();
-    serde_json::json!({
-        "schema": SCHEMA, "study": "sweep", "key": key,
-        "revision": super::revision(),
-        "arguments": std::env::args().skip(1).collect::<Vec<_>>(),
-        "device": device, "driver": driver, "rows": rows,
-    })
+    serde_json::json!({ "key": key, "rows": rows })
 }
 
 #[cfg(test)]

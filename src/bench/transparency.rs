@@ -6,7 +6,8 @@ use crate::graph::execute::FrameStats;
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::vk::Gpu;
-use crate::{image_io, InputError};
+use crate::InputError;
+use super::output::say;
 use anyhow::Result;
 
 /// One variant of `bench --transparency`: median GPU ms per pass name, and its image.
@@ -100,7 +101,8 @@ pub fn bench_transparency(a: &BenchArgs) -> Result<u8> {
     let oit_ms = w.ms("oit accumulate") + w.ms("oit composite");
     let weighted_ms = w.ms("shade") - base.ms("shade") + oit_ms;
     let e = crate::metrics::compare(&s.image, &w.image)?;
-    println!(
+    say!(
+        a,
         "device: {} ({}); {}x{}, {} translucent objects, medians over {} frames",
         gpu.name,
         gpu.driver,
@@ -109,7 +111,8 @@ pub fn bench_transparency(a: &BenchArgs) -> Result<u8> {
         scene.objects.len() - opaque.objects.len(),
         a.frames
     );
-    println!(
+    say!(
+        a,
         "{:<10} {:>16} {:>12} {:>14}",
         "mode", "translucent ms", "shade ms", "gpu total ms"
     );
@@ -118,29 +121,29 @@ pub fn bench_transparency(a: &BenchArgs) -> Result<u8> {
         ("sorted", sorted_ms, &s),
         ("weighted", weighted_ms, &w),
     ] {
-        println!(
+        say!(
+            a,
             "{name:<10} {ms:>16.3} {:>12.3} {:>14.3}",
             r.ms("shade"),
             r.gpu_total_ms
         );
     }
-    println!(
+    say!(
+        a,
         "weighted: oit accumulate {:.3} ms, oit composite {:.3} ms",
         w.ms("oit accumulate"),
         w.ms("oit composite")
     );
-    println!(
+    say!(
+        a,
         "weighted against sorted: rmse {:.5}, psnr {:.2} dB, mean FLIP {:.5}",
         e.rmse, e.psnr, e.mean_flip
     );
-    if let Some(path) = &a.json {
-        let v = serde_json::json!({
-            "device": gpu.name, "driver": gpu.driver,
-            "width": scene.output.width, "height": scene.output.height, "frames": a.frames,
-            "sorted_translucent_ms": sorted_ms, "weighted_translucent_ms": weighted_ms,
-            "oit_pass_ms": oit_ms, "rmse": e.rmse, "psnr": e.psnr, "flip": e.mean_flip,
-        });
-        image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
-    }
+    let v = serde_json::json!({
+        "width": scene.output.width, "height": scene.output.height, "frames": a.frames,
+        "sorted_translucent_ms": sorted_ms, "weighted_translucent_ms": weighted_ms,
+        "oit_pass_ms": oit_ms, "rmse": e.rmse, "psnr": e.psnr, "flip": e.mean_flip,
+    });
+    a.write_json(&gpu, "transparency", &scene.path, v)?;
     Ok(validation_status(&gpu))
 }
