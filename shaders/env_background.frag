@@ -1,4 +1,9 @@
 #version 450
+// specialized: ENV_LAYOUT is the environment's own layout (src/passes/envset.rs).
+// check: ENV_LAYOUT=0
+// check: ENV_LAYOUT=1
+// check: ENV_LAYOUT=2
+// check: ENV_LAYOUT=3
 // The environment as the background: the view ray through each pixel, reconstructed from the
 // inverse view-projection (reversed Z: depth 1 is the near plane, 0 the far one).
 #include "common/envmap.glsl"
@@ -16,5 +21,5 @@ void main() {
     vec4 near_p = bg.inv_view_proj * vec4(ndc, 1.0, 1.0);
     vec4 far_p = bg.inv_view_proj * vec4(ndc, 0.0, 1.0);
     vec3 dir = far_p.xyz / far_p.w - near_p.xyz / near_p.w;
-    out_color = vec4(env_lookup(uint(env.color.w), dir), 1.0);
+    out_color = vec4(env_lookup(dir), 1.0);
 }

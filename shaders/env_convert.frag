@@ -1,11 +1,15 @@
 #version 450
+// specialized: ENV_LAYOUT is the source's layout (src/passes/envconvert.rs).
+// check: ENV_LAYOUT=1
+// check: ENV_LAYOUT=2
+// check: ENV_LAYOUT=3
 // Renders an environment map into another layout: each target pixel's direction, looked up
 // in the source through the same lookups the shading pass uses. The gradients of that
 // direction across the target's pixels pick the source's mips, so shrinking does not alias.
 #include "common/envmap.glsl"
 
 layout(push_constant) uniform ConvertPush {
-    uvec4 p;     // x target layout (1 cube face, 2 lat-long, 3 sphere, 4 OpenEXR cube face), y face, z source layout, w 1 = lat-long on pixel centres
+    uvec4 p;     // x target layout (1 cube face, 2 lat-long, 3 sphere, 4 OpenEXR cube face), y face, z source layout (ENV_LAYOUT), w 1 = lat-long on pixel centres
     vec4 size;   // xy: the target's (face's) size in pixels
 } pc;
 
@@ -70,5 +74,5 @@ void main() {
         vec3 e = vec3(0.0, 0.0, 1.0) - 2.0 * n.z * n;
         dir = vec3(e.x, e.y, -e.z);
     }
-    out_color = vec4(env_lookup(pc.p.z, dir), 1.0);
+    out_color = vec4(env_lookup(dir), 1.0);
 }

@@ -14,6 +14,12 @@
 #include "common/srgb.glsl"
 #include "common/range.glsl"
 #if REFLECT != 0
+// The one set-2 image this variant reads (a colour reflection reads none).
+#if REFLECT == 4
+#define ENV_LAYOUT 0
+#else
+#define ENV_LAYOUT REFLECT
+#endif
 #include "common/envmap.glsl"
 #endif
 #define VARYING in
@@ -140,7 +146,7 @@ void main() {
     vec3 reflection = env_flat_mirror_lookup(v_world);  // a flat mirror's own set
 #else
     vec3 e = normalize(v_world - frame.camera_pos.xyz);
-    vec3 reflection = env_lookup(uint(REFLECT == 4 ? 0 : REFLECT), e - 2.0 * dot(n, e) * n);
+    vec3 reflection = env_lookup(e - 2.0 * dot(n, e) * n);
 #endif
     color = (1.0 - k) * color + k * reflection;
 #endif

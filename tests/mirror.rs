@@ -164,7 +164,7 @@ fn mirror_images(toml: &str) -> Vec<(String, u32, u32)> {
         .desc
         .images
         .iter()
-        .filter(|d| d.name.starts_with("mirror 0 ") && !d.name.contains("dummy"))
+        .filter(|d| d.name.starts_with("mirror 0 "))
         .map(|d| (d.name.clone(), d.width, d.height))
         .collect()
 }

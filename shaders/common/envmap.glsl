@@ -7,6 +7,10 @@
 //   t running down: e = (rx, ry, -rz), m = |e - (0, 0, 1)|, s = ex/(2m) + 1/2, t = 1/2 - ey/(2m).
 // Every lookup takes its gradients from the screen-space derivatives of the direction, so
 // the sampler's mips follow the footprint; the lat-long seam takes the continuous branch.
+//
+// ENV_LAYOUT (a define of the includer) is the one layout the shader reads: 0 a constant
+// colour, 1 cube, 2 lat-long, 3 sphere, 5 a flat mirror's image. Only that image is declared,
+// so a set needs no placeholder in the slots this shader does not read.
 
 layout(set = 2, binding = 0) uniform EnvUniforms {
     vec4 color;   // rgb: a constant colour; w: the environment's own layout (0 colour, 1 cube, 2 lat-long, 3 sphere)
@@ -14,9 +18,13 @@ layout(set = 2, binding = 0) uniform EnvUniforms {
                   // y: 1 in a flat mirror's own set (its pre-pass image in the 2D slot env_latlong)
     mat4 mirror_view_proj;  // a flat mirror's pre-pass view-projection
 } env;
+#if ENV_LAYOUT == 1
 layout(set = 2, binding = 1) uniform textureCube env_cube;
+#elif ENV_LAYOUT == 2 || ENV_LAYOUT == 5
 layout(set = 2, binding = 2) uniform texture2D env_latlong;
+#elif ENV_LAYOUT == 3
 layout(set = 2, binding = 3) uniform texture2D env_sphere;
+#endif
 layout(set = 2, binding = 4) uniform sampler env_wrap;   // repeat in s: the lat-long seam
 layout(set = 2, binding = 5) uniform sampler env_clamp;  // cube and sphere maps
 
@@ -40,6 +48,7 @@ vec2 env_sphere_st(vec3 r) {
     return vec2(e.x / (2.0 * m) + 0.5, 0.5 - e.y / (2.0 * m));
 }
 
+#if ENV_LAYOUT == 2
 vec4 env_latlong_lookup(vec3 r) {
     vec2 st = env_latlong_st(r);
     // The longitude jumps from 1 to 0 at the seam: take the gradient of whichever of s and
@@ -59,37 +68,42 @@ vec4 env_latlong_lookup(vec3 r) {
     }
     return textureGrad(sampler2D(env_latlong, env_wrap), st, dx, dy);
 }
+#endif
 
+#if ENV_LAYOUT == 3
 vec4 env_sphere_lookup(vec3 r) {
     vec2 st = env_sphere_st(r);
     return textureGrad(sampler2D(env_sphere, env_clamp), st, dFdx(st), dFdy(st));
 }
+#endif
 
+#if ENV_LAYOUT == 1
 vec4 env_cube_lookup(vec3 r) {
     return textureGrad(samplerCube(env_cube, env_clamp), r, dFdx(r), dFdy(r));
 }
+#endif
 
-// The environment in direction r through `layout` (0 colour, 1 cube, 2 lat-long, 3 sphere).
-// Call it in uniform control flow (layout from a uniform or push constant).
-vec3 env_lookup(uint layout_kind, vec3 r) {
-    if (layout_kind == 1u) {
-        return env_cube_lookup(r).rgb;
-    }
-    if (layout_kind == 2u) {
-        return env_latlong_lookup(r).rgb;
-    }
-    if (layout_kind == 3u) {
-        return env_sphere_lookup(r).rgb;
-    }
+// The environment in direction r, in this shader's ENV_LAYOUT.
+vec3 env_lookup(vec3 r) {
+#if ENV_LAYOUT == 1
+    return env_cube_lookup(r).rgb;
+#elif ENV_LAYOUT == 2
+    return env_latlong_lookup(r).rgb;
+#elif ENV_LAYOUT == 3
+    return env_sphere_lookup(r).rgb;
+#else
     // A constant colour keeps the range of the maps (RGBA16F uploads, clamped to 65504).
     return clamp(env.color.rgb, vec3(-65504.0), vec3(65504.0));
+#endif
 }
 
 // A flat mirror's reflection: its pre-pass image (the camera mirrored in the plane) at the
 // point's position in that camera's clip space; the pre-pass drew with the shading pass's
 // y-flipped viewport, so ndc y = +1 is the image's row 0.
+#if ENV_LAYOUT == 5
 vec3 env_flat_mirror_lookup(vec3 world) {
     vec4 c = env.mirror_view_proj * vec4(world, 1.0);
     vec2 ndc = c.xy / c.w;
     return texture(sampler2D(env_latlong, env_clamp), vec2(0.5 + 0.5 * ndc.x, 0.5 - 0.5 * ndc.y)).rgb;
 }
+#endif

@@ -22,43 +22,16 @@ pub enum ToLayout {
     Sphere,
 }
 
-/// 1x1 black placeholders for a set's unused 2D and cube slots, named after `prefix`.
-pub fn placeholders(g: &mut NodeGraph, prefix: &str) -> EnvImages {
-    let format = crate::assets::TextureData::WHITE_FORMAT;
-    let mut upload = |d: ImageDesc| {
-        let image = g.desc.add_image(d);
-        g.add(Upload {
-            image,
-            texels: Texels::Zero,
-        });
-        image
-    };
-    let dummy2d = upload(ImageDesc::transient(
-        format!("{prefix}dummy 2d"),
-        format,
-        1,
-        1,
-    ));
-    let dummycube =
-        upload(ImageDesc::transient(format!("{prefix}dummy cube"), format, 1, 1).cube());
-    EnvImages {
-        cube: dummycube,
-        latlong: dummy2d,
-        sphere: dummy2d,
-    }
-}
-
 /// Declare an environment's own map (uploaded from `texels`, mipmapped) in the slot of its
-/// layout among [`placeholders`]: the images a set binds.
+/// layout, the set's only image.
 pub fn declare_source(
     g: &mut NodeGraph,
     asset: &EnvAsset,
     texels: Texels,
-    prefix: &str,
     name: &str,
 ) -> EnvImages {
     let data = asset.data.as_ref().expect("a map");
-    let mut images = placeholders(g, prefix);
+    let mut images = EnvImages::default();
     let mut d = ImageDesc::transient(name, data.format, data.width, data.height)
         .with_mips(mip_count(data.width, data.height));
     if asset.layout == envset::LAYOUT_CUBE {
@@ -69,11 +42,7 @@ pub fn declare_source(
     for m in MipPass::chain(&g.desc, id) {
         g.add(m);
     }
-    match asset.layout {
-        envset::LAYOUT_CUBE => images.cube = id,
-        envset::LAYOUT_LATLONG => images.latlong = id,
-        _ => images.sphere = id,
-    }
+    *images.slot(asset.layout) = Some(id);
     images
 }
 
@@ -116,7 +85,7 @@ pub fn convert(
     };
     let mut g = NodeGraph::new();
     let texels = Texels::Owned(data.bytes.clone());
-    let source = declare_source(&mut g, asset, texels, "", "envmap source");
+    let source = declare_source(&mut g, asset, texels, "envmap source");
     let format = vk::Format::R32G32B32A32_SFLOAT;
     let target = g
         .desc

@@ -1,7 +1,7 @@
 //! The environment in the frame: its own map uploaded and mipmapped, and converted on the
 //! GPU into each other layout that a material's lookup or the background reads.
 
-use crate::envmap::convert::{declare_source, placeholders};
+use crate::envmap::convert::declare_source;
 use crate::envmap::{material_reflection, EnvAsset};
 use crate::graph::{mip_count, ImageDesc};
 use crate::node::NodeGraph;
@@ -66,14 +66,11 @@ pub fn declare(g: &mut NodeGraph, scene: &Scene, asset: Option<&EnvAsset>) -> Op
                 envset::LAYOUT_LATLONG => "environment lat-long",
                 _ => "environment sphere",
             };
-            let images = declare_source(g, asset, Texels::Environment, "environment ", name);
+            let images = declare_source(g, asset, Texels::Environment, name);
             (images, images)
         }
-        None => {
-            // A constant colour: placeholders only.
-            let images = placeholders(g, "environment ");
-            (images, images)
-        }
+        // A constant colour: no image at all.
+        None => (EnvImages::default(), EnvImages::default()),
     };
     if let Some(data) = &asset.data {
         for code in [
@@ -154,9 +151,5 @@ fn convert_into(
     for m in MipPass::chain(&g.desc, target) {
         g.add(m);
     }
-    match code {
-        envset::LAYOUT_CUBE => images.cube = target,
-        envset::LAYOUT_LATLONG => images.latlong = target,
-        _ => images.sphere = target,
-    }
+    *images.slot(code) = Some(target);
 }

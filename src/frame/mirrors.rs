@@ -9,7 +9,6 @@ use crate::mirror::{flat_mirror_view, mirror_face_size, object_centre, FlatMirro
 use crate::node::NodeGraph;
 use crate::passes::mipgen::MipPass;
 use crate::passes::shade::{DrawFilter, ShadeNode, ShadeOutput, ShadeView, Targets};
-use crate::passes::upload::{Texels, Upload};
 use ash::vk;
 
 /// A mirror's pre-pass images.
@@ -20,9 +19,6 @@ pub struct MirrorLayout {
     /// What the pre-pass draws: a cube map (curved mirror) or a 2D image (flat mirror).
     pub color: ImageId,
     pub depth: ImageId,
-    /// 1x1 images for the set's unused slots.
-    pub dummy2d: ImageId,
-    pub dummycube: ImageId,
     /// A flat mirror's mirrored camera; None for a curved mirror.
     pub flat: Option<FlatMirrorView>,
 }
@@ -74,20 +70,6 @@ fn declare_one(
         width,
         height,
     ));
-    let mut dummies = Vec::new();
-    for (name, cube) in [("2d", false), ("cube", true)] {
-        let format = crate::assets::TextureData::WHITE_FORMAT;
-        let mut d = ImageDesc::transient(format!("mirror {i} dummy {name}"), format, 1, 1);
-        if cube {
-            d = d.cube();
-        }
-        let image = g.desc.add_image(d);
-        g.add(Upload {
-            image,
-            texels: Texels::Zero,
-        });
-        dummies.push(image);
-    }
     let sky = base.env.filter(|e| e.show);
     let bg = scene.output.background;
     // What every face samples: the textures, the reflected environment, the shown sky.
@@ -129,7 +111,6 @@ fn declare_one(
                 output: ShadeOutput::Color,
                 env: base.env.filter(|e| e.shade).map(|e| e.binding()),
                 own_env: Vec::new(),
-                fallback_env: None,
                 env_background: false,
                 // The shown environment behind the scene, drawn first in the face's pass.
                 sky: sky.map(|e| e.binding()),
@@ -146,8 +127,6 @@ fn declare_one(
         object: i,
         color,
         depth,
-        dummy2d: dummies[0],
-        dummycube: dummies[1],
         flat,
     }
 }

@@ -12,7 +12,6 @@ use crate::passes::depth::SampleDepth;
 use crate::passes::envset::{EnvBinding, EnvImages};
 use crate::passes::oit::{OitComposite, OitImages};
 use crate::passes::resolve::Resolve;
-use crate::passes::shade::node::placeholder_env;
 use crate::passes::shade::{DrawFilter, ShadeNode, ShadeOutput, ShadeView, Targets};
 use std::rc::Rc;
 
@@ -20,10 +19,7 @@ use std::rc::Rc;
 fn camera_view(base: &Base, targets: Targets, mirrors: &[MirrorLayout]) -> ShadeView {
     let env = base.env.filter(|e| e.shade);
     let mut sampled = base.sampled(env);
-    for m in mirrors {
-        sampled.extend([m.color, m.dummy2d, m.dummycube]);
-    }
-    let uniforms = base.env.map(|e| e.uniforms).unwrap_or_default();
+    sampled.extend(mirrors.iter().map(|m| m.color));
     ShadeView {
         view: View::camera(base.scene),
         targets,
@@ -36,9 +32,6 @@ fn camera_view(base: &Base, targets: Targets, mirrors: &[MirrorLayout]) -> Shade
             .iter()
             .map(|m| (m.object, mirror_env(base, m)))
             .collect(),
-        fallback_env: mirrors
-            .first()
-            .map(|m| placeholder_env(m.dummy2d, m.dummycube, uniforms)),
         env_background: false,
         sky: None,
         keep_depth: false,
@@ -46,26 +39,21 @@ fn camera_view(base: &Base, targets: Targets, mirrors: &[MirrorLayout]) -> Shade
     }
 }
 
-/// What a mirror's own draws bind as set 2: a curved mirror's cube (the environment's
-/// other layouts beside it), or a flat mirror's image and the flag that reads it.
+/// What a mirror's own draws bind as set 2: a curved mirror's cube, or a flat mirror's image
+/// and the flag that reads it.
 fn mirror_env(base: &Base, m: &MirrorLayout) -> EnvBinding {
     let mut uniforms = base.env.map(|e| e.uniforms).unwrap_or_default();
     let images = match &m.flat {
-        None => {
-            let base = base.env.map(|e| e.images);
-            EnvImages {
-                cube: m.color,
-                latlong: base.map_or(m.dummy2d, |b| b.latlong),
-                sphere: base.map_or(m.dummy2d, |b| b.sphere),
-            }
-        }
+        None => EnvImages {
+            cube: Some(m.color),
+            ..Default::default()
+        },
         Some(f) => {
             uniforms.params[1] = 1.0;
             uniforms.mirror_view_proj = (f.proj * f.view).to_cols_array_2d();
             EnvImages {
-                cube: m.dummycube,
-                latlong: m.color,
-                sphere: m.dummy2d,
+                latlong: Some(m.color),
+                ..Default::default()
             }
         }
     };
@@ -157,9 +145,7 @@ fn declare_samples(
         let env = base.env.expect("a shown environment");
         view.env = Some(env.binding());
         view.sampled = base.sampled(Some(env));
-        for m in mirrors {
-            view.sampled.extend([m.color, m.dummy2d, m.dummycube]);
-        }
+        view.sampled.extend(mirrors.iter().map(|m| m.color));
     }
     let view = Rc::new(view);
     let mut sum = accum;

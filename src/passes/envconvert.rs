@@ -82,7 +82,7 @@ impl EnvConvertPass {
             gpu,
             "envmap convert",
             &env,
-            crate::shaders::ENV_CONVERT_FRAG,
+            &crate::passes::envset::convert_frag(source_layout)?,
             std::mem::size_of::<ConvertPush>() as u32,
             format,
         )?;

@@ -1,6 +1,8 @@
-//! The environment's descriptor set (set 2 of shaders/common/envmap.glsl): its uniforms, one
-//! cube, one lat-long and one sphere image, and two samplers. The shading, background and
-//! conversion passes each own one.
+//! The environment's descriptor set (set 2 of shaders/common/envmap.glsl): its uniforms, a
+//! cube, a lat-long and a sphere slot, and two samplers. The shading, background and
+//! conversion passes each own one. A set writes only the slots that hold an image: every
+//! shader reading set 2 is specialized to one layout (`ENV_LAYOUT`) and declares only that
+//! image, so an empty slot is never statically used and needs no placeholder.
 
 use crate::graph::execute::RecordCtx;
 use crate::graph::{FrameDesc, ImageId, ImageUse};
@@ -26,21 +28,33 @@ pub struct EnvUniforms {
     pub mirror_view_proj: [[f32; 4]; 4],
 }
 
-/// The images a set binds (a 1x1 dummy where a slot is unused).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The images a set binds: a slot is empty where nothing reads that layout.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EnvImages {
-    pub cube: ImageId,
-    pub latlong: ImageId,
-    pub sphere: ImageId,
+    pub cube: Option<ImageId>,
+    pub latlong: Option<ImageId>,
+    pub sphere: Option<ImageId>,
 }
 
 impl EnvImages {
     /// Every bound image, each once, in id order.
     pub fn ids(&self) -> Vec<ImageId> {
-        let mut ids = vec![self.cube, self.latlong, self.sphere];
+        let mut ids: Vec<ImageId> = [self.cube, self.latlong, self.sphere]
+            .into_iter()
+            .flatten()
+            .collect();
         ids.sort();
         ids.dedup();
         ids
+    }
+
+    /// The slot of layout `code` (LAYOUT_CUBE, LAYOUT_LATLONG or LAYOUT_SPHERE).
+    pub fn slot(&mut self, code: u32) -> &mut Option<ImageId> {
+        match code {
+            LAYOUT_CUBE => &mut self.cube,
+            LAYOUT_LATLONG => &mut self.latlong,
+            _ => &mut self.sphere,
+        }
     }
 
     /// The pass's sampled reads of every bound image (each image once).
@@ -69,6 +83,8 @@ pub struct EnvSet {
     written: Cell<bool>,
     /// A flat mirror's own set (its image in the lat-long slot): the REFLECT variant reads it.
     pub flat_mirror: bool,
+    /// The environment's own layout (LAYOUT_*): what a background drawn from this set reads.
+    pub own_layout: u32,
 }
 
 impl EnvSet {
@@ -159,6 +175,7 @@ impl EnvSet {
             images,
             written: Cell::new(false),
             flat_mirror: uniforms.params[1] > 0.5,
+            own_layout: uniforms.color[3] as u32,
         })
     }
 
@@ -176,12 +193,15 @@ impl EnvSet {
                 offset: 0,
                 range: vk::WHOLE_SIZE,
             }];
-            let image = |id| -> Result<[vk::DescriptorImageInfo; 1]> {
-                Ok([vk::DescriptorImageInfo {
-                    sampler: vk::Sampler::null(),
-                    image_view: ctx.sampled_view(id)?,
-                    image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                }])
+            let image = |id: Option<ImageId>| -> Result<Option<[vk::DescriptorImageInfo; 1]>> {
+                id.map(|id| {
+                    Ok([vk::DescriptorImageInfo {
+                        sampler: vk::Sampler::null(),
+                        image_view: ctx.sampled_view(id)?,
+                        image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                    }])
+                })
+                .transpose()
             };
             let images = [
                 image(self.images.cube)?,
@@ -201,6 +221,7 @@ impl EnvSet {
                 .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
                 .buffer_info(&ubo)];
             for (i, info) in images.iter().enumerate() {
+                let Some(info) = info else { continue };
                 writes.push(
                     vk::WriteDescriptorSet::default()
                         .dst_set(self.set)
@@ -245,6 +266,29 @@ impl EnvSet {
         }
         gpu.destroy_buffer(self.ubo);
     }
+}
+
+/// shaders/env_background.frag for an environment of layout `code` (LAYOUT_*).
+pub fn background_frag(code: u32) -> Result<std::sync::Arc<[u8]>> {
+    specialized(
+        "env_background.frag",
+        crate::shaders::ENV_BACKGROUND_FRAG_SOURCE,
+        code,
+    )
+}
+
+/// shaders/env_convert.frag reading a source of layout `code` (LAYOUT_*).
+pub fn convert_frag(code: u32) -> Result<std::sync::Arc<[u8]>> {
+    specialized(
+        "env_convert.frag",
+        crate::shaders::ENV_CONVERT_FRAG_SOURCE,
+        code,
+    )
+}
+
+fn specialized(name: &'static str, source: &str, code: u32) -> Result<std::sync::Arc<[u8]>> {
+    let defines = [("ENV_LAYOUT", code)].into_iter().collect();
+    crate::shader_compile::compile(name, source, naga::ShaderStage::Fragment, &defines)
 }
 
 /// A fullscreen pipeline whose fragment shader reads the environment as set 2 (sets 0 and

@@ -233,7 +233,7 @@ impl ShadePass {
                     gpu,
                     "sky",
                     &sky.set,
-                    crate::shaders::ENV_BACKGROUND_FRAG,
+                    &crate::passes::envset::background_frag(sky.set.own_layout)?,
                     64,
                     s.color_format,
                     Some((s.depth_format, vk::CompareOp::ALWAYS)),

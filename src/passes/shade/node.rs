@@ -8,7 +8,7 @@ use crate::gpu_scene::ShadeMaterial;
 use crate::graph::execute::Pass;
 use crate::graph::{FrameDesc, ImageId, PassDesc, PassKind, Subresource};
 use crate::node::{BuildCtx, Node};
-use crate::passes::envset::{EnvBinding, EnvImages, EnvSet};
+use crate::passes::envset::{EnvBinding, EnvSet};
 use crate::shading::{blend_state, frame_uniforms, ObjectPush};
 use crate::vk::Gpu;
 use anyhow::Result;
@@ -57,10 +57,8 @@ pub struct ShadeView {
     /// Set 2 for every draw without one of its own: the environment, where a material
     /// reflects it or accumulated samples draw it behind the objects.
     pub env: Option<EnvBinding>,
-    /// Set 2 for a draw whose object has one of its own (a mirror reads its pre-pass), and
-    /// the bindings that fill set 2 for the others where `env` is None.
+    /// Set 2 for a draw whose object has one of its own (a mirror reads its pre-pass).
     pub own_env: Vec<(usize, EnvBinding)>,
-    pub fallback_env: Option<EnvBinding>,
     /// Accumulated samples draw the environment as their background.
     pub env_background: bool,
     /// Draw the environment behind everything first, inside this pass (the shown sky of a
@@ -203,16 +201,12 @@ impl ShadeView {
         } else {
             draw_order(draws, &eye_distance, &view_z)
         };
-        let mut env = match &self.env {
+        // A draw without a set 2 of its own and no scene environment reads no set 2 (its
+        // variant has no reflection), so it binds none.
+        let env = match &self.env {
             Some(b) => Some(EnvSet::new(gpu, b.images, b.uniforms)?),
             None => None,
         };
-        if env.is_none() && draw_env.iter().any(|e| e.is_some()) {
-            // Draws without a set 2 of their own still need one bound.
-            if let Some(b) = &self.fallback_env {
-                env = Some(EnvSet::new(gpu, b.images, b.uniforms)?);
-            }
-        }
         let desc = ctx.desc;
         // A 32-bit float target keeps the whole range; the shader clamps to 65504 elsewhere.
         let target_format = desc.image(self.targets.color).format;
@@ -309,22 +303,5 @@ pub fn accumulating(ctx: &BuildCtx, view: &ShadeView) -> Result<std::rc::Rc<Shad
 pub fn destroy_shared(pass: std::rc::Rc<ShadePass>, gpu: &Gpu) {
     if let Ok(p) = std::rc::Rc::try_unwrap(pass) {
         Box::new(p).destroy(gpu);
-    }
-}
-
-/// Set 2 of a draw that has none of its own, where the pass binds no environment: 1x1
-/// placeholders.
-pub fn placeholder_env(
-    dummy2d: ImageId,
-    dummycube: ImageId,
-    uniforms: crate::passes::envset::EnvUniforms,
-) -> EnvBinding {
-    EnvBinding {
-        images: EnvImages {
-            cube: dummycube,
-            latlong: dummy2d,
-            sphere: dummy2d,
-        },
-        uniforms,
     }
 }

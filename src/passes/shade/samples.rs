@@ -130,7 +130,7 @@ impl AccumState {
                     gpu,
                     "environment background (accumulated)",
                     env,
-                    crate::shaders::ENV_BACKGROUND_FRAG,
+                    &crate::passes::envset::background_frag(env.own_layout)?,
                     64,
                     s.color_format,
                     Some((s.depth_format, vk::CompareOp::EQUAL)),
