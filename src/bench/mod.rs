@@ -174,9 +174,10 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         print_once(&once, &first);
     }
     let modules = crate::shader_compile::modules_compiled();
+    let pipelines = crate::vk::pipeline::pipelines_created();
     say!(a, "graph compile: {compile_us:.1} us (this scene), {compile_200_us:.1} us (synthetic 200 passes)");
     say!(a, "prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms");
-    say!(a, "shading modules translated at run time: {modules} (one per stage and variant)");
+    say!(a, "shading modules translated at run time: {modules} (one per stage and variant); graphics pipelines created: {pipelines}");
     say!(
         a,
         "image memory: {:.2} MiB",
@@ -221,7 +222,7 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         "gpu_total_ms": total(GPU_TOTAL), "submit_wait_ms": total(WALL), "record_ms": total(RECORD),
         "compile_us": compile_us, "compile_200_passes_us": compile_200_us, "prepare_ms": prepare_ms,
         "image_bytes": r.image_bytes(),
-        "shading_modules": modules,
+        "shading_modules": modules, "graphics_pipelines": pipelines,
         "first_frame_gpu_ms": first.gpu_total_ms,
         "once_per_scene": once.iter().map(|(name, ms)| serde_json::json!({"name": name, "gpu_ms": ms})).collect::<Vec<_>>(),
         "comparisons": comparisons.iter().map(|(against, name, _, rows)| serde_json::json!({

@@ -49,6 +49,13 @@ pub struct GraphicsDesc<'a> {
     pub cull: vk::CullModeFlags,
 }
 
+/// Graphics pipelines this process has created (bench prints it beside the module count).
+static PIPELINES_CREATED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+pub fn pipelines_created() -> usize {
+    PIPELINES_CREATED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 impl Gpu {
     pub fn shader_module(&self, spirv: &[u8]) -> Result<vk::ShaderModule> {
         let words =
@@ -68,6 +75,7 @@ impl Gpu {
         d: &GraphicsDesc,
         blends: &[Option<BlendState>],
     ) -> Result<vk::Pipeline> {
+        PIPELINES_CREATED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let vs = self.shader_module(d.vert)?;
         let fs = self.shader_module(d.frag)?;
         let stages = [
