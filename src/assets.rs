@@ -64,6 +64,26 @@ impl MeshData {
     }
 }
 
+/// Object `i`'s mesh `m` split by its `subdivide` level; a result over
+/// [`scene::subdivide::MAX_SUBDIVIDED_TRIANGLES`] is bad input naming the key.
+fn subdivided(scene: &Scene, i: usize, m: &scene::Mesh) -> Result<scene::Mesh> {
+    let n = scene.objects[i].subdivide;
+    let triangles = m.triangle_count().saturating_mul((n as usize).pow(2));
+    if triangles > scene::subdivide::MAX_SUBDIVIDED_TRIANGLES {
+        let key = format!("objects[{i}].subdivide");
+        let e = scene.error_at(
+            &key,
+            format!(
+                "{n} makes {triangles} triangles of {} (at most {} per mesh)",
+                m.triangle_count(),
+                scene::subdivide::MAX_SUBDIVIDED_TRIANGLES
+            ),
+        );
+        return Err(InputError(e.to_string()).into());
+    }
+    Ok(scene::subdivide(m, n))
+}
+
 pub fn load_texture(t: &scene::Texture) -> Result<TextureData> {
     load_texture_keyed(t).map_err(|(_, e)| InputError(e).into())
 }
@@ -188,7 +208,11 @@ pub fn load(scene: &Scene) -> Result<Assets> {
     let mut gltf = Vec::new();
     for (i, o) in scene.objects.iter().enumerate() {
         match &o.shape {
-            scene::Shape::Builtin(kind) => meshes.push(MeshData::from_mesh(&scene::builtin(*kind))),
+            scene::Shape::Builtin(kind) => meshes.push(MeshData::from_mesh(&subdivided(
+                scene,
+                i,
+                &scene::builtin(*kind),
+            )?)),
             scene::Shape::Gltf(_) => {
                 let model = scene
                     .load_gltf(i)
@@ -236,7 +260,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                     });
                     gltf.push(GltfDraw {
                         object: i,
-                        mesh: MeshData::from_mesh(&p.mesh),
+                        mesh: MeshData::from_mesh(&subdivided(scene, i, &p.mesh)?),
                         color: p.material.base_color_factor,
                         texture: t.map(|t| first + t.image),
                         normal: p

@@ -219,6 +219,10 @@ struct BenchCmd {
     /// its pre-pass and mips, and its reflection's error against the 1024 render.
     #[arg(long)]
     mirror_sizes: bool,
+    /// Affine texture coordinates with every object subdivided 1, 2, 4 ... 32 times against
+    /// the perspective-correct render: RMSE, PSNR, FLIP and shade GPU ms (SVG beside --json).
+    #[arg(long)]
+    subdivision: bool,
     /// One row per value of a scene key: KEY=V1,V2,... (commas inside [] or {} stay).
     #[arg(long, value_name = "KEY=V1,V2,...")]
     sweep: Option<String>,
@@ -256,6 +260,8 @@ impl BenchCmd {
         };
         if let Some(spec) = &self.sweep {
             bench::sweep::bench_sweep(&args, spec, self.reference.as_deref())
+        } else if self.subdivision {
+            bench::subdivision::bench_subdivision(&args)
         } else if self.mirror_sizes {
             bench::mirror_sizes::bench_mirror_sizes(&args)
         } else if let Some(n) = self.accum_overhead {

@@ -4,9 +4,12 @@
 //! - [`convergence_svg`]: RMSE against samples per pattern (points, and the least-squares
 //!   line whose slope the legend gives), and RMSE against the frame's GPU time.
 //! - [`filters_svg`]: mean FLIP against the shade pass's GPU time, one point per filter mode.
+//! - [`subdivision_svg`]: RMSE and mean FLIP against the subdivision level, and RMSE against
+//!   the shade pass's GPU time.
 
 use super::convergence::{convergence_fit, ConvergenceRow, PATTERNS};
 use super::filters::Row as FilterRow;
+use super::subdivision::Row as SubdivisionRow;
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -236,6 +239,115 @@ pub fn filters_svg(rows: &[FilterRow], title: &str) -> Result<String> {
     Ok(svg)
 }
 
+/// The subdivision study: two panels, the error (RMSE and mean FLIP) against the level
+/// (log-log), and RMSE against the shade pass's median GPU time.
+pub fn subdivision_svg(rows: &[SubdivisionRow], title: &str) -> Result<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1100, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let root = root
+            .titled(title, ("sans-serif", 18))
+            .map_err(|e| anyhow!("{e}"))?;
+        let (left, right) = root.split_horizontally(550);
+        let level = |r: &SubdivisionRow| r.level as f64;
+        let series: [(&str, fn(&SubdivisionRow) -> f64); 2] = [
+            ("RMSE", |r| r.stats.rmse),
+            ("mean FLIP", |r| r.stats.mean_flip),
+        ];
+        let xs = log_range(rows.iter().map(level), 1.3);
+        let ys = log_range(
+            rows.iter().flat_map(|r| [r.stats.rmse, r.stats.mean_flip]),
+            1.4,
+        );
+        let mut chart = ChartBuilder::on(&left)
+            .caption("Error against the subdivision level", ("sans-serif", 15))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(62)
+            .build_cartesian_2d(xs.log_scale(), ys.log_scale())
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("subdivide n (each triangle into n^2; log)")
+            .y_desc("affine against perspective-correct (log)")
+            .x_label_formatter(&short)
+            .y_label_formatter(&sci)
+            .light_line_style(RGBColor(0xee, 0xee, 0xee))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        for (k, (name, f)) in series.into_iter().enumerate() {
+            let color = COLORS[k % COLORS.len()];
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| f(r) > 0.0)
+                .map(|r| (level(r), f(r)))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(|e| anyhow!("{e}"))?
+                .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+
+        let xs = lin_range(rows.iter().map(|r| r.shade_ms));
+        let xs = xs.start..xs.end + 0.15 * (xs.end - xs.start);
+        let ys = log_range(rows.iter().map(|r| r.stats.rmse), 1.4);
+        let mut chart = ChartBuilder::on(&right)
+            .caption("RMSE against the shade pass's GPU time", ("sans-serif", 15))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(62)
+            .build_cartesian_2d(xs, ys.log_scale())
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("shade pass, median GPU ms")
+            .y_desc("RMSE (log)")
+            .x_label_formatter(&|v| format!("{v:.2}"))
+            .y_label_formatter(&sci)
+            .light_line_style(RGBColor(0xee, 0xee, 0xee))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        let color = COLORS[1];
+        let pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.stats.rmse > 0.0)
+            .map(|r| (r.shade_ms, r.stats.rmse))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+            .map_err(|e| anyhow!("{e}"))?;
+        for (r, p) in rows.iter().zip(&pts) {
+            let mark = EmptyElement::at(*p)
+                + Circle::new((0, 0), 4, color.filled())
+                + Text::new(
+                    format!("n = {}", r.level),
+                    (7, -14),
+                    ("sans-serif", 12).into_font(),
+                );
+            chart
+                .draw_series(std::iter::once(mark))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    Ok(svg)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -305,5 +417,32 @@ mod tests {
             assert!(svg.contains(want), "{want} missing");
         }
         assert!(svg.lines().any(|l| l.trim() == "3.00"), "an x tick");
+    }
+
+    #[test]
+    fn subdivision_plot_has_both_panels_and_every_level() {
+        let rows: Vec<SubdivisionRow> = super::super::subdivision::LEVELS
+            .iter()
+            .map(|&n| SubdivisionRow {
+                level: n,
+                triangles: 4 * (n * n) as usize,
+                shade_ms: 1.0 + 0.01 * (n * n) as f64,
+                stats: crate::metrics::ErrorStats {
+                    rmse: 0.1 / (n * n) as f64,
+                    psnr: 20.0,
+                    mean_flip: 0.05 / n as f64,
+                },
+            })
+            .collect();
+        let svg = subdivision_svg(&rows, "subdivision").unwrap();
+        for want in [
+            "RMSE",
+            "mean FLIP",
+            "n = 1",
+            "n = 32",
+            "shade pass, median GPU ms",
+        ] {
+            assert!(svg.contains(want), "{want} missing");
+        }
     }
 }

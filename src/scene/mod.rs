@@ -36,6 +36,7 @@ mod parse;
 mod procedural;
 mod raw;
 mod spans;
+pub mod subdivide;
 mod transform;
 mod types;
 mod validate;
@@ -54,6 +55,7 @@ pub use self::mesh::{builtin, generate_tangents, grid, lon, Mesh};
 pub use self::overrides::{apply_override, parse_with_overrides};
 pub use self::procedural::{generate as generate_procedural, ProceduralImage};
 pub use self::spans::SpanMap;
+pub use self::subdivide::{subdivide, MAX_SUBDIVIDE};
 pub use self::transform::rotation_xyz;
 pub use self::types::*;
 pub use self::validate::{

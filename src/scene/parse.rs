@@ -674,6 +674,7 @@ fn objects(
                 translate: m.translate,
                 rotate: m.rotate,
             }),
+            subdivide: o.subdivide,
         });
     }
     Ok(objects)

@@ -385,6 +385,7 @@ pub(super) struct RawObject {
     pub(super) rotate: [f32; 3],
     pub(super) scale: ScaleValue,
     pub(super) motion: Option<RawMotion>,
+    pub(super) subdivide: u32,
 }
 
 impl Default for RawObject {
@@ -397,6 +398,7 @@ impl Default for RawObject {
             rotate: [0.0; 3],
             scale: ScaleValue([1.0; 3]),
             motion: None,
+            subdivide: 1,
         }
     }
 }

@@ -282,6 +282,7 @@ fn example_reads_every_value_as_written() {
                 translate: [0.5, 0.0, 0.0],
                 rotate: [0.0; 3],
             }),
+            subdivide: 1,
         }]
     );
     assert!(s.has_motion());

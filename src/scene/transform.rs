@@ -77,6 +77,7 @@ mod tests {
             rotate: [0.0; 3],
             scale: [1.0; 3],
             motion: None,
+            subdivide: 1,
         }
     }
 

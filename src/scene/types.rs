@@ -596,6 +596,8 @@ pub struct Object {
     pub scale: [f32; 3],
     /// Per unit of time; absent: static.
     pub motion: Option<Motion>,
+    /// Each triangle split into subdivide^2 (`scene::subdivide`); 1, in 1..=MAX_SUBDIVIDE.
+    pub subdivide: u32,
 }
 
 /// What an object draws: exactly one of `mesh` and `gltf`.

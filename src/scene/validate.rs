@@ -387,6 +387,12 @@ fn objects(c: &Check, scene: &Scene) -> R {
                 return Err(c.err(&at, format!("must be finite and nonzero, got {}", num(s))));
             }
         }
+        c.int_range(
+            &format!("{key}.subdivide"),
+            o.subdivide,
+            1,
+            crate::scene::subdivide::MAX_SUBDIVIDE,
+        )?;
         if let Some(m) = &o.motion {
             c.finite_all(&format!("{key}.motion.translate"), &m.translate)?;
             c.finite_all(&format!("{key}.motion.rotate"), &m.rotate)?;
