@@ -223,6 +223,10 @@ struct BenchCmd {
     /// the perspective-correct render: RMSE, PSNR, FLIP and shade GPU ms (SVG beside --json).
     #[arg(long)]
     subdivision: bool,
+    /// The scene's [[composite]] steps added in 8-bit, 8-bit sRGB, RGBA16F and the RGBA32F
+    /// accumulation buffer: each one's error against the same steps in f64.
+    #[arg(long)]
+    precision: bool,
     /// One row per value of a scene key: KEY=V1,V2,... (commas inside [] or {} stay).
     #[arg(long, value_name = "KEY=V1,V2,...")]
     sweep: Option<String>,
@@ -260,6 +264,8 @@ impl BenchCmd {
         };
         if let Some(spec) = &self.sweep {
             bench::sweep::bench_sweep(&args, spec, self.reference.as_deref())
+        } else if self.precision {
+            bench::precision::bench_precision(&args)
         } else if self.subdivision {
             bench::subdivision::bench_subdivision(&args)
         } else if self.mirror_sizes {

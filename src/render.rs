@@ -44,6 +44,9 @@ impl<'g> Renderer<'g> {
         options: RenderOptions,
     ) -> Result<Self> {
         check_device(gpu, scene, assets)?;
+        if !scene.composite.is_empty() {
+            return Self::composite(gpu, scene, assets, options);
+        }
         let features = Features::decide(scene, assets, DeviceCaps::of(gpu, assets), options);
         let mut layout = frame::describe_for(scene, assets, &features);
         let mirrored: Vec<usize> = layout
@@ -76,6 +79,39 @@ impl<'g> Renderer<'g> {
             layout,
             prepared: Some(prepared),
             gpu_scene: Some(gpu_scene),
+        })
+    }
+
+    /// A `[[composite]]` scene: its renders made once, then the frame that combines them
+    /// (`frame::composite`).
+    fn composite(
+        gpu: &'g Gpu,
+        scene: &Scene,
+        assets: &Assets,
+        options: RenderOptions,
+    ) -> Result<Self> {
+        let accum = crate::passes::accumulate::ACCUM_FORMAT;
+        if !crate::features::can_blend(gpu.format_features(accum)) {
+            return Err(InputError(format!(
+                "{}: composite: the device cannot blend into the RGBA32F accumulation image",
+                scene.path.display()
+            ))
+            .into());
+        }
+        let renders = composite_renders(gpu, scene, options.clone())?;
+        let features = Features::decide(scene, assets, DeviceCaps::of(gpu, assets), options);
+        let mut layout = frame::composite::describe(scene, renders);
+        let graph = NodeGraph {
+            desc: layout.desc.clone(),
+            nodes: std::mem::take(&mut layout.nodes),
+        };
+        let prepared = Prepared::new(gpu, graph, None)?;
+        Ok(Renderer {
+            gpu,
+            features,
+            layout,
+            prepared: Some(prepared),
+            gpu_scene: None,
         })
     }
 
@@ -182,6 +218,31 @@ impl<'g> Renderer<'g> {
     pub fn image_bytes(&self) -> u64 {
         self.prepared().image_bytes()
     }
+}
+
+/// `[[composite]]`: each accum or load step's scene rendered to RGBA32F: its texels, in step order (None for
+/// the steps that render nothing).
+pub fn composite_renders(
+    gpu: &Gpu,
+    scene: &Scene,
+    options: RenderOptions,
+) -> Result<Vec<Option<Vec<u8>>>> {
+    scene
+        .composite
+        .iter()
+        .map(|step| {
+            let Some(sub) = &step.scene else {
+                return Ok(None);
+            };
+            let mut s = (**sub).clone();
+            s.output.color = scene::ColorFormat::Rgba32f;
+            let assets = crate::assets::load(&s)?;
+            let r = Renderer::with_options(gpu, &s, &assets, options.clone())?;
+            r.run()?;
+            let img = r.read_output()?;
+            Ok(Some(bytemuck::cast_slice(&img.pixels).to_vec()))
+        })
+        .collect()
 }
 
 /// Check what the scene asks of the device: sizes, formats, anisotropy (exit 2 when it can't).

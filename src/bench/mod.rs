@@ -1,6 +1,6 @@
 //! `specula bench`: per-pass GPU times of a scene's frame, and the studies of speed against
 //! error, one file each: `filters`, `convergence`, `mirror_sizes`, `accum_overhead`,
-//! `transparency`, `subdivision`. Here the frame bench and the statistics they share.
+//! `transparency`, `subdivision`, `precision`. Here the frame bench and the statistics they share.
 
 pub mod accum_overhead;
 pub mod compare;
@@ -8,6 +8,7 @@ pub mod convergence;
 pub mod filters;
 pub mod mirror_sizes;
 pub mod plot;
+pub mod precision;
 pub mod scene_args;
 pub mod stats;
 pub mod subdivision;

@@ -239,6 +239,9 @@ pub fn filters_svg(rows: &[FilterRow], title: &str) -> Result<String> {
     Ok(svg)
 }
 
+/// One figure of a subdivision row.
+type RowValue = fn(&SubdivisionRow) -> f64;
+
 /// The subdivision study: two panels, the error (RMSE and mean FLIP) against the level
 /// (log-log), and RMSE against the shade pass's median GPU time.
 pub fn subdivision_svg(rows: &[SubdivisionRow], title: &str) -> Result<String> {
@@ -251,7 +254,7 @@ pub fn subdivision_svg(rows: &[SubdivisionRow], title: &str) -> Result<String> {
             .map_err(|e| anyhow!("{e}"))?;
         let (left, right) = root.split_horizontally(550);
         let level = |r: &SubdivisionRow| r.level as f64;
-        let series: [(&str, fn(&SubdivisionRow) -> f64); 2] = [
+        let series: [(&str, RowValue); 2] = [
             ("RMSE", |r| r.stats.rmse),
             ("mean FLIP", |r| r.stats.mean_flip),
         ];

@@ -6,6 +6,7 @@
 //! textures, the environment, mirrors, and the shading (one sample or accumulated).
 
 mod base;
+pub mod composite;
 mod env;
 mod mirrors;
 mod shading;
@@ -85,6 +86,11 @@ pub fn describe_for(scene: &Scene, assets: &Assets, features: &Features) -> Fram
     };
     let mirrors = mirrors::declare(&mut g, &base);
     let main = shading::declare(&mut g, &base, &mirrors);
+    // `[filter]`: the shaded image convolved; the result is the frame's colour from here on.
+    let color = match &scene.filter {
+        Some(f) => crate::passes::filter::declare(&mut g, f, color),
+        None => color,
+    };
     let mut bits = None;
     if features.bits {
         let b = g

@@ -467,8 +467,8 @@ pub fn run_ops(
 }
 
 /// Clears `image` to zero (glClear of the accumulation buffer).
-struct Clear {
-    image: ImageId,
+pub struct Clear {
+    pub image: ImageId,
 }
 
 impl Node for Clear {

@@ -6,6 +6,7 @@ pub mod depth;
 pub mod encode;
 pub mod envconvert;
 pub mod envset;
+pub mod filter;
 pub mod fullscreen;
 pub mod mipfallback;
 pub mod mipgen;

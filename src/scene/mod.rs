@@ -27,9 +27,11 @@
 //! - `procedural` kinds: "checker" (size 256, cells 8, colors `[[1,1,1],[0,0,0]]`)
 //!   and "dimples" (size 512, cells 48: a height map for an orange's skin).
 
+pub mod composite;
 mod error;
 mod gltf;
 mod gltf_files;
+pub mod image_filter;
 mod mesh;
 mod overrides;
 mod parse;
@@ -51,6 +53,7 @@ pub use self::gltf::{
     load_gltf, AlphaMode, GltfError, GltfImage, GltfMaterial, GltfModel, GltfPrimitive,
     GltfSampler, GltfTextureRef, UvTransform,
 };
+pub use self::image_filter::{ImageFilter, MAX_FILTER_SIZE};
 pub use self::mesh::{builtin, generate_tangents, grid, lon, Mesh};
 pub use self::overrides::{apply_override, parse_with_overrides};
 pub use self::procedural::{generate as generate_procedural, ProceduralImage};

@@ -3,7 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::scene::composite::{self, CompositeStep};
 use crate::scene::error::{ErrorKind, SceneError};
+use crate::scene::image_filter::ImageFilter;
 use crate::scene::raw::*;
 use crate::scene::spans::{join_key, DocIndex, Lines, SpanMap};
 use crate::scene::types::*;
@@ -38,8 +40,10 @@ pub(crate) fn parse_scene(text: &str, path: &Path, check_files: bool) -> Result<
         spans: &spans,
         check_files,
     };
-    let scene = convert(raw, &ctx)?;
+    let mut scene = convert(raw, &ctx)?;
     validate::validate(&scene)?;
+    let size = (scene.output.width, scene.output.height);
+    composite::parse_renders(text, path, &mut scene.composite, size, check_files, &spans)?;
     // A safety net behind the range checks: no `nan`/`inf` literal anywhere.
     if let Some((key, offset, literal)) = index.non_finite.first() {
         return Err(SceneError::at(
@@ -355,8 +359,53 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
         materials,
         objects,
         overlays,
+        filter: image_filter(raw.filter, ctx)?,
+        composite: raw
+            .composite
+            .into_iter()
+            .map(|c| CompositeStep {
+                op: c.op,
+                weight: c.weight,
+                value: c.value,
+                sets: c.set,
+                scene: None,
+            })
+            .collect(),
         spans: ctx.spans.clone(),
     })
+}
+
+/// `[filter]`: exactly one of `kernel` and `weights` (with `size`); sizes and values are
+/// checked in validate.
+fn image_filter(
+    raw: Option<RawImageFilter>,
+    ctx: &Ctx<'_>,
+) -> Result<Option<ImageFilter>, SceneError> {
+    let Some(f) = raw else { return Ok(None) };
+    match (f.kernel, f.weights) {
+        (Some(_), Some(_)) => Err(ctx.err(
+            "filter.weights",
+            ErrorKind::Conflict,
+            "give either kernel or weights, not both",
+        )),
+        (None, None) => Err(ctx.err("filter", ErrorKind::MissingKey, "needs kernel or weights")),
+        (Some(k), None) => match f.size {
+            Some(_) => Err(ctx.err(
+                "filter.size",
+                ErrorKind::Conflict,
+                "a named kernel has its own size (size goes with weights)",
+            )),
+            None => Ok(Some(ImageFilter::named(k))),
+        },
+        (None, Some(weights)) => match f.size {
+            Some(size) => Ok(Some(ImageFilter { size, weights })),
+            None => Err(ctx.err(
+                "filter.size",
+                ErrorKind::MissingKey,
+                "weights need their size",
+            )),
+        },
+    }
 }
 
 fn lights(raw: Vec<RawLight>, ctx: &Ctx<'_>) -> Result<Vec<Light>, SceneError> {

@@ -24,6 +24,39 @@ pub(super) struct RawScene {
     pub(super) materials: Vec<RawMaterial>,
     pub(super) objects: Vec<RawObject>,
     pub(super) overlays: Vec<RawOverlay>,
+    pub(super) filter: Option<RawImageFilter>,
+    pub(super) composite: Vec<RawComposite>,
+}
+
+/// One `[[composite]]` step.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct RawComposite {
+    pub(super) op: CompositeOp,
+    pub(super) weight: f32,
+    #[serde(deserialize_with = "exact")]
+    pub(super) value: [f32; 4],
+    pub(super) set: Vec<String>,
+}
+
+impl Default for RawComposite {
+    fn default() -> Self {
+        RawComposite {
+            op: CompositeOp::Accum,
+            weight: 1.0,
+            value: [0.0; 4],
+            set: Vec::new(),
+        }
+    }
+}
+
+/// `[filter]`: a named `kernel`, or `weights` with their `size`.
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct RawImageFilter {
+    pub(super) kernel: Option<FilterKernel>,
+    pub(super) size: Option<u32>,
+    pub(super) weights: Option<Vec<f32>>,
 }
 
 #[derive(Deserialize)]

@@ -484,7 +484,7 @@ const BAD: &[(&str, &str)] = &[
         "[output]\nwidth = 640\ncolour = \"rgba8\"\n",
         "scenes/a.toml:3:1: output.colour: unknown key (expected one of width, height, color, depth, samples, pattern, antialias, seed, background, transparency)",
     ),
-    ("[outptu]\n", "scenes/a.toml:1:2: outptu: unknown key (expected one of output, camera, ambient, lights, environment, fog, textures, materials, objects, overlays)"),
+    ("[outptu]\n", "scenes/a.toml:1:2: outptu: unknown key (expected one of output, camera, ambient, lights, environment, fog, textures, materials, objects, overlays, filter, composite)"),
     (
         "[[materials]]\nname = \"a\"\nfilter = { mag = \"linear\", wrapp = \"clamp\" }\n",
         "scenes/a.toml:3:28: materials[0].filter.wrapp: unknown key (expected one of mag, min, mip, anisotropy, wrap)",

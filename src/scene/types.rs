@@ -120,6 +120,14 @@ string_enum! {
     Mapping { Uv = "uv", Planar = "planar", Cylindrical = "cylindrical", Spherical = "spherical", Box = "box" }
 }
 string_enum! {
+    /// `[filter] kernel`: the named kernels of the accumulation-buffer image filter.
+    FilterKernel { Blur3 = "blur3", Gauss5 = "gauss5", Sharpen = "sharpen", Edge = "edge" }
+}
+string_enum! {
+    /// `composite[].op`: glAccum's operations (RETURN only last).
+    CompositeOp { Accum = "accum", Load = "load", Mult = "mult", Add = "add", Return = "return" }
+}
+string_enum! {
     /// `materials[].interpolation` of texture coordinates.
     Interpolation { Perspective = "perspective", Affine = "affine" }
 }
@@ -198,6 +206,10 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub objects: Vec<Object>,
     pub overlays: Vec<Overlay>,
+    /// `[filter]`: the image convolved by the accumulation buffer; absent unless given.
+    pub filter: Option<crate::scene::image_filter::ImageFilter>,
+    /// `[[composite]]`: renders combined by the accumulation buffer; none unless given.
+    pub composite: Vec<crate::scene::composite::CompositeStep>,
     /// Where each key (and array element) was written: for errors found after
     /// parsing (device limits, asset decoding) through [`Scene::error_at`].
     pub spans: SpanMap,

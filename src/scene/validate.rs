@@ -132,6 +132,77 @@ pub(crate) fn validate(scene: &Scene) -> R {
     textures(&c, scene)?;
     materials(&c, scene)?;
     objects(&c, scene)?;
+    image_filter(&c, scene)?;
+    composite(&c, scene)?;
+    Ok(())
+}
+
+/// `[[composite]]`: finite weights and values, RETURN only last, overrides only where a
+/// step renders, and at least one render.
+fn composite(c: &Check, scene: &Scene) -> R {
+    use crate::scene::composite::MAX_COMPOSITE_STEPS;
+    let steps = &scene.composite;
+    if steps.is_empty() {
+        return Ok(());
+    }
+    if steps.len() > MAX_COMPOSITE_STEPS {
+        return Err(c.err(
+            "composite",
+            format!("at most {MAX_COMPOSITE_STEPS} steps, got {}", steps.len()),
+        ));
+    }
+    for (i, s) in steps.iter().enumerate() {
+        let key = format!("composite[{i}]");
+        c.finite(&format!("{key}.weight"), s.weight)?;
+        for (k, v) in s.value.iter().enumerate() {
+            c.finite(&format!("{key}.value[{k}]"), *v)?;
+        }
+        if s.op == CompositeOp::Return && i + 1 != steps.len() {
+            return Err(c.err(&format!("{key}.op"), "\"return\" must be the last step"));
+        }
+        let renders = matches!(s.op, CompositeOp::Accum | CompositeOp::Load);
+        if !renders && !s.sets.is_empty() {
+            return Err(c.err(
+                &format!("{key}.set"),
+                format!(
+                    "{:?} renders nothing to override (only accum and load do)",
+                    s.op.as_str()
+                ),
+            ));
+        }
+    }
+    if !steps
+        .iter()
+        .any(|s| matches!(s.op, CompositeOp::Accum | CompositeOp::Load))
+    {
+        return Err(c.err("composite", "needs an accum or load step (a render)"));
+    }
+    Ok(())
+}
+
+/// `[filter]`: an odd size up to MAX_FILTER_SIZE, size^2 finite weights.
+fn image_filter(c: &Check, scene: &Scene) -> R {
+    use crate::scene::image_filter::MAX_FILTER_SIZE;
+    let Some(f) = &scene.filter else {
+        return Ok(());
+    };
+    c.int_range("filter.size", f.size, 1, MAX_FILTER_SIZE)?;
+    if f.size % 2 == 0 {
+        return Err(c.err(
+            "filter.size",
+            format!("must be odd (a centre tap), got {}", f.size),
+        ));
+    }
+    let n = (f.size * f.size) as usize;
+    if f.weights.len() != n {
+        return Err(c.err(
+            "filter.weights",
+            format!("needs size^2 = {n} weights, got {}", f.weights.len()),
+        ));
+    }
+    for (k, w) in f.weights.iter().enumerate() {
+        c.finite(&format!("filter.weights[{k}]"), *w)?;
+    }
     Ok(())
 }
 
