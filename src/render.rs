@@ -220,8 +220,8 @@ impl<'g> Renderer<'g> {
     }
 }
 
-/// `[[composite]]`: each accum or load step's scene rendered to RGBA32F: its texels, in step order (None for
-/// the steps that render nothing).
+/// `[[composite]]`: each accum or load step's scene rendered to RGBA32F: its texels, in step
+/// order (None for the steps that render nothing).
 pub fn composite_renders(
     gpu: &Gpu,
     scene: &Scene,

@@ -207,6 +207,10 @@ fn bad_filter_and_composite_keys_are_one_line_naming_the_key() {
         ),
         ("[[composite]]\nweight = nan\n", "composite[0].weight"),
         ("[[composite]]\nlight = 1\n", "light"),
+        (
+            "[output]\nwidth = 8192\nheight = 8192\n[[composite]]\n[[composite]]\n[[composite]]\n",
+            "composite",
+        ),
     ] {
         let path = dir.join("bad.toml");
         std::fs::write(&path, format!("{base}{extra}")).unwrap();

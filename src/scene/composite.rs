@@ -13,6 +13,8 @@ use crate::scene::types::{CompositeOp, Scene};
 
 /// The most `[[composite]]` steps (each render costs a frame of its own).
 pub const MAX_COMPOSITE_STEPS: usize = 256;
+/// The most bytes the renders may hold together (each is kept as RGBA32F until combined).
+pub const MAX_COMPOSITE_BYTES: u64 = 1 << 31;
 
 /// One `[[composite]]` entry.
 #[derive(Clone, Debug, PartialEq)]
@@ -39,9 +41,15 @@ pub(super) fn parse_renders(
     check_files: bool,
     spans: &SpanMap,
 ) -> Result<(), SceneError> {
-    let Ok(mut base) = toml::from_str::<toml::Table>(text) else {
-        return Ok(()); // the file parsed already; unreachable in practice
-    };
+    let mut base = toml::from_str::<toml::Table>(text).map_err(|e| {
+        SceneError::at(
+            path,
+            None,
+            "composite",
+            ErrorKind::Syntax,
+            e.message().to_string(),
+        )
+    })?;
     base.remove("composite");
     for (i, step) in steps.iter_mut().enumerate() {
         if !matches!(step.op, CompositeOp::Accum | CompositeOp::Load) {

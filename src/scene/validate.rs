@@ -171,11 +171,25 @@ fn composite(c: &Check, scene: &Scene) -> R {
             ));
         }
     }
-    if !steps
+    let renders = steps
         .iter()
-        .any(|s| matches!(s.op, CompositeOp::Accum | CompositeOp::Load))
-    {
+        .filter(|s| matches!(s.op, CompositeOp::Accum | CompositeOp::Load))
+        .count() as u64;
+    if renders == 0 {
         return Err(c.err("composite", "needs an accum or load step (a render)"));
+    }
+    let bytes = renders * scene.output.width as u64 * scene.output.height as u64 * 16;
+    if bytes > crate::scene::composite::MAX_COMPOSITE_BYTES {
+        return Err(c.err(
+            "composite",
+            format!(
+                "{renders} renders of {}x{} in RGBA32F are {} MiB, over the {} MiB they may hold",
+                scene.output.width,
+                scene.output.height,
+                bytes >> 20,
+                crate::scene::composite::MAX_COMPOSITE_BYTES >> 20
+            ),
+        ));
     }
     Ok(())
 }
