@@ -107,3 +107,33 @@ fn a_subdivided_perspective_plane_renders_as_the_plain_one() {
         "pixels of the plane that show the background when split"
     );
 }
+
+#[test]
+fn a_gltf_object_is_split_as_a_built_in_one() {
+    // A glTF quad (two triangles), and the built-in quad, each at subdivide = 3: nine times
+    // the triangles, and the split glTF primitive covers what the plain one covers.
+    let gltf = manifest().join("tests/fuzz/gltf/quad.glb");
+    let scene = |n: u32| {
+        scene_from_str(&format!(
+            "[output]\nwidth = 96\nheight = 64\ncolor = \"rgba32f\"\n\
+             [camera]\nposition = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\n\
+             [[objects]]\ngltf = {:?}\nsubdivide = {n}\n\
+             [[objects]]\nmesh = \"quad\"\ntranslate = [0.0, 0.0, -4.0]\nsubdivide = {n}\n",
+            path_str(&gltf)
+        ))
+    };
+    let (plain, split) = (scene(1), scene(3));
+    let a1 = specula::assets::load(&plain).unwrap();
+    let a3 = specula::assets::load(&split).unwrap();
+    let tris = |m: &specula::assets::MeshData| m.indices.len() / 3;
+    assert!(!a1.gltf.is_empty());
+    for (g1, g3) in a1.gltf.iter().zip(&a3.gltf) {
+        assert_eq!(tris(&g3.mesh), 9 * tris(&g1.mesh));
+    }
+    assert_eq!(tris(&a3.meshes[1]), 9 * tris(&a1.meshes[1]));
+    let (p, s) = (render(&plain), render(&split));
+    let lit = p.pixels.iter().filter(|q| q[0] + q[1] + q[2] > 0.0).count();
+    assert!(lit > 500, "the quads cover {lit} pixels");
+    let e = specula::metrics::compare(&p, &s).unwrap();
+    assert!(e.mean_flip < 0.002, "mean FLIP {}", e.mean_flip);
+}
