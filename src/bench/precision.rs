@@ -8,6 +8,7 @@
 //! same renders in f64 on the CPU (`accum::reference`): the renders are the shared input, so the
 //! difference is the buffer's alone.
 
+use super::output::say;
 use crate::accum::reference;
 use crate::image_io::Rgba32f;
 use crate::passes::accumulate::{run_ops, OpStep, ACCUM_FORMAT};
@@ -127,7 +128,8 @@ pub fn bench_precision(a: &super::BenchArgs) -> Result<u8> {
     let gpu = crate::cli::open_gpu(a.validate, &a.device)?;
     let (rows, mean) = run(&gpu, &scene)?;
     let renders = scene.composite.iter().filter(|s| s.scene.is_some()).count();
-    println!(
+    say!(
+        a,
         "device: {} ({}); {}x{}, {} steps ({renders} renders) against the same steps in f64 (mean value {mean:.4})",
         gpu.name,
         gpu.driver,
@@ -135,21 +137,17 @@ pub fn bench_precision(a: &super::BenchArgs) -> Result<u8> {
         scene.output.height,
         scene.composite.len()
     );
-    print!("{}", table(&rows));
-    if let Some(json) = &a.json {
-        let v = serde_json::json!({
-            "schema": super::SCHEMA, "study": "precision",
-            "revision": super::revision(),
-            "arguments": std::env::args().skip(1).collect::<Vec<_>>(),
-            "device": gpu.name, "driver": gpu.driver,
-            "width": scene.output.width, "height": scene.output.height,
-            "steps": scene.composite.len(), "reference_mean": mean,
-            "rows": rows.iter().map(|r| serde_json::json!({
-                "buffer": r.buffer, "rmse": r.rmse, "max_error": r.max_error,
-                "max_lsb": r.max_lsb,
-            })).collect::<Vec<_>>(),
-        });
-        crate::image_io::write_bytes_atomic(json, serde_json::to_string_pretty(&v)?.as_bytes())?;
+    if a.talk() {
+        print!("{}", table(&rows));
     }
+    let v = serde_json::json!({
+        "width": scene.output.width, "height": scene.output.height,
+        "steps": scene.composite.len(), "reference_mean": mean,
+        "rows": rows.iter().map(|r| serde_json::json!({
+            "buffer": r.buffer, "rmse": r.rmse, "max_error": r.max_error,
+            "max_lsb": r.max_lsb,
+        })).collect::<Vec<_>>(),
+    });
+    a.write_json(&gpu, "precision", &scene.path, v)?;
     Ok(crate::cli::validation_status(&gpu))
 }

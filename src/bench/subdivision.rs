@@ -7,6 +7,7 @@
 //! time. Affine interpolation is exact only where 1/w is constant over a triangle, so the
 //! error falls as the triangles shrink, but never reaches zero at a fixed screen size.
 
+use super::output::say;
 use crate::graph::execute::FrameStats;
 use crate::image_io::Rgba32f;
 use crate::metrics;
@@ -107,29 +108,33 @@ pub fn bench_subdivision(a: &super::BenchArgs) -> Result<u8> {
     }
     let gpu = crate::cli::open_gpu(a.validate, &a.device)?;
     let rows = run(&gpu, &scene, a.frames)?;
-    println!(
+    say!(
+        a,
         "device: {} ({}); {}x{}, shade pass median over {} frames; affine at each level against perspective-correct",
-        gpu.name, gpu.driver, scene.output.width, scene.output.height, a.frames
+        gpu.name,
+        gpu.driver,
+        scene.output.width,
+        scene.output.height,
+        a.frames
     );
-    print!("{}", table(&rows));
-    if let Some(json) = &a.json {
-        let v = serde_json::json!({
-            "schema": super::SCHEMA, "study": "subdivision",
-            "revision": super::revision(),
-            "arguments": std::env::args().skip(1).collect::<Vec<_>>(),
-            "device": gpu.name, "driver": gpu.driver, "frames": a.frames,
-            "width": scene.output.width, "height": scene.output.height,
-            "rows": rows.iter().map(|r| serde_json::json!({
-                "level": r.level, "triangles": r.triangles, "shade_median_ms": r.shade_ms,
-                "rmse": r.stats.rmse, "psnr": r.stats.psnr, "mean_flip": r.stats.mean_flip,
-            })).collect::<Vec<_>>(),
-        });
-        crate::image_io::write_bytes_atomic(json, serde_json::to_string_pretty(&v)?.as_bytes())?;
+    if a.talk() {
+        print!("{}", table(&rows));
+    }
+    let v = serde_json::json!({
+        "frames": a.frames,
+        "width": scene.output.width, "height": scene.output.height,
+        "rows": rows.iter().map(|r| serde_json::json!({
+            "level": r.level, "triangles": r.triangles, "shade_median_ms": r.shade_ms,
+            "rmse": r.stats.rmse, "psnr": r.stats.psnr, "mean_flip": r.stats.mean_flip,
+        })).collect::<Vec<_>>(),
+    });
+    a.write_json(&gpu, "subdivision", &scene.path, v)?;
+    if let Some(json) = a.json_file() {
         let path = json.with_extension("svg");
         let title = format!("Subdivision against affine flaws ({})", gpu.name);
         let svg = super::plot::subdivision_svg(&rows, &title)?;
         crate::image_io::write_bytes_atomic(&path, svg.as_bytes())?;
-        println!("plot: {}", path.display());
+        say!(a, "plot: {}", path.display());
     }
     Ok(crate::cli::validation_status(&gpu))
 }
