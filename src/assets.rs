@@ -35,9 +35,12 @@ pub struct GltfDraw {
     /// Index into [`Assets::textures`] of its normal texture (a linear copy of the image),
     /// when it reads TEXCOORD_0 (the only set loaded).
     pub normal: Option<usize>,
-    /// The file's sampler (wrap_s in `filter.wrap`, wrap_t beside it).
+    /// The base colour texture's sampler (wrap_s in `filter.wrap`, wrap_t beside it).
     pub filter: scene::Filter,
     pub wrap_t: scene::WrapMode,
+    /// The normal texture's own sampler, the same way.
+    pub normal_filter: scene::Filter,
+    pub normal_wrap_t: scene::WrapMode,
     /// The whole material (alpha mode, normal map, ...), carried for later passes.
     pub material: scene::GltfMaterial,
 }
@@ -225,8 +228,8 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         textures.push(image(&model.images[n.image], vk::Format::R8G8B8A8_UNORM));
                     }
                 }
-                for p in &model.primitives {
-                    let t = p.material.base_color_texture.as_ref();
+                // A texture's sampler as a filter (wrap_s) and its wrap_t.
+                let sampler = |t: Option<&scene::GltfTextureRef>| {
                     let filter = t.map_or_else(scene::Filter::default, |t| scene::Filter {
                         mag: t.sampler.mag,
                         min: t.sampler.min,
@@ -234,6 +237,16 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         anisotropy: 1,
                         wrap: t.sampler.wrap_s,
                     });
+                    (
+                        filter,
+                        t.map_or(scene::WrapMode::Repeat, |t| t.sampler.wrap_t),
+                    )
+                };
+                for p in &model.primitives {
+                    let t = p.material.base_color_texture.as_ref();
+                    let (filter, wrap_t) = sampler(t);
+                    let (normal_filter, normal_wrap_t) =
+                        sampler(p.material.normal_texture.as_ref());
                     gltf.push(GltfDraw {
                         object: i,
                         mesh: MeshData::from_mesh(&p.mesh),
@@ -246,7 +259,9 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                             .filter(|n| n.tex_coord == 0)
                             .and_then(|n| linear[n.image]),
                         filter,
-                        wrap_t: t.map_or(scene::WrapMode::Repeat, |t| t.sampler.wrap_t),
+                        wrap_t,
+                        normal_filter,
+                        normal_wrap_t,
                         material: p.material.clone(),
                     });
                 }

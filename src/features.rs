@@ -21,6 +21,10 @@ pub struct RenderOptions {
     /// Forces the curved mirrors' cube face size (`specula bench --mirror-sizes`); None sizes
     /// each from its mirror on screen (`mirror::mirror_face_size`).
     pub mirror_face_size: Option<u32>,
+    /// Test-only: render sample `k` of the scene's accumulation sequence as a single-sample
+    /// frame (that sample's sub-pixel offset and lens position; not its time, so for scenes
+    /// without motion), the reference an accumulated sample must equal.
+    pub only_sample: Option<usize>,
 }
 
 impl RenderOptions {
@@ -85,10 +89,15 @@ pub struct Features {
     pub default_material: bool,
     /// Accumulation samples per frame (1: the single-sample plan).
     pub samples: u32,
-    /// Samples are summed by add passes (no RGBA32F blending, or forced).
+    /// Samples are summed by add passes (no RGBA32F blending, forced, or translucent draws,
+    /// which blend within their sample's own image as a single-sample frame would).
     pub pingpong: bool,
-    /// Weighted blended OIT: asked for, something translucent to draw, one sample.
+    /// Weighted blended OIT: asked for and something translucent to draw (with accumulation,
+    /// each sample composites its own OIT targets).
     pub weighted_oit: bool,
+    /// Some glTF MASK material: an accumulation sample's depth pre-pass alpha-tests, sampling
+    /// the textures.
+    pub alpha_tested: bool,
     /// Logic-op materials: their pass draws onto the stored bits.
     pub logic_ops: bool,
     /// The 8-bit output's stored bits (overlays or logic ops): an encode pass, the PNG from them.
@@ -117,7 +126,10 @@ impl Features {
             || scene.materials.is_empty()
             || gltf_draws.iter().any(|g| g.texture.is_none())
             || default_material;
-        let samples = crate::accum::sample_count(scene);
+        let samples = match options.only_sample {
+            Some(_) => 1,
+            None => crate::accum::sample_count(scene),
+        };
         let logic_ops = has_logic_ops(scene);
         let translucent = scene.objects.iter().any(|o| {
             o.material.is_some_and(|m| {
@@ -127,11 +139,12 @@ impl Features {
         }) || gltf_draws
             .iter()
             .any(|g| g.material.alpha_mode == scene::AlphaMode::Blend);
-        let weighted_oit = samples <= 1
-            && scene.output.transparency == scene::Transparency::Weighted
-            && translucent;
+        let weighted_oit =
+            scene.output.transparency == scene::Transparency::Weighted && translucent;
         Features {
-            pingpong: options.force_accum_pingpong || !caps.accum_blend,
+            pingpong: options.force_accum_pingpong
+                || !caps.accum_blend
+                || (samples > 1 && translucent),
             anisotropy: caps.sampler_anisotropy,
             caps,
             options,
@@ -139,9 +152,12 @@ impl Features {
             default_material,
             samples,
             weighted_oit,
+            alpha_tested: gltf_draws
+                .iter()
+                .any(|g| matches!(g.material.alpha_mode, scene::AlphaMode::Mask(_))),
             logic_ops,
             bits: !scene.overlays.is_empty() || logic_ops,
-            keep_depth: logic_ops || weighted_oit,
+            keep_depth: logic_ops || (weighted_oit && samples <= 1),
         }
     }
 

@@ -30,6 +30,10 @@ pub struct ShadeMaterial {
     /// The bump's height map and the normal map; None binds the base (or white) texture, unused.
     pub height: Option<ImageId>,
     pub normal: Option<ImageId>,
+    /// The height and normal maps' own samplers (a scene material's filter samples all its
+    /// textures; a glTF file gives each texture its own).
+    pub height_sampler: vk::SamplerCreateInfo<'static>,
+    pub normal_sampler: vk::SamplerCreateInfo<'static>,
 }
 
 /// Where an item's vertices come from.
@@ -128,6 +132,8 @@ impl DrawList {
                     sampler: sampler_info(&m.filter, aniso),
                     height: m.bump.as_ref().and_then(|b| textures[b.height]),
                     normal: m.normal_map.and_then(|t| textures[t]),
+                    height_sampler: sampler_info(&m.filter, aniso),
+                    normal_sampler: sampler_info(&m.filter, aniso),
                 }
             })
             .collect();
@@ -141,6 +147,8 @@ impl DrawList {
                 sampler: sampler_info(&fallback.filter, aniso),
                 height: None,
                 normal: None,
+                height_sampler: sampler_info(&fallback.filter, aniso),
+                normal_sampler: sampler_info(&fallback.filter, aniso),
             });
             materials.len() - 1
         });
@@ -232,6 +240,8 @@ fn gltf_material(
     let fallback = scene::Material::default();
     let mut sampler = sampler_info(&g.filter, aniso);
     sampler.address_mode_v = address_mode(g.wrap_t);
+    let mut normal_sampler = sampler_info(&g.normal_filter, aniso);
+    normal_sampler.address_mode_v = address_mode(g.normal_wrap_t);
     let normal = g.normal.and_then(|t| textures[t]);
     let mut uniforms = MaterialUniforms {
         color: g.color,
@@ -252,6 +262,8 @@ fn gltf_material(
         sampler,
         height: None,
         normal,
+        height_sampler: sampler,
+        normal_sampler,
     };
     (m, blend)
 }

@@ -224,34 +224,19 @@ fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
         ))
         .into());
     }
-    if crate::accum::needs_accumulation(scene) {
-        // Samples are added into one image; a translucent draw would blend with the sum.
-        if let Some(i) = scene.objects.iter().position(|o| {
-            o.material
-                .is_some_and(|m| scene.materials[m].is_translucent())
-        }) {
-            return Err(InputError(format!(
-                "{}: output.samples: object {i} is translucent; translucent materials are not accumulated (use samples = 1)",
-                scene.path.display()
-            ))
-            .into());
-        }
-        // The depth pre-pass neither blends nor alpha-tests: glTF BLEND and MASK need one sample.
-        let file_material = |g: &&assets::GltfDraw| scene.objects[g.object].material.is_none();
-        if let Some(g) = assets
-            .gltf
-            .iter()
-            .filter(file_material)
-            .find(|g| g.material.alpha_mode != scene::AlphaMode::Opaque)
-        {
-            return Err(InputError(format!(
-                "{}: output.samples: object {} has a glTF material with alphaMode {:?}; only OPAQUE is accumulated (use samples = 1)",
-                scene.path.display(),
-                g.object,
-                g.material.alpha_mode
-            ))
-            .into());
-        }
+    // Translucent draws blend within each sample's own RGBA32F image.
+    let blends =
+        crate::features::can_blend(gpu.format_features(crate::passes::accumulate::ACCUM_FORMAT));
+    if let (true, false, Some(i)) = (
+        crate::accum::needs_accumulation(scene),
+        blends,
+        translucent_object(scene, assets),
+    ) {
+        return Err(InputError(format!(
+            "{}: output.samples: object {i} is translucent, and the device cannot blend into the RGBA32F sample image (use samples = 1)",
+            scene.path.display()
+        ))
+        .into());
     }
     for (format, need, key) in checks {
         if !gpu.format_features(format).contains(need) {
@@ -263,6 +248,23 @@ fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The first object drawn translucent (a translucent scene material or a glTF BLEND one).
+fn translucent_object(scene: &Scene, assets: &Assets) -> Option<usize> {
+    let own = scene.objects.iter().position(|o| {
+        o.material.is_some_and(|m| {
+            let m = &scene.materials[m];
+            m.is_translucent() && m.logic_op.is_none()
+        })
+    });
+    let file = assets
+        .gltf
+        .iter()
+        .filter(|g| scene.objects[g.object].material.is_none())
+        .find(|g| g.material.alpha_mode == scene::AlphaMode::Blend)
+        .map(|g| g.object);
+    own.or(file)
 }
 
 /// Every loaded image against the device's largest 2D image side, the error naming the

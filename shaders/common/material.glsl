@@ -13,3 +13,5 @@ layout(set = 1, binding = 1) uniform texture2D base_texture;  // 1x1 white where
 layout(set = 1, binding = 2) uniform sampler base_sampler;
 layout(set = 1, binding = 3) uniform texture2D height_texture;  // the bump's height map (white where none)
 layout(set = 1, binding = 4) uniform texture2D normal_texture;  // tangent-space normal map (white where none)
+layout(set = 1, binding = 5) uniform sampler height_sampler;  // each texture's own sampler (a glTF
+layout(set = 1, binding = 6) uniform sampler normal_sampler;  // file's; a scene material's filter)

@@ -6,13 +6,13 @@
 // screen derivatives. Differencing h itself per 2x2 quad would quantise it: 8-bit maps filter
 // to 8-bit values on some devices (lavapipe), flat within a quad, stepping between quads.
 vec2 height_derivatives(vec2 st, vec2 dx, vec2 dy, float scale) {
-    vec2 size = vec2(textureSize(sampler2D(height_texture, base_sampler), 0));
+    vec2 size = vec2(textureSize(sampler2D(height_texture, height_sampler), 0));
     float footprint = max(length(dx * size), length(dy * size));
     vec2 e = max(footprint, 1.0) / size;
-    float hs = textureGrad(sampler2D(height_texture, base_sampler), st + vec2(e.x, 0.0), dx, dy).r
-             - textureGrad(sampler2D(height_texture, base_sampler), st - vec2(e.x, 0.0), dx, dy).r;
-    float ht = textureGrad(sampler2D(height_texture, base_sampler), st + vec2(0.0, e.y), dx, dy).r
-             - textureGrad(sampler2D(height_texture, base_sampler), st - vec2(0.0, e.y), dx, dy).r;
+    float hs = textureGrad(sampler2D(height_texture, height_sampler), st + vec2(e.x, 0.0), dx, dy).r
+             - textureGrad(sampler2D(height_texture, height_sampler), st - vec2(e.x, 0.0), dx, dy).r;
+    float ht = textureGrad(sampler2D(height_texture, height_sampler), st + vec2(0.0, e.y), dx, dy).r
+             - textureGrad(sampler2D(height_texture, height_sampler), st - vec2(0.0, e.y), dx, dy).r;
     vec2 g = scale * vec2(hs / (2.0 * e.x), ht / (2.0 * e.y));
     return vec2(dot(g, dx), dot(g, dy));
 }

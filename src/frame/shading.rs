@@ -10,7 +10,7 @@ use crate::node::NodeGraph;
 use crate::passes::accumulate::{AccumAdd, Sample, ACCUM_FORMAT};
 use crate::passes::depth::SampleDepth;
 use crate::passes::envset::{EnvBinding, EnvImages};
-use crate::passes::oit::{OitComposite, OitImages};
+use crate::passes::oit::{OitComposite, OitImages, OitSample};
 use crate::passes::resolve::Resolve;
 use crate::passes::shade::node::placeholder_env;
 use crate::passes::shade::{DrawFilter, ShadeNode, ShadeOutput, ShadeView, Targets};
@@ -25,7 +25,7 @@ fn camera_view(base: &Base, targets: Targets, mirrors: &[MirrorLayout]) -> Shade
     }
     let uniforms = base.env.map(|e| e.uniforms).unwrap_or_default();
     ShadeView {
-        view: View::camera(base.scene),
+        view: main_view(base),
         targets,
         sampled,
         white: base.white.unwrap_or(base.color),
@@ -43,6 +43,29 @@ fn camera_view(base: &Base, targets: Targets, mirrors: &[MirrorLayout]) -> Shade
         sky: None,
         keep_depth: false,
         pre_pass: false,
+    }
+}
+
+/// The scene's camera, or with `RenderOptions::only_sample` that accumulation sample's.
+fn main_view(base: &Base) -> View {
+    let camera = View::camera(base.scene);
+    let Some(k) = base.features.options.only_sample else {
+        return camera;
+    };
+    let samples = crate::accum::scene_samples(base.scene);
+    let jitter = crate::accum::Jitter::of(base.scene);
+    let c = crate::accum::camera_sample(
+        base.scene,
+        (camera.view, camera.proj),
+        jitter,
+        &samples[k % samples.len()],
+    );
+    View {
+        view: c.view,
+        proj: c.proj,
+        eye: c.eye,
+        mirrored: false,
+        ray_proj: c.proj,
     }
 }
 
@@ -133,8 +156,9 @@ pub fn declare(g: &mut NodeGraph, base: &Base, mirrors: &[MirrorLayout]) -> Main
 }
 
 /// Per sample a depth pre-pass and its shading added into the accumulation image (or, with
-/// `pingpong`, into a sample image that add passes sum into two images in turn), then the
-/// resolve. Returns the image the samples draw into.
+/// `pingpong`, into a sample image that add passes sum into two images in turn; with weighted
+/// OIT, the sample's translucent draws composited over it first), then the resolve. Returns
+/// the image the samples draw into.
 fn declare_samples(
     g: &mut NodeGraph,
     base: &Base,
@@ -151,6 +175,10 @@ fn declare_samples(
     let sums = pingpong.then(|| [image("accumulation"), image("accumulation 2")]);
     let mut view = camera_view(base, base.targets(accum, false), mirrors);
     view.output = ShadeOutput::Accumulate { pingpong };
+    let weighted = base.features.weighted_oit;
+    view.filter = DrawFilter::Main {
+        opaque_only: weighted,
+    };
     // Accumulated samples draw the environment background themselves.
     view.env_background = show;
     if show {
@@ -162,15 +190,41 @@ fn declare_samples(
         }
     }
     let view = Rc::new(view);
+    // Weighted OIT: each sample's translucent draws into the OIT targets, composited over
+    // the sample image (which is then added, as the single-sample frame's colour would be).
+    let oit = weighted.then(|| {
+        let images = OitImages::declare(&mut g.desc, w, h);
+        let mut v = camera_view(base, base.targets(images.accum, false), mirrors);
+        v.filter = DrawFilter::Translucent;
+        v.output = ShadeOutput::OitSamples {
+            revealage: images.revealage,
+        };
+        (images, Rc::new(v))
+    });
     let mut sum = accum;
     for sample in 0..base.features.samples as usize {
         let v = view.clone();
-        g.add(SampleDepth { sample, view: v });
+        g.add(SampleDepth {
+            sample,
+            view: v,
+            alpha_tested: base.features.alpha_tested,
+        });
         g.add(Sample {
             sample,
             pingpong,
             view: view.clone(),
         });
+        if let Some((images, v)) = &oit {
+            g.add(OitSample {
+                sample,
+                images: *images,
+                view: v.clone(),
+            });
+            g.add(OitComposite {
+                images: *images,
+                color: accum,
+            });
+        }
         if let Some(sums) = sums {
             let previous = (sample > 0).then_some(sum);
             let target = sums[sample % 2];

@@ -15,6 +15,8 @@ use std::rc::Rc;
 pub struct SampleDepth {
     pub sample: usize,
     pub view: Rc<ShadeView>,
+    /// Some draw alpha-tests (a glTF MASK material): the pass samples the view's textures.
+    pub alpha_tested: bool,
 }
 
 pub struct DepthPass {
@@ -23,17 +25,22 @@ pub struct DepthPass {
 }
 
 impl Node for SampleDepth {
-    fn declare(&self, _frame: &FrameDesc) -> PassDesc {
+    fn declare(&self, frame: &FrameDesc) -> PassDesc {
         let (depth, sample) = (self.view.targets.depth, self.sample);
+        let mut uses = vec![ImageUse {
+            image: depth,
+            range: Subresource::mip(0),
+            access: Access::DepthAttachmentWrite,
+            discard: true, // cleared
+        }];
+        if self.alpha_tested {
+            let sampled = self.view.sampled.iter();
+            uses.extend(sampled.map(|&t| ImageUse::sampled(frame, t)));
+        }
         PassDesc {
             name: format!("depth {sample}"),
             kind: PassKind::Shade,
-            uses: vec![ImageUse {
-                image: depth,
-                range: Subresource::mip(0),
-                access: Access::DepthAttachmentWrite,
-                discard: true, // cleared
-            }],
+            uses,
             root: false,
             disabled: None,
             pure: false,

@@ -58,12 +58,17 @@ pub struct ShadePass {
     pool: vk::DescriptorPool,
     frame_set: vk::DescriptorSet,
     material_sets: Vec<vk::DescriptorSet>,
-    samplers: Vec<vk::Sampler>,
+    /// Per material: the base, height and normal textures' samplers (bindings 2, 5, 6).
+    samplers: Vec<[vk::Sampler; 3]>,
+    /// Every sampler made (a material without a height or normal map reuses its base one).
+    owned_samplers: Vec<vk::Sampler>,
     frame_ubo: Buffer,
     material_ubos: Vec<Buffer>,
     materials_tex: Vec<Option<ImageId>>,
     /// Per material: (height map, normal map).
     materials_surface: Vec<(Option<ImageId>, Option<ImageId>)>,
+    /// Per material: a glTF MASK material (alpha-tested, in the depth pre-pass too).
+    materials_mask: Vec<bool>,
     /// The meshes the draws bind (the GPU scene owns their buffers).
     pub meshes: Vec<MeshRef>,
     pub draws: Vec<Draw>,
@@ -245,13 +250,28 @@ impl ShadePass {
         };
         let mut material_ubos = Vec::new();
         let mut samplers = Vec::new();
+        let mut owned_samplers = Vec::new();
         for (i, m) in s.materials.iter().enumerate() {
             material_ubos.push(gpu.upload_buffer(
                 bytemuck::bytes_of(&m.uniforms),
                 vk::BufferUsageFlags::UNIFORM_BUFFER,
                 &format!("material {i} uniforms"),
             )?);
-            samplers.push(unsafe { gpu.device.create_sampler(&m.sampler, None)? });
+            let mut make = |info: &vk::SamplerCreateInfo| -> Result<vk::Sampler> {
+                let s = unsafe { gpu.device.create_sampler(info, None)? };
+                owned_samplers.push(s);
+                Ok(s)
+            };
+            let base = make(&m.sampler)?;
+            let height = match m.height {
+                Some(_) => make(&m.height_sampler)?,
+                None => base,
+            };
+            let normal = match m.normal {
+                Some(_) => make(&m.normal_sampler)?,
+                None => base,
+            };
+            samplers.push([base, height, normal]);
         }
         Ok(ShadePass {
             targets: s.targets,
@@ -264,10 +284,16 @@ impl ShadePass {
             frame_set: sets[0],
             material_sets: sets[1..].to_vec(),
             samplers,
+            owned_samplers,
             frame_ubo,
             material_ubos,
             materials_tex: s.materials.iter().map(|m| m.texture).collect(),
             materials_surface: s.materials.iter().map(|m| (m.height, m.normal)).collect(),
+            materials_mask: s
+                .materials
+                .iter()
+                .map(|m| m.uniforms.alpha[0] == 2.0)
+                .collect(),
             meshes: s.meshes,
             draws: s.draws,
             written: Cell::new(false),
@@ -328,11 +354,13 @@ impl ShadePass {
                 }]);
             }
             surface_infos.push(pair);
-            sampler_infos.push([vk::DescriptorImageInfo {
-                sampler: self.samplers[i],
-                image_view: vk::ImageView::null(),
-                image_layout: vk::ImageLayout::UNDEFINED,
-            }]);
+            sampler_infos.push(self.samplers[i].map(|sampler| {
+                [vk::DescriptorImageInfo {
+                    sampler,
+                    image_view: vk::ImageView::null(),
+                    image_layout: vk::ImageLayout::UNDEFINED,
+                }]
+            }));
         }
         let mut writes = vec![vk::WriteDescriptorSet::default()
             .dst_set(self.frame_set)
@@ -358,13 +386,16 @@ impl ShadePass {
                     .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
                     .image_info(&image_infos[i]),
             );
-            writes.push(
-                vk::WriteDescriptorSet::default()
-                    .dst_set(*set)
-                    .dst_binding(2)
-                    .descriptor_type(vk::DescriptorType::SAMPLER)
-                    .image_info(&sampler_infos[i]),
-            );
+            // 2: the base texture's sampler, 5 the height map's, 6 the normal map's.
+            for (binding, info) in [2, 5, 6].into_iter().zip(&sampler_infos[i]) {
+                writes.push(
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(*set)
+                        .dst_binding(binding)
+                        .descriptor_type(vk::DescriptorType::SAMPLER)
+                        .image_info(info),
+                );
+            }
             for (k, info) in surface_infos[i].iter().enumerate() {
                 writes.push(
                     vk::WriteDescriptorSet::default()
@@ -385,7 +416,9 @@ impl Pass for ShadePass {
         let dev = &gpu.device;
         if let Some(a) = self.accum {
             unsafe {
-                dev.destroy_pipeline(a.depth_pipeline, None);
+                for (_, p) in a.depth_pipelines {
+                    dev.destroy_pipeline(p, None);
+                }
                 dev.destroy_pipeline(a.background_pipeline, None);
                 dev.destroy_pipeline_layout(a.background_layout, None);
             }
@@ -402,7 +435,7 @@ impl Pass for ShadePass {
                 dev.destroy_descriptor_set_layout(l, None);
             }
             dev.destroy_descriptor_pool(self.pool, None);
-            for s in self.samplers {
+            for s in self.owned_samplers {
                 dev.destroy_sampler(s, None);
             }
         }
@@ -423,6 +456,14 @@ impl Pass for ShadePass {
     }
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        self.record_view(ctx, None)
+    }
+}
+
+impl ShadePass {
+    /// The pass: its targets cleared (or loaded, or the sky drawn), then every draw, with the
+    /// pass's own uniforms, or with accumulation sample `sample`'s (an OIT pass of samples).
+    pub fn record_view(&self, ctx: &RecordCtx, sample: Option<usize>) -> Result<()> {
         self.ensure_descriptors(ctx)?;
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
@@ -489,6 +530,8 @@ impl Pass for ShadePass {
             // Back to the shading passes' y-flipped viewport.
             ctx.gpu.set_viewport(cmd, extent);
         }
+        let accum = sample.and_then(|s| Some((s, self.accum.as_ref()?)));
+        let offsets: Vec<u32> = accum.iter().map(|(s, a)| a.stride * *s as u32).collect();
         unsafe {
             dev.cmd_bind_descriptor_sets(
                 cmd,
@@ -496,12 +539,13 @@ impl Pass for ShadePass {
                 self.layout,
                 0,
                 &[self.frame_set],
-                &[],
+                &offsets,
             );
             let mut bound = vk::Pipeline::null();
             for (k, d) in self.draws.iter().enumerate() {
                 bind_if_new(ctx, &mut bound, self.draw_pipelines[k]);
-                self.draw(ctx, d, &d.push, true)?;
+                let push = accum.map_or(&d.push, |(s, a)| &a.pushes[s][k]);
+                self.draw(ctx, d, push, true)?;
             }
             dev.cmd_end_rendering(cmd);
         }
@@ -641,6 +685,17 @@ fn layouts(
         vk::DescriptorSetLayoutBinding::default()
             .binding(4)
             .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        // 5, 6: the height and normal maps' own samplers.
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(5)
+            .descriptor_type(vk::DescriptorType::SAMPLER)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::FRAGMENT),
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(6)
+            .descriptor_type(vk::DescriptorType::SAMPLER)
             .descriptor_count(1)
             .stage_flags(vk::ShaderStageFlags::FRAGMENT),
     ];
@@ -838,7 +893,7 @@ fn descriptor_sets(
         },
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::SAMPLER,
-            descriptor_count: n.max(1),
+            descriptor_count: 3 * n.max(1),
         },
     ];
     let pool = unsafe {

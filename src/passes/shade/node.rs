@@ -41,6 +41,9 @@ pub enum ShadeOutput {
     LogicOps,
     /// Weighted blended OIT: `targets.color` is the accumulation target, this the revealage.
     Oit { revealage: ImageId },
+    /// Weighted blended OIT of each accumulation sample (its camera and matrices), tested
+    /// against that sample's pre-pass depth.
+    OitSamples { revealage: ImageId },
 }
 
 /// A shading pass's view, targets and draws.
@@ -86,15 +89,17 @@ impl Node for ShadeNode {
             ShadeOutput::LogicOps => {
                 ShadePass::declare_logic(frame, v.targets.color, v.targets.depth, &v.sampled)
             }
-            ShadeOutput::Oit { revealage } => crate::passes::oit::declare_accumulate(
-                frame,
-                crate::passes::oit::OitImages {
-                    accum: v.targets.color,
-                    revealage,
-                },
-                v.targets.depth,
-                &v.sampled,
-            ),
+            ShadeOutput::Oit { revealage } | ShadeOutput::OitSamples { revealage } => {
+                crate::passes::oit::declare_accumulate(
+                    frame,
+                    crate::passes::oit::OitImages {
+                        accum: v.targets.color,
+                        revealage,
+                    },
+                    v.targets.depth,
+                    &v.sampled,
+                )
+            }
             _ => ShadePass::declare(frame, v.targets, &v.sampled, v.sky.is_some()),
         };
         p.name.clone_from(&self.name);
@@ -219,8 +224,14 @@ impl ShadeView {
         let wide = u32::from(target_format == vk::Format::R32G32B32A32_SFLOAT);
         let mut frame = frame_uniforms(scene, &self.view)?;
         frame.counts[2] = wide;
-        let samples = match self.output {
-            ShadeOutput::Accumulate { pingpong } => {
+        let sampled = match self.output {
+            ShadeOutput::Accumulate { pingpong } => Some(pingpong),
+            // Its draws blend into the OIT targets, never into a sum.
+            ShadeOutput::OitSamples { .. } => Some(true),
+            _ => None,
+        };
+        let samples = match sampled {
+            Some(pingpong) => {
                 let mut d = self.samples(scene, &draws, pingpong)?;
                 for f in &mut d.frames {
                     f.counts[2] = wide;
@@ -237,7 +248,7 @@ impl ShadeView {
                 }
                 Some(d)
             }
-            _ => None,
+            None => None,
         };
         let sky = match &self.sky {
             Some(b) => Some(super::Sky {
@@ -264,9 +275,14 @@ impl ShadeView {
             draw_env,
             blends: blends.iter().map(blend_state).collect(),
             logic_ops,
-            load: matches!(self.output, ShadeOutput::LogicOps | ShadeOutput::Oit { .. }),
+            load: matches!(
+                self.output,
+                ShadeOutput::LogicOps | ShadeOutput::Oit { .. } | ShadeOutput::OitSamples { .. }
+            ),
             oit: match self.output {
-                ShadeOutput::Oit { revealage } => Some(revealage),
+                ShadeOutput::Oit { revealage } | ShadeOutput::OitSamples { revealage } => {
+                    Some(revealage)
+                }
                 _ => None,
             },
         };
@@ -302,7 +318,11 @@ impl ShadeView {
 /// The accumulating shade pass the samples' depth and shading passes share (built by the
 /// first of them).
 pub fn accumulating(ctx: &BuildCtx, view: &ShadeView) -> Result<std::rc::Rc<ShadePass>> {
-    ctx.shared("accumulation samples", || view.build(ctx))
+    let key = match view.output {
+        ShadeOutput::OitSamples { .. } => "oit accumulation samples",
+        _ => "accumulation samples",
+    };
+    ctx.shared(key, || view.build(ctx))
 }
 
 /// Free `pass` with the last holder of it.

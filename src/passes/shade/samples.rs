@@ -1,8 +1,17 @@
 //! Accumulation samples: one shading pass that draws every sample's depth pre-pass and
 //! its shading (EQUAL-tested, added into the accumulation image), each sample with its own
 //! camera (lens, sub-pixel jitter) and object matrices (motion), from one uniform buffer.
+//!
+//! Each sample is what a single-sample frame with its camera would draw: MASK materials
+//! alpha-test in the pre-pass as in their shading (a depth-only variant of the same shaders),
+//! and translucent draws come after the opaque ones and the background, tested against the
+//! sample's depth without writing it and blended in the single-sample order. They blend within
+//! the sample's own image (the add-pass path, `Features::pingpong`), never with the sum.
 
-use super::{additive, begin_rendering, bind_if_new, Draw, ShadePass, ShadeSetup};
+use super::variant::ShadeVariant;
+use super::{
+    additive, begin_rendering, bind_if_new, cull_mode, draw_variant, Draw, ShadePass, ShadeSetup,
+};
 use crate::camera::View;
 use crate::graph::execute::RecordCtx;
 use crate::scene::Scene;
@@ -72,7 +81,10 @@ pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<Samp
 pub(super) struct AccumState {
     /// Bytes between samples' frame uniforms (a dynamic offset).
     pub(super) stride: u32,
-    pub(super) depth_pipeline: vk::Pipeline,
+    /// The pre-pass pipelines, by (depth-only variant of a MASK draw, or None; cull mode).
+    pub(super) depth_pipelines: Vec<((Option<ShadeVariant>, u32), vk::Pipeline)>,
+    /// Each draw's pre-pass pipeline; None for translucent draws, which write no depth.
+    pub(super) depth_draws: Vec<Option<vk::Pipeline>>,
     pub(super) background_pipeline: vk::Pipeline,
     pub(super) background_layout: vk::PipelineLayout,
     pub(super) pushes: Vec<Vec<ObjectPush>>,
@@ -91,6 +103,10 @@ impl AccumState {
         layout: vk::PipelineLayout,
         d: SampleData,
     ) -> Result<(Buffer, AccumState)> {
+        if !d.pingpong && s.draws.iter().any(|d| d.pipeline != 0) {
+            // Blending into the running sum would weigh the earlier samples by the draw's alpha.
+            anyhow::bail!("translucent accumulation samples need a sample image of their own");
+        }
         let align = gpu.limits().min_uniform_buffer_offset_alignment.max(16) as usize;
         let size = std::mem::size_of::<FrameUniforms>();
         let stride = size.div_ceil(align) * align;
@@ -103,20 +119,7 @@ impl AccumState {
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             "sample frame uniforms",
         )?;
-        let depth_pipeline = gpu.create_graphics_pipeline(&GraphicsDesc {
-            name: "depth pre-pass",
-            vert: crate::shaders::DEPTH_VERT,
-            frag: crate::shaders::DEPTH_FRAG,
-            layout,
-            color_formats: &[],
-            depth_format: Some(s.depth_format),
-            depth_test: Some(vk::CompareOp::GREATER),
-            depth_write: true,
-            blend: None,
-            logic_op: None,
-            input: VertexInput::MeshPosition,
-            cull: vk::CullModeFlags::NONE,
-        })?;
+        let (depth_pipelines, depth_draws) = depth_pipelines(gpu, s, layout)?;
         let (background_layout, background_pipeline) =
             crate::passes::fullscreen::constant_pipeline(
                 gpu,
@@ -149,7 +152,8 @@ impl AccumState {
                 pingpong: d.pingpong,
                 env_background,
                 stride: stride as u32,
-                depth_pipeline,
+                depth_pipelines,
+                depth_draws,
                 background_pipeline,
                 background_layout,
                 pushes: d.pushes,
@@ -165,39 +169,44 @@ impl ShadePass {
         self.accum.as_ref().map_or(0, |a| a.pushes.len())
     }
 
-    /// Sample `sample`'s draws with its matrices: all through `pipeline` (the depth
-    /// pre-pass), or each through its own with its material (`pipeline` None).
-    fn draw_sample(
-        &self,
-        ctx: &RecordCtx,
-        pipeline: Option<vk::Pipeline>,
-        sample: usize,
-    ) -> Result<()> {
+    /// Sample `sample`'s draws of `phase` with its matrices, each through its pipeline.
+    fn draw_sample(&self, ctx: &RecordCtx, phase: Phase, sample: usize) -> Result<()> {
         self.ensure_descriptors(ctx)?;
         let a = self.accum.as_ref().expect("an accumulating shade pass");
-        let dev = &ctx.gpu.device;
-        let cmd = ctx.cmd;
         let mut bound = vk::Pipeline::null();
         unsafe {
-            dev.cmd_bind_descriptor_sets(
-                cmd,
+            ctx.gpu.device.cmd_bind_descriptor_sets(
+                ctx.cmd,
                 vk::PipelineBindPoint::GRAPHICS,
                 self.layout,
                 0,
                 &[self.frame_set],
                 &[a.stride * sample as u32],
             );
-            for (k, d) in self.draws.iter().enumerate() {
-                bind_if_new(ctx, &mut bound, pipeline.unwrap_or(self.draw_pipelines[k]));
-                self.draw(ctx, d, &a.pushes[sample][k], pipeline.is_none())?;
-            }
+        }
+        for (k, d) in self.draws.iter().enumerate() {
+            let (pipeline, materials) = match phase {
+                Phase::Depth => match a.depth_draws[k] {
+                    // A MASK draw's pre-pass reads its material (alpha and base texture).
+                    Some(p) => (p, self.is_mask(d)),
+                    None => continue,
+                },
+                Phase::Opaque if d.pipeline == 0 => (self.draw_pipelines[k], true),
+                Phase::Translucent if d.pipeline != 0 => (self.draw_pipelines[k], true),
+                _ => continue,
+            };
+            bind_if_new(ctx, &mut bound, pipeline);
+            self.draw(ctx, d, &a.pushes[sample][k], materials)?;
         }
         Ok(())
     }
 
+    fn is_mask(&self, d: &Draw) -> bool {
+        self.materials_mask[d.material]
+    }
+
     /// Sample `sample`'s depth pre-pass: clears and fills the depth target.
     pub fn record_depth(&self, ctx: &RecordCtx, sample: usize) -> Result<()> {
-        let a = self.accum.as_ref().expect("an accumulating shade pass");
         let extent = ctx.extent(self.targets.depth, 0);
         let depth = vk::RenderingAttachmentInfo::default()
             .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
@@ -211,13 +220,14 @@ impl ShadePass {
                 },
             });
         begin_rendering(ctx, extent, &[], &depth);
-        self.draw_sample(ctx, Some(a.depth_pipeline), sample)?;
+        self.draw_sample(ctx, Phase::Depth, sample)?;
         unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
         Ok(())
     }
 
     /// Sample `sample`'s shading, added into the accumulation image (cleared first when
-    /// `clear`), the background added where the pre-pass left the far plane.
+    /// `clear`): the opaque draws, the background where the pre-pass left the far plane, then
+    /// the translucent draws (only in a sample image of its own, `pingpong`).
     pub fn record_sample(&self, ctx: &RecordCtx, sample: usize, clear: bool) -> Result<()> {
         let clear = clear || self.accum.as_ref().is_some_and(|a| a.pingpong);
         let a = self.accum.as_ref().expect("an accumulating shade pass");
@@ -242,7 +252,7 @@ impl ShadePass {
             .load_op(vk::AttachmentLoadOp::LOAD)
             .store_op(vk::AttachmentStoreOp::NONE);
         begin_rendering(ctx, extent, &color, &depth);
-        self.draw_sample(ctx, None, sample)?;
+        self.draw_sample(ctx, Phase::Opaque, sample)?;
         if let (Some((p, inv)), Some(env)) = (&a.env_background, &self.env) {
             unsafe {
                 dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.pipeline);
@@ -253,21 +263,102 @@ impl ShadePass {
                 extent,
             };
             p.draw(ctx, area, bytemuck::bytes_of(&inv[sample]));
-            unsafe { dev.cmd_end_rendering(cmd) };
-            return Ok(());
+            // Back to the shading passes' y-flipped viewport.
+            ctx.gpu.set_viewport(cmd, extent);
+        } else {
+            unsafe {
+                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, a.background_pipeline);
+                dev.cmd_push_constants(
+                    cmd,
+                    a.background_layout,
+                    vk::ShaderStageFlags::FRAGMENT,
+                    0,
+                    bytemuck::bytes_of(&a.background),
+                );
+                dev.cmd_draw(cmd, 3, 1, 0, 0);
+            }
         }
-        unsafe {
-            dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, a.background_pipeline);
-            dev.cmd_push_constants(
-                cmd,
-                a.background_layout,
-                vk::ShaderStageFlags::FRAGMENT,
-                0,
-                bytemuck::bytes_of(&a.background),
-            );
-            dev.cmd_draw(cmd, 3, 1, 0, 0);
-            dev.cmd_end_rendering(cmd);
-        }
+        self.draw_sample(ctx, Phase::Translucent, sample)?;
+        unsafe { dev.cmd_end_rendering(cmd) };
         Ok(())
     }
+}
+
+/// Which of a sample's draws `draw_sample` records.
+#[derive(Clone, Copy, PartialEq)]
+enum Phase {
+    /// The depth pre-pass: every draw but the translucent ones.
+    Depth,
+    Opaque,
+    Translucent,
+}
+
+/// The depth pre-pass pipelines and each draw's: the plain position-only one, or for a MASK
+/// material the depth-only variant of its shaders (the same vertex shader as its shading, so
+/// the same depth, and the same alpha test); culled as the draw's shading is, so that a face
+/// its shading skips leaves nothing in the depth either.
+#[allow(clippy::type_complexity)]
+fn depth_pipelines(
+    gpu: &Gpu,
+    s: &ShadeSetup,
+    layout: vk::PipelineLayout,
+) -> Result<(
+    Vec<((Option<ShadeVariant>, u32), vk::Pipeline)>,
+    Vec<Option<vk::Pipeline>>,
+)> {
+    let mut made: Vec<((Option<ShadeVariant>, u32), vk::Pipeline)> = Vec::new();
+    let mut per_draw = Vec::new();
+    let result = (|| -> Result<()> {
+        for d in &s.draws {
+            // Translucent draws write no depth (an OIT pass holds only those).
+            if d.pipeline != 0 || s.oit.is_some() {
+                per_draw.push(None);
+                continue;
+            }
+            let mask = s.materials[d.material].uniforms.alpha[0] == 2.0;
+            let key = (
+                mask.then(|| draw_variant(s, d).depth_only()),
+                cull_mode(s, d).as_raw(),
+            );
+            if let Some((_, p)) = made.iter().find(|(k, _)| *k == key) {
+                per_draw.push(Some(*p));
+                continue;
+            }
+            let mut g = GraphicsDesc {
+                name: "depth pre-pass",
+                vert: crate::shaders::DEPTH_VERT,
+                frag: crate::shaders::DEPTH_FRAG,
+                layout,
+                color_formats: &[],
+                depth_format: Some(s.depth_format),
+                depth_test: Some(vk::CompareOp::GREATER),
+                depth_write: true,
+                blend: None,
+                logic_op: None,
+                input: VertexInput::MeshPosition,
+                cull: vk::CullModeFlags::from_raw(key.1),
+            };
+            let modules = match key.0 {
+                Some(v) => Some(v.modules()?),
+                None => None,
+            };
+            if let (Some(v), Some((vert, frag))) = (key.0, modules.as_ref()) {
+                g.name = "depth pre-pass (alpha test)";
+                g.vert = vert;
+                g.frag = frag;
+                g.input = VertexInput::Attributes(v.attributes());
+            }
+            let p = gpu.create_graphics_pipeline(&g)?;
+            made.push((key, p));
+            per_draw.push(Some(p));
+        }
+        Ok(())
+    })();
+    if let Err(e) = result {
+        for (_, p) in made {
+            unsafe { gpu.device.destroy_pipeline(p, None) };
+        }
+        return Err(e);
+    }
+    Ok((made, per_draw))
 }

@@ -46,6 +46,8 @@ pub struct ShadeVariant {
     pub wide: bool,
     /// Test-only: write (uv, affine u, 2).
     pub show_uv: bool,
+    /// An accumulation sample's depth pre-pass of a MASK material: the alpha test, no colour.
+    pub depth_only: bool,
 }
 
 impl ShadeVariant {
@@ -81,6 +83,22 @@ impl ShadeVariant {
             mirrored: f.counts[1] == 1,
             wide: f.counts[2] == 1,
             show_uv: m.surface[3] == 1.0,
+            depth_only: false,
+        }
+    }
+
+    /// The depth pre-pass variant of this (MASK) variant: what its alpha reads (the mapping
+    /// and the base texture), discarding as the shading does, with no colour output.
+    pub fn depth_only(&self) -> Self {
+        ShadeVariant {
+            mapping: self.mapping,
+            affine: self.affine,
+            texture: self.texture,
+            unlit: true,
+            alpha: self.alpha,
+            mirrored: self.mirrored,
+            depth_only: true,
+            ..Default::default()
         }
     }
 
@@ -104,6 +122,7 @@ impl ShadeVariant {
             ("MIRRORED", b(self.mirrored)),
             ("WIDE", b(self.wide)),
             ("SHOW_UV", b(self.show_uv)),
+            ("DEPTH_ONLY", b(self.depth_only)),
         ]
         .into_iter()
         .collect()
@@ -173,6 +192,7 @@ impl ShadeVariant {
                     mirrored: next(2) == 1,
                     wide: next(2) == 1,
                     show_uv: next(2) == 1,
+                    depth_only: next(2) == 1,
                 }
             })
             .collect()
