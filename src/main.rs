@@ -211,6 +211,10 @@ struct BenchCmd {
     /// The largest N of --convergence (a power of two).
     #[arg(long, default_value_t = 256, requires = "convergence")]
     max_samples: u32,
+    /// Seeds per row of --convergence: each row's RMSE is the root mean square over them
+    /// (one seed's error is one draw of a random variable).
+    #[arg(long, default_value_t = 1, requires = "convergence")]
+    seeds: u32,
     /// Time the scene at 1 and at N samples, frames alternated: the accumulation's cost
     /// per sample against the main pass.
     #[arg(long, value_name = "N")]
@@ -261,7 +265,7 @@ impl BenchCmd {
         } else if let Some(n) = self.accum_overhead {
             bench::accum_overhead::bench_accum_overhead(&args, n)
         } else if self.convergence {
-            bench::convergence::bench_convergence(&args, self.max_samples)
+            bench::convergence::bench_convergence(&args, self.max_samples, self.seeds)
         } else if self.transparency {
             bench::transparency::bench_transparency(&args)
         } else {

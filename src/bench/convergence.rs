@@ -30,7 +30,17 @@ pub const PATTERNS: [crate::scene::SamplePattern; 5] = [
 
 /// Render `scene` with N = 1, 2, 4, ... `max` samples of each pattern and compare each with a
 /// reference of `16 * max` halton samples (seed + 1, so it shares no samples with the runs).
-pub fn convergence_rows(gpu: &Gpu, scene: &Scene, max: u32) -> Result<Vec<ConvergenceRow>> {
+///
+/// With `seeds` > 1 each row is over that many seeds (seed, seed + 2, seed + 4, ...: never the
+/// reference's): the root mean square of their RMSEs, the mean of the rest. One seed's RMSE is
+/// one draw of a random variable (a seed is a randomisation: random's points, Owen's
+/// scrambles, the rotations), and on a scene of few edge pixels those draws spread widely.
+pub fn convergence_rows(
+    gpu: &Gpu,
+    scene: &Scene,
+    max: u32,
+    seeds: u32,
+) -> Result<Vec<ConvergenceRow>> {
     let mut reference = scene.clone();
     reference.output.samples = 16 * max;
     reference.output.pattern = crate::scene::SamplePattern::Halton;
@@ -44,21 +54,30 @@ pub fn convergence_rows(gpu: &Gpu, scene: &Scene, max: u32) -> Result<Vec<Conver
     for p in PATTERNS {
         let mut n = 1;
         while n <= max {
-            let mut s = scene.clone();
-            s.output.samples = n;
-            s.output.pattern = p;
-            let r = Renderer::new(gpu, &s)?;
-            r.run()?; // warm-up (the driver compiles shaders at the first submit)
-            let stats = r.run()?;
-            let img = r.read_output()?;
-            let c = metrics::compare(&ref_img, &img).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let (mut gpu_ms, mut mse, mut psnr, mut flip) = (0.0, 0.0, 0.0, 0.0);
+            for k in 0..seeds.max(1) {
+                let mut s = scene.clone();
+                s.output.samples = n;
+                s.output.pattern = p;
+                s.output.seed = scene.output.seed.wrapping_add(2 * k as u64);
+                let r = Renderer::new(gpu, &s)?;
+                r.run()?; // warm-up (the driver compiles shaders at the first submit)
+                let stats = r.run()?;
+                let img = r.read_output()?;
+                let c = metrics::compare(&ref_img, &img).map_err(|e| anyhow::anyhow!("{e}"))?;
+                gpu_ms += stats.gpu_total_ms;
+                mse += c.rmse * c.rmse;
+                psnr += c.psnr;
+                flip += c.mean_flip;
+            }
+            let k = seeds.max(1) as f64;
             rows.push(ConvergenceRow {
                 samples: n,
                 pattern: p.as_str().to_string(),
-                gpu_ms: stats.gpu_total_ms,
-                rmse: c.rmse,
-                psnr: c.psnr,
-                flip: c.mean_flip,
+                gpu_ms: gpu_ms / k,
+                rmse: (mse / k).sqrt(),
+                psnr: psnr / k,
+                flip: flip / k,
             });
             n *= 2;
         }
@@ -86,10 +105,13 @@ pub fn convergence_fit(rows: &[ConvergenceRow], pattern: &str) -> (f64, f64) {
 }
 
 /// `bench --convergence`: rows printed and written (JSON), fitted slopes, an SVG plot.
-pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
+pub fn bench_convergence(a: &BenchArgs, max: u32, seeds: u32) -> Result<u8> {
     let scene = a.load_scene(a.scene.as_deref())?;
     if max == 0 || !max.is_power_of_two() {
         return Err(InputError("--max-samples: must be a power of two".into()).into());
+    }
+    if seeds == 0 {
+        return Err(InputError("--seeds: must be at least 1".into()).into());
     }
     if !scene.output.antialias && scene.camera.aperture == 0.0 && !scene.has_motion() {
         return Err(InputError(format!(
@@ -99,9 +121,9 @@ pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
         .into());
     }
     let gpu = open_gpu(a.validate, &a.device)?;
-    let rows = convergence_rows(&gpu, &scene, max)?;
+    let rows = convergence_rows(&gpu, &scene, max, seeds)?;
     println!(
-        "device: {} ({}); {}x{}, reference {} halton samples",
+        "device: {} ({}); {}x{}, reference {} halton samples, {seeds} seed(s) a row",
         gpu.name,
         gpu.driver,
         scene.output.width,
@@ -149,7 +171,7 @@ pub fn bench_convergence(a: &BenchArgs, max: u32) -> Result<u8> {
         let v = serde_json::json!({
             "device": gpu.name, "driver": gpu.driver,
             "width": scene.output.width, "height": scene.output.height,
-            "reference_samples": 16 * max, "rows": rows, "fits": fits,
+            "reference_samples": 16 * max, "seeds": seeds, "rows": rows, "fits": fits,
         });
         image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }
