@@ -6,6 +6,7 @@ use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::vk::Gpu;
 use crate::{image_io, metrics, InputError};
+use super::output::say;
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -122,7 +123,8 @@ pub fn bench_convergence(a: &BenchArgs, max: u32, seeds: u32) -> Result<u8> {
     }
     let gpu = open_gpu(a.validate, &a.device)?;
     let rows = convergence_rows(&gpu, &scene, max, seeds)?;
-    println!(
+    say!(
+        a,
         "device: {} ({}); {}x{}, reference {} halton samples, {seeds} seed(s) a row",
         gpu.name,
         gpu.driver,
@@ -131,7 +133,7 @@ pub fn bench_convergence(a: &BenchArgs, max: u32, seeds: u32) -> Result<u8> {
         16 * max
     );
     for r in &rows {
-        println!("{}", serde_json::to_string(r)?);
+        say!(a, "{}", serde_json::to_string(r)?);
     }
     let target = rows
         .iter()
@@ -142,7 +144,8 @@ pub fn bench_convergence(a: &BenchArgs, max: u32, seeds: u32) -> Result<u8> {
         let (slope, b) = convergence_fit(&rows, p.as_str());
         // Samples the fitted line needs to reach random's error at the largest N.
         let needed = ((target.ln() - b) / slope).exp();
-        println!(
+        say!(
+            a,
             "{:<10} slope {slope:+.3}  reaches random's {max}-sample RMSE {target:.5} at ~{needed:.1} samples",
             p.as_str()
         );
@@ -161,19 +164,15 @@ pub fn bench_convergence(a: &BenchArgs, max: u32, seeds: u32) -> Result<u8> {
     );
     let svg = super::plot::convergence_svg(&rows, &title)?;
     let svg_path = a
-        .json
-        .as_ref()
+        .json_file()
         .map(|j| j.with_extension("svg"))
         .unwrap_or_else(|| PathBuf::from("convergence.svg"));
     image_io::write_bytes_atomic(&svg_path, svg.as_bytes())?;
-    println!("plot: {}", svg_path.display());
-    if let Some(path) = &a.json {
-        let v = serde_json::json!({
-            "device": gpu.name, "driver": gpu.driver,
-            "width": scene.output.width, "height": scene.output.height,
-            "reference_samples": 16 * max, "seeds": seeds, "rows": rows, "fits": fits,
-        });
-        image_io::write_bytes_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
-    }
+    say!(a, "plot: {}", svg_path.display());
+    let v = serde_json::json!({
+        "width": scene.output.width, "height": scene.output.height,
+        "reference_samples": 16 * max, "seeds": seeds, "rows": rows, "fits": fits,
+    });
+    a.write_json(&gpu, "convergence", &scene.path, v)?;
     Ok(validation_status(&gpu))
 }
