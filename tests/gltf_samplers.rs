@@ -16,7 +16,7 @@ const BASE: [[u8; 4]; 4] = [
 /// The normal texture's texel (x, y) of a 4 x 4 map: columns tilted alternately towards +x
 /// and -x in tangent space (x only, so the bitangent's sign does not enter).
 fn normal_texel(x: usize, _y: usize) -> [u8; 4] {
-    if x % 2 == 0 {
+    if x.is_multiple_of(2) {
         [230, 128, 200, 255]
     } else {
         [25, 128, 200, 255]
