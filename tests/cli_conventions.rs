@@ -507,14 +507,21 @@ fn bench_quiet_and_json_to_standard_output() {
     assert_eq!(v["schema"], "specula-bench/2");
     assert_eq!(v["study"], "frame");
     assert_eq!(v["frames"], 3);
-    assert!(v["scene_hash"].as_str().is_some_and(|h| !h.is_empty()), "{v}");
+    assert!(
+        v["scene_hash"].as_str().is_some_and(|h| !h.is_empty()),
+        "{v}"
+    );
     let passes = v["passes"].as_array().unwrap();
     assert!(passes.iter().any(|p| p["name"] == "shade"), "{v}");
     let cmp = v["comparisons"].as_array().unwrap();
     assert_eq!(cmp.len(), 1, "{v}");
     assert_eq!(cmp[0]["against"], "versus");
     let rows = cmp[0]["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), passes.len(), "one verdict per measured quantity: {v}");
+    assert_eq!(
+        rows.len(),
+        passes.len(),
+        "one verdict per measured quantity: {v}"
+    );
     for r in rows {
         let verdict = r["change"]["verdict"].as_str().unwrap_or_default();
         assert!(
@@ -524,9 +531,15 @@ fn bench_quiet_and_json_to_standard_output() {
     }
     let out = with(&["--sweep", "camera.fov_y=40,60", "--json", "-"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
-    assert_eq!((v["schema"].as_str(), v["study"].as_str()), (Some("specula-bench/2"), Some("sweep")));
+    assert_eq!(
+        (v["schema"].as_str(), v["study"].as_str()),
+        (Some("specula-bench/2"), Some("sweep"))
+    );
     assert_eq!(v["rows"].as_array().map(Vec::len), Some(2), "{v}");
-    assert!(v["device"].as_str().is_some() && v["revision"].as_str().is_some(), "{v}");
+    assert!(
+        v["device"].as_str().is_some() && v["revision"].as_str().is_some(),
+        "{v}"
+    );
 }
 
 #[test]

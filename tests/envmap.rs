@@ -643,7 +643,10 @@ mesh = "sphere"
     // A shown environment is drawn by the shading pass itself, first: no pass of its own,
     // and a colour environment has no image at all (the set's image slots stay empty).
     let shown = plan_summary(&format!("{base}\n[environment]\ncolor = [1.0, 0.0, 0.0]\n"));
-    assert_eq!(shown, none, "a shown colour environment adds no pass or image");
+    assert_eq!(
+        shown, none,
+        "a shown colour environment adds no pass or image"
+    );
     // A lat-long map read as a cube: six face passes and the cube's mips.
     let ll = out("plan-latlong.png");
     image_io::save(&ll, &img(16, 8, |x, _| [x as f32 / 15.0, 0.0, 0.0, 1.0])).unwrap();

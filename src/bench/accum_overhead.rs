@@ -1,10 +1,10 @@
 //! `bench --accum-overhead N`: what accumulation costs per sample against the main pass.
 
+use super::output::say;
 use super::{summary, BenchArgs};
 use crate::cli::{open_gpu, validation_status};
 use crate::render::Renderer;
 use crate::InputError;
-use super::output::say;
 use anyhow::Result;
 
 /// `bench --accum-overhead N`: the scene at 1 sample and at N samples, frames alternated in one
@@ -58,7 +58,11 @@ pub fn bench_accum_overhead(a: &BenchArgs, samples: u32) -> Result<u8> {
     say!(
         a,
         "device: {} ({}); {}x{}, {} frame pairs, {samples} samples",
-        gpu.name, gpu.driver, scene.output.width, scene.output.height, a.frames
+        gpu.name,
+        gpu.driver,
+        scene.output.width,
+        scene.output.height,
+        a.frames
     );
     say!(a, "main pass (1 sample)                 {m:>9.3} ms median");
     say!(a, "per sample (depth + accumulate + resolve/{samples}) {p:>9.3} ms median (resolve {rs:.3} ms)");

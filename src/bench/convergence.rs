@@ -1,12 +1,12 @@
 //! `bench --convergence`: error against samples and GPU time for each sample pattern.
 
+use super::output::say;
 use super::BenchArgs;
 use crate::cli::{open_gpu, validation_status};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::vk::Gpu;
 use crate::{image_io, metrics, InputError};
-use super::output::say;
 use anyhow::Result;
 use std::path::PathBuf;
 

@@ -1,12 +1,12 @@
 //! `bench --mirror-sizes`: a curved mirror's cube face size against the GPU time of its
 //! pre-pass and the error of its reflection.
 
+use super::output::say;
 use super::{summary, BenchArgs};
 use crate::cli::{open_gpu, validation_status};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::{image_io, metrics, InputError};
-use super::output::say;
 use anyhow::Result;
 
 /// The cube face sizes `bench --mirror-sizes` forces; the last is the reference.
@@ -85,7 +85,12 @@ pub fn bench_mirror_sizes(a: &BenchArgs) -> Result<u8> {
     say!(
         a,
         "{:>6} {:>12} {:>10} {:>10} {:>10} {:>10}",
-        "size", "pre-pass ms", "mips ms", "rmse", "psnr dB", "flip"
+        "size",
+        "pre-pass ms",
+        "mips ms",
+        "rmse",
+        "psnr dB",
+        "flip"
     );
     let mut rows = Vec::new();
     for (size, prepass_ms, mips_ms, image) in &timed {
@@ -93,7 +98,9 @@ pub fn bench_mirror_sizes(a: &BenchArgs) -> Result<u8> {
         say!(
             a,
             "{size:>6} {prepass_ms:>12.3} {mips_ms:>10.3} {:>10.5} {:>10.2} {:>10.5}",
-            e.rmse, e.psnr, e.mean_flip
+            e.rmse,
+            e.psnr,
+            e.mean_flip
         );
         rows.push(MirrorSizeRow {
             size: *size,

@@ -22,9 +22,9 @@ use crate::graph::{self, execute::FrameStats};
 use crate::render::Renderer;
 use crate::{image_io, InputError};
 use anyhow::Result;
+use output::say;
 use std::path::PathBuf;
 use std::time::Instant;
-use output::say;
 use trace::TracedFrame;
 
 pub struct BenchArgs {
@@ -175,8 +175,14 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     }
     let modules = crate::shader_compile::modules_compiled();
     say!(a, "graph compile: {compile_us:.1} us (this scene), {compile_200_us:.1} us (synthetic 200 passes)");
-    say!(a, "prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms");
-    say!(a, "shading modules translated at run time: {modules} (one per stage and variant)");
+    say!(
+        a,
+        "prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms"
+    );
+    say!(
+        a,
+        "shading modules translated at run time: {modules} (one per stage and variant)"
+    );
     say!(
         a,
         "image memory: {:.2} MiB",
@@ -203,7 +209,12 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
             eprintln!("warning: baseline {name} is of another scene (hash {} here {hash}): the comparison is across scenes", base.hash);
         }
         let title = format!("against baseline {name} (change of the median, 95% interval):");
-        comparisons.push(("baseline", name.clone(), title, comparison(&base.series, &series, a.threshold)));
+        comparisons.push((
+            "baseline",
+            name.clone(),
+            title,
+            comparison(&base.series, &series, a.threshold),
+        ));
     }
     if let (Some(other), Some(path)) = (&other_frames, &a.versus) {
         let title = format!(
@@ -243,9 +254,10 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         if a.talk() {
             print_comparison(rows);
         }
-        regressed |= rows
-            .iter()
-            .any(|r| r.change.is_some_and(|c| c.verdict == compare::Verdict::Regressed));
+        regressed |= rows.iter().any(|r| {
+            r.change
+                .is_some_and(|c| c.verdict == compare::Verdict::Regressed)
+        });
     }
     a.emit_json(&text)?;
     drop(versus);

@@ -3,13 +3,13 @@
 //! (p50, p5, p95, MAD over the measured frames), its most expensive pass, and with
 //! `--reference IMAGE` the render's RMSE, PSNR and mean FLIP against that image.
 
+use super::output::say;
 use super::{measure, series_of, stats::Spread, BenchArgs, GPU_TOTAL};
 use crate::cli::{open_gpu, validation_status};
 use crate::image_io::{self, Rgba32f};
 use crate::metrics::{self, ErrorStats};
 use crate::render::Renderer;
 use crate::InputError;
-use super::output::say;
 use anyhow::Result;
 use std::path::Path;
 

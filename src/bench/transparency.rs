@@ -1,5 +1,6 @@
 //! `bench --transparency`: sorted translucency against weighted blended OIT, cost and error.
 
+use super::output::say;
 use super::{summary, BenchArgs};
 use crate::cli::{open_gpu, validation_status};
 use crate::graph::execute::FrameStats;
@@ -7,7 +8,6 @@ use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::vk::Gpu;
 use crate::InputError;
-use super::output::say;
 use anyhow::Result;
 
 /// One variant of `bench --transparency`: median GPU ms per pass name, and its image.
@@ -114,7 +114,10 @@ pub fn bench_transparency(a: &BenchArgs) -> Result<u8> {
     say!(
         a,
         "{:<10} {:>16} {:>12} {:>14}",
-        "mode", "translucent ms", "shade ms", "gpu total ms"
+        "mode",
+        "translucent ms",
+        "shade ms",
+        "gpu total ms"
     );
     for (name, ms, r) in [
         ("opaque", 0.0, &base),
@@ -137,7 +140,9 @@ pub fn bench_transparency(a: &BenchArgs) -> Result<u8> {
     say!(
         a,
         "weighted against sorted: rmse {:.5}, psnr {:.2} dB, mean FLIP {:.5}",
-        e.rmse, e.psnr, e.mean_flip
+        e.rmse,
+        e.psnr,
+        e.mean_flip
     );
     let v = serde_json::json!({
         "width": scene.output.width, "height": scene.output.height, "frames": a.frames,
