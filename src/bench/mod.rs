@@ -182,7 +182,10 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         a,
         "prepare (scene to ready-to-run, once per scene): {prepare_ms:.1} ms"
     );
-    say!(a, "shading modules translated at run time: {modules} (one per stage and variant); graphics pipelines created: {pipelines}");
+    say!(
+        a,
+        "shading modules translated at run time: {modules} (one per stage and variant); graphics pipelines created: {pipelines}"
+    );
     say!(
         a,
         "image memory: {:.2} MiB",
