@@ -771,13 +771,20 @@ fn draw_variant(s: &ShadeSetup, d: &Draw) -> ShadeVariant {
         Some(_) => m.uniforms.reflection[1] as u32,
         None => 0,
     };
-    ShadeVariant::of(
-        &s.frame,
-        &m.uniforms,
-        m.texture.is_some(),
-        reflect,
-        s.oit.is_some(),
-    )
+    // With its back faces culled, every fragment of a draw whose model keeps the winding
+    // faces the eye by winding, so the two-sided flip never fires (a mirrored view culls the
+    // other faces and flips the test with them); a model that turns the winding over keeps it.
+    let keeps_winding = glam::Mat4::from_cols_array_2d(&d.push.model).determinant() >= 0.0;
+    ShadeVariant {
+        one_sided: d.cull_back && keeps_winding,
+        ..ShadeVariant::of(
+            &s.frame,
+            &m.uniforms,
+            m.texture.is_some(),
+            reflect,
+            s.oit.is_some(),
+        )
+    }
 }
 
 /// One pipeline per (state, shader variant) the draws use, and each draw's.

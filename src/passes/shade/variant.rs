@@ -48,6 +48,8 @@ pub struct ShadeVariant {
     pub show_uv: bool,
     /// An accumulation sample's depth pre-pass of a MASK material: the alpha test, no colour.
     pub depth_only: bool,
+    /// The draw culls its back faces, so every fragment faces the eye: no two-sided flip.
+    pub one_sided: bool,
 }
 
 impl ShadeVariant {
@@ -84,6 +86,7 @@ impl ShadeVariant {
             wide: f.counts[2] == 1,
             show_uv: m.surface[3] == 1.0,
             depth_only: false,
+            one_sided: false,
         }
     }
 
@@ -123,6 +126,7 @@ impl ShadeVariant {
             ("WIDE", b(self.wide)),
             ("SHOW_UV", b(self.show_uv)),
             ("DEPTH_ONLY", b(self.depth_only)),
+            ("ONE_SIDED", b(self.one_sided)),
         ]
         .into_iter()
         .collect()
@@ -193,6 +197,7 @@ impl ShadeVariant {
                     wide: next(2) == 1,
                     show_uv: next(2) == 1,
                     depth_only: next(2) == 1,
+                    one_sided: next(2) == 1,
                 }
             })
             .collect()
