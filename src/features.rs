@@ -21,6 +21,9 @@ pub struct RenderOptions {
     /// Forces the curved mirrors' cube face size (`specula bench --mirror-sizes`); None sizes
     /// each from its mirror on screen (`mirror::mirror_face_size`).
     pub mirror_face_size: Option<u32>,
+    /// The output's readback staging buffer, in bytes (`SPECULA_READBACK_BAND`, for tests of
+    /// the banded readback); None, `frame::memory::READBACK_BAND_BYTES`.
+    pub readback_band_bytes: Option<u64>,
 }
 
 impl RenderOptions {
@@ -31,6 +34,10 @@ impl RenderOptions {
         RenderOptions {
             force_mip_fallback: on("SPECULA_MIP_FALLBACK"),
             force_accum_pingpong: on("SPECULA_ACCUM_PINGPONG"),
+            readback_band_bytes: std::env::var("SPECULA_READBACK_BAND")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .filter(|&b| b > 0),
             ..Default::default()
         }
     }

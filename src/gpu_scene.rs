@@ -283,17 +283,26 @@ pub struct MeshRef {
 
 impl GpuMesh {
     pub fn new(gpu: &Gpu, vertices: &[Vertex], indices: &[u32], name: &str) -> Result<Self> {
+        let v = gpu.upload_buffer(
+            bytemuck::cast_slice(vertices),
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            &format!("{name} vertices"),
+        )?;
+        let i = gpu.upload_buffer(
+            bytemuck::cast_slice(indices),
+            vk::BufferUsageFlags::INDEX_BUFFER,
+            &format!("{name} indices"),
+        );
+        let i = match i {
+            Ok(i) => i,
+            Err(e) => {
+                gpu.destroy_buffer(v);
+                return Err(e);
+            }
+        };
         Ok(GpuMesh {
-            vertices: gpu.upload_buffer(
-                bytemuck::cast_slice(vertices),
-                vk::BufferUsageFlags::VERTEX_BUFFER,
-                &format!("{name} vertices"),
-            )?,
-            indices: gpu.upload_buffer(
-                bytemuck::cast_slice(indices),
-                vk::BufferUsageFlags::INDEX_BUFFER,
-                &format!("{name} indices"),
-            )?,
+            vertices: v,
+            indices: i,
             index_count: indices.len() as u32,
         })
     }

@@ -635,17 +635,19 @@ pub fn save_png8_with(
     save_png_rows(path, img.width, img.height, prov, |y, row| {
         let y = y as usize;
         row.extend_from_slice(img.pixels[y * w..(y + 1) * w].as_flattened());
+        Ok(())
     })
 }
 
 /// Writes an 8-bit RGBA PNG whose rows `row(y, buf)` appends (4 bytes a pixel) to an empty
-/// `buf`, one at a time: a large image needs no second copy of itself, only a row.
+/// `buf`, one at a time, top to bottom: a large image needs no second copy of itself, only
+/// a row. An error of `row` ends the write (nothing is left at `path`).
 pub fn save_png_rows(
     path: &Path,
     width: u32,
     height: u32,
     prov: Option<&Provenance>,
-    mut row: impl FnMut(u32, &mut Vec<u8>),
+    mut row: impl FnMut(u32, &mut Vec<u8>) -> Result<(), String>,
 ) -> Result<(), ImageError> {
     check_size(path, width, height, width as usize * height as usize)?;
     write_atomic(path, "PNG", |w| {
@@ -668,7 +670,7 @@ pub fn save_png_rows(
         let mut buf = Vec::with_capacity(width as usize * 4);
         for y in 0..height {
             buf.clear();
-            row(y, &mut buf);
+            row(y, &mut buf)?;
             if buf.len() != width as usize * 4 {
                 return Err(format!(
                     "row {y} has {} bytes, not {}",
@@ -694,24 +696,90 @@ pub fn save_exr_with(
     img: &Rgba32f,
     prov: Option<&Provenance>,
 ) -> Result<(), ImageError> {
+    check_size(path, img.width, img.height, img.pixels.len())?;
+    let w = img.width as usize;
+    save_exr_rows(path, img.width, img.height, prov, |y, row| {
+        let y = y as usize;
+        row.extend_from_slice(&img.pixels[y * w..(y + 1) * w]);
+        Ok(())
+    })
+}
+
+/// Writes linear f32 RGBA as OpenEXR (ZIP, scan lines) whose rows `row(y, buf)` appends to
+/// an empty `buf`, one at a time, top to bottom, as the blocks are made (compressed in
+/// parallel, a few blocks at a time): a large image needs no float copy of itself. The bytes
+/// are those the exr crate writes from a whole image. An error of `row` ends the write.
+pub fn save_exr_rows(
+    path: &Path,
+    width: u32,
+    height: u32,
+    prov: Option<&Provenance>,
+    mut row: impl FnMut(u32, &mut Vec<[f32; 4]>) -> Result<(), String>,
+) -> Result<(), ImageError> {
+    use exr::block::writer::ChunksWriter as _;
     use exr::prelude::{Encoding, Image, SpecificChannels, Vec2, WritableImage};
 
-    check_size(path, img.width, img.height, img.pixels.len())?;
-    let width = img.width as usize;
-    let channels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
-        let [r, g, b, a] = img.pixels[y * width + x];
-        (r, g, b, a)
-    });
-    let mut image = Image::from_encoded_channels(
-        (width, img.height as usize),
-        Encoding::SMALL_LOSSLESS,
-        channels,
-    );
+    check_size(path, width, height, width as usize * height as usize)?;
+    // The headers the crate makes for such an image (its pixels are never asked for).
+    let channels = SpecificChannels::rgba(|_: Vec2<usize>| (0.0f32, 0.0f32, 0.0f32, 0.0f32));
+    let size = (width as usize, height as usize);
+    let mut image = Image::from_encoded_channels(size, Encoding::SMALL_LOSSLESS, channels);
     if let Some(p) = prov {
         p.set_exr_attributes(&mut image.layer_data.attributes);
     }
+    let headers = image.write().infer_meta_data();
+    // Where each of R, G, B, A goes among the header's (sorted) channels.
+    let order: Vec<usize> = headers[0]
+        .channels
+        .list
+        .iter()
+        .map(|c| match c.name.to_string().as_str() {
+            "R" => 0,
+            "G" => 1,
+            "B" => 2,
+            _ => 3,
+        })
+        .collect();
     write_atomic(path, "EXR", |w| {
-        image.write().to_buffered(w).map_err(|e| e.to_string())
+        let mut failed = None;
+        let mut line = Vec::with_capacity(width as usize);
+        let written = exr::block::write(w, headers, true, |meta, chunks| {
+            // Each block: its lines one after another, each line its channels one after
+            // another, samples in native byte order (as the crate lays out what it encodes).
+            let blocks = meta.collect_ordered_block_data(|block| {
+                let (x, y0) = (block.pixel_position.0, block.pixel_position.1);
+                let (bw, bh) = (block.pixel_size.0, block.pixel_size.1);
+                let mut bytes = Vec::with_capacity(bw * bh * 16);
+                for y in y0..y0 + bh {
+                    line.clear();
+                    if failed.is_none() {
+                        if let Err(e) = row(y as u32, &mut line) {
+                            failed = Some(e);
+                        } else if line.len() != width as usize {
+                            failed = Some(format!("row {y} has {} pixels, not {width}", line.len()));
+                        }
+                    }
+                    if failed.is_some() {
+                        // A block of the wrong size ends the write; the error is ours.
+                        return Vec::new();
+                    }
+                    for &c in &order {
+                        for p in &line[x..x + bw] {
+                            bytes.extend_from_slice(&p[c].to_ne_bytes());
+                        }
+                    }
+                }
+                bytes
+            });
+            // As the crate's own writer does (the progress is not reported).
+            chunks
+                .on_progress(|_| {})
+                .compress_all_blocks_parallel(&meta, blocks)
+        });
+        match (failed, written) {
+            (Some(e), _) => Err(e),
+            (None, r) => r.map_err(|e| e.to_string()),
+        }
     })
 }
 
@@ -1026,6 +1094,38 @@ mod tests {
         assert_eq!(img.pixels[2], [1.0, -3.0, 1e6, 1.0]);
         assert_eq!(img.pixels[3], [0.0; 4]);
         assert_eq!(sanitize(&mut img), 0);
+    }
+
+    /// The row writer makes the file the exr crate makes from the whole image: several ZIP
+    /// blocks of 16 lines, the last one short, NaN, infinities and -0 kept.
+    #[test]
+    fn exr_rows_write_the_bytes_of_the_crates_whole_image_writer() {
+        use exr::prelude::{Encoding, Image, SpecificChannels, Vec2, WritableImage};
+        let (w, h) = (37usize, 41usize);
+        let img = Rgba32f {
+            width: w as u32,
+            height: h as u32,
+            pixels: (0..w * h)
+                .map(|i| {
+                    let t = i as f32;
+                    let odd = [f32::NAN, f32::INFINITY, -0.0, 1e-40][i % 4];
+                    [t * 0.25, -t, odd, (t * 0.37).sin()]
+                })
+                .collect(),
+        };
+        let dir = scratch_dir("exr-rows");
+        save_exr(&dir.join("rows.exr"), &img).unwrap();
+        let channels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
+            let [r, g, b, a] = img.pixels[y * w + x];
+            (r, g, b, a)
+        });
+        Image::from_encoded_channels((w, h), Encoding::SMALL_LOSSLESS, channels)
+            .write()
+            .to_file(dir.join("whole.exr"))
+            .unwrap();
+        let rows = fs::read(dir.join("rows.exr")).unwrap();
+        assert!(rows == fs::read(dir.join("whole.exr")).unwrap());
+        fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -243,6 +243,17 @@ impl Prepared {
         self.passes.iter().flatten().find_map(|p| p.readback())
     }
 
+    /// The band of output rows that holds row `y`, after a run: (its first row, its bytes),
+    /// read through the output pass's staging buffer.
+    pub fn read_rows(&self, gpu: &Gpu, y: u32) -> Result<(u32, &[u8])> {
+        let exec = self.exec.as_ref().expect("an executor");
+        self.passes
+            .iter()
+            .flatten()
+            .find_map(|p| p.read_rows(gpu, exec, &self.desc, y))
+            .expect("an output pass")
+    }
+
     /// Image memory the plan allocated, in bytes.
     pub fn image_bytes(&self) -> u64 {
         self.exec.as_ref().map_or(0, |e| e.image_bytes)

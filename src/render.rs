@@ -4,7 +4,7 @@
 
 use crate::assets::{self, Assets};
 use crate::features::{DeviceCaps, Features, RenderOptions};
-use crate::frame::{self, FrameLayout};
+use crate::frame::{self, memory, FrameLayout};
 use crate::gpu_scene::{DrawList, GpuScene};
 use crate::graph::execute::FrameStats;
 use crate::graph::{FrameDesc, Plan};
@@ -52,7 +52,8 @@ impl<'g> Renderer<'g> {
             .filter_map(|m| scene.objects[m.object].material)
             .collect();
         let draws = DrawList::new(scene, assets, &features, &layout.textures, &mirrored);
-        let gpu_scene = GpuScene::upload(gpu, assets, draws)?;
+        check_memory(gpu, scene, &memory::estimate(scene, assets, &layout, &draws))?;
+        let gpu_scene = GpuScene::upload(gpu, assets, draws).map_err(|e| out_of_memory(scene, e))?;
         let graph = NodeGraph {
             desc: layout.desc.clone(),
             nodes: std::mem::take(&mut layout.nodes),
@@ -67,7 +68,7 @@ impl<'g> Renderer<'g> {
             Ok(p) => p,
             Err(e) => {
                 gpu_scene.destroy(gpu);
-                return Err(e);
+                return Err(out_of_memory(scene, e));
             }
         };
         Ok(Renderer {
@@ -118,58 +119,63 @@ impl<'g> Renderer<'g> {
         self.prepared().run_with_progress(self.gpu, chunk, progress)
     }
 
-    fn readback(&self) -> &[u8] {
-        self.prepared().readback().expect("an output pass")
+    /// The output as stored, after [`Renderer::run`]: the stored bits (sRGB-encoded,
+    /// `R8G8B8A8_SRGB`) when the scene works on them, else the colour image; (format, width,
+    /// height), the format's rows as [`Renderer::stored_row`] gives them.
+    pub fn stored_format(&self) -> (vk::Format, u32, u32) {
+        match self.layout.bits {
+            Some(bits) => {
+                let d = self.layout.desc.image(bits);
+                (vk::Format::R8G8B8A8_SRGB, d.width, d.height)
+            }
+            None => {
+                let d = self.layout.desc.image(self.layout.color);
+                (d.format, d.width, d.height)
+            }
+        }
+    }
+
+    /// Row `y` of the stored output, after [`Renderer::run`]: the output is read back a band
+    /// of rows at a time, so writers that go through it in order need no copy of the whole
+    /// image.
+    pub fn stored_row(&self, y: u32) -> Result<&[u8]> {
+        let (format, width, _) = self.stored_format();
+        let texel = crate::graph::format_texel_bytes(format).expect("an output format") as usize;
+        let row = width as usize * texel;
+        let (first, band) = self.prepared().read_rows(self.gpu, y)?;
+        let start = (y - first) as usize * row;
+        Ok(&band[start..start + row])
     }
 
     /// The output image as linear float, after [`Renderer::run`].
     pub fn read_output(&self) -> Result<Rgba32f> {
-        let bytes = self.readback();
-        if let Some(bits) = self.layout.bits {
-            // The stored bits are sRGB-encoded colour: decode them as such.
-            let d = self.layout.desc.image(bits);
-            return Ok(decode_texels(
-                vk::Format::R8G8B8A8_SRGB,
-                d.width,
-                d.height,
-                bytes,
-            ));
+        let (format, width, height) = self.stored_format();
+        let mut pixels = Vec::with_capacity(width as usize * height as usize);
+        for y in 0..height {
+            pixels.extend(decode_texels(format, width, 1, self.stored_row(y)?).pixels);
         }
-        let d = self.layout.desc.image(self.layout.color);
-        Ok(decode_texels(d.format, d.width, d.height, bytes))
-    }
-
-    /// The output as stored, for writers that convert it a band at a time instead of holding
-    /// a float copy of the whole image: the stored bits (sRGB-encoded, `R8G8B8A8_SRGB`) when
-    /// the scene works on them, else the colour image; (format, width, height, bytes).
-    pub fn stored_output(&self) -> (vk::Format, u32, u32, &[u8]) {
-        if let Some(bits) = self.layout.bits {
-            let d = self.layout.desc.image(bits);
-            return (
-                vk::Format::R8G8B8A8_SRGB,
-                d.width,
-                d.height,
-                self.readback(),
-            );
-        }
-        let d = self.layout.desc.image(self.layout.color);
-        (d.format, d.width, d.height, self.readback())
+        Ok(Rgba32f {
+            width,
+            height,
+            pixels,
+        })
     }
 
     /// The 8-bit output's stored bits (what the PNG holds), when the scene works on them
     /// (overlays); None otherwise.
     pub fn read_output_bits(&self) -> Option<crate::image_io::Rgba8> {
-        let bits = self.layout.bits?;
-        let d = self.layout.desc.image(bits);
-        let bytes = self.readback();
-        let n = (d.width * d.height) as usize;
+        self.layout.bits?;
+        let (_, width, height) = self.stored_format();
+        let mut pixels = Vec::with_capacity(width as usize * height as usize);
+        for y in 0..height {
+            // Only a lost device fails here (the bits' band is read like any other).
+            let row = self.stored_row(y).expect("reading the output back");
+            pixels.extend(row.chunks_exact(4).map(|p| [p[0], p[1], p[2], p[3]]));
+        }
         Some(crate::image_io::Rgba8 {
-            width: d.width,
-            height: d.height,
-            pixels: bytes[..n * 4]
-                .chunks_exact(4)
-                .map(|p| [p[0], p[1], p[2], p[3]])
-                .collect(),
+            width,
+            height,
+            pixels,
         })
     }
 
@@ -263,6 +269,46 @@ fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The frame's estimated memory against [`memory::budget`] of the device's largest heap
+/// (`SPECULA_DEVICE_MEMORY`, in MiB, stands in for the heap's size), before anything is
+/// allocated; a frame over it is refused naming the key that brings in the most.
+fn check_memory(gpu: &Gpu, scene: &Scene, e: &memory::MemoryEstimate) -> Result<()> {
+    let heap = std::env::var("SPECULA_DEVICE_MEMORY")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+        .map_or_else(|| gpu.largest_device_heap(), |mib| mib << 20);
+    let budget = memory::budget(heap);
+    if e.total <= budget {
+        return Ok(());
+    }
+    let mib = |b: u64| b.div_ceil(1 << 20);
+    let (part, key, bytes) = e.largest();
+    let err = scene.error_at(
+        key,
+        format!(
+            "the frame needs about {} MiB of device memory ({part}: {} MiB), more than {}/{} of the device's largest heap ({} of {} MiB)",
+            mib(e.total),
+            mib(bytes),
+            memory::HEAP_SHARE.0,
+            memory::HEAP_SHARE.1,
+            mib(budget),
+            mib(heap)
+        ),
+    );
+    Err(InputError(err.to_string()).into())
+}
+
+/// An allocation that found the device full, said with the scene file (exit status 2);
+/// other errors as they are.
+fn out_of_memory(scene: &Scene, e: anyhow::Error) -> anyhow::Error {
+    if e.chain().any(|c| c.is::<crate::vk::OutOfDeviceMemory>()) {
+        let path = scene.path.display().to_string();
+        e.context(format!("{path}: the scene does not fit in device memory"))
+    } else {
+        e
+    }
 }
 
 /// Every loaded image against the device's largest 2D image side, the error naming the

@@ -1,11 +1,12 @@
 //! A coverage-free mutational fuzzer, in-process and on the stable toolchain, for the inputs
 //! a user hands specula: scene files (parser and validator), glTF files (loader, with its
 //! buffers and images), PNG, JPEG, OpenEXR (level 0 and stored mip levels) and Radiance HDR
-//! images, and KTX 1.1 / KTX2 containers (with what a texture makes of them).
+//! images, KTX 1.1 / KTX2 containers (with what a texture makes of them), `specula check`
+//! suite files (with each case's `set` on a scene) and `--set` values.
 //!
 //! Each target mutates the files of its corpus (`tests/fuzz/<target>/`: seeds, and every
-//! crash found, kept as a regression case) for `SPECULA_FUZZ_SECS` seconds (default 10, so
-//! the six targets take about a minute; set more for a longer run) and checks each input
+//! crash found, kept as a regression case) for `SPECULA_FUZZ_SECS` seconds (default 7, so
+//! the nine targets take about a minute; set more for a longer run) and checks each input
 //! ends in Ok or in an error of one line (at most 2000 characters) — never a panic, a hang
 //! (over `PER_INPUT` on a worker thread) or an allocation over `CAP` (refused by this test's
 //! global allocator, which aborts the run: the input is left in `target/fuzz-work/`).
@@ -378,6 +379,10 @@ enum Kind {
     Exr,
     Hdr,
     Ktx,
+    /// `specula check` suite files, each case's `set` applied to a scene as well.
+    Suite,
+    /// `--set KEY=VALUE` lines, applied to `scenes/simple.toml`.
+    Set,
 }
 
 impl Kind {
@@ -390,6 +395,8 @@ impl Kind {
             Kind::Exr => "exr",
             Kind::Hdr => "hdr",
             Kind::Ktx => "ktx",
+            Kind::Suite => "suite",
+            Kind::Set => "set",
         }
     }
     fn ext(self) -> &'static str {
@@ -401,6 +408,8 @@ impl Kind {
             Kind::Exr => "exr",
             Kind::Hdr => "hdr",
             Kind::Ktx => "ktx",
+            Kind::Suite => "toml",
+            Kind::Set => "txt",
         }
     }
 }
@@ -448,6 +457,18 @@ fn exec(kind: Kind, input: &Path, bytes: &[u8]) -> Result<(), String> {
             }
             Ok(())
         }
+        Kind::Suite => {
+            let text = String::from_utf8_lossy(bytes);
+            let suite = specula::check::suite::parse(&text, input).map_err(|e| e.to_string())?;
+            for case in &suite.cases {
+                with_sets(&case.set)?;
+            }
+            Ok(())
+        }
+        Kind::Set => {
+            let text = String::from_utf8_lossy(bytes);
+            with_sets(&text.lines().map(str::to_owned).collect::<Vec<_>>())
+        }
         Kind::Exr => {
             specula::image_io::load(input).map_err(|e| e.to_string())?;
             specula::exr_levels::load(input)
@@ -458,6 +479,16 @@ fn exec(kind: Kind, input: &Path, bytes: &[u8]) -> Result<(), String> {
             .map(|_| ())
             .map_err(|e| e.to_string()),
     }
+}
+
+/// `sets` (as `--set` takes them) on `scenes/simple.toml`, validated as `render` would.
+fn with_sets(sets: &[String]) -> Result<(), String> {
+    static BASE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    let path = common::manifest().join("scenes/simple.toml");
+    let text = BASE.get_or_init(|| std::fs::read_to_string(&path).unwrap());
+    specula::scene::parse_with_overrides(text, &path, sets)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
 }
 
 fn save_crash(kind: Kind, bytes: &[u8], why: &str) -> PathBuf {
@@ -548,7 +579,7 @@ fn budget() -> Duration {
     let secs = std::env::var("SPECULA_FUZZ_SECS")
         .ok()
         .and_then(|s| s.parse::<f64>().ok())
-        .unwrap_or(10.0);
+        .unwrap_or(7.0);
     Duration::from_secs_f64(secs)
 }
 
@@ -585,7 +616,7 @@ fn fuzz(kind: Kind) {
         let (_, donor) = &corpus[rng.below(corpus.len())];
         let mut input = base.clone();
         for _ in 0..1 + rng.below(4) {
-            let text = matches!(kind, Kind::Scene | Kind::Gltf);
+            let text = matches!(kind, Kind::Scene | Kind::Gltf | Kind::Suite | Kind::Set);
             if kind == Kind::Gltf && rng.chance(2) && mutate_json(&mut rng, &mut input) {
                 continue;
             }
@@ -653,6 +684,16 @@ fn fuzz_hdr() {
 #[test]
 fn fuzz_ktx() {
     fuzz(Kind::Ktx);
+}
+
+#[test]
+fn fuzz_suite() {
+    fuzz(Kind::Suite);
+}
+
+#[test]
+fn fuzz_set() {
+    fuzz(Kind::Set);
 }
 
 /// Writes the seed corpus (run once with `--ignored`; the files are committed).

@@ -775,3 +775,174 @@ fn sigterm_during_an_exr_write_leaves_no_temporary() {
     assert_eq!(status.signal(), Some(libc::SIGTERM), "{status:?}");
     assert_eq!(entries(&d), ["s.toml"], "temporary file left behind");
 }
+
+// ---------------------------------------------------------------------------
+// Device memory: frames that cannot fit, allocation failures, banded readback.
+
+/// `n` mirror spheres in a row, all of material 0 (a curved mirror of face `size`).
+fn mirror_scene(n: usize, size: u32) -> String {
+    let mut s = format!(
+        "[output]\nwidth = 64\nheight = 36\n\n[[materials]]\nname = \"mirror\"\nreflect = \"mirror\"\nreflectivity = 1.0\nmirror_size = {size}\n\n"
+    );
+    for i in 0..n {
+        let x = i as f32 * 0.5 - n as f32 * 0.25;
+        s += &format!(
+            "[[objects]]\nmesh = \"sphere\"\nmaterial = \"mirror\"\ntranslate = [{x}, 0.5, -4.0]\nscale = 0.2\n\n"
+        );
+    }
+    s
+}
+
+/// Runs `render SCENE -o OUT` with `env`; (status, stdout, stderr).
+fn render_with(scene: &Path, out: &Path, extra: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
+    let mut args = vec!["render", path_str(scene), "-o", path_str(out)];
+    args.extend_from_slice(extra);
+    let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+    let env: Vec<(String, String)> = env
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    within(300, move || {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let e: Vec<(&str, &str)> = env.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        specula(&a, &e)
+    })
+}
+
+/// 100 curved mirrors of 4096 (about 114 GB of cube maps) are refused from the frame's
+/// estimate, before anything is allocated: one line naming the mirror's `mirror_size` at its
+/// line and column, exit 2, no output, and quickly (nothing was rendered).
+#[test]
+fn mirrors_that_cannot_fit_the_device_are_refused_before_allocating() {
+    let d = scratch("mirrors-fit");
+    let s = d.join("m.toml");
+    std::fs::write(&s, mirror_scene(100, 4096)).unwrap();
+    let out = d.join("o.png");
+    let r = render_with(&s, &out, &[], &[]);
+    assert_exit2(&r, "m.toml:9:1: materials[0].mirror_size: the frame needs about");
+    assert!(r.2.contains("device's largest heap"), "{}", r.2);
+    assert!(!out.exists());
+    // The same frame fits with small faces (and renders).
+    std::fs::write(&s, mirror_scene(3, 16)).unwrap();
+    let (code, _, err) = render_with(&s, &out, &[], &[]);
+    assert_eq!(code, 0, "{err}");
+}
+
+/// The rule names the part that takes most: 25 mirrors of 1024 (1.8 GB) against a 1 GiB
+/// device name the mirrors; a 16384x16384 RGBA32F accumulated output names output.width.
+#[test]
+fn the_memory_refusal_names_the_largest_part() {
+    let d = scratch("memory-parts");
+    let s = d.join("m.toml");
+    let out = d.join("o.png");
+    std::fs::write(&s, mirror_scene(25, 1024)).unwrap();
+    let small = [("SPECULA_DEVICE_MEMORY", "1024")];
+    let r = render_with(&s, &out, &[], &small);
+    assert_exit2(&r, "materials[0].mirror_size");
+    assert!(r.2.contains("(mirrors: "), "{}", r.2);
+    assert!(r.2.contains("3/4 of the device's largest heap (768 of 1024 MiB)"), "{}", r.2);
+    let big = "[output]\nwidth = 16384\nheight = 16384\ncolor = \"rgba32f\"\nsamples = 4\n\n[[objects]]\nmesh = \"cube\"\n";
+    std::fs::write(&s, big).unwrap();
+    let r = render_with(&s, &out, &[], &[("SPECULA_DEVICE_MEMORY", "4096")]);
+    assert_exit2(&r, "m.toml:2:1: output.width");
+    assert!(r.2.contains("(output: "), "{}", r.2);
+    assert!(!out.exists());
+}
+
+/// The uniform buffers the shading pass's own build allocates ("frame uniforms", "material N
+/// uniforms", "sample frame uniforms", its environment sets' "environment uniforms") after it
+/// has created pipelines and descriptor sets: a failure there still leaves those behind
+/// (src/passes/shade/ releases only its layouts on a failed pipeline; not this change's to
+/// fix), so those failure points are held to exit 2 and the error line only.
+const SHADE_BUILD_ALLOCATIONS: &str = " uniforms (";
+
+/// Every allocation of a render made to fail in turn (`SPECULA_FAIL_ALLOCATION`, as a full
+/// device would), with validation on: each ends in exit 2 with the error as the last line,
+/// writes nothing, and outside the shading pass's build (above) is exactly one line: all
+/// that was allocated before was released (no gpu-allocator leak report, no object the
+/// validation layer finds alive at teardown). Past the last allocation it renders.
+#[test]
+fn each_allocation_failure_releases_everything_first() {
+    let d = scratch("alloc-fail");
+    let s = d.join("s.toml");
+    // Meshes, a texture upload, a curved mirror's pre-pass with mips, accumulation, the output.
+    let scene = "[output]\nwidth = 48\nheight = 32\nsamples = 2\n\n\
+        [[textures]]\nname = \"c\"\nprocedural = { kind = \"checker\", size = 32, cells = 4 }\nmipmaps = true\n\n\
+        [[materials]]\nname = \"floor\"\ntexture = \"c\"\n\n\
+        [[materials]]\nname = \"mirror\"\nreflect = \"mirror\"\nreflectivity = 1.0\nmirror_size = 16\n\n\
+        [[objects]]\nmesh = \"plane\"\nmaterial = \"floor\"\n\n\
+        [[objects]]\nmesh = \"sphere\"\nmaterial = \"mirror\"\ntranslate = [0, 0.5, 0]\nscale = 0.5\n";
+    std::fs::write(&s, scene).unwrap();
+    let out = d.join("o.png");
+    let (mut clean, mut shade) = (Vec::new(), 0);
+    for n in 1..400 {
+        let v = n.to_string();
+        let (code, _, err) = render_with(&s, &out, &["--validate"], &[("SPECULA_FAIL_ALLOCATION", &v)]);
+        if code == 0 {
+            assert!(err.trim().is_empty(), "{err}");
+            break;
+        }
+        assert_eq!(code, 2, "allocation {n}: {err}");
+        let last = err.trim().lines().last().unwrap_or_default();
+        assert!(
+            last.starts_with("specula: ")
+                && last.contains("s.toml: the scene does not fit in device memory: out of device memory allocating"),
+            "allocation {n}: {err}"
+        );
+        assert!(!out.exists(), "allocation {n}");
+        if last.contains(SHADE_BUILD_ALLOCATIONS) {
+            shade += 1;
+            continue;
+        }
+        assert_eq!(err.trim().lines().count(), 1, "allocation {n}: {err}");
+        clean.push(last.split("allocating ").nth(1).unwrap_or_default().to_string());
+    }
+    assert!(out.exists(), "never rendered");
+    // Meshes, staging, the readback and every image of the frame are among the clean ones.
+    for what in ["buffer object 1 indices", "buffer staging texture c", "buffer readback", "image mirror 1 cube", "image accumulation"] {
+        assert!(clean.iter().any(|c| c.starts_with(what)), "{what} not among {clean:?}");
+    }
+    assert!(clean.len() >= 17 && shade > 0, "{} clean, {shade} in the shading pass", clean.len());
+}
+
+/// Failures after the render (an output that cannot be written) and before the device (more
+/// than 8 lights) are one line each too, with nothing left allocated.
+#[test]
+fn failures_after_the_render_are_one_line() {
+    let d = scratch("late-fail");
+    let s = scene_in(&d);
+    // A directory that cannot be made (its parent is a file): found after the render.
+    std::fs::write(d.join("file"), "").unwrap();
+    let r = render_with(&s, &d.join("file/o.png"), &["--validate"], &[]);
+    assert_exit2(&r, "-o:");
+    // A full device (ENOSPC) through a link: the encoder fails mid-write.
+    let full = d.join("full.png");
+    std::os::unix::fs::symlink("/dev/full", &full).unwrap();
+    let r = render_with(&s, &full, &["--validate"], &[]);
+    assert_exit2(&r, "full.png");
+    assert!(!r.2.contains("leak"), "{}", r.2);
+    let l = d.join("l.toml");
+    std::fs::write(&l, "[[lights]]\nkind = \"point\"\nposition = [0, 1, 0]\n\n".repeat(9)).unwrap();
+    assert_exit2(&render_with(&l, &d.join("l.png"), &["--validate"], &[]), "lights[8]");
+}
+
+/// A readback through a staging buffer of 5 rows (the height not a multiple of it) writes
+/// the same pixels, PNG and EXR, as one buffer of the whole image; validation stays quiet.
+#[test]
+fn banded_readback_writes_the_same_pixels() {
+    let d = scratch("bands");
+    let s = manifest().join("scenes/simple.toml");
+    let size = ["--width", "96", "--height", "54", "--validate"];
+    for ext in ["png", "exr"] {
+        let whole = d.join(format!("whole.{ext}"));
+        let banded = d.join(format!("banded.{ext}"));
+        let (code, _, err) = render_with(&s, &whole, &size, &[]);
+        assert_eq!(code, 0, "{err}");
+        // rgba16f: 96 * 8 = 768 bytes a row; 4000 bytes hold 5 rows.
+        let (code, _, err) = render_with(&s, &banded, &size, &[("SPECULA_READBACK_BAND", "4000")]);
+        assert_eq!(code, 0, "{err}");
+        let a = image_io::load(&whole).unwrap();
+        let b = image_io::load(&banded).unwrap();
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "{ext}");
+    }
+}

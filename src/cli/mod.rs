@@ -19,12 +19,14 @@ use crate::{image_io, InputError};
 use anyhow::{Context as _, Result};
 use std::path::{Path, PathBuf};
 
-/// Exit status for an error: 2 for input the user can fix, 1 for anything else.
+/// Exit status for an error: 2 for input the user can fix (a scene too big for the device
+/// included), 1 for anything else.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     let user = e.chain().any(|c| {
         c.is::<InputError>()
             || c.is::<scene::SceneError>()
             || c.is::<crate::vk::NoDevice>()
+            || c.is::<crate::vk::OutOfDeviceMemory>()
             || c.is::<image_io::ImageError>()
     });
     if user {

@@ -197,36 +197,46 @@ fn render_one(
     if png {
         save_png_banded(&r, out, &prov)
     } else {
-        image_io::save_with(out, &r.read_output()?, Some(&prov))
+        save_exr_banded(&r, out, &prov)
     }
     .with_context(|| format!("writing {}", out.display()))?;
     Ok(prov)
 }
 
 /// The PNG from the stored output a row at a time (the overlays' bits as they are, other
-/// formats decoded and sRGB-encoded row by row, as `read_output` then `to_srgb8` would), so a
-/// 16384x16384 output needs no float copy of itself (4 GiB) nor an 8-bit one (1 GiB).
+/// formats decoded and sRGB-encoded row by row, as `read_output` then `to_srgb8` would), read
+/// back a band of rows at a time: a 16384x16384 output needs no float copy of itself (4 GiB),
+/// no 8-bit one (1 GiB) and no readback buffer of its size.
 fn save_png_banded(
     r: &Renderer,
     out: &Path,
     prov: &Provenance,
 ) -> Result<(), image_io::ImageError> {
-    use ash::vk::Format;
-    let (format, w, h, bytes) = r.stored_output();
+    let (format, w, h) = r.stored_format();
     let bits = r.layout.bits.is_some();
-    let texel = match format {
-        Format::R16G16B16A16_SFLOAT => 8,
-        Format::R32G32B32A32_SFLOAT => 16,
-        _ => 4,
-    };
-    let stride = w as usize * texel;
     image_io::save_png_rows(out, w, h, Some(prov), |y, row| {
-        let src = &bytes[y as usize * stride..(y as usize + 1) * stride];
+        let src = r.stored_row(y).map_err(|e| format!("{e:#}"))?;
         if bits {
             row.extend_from_slice(src);
         } else {
             let line = crate::passes::output::decode_texels(format, w, 1, src).to_srgb8();
             row.extend_from_slice(line.pixels.as_flattened());
         }
+        Ok(())
+    })
+}
+
+/// The EXR from the stored output, each row decoded to float on its own as the blocks are
+/// made (as `read_output` would decode it whole).
+fn save_exr_banded(
+    r: &Renderer,
+    out: &Path,
+    prov: &Provenance,
+) -> Result<(), image_io::ImageError> {
+    let (format, w, h) = r.stored_format();
+    image_io::save_exr_rows(out, w, h, Some(prov), |y, row| {
+        let src = r.stored_row(y).map_err(|e| format!("{e:#}"))?;
+        row.extend(crate::passes::output::decode_texels(format, w, 1, src).pixels);
+        Ok(())
     })
 }

@@ -128,7 +128,10 @@ pub fn convert(
         layout: asset.layout,
         centres: asset.centres,
     });
-    g.add(Output { image: target });
+    g.add(Output {
+        image: target,
+        band_bytes: None,
+    });
     let prepared = Prepared::new(gpu, g, None)?;
     let out = prepared.run(gpu).map(|_| {
         let bytes = prepared.readback().expect("an output pass");

@@ -7,6 +7,7 @@
 
 mod base;
 mod env;
+pub mod memory;
 mod mirrors;
 mod shading;
 mod textures;
@@ -104,8 +105,11 @@ pub fn describe_for(scene: &Scene, assets: &Assets, features: &Features) -> Fram
         }
         bits = Some(b);
     }
+    // The output is read back a band of rows at a time through a buffer of at most this.
+    let band = features.options.readback_band_bytes;
     g.add(Output {
         image: bits.unwrap_or(color),
+        band_bytes: Some(band.unwrap_or(memory::READBACK_BAND_BYTES)),
     });
     FrameLayout {
         desc: g.desc,

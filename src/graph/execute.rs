@@ -21,6 +21,17 @@ pub trait Pass {
     fn readback(&self) -> Option<&[u8]> {
         None
     }
+    /// The output pass, after a run: a band of rows holding row `y`, as (its first row, its
+    /// bytes), copied into the pass's staging buffer first when it holds another band.
+    fn read_rows(
+        &self,
+        _gpu: &Gpu,
+        _exec: &Executor,
+        _desc: &FrameDesc,
+        _y: u32,
+    ) -> Option<Result<(u32, &[u8])>> {
+        None
+    }
 }
 
 /// What a pass may look up while recording.
@@ -160,26 +171,49 @@ impl Executor {
                 .usage(p.usage)
                 .sharing_mode(vk::SharingMode::EXCLUSIVE)
                 .initial_layout(vk::ImageLayout::UNDEFINED);
-            let img = gpu.create_image(&info, &d.name)?;
-            image_bytes += img.bytes;
-            images.push(Some(img));
+            match gpu.create_image(&info, &d.name) {
+                Ok(img) => {
+                    image_bytes += img.bytes;
+                    images.push(Some(img));
+                }
+                Err(e) => {
+                    // Release what came before: a full device is exit 2, not a leak report.
+                    for img in images.into_iter().flatten() {
+                        gpu.destroy_image(img);
+                    }
+                    return Err(e);
+                }
+            }
         }
-        let query_pool = unsafe {
+        let mut exec = Executor {
+            images,
+            views: RefCell::new(Vec::new()),
+            query_pool: vk::QueryPool::null(),
+            cmd: vk::CommandBuffer::null(),
+            image_bytes,
+        };
+        let pool = unsafe {
             gpu.device.create_query_pool(
                 &vk::QueryPoolCreateInfo::default()
                     .query_type(vk::QueryType::TIMESTAMP)
                     .query_count((2 * plan.order.len()).max(2) as u32),
                 None,
             )
-        }?;
-        let cmd = gpu.allocate_command_buffer()?;
-        Ok(Executor {
-            images,
-            views: RefCell::new(Vec::new()),
-            query_pool,
-            cmd,
-            image_bytes,
-        })
+        };
+        let cmd = pool
+            .map_err(anyhow::Error::from)
+            .and_then(|pool| {
+                exec.query_pool = pool;
+                gpu.allocate_command_buffer()
+            });
+        match cmd {
+            Ok(cmd) => exec.cmd = cmd,
+            Err(e) => {
+                exec.destroy(gpu);
+                return Err(e);
+            }
+        }
+        Ok(exec)
     }
 
     pub fn image(&self, id: ImageId) -> vk::Image {

@@ -456,7 +456,10 @@ pub fn run_ops(
         output: out,
         scale: ret_scale,
     });
-    g.add(crate::passes::output::Output { image: out });
+    g.add(crate::passes::output::Output {
+        image: out,
+        band_bytes: None,
+    });
     let prepared = Prepared::new(gpu, g, None)?;
     let result = prepared.run(gpu).map(|_| {
         let bytes = prepared.readback().expect("an output pass");

@@ -73,6 +73,32 @@ pub struct EnvSet {
 
 impl EnvSet {
     pub fn new(gpu: &Gpu, images: EnvImages, uniforms: EnvUniforms) -> Result<Self> {
+        // The one allocation first; then the handles, each released on a later failure.
+        let ubo = gpu.upload_buffer(
+            bytemuck::bytes_of(&uniforms),
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            "environment uniforms",
+        )?;
+        let mut set = EnvSet {
+            layout: vk::DescriptorSetLayout::null(),
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
+            ubo,
+            samplers: [vk::Sampler::null(); 2],
+            images,
+            written: Cell::new(false),
+            flat_mirror: uniforms.params[1] > 0.5,
+        };
+        match set.create_handles(gpu) {
+            Ok(()) => Ok(set),
+            Err(e) => {
+                set.destroy(gpu);
+                Err(e)
+            }
+        }
+    }
+
+    fn create_handles(&mut self, gpu: &Gpu) -> Result<()> {
         let dev = &gpu.device;
         let ty = [
             vk::DescriptorType::UNIFORM_BUFFER,
@@ -93,7 +119,7 @@ impl EnvSet {
                     .stage_flags(vk::ShaderStageFlags::FRAGMENT)
             })
             .collect();
-        let layout = unsafe {
+        self.layout = unsafe {
             dev.create_descriptor_set_layout(
                 &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
                 None,
@@ -113,7 +139,7 @@ impl EnvSet {
                 descriptor_count: 2,
             },
         ];
-        let pool = unsafe {
+        self.pool = unsafe {
             dev.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default()
                     .max_sets(1)
@@ -121,18 +147,13 @@ impl EnvSet {
                 None,
             )?
         };
-        let set = unsafe {
+        self.set = unsafe {
             dev.allocate_descriptor_sets(
                 &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(pool)
-                    .set_layouts(&[layout]),
+                    .descriptor_pool(self.pool)
+                    .set_layouts(&[self.layout]),
             )?[0]
         };
-        let ubo = gpu.upload_buffer(
-            bytemuck::bytes_of(&uniforms),
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            "environment uniforms",
-        )?;
         let sampler = |u: vk::SamplerAddressMode| {
             vk::SamplerCreateInfo::default()
                 .mag_filter(vk::Filter::LINEAR)
@@ -144,22 +165,13 @@ impl EnvSet {
                 .min_lod(0.0)
                 .max_lod(vk::LOD_CLAMP_NONE)
         };
-        let samplers = unsafe {
-            [
-                dev.create_sampler(&sampler(vk::SamplerAddressMode::REPEAT), None)?,
-                dev.create_sampler(&sampler(vk::SamplerAddressMode::CLAMP_TO_EDGE), None)?,
-            ]
-        };
-        Ok(EnvSet {
-            layout,
-            pool,
-            set,
-            ubo,
-            samplers,
-            images,
-            written: Cell::new(false),
-            flat_mirror: uniforms.params[1] > 0.5,
-        })
+        for (s, mode) in self.samplers.iter_mut().zip([
+            vk::SamplerAddressMode::REPEAT,
+            vk::SamplerAddressMode::CLAMP_TO_EDGE,
+        ]) {
+            *s = unsafe { dev.create_sampler(&sampler(mode), None)? };
+        }
+        Ok(())
     }
 
     /// Write the descriptors (once) and bind the set as `index` of `pipeline_layout`.

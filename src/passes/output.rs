@@ -1,6 +1,7 @@
-//! Output: copies the final image into a host-visible buffer for the CPU to read.
+//! Output: copies the final image into a host-visible buffer for the CPU to read, whole in
+//! the frame or, for a large image, a band of rows at a time after it.
 
-use crate::graph::execute::{Pass, RecordCtx};
+use crate::graph::execute::{Executor, Pass, RecordCtx};
 use crate::graph::{
     format_texel_bytes, Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource,
 };
@@ -9,29 +10,28 @@ use crate::node::{BuildCtx, Node};
 use crate::vk::{Buffer, Gpu};
 use anyhow::{Context as _, Result};
 use ash::vk;
+use std::cell::Cell;
 use gpu_allocator::MemoryLocation;
 
 /// Copies mip 0 of `image` into a host-visible buffer of its own, read after the frame
-/// ([`Pass::readback`]).
+/// ([`Pass::readback`]); with `band_bytes`, a buffer of at most that many bytes (whole rows)
+/// that the image is read through a band of rows at a time after the frame
+/// ([`Pass::read_rows`]), so a large output needs no buffer of its whole size.
 pub struct Output {
     pub image: ImageId,
+    /// None: one buffer of the whole image, filled by the frame.
+    pub band_bytes: Option<u64>,
 }
 
 pub struct OutputPass {
     image: ImageId,
     buffer: Buffer,
-}
-
-/// A host-visible buffer that holds mip 0 of `image`.
-pub fn readback_buffer(gpu: &Gpu, frame: &FrameDesc, image: ImageId) -> Result<Buffer> {
-    let d = frame.image(image);
-    let texel = format_texel_bytes(d.format).context("output format")? as u64;
-    gpu.create_buffer(
-        d.width as u64 * d.height as u64 * texel,
-        vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuToCpu,
-        "readback",
-    )
+    /// Rows the buffer holds: the image's height when the frame copies it whole.
+    band_rows: u32,
+    height: u32,
+    row_bytes: u64,
+    /// The first row of the band the buffer holds now, when it holds one.
+    band: Cell<Option<u32>>,
 }
 
 impl Node for Output {
@@ -53,10 +53,89 @@ impl Node for Output {
     }
 
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        let d = ctx.desc.image(self.image);
+        let texel = format_texel_bytes(d.format).context("output format")? as u64;
+        let row_bytes = d.width as u64 * texel;
+        let band_rows = match self.band_bytes {
+            Some(b) => (b / row_bytes).clamp(1, d.height as u64) as u32,
+            None => d.height,
+        };
+        let buffer = ctx.gpu.create_buffer(
+            band_rows as u64 * row_bytes,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+            "readback",
+        )?;
         Ok(Box::new(OutputPass {
             image: self.image,
-            buffer: readback_buffer(ctx.gpu, ctx.desc, self.image)?,
+            buffer,
+            band_rows,
+            height: d.height,
+            row_bytes,
+            band: Cell::new(None),
         }))
+    }
+}
+
+impl OutputPass {
+    /// Whether the frame copies the whole image (the buffer holds it all).
+    fn whole(&self) -> bool {
+        self.band_rows == self.height
+    }
+
+    /// Record the copy of rows [y, y + rows) into the start of the buffer, made visible to
+    /// the host once the submission's fence has signalled.
+    fn record_copy(&self, gpu: &Gpu, cmd: vk::CommandBuffer, desc: &FrameDesc, image: vk::Image, y: u32, rows: u32) {
+        let d = desc.image(self.image);
+        let region = vk::BufferImageCopy::default()
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: d.aspect(),
+                mip_level: 0,
+                base_array_layer: 0,
+                layer_count: 1,
+            })
+            .image_offset(vk::Offset3D { x: 0, y: y as i32, z: 0 })
+            .image_extent(vk::Extent3D {
+                width: d.width,
+                height: rows,
+                depth: 1,
+            });
+        let dev = &gpu.device;
+        let buffer_barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2), dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
+            [vk::BufferMemoryBarrier2::default()
+                .src_stage_mask(src.0)
+                .src_access_mask(src.1)
+                .dst_stage_mask(dst.0)
+                .dst_access_mask(dst.1)
+                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .buffer(self.buffer.handle)
+                .size(vk::WHOLE_SIZE)]
+        };
+        let copy = (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE);
+        let host = (vk::PipelineStageFlags2::HOST, vk::AccessFlags2::HOST_READ);
+        unsafe {
+            if !self.whole() {
+                // The band before went through the same buffer.
+                let after_copy = buffer_barrier(copy, copy);
+                dev.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().buffer_memory_barriers(&after_copy),
+                );
+            }
+            dev.cmd_copy_image_to_buffer(
+                cmd,
+                image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                self.buffer.handle,
+                &[region],
+            );
+            let to_host = buffer_barrier(copy, host);
+            dev.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
+            );
+        }
     }
 }
 
@@ -66,46 +145,34 @@ impl Pass for OutputPass {
     }
 
     fn readback(&self) -> Option<&[u8]> {
-        Some(self.buffer.bytes())
+        self.whole().then(|| self.buffer.bytes())
+    }
+
+    fn read_rows(&self, gpu: &Gpu, exec: &Executor, desc: &FrameDesc, y: u32) -> Option<Result<(u32, &[u8])>> {
+        let first = y / self.band_rows * self.band_rows;
+        let rows = self.band_rows.min(self.height - first);
+        if self.band.get() != Some(first) {
+            let image = exec.image(self.image);
+            let copied = gpu.one_shot(|cmd| {
+                self.record_copy(gpu, cmd, desc, image, first, rows);
+                Ok(())
+            });
+            if let Err(e) = copied {
+                return Some(Err(e.context("reading the output back")));
+            }
+            self.band.set(Some(first));
+        }
+        let bytes = &self.buffer.bytes()[..(rows as u64 * self.row_bytes) as usize];
+        Some(Ok((first, bytes)))
     }
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let d = ctx.desc.image(self.image);
-        let region = vk::BufferImageCopy::default()
-            .image_subresource(vk::ImageSubresourceLayers {
-                aspect_mask: d.aspect(),
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: 1,
-            })
-            .image_extent(vk::Extent3D {
-                width: d.width,
-                height: d.height,
-                depth: 1,
-            });
-        let dev = &ctx.gpu.device;
-        unsafe {
-            dev.cmd_copy_image_to_buffer(
-                ctx.cmd,
-                ctx.image(self.image),
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                self.buffer.handle,
-                &[region],
-            );
-            // Make the copy visible to the host once the fence has signalled.
-            let to_host = [vk::BufferMemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::COPY)
-                .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-                .dst_access_mask(vk::AccessFlags2::HOST_READ)
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .buffer(self.buffer.handle)
-                .size(vk::WHOLE_SIZE)];
-            dev.cmd_pipeline_barrier2(
-                ctx.cmd,
-                &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
-            );
+        if self.whole() {
+            self.record_copy(ctx.gpu, ctx.cmd, ctx.desc, ctx.image(self.image), 0, self.height);
+            self.band.set(Some(0));
+        } else {
+            // Read after the frame, a band at a time (`read_rows`).
+            self.band.set(None);
         }
         Ok(())
     }

@@ -214,6 +214,21 @@ impl Gpu {
         &self.props.limits
     }
 
+    /// The size of the device's largest device-local memory heap, in bytes (on lavapipe,
+    /// host memory).
+    pub fn largest_device_heap(&self) -> u64 {
+        let m = unsafe {
+            self.instance
+                .get_physical_device_memory_properties(self.physical)
+        };
+        m.memory_heaps_as_slice()
+            .iter()
+            .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|h| h.size)
+            .max()
+            .unwrap_or(0)
+    }
+
     /// Timestamp period in nanoseconds per tick.
     pub fn timestamp_period(&self) -> f64 {
         self.props.limits.timestamp_period as f64

@@ -1,10 +1,45 @@
 //! Buffers and images with memory from gpu-allocator, and the command submission helpers.
 
 use super::Gpu;
-use anyhow::{anyhow, Context as _, Result};
+use anyhow::{anyhow, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
-use gpu_allocator::MemoryLocation;
+use gpu_allocator::{AllocationError, MemoryLocation};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::OnceLock;
+
+/// The device had no memory for an image or buffer (exit status 2: the scene does not fit
+/// this device). Whatever was allocated before is released by the callers' error paths.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct OutOfDeviceMemory(pub String);
+
+/// `SPECULA_FAIL_ALLOCATION=N`: the process's Nth image or buffer allocation, and every one
+/// after it, fails as out of device memory. Tests use it to reach each error path that a
+/// full device would; unset, nothing is made to fail.
+fn injected_failure() -> bool {
+    static FROM: OnceLock<Option<u64>> = OnceLock::new();
+    static COUNT: AtomicU64 = AtomicU64::new(0);
+    let from = FROM.get_or_init(|| {
+        std::env::var("SPECULA_FAIL_ALLOCATION")
+            .ok()
+            .and_then(|v| v.parse().ok())
+    });
+    match from {
+        Some(n) => COUNT.fetch_add(1, Ordering::Relaxed) + 1 >= *n,
+        None => false,
+    }
+}
+
+/// A Vulkan error of creating `what`, out-of-memory ones as [`OutOfDeviceMemory`].
+fn create_error(what: &str, e: vk::Result) -> anyhow::Error {
+    match e {
+        vk::Result::ERROR_OUT_OF_DEVICE_MEMORY | vk::Result::ERROR_OUT_OF_HOST_MEMORY => {
+            OutOfDeviceMemory(format!("out of device memory creating {what} ({e})")).into()
+        }
+        e => anyhow!("creating {what}: {e}"),
+    }
+}
 
 pub struct Buffer {
     pub handle: vk::Buffer,
@@ -32,6 +67,47 @@ pub struct GpuImage {
 }
 
 impl Gpu {
+    /// Memory for `requirements` at `location`, bound by `bind`; on any failure nothing is
+    /// left allocated (the caller destroys its handle).
+    fn allocate_bound(
+        &self,
+        what: &str,
+        name: &str,
+        requirements: vk::MemoryRequirements,
+        location: MemoryLocation,
+        linear: bool,
+        bind: impl FnOnce(&Allocation) -> ash::prelude::VkResult<()>,
+    ) -> Result<Allocation> {
+        if injected_failure() {
+            return Err(OutOfDeviceMemory(format!(
+                "out of device memory allocating {what} (SPECULA_FAIL_ALLOCATION)"
+            ))
+            .into());
+        }
+        let allocation = self
+            .allocator
+            .lock()
+            .unwrap()
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .map_err(|e| match e {
+                AllocationError::OutOfMemory => {
+                    OutOfDeviceMemory(format!("out of device memory allocating {what}")).into()
+                }
+                e => anyhow!("allocating {what}: {e}"),
+            })?;
+        if let Err(e) = bind(&allocation) {
+            let _ = self.allocator.lock().unwrap().free(allocation);
+            return Err(create_error(what, e));
+        }
+        Ok(allocation)
+    }
+
     pub fn create_buffer(
         &self,
         size: u64,
@@ -44,24 +120,16 @@ impl Gpu {
             .size(size)
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
-        let handle = unsafe { self.device.create_buffer(&info, None) }?;
+        let what = format!("buffer {name} ({size} bytes)");
+        let handle = unsafe { self.device.create_buffer(&info, None) }
+            .map_err(|e| create_error(&what, e))?;
         let requirements = unsafe { self.device.get_buffer_memory_requirements(handle) };
         let allocation = self
-            .allocator
-            .lock()
-            .unwrap()
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location,
-                linear: true,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            .allocate_bound(&what, name, requirements, location, true, |a| unsafe {
+                self.device
+                    .bind_buffer_memory(handle, a.memory(), a.offset())
             })
-            .map_err(|e| anyhow!("allocating buffer {name} ({size} bytes): {e}"))?;
-        unsafe {
-            self.device
-                .bind_buffer_memory(handle, allocation.memory(), allocation.offset())
-        }?;
+            .inspect_err(|_| unsafe { self.device.destroy_buffer(handle, None) })?;
         self.name_object(handle, name);
         Ok(Buffer {
             handle,
@@ -91,24 +159,16 @@ impl Gpu {
 
     pub fn create_image(&self, info: &vk::ImageCreateInfo, name: &str) -> Result<GpuImage> {
         let handle = unsafe { self.device.create_image(info, None) }
-            .with_context(|| format!("creating image {name}"))?;
+            .map_err(|e| create_error(&format!("image {name}"), e))?;
         let requirements = unsafe { self.device.get_image_memory_requirements(handle) };
+        let what = format!("image {name} ({} bytes)", requirements.size);
+        let location = MemoryLocation::GpuOnly;
         let allocation = self
-            .allocator
-            .lock()
-            .unwrap()
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location: MemoryLocation::GpuOnly,
-                linear: false,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            .allocate_bound(&what, name, requirements, location, false, |a| unsafe {
+                self.device
+                    .bind_image_memory(handle, a.memory(), a.offset())
             })
-            .map_err(|e| anyhow!("allocating image {name} ({} bytes): {e}", requirements.size))?;
-        unsafe {
-            self.device
-                .bind_image_memory(handle, allocation.memory(), allocation.offset())
-        }?;
+            .inspect_err(|_| unsafe { self.device.destroy_image(handle, None) })?;
         self.name_object(handle, name);
         Ok(GpuImage {
             handle,

@@ -7,4 +7,4 @@ pub mod pipeline;
 
 pub use context::{Gpu, GpuOptions, NoDevice};
 pub use debug::Message;
-pub use memory::{Buffer, GpuImage};
+pub use memory::{Buffer, GpuImage, OutOfDeviceMemory};
