@@ -756,7 +756,8 @@ pub fn save_exr_rows(
                         if let Err(e) = row(y as u32, &mut line) {
                             failed = Some(e);
                         } else if line.len() != width as usize {
-                            failed = Some(format!("row {y} has {} pixels, not {width}", line.len()));
+                            failed =
+                                Some(format!("row {y} has {} pixels, not {width}", line.len()));
                         }
                     }
                     if failed.is_some() {

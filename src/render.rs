@@ -52,8 +52,13 @@ impl<'g> Renderer<'g> {
             .filter_map(|m| scene.objects[m.object].material)
             .collect();
         let draws = DrawList::new(scene, assets, &features, &layout.textures, &mirrored);
-        check_memory(gpu, scene, &memory::estimate(scene, assets, &layout, &draws))?;
-        let gpu_scene = GpuScene::upload(gpu, assets, draws).map_err(|e| out_of_memory(scene, e))?;
+        check_memory(
+            gpu,
+            scene,
+            &memory::estimate(scene, assets, &layout, &draws),
+        )?;
+        let gpu_scene =
+            GpuScene::upload(gpu, assets, draws).map_err(|e| out_of_memory(scene, e))?;
         let graph = NodeGraph {
             desc: layout.desc.clone(),
             nodes: std::mem::take(&mut layout.nodes),

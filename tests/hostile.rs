@@ -794,7 +794,12 @@ fn mirror_scene(n: usize, size: u32) -> String {
 }
 
 /// Runs `render SCENE -o OUT` with `env`; (status, stdout, stderr).
-fn render_with(scene: &Path, out: &Path, extra: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
+fn render_with(
+    scene: &Path,
+    out: &Path,
+    extra: &[&str],
+    env: &[(&str, &str)],
+) -> (i32, String, String) {
     let mut args = vec!["render", path_str(scene), "-o", path_str(out)];
     args.extend_from_slice(extra);
     let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
@@ -819,7 +824,10 @@ fn mirrors_that_cannot_fit_the_device_are_refused_before_allocating() {
     std::fs::write(&s, mirror_scene(100, 4096)).unwrap();
     let out = d.join("o.png");
     let r = render_with(&s, &out, &[], &[]);
-    assert_exit2(&r, "m.toml:9:1: materials[0].mirror_size: the frame needs about");
+    assert_exit2(
+        &r,
+        "m.toml:9:1: materials[0].mirror_size: the frame needs about",
+    );
     assert!(r.2.contains("device's largest heap"), "{}", r.2);
     assert!(!out.exists());
     // The same frame fits with small faces (and renders).
@@ -840,7 +848,11 @@ fn the_memory_refusal_names_the_largest_part() {
     let r = render_with(&s, &out, &[], &small);
     assert_exit2(&r, "materials[0].mirror_size");
     assert!(r.2.contains("(mirrors: "), "{}", r.2);
-    assert!(r.2.contains("3/4 of the device's largest heap (768 of 1024 MiB)"), "{}", r.2);
+    assert!(
+        r.2.contains("3/4 of the device's largest heap (768 of 1024 MiB)"),
+        "{}",
+        r.2
+    );
     let big = "[output]\nwidth = 16384\nheight = 16384\ncolor = \"rgba32f\"\nsamples = 4\n\n[[objects]]\nmesh = \"cube\"\n";
     std::fs::write(&s, big).unwrap();
     let r = render_with(&s, &out, &[], &[("SPECULA_DEVICE_MEMORY", "4096")]);
@@ -877,7 +889,12 @@ fn each_allocation_failure_releases_everything_first() {
     let (mut clean, mut shade) = (Vec::new(), 0);
     for n in 1..400 {
         let v = n.to_string();
-        let (code, _, err) = render_with(&s, &out, &["--validate"], &[("SPECULA_FAIL_ALLOCATION", &v)]);
+        let (code, _, err) = render_with(
+            &s,
+            &out,
+            &["--validate"],
+            &[("SPECULA_FAIL_ALLOCATION", &v)],
+        );
         if code == 0 {
             assert!(err.trim().is_empty(), "{err}");
             break;
@@ -895,14 +912,32 @@ fn each_allocation_failure_releases_everything_first() {
             continue;
         }
         assert_eq!(err.trim().lines().count(), 1, "allocation {n}: {err}");
-        clean.push(last.split("allocating ").nth(1).unwrap_or_default().to_string());
+        clean.push(
+            last.split("allocating ")
+                .nth(1)
+                .unwrap_or_default()
+                .to_string(),
+        );
     }
     assert!(out.exists(), "never rendered");
     // Meshes, staging, the readback and every image of the frame are among the clean ones.
-    for what in ["buffer object 1 indices", "buffer staging texture c", "buffer readback", "image mirror 1 cube", "image accumulation"] {
-        assert!(clean.iter().any(|c| c.starts_with(what)), "{what} not among {clean:?}");
+    for what in [
+        "buffer object 1 indices",
+        "buffer staging texture c",
+        "buffer readback",
+        "image mirror 1 cube",
+        "image accumulation",
+    ] {
+        assert!(
+            clean.iter().any(|c| c.starts_with(what)),
+            "{what} not among {clean:?}"
+        );
     }
-    assert!(clean.len() >= 17 && shade > 0, "{} clean, {shade} in the shading pass", clean.len());
+    assert!(
+        clean.len() >= 17 && shade > 0,
+        "{} clean, {shade} in the shading pass",
+        clean.len()
+    );
 }
 
 /// Failures after the render (an output that cannot be written) and before the device (more
@@ -922,8 +957,15 @@ fn failures_after_the_render_are_one_line() {
     assert_exit2(&r, "full.png");
     assert!(!r.2.contains("leak"), "{}", r.2);
     let l = d.join("l.toml");
-    std::fs::write(&l, "[[lights]]\nkind = \"point\"\nposition = [0, 1, 0]\n\n".repeat(9)).unwrap();
-    assert_exit2(&render_with(&l, &d.join("l.png"), &["--validate"], &[]), "lights[8]");
+    std::fs::write(
+        &l,
+        "[[lights]]\nkind = \"point\"\nposition = [0, 1, 0]\n\n".repeat(9),
+    )
+    .unwrap();
+    assert_exit2(
+        &render_with(&l, &d.join("l.png"), &["--validate"], &[]),
+        "lights[8]",
+    );
 }
 
 /// A readback through a staging buffer of 5 rows (the height not a multiple of it) writes

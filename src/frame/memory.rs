@@ -92,14 +92,16 @@ pub fn estimate(
         }
     }
     for (i, d) in layout.desc.images.iter().enumerate() {
-        let (part, key) = owner[i]
-            .take()
-            .unwrap_or(("output", "output.width".into()));
+        let (part, key) = owner[i].take().unwrap_or(("output", "output.width".into()));
         e.add(part, key, d.bytes());
     }
     let out = layout.desc.image(layout.bits.unwrap_or(layout.color));
     let whole = out.bytes();
-    e.add("output", "output.width".into(), whole.min(READBACK_BAND_BYTES));
+    e.add(
+        "output",
+        "output.width".into(),
+        whole.min(READBACK_BAND_BYTES),
+    );
     for item in &draws.items {
         let mesh = match item.source {
             MeshSource::Builtin => &assets.meshes[item.object],

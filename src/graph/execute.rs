@@ -200,12 +200,10 @@ impl Executor {
                 None,
             )
         };
-        let cmd = pool
-            .map_err(anyhow::Error::from)
-            .and_then(|pool| {
-                exec.query_pool = pool;
-                gpu.allocate_command_buffer()
-            });
+        let cmd = pool.map_err(anyhow::Error::from).and_then(|pool| {
+            exec.query_pool = pool;
+            gpu.allocate_command_buffer()
+        });
         match cmd {
             Ok(cmd) => exec.cmd = cmd,
             Err(e) => {

@@ -10,8 +10,8 @@ use crate::node::{BuildCtx, Node};
 use crate::vk::{Buffer, Gpu};
 use anyhow::{Context as _, Result};
 use ash::vk;
-use std::cell::Cell;
 use gpu_allocator::MemoryLocation;
+use std::cell::Cell;
 
 /// Copies mip 0 of `image` into a host-visible buffer of its own, read after the frame
 /// ([`Pass::readback`]); with `band_bytes`, a buffer of at most that many bytes (whole rows)
@@ -85,7 +85,15 @@ impl OutputPass {
 
     /// Record the copy of rows [y, y + rows) into the start of the buffer, made visible to
     /// the host once the submission's fence has signalled.
-    fn record_copy(&self, gpu: &Gpu, cmd: vk::CommandBuffer, desc: &FrameDesc, image: vk::Image, y: u32, rows: u32) {
+    fn record_copy(
+        &self,
+        gpu: &Gpu,
+        cmd: vk::CommandBuffer,
+        desc: &FrameDesc,
+        image: vk::Image,
+        y: u32,
+        rows: u32,
+    ) {
         let d = desc.image(self.image);
         let region = vk::BufferImageCopy::default()
             .image_subresource(vk::ImageSubresourceLayers {
@@ -94,25 +102,34 @@ impl OutputPass {
                 base_array_layer: 0,
                 layer_count: 1,
             })
-            .image_offset(vk::Offset3D { x: 0, y: y as i32, z: 0 })
+            .image_offset(vk::Offset3D {
+                x: 0,
+                y: y as i32,
+                z: 0,
+            })
             .image_extent(vk::Extent3D {
                 width: d.width,
                 height: rows,
                 depth: 1,
             });
         let dev = &gpu.device;
-        let buffer_barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2), dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
-            [vk::BufferMemoryBarrier2::default()
-                .src_stage_mask(src.0)
-                .src_access_mask(src.1)
-                .dst_stage_mask(dst.0)
-                .dst_access_mask(dst.1)
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .buffer(self.buffer.handle)
-                .size(vk::WHOLE_SIZE)]
-        };
-        let copy = (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE);
+        let buffer_barrier =
+            |src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+             dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
+                [vk::BufferMemoryBarrier2::default()
+                    .src_stage_mask(src.0)
+                    .src_access_mask(src.1)
+                    .dst_stage_mask(dst.0)
+                    .dst_access_mask(dst.1)
+                    .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                    .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                    .buffer(self.buffer.handle)
+                    .size(vk::WHOLE_SIZE)]
+            };
+        let copy = (
+            vk::PipelineStageFlags2::COPY,
+            vk::AccessFlags2::TRANSFER_WRITE,
+        );
         let host = (vk::PipelineStageFlags2::HOST, vk::AccessFlags2::HOST_READ);
         unsafe {
             if !self.whole() {
@@ -148,7 +165,13 @@ impl Pass for OutputPass {
         self.whole().then(|| self.buffer.bytes())
     }
 
-    fn read_rows(&self, gpu: &Gpu, exec: &Executor, desc: &FrameDesc, y: u32) -> Option<Result<(u32, &[u8])>> {
+    fn read_rows(
+        &self,
+        gpu: &Gpu,
+        exec: &Executor,
+        desc: &FrameDesc,
+        y: u32,
+    ) -> Option<Result<(u32, &[u8])>> {
         let first = y / self.band_rows * self.band_rows;
         let rows = self.band_rows.min(self.height - first);
         if self.band.get() != Some(first) {
@@ -168,7 +191,14 @@ impl Pass for OutputPass {
 
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         if self.whole() {
-            self.record_copy(ctx.gpu, ctx.cmd, ctx.desc, ctx.image(self.image), 0, self.height);
+            self.record_copy(
+                ctx.gpu,
+                ctx.cmd,
+                ctx.desc,
+                ctx.image(self.image),
+                0,
+                self.height,
+            );
             self.band.set(Some(0));
         } else {
             // Read after the frame, a band at a time (`read_rows`).

@@ -214,19 +214,32 @@ impl Gpu {
         &self.props.limits
     }
 
-    /// The size of the device's largest device-local memory heap, in bytes (on lavapipe,
-    /// host memory).
+    /// The size of the device's largest device-local memory heap, in bytes. On a CPU device,
+    /// whose device memory is host memory, the larger of that and the host's physical memory:
+    /// lavapipe (Mesa 22.3) reports a fixed 2 GiB heap yet allocates from all of it.
     pub fn largest_device_heap(&self) -> u64 {
         let m = unsafe {
             self.instance
                 .get_physical_device_memory_properties(self.physical)
         };
-        m.memory_heaps_as_slice()
+        let heap = m
+            .memory_heaps_as_slice()
             .iter()
             .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
             .map(|h| h.size)
             .max()
-            .unwrap_or(0)
+            .unwrap_or(0);
+        if self.props.device_type != vk::PhysicalDeviceType::CPU {
+            return heap;
+        }
+        // SAFETY: sysconf only reads system configuration.
+        let (pages, page) = unsafe {
+            (
+                libc::sysconf(libc::_SC_PHYS_PAGES),
+                libc::sysconf(libc::_SC_PAGESIZE),
+            )
+        };
+        heap.max(pages.max(0) as u64 * page.max(0) as u64)
     }
 
     /// Timestamp period in nanoseconds per tick.
