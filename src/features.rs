@@ -25,6 +25,9 @@ pub struct RenderOptions {
     /// frame (that sample's sub-pixel offset and lens position; not its time, so for scenes
     /// without motion), the reference an accumulated sample must equal.
     pub only_sample: Option<usize>,
+    /// The output's readback staging buffer, in bytes (`SPECULA_READBACK_BAND`, for tests of
+    /// the banded readback); None, `frame::memory::READBACK_BAND_BYTES`.
+    pub readback_band_bytes: Option<u64>,
 }
 
 impl RenderOptions {
@@ -35,6 +38,10 @@ impl RenderOptions {
         RenderOptions {
             force_mip_fallback: on("SPECULA_MIP_FALLBACK"),
             force_accum_pingpong: on("SPECULA_ACCUM_PINGPONG"),
+            readback_band_bytes: std::env::var("SPECULA_READBACK_BAND")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .filter(|&b| b > 0),
             ..Default::default()
         }
     }

@@ -67,7 +67,11 @@ pub fn describe(scene: &Scene, renders: Vec<Option<Vec<u8>>>) -> FrameLayout {
         output: color,
         scale: ret,
     });
-    g.add(Output { image: color });
+    // Read back in bands like the frame's own output (frame::memory::READBACK_BAND_BYTES).
+    g.add(Output {
+        image: color,
+        band_bytes: Some(super::memory::READBACK_BAND_BYTES),
+    });
     FrameLayout {
         desc: g.desc,
         nodes: g.nodes,
