@@ -861,17 +861,9 @@ fn the_memory_refusal_names_the_largest_part() {
     assert!(!out.exists());
 }
 
-/// The uniform buffers the shading pass's own build allocates ("frame uniforms", "material N
-/// uniforms", "sample frame uniforms", its environment sets' "environment uniforms") after it
-/// has created pipelines and descriptor sets: a failure there still leaves those behind
-/// (src/passes/shade/ releases only its layouts on a failed pipeline; not this change's to
-/// fix), so those failure points are held to exit 2 and the error line only.
-const SHADE_BUILD_ALLOCATIONS: &str = " uniforms (";
-
 /// Every allocation of a render made to fail in turn (`SPECULA_FAIL_ALLOCATION`, as a full
 /// device would), with validation on: each ends in exit 2 with the error as the last line,
-/// writes nothing, and outside the shading pass's build (above) is exactly one line: all
-/// that was allocated before was released (no gpu-allocator leak report, no object the
+/// writes nothing, and is exactly one line: all that was allocated before was released (no gpu-allocator leak report, no object the
 /// validation layer finds alive at teardown). Past the last allocation it renders.
 #[test]
 fn each_allocation_failure_releases_everything_first() {
@@ -886,7 +878,7 @@ fn each_allocation_failure_releases_everything_first() {
         [[objects]]\nmesh = \"sphere\"\nmaterial = \"mirror\"\ntranslate = [0, 0.5, 0]\nscale = 0.5\n";
     std::fs::write(&s, scene).unwrap();
     let out = d.join("o.png");
-    let (mut clean, mut shade) = (Vec::new(), 0);
+    let mut clean = Vec::new();
     for n in 1..400 {
         let v = n.to_string();
         let (code, _, err) = render_with(
@@ -907,10 +899,6 @@ fn each_allocation_failure_releases_everything_first() {
             "allocation {n}: {err}"
         );
         assert!(!out.exists(), "allocation {n}");
-        if last.contains(SHADE_BUILD_ALLOCATIONS) {
-            shade += 1;
-            continue;
-        }
         assert_eq!(err.trim().lines().count(), 1, "allocation {n}: {err}");
         clean.push(
             last.split("allocating ")
@@ -920,24 +908,25 @@ fn each_allocation_failure_releases_everything_first() {
         );
     }
     assert!(out.exists(), "never rendered");
-    // Meshes, staging, the readback and every image of the frame are among the clean ones.
+    // Meshes, staging, the readback, every image of the frame and the shading passes' own
+    // uniform buffers (made after their pipelines and descriptor sets) are among them.
     for what in [
         "buffer object 1 indices",
         "buffer staging texture c",
         "buffer readback",
         "image mirror 1 cube",
         "image accumulation",
+        "buffer frame uniforms",
+        "buffer material 0 uniforms",
+        "buffer sample frame uniforms",
+        "buffer environment uniforms",
     ] {
         assert!(
             clean.iter().any(|c| c.starts_with(what)),
             "{what} not among {clean:?}"
         );
     }
-    assert!(
-        clean.len() >= 17 && shade > 0,
-        "{} clean, {shade} in the shading pass",
-        clean.len()
-    );
+    assert!(clean.len() >= 30, "{} failure points: {clean:?}", clean.len());
 }
 
 /// Failures after the render (an output that cannot be written) and before the device (more

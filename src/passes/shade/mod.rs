@@ -62,7 +62,8 @@ pub struct ShadePass {
     samplers: Vec<[vk::Sampler; 3]>,
     /// Every sampler made (a material without a height or normal map reuses its base one).
     owned_samplers: Vec<vk::Sampler>,
-    frame_ubo: Buffer,
+    /// None only while the pass is being built.
+    frame_ubo: Option<Buffer>,
     material_ubos: Vec<Buffer>,
     materials_tex: Vec<Option<ImageId>>,
     /// Per material: (height map, normal map).
@@ -201,65 +202,101 @@ impl ShadePass {
         Self::build(gpu, s, Some(samples))
     }
 
+    /// The pass, built in steps into a pass that starts empty: a step that fails (a full
+    /// device, a driver error) leaves what the steps before it made in the pass, which its
+    /// `destroy` releases, and the setup's own sets are released with it.
     fn build(gpu: &Gpu, s: ShadeSetup, samples: Option<SampleData>) -> Result<Self> {
-        let (set_layouts, layout) = layouts(gpu, &s, samples.is_some())?;
-        let (pipelines, draw_pipelines) = match pipelines(gpu, &s, layout, samples.as_ref()) {
-            Ok(p) => p,
-            Err(e) => {
-                // Leave nothing behind for the device's teardown to report.
-                unsafe {
-                    gpu.device.destroy_pipeline_layout(layout, None);
-                    for l in set_layouts {
-                        gpu.device.destroy_descriptor_set_layout(l, None);
-                    }
-                }
-                return Err(e);
-            }
+        let mut pass = ShadePass {
+            targets: s.targets,
+            white: s.white,
+            set_layouts: [vk::DescriptorSetLayout::null(); 2],
+            layout: vk::PipelineLayout::null(),
+            pipelines: Vec::new(),
+            draw_pipelines: Vec::new(),
+            pool: vk::DescriptorPool::null(),
+            frame_set: vk::DescriptorSet::null(),
+            material_sets: Vec::new(),
+            samplers: Vec::new(),
+            owned_samplers: Vec::new(),
+            frame_ubo: None,
+            material_ubos: Vec::new(),
+            materials_tex: s.materials.iter().map(|m| m.texture).collect(),
+            materials_surface: s.materials.iter().map(|m| (m.height, m.normal)).collect(),
+            materials_mask: s
+                .materials
+                .iter()
+                .map(|m| m.uniforms.alpha[0] == 2.0)
+                .collect(),
+            meshes: Vec::new(),
+            draws: Vec::new(),
+            written: Cell::new(false),
+            accum: None,
+            env: None,
+            draw_env: Vec::new(),
+            load: s.load,
+            keep_depth: false,
+            oit: s.oit,
+            sky: None,
         };
-        let n = s.materials.len() as u32;
-        let (pool, sets) = descriptor_sets(gpu, set_layouts, n)?;
-        let (frame_ubo, accum) = match samples {
-            None => (
-                gpu.upload_buffer(
+        match pass.create(gpu, &s, samples) {
+            Ok(sky_pipeline) => {
+                pass.meshes = s.meshes;
+                pass.draws = s.draws;
+                pass.env = s.env;
+                pass.draw_env = s.draw_env;
+                pass.sky = s.sky.zip(sky_pipeline);
+                Ok(pass)
+            }
+            Err(e) => {
+                Box::new(pass).destroy(gpu);
+                for e in s.env.into_iter().chain(s.draw_env.into_iter().flatten()) {
+                    e.destroy(gpu);
+                }
+                if let Some(sky) = s.sky {
+                    sky.set.destroy(gpu);
+                }
+                Err(e)
+            }
+        }
+    }
+
+    /// Every Vulkan object and buffer of the pass, each stored in `self` as soon as it is
+    /// made; the sky's pipeline last (returned: `build` pairs it with the sky's set).
+    fn create(
+        &mut self,
+        gpu: &Gpu,
+        s: &ShadeSetup,
+        samples: Option<SampleData>,
+    ) -> Result<Option<crate::passes::envset::EnvPipeline>> {
+        (self.set_layouts, self.layout) = layouts(gpu, s, samples.is_some())?;
+        (self.pipelines, self.draw_pipelines) = pipelines(gpu, s, self.layout, samples.as_ref())?;
+        let (pool, sets) = descriptor_sets(gpu, self.set_layouts, s.materials.len() as u32)?;
+        (self.pool, self.frame_set) = (pool, sets[0]);
+        self.material_sets = sets[1..].to_vec();
+        match samples {
+            None => {
+                self.frame_ubo = Some(gpu.upload_buffer(
                     bytemuck::bytes_of(&s.frame),
                     vk::BufferUsageFlags::UNIFORM_BUFFER,
                     "frame uniforms",
-                )?,
-                None,
-            ),
+                )?)
+            }
             Some(d) => {
-                let (ubo, state) = samples::AccumState::new(gpu, &s, layout, d)?;
-                (ubo, Some(state))
+                let (ubo, state) = samples::AccumState::new(gpu, s, self.layout, d)?;
+                self.frame_ubo = Some(ubo);
+                self.accum = Some(state);
             }
-        };
-        let sky = match s.sky {
-            Some(sky) => {
-                let pipeline = crate::passes::envset::EnvPipeline::with_state(
-                    gpu,
-                    "sky",
-                    &sky.set,
-                    &crate::passes::envset::background_frag(sky.set.own_layout)?,
-                    64,
-                    s.color_format,
-                    Some((s.depth_format, vk::CompareOp::ALWAYS)),
-                    None,
-                )?;
-                Some((sky, pipeline))
-            }
-            None => None,
-        };
-        let mut material_ubos = Vec::new();
-        let mut samplers = Vec::new();
-        let mut owned_samplers = Vec::new();
+        }
         for (i, m) in s.materials.iter().enumerate() {
-            material_ubos.push(gpu.upload_buffer(
+            self.material_ubos.push(gpu.upload_buffer(
                 bytemuck::bytes_of(&m.uniforms),
                 vk::BufferUsageFlags::UNIFORM_BUFFER,
                 &format!("material {i} uniforms"),
             )?);
+            let owned = &mut self.owned_samplers;
             let mut make = |info: &vk::SamplerCreateInfo| -> Result<vk::Sampler> {
                 let s = unsafe { gpu.device.create_sampler(info, None)? };
-                owned_samplers.push(s);
+                owned.push(s);
                 Ok(s)
             };
             let base = make(&m.sampler)?;
@@ -271,40 +308,23 @@ impl ShadePass {
                 Some(_) => make(&m.normal_sampler)?,
                 None => base,
             };
-            samplers.push([base, height, normal]);
+            self.samplers.push([base, height, normal]);
         }
-        Ok(ShadePass {
-            targets: s.targets,
-            white: s.white,
-            set_layouts,
-            layout,
-            pipelines,
-            draw_pipelines,
-            pool,
-            frame_set: sets[0],
-            material_sets: sets[1..].to_vec(),
-            samplers,
-            owned_samplers,
-            frame_ubo,
-            material_ubos,
-            materials_tex: s.materials.iter().map(|m| m.texture).collect(),
-            materials_surface: s.materials.iter().map(|m| (m.height, m.normal)).collect(),
-            materials_mask: s
-                .materials
-                .iter()
-                .map(|m| m.uniforms.alpha[0] == 2.0)
-                .collect(),
-            meshes: s.meshes,
-            draws: s.draws,
-            written: Cell::new(false),
-            accum,
-            env: s.env,
-            draw_env: s.draw_env,
-            load: s.load,
-            keep_depth: false,
-            oit: s.oit,
-            sky,
-        })
+        s.sky
+            .as_ref()
+            .map(|sky| {
+                crate::passes::envset::EnvPipeline::with_state(
+                    gpu,
+                    "sky",
+                    &sky.set,
+                    &crate::passes::envset::background_frag(sky.set.own_layout)?,
+                    64,
+                    s.color_format,
+                    Some((s.depth_format, vk::CompareOp::ALWAYS)),
+                    None,
+                )
+            })
+            .transpose()
     }
 
     /// Write the descriptor sets the first time the pass records (the views exist then).
@@ -319,7 +339,10 @@ impl ShadePass {
     /// Point the descriptor sets at the executor's image views (once).
     fn write_descriptors(&self, ctx: &RecordCtx) -> Result<()> {
         let frame_info = [vk::DescriptorBufferInfo {
-            buffer: self.frame_ubo.handle,
+            buffer: self
+                .frame_ubo
+                .as_ref()
+                .map_or(vk::Buffer::null(), |b| b.handle),
             offset: 0,
             range: if self.accum.is_some() {
                 std::mem::size_of::<FrameUniforms>() as u64
@@ -439,7 +462,9 @@ impl Pass for ShadePass {
                 dev.destroy_sampler(s, None);
             }
         }
-        gpu.destroy_buffer(self.frame_ubo);
+        if let Some(b) = self.frame_ubo {
+            gpu.destroy_buffer(b);
+        }
         for b in self.material_ubos {
             gpu.destroy_buffer(b);
         }

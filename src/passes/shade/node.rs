@@ -155,7 +155,7 @@ impl ShadeView {
         let oit = self.filter == DrawFilter::Translucent;
         let mut meshes = Vec::new();
         let mut draws = Vec::new();
-        let mut draw_env = Vec::new();
+        let mut own_env = Vec::new();
         let mut view_z = Vec::new();
         let mut eye_distance = Vec::new();
         let mut blends: Vec<crate::scene::Blend> = Vec::new();
@@ -182,10 +182,7 @@ impl ShadeView {
             let model = scene.objects[item.object].model_matrix(0.0);
             eye_distance.push(model.transform_point3(item.centre).distance(self.view.eye));
             let own = self.own_env.iter().find(|(o, _)| *o == item.object);
-            draw_env.push(match own {
-                Some((_, b)) => Some(EnvSet::new(gpu, b.images, b.uniforms)?),
-                None => None,
-            });
+            own_env.push(own.map(|(_, b)| b));
             draws.push(Draw {
                 object: item.object,
                 item: k,
@@ -205,12 +202,6 @@ impl ShadeView {
             draws
         } else {
             draw_order(draws, &eye_distance, &view_z)
-        };
-        // A draw without a set 2 of its own and no scene environment reads no set 2 (its
-        // variant has no reflection), so it binds none.
-        let env = match &self.env {
-            Some(b) => Some(EnvSet::new(gpu, b.images, b.uniforms)?),
-            None => None,
         };
         let desc = ctx.desc;
         // A 32-bit float target keeps the whole range; the shader clamps to 65504 elsewhere.
@@ -244,17 +235,18 @@ impl ShadeView {
             }
             None => None,
         };
-        let sky = match &self.sky {
-            Some(b) => Some(super::Sky {
-                set: EnvSet::new(gpu, b.images, b.uniforms)?,
-                // Each pixel's ray from depths 1 and 0 of `ray_proj` (a flat mirror's has no
-                // oblique near plane).
-                inv_view_proj: (self.view.ray_proj * self.view.view)
-                    .inverse()
-                    .to_cols_array_2d(),
-            }),
-            None => None,
-        };
+        // A draw without a set 2 of its own and no scene environment reads no set 2 (its
+        // variant has no reflection), so it binds none.
+        let (env, draw_env, sky_set) =
+            env_sets(gpu, self.env.as_ref(), &own_env, self.sky.as_ref())?;
+        let sky = sky_set.map(|set| super::Sky {
+            set,
+            // Each pixel's ray from depths 1 and 0 of `ray_proj` (a flat mirror's has no
+            // oblique near plane).
+            inv_view_proj: (self.view.ray_proj * self.view.view)
+                .inverse()
+                .to_cols_array_2d(),
+        });
         let setup = ShadeSetup {
             targets: self.targets,
             sky,
@@ -307,6 +299,41 @@ impl ShadeView {
         }
         Ok(d)
     }
+}
+
+/// The pass's environment sets: the scene's (`env`), each draw's own (`own`, a mirror's), and
+/// the sky's, made last so that no failure before them leaves one behind; a failure among
+/// them releases the ones made before it.
+type EnvSets = (Option<EnvSet>, Vec<Option<EnvSet>>, Option<EnvSet>);
+
+fn env_sets(
+    gpu: &Gpu,
+    env: Option<&EnvBinding>,
+    own: &[Option<&EnvBinding>],
+    sky: Option<&EnvBinding>,
+) -> Result<EnvSets> {
+    let wanted = env
+        .into_iter()
+        .chain(own.iter().flatten().copied())
+        .chain(sky);
+    let mut made = Vec::new();
+    for b in wanted {
+        match EnvSet::new(gpu, b.images, b.uniforms) {
+            Ok(set) => made.push(set),
+            Err(e) => {
+                for set in made {
+                    set.destroy(gpu);
+                }
+                return Err(e);
+            }
+        }
+    }
+    let mut made = made.into_iter();
+    let mut next = || made.next().expect("one set per binding");
+    let env = env.map(|_| next());
+    let own = own.iter().map(|o| o.map(|_| next())).collect();
+    let sky = sky.map(|_| next());
+    Ok((env, own, sky))
 }
 
 /// The accumulating shade pass the samples' depth and shading passes share (built by the
