@@ -68,9 +68,17 @@ impl MeshData {
 }
 
 /// Object `i`'s mesh `m` split by its `subdivide` level; a result over
-/// [`scene::subdivide::MAX_SUBDIVIDED_TRIANGLES`] is bad input naming the key.
-fn subdivided(scene: &Scene, i: usize, m: &scene::Mesh) -> Result<scene::Mesh> {
+/// [`scene::subdivide::MAX_SUBDIVIDED_TRIANGLES`] is bad input naming the key. Level 1 is
+/// the mesh itself, of any size the loaders accept (no copy, no limit).
+fn subdivided<'m>(
+    scene: &Scene,
+    i: usize,
+    m: &'m scene::Mesh,
+) -> Result<std::borrow::Cow<'m, scene::Mesh>> {
     let n = scene.objects[i].subdivide;
+    if n <= 1 {
+        return Ok(std::borrow::Cow::Borrowed(m));
+    }
     let triangles = m.triangle_count().saturating_mul((n as usize).pow(2));
     if triangles > scene::subdivide::MAX_SUBDIVIDED_TRIANGLES {
         let key = format!("objects[{i}].subdivide");
@@ -84,7 +92,7 @@ fn subdivided(scene: &Scene, i: usize, m: &scene::Mesh) -> Result<scene::Mesh> {
         );
         return Err(InputError(e.to_string()).into());
     }
-    Ok(scene::subdivide(m, n))
+    Ok(std::borrow::Cow::Owned(scene::subdivide(m, n)))
 }
 
 pub fn load_texture(t: &scene::Texture) -> Result<TextureData> {
@@ -211,7 +219,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
     let mut gltf = Vec::new();
     for (i, o) in scene.objects.iter().enumerate() {
         match &o.shape {
-            scene::Shape::Builtin(kind) => meshes.push(MeshData::from_mesh(&subdivided(
+            scene::Shape::Builtin(kind) => meshes.push(MeshData::from_mesh(&*subdivided(
                 scene,
                 i,
                 &scene::builtin(*kind),
@@ -273,7 +281,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         sampler(p.material.normal_texture.as_ref());
                     gltf.push(GltfDraw {
                         object: i,
-                        mesh: MeshData::from_mesh(&subdivided(scene, i, &p.mesh)?),
+                        mesh: MeshData::from_mesh(&*subdivided(scene, i, &p.mesh)?),
                         color: p.material.base_color_factor,
                         texture: t.map(|t| first + t.image),
                         normal: p
@@ -308,6 +316,27 @@ pub fn load(scene: &Scene) -> Result<Assets> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The subdivision limit bounds what `subdivide` makes, not what a file holds: a mesh over
+    /// it at level 1 is used as it is (a 10^7-triangle glTF was refused), at level 2 refused.
+    #[test]
+    fn the_subdivision_limit_applies_to_subdivided_meshes_only() {
+        let text = "[[objects]]\nmesh = \"plane\"\n";
+        let mut scene = scene::parse_str(text, std::path::Path::new("s.toml")).unwrap();
+        let triangles = scene::subdivide::MAX_SUBDIVIDED_TRIANGLES + 1;
+        let mesh = scene::Mesh {
+            positions: vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            normals: vec![[0.0, 0.0, 1.0]; 3],
+            uvs: vec![[0.0; 2]; 3],
+            tangents: vec![[1.0, 0.0, 0.0, 1.0]; 3],
+            indices: [0, 1, 2].repeat(triangles),
+        };
+        let same = subdivided(&scene, 0, &mesh).unwrap();
+        assert!(matches!(same, std::borrow::Cow::Borrowed(_)));
+        scene.objects[0].subdivide = 2;
+        let e = subdivided(&scene, 0, &mesh).unwrap_err().to_string();
+        assert!(e.contains("objects[0].subdivide"), "{e}");
+    }
 
     #[test]
     fn height_maps_keep_what_the_sampler_returned_in_f32() {

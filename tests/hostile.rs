@@ -926,7 +926,11 @@ fn each_allocation_failure_releases_everything_first() {
             "{what} not among {clean:?}"
         );
     }
-    assert!(clean.len() >= 30, "{} failure points: {clean:?}", clean.len());
+    assert!(
+        clean.len() >= 30,
+        "{} failure points: {clean:?}",
+        clean.len()
+    );
 }
 
 /// Failures after the render (an output that cannot be written) and before the device (more
