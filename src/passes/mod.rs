@@ -11,6 +11,7 @@ pub mod fullscreen;
 pub mod mipfallback;
 pub mod mipgen;
 pub mod oit;
+pub mod oit_sample;
 pub mod output;
 pub mod overlay;
 pub mod resolve;

@@ -2,10 +2,9 @@
 //! `output.transparency = "weighted"`: after the shade pass has drawn the opaque objects, the
 //! translucent ones are drawn in any order into an RGBA16F accumulation target (ONE, ONE:
 //! sum of (C a, a) w) and an R16F revealage target (ZERO, ONE_MINUS_SRC_COLOR: prod(1 - a)),
-//! depth-tested against the opaque depth without writing it (a [`ShadePass`] in OIT mode);
-//! then [`CompositePass`] blends the weighted average over the opaque colour.
-//!
-//! [`ShadePass`]: crate::passes::shade::ShadePass
+//! depth-tested against the opaque depth without writing it (the shading pass in OIT mode,
+//! `passes::shade`); then [`CompositePass`] blends the weighted average over the opaque
+//! colour. An accumulation sample's own OIT pass is `passes::oit_sample`.
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{
@@ -176,47 +175,5 @@ impl Node for OitComposite {
         let format = ctx.desc.image(self.color).format;
         let pass = CompositePass::new(ctx.gpu, self.images, self.color, format)?;
         Ok(Box::new(pass))
-    }
-}
-
-/// Accumulation sample `sample`'s OIT accumulation: `view` (an [`ShadeOutput::OitSamples`]
-/// view) draws its translucent objects with the sample's camera and matrices into the OIT
-/// targets, tested against the sample's pre-pass depth.
-///
-/// [`ShadeOutput::OitSamples`]: crate::passes::shade::ShadeOutput::OitSamples
-pub struct OitSample {
-    pub sample: usize,
-    pub images: OitImages,
-    pub view: std::rc::Rc<crate::passes::shade::ShadeView>,
-}
-
-struct OitSamplePass {
-    shade: std::rc::Rc<crate::passes::shade::ShadePass>,
-    sample: usize,
-}
-
-impl Node for OitSample {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        let v = &self.view;
-        let mut p = declare_accumulate(frame, self.images, v.targets.depth, &v.sampled);
-        p.name = format!("oit accumulate {}", self.sample);
-        p
-    }
-
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
-        Ok(Box::new(OitSamplePass {
-            shade: crate::passes::shade::node::accumulating(ctx, &self.view)?,
-            sample: self.sample,
-        }))
-    }
-}
-
-impl Pass for OitSamplePass {
-    fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        self.shade.record_view(ctx, Some(self.sample))
-    }
-
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        crate::passes::shade::node::destroy_shared(self.shade, gpu);
     }
 }
