@@ -206,27 +206,13 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     };
     let hash = scene_hash(a.scene.as_deref());
     // The comparisons first: their verdicts go into the JSON as well as onto the screen.
-    let mut comparisons = Vec::new();
-    if let Some((name, base)) = &baseline {
-        if base.hash != hash {
-            eprintln!("warning: baseline {name} is of another scene (hash {} here {hash}): the comparison is across scenes", base.hash);
-        }
-        let title = format!("against baseline {name} (change of the median, 95% interval):");
-        comparisons.push((
-            "baseline",
-            name.clone(),
-            title,
-            comparison(&base.series, &series, a.threshold),
-        ));
-    }
-    if let (Some(other), Some(path)) = (&other_frames, &a.versus) {
-        let title = format!(
-            "{} against this scene, frames interleaved (change of the median, 95% interval):",
-            path.display()
-        );
-        let rows = comparison(&series, &series_of(other), a.threshold);
-        comparisons.push(("versus", path.display().to_string(), title, rows));
-    }
+    let comparisons = comparisons(
+        a,
+        baseline.as_ref(),
+        &series,
+        other_frames.as_deref(),
+        &hash,
+    );
     let body = serde_json::json!({
         "timestamp_period_ns": gpu.timestamp_period(),
         "width": scene.output.width, "height": scene.output.height,
@@ -238,8 +224,8 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         "shading_modules": modules, "graphics_pipelines": pipelines,
         "first_frame_gpu_ms": first.gpu_total_ms,
         "once_per_scene": once.iter().map(|(name, ms)| serde_json::json!({"name": name, "gpu_ms": ms})).collect::<Vec<_>>(),
-        "comparisons": comparisons.iter().map(|(against, name, _, rows)| serde_json::json!({
-            "against": against, "name": name, "threshold_pct": a.threshold, "rows": rows,
+        "comparisons": comparisons.iter().map(|c| serde_json::json!({
+            "against": c.against, "name": c.name, "threshold_pct": a.threshold, "rows": c.rows,
         })).collect::<Vec<_>>(),
     });
     let text = BenchArgs::json_text(a.json_header(&gpu, "frame", &scene.path), body)?;
@@ -252,12 +238,12 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         say!(a, "saved baseline {name} ({})", path.display());
     }
     let mut regressed = false;
-    for (_, _, title, rows) in &comparisons {
-        say!(a, "{title}");
+    for c in &comparisons {
+        say!(a, "{}", c.title);
         if a.talk() {
-            print_comparison(rows);
+            print_comparison(&c.rows);
         }
-        regressed |= rows.iter().any(|r| {
+        regressed |= c.rows.iter().any(|r| {
             r.change
                 .is_some_and(|c| c.verdict == compare::Verdict::Regressed)
         });
@@ -429,6 +415,48 @@ fn print_table(series: &[Series], talk: bool) -> Vec<serde_json::Value> {
         );
     }
     rows
+}
+
+/// A comparison of this run: against a saved baseline or an interleaved `--versus` scene.
+struct Comparison {
+    against: &'static str,
+    name: String,
+    title: String,
+    rows: Vec<Compared>,
+}
+
+/// The comparisons the flags ask for (a baseline of another scene is compared with a warning).
+fn comparisons(
+    a: &BenchArgs,
+    baseline: Option<&(String, Baseline)>,
+    series: &[Series],
+    other_frames: Option<&[TracedFrame]>,
+    hash: &str,
+) -> Vec<Comparison> {
+    let mut v = Vec::new();
+    if let Some((name, base)) = baseline {
+        if base.hash != hash {
+            eprintln!("warning: baseline {name} is of another scene (hash {} here {hash}): the comparison is across scenes", base.hash);
+        }
+        v.push(Comparison {
+            against: "baseline",
+            name: name.clone(),
+            title: format!("against baseline {name} (change of the median, 95% interval):"),
+            rows: comparison(&base.series, series, a.threshold),
+        });
+    }
+    if let (Some(other), Some(path)) = (other_frames, &a.versus) {
+        v.push(Comparison {
+            against: "versus",
+            name: path.display().to_string(),
+            title: format!(
+                "{} against this scene, frames interleaved (change of the median, 95% interval):",
+                path.display()
+            ),
+            rows: comparison(series, &series_of(other), a.threshold),
+        });
+    }
+    v
 }
 
 /// One quantity's line of a comparison: its change, or none when the baseline lacks it.
