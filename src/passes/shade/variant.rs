@@ -147,12 +147,15 @@ impl ShadeVariant {
     /// The (vertex, fragment) SPIR-V of this variant.
     pub fn modules(&self) -> Result<(Spirv, Spirv)> {
         let d = self.defines();
+        // The fragment-only switch leaves the vertex stage's module (and its cache key) alone.
+        let mut vd = d.clone();
+        vd.remove("ONE_SIDED");
         Ok((
             shader_compile::compile(
                 "shade.vert",
                 crate::shaders::SHADE_VERT_SOURCE,
                 naga::ShaderStage::Vertex,
-                &d,
+                &vd,
             )?,
             shader_compile::compile(
                 "shade.frag",
