@@ -61,6 +61,37 @@ fn short(v: &f64) -> String {
 
 /// The convergence study: two panels side by side (error against samples with fitted
 /// slopes, and error against GPU time).
+/// A chart with logarithmic axes on an SVG drawing.
+type LogLogChart<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
+
+/// A log-log chart on `area` in the style every panel shares: its caption, axis titles, the
+/// tick formatters and a light grid.
+fn log_log_chart<'a, 'b>(
+    area: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    caption: &str,
+    (xs, ys): (std::ops::Range<f64>, std::ops::Range<f64>),
+    (x_desc, y_desc): (&str, &str),
+) -> Result<LogLogChart<'a, 'b>> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 15))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(62)
+        .build_cartesian_2d(xs.log_scale(), ys.log_scale())
+        .map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_label_formatter(&short)
+        .y_label_formatter(&sci)
+        .light_line_style(RGBColor(0xee, 0xee, 0xee))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    Ok(chart)
+}
+
 pub fn convergence_svg(rows: &[ConvergenceRow], title: &str) -> Result<String> {
     let mut svg = String::new();
     {
@@ -80,22 +111,15 @@ pub fn convergence_svg(rows: &[ConvergenceRow], title: &str) -> Result<String> {
 fn samples_panel(area: &DrawingArea<SVGBackend, Shift>, rows: &[ConvergenceRow]) -> Result<()> {
     let xs = log_range(rows.iter().map(|r| r.samples as f64), 1.3);
     let ys = log_range(rows.iter().map(|r| r.rmse), 1.4);
-    let mut chart = ChartBuilder::on(area)
-        .caption("RMSE against samples per pixel", ("sans-serif", 15))
-        .margin(12)
-        .x_label_area_size(42)
-        .y_label_area_size(62)
-        .build_cartesian_2d(xs.clone().log_scale(), ys.log_scale())
-        .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc("samples per pixel (log)")
-        .y_desc("RMSE against the reference (log)")
-        .x_label_formatter(&short)
-        .y_label_formatter(&sci)
-        .light_line_style(RGBColor(0xee, 0xee, 0xee))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
+    let mut chart = log_log_chart(
+        area,
+        "RMSE against samples per pixel",
+        (xs.clone(), ys),
+        (
+            "samples per pixel (log)",
+            "RMSE against the reference (log)",
+        ),
+    )?;
     for (k, p) in PATTERNS.iter().enumerate() {
         let name = p.as_str();
         let color = COLORS[k % COLORS.len()];
@@ -135,22 +159,12 @@ fn samples_panel(area: &DrawingArea<SVGBackend, Shift>, rows: &[ConvergenceRow])
 fn time_panel(area: &DrawingArea<SVGBackend, Shift>, rows: &[ConvergenceRow]) -> Result<()> {
     let xs = log_range(rows.iter().map(|r| r.gpu_ms), 1.3);
     let ys = log_range(rows.iter().map(|r| r.rmse), 1.4);
-    let mut chart = ChartBuilder::on(area)
-        .caption("RMSE against GPU time per frame", ("sans-serif", 15))
-        .margin(12)
-        .x_label_area_size(42)
-        .y_label_area_size(62)
-        .build_cartesian_2d(xs.log_scale(), ys.log_scale())
-        .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc("GPU ms per frame (log)")
-        .y_desc("RMSE against the reference (log)")
-        .x_label_formatter(&short)
-        .y_label_formatter(&sci)
-        .light_line_style(RGBColor(0xee, 0xee, 0xee))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
+    let mut chart = log_log_chart(
+        area,
+        "RMSE against GPU time per frame",
+        (xs, ys),
+        ("GPU ms per frame (log)", "RMSE against the reference (log)"),
+    )?;
     for (k, p) in PATTERNS.iter().enumerate() {
         let color = COLORS[k % COLORS.len()];
         let pts: Vec<(f64, f64)> = rows
@@ -263,22 +277,15 @@ pub fn subdivision_svg(rows: &[SubdivisionRow], title: &str) -> Result<String> {
             rows.iter().flat_map(|r| [r.stats.rmse, r.stats.mean_flip]),
             1.4,
         );
-        let mut chart = ChartBuilder::on(&left)
-            .caption("Error against the subdivision level", ("sans-serif", 15))
-            .margin(12)
-            .x_label_area_size(42)
-            .y_label_area_size(62)
-            .build_cartesian_2d(xs.log_scale(), ys.log_scale())
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_mesh()
-            .x_desc("subdivide n (each triangle into n^2; log)")
-            .y_desc("affine against perspective-correct (log)")
-            .x_label_formatter(&short)
-            .y_label_formatter(&sci)
-            .light_line_style(RGBColor(0xee, 0xee, 0xee))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        let mut chart = log_log_chart(
+            &left,
+            "Error against the subdivision level",
+            (xs, ys),
+            (
+                "subdivide n (each triangle into n^2; log)",
+                "affine against perspective-correct (log)",
+            ),
+        )?;
         for (k, (name, f)) in series.into_iter().enumerate() {
             let color = COLORS[k % COLORS.len()];
             let pts: Vec<(f64, f64)> = rows
