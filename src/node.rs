@@ -7,7 +7,7 @@
 use crate::assets::Assets;
 use crate::features::Features;
 use crate::gpu_scene::GpuScene;
-use crate::graph::execute::{Executor, FrameStats, Pass};
+use crate::graph::execute::{Bindings, Executor, FrameStats, Pass};
 use crate::graph::{self, FrameDesc, PassDesc, Plan};
 use crate::scene::Scene;
 use crate::vk::Gpu;
@@ -220,12 +220,23 @@ impl Prepared {
         chunk: usize,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<FrameStats> {
+        self.run_bound(gpu, &Bindings::default(), chunk, progress)
+    }
+
+    /// Run the plan once with `bindings` (its external images and semaphores).
+    pub fn run_bound(
+        &self,
+        gpu: &Gpu,
+        bindings: &Bindings,
+        chunk: usize,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<FrameStats> {
         let exec = self.exec.as_ref().expect("an executor");
         let (desc, plan) = match &self.steady {
             Some((desc, plan)) if self.ran.get() => (desc, plan),
             _ => (&self.desc, &self.plan),
         };
-        let stats = exec.run_chunked(gpu, desc, plan, &self.passes, chunk, progress)?;
+        let stats = exec.run_bound(gpu, desc, plan, &self.passes, bindings, chunk, progress)?;
         self.ran.set(true);
         Ok(stats)
     }

@@ -43,9 +43,21 @@ impl<'g> Renderer<'g> {
         assets: &Assets,
         options: RenderOptions,
     ) -> Result<Self> {
+        Self::with_frame(gpu, scene, assets, options, |_, _| {})
+    }
+
+    /// [`Renderer::with_options`], `extend` adding to the scene's frame before it is compiled
+    /// (the view's present node and its external images).
+    pub fn with_frame(
+        gpu: &'g Gpu,
+        scene: &Scene,
+        assets: &Assets,
+        options: RenderOptions,
+        extend: impl FnOnce(&mut NodeGraph, &FrameLayout),
+    ) -> Result<Self> {
         check_device(gpu, scene, assets)?;
         if !scene.composite.is_empty() {
-            return Self::composite(gpu, scene, assets, options);
+            return Self::composite(gpu, scene, assets, options, extend);
         }
         let features = Features::decide(scene, assets, DeviceCaps::of(gpu, assets), options);
         let mut layout = frame::describe_for(scene, assets, &features);
@@ -62,10 +74,12 @@ impl<'g> Renderer<'g> {
         )?;
         let gpu_scene =
             GpuScene::upload(gpu, assets, draws).map_err(|e| out_of_memory(scene, e))?;
-        let graph = NodeGraph {
+        let mut graph = NodeGraph {
             desc: layout.desc.clone(),
             nodes: std::mem::take(&mut layout.nodes),
         };
+        extend(&mut graph, &layout);
+        layout.desc = graph.desc.clone();
         let res = SceneRes {
             scene,
             assets,
@@ -95,6 +109,7 @@ impl<'g> Renderer<'g> {
         scene: &Scene,
         assets: &Assets,
         options: RenderOptions,
+        extend: impl FnOnce(&mut NodeGraph, &FrameLayout),
     ) -> Result<Self> {
         let accum = crate::passes::accumulate::ACCUM_FORMAT;
         if !crate::features::can_blend(gpu.format_features(accum)) {
@@ -107,10 +122,12 @@ impl<'g> Renderer<'g> {
         let renders = composite_renders(gpu, scene, options.clone())?;
         let features = Features::decide(scene, assets, DeviceCaps::of(gpu, assets), options);
         let mut layout = frame::composite::describe(scene, renders);
-        let graph = NodeGraph {
+        let mut graph = NodeGraph {
             desc: layout.desc.clone(),
             nodes: std::mem::take(&mut layout.nodes),
         };
+        extend(&mut graph, &layout);
+        layout.desc = graph.desc.clone();
         let prepared = Prepared::new(gpu, graph, None)?;
         Ok(Renderer {
             gpu,
@@ -148,6 +165,12 @@ impl<'g> Renderer<'g> {
     /// Run the plan once.
     pub fn run(&self) -> Result<FrameStats> {
         self.prepared().run(self.gpu)
+    }
+
+    /// Run the plan once with `bindings`: its external images and semaphores.
+    pub fn run_bound(&self, bindings: &crate::graph::execute::Bindings) -> Result<FrameStats> {
+        self.prepared()
+            .run_bound(self.gpu, bindings, usize::MAX, &mut |_, _| {})
     }
 
     /// Run the plan once in `chunk`-pass submissions, calling `progress(done, total)` after

@@ -34,6 +34,12 @@ pub enum Access {
     ComputeStorageWrite,
     /// Storage image read and written in a compute shader.
     ComputeStorageReadWrite,
+    /// Read by the presentation engine (`vkQueuePresentKHR`): a swapchain image's final
+    /// state, and, as an import's `initial`, its state once acquired (contents undefined).
+    /// The engine is outside the pipeline: the executor waits on the acquire semaphore and
+    /// signals the present semaphore at this access's stage, which chains the two to the
+    /// image's first and last barriers.
+    Present,
 }
 
 /// What one [`Access`] means to Vulkan.
@@ -66,7 +72,7 @@ impl AccessInfo {
 }
 
 impl Access {
-    pub const ALL: [Access; 14] = [
+    pub const ALL: [Access; 15] = [
         Access::BlitSrc,
         Access::BlitDst,
         Access::CopySrc,
@@ -81,6 +87,7 @@ impl Access {
         Access::ComputeStorageRead,
         Access::ComputeStorageWrite,
         Access::ComputeStorageReadWrite,
+        Access::Present,
     ];
 
     pub fn info(self) -> AccessInfo {
@@ -188,6 +195,14 @@ impl Access {
                 L::GENERAL,
                 true,
                 U::STORAGE,
+            ),
+            // No access of its own: the semaphores make the memory available and visible.
+            Access::Present => (
+                S::ALL_COMMANDS,
+                A::NONE,
+                L::PRESENT_SRC_KHR,
+                false,
+                U::empty(),
             ),
         };
         AccessInfo {
@@ -354,6 +369,14 @@ mod tests {
                 L::GENERAL,
                 true,
                 U::STORAGE,
+            ),
+            (
+                Access::Present,
+                S::ALL_COMMANDS,
+                A::NONE,
+                L::PRESENT_SRC_KHR,
+                false,
+                U::empty(),
             ),
         ];
         assert_eq!(expected.len(), Access::ALL.len());

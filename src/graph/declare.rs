@@ -103,6 +103,10 @@ pub struct ImageDesc {
     pub layers: u32,
     pub cube: bool,
     pub lifetime: Lifetime,
+    /// An imported image the caller supplies at each run (a swapchain image, or one kept
+    /// across frames of different graphs): the executor allocates none and takes its handle
+    /// from the run's bindings.
+    pub external: bool,
 }
 
 impl ImageDesc {
@@ -117,6 +121,7 @@ impl ImageDesc {
             layers: 1,
             cube: false,
             lifetime: Lifetime::Transient,
+            external: false,
         }
     }
 
@@ -136,6 +141,12 @@ impl ImageDesc {
             },
             ..Self::transient(name, format, width, height)
         }
+    }
+
+    /// Mark an imported image [`ImageDesc::external`].
+    pub fn external(mut self) -> Self {
+        self.external = true;
+        self
     }
 
     pub fn with_mips(mut self, mip_levels: u32) -> Self {
@@ -311,6 +322,8 @@ pub enum PassKind {
     /// Weighted blended OIT: the accumulation and the composite.
     Oit,
     Output,
+    /// Into a swapchain image, for the window.
+    Present,
 }
 
 impl PassKind {
@@ -326,6 +339,7 @@ impl PassKind {
             PassKind::Overlay => "overlay",
             PassKind::Oit => "oit",
             PassKind::Output => "output",
+            PassKind::Present => "present",
         }
     }
 }

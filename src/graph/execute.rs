@@ -2,9 +2,10 @@
 //! batch, a debug label and a pair of timestamps, submits and waits.
 //!
 //! This is the only part of the graph that touches Vulkan. Images are allocated once per
-//! [`Executor`] and kept for every frame it runs (one frame in flight, so nothing to alias).
+//! [`Executor`] and kept for every frame it runs (one frame in flight, so nothing to alias),
+//! except external ones (a swapchain image), whose handles each run's [`Bindings`] bring.
 
-use super::{FrameDesc, ImageBarrier, ImageId, PassId, Plan, Subresource};
+use super::{Access, FrameDesc, ImageBarrier, ImageId, PassId, Plan, Subresource};
 use crate::vk::{Gpu, GpuImage};
 use anyhow::{Context as _, Result};
 use ash::vk;
@@ -111,8 +112,22 @@ pub struct FrameStats {
 
 type ViewKey = (ImageId, Subresource, vk::ImageViewType);
 
+/// What one run takes from outside the graph: the handle of each external image with the
+/// usage it was made with, and the semaphores the submission waits on and signals, both at
+/// [`Access::Present`]'s stage (a swapchain's acquire and present semaphores).
+#[derive(Clone, Copy, Default)]
+pub struct Bindings<'a> {
+    pub images: &'a [(ImageId, vk::Image, vk::ImageUsageFlags)],
+    /// Waited on by the run's first submission.
+    pub wait: Option<vk::Semaphore>,
+    /// Signalled by its last.
+    pub signal: Option<vk::Semaphore>,
+}
+
 pub struct Executor {
     images: Vec<Option<GpuImage>>,
+    /// The external images' handles during a run.
+    bound: RefCell<Vec<(ImageId, vk::Image)>>,
     views: RefCell<Vec<(ViewKey, vk::ImageView)>>,
     query_pool: vk::QueryPool,
     cmd: vk::CommandBuffer,
@@ -146,7 +161,7 @@ impl Executor {
         let mut image_bytes = 0;
         for (i, d) in desc.images.iter().enumerate() {
             let p = &plan.images[i];
-            if !p.allocated {
+            if !p.allocated || d.external {
                 images.push(None);
                 continue;
             }
@@ -187,6 +202,7 @@ impl Executor {
         }
         let mut exec = Executor {
             images,
+            bound: RefCell::new(Vec::new()),
             views: RefCell::new(Vec::new()),
             query_pool: vk::QueryPool::null(),
             cmd: vk::CommandBuffer::null(),
@@ -215,10 +231,40 @@ impl Executor {
     }
 
     pub fn image(&self, id: ImageId) -> vk::Image {
-        self.images[id.0 as usize]
-            .as_ref()
-            .expect("the plan allocates every image a scheduled pass uses")
-            .handle
+        if let Some(img) = &self.images[id.0 as usize] {
+            return img.handle;
+        }
+        self.bound
+            .borrow()
+            .iter()
+            .find(|b| b.0 == id)
+            .expect("the plan allocates every image a scheduled pass uses, or the run binds it")
+            .1
+    }
+
+    /// Check `b` against the external images `plan` uses and keep their handles for the run.
+    fn bind(&self, desc: &FrameDesc, plan: &Plan, b: &Bindings) -> Result<()> {
+        let mut bound = Vec::new();
+        for (i, d) in desc.images.iter().enumerate() {
+            let id = ImageId(i as u32);
+            if !d.external || !plan.images[i].allocated {
+                continue;
+            }
+            let &(_, handle, usage) = b
+                .images
+                .iter()
+                .find(|x| x.0 == id)
+                .with_context(|| format!("the external image {} is not bound", d.name))?;
+            let need = plan.images[i].usage;
+            anyhow::ensure!(
+                usage.contains(need),
+                "the external image {} was made with usage {usage:?}, the plan needs {need:?}",
+                d.name
+            );
+            bound.push((id, handle));
+        }
+        *self.bound.borrow_mut() = bound;
+        Ok(())
     }
 
     fn view(
@@ -234,6 +280,12 @@ impl Executor {
             return Ok(*v);
         }
         let d = desc.image(id);
+        // Views are cached by image id, and an external image's handle changes between runs.
+        anyhow::ensure!(
+            !d.external,
+            "a view of the external image {}: external images are used without views (blits, copies)",
+            d.name
+        );
         let info = vk::ImageViewCreateInfo::default()
             .image(self.image(id))
             .view_type(ty)
@@ -323,11 +375,36 @@ impl Executor {
         chunk: usize,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<FrameStats> {
+        let b = Bindings::default();
+        self.run_bound(gpu, desc, plan, passes, &b, chunk, progress)
+    }
+
+    /// [`Executor::run_chunked`] with `bindings`: its external images and semaphores.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run_bound(
+        &self,
+        gpu: &Gpu,
+        desc: &FrameDesc,
+        plan: &Plan,
+        passes: &[Option<Box<dyn Pass>>],
+        bindings: &Bindings,
+        chunk: usize,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<FrameStats> {
         assert_eq!(
             passes.len(),
             desc.passes.len(),
             "one recorder per declared pass"
         );
+        self.bind(desc, plan, bindings)?;
+        let stage = Access::Present.info().stage;
+        let semaphore = |s: vk::Semaphore| {
+            vk::SemaphoreSubmitInfo::default()
+                .semaphore(s)
+                .stage_mask(stage)
+        };
+        let waits: Vec<_> = bindings.wait.into_iter().map(semaphore).collect();
+        let signals: Vec<_> = bindings.signal.into_iter().map(semaphore).collect();
         let dev = &gpu.device;
         let cmd = self.cmd;
         let ctx = RecordCtx {
@@ -373,7 +450,11 @@ impl Executor {
             unsafe { dev.end_command_buffer(cmd)? };
             record_ms += t0.elapsed().as_secs_f64() * 1e3;
             let t1 = Instant::now();
-            gpu.submit_and_wait(cmd, Duration::from_secs(300))?;
+            let (wait, signal) = (
+                if start == 0 { &waits[..] } else { &[] },
+                if end == total { &signals[..] } else { &[] },
+            );
+            gpu.submit_and_wait_with(cmd, wait, signal, Duration::from_secs(300))?;
             submit_wait_ms += t1.elapsed().as_secs_f64() * 1e3;
             progress(end, total);
             if end == total {

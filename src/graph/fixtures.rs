@@ -33,6 +33,44 @@ pub fn mip_chain_5x3() -> (FrameDesc, ImageId) {
     (f, tex)
 }
 
+/// A frame as `specula view` runs it: shade into `color`, then blit it into the acquired
+/// swapchain image (external, imported and left as [`Access::Present`]). Returns the frame,
+/// `color` and the swapchain image.
+pub fn present_frame() -> (FrameDesc, ImageId, ImageId) {
+    let mut f = FrameDesc::new();
+    let color = f.add_image(ImageDesc::transient(
+        "color",
+        vk::Format::R16G16B16A16_SFLOAT,
+        4,
+        4,
+    ));
+    let present = Some(Access::Present);
+    let swapchain = f.add_image(
+        ImageDesc::imported(
+            "swapchain",
+            vk::Format::B8G8R8A8_SRGB,
+            4,
+            4,
+            present,
+            present,
+        )
+        .external(),
+    );
+    let one = Subresource::mip(0);
+    f.add_pass(PassDesc::new("shade", PassKind::Shade).discard_write(
+        color,
+        one,
+        Access::ColorAttachmentWrite,
+    ));
+    f.add_pass(
+        PassDesc::new("present", PassKind::Present)
+            .read(color, one, Access::BlitSrc)
+            .discard_write(swapchain, one, Access::BlitDst)
+            .root(),
+    );
+    (f, color, swapchain)
+}
+
 /// A barrier literal for assertions.
 #[allow(clippy::too_many_arguments)]
 pub fn barrier(

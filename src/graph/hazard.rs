@@ -398,6 +398,20 @@ impl<'a> Checker<'a> {
 /// "Starts in a's state": as if `a` were the previous frame's last access.
 fn after(a: Access) -> Sub {
     let info = a.info();
+    if a == Access::Present {
+        // Acquired: undefined, read by the engine outside the pipeline; the acquire
+        // semaphore's wait at Present's stage is the chain that orders later work after it.
+        return Sub {
+            layout: vk::ImageLayout::UNDEFINED,
+            defined: false,
+            write: None,
+            reads: vec![Read {
+                by: "the presentation engine".into(),
+                stage: Stages::NONE,
+                chain: info.stage,
+            }],
+        };
+    }
     let by = "the previous frame".to_string();
     if info.write {
         let write = Write {
@@ -544,7 +558,7 @@ mod tests {
     use super::*;
     use crate::graph::compile::compile;
     use crate::graph::declare::{ImageDesc, PassDesc, PassKind};
-    use crate::graph::fixtures::mip_chain_5x3;
+    use crate::graph::fixtures::{mip_chain_5x3, present_frame};
 
     /// Compiles `f`, checks the plan is clean, then applies `mutate` and returns the problems.
     fn broken(f: &FrameDesc, mutate: impl FnOnce(&mut Plan)) -> Vec<String> {
@@ -764,6 +778,49 @@ mod tests {
         let p = broken(&f, |plan| plan.final_barriers[0].src_access = A::NONE);
         assert!(
             any(&p, &["end of frame", "image 'out'", "made available"]),
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn the_swapchain_image_waits_for_the_engine_and_ends_presented() {
+        let (f, _, swapchain) = present_frame();
+        fn first(plan: &mut Plan, swapchain: ImageId) -> &mut ImageBarrier {
+            plan.barriers[1]
+                .iter_mut()
+                .find(|b| b.image == swapchain)
+                .unwrap()
+        }
+        // Not chained to the acquire semaphore's wait: the transition may overtake the
+        // presentation engine's read of the last frame.
+        let p = broken(&f, |plan| first(plan, swapchain).src_stage = S::NONE);
+        assert!(
+            any(
+                &p,
+                &["image 'swapchain'", "WAR", "the presentation engine"]
+            ),
+            "{p:?}"
+        );
+        // An acquired image may be in UNDEFINED: a transition from PRESENT_SRC is wrong.
+        let p = broken(&f, |plan| {
+            first(plan, swapchain).old_layout = L::PRESENT_SRC_KHR;
+        });
+        assert!(
+            any(&p, &["image 'swapchain'", "transition from PRESENT_SRC_KHR"]),
+            "{p:?}"
+        );
+        let p = broken(&f, |plan| plan.final_barriers.clear());
+        assert!(
+            any(
+                &p,
+                &["end of frame", "ends in TRANSFER_DST_OPTIMAL", "Present"]
+            ),
+            "{p:?}"
+        );
+        // The blit's write not made available before the present semaphore.
+        let p = broken(&f, |plan| plan.final_barriers[0].src_access = A::NONE);
+        assert!(
+            any(&p, &["end of frame", "image 'swapchain'", "made available"]),
             "{p:?}"
         );
     }

@@ -14,6 +14,7 @@ pub mod oit;
 pub mod oit_sample;
 pub mod output;
 pub mod overlay;
+pub mod present;
 pub mod resolve;
 pub mod shade;
 pub mod upload;

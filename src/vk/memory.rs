@@ -198,12 +198,27 @@ impl Gpu {
         cmd: vk::CommandBuffer,
         timeout: std::time::Duration,
     ) -> Result<()> {
+        self.submit_and_wait_with(cmd, &[], &[], timeout)
+    }
+
+    /// [`Gpu::submit_and_wait`], the submission waiting on `waits` and signalling `signals`
+    /// (a swapchain's acquire and present semaphores).
+    pub fn submit_and_wait_with(
+        &self,
+        cmd: vk::CommandBuffer,
+        waits: &[vk::SemaphoreSubmitInfo],
+        signals: &[vk::SemaphoreSubmitInfo],
+        timeout: std::time::Duration,
+    ) -> Result<()> {
         let fence = unsafe {
             self.device
                 .create_fence(&vk::FenceCreateInfo::default(), None)
         }?;
         let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
-        let submit = [vk::SubmitInfo2::default().command_buffer_infos(&cmds)];
+        let submit = [vk::SubmitInfo2::default()
+            .wait_semaphore_infos(waits)
+            .command_buffer_infos(&cmds)
+            .signal_semaphore_infos(signals)];
         let result = unsafe {
             self.device
                 .queue_submit2(self.queue, &submit, fence)

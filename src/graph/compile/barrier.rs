@@ -103,6 +103,17 @@ impl SubState {
     /// "Starts in a's state": as if `a` were the last access of the previous frame.
     fn after(a: Access) -> Self {
         let info = a.info();
+        if a == Access::Present {
+            // Acquired: the presentation engine read it last, and the acquire semaphore's wait
+            // (at Present's stage) chains that read to the first barrier. Its contents are
+            // undefined, and on a new swapchain so is its layout.
+            return SubState {
+                written: true,
+                chain: info.stage,
+                readers: info.stage,
+                ..Self::undefined()
+            };
+        }
         let mut st = SubState {
             layout: info.layout,
             defined: true,

@@ -149,6 +149,8 @@ pub enum GraphError {
         width: u32,
         height: u32,
     },
+    #[error("image '{image}' is external but transient: only an imported image can come from outside")]
+    ExternalTransient { image: String },
 }
 
 /// Flat index of every (image, mip, layer): `offset[image] + mip * layers + layer`,
@@ -230,7 +232,7 @@ mod tests {
 
     use super::*;
     use crate::graph::declare::{ImageDesc, ImageUse, PassDesc, PassKind};
-    use crate::graph::fixtures::{barrier, mip_chain_5x3, mips};
+    use crate::graph::fixtures::{barrier, mip_chain_5x3, mips, present_frame};
     use crate::graph::hazard::check_hazards;
     use crate::graph::synthetic::synthetic;
 
@@ -776,6 +778,95 @@ mod tests {
             plan.images[history.0 as usize].usage,
             vk::ImageUsageFlags::SAMPLED
         );
+    }
+
+    #[test]
+    fn a_swapchain_image_is_acquired_then_presented() {
+        let (f, color, swapchain) = present_frame();
+        let plan = compile_checked(&f);
+        let one = Subresource::mip(0);
+        let (src, dst) = (L::TRANSFER_SRC_OPTIMAL, L::TRANSFER_DST_OPTIMAL);
+        assert_eq!(
+            plan.barriers[1],
+            [
+                barrier(
+                    color,
+                    one,
+                    S::COLOR_ATTACHMENT_OUTPUT,
+                    A::COLOR_ATTACHMENT_WRITE,
+                    S::BLIT,
+                    A::TRANSFER_READ,
+                    L::COLOR_ATTACHMENT_OPTIMAL,
+                    src
+                ),
+                // From UNDEFINED (a new swapchain's images are), after the presentation
+                // engine's read: its source is the acquire semaphore's wait stage.
+                barrier(
+                    swapchain,
+                    one,
+                    S::ALL_COMMANDS,
+                    A::NONE,
+                    S::BLIT,
+                    A::TRANSFER_WRITE,
+                    L::UNDEFINED,
+                    dst
+                ),
+            ]
+        );
+        // The blit made available, then PRESENT_SRC_KHR before the present semaphore.
+        assert_eq!(
+            plan.final_barriers,
+            [barrier(
+                swapchain,
+                one,
+                S::BLIT,
+                A::TRANSFER_WRITE,
+                S::ALL_COMMANDS,
+                A::NONE,
+                dst,
+                L::PRESENT_SRC_KHR
+            )]
+        );
+        let ip = &plan.images[swapchain.0 as usize];
+        assert!(ip.allocated);
+        assert_eq!(ip.usage, vk::ImageUsageFlags::TRANSFER_DST);
+
+        // An acquired image's contents are undefined: blending onto them is refused.
+        let mut f = present_frame().0;
+        f.passes[1].uses[1] = ImageUse {
+            image: swapchain,
+            range: one,
+            access: Access::ColorAttachmentBlend,
+            discard: false,
+        };
+        assert_eq!(
+            compile(&f).unwrap_err().to_string(),
+            "pass 'present' reads 'swapchain' mip 0 layer 0 before anything writes it"
+        );
+        // Even a write that keeps nothing transitions from UNDEFINED, never from PRESENT_SRC.
+        let mut f = present_frame().0;
+        f.passes[1].uses[1].discard = false;
+        let plan = compile_checked(&f);
+        assert_eq!(plan.barriers[1][1].old_layout, L::UNDEFINED);
+        // Presented untouched: still one transition into PRESENT_SRC_KHR.
+        let mut f = present_frame().0;
+        f.passes[1].uses.pop();
+        let plan = compile_checked(&f);
+        assert_eq!(plan.final_barriers.len(), 1);
+        assert_eq!(
+            (
+                plan.final_barriers[0].old_layout,
+                plan.final_barriers[0].new_layout
+            ),
+            (L::UNDEFINED, L::PRESENT_SRC_KHR)
+        );
+        // Only an imported image can come from outside.
+        let mut f = present_frame().0;
+        f.images[0] = f.images[0].clone().external();
+        assert!(compile(&f)
+            .unwrap_err()
+            .to_string()
+            .starts_with("image 'color' is external but transient"));
     }
 
     #[test]

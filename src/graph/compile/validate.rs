@@ -103,6 +103,11 @@ fn validate_image(img: &ImageDesc) -> Result<(), GraphError> {
             });
         }
     }
+    if img.external && img.lifetime == Lifetime::Transient {
+        return Err(GraphError::ExternalTransient {
+            image: img.name.clone(),
+        });
+    }
     if let Lifetime::Imported {
         initial,
         final_access,
