@@ -25,6 +25,11 @@ pub struct RenderOptions {
     /// frame (that sample's sub-pixel offset and lens position; not its time, so for scenes
     /// without motion), the reference an accumulated sample must equal.
     pub only_sample: Option<usize>,
+    /// `specula view`'s refinement: render only these samples of the scene's accumulation
+    /// sequence, added onto the accumulation image as the samples before them left it (an
+    /// external image the caller keeps between frames), and resolve the sum of the first
+    /// `end`. Needs a blending accumulation image (not the add passes).
+    pub sample_range: Option<std::ops::Range<u32>>,
     /// The output's readback staging buffer, in bytes (`SPECULA_READBACK_BAND`, for tests of
     /// the banded readback); None, `frame::memory::READBACK_BAND_BYTES`.
     pub readback_band_bytes: Option<u64>,

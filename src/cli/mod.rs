@@ -4,7 +4,7 @@
 mod devices;
 mod envmap;
 mod graph;
-mod render;
+pub(crate) mod render;
 mod view;
 
 pub use devices::{devices, list_devices, DeviceInfo};

@@ -193,14 +193,20 @@ fn render_one(
         std::fs::create_dir_all(dir)
             .map_err(|e| InputError(format!("{}: -o: {e}", dir.display())))?;
     }
+    save_output(&r, out, &prov)?;
+    Ok(prov)
+}
+
+/// Write the rendered output to `out` (PNG or EXR by its extension) through a temporary file
+/// renamed over it; `specula view` saves through this too.
+pub(crate) fn save_output(r: &Renderer, out: &Path, prov: &Provenance) -> Result<()> {
     let png = out.extension().and_then(|e| e.to_str()) == Some("png");
     if png {
-        save_png_banded(&r, out, &prov)
+        save_png_banded(r, out, prov)
     } else {
-        save_exr_banded(&r, out, &prov)
+        save_exr_banded(r, out, prov)
     }
-    .with_context(|| format!("writing {}", out.display()))?;
-    Ok(prov)
+    .with_context(|| format!("writing {}", out.display()))
 }
 
 /// The PNG from the stored output a row at a time (the overlays' bits as they are, other

@@ -156,12 +156,25 @@ fn declare_samples(
 ) -> ImageId {
     let (w, h) = (base.scene.output.width, base.scene.output.height);
     let pingpong = base.features.pingpong;
+    let range = base.features.options.sample_range.clone();
+    assert!(
+        !(pingpong && range.is_some()),
+        "a sample range adds onto a blending accumulation image"
+    );
     let mut image = |name: &str| {
         g.desc
             .add_image(ImageDesc::transient(name, ACCUM_FORMAT, w, h))
     };
     let accum = image(if pingpong { "sample" } else { "accumulation" });
     let sums = pingpong.then(|| [image("accumulation"), image("accumulation 2")]);
+    if let Some(r) = &range {
+        // Kept by the caller between frames: the samples before `r` are in it.
+        let blend = Some(crate::graph::Access::ColorAttachmentBlend);
+        let initial = if r.start > 0 { blend } else { None };
+        let d = &mut g.desc.images[accum.0 as usize];
+        *d = ImageDesc::imported(d.name.clone(), ACCUM_FORMAT, w, h, initial, blend).external();
+    }
+    let range = range.unwrap_or(0..base.features.samples);
     let mut view = camera_view(base, base.targets(accum, false), mirrors);
     view.output = ShadeOutput::Accumulate { pingpong };
     let weighted = base.features.weighted_oit;
@@ -189,7 +202,7 @@ fn declare_samples(
         (images, Rc::new(v))
     });
     let mut sum = accum;
-    for sample in 0..base.features.samples as usize {
+    for sample in range.start as usize..range.end as usize {
         let v = view.clone();
         g.add(SampleDepth {
             sample,
@@ -227,7 +240,7 @@ fn declare_samples(
     g.add(Resolve {
         sum,
         output: base.color,
-        scale: 1.0 / base.features.samples as f32,
+        scale: 1.0 / range.end as f32,
     });
     accum
 }

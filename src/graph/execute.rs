@@ -243,7 +243,8 @@ impl Executor {
     }
 
     /// Check `b` against the external images `plan` uses and keep their handles for the run.
-    fn bind(&self, desc: &FrameDesc, plan: &Plan, b: &Bindings) -> Result<()> {
+    /// Views of an external image whose handle changed go (the last run has finished).
+    fn bind(&self, gpu: &Gpu, desc: &FrameDesc, plan: &Plan, b: &Bindings) -> Result<()> {
         let mut bound = Vec::new();
         for (i, d) in desc.images.iter().enumerate() {
             let id = ImageId(i as u32);
@@ -263,7 +264,20 @@ impl Executor {
             );
             bound.push((id, handle));
         }
-        *self.bound.borrow_mut() = bound;
+        let old = self.bound.replace(bound);
+        let changed = |id: ImageId| {
+            let now = self.bound.borrow().iter().find(|x| x.0 == id).map(|x| x.1);
+            old.iter()
+                .find(|x| x.0 == id)
+                .is_some_and(|x| Some(x.1) != now)
+        };
+        self.views.borrow_mut().retain(|((id, _, _), view)| {
+            let stale = changed(*id);
+            if stale {
+                unsafe { gpu.device.destroy_image_view(*view, None) };
+            }
+            !stale
+        });
         Ok(())
     }
 
@@ -280,12 +294,6 @@ impl Executor {
             return Ok(*v);
         }
         let d = desc.image(id);
-        // Views are cached by image id, and an external image's handle changes between runs.
-        anyhow::ensure!(
-            !d.external,
-            "a view of the external image {}: external images are used without views (blits, copies)",
-            d.name
-        );
         let info = vk::ImageViewCreateInfo::default()
             .image(self.image(id))
             .view_type(ty)
@@ -396,7 +404,7 @@ impl Executor {
             desc.passes.len(),
             "one recorder per declared pass"
         );
-        self.bind(desc, plan, bindings)?;
+        self.bind(gpu, desc, plan, bindings)?;
         let stage = Access::Present.info().stage;
         let semaphore = |s: vk::Semaphore| {
             vk::SemaphoreSubmitInfo::default()

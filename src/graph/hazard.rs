@@ -795,10 +795,7 @@ mod tests {
         // presentation engine's read of the last frame.
         let p = broken(&f, |plan| first(plan, swapchain).src_stage = S::NONE);
         assert!(
-            any(
-                &p,
-                &["image 'swapchain'", "WAR", "the presentation engine"]
-            ),
+            any(&p, &["image 'swapchain'", "WAR", "the presentation engine"]),
             "{p:?}"
         );
         // An acquired image may be in UNDEFINED: a transition from PRESENT_SRC is wrong.
@@ -806,7 +803,10 @@ mod tests {
             first(plan, swapchain).old_layout = L::PRESENT_SRC_KHR;
         });
         assert!(
-            any(&p, &["image 'swapchain'", "transition from PRESENT_SRC_KHR"]),
+            any(
+                &p,
+                &["image 'swapchain'", "transition from PRESENT_SRC_KHR"]
+            ),
             "{p:?}"
         );
         let p = broken(&f, |plan| plan.final_barriers.clear());

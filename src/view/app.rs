@@ -1,17 +1,29 @@
 //! The window's event loop: input, reloads, and one refinement step at a time between events.
+//!
+//! Each step is a frame of the scene's own graph (the nodes `render` uses) with the present
+//! node added: the swapchain image is an external image of that graph, and so is the
+//! accumulation image, which the view keeps between steps so a step only adds its new samples
+//! (`RenderOptions::sample_range`).
 
-use super::present::{Presenter, Shown};
+use super::swapchain::Swapchain;
 use super::watch::{scene_files, Watch};
-use super::{next_level, save_image, Orbit, ViewArgs, MAX_REFINE};
+use super::{next_level, Orbit, ViewArgs, MAX_REFINE};
 use crate::assets::{self, Assets};
 use crate::cli::one_line;
-use crate::graph::execute::FrameStats;
-use crate::image_io::{self, Rgba32f, Rgba8};
+use crate::features::{DeviceCaps, Features, RenderOptions};
+use crate::graph::execute::{Bindings, FrameStats};
+use crate::graph::ImageId;
+use crate::passes::accumulate::ACCUM_FORMAT;
+use crate::passes::present::{swapchain_image, Present};
+use crate::provenance::Provenance;
 use crate::render::Renderer;
 use crate::scene::{self, Scene};
-use crate::vk::Gpu;
+use crate::vk::{Gpu, GpuImage};
 use crate::InputError;
 use anyhow::{Context as _, Result};
+use ash::vk;
+use std::ops::Range;
+use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use winit::application::ApplicationHandler;
@@ -29,25 +41,46 @@ pub struct Changed;
 /// Saves come in bursts (an editor's write, then its rename): wait this long after the last.
 const SETTLE: Duration = Duration::from_millis(30);
 
-struct State {
-    window: Arc<Window>,
-    presenter: Option<Presenter>,
-    watch: Watch,
-    /// The last image shown (linear), its 8-bit bits where the scene has them, and its samples.
-    image: Option<(Rgba32f, Option<Rgba8>, u32)>,
-    size: (u32, u32),
-    // Dropped last: everything above was made on it.
-    gpu: Gpu,
+/// A frame the view runs: the scene's graph plus the present node.
+struct Frame<'g> {
+    renderer: Renderer<'g>,
+    /// The scene as rendered (the provenance of a save).
+    scene: Scene,
+    swapchain_image: ImageId,
+    /// The swapchain it was declared for: another needs another frame.
+    declared: (vk::Format, vk::Extent2D),
+    /// The samples its picture holds.
+    samples: u32,
+    /// Running it again shows the same picture (it adds nothing onto kept samples).
+    repeatable: bool,
 }
 
-struct App {
+/// The accumulation image kept between refinement steps.
+struct Accum {
+    image: GpuImage,
+    size: (u32, u32),
+    usage: vk::ImageUsageFlags,
+}
+
+struct Window_ {
+    window: Arc<Window>,
+    swapchain: Swapchain,
+    watch: Watch,
+}
+
+struct App<'g> {
+    gpu: &'g Gpu,
     args: ViewArgs,
     proxy: EventLoopProxy<Changed>,
     scene: Scene,
-    assets: Option<Assets>,
+    assets: Assets,
     orbit: Orbit,
-    state: Option<State>,
-    /// Samples of the image on screen for the current view; 0 when it must start again.
+    win: Option<Window_>,
+    /// The window's size, which the scene renders at.
+    size: (u32, u32),
+    frame: Option<Frame<'g>>,
+    accum: Option<Accum>,
+    /// Samples in the picture for the current view; 0 when it must start again.
     done: u32,
     /// When a watched file last changed, not yet reloaded.
     changed: Option<Instant>,
@@ -57,7 +90,6 @@ struct App {
     bad: Option<String>,
     cursor: (f64, f64),
     dragging: Option<MouseButton>,
-    status: u8,
     fatal: Option<anyhow::Error>,
 }
 
@@ -78,45 +110,50 @@ pub fn run(args: ViewArgs, scene: Scene, display: &str) -> Result<u8> {
         .build()
         .map_err(|e| InputError(format!("view: cannot open display {display}: {e}")))?;
     let assets = assets::load(&scene)?;
+    let mut opts = crate::vk::GpuOptions::from_env();
+    opts.validate |= args.validate;
+    if args.device.is_some() {
+        opts.device = args.device.clone();
+    }
+    let handle = event_loop
+        .display_handle()
+        .context("the display's handle")?
+        .as_raw();
+    let gpu = Gpu::with_display(&opts, handle)?;
     let mut app = App {
+        gpu: &gpu,
         proxy: event_loop.create_proxy(),
         orbit: Orbit::of(&scene.camera),
+        size: (scene.output.width, scene.output.height),
         args,
         scene,
-        assets: Some(assets),
-        state: None,
+        assets,
+        win: None,
+        frame: None,
+        accum: None,
         done: 0,
         changed: None,
         changed_first: None,
         bad: None,
         cursor: (0.0, 0.0),
         dragging: None,
-        status: 0,
         fatal: None,
     };
-    event_loop
+    let ran = event_loop
         .run_app(&mut app)
-        .context("running the window's event loop")?;
-    if let Some(st) = app.state.take() {
-        app.status = app.status.max(close(st));
-    }
-    match app.fatal {
+        .context("running the window's event loop");
+    let fatal = app.fatal.take();
+    app.close();
+    ran?;
+    match fatal {
         Some(e) => Err(e),
-        None => Ok(app.status),
+        None => Ok(crate::cli::validation_status(&gpu)),
     }
 }
 
-/// Free the window's Vulkan objects; 3 when validation reported anything.
-fn close(mut st: State) -> u8 {
-    if let Some(p) = st.presenter.take() {
-        p.destroy(&st.gpu);
-    }
-    crate::cli::validation_status(&st.gpu)
-}
-
-impl App {
+impl<'g> App<'g> {
     fn open(&mut self, el: &ActiveEventLoop) -> Result<()> {
-        let (w, h) = (self.scene.output.width, self.scene.output.height);
+        let (w, h) = self.size;
         let attrs = Window::default_attributes()
             .with_title(format!("specula view: {}", self.args.scene.display()))
             .with_inner_size(PhysicalSize::new(w, h));
@@ -129,32 +166,45 @@ impl App {
             .window_handle()
             .context("the window's handle")?
             .as_raw();
-        let mut opts = crate::vk::GpuOptions::from_env();
-        opts.validate |= self.args.validate;
-        if self.args.device.is_some() {
-            opts.device = self.args.device.clone();
-        }
-        let gpu = Gpu::with_display(&opts, display)?;
+        let gpu = self.gpu;
         let surface =
             unsafe { ash_window::create_surface(&gpu.entry, &gpu.instance, display, handle, None) }
                 .context("creating the window's Vulkan surface")?;
         let size = window.inner_size();
-        let size = (size.width.max(1), size.height.max(1));
-        let presenter = Presenter::new(&gpu, surface, size)?;
+        self.size = (size.width.max(1), size.height.max(1));
+        let swapchain = Swapchain::new(gpu, surface, self.size, self.encoded(&self.scene))?;
+        self.size = (swapchain.extent.width, swapchain.extent.height);
         let proxy = self.proxy.clone();
         let mut watch = Watch::new(move || {
             let _ = proxy.send_event(Changed);
         })?;
         watch.set(scene_files(&self.scene))?;
-        self.state = Some(State {
+        self.win = Some(Window_ {
             window,
-            presenter: Some(presenter),
+            swapchain,
             watch,
-            image: None,
-            size,
-            gpu,
         });
         Ok(())
+    }
+
+    /// Free the frame, the kept images and the swapchain (the device idle first).
+    fn close(&mut self) {
+        unsafe {
+            let _ = self.gpu.device.device_wait_idle();
+        }
+        self.frame = None;
+        if let Some(a) = self.accum.take() {
+            self.gpu.destroy_image(a.image);
+        }
+        if let Some(w) = self.win.take() {
+            w.swapchain.destroy(self.gpu);
+        }
+    }
+
+    /// Whether the scene's output is the stored 8-bit bits (shown through a UNORM swapchain).
+    fn encoded(&self, s: &Scene) -> bool {
+        let caps = DeviceCaps::of(self.gpu, &self.assets);
+        Features::decide(s, &self.assets, caps, RenderOptions::from_env()).bits
     }
 
     /// The samples refinement goes to for the current scene: `output.samples` where something
@@ -165,6 +215,23 @@ impl App {
         } else {
             crate::accum::sample_count(&self.scene)
         }
+    }
+
+    /// Steps add their samples onto the kept accumulation image; without RGBA32F blending
+    /// (the add passes) each step renders all its samples again.
+    fn incremental(&self) -> bool {
+        self.target() > 1
+            && crate::features::can_blend(self.gpu.format_features(ACCUM_FORMAT))
+            && !RenderOptions::from_env().force_accum_pingpong
+    }
+
+    /// The scene through the orbit camera at the window's size, `samples` of its pattern.
+    fn view_scene(&self, samples: u32) -> Scene {
+        let mut s = self.scene.clone();
+        self.orbit.apply(&mut s.camera);
+        (s.output.width, s.output.height) = self.size;
+        s.output.samples = samples;
+        s
     }
 
     /// Reload the scene and its files; a bad edit keeps everything as it was.
@@ -179,11 +246,11 @@ impl App {
                     self.orbit = Orbit::of(&s.camera);
                 }
                 self.scene = s;
-                self.assets = Some(a);
+                self.assets = a;
                 self.bad = None;
                 self.done = 0;
-                if let Some(st) = &mut self.state {
-                    if let Err(e) = st.watch.set(scene_files(&self.scene)) {
+                if let Some(w) = &mut self.win {
+                    if let Err(e) = w.watch.set(scene_files(&self.scene)) {
                         eprintln!("specula view: {}", one_line(&e));
                     }
                 }
@@ -201,9 +268,9 @@ impl App {
     }
 
     fn set_title(&self, stats: Option<&FrameStats>) {
-        let Some(st) = &self.state else { return };
+        let Some(w) = &self.win else { return };
         let name = self.args.scene.display();
-        let samples = st.image.as_ref().map_or(0, |i| i.2);
+        let samples = self.frame.as_ref().map_or(0, |f| f.samples);
         let mut t = format!("specula view: {name}: {samples}/{} samples", self.target());
         if let Some(s) = stats {
             t += &format!(", GPU {:.1} ms: {}", s.gpu_total_ms, by_kind(s));
@@ -211,37 +278,161 @@ impl App {
         if let Some(bad) = &self.bad {
             t = format!("{t} | {bad}");
         }
-        st.window.set_title(&t);
+        w.window.set_title(&t);
     }
 
-    /// One refinement step: render the next sample count and show it.
+    /// The view's frame of `s`: the scene's graph, `range` of its samples added onto the
+    /// kept accumulation image, and the present node into the swapchain's image.
+    fn build(&mut self, s: &Scene, range: Option<Range<u32>>) -> Result<Frame<'g>> {
+        let encoded = self.encoded(s);
+        let size = self.size;
+        let w = self.win.as_mut().expect("a window");
+        if w.swapchain.encoded() != encoded {
+            w.swapchain.recreate(self.gpu, size, encoded)?;
+        }
+        let declared = (w.swapchain.format, w.swapchain.extent);
+        let mut options = RenderOptions::from_env();
+        let repeatable = range.as_ref().is_none_or(|r| r.start == 0);
+        let samples = range.as_ref().map_or(s.output.samples, |r| r.end);
+        options.sample_range = range;
+        let mut target = None;
+        let renderer = Renderer::with_frame(self.gpu, s, &self.assets, options, |g, layout| {
+            let e = declared.1;
+            let image = g
+                .desc
+                .add_image(swapchain_image(declared.0, e.width, e.height));
+            g.add(Present {
+                source: layout.bits.unwrap_or(layout.color),
+                target: image,
+            });
+            target = Some(image);
+        })?;
+        Ok(Frame {
+            renderer,
+            scene: s.clone(),
+            swapchain_image: target.expect("the present node was added"),
+            declared,
+            samples: samples.min(crate::accum::sample_count(s).max(1)),
+            repeatable,
+        })
+    }
+
+    /// The kept accumulation image for `f`: made (or made again, for a new size or usage)
+    /// only where `f` starts the sum, since a new image holds no samples.
+    fn accum_for(
+        &mut self,
+        f: &Frame,
+    ) -> Result<Option<(ImageId, vk::Image, vk::ImageUsageFlags)>> {
+        let Some(id) = f.renderer.layout.accum.filter(|_| self.incremental()) else {
+            return Ok(None);
+        };
+        let mut usage = f.renderer.plan().images[id.0 as usize].usage;
+        if let Some((_, plan)) = f.renderer.steady() {
+            usage |= plan.images[id.0 as usize].usage;
+        }
+        let d = f.renderer.desc().image(id);
+        let fits = |a: &Accum| a.size == (d.width, d.height) && a.usage.contains(usage);
+        if !self.accum.as_ref().is_some_and(fits) {
+            anyhow::ensure!(f.repeatable, "the kept accumulation image was lost");
+            if let Some(a) = self.accum.take() {
+                unsafe { self.gpu.device.device_wait_idle() }?;
+                self.gpu.destroy_image(a.image);
+            }
+            let info = vk::ImageCreateInfo::default()
+                .image_type(vk::ImageType::TYPE_2D)
+                .format(ACCUM_FORMAT)
+                .extent(vk::Extent3D {
+                    width: d.width,
+                    height: d.height,
+                    depth: 1,
+                })
+                .mip_levels(1)
+                .array_layers(1)
+                .samples(vk::SampleCountFlags::TYPE_1)
+                .tiling(vk::ImageTiling::OPTIMAL)
+                .usage(usage)
+                .sharing_mode(vk::SharingMode::EXCLUSIVE)
+                .initial_layout(vk::ImageLayout::UNDEFINED);
+            let image = self.gpu.create_image(&info, "view accumulation")?;
+            self.accum = Some(Accum {
+                image,
+                size: (d.width, d.height),
+                usage,
+            });
+        }
+        let a = self.accum.as_ref().expect("made above");
+        Ok(Some((id, a.image.handle, a.usage)))
+    }
+
+    /// Run the current frame into an acquired swapchain image and present it. None when the
+    /// swapchain was stale (it is made again, and so must the frame be).
+    fn show(&mut self) -> Result<Option<FrameStats>> {
+        let Some(f) = self.frame.take() else {
+            return Ok(None);
+        };
+        let accum = self.accum_for(&f)?;
+        let w = self.win.as_mut().expect("a window");
+        let Some(acquired) = w.swapchain.acquire(f.swapchain_image)? else {
+            self.recreate()?;
+            return Ok(None);
+        };
+        let b = w.swapchain.bindings(&acquired);
+        let images: Vec<_> = b.images.iter().copied().chain(accum).collect();
+        let stats = f.renderer.run_bound(&Bindings {
+            images: &images,
+            ..b
+        })?;
+        let fresh = w.swapchain.present(self.gpu, acquired)?;
+        self.frame = Some(f);
+        if !fresh {
+            self.recreate()?;
+        }
+        Ok(Some(stats))
+    }
+
+    /// A swapchain for the window as it is now; the frame declared for the old one goes.
+    fn recreate(&mut self) -> Result<()> {
+        let w = self.win.as_mut().expect("a window");
+        let size = w.window.inner_size();
+        let size = (size.width.max(1), size.height.max(1));
+        let encoded = w.swapchain.encoded();
+        w.swapchain.recreate(self.gpu, size, encoded)?;
+        let e = w.swapchain.extent;
+        if (e.width, e.height) != self.size {
+            self.size = (e.width, e.height);
+            self.done = 0;
+        }
+        Ok(())
+    }
+
+    /// One refinement step: the next sample count's frame, shown.
     fn step(&mut self) -> Result<()> {
-        let Some(n) = next_level(self.done, self.target()) else {
+        let target = self.target();
+        let Some(n) = next_level(self.done, target) else {
             return Ok(());
         };
-        let st = self.state.as_mut().expect("a window");
-        let mut s = self.scene.clone();
-        self.orbit.apply(&mut s.camera);
-        (s.output.width, s.output.height) = st.size;
-        s.output.samples = n;
-        let assets = self.assets.as_ref().expect("assets");
         let t0 = Instant::now();
-        let rendered = Renderer::with_assets(&st.gpu, &s, assets).and_then(|r| {
-            let stats = r.run()?;
-            Ok((r.read_output()?, r.read_output_bits(), stats))
-        });
-        let (img, bits, stats) = match rendered {
-            Ok(x) => x,
+        let (s, range) = if self.incremental() {
+            (self.view_scene(target), Some(self.done..n))
+        } else {
+            (self.view_scene(n), None)
+        };
+        let frame = match self.build(&s, range) {
+            Ok(f) => f,
             Err(e) => {
                 // The edit parsed but the device refuses it: as bad as a syntax error.
-                self.done = self.target();
+                self.done = target;
                 self.bad_edit(&e);
                 return Ok(());
             }
         };
-        st.image = Some((img, bits, n));
+        self.frame = Some(frame);
+        let Some(stats) = self.show()? else {
+            // A stale swapchain: the next step builds this one again.
+            self.frame = None;
+            return Ok(());
+        };
         self.done = n;
-        self.show()?;
         // RUST_LOG=specula=info: what each refinement step cost, for measuring the view.
         log::info!(
             "{n} samples at {}x{}: {:.1} ms to the screen (GPU {:.1} ms)",
@@ -257,46 +448,46 @@ impl App {
             );
         }
         self.set_title(Some(&stats));
-        if n >= self.target() {
+        if n >= target {
             if let Some(p) = self.args.screenshot.clone() {
-                let st = self.state.as_ref().expect("a window");
-                let (img, bits, _) = st.image.as_ref().expect("an image");
-                save_image(&p, img, bits.as_ref())?;
+                self.write(&p)?;
             }
         }
         Ok(())
     }
 
-    /// Present the last image; a stale swapchain is recreated and the view rendered again.
-    fn show(&mut self) -> Result<()> {
-        let st = self.state.as_mut().expect("a window");
-        let Some((img, bits, _)) = &st.image else {
+    /// Show the picture again (the window asked): the last frame where it can run again, else
+    /// a frame that resolves the kept samples without adding any.
+    fn redraw(&mut self) -> Result<()> {
+        let Some(f) = &self.frame else {
             return Ok(());
         };
-        let bytes = match bits {
-            Some(b) => b.pixels.concat(),
-            None => img
-                .pixels
-                .iter()
-                .flat_map(|p| {
-                    [
-                        image_io::linear_to_srgb8(p[0]),
-                        image_io::linear_to_srgb8(p[1]),
-                        image_io::linear_to_srgb8(p[2]),
-                        255,
-                    ]
-                })
-                .collect(),
-        };
-        let presenter = st.presenter.as_mut().expect("a presenter");
-        if presenter.present(&st.gpu, &bytes, (img.width, img.height))? == Shown::Stale {
-            let size = st.window.inner_size();
-            st.size = (size.width.max(1), size.height.max(1));
-            presenter.recreate(&st.gpu, st.size)?;
-            st.size = (presenter.extent.width, presenter.extent.height);
+        let w = self.win.as_ref().expect("a window");
+        if f.declared != (w.swapchain.format, w.swapchain.extent) {
             self.done = 0;
+            return Ok(());
+        }
+        if !f.repeatable {
+            let s = f.scene.clone();
+            let done = self.done;
+            match self.build(&s, Some(done..done)) {
+                Ok(f) => self.frame = Some(f),
+                Err(e) => return Err(e.context("showing the picture again")),
+            }
+        }
+        if self.show()?.is_none() {
+            self.frame = None;
         }
         Ok(())
+    }
+
+    /// Write the picture on screen to `path` (PNG or EXR) as `render` writes its output.
+    fn write(&self, path: &Path) -> Result<()> {
+        let Some(f) = &self.frame else {
+            return Ok(());
+        };
+        let prov = Provenance::of(self.gpu, &f.scene, Some(&self.args.scene), &[], 0.0);
+        crate::cli::render::save_output(&f.renderer, path, &prov)
     }
 
     fn restart(&mut self) {
@@ -324,20 +515,22 @@ impl App {
         }
     }
 
-    /// The save key: PNG and EXR beside each other (PNG only for 8-bit stored bits).
+    /// The save key: the PNG and the EXR of `--output`'s name.
     fn save(&self) -> Result<()> {
-        let Some((img, bits, _)) = self.state.as_ref().and_then(|s| s.image.as_ref()) else {
+        if self.frame.is_none() {
             return Ok(());
-        };
-        let png = self.args.output.with_extension("png");
-        save_image(&png, img, bits.as_ref())?;
-        let mut wrote = png.display().to_string();
-        if bits.is_none() {
-            let exr = self.args.output.with_extension("exr");
-            save_image(&exr, img, None)?;
-            wrote += &format!(" and {}", exr.display());
         }
-        eprintln!("specula view: wrote {wrote}");
+        let (png, exr) = (
+            self.args.output.with_extension("png"),
+            self.args.output.with_extension("exr"),
+        );
+        self.write(&png)?;
+        self.write(&exr)?;
+        eprintln!(
+            "specula view: wrote {} and {}",
+            png.display(),
+            exr.display()
+        );
         Ok(())
     }
 
@@ -345,12 +538,28 @@ impl App {
         let (dx, dy) = ((x - self.cursor.0) as f32, (y - self.cursor.1) as f32);
         self.cursor = (x, y);
         let Some(b) = self.dragging else { return };
-        let (w, h) = self.state.as_ref().map_or((1, 1), |s| s.size);
+        let (w, h) = self.size;
         match b {
             MouseButton::Left => self.orbit.rotate(dx, dy, w as f32),
             _ => self.orbit.pan(dx, dy, h as f32, self.scene.camera.fov_y),
         }
         self.restart();
+    }
+
+    /// After a resize: a swapchain of the window's new size before the next render.
+    fn resize_if_needed(&mut self) -> Result<()> {
+        let Some(w) = &mut self.win else {
+            return Ok(());
+        };
+        let e = w.swapchain.extent;
+        if (e.width, e.height) != self.size {
+            let encoded = w.swapchain.encoded();
+            w.swapchain.recreate(self.gpu, self.size, encoded)?;
+            let e = w.swapchain.extent;
+            self.size = (e.width, e.height);
+            self.done = 0;
+        }
+        Ok(())
     }
 }
 
@@ -372,9 +581,9 @@ fn by_kind(s: &FrameStats) -> String {
         .join(", ")
 }
 
-impl ApplicationHandler<Changed> for App {
+impl ApplicationHandler<Changed> for App<'_> {
     fn resumed(&mut self, el: &ActiveEventLoop) {
-        if self.state.is_none() {
+        if self.win.is_none() {
             if let Err(e) = self.open(el) {
                 self.fatal = Some(e);
                 el.exit();
@@ -392,16 +601,14 @@ impl ApplicationHandler<Changed> for App {
         match ev {
             WindowEvent::CloseRequested => el.exit(),
             WindowEvent::Resized(size) => {
-                if let Some(st) = &mut self.state {
-                    let size = (size.width.max(1), size.height.max(1));
-                    if size != st.size {
-                        st.size = size;
-                        self.done = 0;
-                    }
+                let size = (size.width.max(1), size.height.max(1));
+                if self.win.is_some() && size != self.size {
+                    self.size = size;
+                    self.done = 0;
                 }
             }
             WindowEvent::RedrawRequested => {
-                if let Err(e) = self.show() {
+                if let Err(e) = self.redraw() {
                     self.fatal = Some(e);
                     el.exit();
                 }
@@ -426,7 +633,7 @@ impl ApplicationHandler<Changed> for App {
     }
 
     fn about_to_wait(&mut self, el: &ActiveEventLoop) {
-        if self.state.is_none() {
+        if self.win.is_none() {
             return;
         }
         if let Some(t) = self.changed {
@@ -453,21 +660,5 @@ impl ApplicationHandler<Changed> for App {
         } else {
             ControlFlow::Poll
         });
-    }
-}
-
-impl App {
-    /// After a resize: a swapchain of the window's new size before the next render.
-    fn resize_if_needed(&mut self) -> Result<()> {
-        let Some(st) = &mut self.state else {
-            return Ok(());
-        };
-        let p = st.presenter.as_mut().expect("a presenter");
-        if (p.extent.width, p.extent.height) != st.size {
-            p.recreate(&st.gpu, st.size)?;
-            st.size = (p.extent.width, p.extent.height);
-            self.done = 0;
-        }
-        Ok(())
     }
 }

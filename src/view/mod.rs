@@ -1,19 +1,20 @@
-//! `specula view SCENE`: a window that renders the scene through the same `Renderer` as
-//! `specula render` and refines it progressively (1, 2, 4, ... accumulation samples of the
-//! scene's own pattern, up to `output.samples`), with orbit, pan and zoom, keys to reset the
-//! camera, print it as TOML and save the image, and watch mode (the scene and its files
-//! reloaded on change; a bad edit keeps the last good image and shows its error line).
+//! `specula view SCENE`: a window that renders the scene through the same `Renderer` and
+//! nodes as `specula render`, plus a present node into the swapchain, and refines it
+//! progressively (1, 2, 4, ... accumulation samples of the scene's own pattern, each step
+//! adding its new samples onto the kept ones, up to `output.samples`), with orbit, pan and
+//! zoom, keys to reset the camera, print it as TOML and save the image, and watch mode (the
+//! scene and its files reloaded on change; a bad edit keeps the last good image and shows
+//! its error line).
 
 mod app;
 pub mod orbit;
-mod present;
+mod swapchain;
 pub mod watch;
 
 pub use orbit::{camera_toml, Orbit};
 
-use crate::image_io::{self, Rgba32f, Rgba8};
 use crate::InputError;
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use std::path::{Path, PathBuf};
 
 pub struct ViewArgs {
@@ -69,16 +70,6 @@ pub fn next_level(done: u32, target: u32) -> Option<u32> {
     } else {
         Some((done * 2).min(target))
     }
-}
-
-/// Write what `render` would: the stored bits of an 8-bit output when the scene works on
-/// them (overlays), else the image as PNG or EXR; atomically, as `render` does.
-pub fn save_image(path: &Path, image: &Rgba32f, bits: Option<&Rgba8>) -> Result<()> {
-    match bits {
-        Some(b) => image_io::save_png8(path, b),
-        None => image_io::save(path, image),
-    }
-    .with_context(|| format!("writing {}", path.display()))
 }
 
 #[cfg(test)]

@@ -149,7 +149,9 @@ pub enum GraphError {
         width: u32,
         height: u32,
     },
-    #[error("image '{image}' is external but transient: only an imported image can come from outside")]
+    #[error(
+        "image '{image}' is external but transient: only an imported image can come from outside"
+    )]
     ExternalTransient { image: String },
 }
 
