@@ -2,13 +2,14 @@
 # Installs what specula needs on Debian/Ubuntu: the lavapipe Vulkan driver, the Vulkan loader,
 # the Khronos validation layer and spirv-tools; and Debian's chromium, for the test that opens
 # `specula check`'s HTML report in a browser (optional: that test is skipped without it); and
-# xvfb, the virtual X server the `specula view` tests open their window on (skipped without it).
+# xvfb, the virtual X server the `specula view` tests open their window on, and xdotool, which
+# resizes, drags and types into that window (those tests are skipped without them).
 # Quietly does nothing when all are present.
 set -euo pipefail
 need=()
 have() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
 # The window (winit on X11) loads libX11, libxkbcommon-x11, libXcursor, libXi and libXrandr at run time.
-for p in mesa-vulkan-drivers libvulkan1 vulkan-validationlayers spirv-tools xvfb \
+for p in mesa-vulkan-drivers libvulkan1 vulkan-validationlayers spirv-tools xvfb xdotool \
   libx11-xcb1 libxkbcommon-x11-0 libxcursor1 libxi6 libxrandr2; do
   have "$p" || need+=("$p")
 done

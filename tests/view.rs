@@ -1,13 +1,16 @@
 //! `specula view` as a person uses it, in a real window on Xvfb (Debian's `xvfb`; each test
 //! says it is skipped without it): a screenshot against `specula render`, edits while the
 //! window is open (a good save changes the picture, a malformed one leaves the window running
-//! with one error line), and no display at all.
+//! with one error line), the window resized, dragged and typed into through `xdotool` (Debian's
+//! `xdotool`, which needs no window manager; skipped without it), and no display at all.
 
 mod common;
 use common::*;
+use specula::image_io::Rgba32f;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 /// An Xvfb server of our own (it picks a free display number), killed when dropped.
@@ -119,21 +122,33 @@ fn save(path: &Path, text: &str) {
     std::fs::rename(&tmp, path).unwrap();
 }
 
-/// The centre pixel of the screenshot once it is newer than `since` (waits up to 60 s).
-fn centre_after(shot: &Path, since: Option<std::time::SystemTime>, child: &mut Child) -> [f32; 4] {
+/// The screenshot once it is newer than `since` and `size` pixels when given (waits up to 60 s).
+fn shot_after(
+    shot: &Path,
+    since: Option<std::time::SystemTime>,
+    size: Option<(u32, u32)>,
+    child: &mut Child,
+) -> Rgba32f {
     let t0 = Instant::now();
     loop {
         assert!(child.try_wait().unwrap().is_none(), "the view exited");
         let m = std::fs::metadata(shot).and_then(|m| m.modified()).ok();
         if m.is_some() && (since.is_none() || m > since) {
-            std::thread::sleep(Duration::from_millis(100)); // the rename has landed
             if let Ok(img) = specula::image_io::load_linear(shot) {
-                return img.pixels[(img.height / 2 * img.width + img.width / 2) as usize];
+                if size.is_none_or(|s| s == (img.width, img.height)) {
+                    return img;
+                }
             }
         }
         assert!(t0.elapsed() < Duration::from_secs(60), "no new screenshot");
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// The centre pixel of the screenshot once it is newer than `since`.
+fn centre_after(shot: &Path, since: Option<std::time::SystemTime>, child: &mut Child) -> [f32; 4] {
+    let img = shot_after(shot, since, None, child);
+    img.pixels[(img.height / 2 * img.width + img.width / 2) as usize]
 }
 
 fn modified(p: &Path) -> Option<std::time::SystemTime> {
@@ -234,4 +249,280 @@ fn no_display_is_one_line_and_exit_2() {
         assert!(err.contains("display"), "{display:?}: {err}");
         assert!(!shot.exists());
     }
+}
+
+const XDOTOOL: &str = "/usr/bin/xdotool";
+
+fn have_xdotool() -> bool {
+    let ok = Path::new(XDOTOOL).exists();
+    if !ok {
+        eprintln!("skipped: {XDOTOOL} not found (scripts/setup.sh installs xdotool)");
+    }
+    ok
+}
+
+/// Run `xdotool args` on the server's display; its standard output.
+fn xdo(x: &Xvfb, args: &[&str]) -> String {
+    let out = Command::new(XDOTOOL)
+        .args(args)
+        .env("DISPLAY", &x.display)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "xdotool {args:?}: {out:?}");
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The view's window, once it is mapped (waits up to 60 s); it is given the keyboard focus
+/// (there is no window manager to give it).
+fn window(x: &Xvfb) -> String {
+    let t0 = Instant::now();
+    loop {
+        let out = Command::new(XDOTOOL)
+            .args(["search", "--onlyvisible", "--name", "^specula view"])
+            .env("DISPLAY", &x.display)
+            .output()
+            .unwrap();
+        if let Some(id) = String::from_utf8_lossy(&out.stdout).lines().next() {
+            let id = id.trim().to_string();
+            xdo(x, &["windowfocus", "--sync", &id]);
+            return id;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "no view window");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// The simple scene at 192x108 with 4 antialiasing samples (refinement has steps).
+fn small_scene(dir: &Path) -> (PathBuf, String) {
+    let text = std::fs::read_to_string(manifest().join("scenes/simple.toml"))
+        .unwrap()
+        .replace(
+            "width = 1280\nheight = 720\n",
+            "width = 192\nheight = 108\nsamples = 4\n",
+        );
+    assert!(
+        text.contains("samples = 4"),
+        "the simple scene's size changed"
+    );
+    let path = dir.join("small.toml");
+    std::fs::write(&path, &text).unwrap();
+    (path, text)
+}
+
+/// `specula render scene` at `size` into `out` (EXR); the image.
+fn render(scene: &Path, size: (u32, u32), out: &Path) -> Rgba32f {
+    let (w, h) = (size.0.to_string(), size.1.to_string());
+    let args = [
+        "render",
+        path_str(scene),
+        "--validate",
+        "--width",
+        &w,
+        "--height",
+        &h,
+        "-o",
+        path_str(out),
+    ];
+    let (code, _, err) = specula(&args, &[]);
+    assert_eq!(code, 0, "{err}");
+    specula::image_io::load_linear(out).unwrap()
+}
+
+fn flip(a: &Rgba32f, b: &Rgba32f) -> f64 {
+    specula::metrics::compare(a, b).unwrap().mean_flip
+}
+
+/// Stop the view; its standard error, checked for validation messages and panics.
+fn stop(mut child: Child) -> String {
+    child.kill().unwrap();
+    let _ = child.wait();
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    no_validation_messages(&err);
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+#[test]
+fn a_resized_window_renders_at_its_new_size() {
+    let Some(x) = Xvfb::start() else { return };
+    if !have_xdotool() {
+        return;
+    }
+    let dir = out_dir("view-resize");
+    let (scene, _) = small_scene(&dir);
+    let shot = dir.join("shot.exr");
+    let _ = std::fs::remove_file(&shot);
+    let args = [
+        path_str(&scene),
+        "--validate",
+        "--screenshot",
+        path_str(&shot),
+        "--keep-open",
+    ];
+    let mut child = view(&x, &args).spawn().unwrap();
+    let first = shot_after(&shot, None, None, &mut child);
+    assert_eq!((first.width, first.height), (192, 108));
+    let win = window(&x);
+    let before = modified(&shot);
+    xdo(&x, &["windowsize", &win, "250", "140"]);
+    let resized = shot_after(&shot, before, Some((250, 140)), &mut child);
+    let reference = render(&scene, (250, 140), &dir.join("render-250x140.exr"));
+    // The same samples added in the same order: the same floats as `render`.
+    assert!(
+        resized.pixels == reference.pixels,
+        "the resized view differs from render at 250x140 (mean FLIP {})",
+        flip(&resized, &reference)
+    );
+    stop(child);
+}
+
+#[test]
+fn drag_orbits_reset_restores_c_prints_the_camera_and_s_saves() {
+    let Some(x) = Xvfb::start() else { return };
+    if !have_xdotool() {
+        return;
+    }
+    let dir = out_dir("view-input");
+    let (scene, text) = small_scene(&dir);
+    let (shot, saved) = (dir.join("shot.exr"), dir.join("saved.png"));
+    for f in [&shot, &saved, &saved.with_extension("exr")] {
+        let _ = std::fs::remove_file(f);
+    }
+    let args = [
+        path_str(&scene),
+        "--validate",
+        "--screenshot",
+        path_str(&shot),
+        "--keep-open",
+        "-o",
+        path_str(&saved),
+    ];
+    let mut child = view(&x, &args).spawn().unwrap();
+    // Standard output line by line, for the printed camera.
+    let (tx, lines) = mpsc::channel();
+    let stdout = child.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        for l in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    let first = shot_after(&shot, None, None, &mut child);
+    let reference = render(&scene, (192, 108), &dir.join("render.exr"));
+    assert!(
+        flip(&first, &reference) < 1e-6,
+        "the first picture is render's"
+    );
+    let win = window(&x);
+
+    // Drag with the left button: the camera orbits, the picture changes.
+    let before = modified(&shot);
+    xdo(
+        &x,
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            "60",
+            "50",
+            "mousedown",
+            "1",
+            "mousemove",
+            "--window",
+            &win,
+            "120",
+            "40",
+            "mouseup",
+            "1",
+        ],
+    );
+    let orbited = shot_after(&shot, before, None, &mut child);
+    assert!(
+        flip(&orbited, &first) > 0.05,
+        "the drag left the picture as it was (mean FLIP {})",
+        flip(&orbited, &first)
+    );
+
+    // c prints the camera as TOML; pasted into the scene it renders the same view.
+    xdo(&x, &["key", "c"]);
+    let mut printed = Vec::new();
+    while !printed
+        .last()
+        .is_some_and(|l: &String| l.starts_with("fov_y"))
+    {
+        let l = lines
+            .recv_timeout(Duration::from_secs(30))
+            .expect("c prints the camera");
+        if l.starts_with("[camera]") || !printed.is_empty() {
+            printed.push(l);
+        }
+    }
+    let printed = printed.join("\n") + "\n";
+    let start = text.find("[camera]").unwrap();
+    let end = start + text[start..].find("\n\n").unwrap();
+    let pasted_text = format!("{}{}{}", &text[..start], printed, &text[end..]);
+    let camera = specula::scene::parse_str(&printed, Path::new("camera.toml"))
+        .expect("the printed camera parses")
+        .camera;
+    let original = specula::scene::parse_str(&text, &scene).unwrap().camera;
+    assert_ne!(
+        camera.position, original.position,
+        "the drag moved the camera"
+    );
+    let pasted = dir.join("pasted.toml");
+    std::fs::write(&pasted, pasted_text).unwrap();
+    let from_paste = render(&pasted, (192, 108), &dir.join("pasted.exr"));
+    // The printed numbers have 4 decimals: near, not bit-equal.
+    let f = flip(&from_paste, &orbited);
+    assert!(
+        f < 0.01,
+        "the pasted camera renders another view (mean FLIP {f})"
+    );
+
+    // Unmapped and mapped again, the window asks for its picture again: a frame that resolves
+    // the kept samples without adding any (the save below is from that frame).
+    xdo(&x, &["windowunmap", "--sync", &win]);
+    xdo(&x, &["windowmap", "--sync", &win]);
+    xdo(&x, &["windowfocus", "--sync", &win]);
+
+    // s writes the picture on screen as PNG and EXR, through render's writer (a temporary
+    // file renamed over the target: none is left behind).
+    xdo(&x, &["key", "s"]);
+    let exr = saved.with_extension("exr");
+    let t0 = Instant::now();
+    while !(saved.exists() && exr.exists()) {
+        assert!(t0.elapsed() < Duration::from_secs(30), "s wrote nothing");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let saved_exr = specula::image_io::load_linear(&exr).unwrap();
+    assert!(
+        saved_exr.pixels == orbited.pixels,
+        "the EXR is the picture on screen"
+    );
+    let saved_png = specula::image_io::load_linear(&saved).unwrap();
+    assert!(flip(&saved_png, &orbited) < 0.01);
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+
+    // r restores the scene's camera: render's picture again.
+    let before = modified(&shot);
+    xdo(&x, &["key", "r"]);
+    let reset = shot_after(&shot, before, None, &mut child);
+    let f = flip(&reset, &reference);
+    assert!(
+        f < 0.005,
+        "the reset view is not the scene's (mean FLIP {f})"
+    );
+    let err = stop(child);
+    assert!(err.contains("wrote"), "{err}");
 }

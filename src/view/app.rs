@@ -463,20 +463,18 @@ impl<'g> App<'g> {
             return Ok(());
         };
         let w = self.win.as_ref().expect("a window");
-        if f.declared != (w.swapchain.format, w.swapchain.extent) {
+        if self.done == 0 || f.declared != (w.swapchain.format, w.swapchain.extent) {
+            // The view starts again (a resize, a drag): the next step shows a new picture.
             self.done = 0;
             return Ok(());
         }
         if !f.repeatable {
-            let s = f.scene.clone();
-            let done = self.done;
-            match self.build(&s, Some(done..done)) {
-                Ok(f) => self.frame = Some(f),
-                Err(e) => return Err(e.context("showing the picture again")),
-            }
+            let (s, kept) = (f.scene.clone(), f.samples);
+            self.frame = Some(self.build(&s, Some(kept..kept))?);
         }
-        if self.show()?.is_none() {
-            self.frame = None;
+        match self.show()? {
+            Some(stats) => log::info!("shown again: {:.1} ms GPU", stats.gpu_total_ms),
+            None => self.frame = None,
         }
         Ok(())
     }
