@@ -50,18 +50,26 @@ pub fn latlong_dir(s: f64, t: f64) -> DVec3 {
 }
 
 /// The sky as a `resolution` x `resolution / 2` lat-long map, one direction per texel centre
-/// (the PNG convention, `EnvAsset::centres` false).
+/// (the PNG convention, `EnvAsset::centres` false). Bands of rows are evaluated on every core:
+/// the showcase's 2048 x 1024 map is a tenth of its render's CPU time on one.
 pub fn image(sky: &Sky) -> Rgba32f {
     let w = sky.resolution.max(2);
     let h = (w / 2).max(1);
-    let mut pixels = Vec::with_capacity((w * h) as usize);
-    for y in 0..h {
-        for x in 0..w {
-            let d = latlong_dir((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
-            let c = radiance(sky, d);
-            pixels.push([c.x as f32, c.y as f32, c.z as f32, 1.0]);
+    let mut pixels = vec![[0.0f32; 4]; (w * h) as usize];
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let rows = (h as usize).div_ceil(threads).max(1);
+    std::thread::scope(|scope| {
+        for (band, out) in pixels.chunks_mut(rows * w as usize).enumerate() {
+            scope.spawn(move || {
+                for (i, p) in out.iter_mut().enumerate() {
+                    let (x, y) = (i % w as usize, band * rows + i / w as usize);
+                    let d = latlong_dir((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
+                    let c = radiance(sky, d);
+                    *p = [c.x as f32, c.y as f32, c.z as f32, 1.0];
+                }
+            });
         }
-    }
+    });
     Rgba32f {
         width: w,
         height: h,
