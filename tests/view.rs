@@ -526,3 +526,60 @@ fn drag_orbits_reset_restores_c_prints_the_camera_and_s_saves() {
     let err = stop(child);
     assert!(err.contains("wrote"), "{err}");
 }
+
+/// The frame of samples 2..4 of 4: only their passes, blending onto the accumulation image as
+/// the view keeps it (external, imported as the last step left it), and a clean plan; samples
+/// 0..2 start the sum (the first discards) from an image that holds nothing yet.
+#[test]
+fn a_sample_range_adds_onto_the_kept_accumulation() {
+    use specula::features::{DeviceCaps, Features, RenderOptions};
+    use specula::graph::{Access, Lifetime};
+    let text = std::fs::read_to_string(manifest().join("scenes/simple.toml"))
+        .unwrap()
+        .replace("height = 720\n", "height = 720\nsamples = 4\n");
+    let scene = specula::scene::parse_str(&text, &manifest().join("scenes/simple.toml")).unwrap();
+    let assets = specula::assets::load(&scene).unwrap();
+    let blend = Some(Access::ColorAttachmentBlend);
+    for (range, initial) in [(0..2, None), (2..4, blend)] {
+        let options = RenderOptions {
+            sample_range: Some(range.clone()),
+            ..Default::default()
+        };
+        let f = Features::decide(&scene, &assets, DeviceCaps::capable(), options);
+        let layout = specula::frame::describe_for(&scene, &assets, &f);
+        let accum = layout
+            .desc
+            .image(layout.accum.expect("an accumulation image"));
+        assert!(accum.external, "{range:?}");
+        assert_eq!(
+            accum.lifetime,
+            Lifetime::Imported {
+                initial,
+                final_access: blend
+            },
+            "{range:?}"
+        );
+        let samples: Vec<&str> = layout
+            .desc
+            .passes
+            .iter()
+            .map(|p| p.name.as_str())
+            .filter(|n| n.starts_with("accumulate "))
+            .collect();
+        let expected: Vec<String> = range.clone().map(|k| format!("accumulate {k}")).collect();
+        assert_eq!(samples, expected);
+        let first = layout
+            .desc
+            .passes
+            .iter()
+            .find(|p| p.name == expected[0])
+            .unwrap();
+        let discards = first
+            .uses
+            .iter()
+            .any(|u| u.image == layout.accum.unwrap() && u.discard);
+        assert_eq!(discards, range.start == 0, "{range:?}");
+        let plan = specula::graph::compile(&layout.desc).unwrap();
+        specula::graph::check_hazards(&layout.desc, &plan).unwrap();
+    }
+}

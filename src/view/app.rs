@@ -323,7 +323,8 @@ impl<'g> App<'g> {
         &mut self,
         f: &Frame,
     ) -> Result<Option<(ImageId, vk::Image, vk::ImageUsageFlags)>> {
-        let Some(id) = f.renderer.layout.accum.filter(|_| self.incremental()) else {
+        let desc = f.renderer.desc();
+        let Some(id) = f.renderer.layout.accum.filter(|&i| desc.image(i).external) else {
             return Ok(None);
         };
         let mut usage = f.renderer.plan().images[id.0 as usize].usage;
