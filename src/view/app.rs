@@ -62,7 +62,8 @@ struct Accum {
     usage: vk::ImageUsageFlags,
 }
 
-struct Window_ {
+/// The open window, its swapchain and the watcher of the scene's files.
+struct Opened {
     window: Arc<Window>,
     swapchain: Swapchain,
     watch: Watch,
@@ -75,7 +76,7 @@ struct App<'g> {
     scene: Scene,
     assets: Assets,
     orbit: Orbit,
-    win: Option<Window_>,
+    win: Option<Opened>,
     /// The window's size, which the scene renders at.
     size: (u32, u32),
     frame: Option<Frame<'g>>,
@@ -179,7 +180,7 @@ impl<'g> App<'g> {
             let _ = proxy.send_event(Changed);
         })?;
         watch.set(scene_files(&self.scene))?;
-        self.win = Some(Window_ {
+        self.win = Some(Opened {
             window,
             swapchain,
             watch,
