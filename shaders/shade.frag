@@ -2,9 +2,9 @@
 // specialized: src/passes/shade/variant.rs defines every switch below as a number (0 or 1, or
 // the kind), so each material and pass gets a module with only what it uses: a software
 // rasteriser runs both sides of a branch on a uniform, and interpolates every input declared.
-// check: MAPPING=0 AFFINE=0 TEXTURE=0 UNLIT=0 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=0
-// check: MAPPING=3 AFFINE=1 TEXTURE=1 UNLIT=0 NUM_LIGHTS=8 POINT_LIGHTS=85 FOG_MODE=1 FOG_DEPTH=1 ALPHA_MODE=2 LOGIC_OP=1 REFLECT=2 BUMP=1 NORMAL_MAP=1 OIT=1 MIRRORED=1 WIDE=0 SHOW_UV=1 DEPTH_ONLY=1 ONE_SIDED=0
-// check: MAPPING=4 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=1 POINT_LIGHTS=1 FOG_MODE=3 FOG_DEPTH=0 ALPHA_MODE=1 LOGIC_OP=0 REFLECT=5 BUMP=0 NORMAL_MAP=1 OIT=0 MIRRORED=0 WIDE=1 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=1
+// check: MAPPING=0 AFFINE=0 TEXTURE=0 UNLIT=0 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=0 MINUS_BACKGROUND=0
+// check: MAPPING=3 AFFINE=1 TEXTURE=1 UNLIT=0 NUM_LIGHTS=8 POINT_LIGHTS=85 FOG_MODE=1 FOG_DEPTH=1 ALPHA_MODE=2 LOGIC_OP=1 REFLECT=2 BUMP=1 NORMAL_MAP=1 OIT=1 MIRRORED=1 WIDE=0 SHOW_UV=1 DEPTH_ONLY=1 ONE_SIDED=0 MINUS_BACKGROUND=1
+// check: MAPPING=4 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=1 POINT_LIGHTS=1 FOG_MODE=3 FOG_DEPTH=0 ALPHA_MODE=1 LOGIC_OP=0 REFLECT=5 BUMP=0 NORMAL_MAP=1 OIT=0 MIRRORED=0 WIDE=1 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=1 MINUS_BACKGROUND=1
 // Blinn-Phong shading with the scene's lights, textures through the material's mapping, and fog.
 #include "common/frame.glsl"
 #include "common/material.glsl"
@@ -188,6 +188,11 @@ void main() {
 #endif
 #if SHOW_UV == 1
     out_color = vec4(v_uv, v_uv_affine.x, 2.0);  // test-only: Assets::show_uv
+#endif
+#if MINUS_BACKGROUND == 1
+    // An accumulation sample added onto a sum that starts at samples x background: the pixels
+    // no object covers keep the background with no full-screen draw per sample.
+    out_color -= frame.background;
 #endif
 #if OIT == 1
     // Weighted blended OIT (McGuire and Bavoil 2013, weight eq. 7 of the view depth z, which

@@ -25,6 +25,9 @@ pub struct RenderOptions {
     /// frame (that sample's sub-pixel offset and lens position; not its time, so for scenes
     /// without motion), the reference an accumulated sample must equal.
     pub only_sample: Option<usize>,
+    /// Keep every accumulation sample's depth pre-pass even where the painter's order makes
+    /// it unnecessary (tests and benches compare the two; `SPECULA_DEPTH_PRE_PASS=1`).
+    pub force_depth_pre_pass: bool,
     /// The output's readback staging buffer, in bytes (`SPECULA_READBACK_BAND`, for tests of
     /// the banded readback); None, `frame::memory::READBACK_BAND_BYTES`.
     pub readback_band_bytes: Option<u64>,
@@ -38,6 +41,7 @@ impl RenderOptions {
         RenderOptions {
             force_mip_fallback: on("SPECULA_MIP_FALLBACK"),
             force_accum_pingpong: on("SPECULA_ACCUM_PINGPONG"),
+            force_depth_pre_pass: on("SPECULA_DEPTH_PRE_PASS"),
             readback_band_bytes: std::env::var("SPECULA_READBACK_BAND")
                 .ok()
                 .and_then(|v| v.parse().ok())
@@ -113,6 +117,9 @@ pub struct Features {
     pub keep_depth: bool,
     /// Samplers may use anisotropy.
     pub anisotropy: bool,
+    /// Accumulation samples without a depth pre-pass: the opaque objects in the painter's
+    /// order that `visibility::sample_order` proved; None keeps the pre-pass.
+    pub sample_order: Option<Vec<usize>>,
 }
 
 impl Features {
@@ -148,6 +155,9 @@ impl Features {
             .any(|g| g.material.alpha_mode == scene::AlphaMode::Blend);
         let weighted_oit =
             scene.output.transparency == scene::Transparency::Weighted && translucent;
+        let sample_order = (samples > 1 && !options.force_depth_pre_pass)
+            .then(|| crate::visibility::sample_order(scene, assets))
+            .flatten();
         Features {
             pingpong: options.force_accum_pingpong
                 || !caps.accum_blend
@@ -165,6 +175,7 @@ impl Features {
             logic_ops,
             bits: !scene.overlays.is_empty() || logic_ops,
             keep_depth: logic_ops || (weighted_oit && samples <= 1),
+            sample_order,
         }
     }
 

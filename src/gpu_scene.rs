@@ -80,6 +80,20 @@ pub enum BackFaces {
 }
 
 impl BackFaces {
+    /// A built-in shape's: the closed ones (sphere, cube) hide their back faces unless
+    /// translucent; the rest are open and drawn two-sided.
+    pub fn of_builtin(shape: &scene::Shape, translucent: bool) -> Self {
+        match (shape, translucent) {
+            (scene::Shape::Builtin(scene::MeshKind::Sphere), false) => {
+                BackFaces::HiddenOutside(1.0)
+            }
+            (scene::Shape::Builtin(scene::MeshKind::Cube), false) => {
+                BackFaces::HiddenOutside(3f32.sqrt())
+            }
+            _ => BackFaces::Shown,
+        }
+    }
+
     /// Whether back faces are culled for an eye at `eye` (world) and the object at `model`.
     pub fn cull(self, model: glam::Mat4, eye: Vec3) -> bool {
         match self {
@@ -177,15 +191,7 @@ impl DrawList {
                     .map(|op| vk::LogicOp::from_raw(op as i32)),
                 view_z: view_z(i, Vec3::ZERO),
                 centre: Vec3::ZERO,
-                back_faces: match (&o.shape, sm.is_some_and(|m| m.is_translucent())) {
-                    (scene::Shape::Builtin(scene::MeshKind::Sphere), false) => {
-                        BackFaces::HiddenOutside(1.0)
-                    }
-                    (scene::Shape::Builtin(scene::MeshKind::Cube), false) => {
-                        BackFaces::HiddenOutside(3f32.sqrt())
-                    }
-                    _ => BackFaces::Shown,
-                },
+                back_faces: BackFaces::of_builtin(&o.shape, sm.is_some_and(|m| m.is_translucent())),
             });
         }
         for (k, g) in assets.gltf.iter().enumerate() {

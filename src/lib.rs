@@ -33,6 +33,7 @@ pub mod shader_compile;
 pub mod shading;
 pub mod texels;
 pub mod view;
+pub mod visibility;
 pub mod vk;
 
 /// The SPIR-V of every shader in `shaders/`, compiled by build.rs.

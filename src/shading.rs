@@ -29,6 +29,9 @@ pub struct FrameUniforms {
     pub fog_color: [f32; 4],
     pub fog_params: [f32; 4],
     pub counts: [u32; 4],
+    /// An accumulation sample's background (rgba): its opaque fragments add their colour less
+    /// this, onto a sum that starts at samples x background (the MINUS_BACKGROUND variant).
+    pub background: [f32; 4],
     pub lights: [LightUniform; MAX_LIGHTS],
 }
 

@@ -1,5 +1,5 @@
 //! The frame's shading: the background, then one main pass, or per accumulation sample a
-//! depth pre-pass and the sample's shading (and, without RGBA32F blending, an add pass), then
+//! depth pre-pass (where no painter's order makes it unnecessary) and the sample's shading (and, without RGBA32F blending, an add pass), then
 //! the resolve; weighted OIT's two passes; the logic-op pass onto the stored bits.
 
 use super::base::Base;
@@ -189,16 +189,22 @@ fn declare_samples(
         (images, Rc::new(v))
     });
     let mut sum = accum;
+    // Without a pre-pass (the painter's order, src/visibility.rs) each sample clears and
+    // writes its own depth, stored only for the sample's OIT pass.
+    let pre_pass = base.features.sample_order.is_none();
     for sample in 0..base.features.samples as usize {
-        let v = view.clone();
-        g.add(SampleDepth {
-            sample,
-            view: v,
-            alpha_tested: base.features.alpha_tested,
-        });
+        if pre_pass {
+            g.add(SampleDepth {
+                sample,
+                view: view.clone(),
+                alpha_tested: base.features.alpha_tested,
+            });
+        }
         g.add(Sample {
             sample,
             pingpong,
+            pre_pass,
+            keep_depth: weighted,
             view: view.clone(),
         });
         if let Some((images, v)) = &oit {

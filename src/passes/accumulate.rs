@@ -214,18 +214,25 @@ impl AccumOpPass {
 pub struct Sample {
     pub sample: usize,
     pub pingpong: bool,
+    /// The sample's depth pre-pass ran (EQUAL test); else the sample writes its own depth,
+    /// its objects drawn in the painter's order (`Features::sample_order`).
+    pub pre_pass: bool,
+    /// Without the pre-pass: store the depth for a later pass (the sample's OIT).
+    pub keep_depth: bool,
     pub view: Rc<ShadeView>,
 }
 
 pub struct SamplePass {
     shade: Rc<ShadePass>,
     sample: usize,
+    keep_depth: bool,
 }
 
 impl Node for Sample {
-    /// The sample reads the pre-pass depth (EQUAL test) and adds into the accumulation
-    /// image; the first sample clears it (so it discards the old contents). With `pingpong`
-    /// (no blending) it clears and writes its own image.
+    /// The sample reads the pre-pass depth (EQUAL test), or without one clears and writes
+    /// its own, and adds into the accumulation image; the first sample clears it (so it
+    /// discards the old contents). With `pingpong` (no blending) it clears and writes its
+    /// own image.
     fn declare(&self, frame: &FrameDesc) -> PassDesc {
         let (sample, pingpong) = (self.sample, self.pingpong);
         let targets = self.view.targets;
@@ -243,8 +250,11 @@ impl Node for Sample {
             ImageUse {
                 image: targets.depth,
                 range: Subresource::mip(0),
-                access: Access::DepthAttachmentRead,
-                discard: false,
+                access: match self.pre_pass {
+                    true => Access::DepthAttachmentRead,
+                    false => Access::DepthAttachmentWrite,
+                },
+                discard: !self.pre_pass, // cleared
             },
         ];
         uses.extend(
@@ -267,13 +277,15 @@ impl Node for Sample {
         Ok(Box::new(SamplePass {
             shade: accumulating(ctx, &self.view)?,
             sample: self.sample,
+            keep_depth: self.keep_depth,
         }))
     }
 }
 
 impl Pass for SamplePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        self.shade.record_sample(ctx, self.sample, self.sample == 0)
+        self.shade
+            .record_sample(ctx, self.sample, self.sample == 0, self.keep_depth)
     }
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {

@@ -442,8 +442,10 @@ impl Pass for ShadePass {
                 for (_, p) in a.depth_pipelines {
                     dev.destroy_pipeline(p, None);
                 }
-                dev.destroy_pipeline(a.background_pipeline, None);
-                dev.destroy_pipeline_layout(a.background_layout, None);
+                if let Some((layout, pipeline)) = a.background_pipeline {
+                    dev.destroy_pipeline(pipeline, None);
+                    dev.destroy_pipeline_layout(layout, None);
+                }
             }
             if let Some((p, _)) = a.env_background {
                 p.destroy(gpu);
@@ -825,10 +827,17 @@ fn pipelines(
     // An OIT pass draws its (translucent) draws with state 0 into both targets, blended.
     let oit_formats = [s.color_format, crate::passes::oit::REVEALAGE_FORMAT];
     let oit_blends = crate::passes::oit::BLENDS.map(Some);
+    let folds_background = samples.is_some_and(|d| d.folds_background());
     let draw_keys: Vec<PipelineKey> = s
         .draws
         .iter()
-        .map(|d| (d.pipeline, draw_variant(s, d), cull_mode(s, d).as_raw()))
+        .map(|d| {
+            let v = ShadeVariant {
+                minus_background: folds_background && d.pipeline == 0,
+                ..draw_variant(s, d)
+            };
+            (d.pipeline, v, cull_mode(s, d).as_raw())
+        })
         .collect();
     let mut keys = draw_keys.clone();
     keys.sort_unstable();
@@ -864,7 +873,10 @@ fn pipelines(
         match state {
             0 if oit => g.color_formats = &oit_formats,
             0 if samples.is_some() => {
-                g.depth_test = Some(vk::CompareOp::EQUAL); // the pre-pass's front-most
+                match samples.is_some_and(|d| d.pre_pass) {
+                    true => g.depth_test = Some(vk::CompareOp::EQUAL), // the pre-pass's front-most
+                    false => g.depth_write = true, // the painter's order: the first is front-most
+                }
                 g.blend = additive(samples.is_some_and(|d| d.pingpong));
             }
             0 => g.depth_write = true,

@@ -203,6 +203,22 @@ impl ShadeView {
         } else {
             draw_order(draws, &eye_distance, &view_z)
         };
+        // Accumulation samples without a pre-pass draw their opaque objects in the proved
+        // painter's order (a stable sort keeps the translucent ones last).
+        let painter = match self.output {
+            ShadeOutput::Accumulate { .. } => res.features.sample_order.as_ref(),
+            _ => None,
+        };
+        if let Some(order) = painter {
+            let rank = |d: &Draw| match d.pipeline {
+                0 => order
+                    .iter()
+                    .position(|&o| o == d.object)
+                    .unwrap_or(usize::MAX),
+                _ => usize::MAX,
+            };
+            draws.sort_by_key(rank);
+        }
         let desc = ctx.desc;
         // A 32-bit float target keeps the whole range; the shader clamps to 65504 elsewhere.
         let target_format = desc.image(self.targets.color).format;
@@ -217,7 +233,7 @@ impl ShadeView {
         };
         let samples = match sampled {
             Some(pingpong) => {
-                let mut d = self.samples(scene, &draws, pingpong)?;
+                let mut d = self.samples(scene, &draws, pingpong, painter.is_none())?;
                 for f in &mut d.frames {
                     f.counts[2] = wide;
                 }
@@ -287,8 +303,10 @@ impl ShadeView {
         scene: &crate::scene::Scene,
         draws: &[Draw],
         pingpong: bool,
+        pre_pass: bool,
     ) -> Result<SampleData> {
         let mut d = super::samples::sample_data(scene, draws, pingpong)?;
+        d.pre_pass = pre_pass;
         if self.env_background {
             let inverse = |f: &crate::shading::FrameUniforms| {
                 Mat4::from_cols_array_2d(&f.view_proj)

@@ -36,6 +36,20 @@ pub struct SampleData {
     /// Write each sample into its own image without blending (the device cannot blend into
     /// RGBA32F; an add pass sums the samples): every draw overwrites, every sample clears.
     pub pingpong: bool,
+    /// Each sample has a depth pre-pass (EQUAL-tested shading); else the draws come in the
+    /// painter's order and write the sample's depth (`Features::sample_order`).
+    pub pre_pass: bool,
+}
+
+impl SampleData {
+    /// Whether the sum starts at samples x background and each opaque fragment adds its colour
+    /// less the background (the MINUS_BACKGROUND variant), instead of a full-screen background
+    /// draw per sample, which cost about 15% of a main pass on llvmpipe. Not with a sample
+    /// image of its own (its translucent draws blend over the background) nor an environment
+    /// background (it differs per pixel).
+    pub fn folds_background(&self) -> bool {
+        !self.pingpong && self.env_background.is_none()
+    }
 }
 
 /// Each accumulation sample's frame uniforms and object matrices.
@@ -44,6 +58,7 @@ pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<Samp
     let base = frame_uniforms(scene, &camera)?;
     let cams = (camera.view, camera.proj);
     let jitter = crate::accum::Jitter::of(scene);
+    let bg = scene.output.background;
     let mut frames = Vec::new();
     let mut pushes = Vec::new();
     for s in crate::accum::scene_samples(scene) {
@@ -54,6 +69,7 @@ pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<Samp
             u.view = c.view.to_cols_array_2d();
             u.camera_pos = [c.eye.x, c.eye.y, c.eye.z, 1.0];
         }
+        u.background = [bg[0], bg[1], bg[2], 1.0];
         frames.push(u);
         pushes.push(
             draws
@@ -68,13 +84,13 @@ pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<Samp
                 .collect(),
         );
     }
-    let bg = scene.output.background;
     Ok(SampleData {
         frames,
         pushes,
         background: [bg[0], bg[1], bg[2], 1.0],
         env_background: None,
         pingpong,
+        pre_pass: true,
     })
 }
 
@@ -85,12 +101,17 @@ pub(super) struct AccumState {
     pub(super) depth_pipelines: Vec<((Option<ShadeVariant>, u32), vk::Pipeline)>,
     /// Each draw's pre-pass pipeline; None for translucent draws, which write no depth.
     pub(super) depth_draws: Vec<Option<vk::Pipeline>>,
-    pub(super) background_pipeline: vk::Pipeline,
-    pub(super) background_layout: vk::PipelineLayout,
+    /// The constant background's pipeline (with its layout), where a sample draws it: in a
+    /// sample image of its own without an environment background.
+    pub(super) background_pipeline: Option<(vk::PipelineLayout, vk::Pipeline)>,
+    /// The sum starts at samples x `background` (see [`SampleData::folds_background`]).
+    pub(super) folds_background: bool,
     pub(super) pushes: Vec<Vec<ObjectPush>>,
     pub(super) background: [f32; 4],
     /// Samples overwrite their own image (see `SampleData::pingpong`).
     pub(super) pingpong: bool,
+    /// See `SampleData::pre_pass`.
+    pub(super) pre_pass: bool,
     /// The environment background's pipeline and each sample's inverse view-projection.
     pub(super) env_background: Option<(crate::passes::envset::EnvPipeline, Vec<[[f32; 4]; 4]>)>,
 }
@@ -119,14 +140,20 @@ impl AccumState {
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             "sample frame uniforms",
         )?;
-        let (depth_pipelines, depth_draws) = depth_pipelines(gpu, s, layout)?;
-        let (background_layout, background_pipeline) =
-            crate::passes::fullscreen::constant_pipeline(
+        let (depth_pipelines, depth_draws) = match d.pre_pass {
+            true => depth_pipelines(gpu, s, layout)?,
+            false => (Vec::new(), Vec::new()),
+        };
+        let folds_background = d.folds_background();
+        let background_pipeline = match d.pingpong && d.env_background.is_none() {
+            true => Some(crate::passes::fullscreen::constant_pipeline(
                 gpu,
                 s.color_format,
                 Some((s.depth_format, vk::CompareOp::EQUAL)),
                 additive(d.pingpong),
-            )?;
+            )?),
+            false => None,
+        };
         let env_background = match (d.env_background, s.env.as_ref()) {
             (Some(m), Some(env)) => Some((
                 crate::passes::envset::EnvPipeline::with_state(
@@ -150,12 +177,13 @@ impl AccumState {
             ubo,
             AccumState {
                 pingpong: d.pingpong,
+                pre_pass: d.pre_pass,
                 env_background,
                 stride: stride as u32,
                 depth_pipelines,
                 depth_draws,
                 background_pipeline,
-                background_layout,
+                folds_background,
                 pushes: d.pushes,
                 background: d.background,
             },
@@ -226,11 +254,23 @@ impl ShadePass {
     }
 
     /// Sample `sample`'s shading, added into the accumulation image (cleared first when
-    /// `clear`): the opaque draws, the background where the pre-pass left the far plane, then
-    /// the translucent draws (only in a sample image of its own, `pingpong`).
-    pub fn record_sample(&self, ctx: &RecordCtx, sample: usize, clear: bool) -> Result<()> {
-        let clear = clear || self.accum.as_ref().is_some_and(|a| a.pingpong);
+    /// `clear`): the opaque draws, the background where the pre-pass (or the opaque draws)
+    /// left the far plane, then the translucent draws (only in a sample image of its own,
+    /// `pingpong`). Without a pre-pass the sample clears its depth, and stores it when
+    /// `keep_depth`.
+    pub fn record_sample(
+        &self,
+        ctx: &RecordCtx,
+        sample: usize,
+        clear: bool,
+        keep_depth: bool,
+    ) -> Result<()> {
         let a = self.accum.as_ref().expect("an accumulating shade pass");
+        let clear = clear || a.pingpong;
+        let start = match a.folds_background {
+            true => a.background.map(|c| c * a.pushes.len() as f32),
+            false => [0.0; 4],
+        };
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
         let extent = ctx.extent(self.targets.color, 0);
@@ -244,13 +284,32 @@ impl ShadePass {
             })
             .store_op(vk::AttachmentStoreOp::STORE)
             .clear_value(vk::ClearValue {
-                color: vk::ClearColorValue { float32: [0.0; 4] },
+                color: vk::ClearColorValue { float32: start },
             })];
-        let depth = vk::RenderingAttachmentInfo::default()
-            .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
-            .image_layout(vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::LOAD)
-            .store_op(vk::AttachmentStoreOp::NONE);
+        let depth = vk::RenderingAttachmentInfo::default().image_view(ctx.attachment_view(
+            self.targets.depth,
+            0,
+            0,
+        )?);
+        let depth = match a.pre_pass {
+            true => depth
+                .image_layout(vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::LOAD)
+                .store_op(vk::AttachmentStoreOp::NONE),
+            false => depth
+                .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(match keep_depth {
+                    true => vk::AttachmentStoreOp::STORE,
+                    false => vk::AttachmentStoreOp::DONT_CARE,
+                })
+                .clear_value(vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue {
+                        depth: 0.0, // reversed Z: the far plane
+                        stencil: 0,
+                    },
+                }),
+        };
         begin_rendering(ctx, extent, &color, &depth);
         self.draw_sample(ctx, Phase::Opaque, sample)?;
         if let (Some((p, inv)), Some(env)) = (&a.env_background, &self.env) {
@@ -265,12 +324,12 @@ impl ShadePass {
             p.draw(ctx, area, bytemuck::bytes_of(&inv[sample]));
             // Back to the shading passes' y-flipped viewport.
             ctx.gpu.set_viewport(cmd, extent);
-        } else {
+        } else if let Some((layout, pipeline)) = a.background_pipeline {
             unsafe {
-                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, a.background_pipeline);
+                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
                 dev.cmd_push_constants(
                     cmd,
-                    a.background_layout,
+                    layout,
                     vk::ShaderStageFlags::FRAGMENT,
                     0,
                     bytemuck::bytes_of(&a.background),

@@ -50,6 +50,9 @@ pub struct ShadeVariant {
     pub depth_only: bool,
     /// The draw culls its back faces, so every fragment faces the eye: no two-sided flip.
     pub one_sided: bool,
+    /// An opaque accumulation sample whose sum starts at samples x background: the fragment
+    /// adds its colour less the background (fragment only).
+    pub minus_background: bool,
 }
 
 impl ShadeVariant {
@@ -87,6 +90,7 @@ impl ShadeVariant {
             show_uv: m.surface[3] == 1.0,
             depth_only: false,
             one_sided: false,
+            minus_background: false,
         }
     }
 
@@ -127,6 +131,7 @@ impl ShadeVariant {
             ("SHOW_UV", b(self.show_uv)),
             ("DEPTH_ONLY", b(self.depth_only)),
             ("ONE_SIDED", b(self.one_sided)),
+            ("MINUS_BACKGROUND", b(self.minus_background)),
         ]
         .into_iter()
         .collect()
@@ -147,9 +152,10 @@ impl ShadeVariant {
     /// The (vertex, fragment) SPIR-V of this variant.
     pub fn modules(&self) -> Result<(Spirv, Spirv)> {
         let d = self.defines();
-        // The fragment-only switch leaves the vertex stage's module (and its cache key) alone.
+        // The fragment-only switches leave the vertex stage's module (and its cache key) alone.
         let mut vd = d.clone();
         vd.remove("ONE_SIDED");
+        vd.remove("MINUS_BACKGROUND");
         Ok((
             shader_compile::compile(
                 "shade.vert",
@@ -201,6 +207,7 @@ impl ShadeVariant {
                     show_uv: next(2) == 1,
                     depth_only: next(2) == 1,
                     one_sided: next(2) == 1,
+                    minus_background: next(2) == 1,
                 }
             })
             .collect()
