@@ -59,10 +59,12 @@ fn accumulating_plan_repeats_only_the_per_sample_passes() {
     assert!(image_names(&l).contains(&"accumulation".to_string()));
     let accum = l.desc.image(l.accum.unwrap());
     assert_eq!(accum.format, vk::Format::R32G32B32A32_SFLOAT);
-    // Uploads and mips once, before the sample loop; then depth/accumulate per sample.
+    // Uploads and mips once, before the sample loop; then one pass per sample: the floor,
+    // ball and cube have a painter's order (src/visibility.rs), so no depth pre-pass
+    // (tests/painter_order.rs has scenes that keep it).
     assert_eq!(names.iter().filter(|n| n.starts_with("upload")).count(), 2);
     assert_eq!(names.iter().filter(|n| n.starts_with("mip")).count(), 9);
-    let first_sample = names.iter().position(|n| n == "depth 0").unwrap();
+    let first_sample = names.iter().position(|n| n == "accumulate 0").unwrap();
     assert!(names[..first_sample]
         .iter()
         .all(|n| n.starts_with("upload") || n.starts_with("mip")));
@@ -70,13 +72,9 @@ fn accumulating_plan_repeats_only_the_per_sample_passes() {
     assert_eq!(
         tail,
         [
-            "depth 0",
             "accumulate 0",
-            "depth 1",
             "accumulate 1",
-            "depth 2",
             "accumulate 2",
-            "depth 3",
             "accumulate 3",
             "resolve",
             "output color"
