@@ -2,9 +2,11 @@
 // specialized: src/passes/shade/variant.rs defines every switch below as a number (0 or 1, or
 // the kind), so each material and pass gets a module with only what it uses: a software
 // rasteriser runs both sides of a branch on a uniform, and interpolates every input declared.
-// check: MAPPING=0 AFFINE=0 TEXTURE=0 UNLIT=0 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=0
-// check: MAPPING=3 AFFINE=1 TEXTURE=1 UNLIT=0 NUM_LIGHTS=8 POINT_LIGHTS=85 FOG_MODE=1 FOG_DEPTH=1 ALPHA_MODE=2 LOGIC_OP=1 REFLECT=2 BUMP=1 NORMAL_MAP=1 OIT=1 MIRRORED=1 WIDE=0 SHOW_UV=1 DEPTH_ONLY=1 ONE_SIDED=0
-// check: MAPPING=4 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=1 POINT_LIGHTS=1 FOG_MODE=3 FOG_DEPTH=0 ALPHA_MODE=1 LOGIC_OP=0 REFLECT=5 BUMP=0 NORMAL_MAP=1 OIT=0 MIRRORED=0 WIDE=1 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=1
+// check: MAPPING=0 MAPPING_RULE=0 AFFINE=0 TEXTURE=0 UNLIT=0 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0 SHOW_ST=0 DEPTH_ONLY=0 ONE_SIDED=0
+// check: MAPPING=3 MAPPING_RULE=2 AFFINE=1 TEXTURE=1 UNLIT=0 NUM_LIGHTS=8 POINT_LIGHTS=85 FOG_MODE=1 FOG_DEPTH=1 ALPHA_MODE=2 LOGIC_OP=1 REFLECT=2 BUMP=1 NORMAL_MAP=1 OIT=1 MIRRORED=1 WIDE=0 SHOW_UV=1 SHOW_ST=1 DEPTH_ONLY=1 ONE_SIDED=0
+// check: MAPPING=4 MAPPING_RULE=3 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=1 POINT_LIGHTS=1 FOG_MODE=3 FOG_DEPTH=0 ALPHA_MODE=1 LOGIC_OP=0 REFLECT=5 BUMP=0 NORMAL_MAP=1 OIT=0 MIRRORED=0 WIDE=1 SHOW_UV=0 SHOW_ST=1 DEPTH_ONLY=0 ONE_SIDED=1
+// check: MAPPING=2 MAPPING_RULE=2 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0 SHOW_ST=0 DEPTH_ONLY=0 ONE_SIDED=0
+// check: MAPPING=1 MAPPING_RULE=3 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0 SHOW_ST=0 DEPTH_ONLY=0 ONE_SIDED=0
 // Blinn-Phong shading with the scene's lights, textures through the material's mapping, and fog.
 #include "common/frame.glsl"
 #include "common/material.glsl"
@@ -101,16 +103,21 @@ void main() {
     vec2 st;
     vec2 dx;
     vec2 dy;
-    mapping_st(uint(MAPPING), uv, p, n_object, st, dx, dy);
-    vec2 scale = material.mapping.xy;
+    mapping_st(uint(MAPPING), uint(MAPPING_RULE), uv, p, n_object, st, dx, dy);
+    // The material's texture transform (u, v) = L (s, t) + offset (the lecture's linear map);
+    // the gradients change by L alone. The identity (and a scale alone) is exact: 0 * t adds 0.
+    mat2 linear = mat2(material.transform.xy, material.transform.zw);
+    st = linear * st + material.mapping.xy;
+    dx = linear * dx;
+    dy = linear * dy;
 #if TEXTURE == 1
 #if MAPPING == 2 || MAPPING == 3
     // Longitude mappings: explicit gradients, continuous across the seam.
-    vec4 tex = textureGrad(sampler2D(base_texture, base_sampler), st * scale, dx * scale, dy * scale);
+    vec4 tex = textureGrad(sampler2D(base_texture, base_sampler), st, dx, dy);
 #else
     // (s, t) is smooth: the implicit derivatives are the same, and llvmpipe's implicit-LOD path
     // costs a quarter less than textureGrad.
-    vec4 tex = texture(sampler2D(base_texture, base_sampler), st * scale);
+    vec4 tex = texture(sampler2D(base_texture, base_sampler), st);
 #endif
     base *= tex.rgb;
     alpha *= tex.a;
@@ -132,11 +139,11 @@ void main() {
     vec3 n = vec3(0.0, 0.0, 1.0);
 #endif
 #if BUMP == 1
-    vec2 hd = height_derivatives(st * scale, dx * scale, dy * scale, material.surface.x);
+    vec2 hd = height_derivatives(st, dx, dy, material.surface.x);
     n = normalize(mat3(object.normal_matrix) * bump_normal_object(p, n_object, hd.x, hd.y));
 #endif
 #if NORMAL_MAP == 1
-    vec3 m = textureGrad(sampler2D(normal_texture, normal_sampler), st * scale, dx * scale, dy * scale).rgb;
+    vec3 m = textureGrad(sampler2D(normal_texture, normal_sampler), st, dx, dy).rgb;
     n = normal_map_world(n, v_object_tangent, m, material.surface.y);
 #endif
 #if ONE_SIDED == 0
@@ -188,6 +195,9 @@ void main() {
 #endif
 #if SHOW_UV == 1
     out_color = vec4(v_uv, v_uv_affine.x, 2.0);  // test-only: Assets::show_uv
+#endif
+#if SHOW_ST == 1 && NEEDS_ST
+    out_color = vec4(st, 0.0, 3.0);  // test-only: RenderOptions::show_st
 #endif
 #if OIT == 1
     // Weighted blended OIT (McGuire and Bavoil 2013, weight eq. 7 of the view depth z, which

@@ -12,6 +12,9 @@ pub struct RenderOptions {
     /// Test-only: the shade pass writes (u, v, affine u, 2) instead of a colour, so tests can
     /// read interpolated attributes exactly (hard cases 6 and 7).
     pub show_uv: bool,
+    /// Test-only: the shade pass writes (u, v, 0, 3), the texture coordinates after the
+    /// mapping and the material's texture transform, for materials that sample a texture.
+    pub show_st: bool,
     /// Build mips with the CPU box-filter fallback even where linear blits work (tests, and
     /// `SPECULA_MIP_FALLBACK=1`); see `passes::mipfallback`.
     pub force_mip_fallback: bool,

@@ -221,9 +221,10 @@ impl DrawList {
                 },
             });
         }
-        if features.options.show_uv {
+        if features.options.show_uv || features.options.show_st {
+            let show = if features.options.show_st { 2.0 } else { 1.0 };
             for m in &mut materials {
-                m.uniforms.surface[3] = 1.0;
+                m.uniforms.surface[3] = show;
             }
         }
         DrawList { materials, items }

@@ -38,14 +38,17 @@ pub struct FrameUniforms {
 pub struct MaterialUniforms {
     pub color: [f32; 4],
     pub specular: [f32; 4],
+    /// xy: the texture transform's offset (c, f); z: the mapping; w: 1 = affine.
     pub mapping: [f32; 4],
     pub flags: [u32; 4],
-    /// x: bump scale, y: normal map scale.
+    /// x: bump scale, y: normal map scale, z: the second mapping's rule ([`mapping_rule_code`]).
     pub surface: [f32; 4],
     /// x reflectivity, y lookup (crate::envmap::material_reflection).
     pub reflection: [f32; 4],
     /// x: glTF alpha mode (0 none, 1 OPAQUE, 2 MASK), y: MASK's alphaCutoff.
     pub alpha: [f32; 4],
+    /// The texture transform's linear part (a, d, b, e): a column-major mat2.
+    pub transform: [f32; 4],
 }
 
 /// Mirrors `ObjectPush` in shaders/common/object.glsl.
@@ -149,6 +152,20 @@ pub fn sampler_info(f: &scene::Filter, gpu_anisotropy: bool) -> vk::SamplerCreat
         .max_anisotropy(f.anisotropy as f32)
 }
 
+/// The MAPPING_RULE of shaders/common/mapping.glsl: 0 none (`uv`), 1 intermediate normal,
+/// 2 actual normal, 3 centre. A sphere's normals are the rays from its centre, so there the
+/// two rules are one (one shader module).
+pub fn mapping_rule_code(m: &scene::Material) -> u32 {
+    use scene::MappingRule as R;
+    match (m.mapping, m.rule()) {
+        (_, None) => 0,
+        (scene::Mapping::Spherical, Some(R::IntermediateNormal | R::Centre)) => 3,
+        (_, Some(R::IntermediateNormal)) => 1,
+        (_, Some(R::ActualNormal)) => 2,
+        (_, Some(R::Centre)) => 3,
+    }
+}
+
 /// A scene material's uniforms (reflection and glTF alpha are filled in by the draw list).
 pub fn material_uniforms(m: &scene::Material) -> MaterialUniforms {
     let mapping = match m.mapping {
@@ -163,19 +180,26 @@ pub fn material_uniforms(m: &scene::Material) -> MaterialUniforms {
     } else {
         0.0
     };
+    let [[a, b, c], [d, e, f]] = m.texture_transform();
     MaterialUniforms {
         color: [m.color[0], m.color[1], m.color[2], m.opacity],
         specular: [m.specular[0], m.specular[1], m.specular[2], m.shininess],
-        mapping: [m.mapping_scale[0], m.mapping_scale[1], mapping, affine],
+        mapping: [c, f, mapping, affine],
         flags: [
             u32::from(m.shading == scene::Shading::Unlit),
             u32::from(m.bump.is_some()),
             u32::from(m.normal_map.is_some()),
             u32::from(m.logic_op.is_some()),
         ],
-        surface: [m.bump.as_ref().map_or(0.0, |b| b.scale), 1.0, 0.0, 0.0],
+        surface: [
+            m.bump.as_ref().map_or(0.0, |b| b.scale),
+            1.0,
+            mapping_rule_code(m) as f32,
+            0.0,
+        ],
         reflection: [0.0; 4],
         alpha: [0.0; 4],
+        transform: [a, d, b, e],
     }
 }
 

@@ -5,7 +5,8 @@
 #define NEEDS_ST (TEXTURE == 1 || BUMP == 1 || NORMAL_MAP == 1)
 #define NEEDS_UV ((NEEDS_ST && MAPPING == 0) || SHOW_UV == 1)
 #define NEEDS_OBJECT ((NEEDS_ST && MAPPING != 0) || BUMP == 1)
-#define NEEDS_OBJECT_NORMAL ((NEEDS_ST && MAPPING == 4) || BUMP == 1)
+// MAPPING_RULE 2 (the actual normal) reads the object-space normal; the other rules only p.
+#define NEEDS_OBJECT_NORMAL ((NEEDS_ST && MAPPING_RULE == 2) || BUMP == 1)
 #define NEEDS_WORLD (UNLIT == 0 || REFLECT != 0 || FOG_MODE != 0 || OIT == 1)
 #define NEEDS_NORMAL (UNLIT == 0 || REFLECT != 0 || NORMAL_MAP == 1)
 

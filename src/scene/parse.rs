@@ -637,6 +637,31 @@ fn materials(
             Some(n) => Some(texture(&format!("{key}.normal_map"), n)?),
             None => None,
         };
+        if m.mapping_matrix.is_some() {
+            let given = [
+                ("mapping_offset", m.mapping_offset.is_some()),
+                ("mapping_rotation", m.mapping_rotation.is_some()),
+                ("mapping_scale", m.mapping_scale.is_some()),
+            ];
+            if let Some((other, _)) = given.iter().find(|(_, g)| *g) {
+                return Err(ctx.err(
+                    &format!("{key}.mapping_matrix"),
+                    ErrorKind::Conflict,
+                    format!(
+                        "give either mapping_matrix or mapping_offset, mapping_rotation and \
+                         mapping_scale, not both (this material also has {other})"
+                    ),
+                ));
+            }
+        }
+        if m.mapping_rule.is_some() && m.mapping == Mapping::Uv {
+            return Err(ctx.err(
+                &format!("{key}.mapping_rule"),
+                ErrorKind::Conflict,
+                "mapping = \"uv\" has no second mapping: give a two-part mapping",
+            ));
+        }
+        let defaults = Material::default();
         let (blend, blend_explicit) = match m.blend {
             None => (Blend::ALPHA, false),
             Some(BlendValue::Preset(p)) => (Blend::preset(p), true),
@@ -655,7 +680,11 @@ fn materials(
             color: m.color,
             texture: tex,
             mapping: m.mapping,
-            mapping_scale: m.mapping_scale,
+            mapping_rule: m.mapping_rule,
+            mapping_scale: m.mapping_scale.unwrap_or(defaults.mapping_scale),
+            mapping_offset: m.mapping_offset.unwrap_or(defaults.mapping_offset),
+            mapping_rotation: m.mapping_rotation.unwrap_or(defaults.mapping_rotation),
+            mapping_matrix: m.mapping_matrix,
             interpolation: m.interpolation,
             filter: Filter {
                 mag: m.filter.mag,

@@ -304,8 +304,15 @@ pub(super) struct RawMaterial {
     pub(super) color: [f32; 3],
     pub(super) texture: Option<String>,
     pub(super) mapping: Mapping,
-    #[serde(deserialize_with = "exact")]
-    pub(super) mapping_scale: [f32; 2],
+    pub(super) mapping_rule: Option<MappingRule>,
+    // Options, so that giving both forms of the texture transform can be refused.
+    #[serde(deserialize_with = "exact_opt")]
+    pub(super) mapping_scale: Option<[f32; 2]>,
+    #[serde(deserialize_with = "exact_opt")]
+    pub(super) mapping_offset: Option<[f32; 2]>,
+    pub(super) mapping_rotation: Option<f32>,
+    #[serde(deserialize_with = "exact_rows")]
+    pub(super) mapping_matrix: Option<[[f32; 3]; 2]>,
     pub(super) interpolation: Interpolation,
     pub(super) filter: RawFilter,
     #[serde(deserialize_with = "exact")]
@@ -331,7 +338,11 @@ impl Default for RawMaterial {
             color: m.color,
             texture: None,
             mapping: m.mapping,
-            mapping_scale: m.mapping_scale,
+            mapping_rule: None,
+            mapping_scale: None,
+            mapping_offset: None,
+            mapping_rotation: None,
+            mapping_matrix: None,
             interpolation: m.interpolation,
             filter: RawFilter::default(),
             specular: m.specular,
@@ -548,6 +559,13 @@ where
 }
 
 pub(super) fn exact_colors<'de, D: Deserializer<'de>>(
+    d: D,
+) -> Result<Option<[[f32; 3]; 2]>, D::Error> {
+    exact_rows(d)
+}
+
+/// Two rows of three numbers, exactly.
+pub(super) fn exact_rows<'de, D: Deserializer<'de>>(
     d: D,
 ) -> Result<Option<[[f32; 3]; 2]>, D::Error> {
     Arr::<Arr<f32, 3>, 2>::deserialize(d).map(|a| Some(a.0.map(|c| c.0)))

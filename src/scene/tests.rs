@@ -243,7 +243,11 @@ fn example_reads_every_value_as_written() {
             color: [1.0; 3],
             texture: Some(0),
             mapping: Mapping::Uv,
+            mapping_rule: None,
             mapping_scale: [1.0, 1.0],
+            mapping_offset: [0.0, 0.0],
+            mapping_rotation: 0.0,
+            mapping_matrix: None,
             interpolation: Interpolation::Perspective,
             filter: Filter {
                 mag: FilterMode::Linear,
@@ -586,6 +590,27 @@ const BAD: &[(&str, &str)] = &[
         "[[materials]]\nname = \"a\"\nmapping_scale = [2, 0]\n",
         "scenes/a.toml:3:21: materials[0].mapping_scale[1]: must be finite and nonzero, got 0",
     ),
+    // The second mapping and the texture transform.
+    (
+        "[[materials]]\nname = \"a\"\nmapping = \"planar\"\nmapping_rule = \"center\"\n",
+        "scenes/a.toml:4:1: materials[0].mapping_rule: unknown value \"center\" (expected one of \"intermediate_normal\", \"actual_normal\", \"centre\")",
+    ),
+    ("[[materials]]\nname = \"a\"\nmapping_rule = \"centre\"\n", "scenes/a.toml:3:1: materials[0].mapping_rule: mapping = \"uv\" has no second mapping: give a two-part mapping"),
+    ("[[materials]]\nname = \"a\"\nmapping_transform = { offset = [1, 0] }\n", "scenes/a.toml:3:1: materials[0].mapping_transform: unknown key (expected one of name, shading, color, texture, mapping, mapping_rule, mapping_scale, mapping_offset, mapping_rotation, mapping_matrix, interpolation, filter, specular, shininess, bump, normal_map, reflect, reflectivity, mirror_size, lookup, opacity, blend, logic_op)"),
+    ("[[materials]]\nname = \"a\"\nmapping_offset = [nan, 0]\n", "scenes/a.toml:3:19: materials[0].mapping_offset[0]: must be finite, got nan"),
+    ("[[materials]]\nname = \"a\"\nmapping_rotation = inf\n", "scenes/a.toml:3:1: materials[0].mapping_rotation: must be finite, got inf"),
+    ("[[materials]]\nname = \"a\"\nmapping_offset = [1, 2, 3]\n", "scenes/a.toml:3:1: materials[0].mapping_offset: wrong length: expected an array of 2 numbers, got 3 elements"),
+    ("[[materials]]\nname = \"a\"\nmapping_matrix = [[1, 0], [0, 1]]\n", "scenes/a.toml:3:19: materials[0].mapping_matrix[0]: wrong length: expected an array of 3 numbers, got 2 elements"),
+    ("[[materials]]\nname = \"a\"\nmapping_matrix = [[1, 0, 0], [0, nan, 0]]\n", "scenes/a.toml:3:34: materials[0].mapping_matrix[1][1]: must be finite, got nan"),
+    ("[[materials]]\nname = \"a\"\nmapping_matrix = [[1, 2, 0], [2, 4, 0]]\n", "scenes/a.toml:3:1: materials[0].mapping_matrix: its linear part [[a, b], [d, e]] must be invertible (a e - b d != 0)"),
+    (
+        "[[materials]]\nname = \"a\"\nmapping_matrix = [[1, 0, 0], [0, 1, 0]]\nmapping_rotation = 30\n",
+        "scenes/a.toml:3:1: materials[0].mapping_matrix: give either mapping_matrix or mapping_offset, mapping_rotation and mapping_scale, not both (this material also has mapping_rotation)",
+    ),
+    (
+        "[[materials]]\nname = \"a\"\nmapping_scale = [2, 2]\nmapping_matrix = [[1, 0, 0], [0, 1, 0]]\n",
+        "scenes/a.toml:4:1: materials[0].mapping_matrix: give either mapping_matrix or mapping_offset, mapping_rotation and mapping_scale, not both (this material also has mapping_scale)",
+    ),
     ("[[objects]]\nmesh = \"cube\"\nscale = 0\n", "scenes/a.toml:3:1: objects[0].scale: must be finite and nonzero, got 0"),
     ("[[objects]]\nmesh = \"cube\"\nscale = [1, 0, 1]\n", "scenes/a.toml:3:13: objects[0].scale[1]: must be finite and nonzero, got 0"),
     (
@@ -902,4 +927,74 @@ fn builtin_material_default_is_white_phong() {
     assert_eq!(m.color, [1.0; 3]);
     assert_eq!(m.texture, None);
     assert!(!m.is_translucent());
+}
+
+#[test]
+fn texture_transform_composes_offset_rotation_scale_as_khr_texture_transform() {
+    let m = parse(
+        "[[materials]]\nname = \"a\"\nmapping_offset = [0.5, -0.25]\nmapping_rotation = 30\n\
+         mapping_scale = [2, 3]\n",
+    )
+    .unwrap()
+    .materials
+    .remove(0);
+    let [[a, b, c], [d, e, f]] = m.texture_transform();
+    // glTF's own composition of the same transform (radians), applied to a few (s, t).
+    let gltf = crate::scene::UvTransform {
+        offset: [0.5, -0.25],
+        rotation: 30f32.to_radians(),
+        scale: [2.0, 3.0],
+    };
+    for st in [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.3, -0.7]] {
+        let [u, v] = gltf.apply(st);
+        let (mu, mv) = (a * st[0] + b * st[1] + c, d * st[0] + e * st[1] + f);
+        assert!(
+            (u - mu).abs() < 2e-6 && (v - mv).abs() < 2e-6,
+            "{st:?}: {u} {v} vs {mu} {mv}"
+        );
+    }
+    // Counter-clockwise with v down: +s turns towards -v.
+    assert!(d < 0.0 && b > 0.0);
+    // mapping_scale alone is exactly that diagonal; the default is the identity.
+    let scaled = Material {
+        mapping_scale: [2.0, 0.5],
+        ..Material::default()
+    };
+    assert_eq!(
+        scaled.texture_transform(),
+        [[2.0, 0.0, 0.0], [-0.0, 0.5, 0.0]]
+    );
+    assert_eq!(
+        Material::default().texture_transform(),
+        [[1.0, 0.0, 0.0], [-0.0, 1.0, 0.0]]
+    );
+    // The six coefficients are taken as written.
+    let rows = parse("[[materials]]\nname = \"a\"\nmapping_matrix = [[1, 2, 3], [4, 5, 6]]\n")
+        .unwrap()
+        .materials[0]
+        .texture_transform();
+    assert_eq!(rows, [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+}
+
+#[test]
+fn mapping_rule_defaults_to_each_mappings_own() {
+    let rule = |text: &str| parse(text).unwrap().materials[0].rule();
+    let m = |mapping: &str, extra: &str| {
+        format!("[[materials]]\nname = \"a\"\nmapping = \"{mapping}\"\n{extra}")
+    };
+    assert_eq!(rule(&m("uv", "")), None);
+    assert_eq!(
+        rule(&m("planar", "")),
+        Some(MappingRule::IntermediateNormal)
+    );
+    assert_eq!(
+        rule(&m("cylindrical", "")),
+        Some(MappingRule::IntermediateNormal)
+    );
+    assert_eq!(rule(&m("spherical", "")), Some(MappingRule::Centre));
+    assert_eq!(rule(&m("box", "")), Some(MappingRule::ActualNormal));
+    for r in MappingRule::ALL {
+        let extra = format!("mapping_rule = \"{r}\"\n");
+        assert_eq!(rule(&m("cylindrical", &extra)), Some(*r));
+    }
 }

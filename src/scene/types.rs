@@ -120,6 +120,15 @@ string_enum! {
     Mapping { Uv = "uv", Planar = "planar", Cylindrical = "cylindrical", Spherical = "spherical", Box = "box" }
 }
 string_enum! {
+    /// `materials[].mapping_rule`: the two-part mapping's second step, from the actual surface
+    /// to the intermediate one (README "The second mapping").
+    MappingRule {
+        IntermediateNormal = "intermediate_normal",
+        ActualNormal = "actual_normal",
+        Centre = "centre",
+    }
+}
+string_enum! {
     /// `[filter] kernel`: the named kernels of the accumulation-buffer image filter.
     FilterKernel { Blur3 = "blur3", Gauss5 = "gauss5", Sharpen = "sharpen", Edge = "edge" }
 }
@@ -445,9 +454,19 @@ pub struct Material {
     pub texture: Option<usize>,
     /// uv.
     pub mapping: Mapping,
+    /// The second mapping's rule; `None`, the mapping's own default
+    /// ([`Mapping::default_rule`]).
+    pub mapping_rule: Option<MappingRule>,
     /// Multiplies (s, t), whatever the mapping; each component finite and
-    /// nonzero; [1, 1].
+    /// nonzero; [1, 1]. The S of the texture transform T * R * S.
     pub mapping_scale: [f32; 2],
+    /// The texture transform's T: added after the rotation; [0, 0].
+    pub mapping_offset: [f32; 2],
+    /// The texture transform's R, degrees, as glTF's KHR_texture_transform turns (u, v); 0.
+    pub mapping_rotation: f32,
+    /// The texture transform as the lecture's linear map, rows (a, b, c) and (d, e, f):
+    /// u = a s + b t + c, v = d s + e t + f. Given instead of offset, rotation and scale.
+    pub mapping_matrix: Option<[[f32; 3]; 2]>,
     /// perspective.
     pub interpolation: Interpolation,
     pub filter: Filter,
@@ -488,7 +507,11 @@ impl Default for Material {
             color: [1.0; 3],
             texture: None,
             mapping: Mapping::Uv,
+            mapping_rule: None,
             mapping_scale: [1.0, 1.0],
+            mapping_offset: [0.0, 0.0],
+            mapping_rotation: 0.0,
+            mapping_matrix: None,
             interpolation: Interpolation::Perspective,
             filter: Filter::default(),
             specular: [0.5; 3],
@@ -507,7 +530,44 @@ impl Default for Material {
     }
 }
 
+impl Mapping {
+    /// The rule each mapping used before `mapping_rule` existed: the plane and the cylinder
+    /// along their own normals, the sphere from its centre (the same thing for a sphere), the
+    /// box by the actual normal's face.
+    pub fn default_rule(self) -> Option<MappingRule> {
+        match self {
+            Mapping::Uv => None,
+            Mapping::Planar | Mapping::Cylindrical => Some(MappingRule::IntermediateNormal),
+            Mapping::Spherical => Some(MappingRule::Centre),
+            Mapping::Box => Some(MappingRule::ActualNormal),
+        }
+    }
+}
+
 impl Material {
+    /// The second mapping's rule this material's mapping uses (`None` for `uv`).
+    pub fn rule(&self) -> Option<MappingRule> {
+        match self.mapping {
+            Mapping::Uv => None,
+            _ => self.mapping_rule.or(self.mapping.default_rule()),
+        }
+    }
+
+    /// The texture transform as rows (a, b, c), (d, e, f): `mapping_matrix`, or T * R * S
+    /// from `mapping_offset`, `mapping_rotation` and `mapping_scale` in KHR_texture_transform's
+    /// order and sense (R = [[cos, sin], [-sin, cos]]: counter-clockwise with v down).
+    pub fn texture_transform(&self) -> [[f32; 3]; 2] {
+        if let Some(m) = self.mapping_matrix {
+            return m;
+        }
+        let [sx, sy] = self.mapping_scale;
+        let [ox, oy] = self.mapping_offset;
+        // No rotation is exactly the scale (sin 0 = 0, cos 0 = 1): the identity stays bit-exact.
+        let (s, c) = (self.mapping_rotation as f64).to_radians().sin_cos();
+        let (s, c) = (s as f32, c as f32);
+        [[c * sx, s * sy, ox], [-s * sx, c * sy, oy]]
+    }
+
     /// Drawn after the opaque objects, sorted back to front, blended:
     /// `opacity < 1` or a `blend` written in the file.
     pub fn is_translucent(&self) -> bool {

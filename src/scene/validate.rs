@@ -428,6 +428,21 @@ fn materials(c: &Check, scene: &Scene) -> R {
                 ));
             }
         }
+        c.finite_all(&format!("{key}.mapping_offset"), &m.mapping_offset)?;
+        c.finite(&format!("{key}.mapping_rotation"), m.mapping_rotation)?;
+        if let Some(rows) = &m.mapping_matrix {
+            for (r, row) in rows.iter().enumerate() {
+                c.finite_all(&format!("{key}.mapping_matrix[{r}]"), row)?;
+            }
+            // As a zero mapping_scale: a singular map squashes the texture to a line.
+            let det = rows[0][0] as f64 * rows[1][1] as f64 - rows[0][1] as f64 * rows[1][0] as f64;
+            if det == 0.0 {
+                return Err(c.err(
+                    &format!("{key}.mapping_matrix"),
+                    "its linear part [[a, b], [d, e]] must be invertible (a e - b d != 0)",
+                ));
+            }
+        }
         c.int_range(
             &format!("{key}.filter.anisotropy"),
             m.filter.anisotropy,

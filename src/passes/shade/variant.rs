@@ -19,6 +19,9 @@ pub const REFLECT_FLAT_MIRROR: u32 = 5;
 pub struct ShadeVariant {
     /// 0 uv, 1 planar, 2 cylindrical, 3 spherical, 4 box.
     pub mapping: u32,
+    /// The second mapping's rule (`shading::mapping_rule_code`): 0 none, 1 intermediate
+    /// normal, 2 actual normal, 3 centre.
+    pub mapping_rule: u32,
     pub affine: bool,
     /// The material samples a base texture (else its colour alone).
     pub texture: bool,
@@ -46,6 +49,8 @@ pub struct ShadeVariant {
     pub wide: bool,
     /// Test-only: write (uv, affine u, 2).
     pub show_uv: bool,
+    /// Test-only: write (u, v, 0, 3), the transformed texture coordinates.
+    pub show_st: bool,
     /// An accumulation sample's depth pre-pass of a MASK material: the alpha test, no colour.
     pub depth_only: bool,
     /// The draw culls its back faces, so every fragment faces the eye: no two-sided flip.
@@ -69,6 +74,7 @@ impl ShadeVariant {
             .fold(0, |mask, i| mask | 1 << i);
         ShadeVariant {
             mapping: m.mapping[2] as u32,
+            mapping_rule: m.surface[2] as u32,
             affine: m.mapping[3] > 0.5,
             texture,
             unlit: m.flags[0] == 1,
@@ -85,6 +91,7 @@ impl ShadeVariant {
             mirrored: f.counts[1] == 1,
             wide: f.counts[2] == 1,
             show_uv: m.surface[3] == 1.0,
+            show_st: m.surface[3] == 2.0,
             depth_only: false,
             one_sided: false,
         }
@@ -95,6 +102,7 @@ impl ShadeVariant {
     pub fn depth_only(&self) -> Self {
         ShadeVariant {
             mapping: self.mapping,
+            mapping_rule: self.mapping_rule,
             affine: self.affine,
             texture: self.texture,
             unlit: true,
@@ -109,6 +117,7 @@ impl ShadeVariant {
         let b = u32::from;
         [
             ("MAPPING", self.mapping),
+            ("MAPPING_RULE", self.mapping_rule),
             ("AFFINE", b(self.affine)),
             ("TEXTURE", b(self.texture)),
             ("UNLIT", b(self.unlit)),
@@ -125,6 +134,7 @@ impl ShadeVariant {
             ("MIRRORED", b(self.mirrored)),
             ("WIDE", b(self.wide)),
             ("SHOW_UV", b(self.show_uv)),
+            ("SHOW_ST", b(self.show_st)),
             ("DEPTH_ONLY", b(self.depth_only)),
             ("ONE_SIDED", b(self.one_sided)),
         ]
@@ -136,20 +146,22 @@ impl ShadeVariant {
     pub fn attributes(&self) -> u32 {
         let st = self.texture || self.bump || self.normal_map;
         let uv = (st && self.mapping == 0) || self.show_uv;
+        // The actual-normal rule reads the object-space normal (varyings.glsl NEEDS_OBJECT_NORMAL).
         let normal = !self.unlit
             || self.reflect != 0
             || self.normal_map
             || self.bump
-            || (st && self.mapping == 4);
+            || (st && self.mapping_rule == 2);
         1 | u32::from(normal) << 1 | u32::from(uv) << 2 | u32::from(self.normal_map) << 3
     }
 
     /// The (vertex, fragment) SPIR-V of this variant.
     pub fn modules(&self) -> Result<(Spirv, Spirv)> {
         let d = self.defines();
-        // The fragment-only switch leaves the vertex stage's module (and its cache key) alone.
+        // The fragment-only switches leave the vertex stage's module (and its cache key) alone.
         let mut vd = d.clone();
         vd.remove("ONE_SIDED");
+        vd.remove("SHOW_ST");
         Ok((
             shader_compile::compile(
                 "shade.vert",
@@ -183,6 +195,7 @@ impl ShadeVariant {
                 let lights = next(9);
                 ShadeVariant {
                     mapping: next(5),
+                    mapping_rule: next(4),
                     affine: next(2) == 1,
                     texture: next(2) == 1,
                     unlit: next(2) == 1,
@@ -199,6 +212,7 @@ impl ShadeVariant {
                     mirrored: next(2) == 1,
                     wide: next(2) == 1,
                     show_uv: next(2) == 1,
+                    show_st: next(2) == 1,
                     depth_only: next(2) == 1,
                     one_sided: next(2) == 1,
                 }
