@@ -162,6 +162,8 @@ impl ShadeVariant {
         let mut vd = d.clone();
         vd.remove("ONE_SIDED");
         vd.remove("SHOW_ST");
+        // The vertex stage sees the rule only as whether it reads the object-space normal.
+        vd.insert("MAPPING_RULE", if self.mapping_rule == 2 { 2 } else { 0 });
         Ok((
             shader_compile::compile(
                 "shade.vert",
