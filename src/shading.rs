@@ -152,17 +152,21 @@ pub fn sampler_info(f: &scene::Filter, gpu_anisotropy: bool) -> vk::SamplerCreat
         .max_anisotropy(f.anisotropy as f32)
 }
 
-/// The MAPPING_RULE of shaders/common/mapping.glsl: 0 none (`uv`), 1 intermediate normal,
-/// 2 actual normal, 3 centre. A sphere's normals are the rays from its centre, so there the
+/// The MAPPING_RULE values of shaders/common/mapping.glsl (0: none, the `uv` mapping).
+pub const RULE_INTERMEDIATE_NORMAL: u32 = 1;
+pub const RULE_ACTUAL_NORMAL: u32 = 2;
+pub const RULE_CENTRE: u32 = 3;
+
+/// A material's MAPPING_RULE. A sphere's normals are the rays from its centre, so there the
 /// two rules are one (one shader module).
 pub fn mapping_rule_code(m: &scene::Material) -> u32 {
     use scene::MappingRule as R;
     match (m.mapping, m.rule()) {
         (_, None) => 0,
-        (scene::Mapping::Spherical, Some(R::IntermediateNormal | R::Centre)) => 3,
-        (_, Some(R::IntermediateNormal)) => 1,
-        (_, Some(R::ActualNormal)) => 2,
-        (_, Some(R::Centre)) => 3,
+        (scene::Mapping::Spherical, Some(R::IntermediateNormal | R::Centre)) => RULE_CENTRE,
+        (_, Some(R::IntermediateNormal)) => RULE_INTERMEDIATE_NORMAL,
+        (_, Some(R::ActualNormal)) => RULE_ACTUAL_NORMAL,
+        (_, Some(R::Centre)) => RULE_CENTRE,
     }
 }
 

@@ -21,7 +21,7 @@ vec2 box_st(vec3 p, vec3 n) {
 }
 
 // The second mapping's rules (MAPPING_RULE; README "The second mapping"): which point of the
-// intermediate surface the point p of the actual one takes its (s, t) from.
+// intermediate surface the point p of the actual one takes its (s, t) from (src/shading.rs RULE_*).
 const uint RULE_INTERMEDIATE_NORMAL = 1u;  // the point whose normal line passes through p
 const uint RULE_ACTUAL_NORMAL = 2u;        // where p's normal line meets the surface
 const uint RULE_CENTRE = 3u;               // where the line from the centre through p meets it

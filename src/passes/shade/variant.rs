@@ -4,7 +4,7 @@
 //! or frame does not use is in its shader.
 
 use crate::shader_compile::{self, Defines};
-use crate::shading::{FrameUniforms, MaterialUniforms};
+use crate::shading::{FrameUniforms, MaterialUniforms, RULE_ACTUAL_NORMAL};
 use anyhow::Result;
 use std::sync::Arc;
 
@@ -19,8 +19,7 @@ pub const REFLECT_FLAT_MIRROR: u32 = 5;
 pub struct ShadeVariant {
     /// 0 uv, 1 planar, 2 cylindrical, 3 spherical, 4 box.
     pub mapping: u32,
-    /// The second mapping's rule (`shading::mapping_rule_code`): 0 none, 1 intermediate
-    /// normal, 2 actual normal, 3 centre.
+    /// The second mapping's rule (`shading::mapping_rule_code`): 0 none, or a `shading::RULE_*`.
     pub mapping_rule: u32,
     pub affine: bool,
     /// The material samples a base texture (else its colour alone).
@@ -151,7 +150,7 @@ impl ShadeVariant {
             || self.reflect != 0
             || self.normal_map
             || self.bump
-            || (st && self.mapping_rule == 2);
+            || (st && self.mapping_rule == RULE_ACTUAL_NORMAL);
         1 | u32::from(normal) << 1 | u32::from(uv) << 2 | u32::from(self.normal_map) << 3
     }
 
@@ -163,7 +162,11 @@ impl ShadeVariant {
         vd.remove("ONE_SIDED");
         vd.remove("SHOW_ST");
         // The vertex stage sees the rule only as whether it reads the object-space normal.
-        vd.insert("MAPPING_RULE", if self.mapping_rule == 2 { 2 } else { 0 });
+        let reads_normal = self.mapping_rule == RULE_ACTUAL_NORMAL;
+        vd.insert(
+            "MAPPING_RULE",
+            if reads_normal { RULE_ACTUAL_NORMAL } else { 0 },
+        );
         Ok((
             shader_compile::compile(
                 "shade.vert",
