@@ -310,6 +310,14 @@ fn check_device(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()> {
         ))
         .into());
     }
+    // The image filter's taps blend into an RGBA32F accumulation image (glAccum's ACCUM).
+    if scene.filter.is_some() && !blends {
+        return Err(InputError(format!(
+            "{}: filter: the device cannot blend into the RGBA32F accumulation image the taps add into",
+            scene.path.display()
+        ))
+        .into());
+    }
     for (format, need, key) in checks {
         if !gpu.format_features(format).contains(need) {
             return Err(InputError(format!(
