@@ -268,6 +268,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         mip: t.sampler.mip,
                         anisotropy: 1,
                         wrap: t.sampler.wrap_s,
+                        footprint: 0,
                     });
                     (
                         filter,

@@ -14,6 +14,7 @@ pub mod cli;
 pub mod envmap;
 pub mod exr_levels;
 pub mod features;
+pub mod footprint;
 pub mod frame;
 pub mod gpu_scene;
 pub mod graph;

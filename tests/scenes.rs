@@ -436,6 +436,16 @@ fn bad_input_exits_2_with_one_line() {
     bad("nan", "[camera]\nfov_y = nan\n", "camera.fov_y");
     bad("zero-samples", "[output]\nsamples = 0\n", "output.samples");
     bad(
+        "footprint-over",
+        "[[materials]]\nname = \"a\"\nfilter = { footprint = 99 }\n",
+        "materials[0].filter.footprint",
+    );
+    bad(
+        "footprint-nearest",
+        "[[materials]]\nname = \"a\"\nfilter = { min = \"nearest\", footprint = 4 }\n",
+        "materials[0].filter.footprint",
+    );
+    bad(
         "zero-size-texture",
         "[[textures]]\nname = \"t\"\nprocedural = { kind = \"checker\", size = 0 }\n",
         "size",

@@ -663,6 +663,7 @@ fn materials(
                 mip: m.filter.mip,
                 anisotropy: m.filter.anisotropy,
                 wrap: m.filter.wrap,
+                footprint: m.filter.footprint,
             },
             specular: m.specular,
             shininess: m.shininess,

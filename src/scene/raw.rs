@@ -357,6 +357,7 @@ pub(super) struct RawFilter {
     pub(super) mip: MipFilter,
     pub(super) anisotropy: u32,
     pub(super) wrap: WrapMode,
+    pub(super) footprint: u32,
 }
 
 impl Default for RawFilter {
@@ -368,6 +369,7 @@ impl Default for RawFilter {
             mip: f.mip,
             anisotropy: f.anisotropy,
             wrap: f.wrap,
+            footprint: f.footprint,
         }
     }
 }

@@ -251,6 +251,7 @@ fn example_reads_every_value_as_written() {
                 mip: MipFilter::Linear,
                 anisotropy: 1,
                 wrap: WrapMode::Repeat,
+                footprint: 0,
             },
             specular: [0.5; 3],
             shininess: 32.0,
@@ -487,7 +488,7 @@ const BAD: &[(&str, &str)] = &[
     ("[outptu]\n", "scenes/a.toml:1:2: outptu: unknown key (expected one of output, camera, ambient, lights, environment, fog, textures, materials, objects, overlays, filter, composite)"),
     (
         "[[materials]]\nname = \"a\"\nfilter = { mag = \"linear\", wrapp = \"clamp\" }\n",
-        "scenes/a.toml:3:28: materials[0].filter.wrapp: unknown key (expected one of mag, min, mip, anisotropy, wrap)",
+        "scenes/a.toml:3:28: materials[0].filter.wrapp: unknown key (expected one of mag, min, mip, anisotropy, wrap, footprint)",
     ),
     (
         "[[objects]]\nmesh = \"cube\"\nmotion = { translate = [1, 0, 0], rotation = [0, 1, 0] }\n",
@@ -581,6 +582,22 @@ const BAD: &[(&str, &str)] = &[
     (
         "[[materials]]\nname = \"a\"\nfilter = { anisotropy = 0 }\n",
         "scenes/a.toml:3:12: materials[0].filter.anisotropy: must be in 1..=16, got 0",
+    ),
+    (
+        "[[materials]]\nname = \"a\"\nfilter = { footprint = 17 }\n",
+        "scenes/a.toml:3:12: materials[0].filter.footprint: must be 0 (off) or in 1..=16, got 17",
+    ),
+    (
+        "[[materials]]\nname = \"a\"\nfilter = { mip = \"nearest\", footprint = 8 }\n",
+        "scenes/a.toml:3:29: materials[0].filter.footprint: its taps are trilinear: needs mag, min and mip = \"linear\"",
+    ),
+    (
+        "[[materials]]\nname = \"a\"\nfilter = { anisotropy = 4, footprint = 8 }\n",
+        "scenes/a.toml:3:28: materials[0].filter.footprint: replaces the sampler's anisotropy: needs anisotropy = 1",
+    ),
+    (
+        "[[materials]]\nname = \"a\"\nfilter = { footprint = -1 }\n",
+        "scenes/a.toml:3:12: materials[0].filter.footprint: out of range: expected an integer >= 0, got integer -1",
     ),
     (
         "[[materials]]\nname = \"a\"\nmapping_scale = [2, 0]\n",

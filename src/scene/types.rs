@@ -530,6 +530,9 @@ pub struct Filter {
     /// 1..=16 (and the device's limit, see `check_limits`).
     pub anisotropy: u32,
     pub wrap: WrapMode,
+    /// Footprint filtering: at most this many trilinear taps along the pixel's footprint
+    /// (shaders/common/footprint.glsl); 0 (the default) leaves the lookup to the sampler.
+    pub footprint: u32,
 }
 
 impl Default for Filter {
@@ -540,6 +543,7 @@ impl Default for Filter {
             mip: MipFilter::Linear,
             anisotropy: 1,
             wrap: WrapMode::Repeat,
+            footprint: 0,
         }
     }
 }

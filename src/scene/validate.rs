@@ -12,6 +12,8 @@ use crate::scene::types::*;
 pub const MAX_IMAGE_SIDE: u32 = crate::image_io::MAX_IMAGE_SIDE;
 /// The largest `filter.anisotropy` the format accepts.
 pub const MAX_ANISOTROPY: u32 = 16;
+/// The most taps `filter.footprint` may ask for.
+pub const MAX_FOOTPRINT: u32 = crate::footprint::MAX_TAPS;
 /// The most lights a scene may have: the shade pass's uniform array
 /// (`passes::shade::MAX_LIGHTS`, which a unit test keeps equal to this). Checked here so a
 /// scene with more is refused before any device is created.
@@ -434,6 +436,7 @@ fn materials(c: &Check, scene: &Scene) -> R {
             1,
             MAX_ANISOTROPY,
         )?;
+        footprint(c, &key, &m.filter)?;
         c.color(&format!("{key}.specular"), &m.specular)?;
         c.non_negative(&format!("{key}.shininess"), m.shininess)?;
         if let Some(b) = &m.bump {
@@ -450,6 +453,38 @@ fn materials(c: &Check, scene: &Scene) -> R {
                 "\"environment\" needs an [environment] table",
             ));
         }
+    }
+    Ok(())
+}
+
+/// `filter.footprint`: 0 is off; its taps are the sampler's trilinear lookups, so the
+/// sampler must be trilinear and without anisotropy of its own.
+fn footprint(c: &Check, key: &str, f: &Filter) -> R {
+    if f.footprint == 0 {
+        return Ok(());
+    }
+    let key = format!("{key}.filter.footprint");
+    if f.footprint > MAX_FOOTPRINT {
+        return Err(c.err(
+            &key,
+            format!(
+                "must be 0 (off) or in 1..={MAX_FOOTPRINT}, got {}",
+                f.footprint
+            ),
+        ));
+    }
+    let linear = FilterMode::Linear;
+    if f.mag != linear || f.min != linear || f.mip != MipFilter::Linear {
+        return Err(c.err(
+            &key,
+            "its taps are trilinear: needs mag, min and mip = \"linear\"",
+        ));
+    }
+    if f.anisotropy != 1 {
+        return Err(c.err(
+            &key,
+            "replaces the sampler's anisotropy: needs anisotropy = 1",
+        ));
     }
     Ok(())
 }
