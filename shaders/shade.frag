@@ -2,9 +2,10 @@
 // specialized: src/passes/shade/variant.rs defines every switch below as a number (0 or 1, or
 // the kind), so each material and pass gets a module with only what it uses: a software
 // rasteriser runs both sides of a branch on a uniform, and interpolates every input declared.
-// check: MAPPING=0 AFFINE=0 TEXTURE=0 UNLIT=0 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=0
-// check: MAPPING=3 AFFINE=1 TEXTURE=1 UNLIT=0 NUM_LIGHTS=8 POINT_LIGHTS=85 FOG_MODE=1 FOG_DEPTH=1 ALPHA_MODE=2 LOGIC_OP=1 REFLECT=2 BUMP=1 NORMAL_MAP=1 OIT=1 MIRRORED=1 WIDE=0 SHOW_UV=1 DEPTH_ONLY=1 ONE_SIDED=0
-// check: MAPPING=4 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=1 POINT_LIGHTS=1 FOG_MODE=3 FOG_DEPTH=0 ALPHA_MODE=1 LOGIC_OP=0 REFLECT=5 BUMP=0 NORMAL_MAP=1 OIT=0 MIRRORED=0 WIDE=1 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=1
+// check: MAPPING=0 AFFINE=0 TEXTURE=0 UNLIT=0 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=0 FOOTPRINT=0
+// check: MAPPING=3 AFFINE=1 TEXTURE=1 UNLIT=0 NUM_LIGHTS=8 POINT_LIGHTS=85 FOG_MODE=1 FOG_DEPTH=1 ALPHA_MODE=2 LOGIC_OP=1 REFLECT=2 BUMP=1 NORMAL_MAP=1 OIT=1 MIRRORED=1 WIDE=0 SHOW_UV=1 DEPTH_ONLY=1 ONE_SIDED=0 FOOTPRINT=16
+// check: MAPPING=4 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=1 POINT_LIGHTS=1 FOG_MODE=3 FOG_DEPTH=0 ALPHA_MODE=1 LOGIC_OP=0 REFLECT=5 BUMP=0 NORMAL_MAP=1 OIT=0 MIRRORED=0 WIDE=1 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=1 FOOTPRINT=0
+// check: MAPPING=0 AFFINE=0 TEXTURE=1 UNLIT=1 NUM_LIGHTS=0 POINT_LIGHTS=0 FOG_MODE=0 FOG_DEPTH=0 ALPHA_MODE=0 LOGIC_OP=0 REFLECT=0 BUMP=0 NORMAL_MAP=0 OIT=0 MIRRORED=0 WIDE=0 SHOW_UV=0 DEPTH_ONLY=0 ONE_SIDED=0 FOOTPRINT=1
 // Blinn-Phong shading with the scene's lights, textures through the material's mapping, and fog.
 #include "common/frame.glsl"
 #include "common/material.glsl"
@@ -13,6 +14,9 @@
 #include "common/surface.glsl"
 #include "common/srgb.glsl"
 #include "common/range.glsl"
+#if FOOTPRINT != 0
+#include "common/footprint.glsl"
+#endif
 #if REFLECT != 0
 // The one set-2 image this variant reads (a colour reflection reads none).
 #if REFLECT == 4
@@ -104,7 +108,10 @@ void main() {
     mapping_st(uint(MAPPING), uv, p, n_object, st, dx, dy);
     vec2 scale = material.mapping.xy;
 #if TEXTURE == 1
-#if MAPPING == 2 || MAPPING == 3
+#if FOOTPRINT != 0
+    // Footprint filtering: the explicit gradients (the longitude mappings' are seam-free).
+    vec4 tex = footprint_texture(base_texture, base_sampler, st * scale, dx * scale, dy * scale);
+#elif MAPPING == 2 || MAPPING == 3
     // Longitude mappings: explicit gradients, continuous across the seam.
     vec4 tex = textureGrad(sampler2D(base_texture, base_sampler), st * scale, dx * scale, dy * scale);
 #else
@@ -136,7 +143,11 @@ void main() {
     n = normalize(mat3(object.normal_matrix) * bump_normal_object(p, n_object, hd.x, hd.y));
 #endif
 #if NORMAL_MAP == 1
+#if FOOTPRINT != 0
+    vec3 m = footprint_texture(normal_texture, normal_sampler, st * scale, dx * scale, dy * scale).rgb;
+#else
     vec3 m = textureGrad(sampler2D(normal_texture, normal_sampler), st * scale, dx * scale, dy * scale).rgb;
+#endif
     n = normal_map_world(n, v_object_tangent, m, material.surface.y);
 #endif
 #if ONE_SIDED == 0

@@ -34,6 +34,9 @@ pub struct ShadeMaterial {
     /// textures; a glTF file gives each texture its own).
     pub height_sampler: vk::SamplerCreateInfo<'static>,
     pub normal_sampler: vk::SamplerCreateInfo<'static>,
+    /// `filter.footprint`: the most taps of the shader's footprint lookups (0: the sampler's
+    /// own lookups). A specialization of the shader, not a uniform.
+    pub footprint: u32,
 }
 
 /// Where an item's vertices come from.
@@ -134,6 +137,7 @@ impl DrawList {
                     normal: m.normal_map.and_then(|t| textures[t]),
                     height_sampler: sampler_info(&m.filter, aniso),
                     normal_sampler: sampler_info(&m.filter, aniso),
+                    footprint: m.filter.footprint,
                 }
             })
             .collect();
@@ -149,6 +153,7 @@ impl DrawList {
                 normal: None,
                 height_sampler: sampler_info(&fallback.filter, aniso),
                 normal_sampler: sampler_info(&fallback.filter, aniso),
+                footprint: 0,
             });
             materials.len() - 1
         });
@@ -264,6 +269,7 @@ fn gltf_material(
         normal,
         height_sampler: sampler,
         normal_sampler,
+        footprint: 0,
     };
     (m, blend)
 }

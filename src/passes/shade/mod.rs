@@ -802,6 +802,7 @@ fn draw_variant(s: &ShadeSetup, d: &Draw) -> ShadeVariant {
     let keeps_winding = glam::Mat4::from_cols_array_2d(&d.push.model).determinant() >= 0.0;
     ShadeVariant {
         one_sided: d.cull_back && keeps_winding,
+        footprint: m.footprint,
         ..ShadeVariant::of(
             &s.frame,
             &m.uniforms,

@@ -50,6 +50,9 @@ pub struct ShadeVariant {
     pub depth_only: bool,
     /// The draw culls its back faces, so every fragment faces the eye: no two-sided flip.
     pub one_sided: bool,
+    /// Footprint filtering of the base and normal maps, at most this many taps (0: the
+    /// sampler's own lookups; shaders/common/footprint.glsl).
+    pub footprint: u32,
 }
 
 impl ShadeVariant {
@@ -87,6 +90,7 @@ impl ShadeVariant {
             show_uv: m.surface[3] == 1.0,
             depth_only: false,
             one_sided: false,
+            footprint: 0,
         }
     }
 
@@ -101,6 +105,7 @@ impl ShadeVariant {
             alpha: self.alpha,
             mirrored: self.mirrored,
             depth_only: true,
+            footprint: self.footprint,
             ..Default::default()
         }
     }
@@ -127,6 +132,7 @@ impl ShadeVariant {
             ("SHOW_UV", b(self.show_uv)),
             ("DEPTH_ONLY", b(self.depth_only)),
             ("ONE_SIDED", b(self.one_sided)),
+            ("FOOTPRINT", self.footprint),
         ]
         .into_iter()
         .collect()
@@ -147,9 +153,10 @@ impl ShadeVariant {
     /// The (vertex, fragment) SPIR-V of this variant.
     pub fn modules(&self) -> Result<(Spirv, Spirv)> {
         let d = self.defines();
-        // The fragment-only switch leaves the vertex stage's module (and its cache key) alone.
+        // The fragment-only switches leave the vertex stage's module (and its cache key) alone.
         let mut vd = d.clone();
         vd.remove("ONE_SIDED");
+        vd.remove("FOOTPRINT");
         Ok((
             shader_compile::compile(
                 "shade.vert",
@@ -201,6 +208,7 @@ impl ShadeVariant {
                     show_uv: next(2) == 1,
                     depth_only: next(2) == 1,
                     one_sided: next(2) == 1,
+                    footprint: [0, 0, 1, 4, 16][next(5) as usize],
                 }
             })
             .collect()
