@@ -479,6 +479,9 @@ fn bench_filters_prints_the_table() {
     };
     assert!(psnr("trilinear") > psnr("nearest") + 3.0, "{out}");
     assert!(psnr("trilinear") > psnr("linear") + 3.0, "{out}");
+    // The shader's footprint filter is nearer the reference than trilinear (and than the
+    // sampler's anisotropy, which on lavapipe is further from it than trilinear).
+    assert!(psnr("footprint16") > psnr("trilinear") + 1.0, "{out}");
     assert!(
         out.lines().any(|l| l.starts_with("trilinear+aniso16")),
         "{out}"

@@ -1,11 +1,13 @@
 //! `specula bench SCENE --filters`: speed against error of the texture filter modes.
 //!
 //! The scene is rendered once per mode with every material's filter replaced (wrap kept):
-//! nearest, linear, nearest-mip-nearest, trilinear, and trilinear with 16x anisotropy
-//! (clamped to the device's limit). Each is compared with a supersampled reference of the same
-//! view: the scene with mipmapping off (linear, level 0 only) rendered at `factor` times the
-//! resolution and box-averaged on the CPU (factor^2 samples per pixel, area averaging). Printed:
-//! the shade pass's GPU time (median over frames), RMSE, PSNR and mean FLIP.
+//! nearest, linear, nearest-mip-nearest, trilinear, trilinear with 16x anisotropy
+//! (clamped to the device's limit), and the shader's footprint filter (`filter.footprint`)
+//! with at most 4 and 16 taps (the name says which; the JSON has `footprint`). Each is
+//! compared with a supersampled reference of the same view: the scene with mipmapping off
+//! (linear, level 0 only) rendered at `factor` times the resolution and box-averaged on the
+//! CPU (factor^2 samples per pixel, area averaging). Printed: the shade pass's GPU time
+//! (median over frames), RMSE, PSNR and mean FLIP.
 
 use crate::graph::execute::FrameStats;
 use crate::image_io::Rgba32f;
@@ -15,41 +17,73 @@ use crate::scene::{self, FilterMode, MipFilter, Scene};
 use crate::vk::Gpu;
 use anyhow::Result;
 
-/// The five modes: name, mag/min, mip, anisotropy.
-pub const MODES: [(&str, FilterMode, MipFilter, u32); 5] = [
-    ("nearest", FilterMode::Nearest, MipFilter::None, 1),
-    ("linear", FilterMode::Linear, MipFilter::None, 1),
-    (
+/// One row of the study: a filter every material is given (wrap kept).
+#[derive(Clone, Copy, Debug)]
+pub struct Mode {
+    pub name: &'static str,
+    /// mag and min.
+    pub filter: FilterMode,
+    pub mip: MipFilter,
+    pub anisotropy: u32,
+    /// `filter.footprint`: the shader's own footprint lookup, at most this many taps.
+    pub footprint: u32,
+}
+
+const fn mode(name: &'static str, filter: FilterMode, mip: MipFilter, anisotropy: u32) -> Mode {
+    Mode {
+        name,
+        filter,
+        mip,
+        anisotropy,
+        footprint: 0,
+    }
+}
+
+/// The modes, cheapest first.
+pub const MODES: [Mode; 7] = [
+    mode("nearest", FilterMode::Nearest, MipFilter::None, 1),
+    mode("linear", FilterMode::Linear, MipFilter::None, 1),
+    mode(
         "nearest-mip-nearest",
         FilterMode::Nearest,
         MipFilter::Nearest,
         1,
     ),
-    ("trilinear", FilterMode::Linear, MipFilter::Linear, 1),
-    (
+    mode("trilinear", FilterMode::Linear, MipFilter::Linear, 1),
+    mode(
         "trilinear+aniso16",
         FilterMode::Linear,
         MipFilter::Linear,
         16,
     ),
+    Mode {
+        footprint: 4,
+        ..mode("footprint4", FilterMode::Linear, MipFilter::Linear, 1)
+    },
+    Mode {
+        footprint: 16,
+        ..mode("footprint16", FilterMode::Linear, MipFilter::Linear, 1)
+    },
 ];
 
 pub struct Row {
     pub mode: &'static str,
     pub anisotropy: u32,
+    pub footprint: u32,
     pub shade_ms: f64,
     pub stats: metrics::ErrorStats,
 }
 
-/// `scene` with every material's filter set to (f, mip, anisotropy), rendered to rgba32f.
-pub fn with_filter(scene: &Scene, f: FilterMode, mip: MipFilter, anisotropy: u32) -> Scene {
+/// `scene` with every material's filter set to `mode`'s (wrap kept), rendered to rgba32f.
+pub fn with_filter(scene: &Scene, mode: &Mode) -> Scene {
     let mut s = scene.clone();
     s.output.color = scene::ColorFormat::Rgba32f;
     for m in &mut s.materials {
-        m.filter.mag = f;
-        m.filter.min = f;
-        m.filter.mip = mip;
-        m.filter.anisotropy = anisotropy;
+        m.filter.mag = mode.filter;
+        m.filter.min = mode.filter;
+        m.filter.mip = mode.mip;
+        m.filter.anisotropy = mode.anisotropy;
+        m.filter.footprint = mode.footprint;
     }
     s
 }
@@ -82,7 +116,10 @@ pub fn box_down(img: &Rgba32f, factor: u32) -> Rgba32f {
 
 /// The supersampled reference of `scene` (mipmapping off) at its own size.
 pub fn reference(gpu: &Gpu, scene: &Scene, factor: u32) -> Result<Rgba32f> {
-    let mut s = with_filter(scene, FilterMode::Linear, MipFilter::None, 1);
+    let mut s = with_filter(
+        scene,
+        &mode("reference", FilterMode::Linear, MipFilter::None, 1),
+    );
     s.output.width *= factor;
     s.output.height *= factor;
     let r = Renderer::new(gpu, &s)?;
@@ -98,9 +135,12 @@ pub fn run(gpu: &Gpu, scene: &Scene, frames: u32, factor: u32) -> Result<Vec<Row
         1
     };
     let mut rows = Vec::new();
-    for (mode, f, mip, aniso) in MODES {
-        let aniso = aniso.min(max_aniso).max(1);
-        let s = with_filter(scene, f, mip, aniso);
+    for m in MODES {
+        let m = Mode {
+            anisotropy: m.anisotropy.min(max_aniso).max(1),
+            ..m
+        };
+        let s = with_filter(scene, &m);
         let r = Renderer::new(gpu, &s)?;
         r.run()?; // warm-up: the driver compiles shaders at first submit
         let runs: Vec<FrameStats> = (0..frames).map(|_| r.run()).collect::<Result<_>>()?;
@@ -118,8 +158,9 @@ pub fn run(gpu: &Gpu, scene: &Scene, frames: u32, factor: u32) -> Result<Vec<Row
         let img = r.read_output()?;
         let stats = metrics::compare(&reference, &img)?;
         rows.push(Row {
-            mode,
-            anisotropy: aniso,
+            mode: m.name,
+            anisotropy: m.anisotropy,
+            footprint: m.footprint,
             shade_ms,
             stats,
         });
@@ -153,7 +194,8 @@ pub fn write_outputs(
     let v = serde_json::json!({
         "frames": a.frames,
         "rows": rows.iter().map(|r| serde_json::json!({
-            "mode": r.mode, "anisotropy": r.anisotropy, "shade_median_ms": r.shade_ms,
+            "mode": r.mode, "anisotropy": r.anisotropy, "footprint": r.footprint,
+            "shade_median_ms": r.shade_ms,
             "rmse": r.stats.rmse, "psnr": r.stats.psnr, "mean_flip": r.stats.mean_flip,
         })).collect::<Vec<_>>(),
     });

@@ -395,8 +395,9 @@ mod tests {
             .iter()
             .enumerate()
             .map(|(k, m)| FilterRow {
-                mode: m.0,
-                anisotropy: m.3,
+                mode: m.name,
+                anisotropy: m.anisotropy,
+                footprint: m.footprint,
                 shade_ms: 1.0 + k as f64,
                 stats: crate::metrics::ErrorStats {
                     rmse: 0.1 / (1.0 + k as f64),
