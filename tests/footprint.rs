@@ -1,7 +1,7 @@
 //! `filter.footprint`: the shader's own footprint filter (shaders/common/footprint.glsl).
 //! Against independent references: the filter study's supersampled image (mipmapping off,
-//! box-averaged), and a texture constant along one axis, where the exact area average along
-//! the footprint's major axis is the level-0 lookup itself.
+//! box-averaged), and a texture constant along one axis under a footprint magnified across
+//! it, where averaging along the footprint's major axis must give the level-0 lookup itself.
 
 mod common;
 use common::*;
@@ -53,8 +53,8 @@ fn columns_png() -> std::path::PathBuf {
 }
 
 /// A quad facing the camera, 128 px square in a 160 px image, turned `turn` degrees about the
-/// view axis: with mapping_scale (1, 8) on the 64-texel texture every pixel's footprint is
-/// 0.5 texels along s by 4 along t (whatever the turn), the same everywhere.
+/// view axis: with mapping_scale (1, 8) on the 64-texel texture every pixel's footprint has
+/// axes of 0.5 texels along s and 4 along t (whatever the turn), the same everywhere.
 fn quad_scene(png: &std::path::Path, filter: &str, turn: f32) -> specula::scene::Scene {
     scene_from_str(&format!(
         r#"
@@ -108,15 +108,18 @@ fn the_lod_comes_from_the_minor_axis_and_the_taps_lie_along_the_major() {
     assert!(taps.iter().all(|t| t.lod <= 0.0 && t.offset[0] == 0.0));
     let capped = specula::footprint::taps([0.5, 0.0], [0.0, 4.0], 2);
     assert!(capped.iter().all(|t| (t.lod - 1.0).abs() < 1e-9));
-    for turn in [0.0, 30.0] {
+    for turn in [0.0, 30.0, 45.0] {
         let level0 = render(&quad_scene(&png, r#"{ mip = "none" }"#, turn));
         let footprint = render(&quad_scene(&png, "{ footprint = 16 }", turn));
         let trilinear = render(&quad_scene(&png, "{}", turn));
         let capped = render(&quad_scene(&png, "{ footprint = 2 }", turn));
-        // Constant along t, the texture's exact average over the footprint is its value at
-        // the pixel's s, the level-0 bilinear lookup: the taps (all along t) each read it.
+        // Across the footprint (0.5 texels along s) the texture is magnified: level 0,
+        // bilinear. Along it the texture is constant: every tap on the major axis (t) reads
+        // that same lookup, whatever the turn. Taps along the longer gradient instead (the
+        // parallelogram's edge, which leans into s at a turn) differ by 0.008 at 30 degrees
+        // and 0.02 at 45 (tried); this lavapipe gives 2e-8.
         let d = central_difference(&footprint, &level0);
-        assert!(d < 0.01, "turn {turn}: footprint vs level 0: {d}");
+        assert!(d < 0.002, "turn {turn}: footprint vs level 0: {d}");
         // Trilinear takes its LOD from the longer gradient (level 2, grey): the columns are
         // lost. So is the capped footprint's level 1.
         let t = central_difference(&trilinear, &level0);
