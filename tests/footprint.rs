@@ -187,3 +187,61 @@ scale = [1000.0, 1.0, 1000.0]
         assert!(plane[0] == plane[2], "mapping_scale {scale}: {plane:?}");
     }
 }
+
+#[test]
+fn the_normal_map_is_read_through_the_footprint_too() {
+    // A constant, tilted normal map on a receding lit quad (footprints of several taps): any
+    // filter whose weights sum to one reads the same normal, so the footprint's shading equals
+    // trilinear's. A wrong texture, or weights off one, tilts the normal and the shading.
+    let (w, h) = (32, 32);
+    let img = Rgba32f {
+        width: w,
+        height: h,
+        pixels: vec![[0.8, 0.55, 0.9, 1.0]; (w * h) as usize],
+    };
+    let path = out_dir("footprint").join("tilted-normal.png");
+    specula::image_io::save_png_srgb(&path, &img).unwrap();
+    let scene = |filter: &str| {
+        scene_from_str(&format!(
+            r#"
+[output]
+width = 96
+height = 96
+color = "rgba32f"
+[camera]
+position = [0.0, 0.0, 2.5]
+look_at = [0.0, 0.0, 0.0]
+[ambient]
+color = [0.0, 0.0, 0.0]
+[[lights]]
+kind = "directional"
+direction = [-0.3, -0.2, -1.0]
+[[textures]]
+name = "n"
+path = {path:?}
+color_space = "linear"
+[[materials]]
+name = "m"
+specular = [0.0, 0.0, 0.0]
+mapping_scale = [6.0, 6.0]
+normal_map = "n"
+filter = {filter}
+[[objects]]
+mesh = "quad"
+material = "m"
+rotate = [-75.0, 0.0, 0.0]
+"#
+        ))
+    };
+    let trilinear = render(&scene("{}"));
+    let footprint = render(&scene("{ footprint = 16 }"));
+    let lit = trilinear.pixels.iter().filter(|p| p[0] > 0.05).count();
+    assert!(lit > 500, "the quad covers {lit} lit pixels");
+    let worst = trilinear
+        .pixels
+        .iter()
+        .zip(&footprint.pixels)
+        .map(|(a, b)| (a[0] - b[0]).abs().max((a[2] - b[2]).abs()))
+        .fold(0f32, f32::max);
+    assert!(worst < 2e-3, "largest difference {worst}");
+}
