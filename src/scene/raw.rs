@@ -368,6 +368,7 @@ pub(super) struct RawFilter {
     pub(super) mip: MipFilter,
     pub(super) anisotropy: u32,
     pub(super) wrap: WrapMode,
+    pub(super) footprint: u32,
 }
 
 impl Default for RawFilter {
@@ -379,6 +380,7 @@ impl Default for RawFilter {
             mip: f.mip,
             anisotropy: f.anisotropy,
             wrap: f.wrap,
+            footprint: f.footprint,
         }
     }
 }

@@ -57,6 +57,9 @@ pub struct ShadeVariant {
     /// An opaque accumulation sample whose sum starts at samples x background: the fragment
     /// adds its colour less the background (fragment only).
     pub minus_background: bool,
+    /// Footprint filtering of the base and normal maps, at most this many taps (0: the
+    /// sampler's own lookups; shaders/common/footprint.glsl).
+    pub footprint: u32,
 }
 
 impl ShadeVariant {
@@ -97,6 +100,7 @@ impl ShadeVariant {
             depth_only: false,
             one_sided: false,
             minus_background: false,
+            footprint: 0,
         }
     }
 
@@ -112,6 +116,7 @@ impl ShadeVariant {
             alpha: self.alpha,
             mirrored: self.mirrored,
             depth_only: true,
+            footprint: self.footprint,
             ..Default::default()
         }
     }
@@ -141,6 +146,7 @@ impl ShadeVariant {
             ("DEPTH_ONLY", b(self.depth_only)),
             ("ONE_SIDED", b(self.one_sided)),
             ("MINUS_BACKGROUND", b(self.minus_background)),
+            ("FOOTPRINT", self.footprint),
         ]
         .into_iter()
         .collect()
@@ -173,6 +179,7 @@ impl ShadeVariant {
             "MAPPING_RULE",
             if reads_normal { RULE_ACTUAL_NORMAL } else { 0 },
         );
+        vd.remove("FOOTPRINT");
         Ok((
             shader_compile::compile(
                 "shade.vert",
@@ -227,6 +234,7 @@ impl ShadeVariant {
                     depth_only: next(2) == 1,
                     one_sided: next(2) == 1,
                     minus_background: next(2) == 1,
+                    footprint: [0, 0, 1, 4, 16][next(5) as usize],
                 }
             })
             .collect()
