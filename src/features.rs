@@ -12,6 +12,9 @@ pub struct RenderOptions {
     /// Test-only: the shade pass writes (u, v, affine u, 2) instead of a colour, so tests can
     /// read interpolated attributes exactly (hard cases 6 and 7).
     pub show_uv: bool,
+    /// Test-only: the shade pass writes (u, v, 0, 3), the texture coordinates after the
+    /// mapping and the material's texture transform, for materials that sample a texture.
+    pub show_st: bool,
     /// Build mips with the CPU box-filter fallback even where linear blits work (tests, and
     /// `SPECULA_MIP_FALLBACK=1`); see `passes::mipfallback`.
     pub force_mip_fallback: bool,
@@ -30,6 +33,9 @@ pub struct RenderOptions {
     /// external image the caller keeps between frames), and resolve the sum of the first
     /// `end`. Needs a blending accumulation image (not the add passes).
     pub sample_range: Option<std::ops::Range<u32>>,
+    /// Keep every accumulation sample's depth pre-pass even where the painter's order makes
+    /// it unnecessary (tests and benches compare the two; `SPECULA_DEPTH_PRE_PASS=1`).
+    pub force_depth_pre_pass: bool,
     /// The output's readback staging buffer, in bytes (`SPECULA_READBACK_BAND`, for tests of
     /// the banded readback); None, `frame::memory::READBACK_BAND_BYTES`.
     pub readback_band_bytes: Option<u64>,
@@ -43,6 +49,7 @@ impl RenderOptions {
         RenderOptions {
             force_mip_fallback: on("SPECULA_MIP_FALLBACK"),
             force_accum_pingpong: on("SPECULA_ACCUM_PINGPONG"),
+            force_depth_pre_pass: on("SPECULA_DEPTH_PRE_PASS"),
             readback_band_bytes: std::env::var("SPECULA_READBACK_BAND")
                 .ok()
                 .and_then(|v| v.parse().ok())
@@ -118,6 +125,9 @@ pub struct Features {
     pub keep_depth: bool,
     /// Samplers may use anisotropy.
     pub anisotropy: bool,
+    /// Accumulation samples without a depth pre-pass: the opaque objects in the painter's
+    /// order that `visibility::sample_order` proved; None keeps the pre-pass.
+    pub sample_order: Option<Vec<usize>>,
 }
 
 impl Features {
@@ -153,6 +163,9 @@ impl Features {
             .any(|g| g.material.alpha_mode == scene::AlphaMode::Blend);
         let weighted_oit =
             scene.output.transparency == scene::Transparency::Weighted && translucent;
+        let sample_order = (samples > 1 && !options.force_depth_pre_pass)
+            .then(|| crate::visibility::sample_order(scene, assets))
+            .flatten();
         Features {
             pingpong: options.force_accum_pingpong
                 || !caps.accum_blend
@@ -170,6 +183,7 @@ impl Features {
             logic_ops,
             bits: !scene.overlays.is_empty() || logic_ops,
             keep_depth: logic_ops || (weighted_oit && samples <= 1),
+            sample_order,
         }
     }
 

@@ -34,6 +34,9 @@ pub struct ShadeMaterial {
     /// textures; a glTF file gives each texture its own).
     pub height_sampler: vk::SamplerCreateInfo<'static>,
     pub normal_sampler: vk::SamplerCreateInfo<'static>,
+    /// `filter.footprint`: the most taps of the shader's footprint lookups (0: the sampler's
+    /// own lookups). A specialization of the shader, not a uniform.
+    pub footprint: u32,
 }
 
 /// Where an item's vertices come from.
@@ -80,6 +83,20 @@ pub enum BackFaces {
 }
 
 impl BackFaces {
+    /// A built-in shape's: the closed ones (sphere, cube) hide their back faces unless
+    /// translucent; the rest are open and drawn two-sided.
+    pub fn of_builtin(shape: &scene::Shape, translucent: bool) -> Self {
+        match (shape, translucent) {
+            (scene::Shape::Builtin(scene::MeshKind::Sphere), false) => {
+                BackFaces::HiddenOutside(1.0)
+            }
+            (scene::Shape::Builtin(scene::MeshKind::Cube), false) => {
+                BackFaces::HiddenOutside(3f32.sqrt())
+            }
+            _ => BackFaces::Shown,
+        }
+    }
+
     /// Whether back faces are culled for an eye at `eye` (world) and the object at `model`.
     pub fn cull(self, model: glam::Mat4, eye: Vec3) -> bool {
         match self {
@@ -134,6 +151,7 @@ impl DrawList {
                     normal: m.normal_map.and_then(|t| textures[t]),
                     height_sampler: sampler_info(&m.filter, aniso),
                     normal_sampler: sampler_info(&m.filter, aniso),
+                    footprint: m.filter.footprint,
                 }
             })
             .collect();
@@ -149,6 +167,7 @@ impl DrawList {
                 normal: None,
                 height_sampler: sampler_info(&fallback.filter, aniso),
                 normal_sampler: sampler_info(&fallback.filter, aniso),
+                footprint: 0,
             });
             materials.len() - 1
         });
@@ -177,15 +196,7 @@ impl DrawList {
                     .map(|op| vk::LogicOp::from_raw(op as i32)),
                 view_z: view_z(i, Vec3::ZERO),
                 centre: Vec3::ZERO,
-                back_faces: match (&o.shape, sm.is_some_and(|m| m.is_translucent())) {
-                    (scene::Shape::Builtin(scene::MeshKind::Sphere), false) => {
-                        BackFaces::HiddenOutside(1.0)
-                    }
-                    (scene::Shape::Builtin(scene::MeshKind::Cube), false) => {
-                        BackFaces::HiddenOutside(3f32.sqrt())
-                    }
-                    _ => BackFaces::Shown,
-                },
+                back_faces: BackFaces::of_builtin(&o.shape, sm.is_some_and(|m| m.is_translucent())),
             });
         }
         for (k, g) in assets.gltf.iter().enumerate() {
@@ -221,9 +232,10 @@ impl DrawList {
                 },
             });
         }
-        if features.options.show_uv {
+        if features.options.show_uv || features.options.show_st {
+            let show = if features.options.show_st { 2.0 } else { 1.0 };
             for m in &mut materials {
-                m.uniforms.surface[3] = 1.0;
+                m.uniforms.surface[3] = show;
             }
         }
         DrawList { materials, items }
@@ -264,6 +276,7 @@ fn gltf_material(
         normal,
         height_sampler: sampler,
         normal_sampler,
+        footprint: 0,
     };
     (m, blend)
 }

@@ -14,6 +14,7 @@ pub mod cli;
 pub mod envmap;
 pub mod exr_levels;
 pub mod features;
+pub mod footprint;
 pub mod frame;
 pub mod gpu_scene;
 pub mod graph;
@@ -33,6 +34,7 @@ pub mod shader_compile;
 pub mod shading;
 pub mod texels;
 pub mod view;
+pub mod visibility;
 pub mod vk;
 
 /// The SPIR-V of every shader in `shaders/`, compiled by build.rs.

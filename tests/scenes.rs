@@ -436,6 +436,16 @@ fn bad_input_exits_2_with_one_line() {
     bad("nan", "[camera]\nfov_y = nan\n", "camera.fov_y");
     bad("zero-samples", "[output]\nsamples = 0\n", "output.samples");
     bad(
+        "footprint-over",
+        "[[materials]]\nname = \"a\"\nfilter = { footprint = 99 }\n",
+        "materials[0].filter.footprint",
+    );
+    bad(
+        "footprint-nearest",
+        "[[materials]]\nname = \"a\"\nfilter = { min = \"nearest\", footprint = 4 }\n",
+        "materials[0].filter.footprint",
+    );
+    bad(
         "zero-size-texture",
         "[[textures]]\nname = \"t\"\nprocedural = { kind = \"checker\", size = 0 }\n",
         "size",
@@ -469,6 +479,9 @@ fn bench_filters_prints_the_table() {
     };
     assert!(psnr("trilinear") > psnr("nearest") + 3.0, "{out}");
     assert!(psnr("trilinear") > psnr("linear") + 3.0, "{out}");
+    // The shader's footprint filter is nearer the reference than trilinear (and than the
+    // sampler's anisotropy, which on lavapipe is further from it than trilinear).
+    assert!(psnr("footprint16") > psnr("trilinear") + 1.0, "{out}");
     assert!(
         out.lines().any(|l| l.starts_with("trilinear+aniso16")),
         "{out}"

@@ -12,6 +12,8 @@ use crate::scene::types::*;
 pub const MAX_IMAGE_SIDE: u32 = crate::image_io::MAX_IMAGE_SIDE;
 /// The largest `filter.anisotropy` the format accepts.
 pub const MAX_ANISOTROPY: u32 = 16;
+/// The most taps `filter.footprint` may ask for.
+pub const MAX_FOOTPRINT: u32 = crate::footprint::MAX_TAPS;
 /// The most lights a scene may have: the shade pass's uniform array
 /// (`passes::shade::MAX_LIGHTS`, which a unit test keeps equal to this). Checked here so a
 /// scene with more is refused before any device is created.
@@ -428,12 +430,28 @@ fn materials(c: &Check, scene: &Scene) -> R {
                 ));
             }
         }
+        c.finite_all(&format!("{key}.mapping_offset"), &m.mapping_offset)?;
+        c.finite(&format!("{key}.mapping_rotation"), m.mapping_rotation)?;
+        if let Some(rows) = &m.mapping_matrix {
+            for (r, row) in rows.iter().enumerate() {
+                c.finite_all(&format!("{key}.mapping_matrix[{r}]"), row)?;
+            }
+            // As a zero mapping_scale: a singular map squashes the texture to a line.
+            let det = rows[0][0] as f64 * rows[1][1] as f64 - rows[0][1] as f64 * rows[1][0] as f64;
+            if det == 0.0 {
+                return Err(c.err(
+                    &format!("{key}.mapping_matrix"),
+                    "its linear part [[a, b], [d, e]] must be invertible (a e - b d != 0)",
+                ));
+            }
+        }
         c.int_range(
             &format!("{key}.filter.anisotropy"),
             m.filter.anisotropy,
             1,
             MAX_ANISOTROPY,
         )?;
+        footprint(c, &key, &m.filter)?;
         c.color(&format!("{key}.specular"), &m.specular)?;
         c.non_negative(&format!("{key}.shininess"), m.shininess)?;
         if let Some(b) = &m.bump {
@@ -450,6 +468,38 @@ fn materials(c: &Check, scene: &Scene) -> R {
                 "\"environment\" needs an [environment] table",
             ));
         }
+    }
+    Ok(())
+}
+
+/// `filter.footprint`: 0 is off; its taps are the sampler's trilinear lookups, so the
+/// sampler must be trilinear and without anisotropy of its own.
+fn footprint(c: &Check, key: &str, f: &Filter) -> R {
+    if f.footprint == 0 {
+        return Ok(());
+    }
+    let key = format!("{key}.filter.footprint");
+    if f.footprint > MAX_FOOTPRINT {
+        return Err(c.err(
+            &key,
+            format!(
+                "must be 0 (off) or in 1..={MAX_FOOTPRINT}, got {}",
+                f.footprint
+            ),
+        ));
+    }
+    let linear = FilterMode::Linear;
+    if f.mag != linear || f.min != linear || f.mip != MipFilter::Linear {
+        return Err(c.err(
+            &key,
+            "its taps are trilinear: needs mag, min and mip = \"linear\"",
+        ));
+    }
+    if f.anisotropy != 1 {
+        return Err(c.err(
+            &key,
+            "replaces the sampler's anisotropy: needs anisotropy = 1",
+        ));
     }
     Ok(())
 }

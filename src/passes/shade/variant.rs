@@ -4,7 +4,7 @@
 //! or frame does not use is in its shader.
 
 use crate::shader_compile::{self, Defines};
-use crate::shading::{FrameUniforms, MaterialUniforms};
+use crate::shading::{FrameUniforms, MaterialUniforms, RULE_ACTUAL_NORMAL};
 use anyhow::Result;
 use std::sync::Arc;
 
@@ -19,6 +19,8 @@ pub const REFLECT_FLAT_MIRROR: u32 = 5;
 pub struct ShadeVariant {
     /// 0 uv, 1 planar, 2 cylindrical, 3 spherical, 4 box.
     pub mapping: u32,
+    /// The second mapping's rule (`shading::mapping_rule_code`): 0 none, or a `shading::RULE_*`.
+    pub mapping_rule: u32,
     pub affine: bool,
     /// The material samples a base texture (else its colour alone).
     pub texture: bool,
@@ -46,10 +48,18 @@ pub struct ShadeVariant {
     pub wide: bool,
     /// Test-only: write (uv, affine u, 2).
     pub show_uv: bool,
+    /// Test-only: write (u, v, 0, 3), the transformed texture coordinates.
+    pub show_st: bool,
     /// An accumulation sample's depth pre-pass of a MASK material: the alpha test, no colour.
     pub depth_only: bool,
     /// The draw culls its back faces, so every fragment faces the eye: no two-sided flip.
     pub one_sided: bool,
+    /// An opaque accumulation sample whose sum starts at samples x background: the fragment
+    /// adds its colour less the background (fragment only).
+    pub minus_background: bool,
+    /// Footprint filtering of the base and normal maps, at most this many taps (0: the
+    /// sampler's own lookups; shaders/common/footprint.glsl).
+    pub footprint: u32,
 }
 
 impl ShadeVariant {
@@ -69,6 +79,7 @@ impl ShadeVariant {
             .fold(0, |mask, i| mask | 1 << i);
         ShadeVariant {
             mapping: m.mapping[2] as u32,
+            mapping_rule: m.surface[2] as u32,
             affine: m.mapping[3] > 0.5,
             texture,
             unlit: m.flags[0] == 1,
@@ -85,8 +96,11 @@ impl ShadeVariant {
             mirrored: f.counts[1] == 1,
             wide: f.counts[2] == 1,
             show_uv: m.surface[3] == 1.0,
+            show_st: m.surface[3] == 2.0,
             depth_only: false,
             one_sided: false,
+            minus_background: false,
+            footprint: 0,
         }
     }
 
@@ -95,12 +109,14 @@ impl ShadeVariant {
     pub fn depth_only(&self) -> Self {
         ShadeVariant {
             mapping: self.mapping,
+            mapping_rule: self.mapping_rule,
             affine: self.affine,
             texture: self.texture,
             unlit: true,
             alpha: self.alpha,
             mirrored: self.mirrored,
             depth_only: true,
+            footprint: self.footprint,
             ..Default::default()
         }
     }
@@ -109,6 +125,7 @@ impl ShadeVariant {
         let b = u32::from;
         [
             ("MAPPING", self.mapping),
+            ("MAPPING_RULE", self.mapping_rule),
             ("AFFINE", b(self.affine)),
             ("TEXTURE", b(self.texture)),
             ("UNLIT", b(self.unlit)),
@@ -125,8 +142,11 @@ impl ShadeVariant {
             ("MIRRORED", b(self.mirrored)),
             ("WIDE", b(self.wide)),
             ("SHOW_UV", b(self.show_uv)),
+            ("SHOW_ST", b(self.show_st)),
             ("DEPTH_ONLY", b(self.depth_only)),
             ("ONE_SIDED", b(self.one_sided)),
+            ("MINUS_BACKGROUND", b(self.minus_background)),
+            ("FOOTPRINT", self.footprint),
         ]
         .into_iter()
         .collect()
@@ -136,20 +156,30 @@ impl ShadeVariant {
     pub fn attributes(&self) -> u32 {
         let st = self.texture || self.bump || self.normal_map;
         let uv = (st && self.mapping == 0) || self.show_uv;
+        // The actual-normal rule reads the object-space normal (varyings.glsl NEEDS_OBJECT_NORMAL).
         let normal = !self.unlit
             || self.reflect != 0
             || self.normal_map
             || self.bump
-            || (st && self.mapping == 4);
+            || (st && self.mapping_rule == RULE_ACTUAL_NORMAL);
         1 | u32::from(normal) << 1 | u32::from(uv) << 2 | u32::from(self.normal_map) << 3
     }
 
     /// The (vertex, fragment) SPIR-V of this variant.
     pub fn modules(&self) -> Result<(Spirv, Spirv)> {
         let d = self.defines();
-        // The fragment-only switch leaves the vertex stage's module (and its cache key) alone.
+        // The fragment-only switches leave the vertex stage's module (and its cache key) alone.
         let mut vd = d.clone();
         vd.remove("ONE_SIDED");
+        vd.remove("MINUS_BACKGROUND");
+        vd.remove("SHOW_ST");
+        // The vertex stage sees the rule only as whether it reads the object-space normal.
+        let reads_normal = self.mapping_rule == RULE_ACTUAL_NORMAL;
+        vd.insert(
+            "MAPPING_RULE",
+            if reads_normal { RULE_ACTUAL_NORMAL } else { 0 },
+        );
+        vd.remove("FOOTPRINT");
         Ok((
             shader_compile::compile(
                 "shade.vert",
@@ -183,6 +213,7 @@ impl ShadeVariant {
                 let lights = next(9);
                 ShadeVariant {
                     mapping: next(5),
+                    mapping_rule: next(4),
                     affine: next(2) == 1,
                     texture: next(2) == 1,
                     unlit: next(2) == 1,
@@ -199,8 +230,11 @@ impl ShadeVariant {
                     mirrored: next(2) == 1,
                     wide: next(2) == 1,
                     show_uv: next(2) == 1,
+                    show_st: next(2) == 1,
                     depth_only: next(2) == 1,
                     one_sided: next(2) == 1,
+                    minus_background: next(2) == 1,
+                    footprint: [0, 0, 1, 4, 16][next(5) as usize],
                 }
             })
             .collect()
