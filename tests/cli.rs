@@ -43,8 +43,12 @@ fn graph_json_and_dot() {
         .iter()
         .map(|p| p["kind"].as_str().unwrap())
         .collect();
+    // The showcase accumulates: its shading passes are the samples' (kind accumulate, with no
+    // depth pre-pass where the painter's order holds).
     assert!(
-        kinds.contains(&"mipgen") && kinds.contains(&"shade") && kinds.contains(&"output"),
+        kinds.contains(&"mipgen")
+            && (kinds.contains(&"shade") || kinds.contains(&"accumulate"))
+            && kinds.contains(&"output"),
         "{kinds:?}"
     );
     assert!(v["barriers"].as_u64().unwrap() > 0);
