@@ -39,6 +39,10 @@ pub struct SampleData {
     /// Each sample has a depth pre-pass (EQUAL-tested shading); else the draws come in the
     /// painter's order and write the sample's depth (`Features::sample_order`).
     pub pre_pass: bool,
+    /// The frame adds only some of the samples onto a sum kept between frames (the view's
+    /// refinement, `RenderOptions::sample_range`), so the sum cannot start at samples x
+    /// background: each sample draws its background.
+    pub partial: bool,
 }
 
 impl SampleData {
@@ -48,7 +52,7 @@ impl SampleData {
     /// image of its own (its translucent draws blend over the background) nor an environment
     /// background (it differs per pixel).
     pub fn folds_background(&self) -> bool {
-        !self.pingpong && self.env_background.is_none()
+        !self.pingpong && self.env_background.is_none() && !self.partial
     }
 }
 
@@ -91,6 +95,7 @@ pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<Samp
         env_background: None,
         pingpong,
         pre_pass: true,
+        partial: false,
     })
 }
 
@@ -145,7 +150,7 @@ impl AccumState {
             false => (Vec::new(), Vec::new()),
         };
         let folds_background = d.folds_background();
-        let background_pipeline = match d.pingpong && d.env_background.is_none() {
+        let background_pipeline = match !folds_background && d.env_background.is_none() {
             true => Some(crate::passes::fullscreen::constant_pipeline(
                 gpu,
                 s.color_format,

@@ -57,6 +57,9 @@ pub struct ShadeVariant {
     /// An opaque accumulation sample whose sum starts at samples x background: the fragment
     /// adds its colour less the background (fragment only).
     pub minus_background: bool,
+    /// The texture transform has a rotation, shear or offset (else a scale alone, two
+    /// multiplies; fragment only).
+    pub transform: bool,
     /// Footprint filtering of the base and normal maps, at most this many taps (0: the
     /// sampler's own lookups; shaders/common/footprint.glsl).
     pub footprint: u32,
@@ -100,6 +103,10 @@ impl ShadeVariant {
             depth_only: false,
             one_sided: false,
             minus_background: false,
+            transform: m.transform[1] != 0.0
+                || m.transform[2] != 0.0
+                || m.mapping[0] != 0.0
+                || m.mapping[1] != 0.0,
             footprint: 0,
         }
     }
@@ -117,6 +124,7 @@ impl ShadeVariant {
             mirrored: self.mirrored,
             depth_only: true,
             footprint: self.footprint,
+            transform: self.transform,
             ..Default::default()
         }
     }
@@ -146,6 +154,7 @@ impl ShadeVariant {
             ("DEPTH_ONLY", b(self.depth_only)),
             ("ONE_SIDED", b(self.one_sided)),
             ("MINUS_BACKGROUND", b(self.minus_background)),
+            ("TRANSFORM", b(self.transform)),
             ("FOOTPRINT", self.footprint),
         ]
         .into_iter()
@@ -172,6 +181,7 @@ impl ShadeVariant {
         let mut vd = d.clone();
         vd.remove("ONE_SIDED");
         vd.remove("MINUS_BACKGROUND");
+        vd.remove("TRANSFORM");
         vd.remove("SHOW_ST");
         // The vertex stage sees the rule only as whether it reads the object-space normal.
         let reads_normal = self.mapping_rule == RULE_ACTUAL_NORMAL;
@@ -234,6 +244,7 @@ impl ShadeVariant {
                     depth_only: next(2) == 1,
                     one_sided: next(2) == 1,
                     minus_background: next(2) == 1,
+                    transform: next(2) == 1,
                     footprint: [0, 0, 1, 4, 16][next(5) as usize],
                 }
             })
