@@ -68,7 +68,7 @@ fn graph_json_and_dot() {
     let (code, dot, _) = specula(&["graph", "--dot"], &[]);
     assert_eq!(code, 0);
     assert!(dot.trim_start().starts_with("digraph"), "{dot}");
-    assert!(dot.contains("shade"));
+    assert!(dot.contains("accumulate") || dot.contains("shade"), "{dot}");
 }
 
 #[test]

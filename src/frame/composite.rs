@@ -66,6 +66,7 @@ pub fn describe(scene: &Scene, renders: Vec<Option<Vec<u8>>>) -> FrameLayout {
         sum: accum,
         output: color,
         scale: ret,
+        less: [0.0; 4],
     });
     // Read back in bands like the frame's own output (frame::memory::READBACK_BAND_BYTES).
     g.add(Output {

@@ -243,10 +243,20 @@ fn declare_samples(
             sum = target;
         }
     }
+    // A refinement step's sum started at all samples x background where the samples fold
+    // it in (`SampleData::folds_background`): the samples still to come take theirs back out.
+    let folds = !pingpong && !show;
+    let bg = base.scene.output.background;
+    let to_come = (base.features.samples - range.end) as f32;
+    let less = match folds && to_come > 0.0 {
+        true => [bg[0] * to_come, bg[1] * to_come, bg[2] * to_come, to_come],
+        false => [0.0; 4],
+    };
     g.add(Resolve {
         sum,
         output: base.color,
         scale: 1.0 / range.end as f32,
+        less,
     });
     accum
 }

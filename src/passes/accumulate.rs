@@ -467,6 +467,7 @@ pub fn run_ops(
         sum: accum,
         output: out,
         scale: ret_scale,
+        less: [0.0; 4],
     });
     g.add(crate::passes::output::Output {
         image: out,

@@ -50,6 +50,7 @@ pub fn declare(g: &mut NodeGraph, filter: &ImageFilter, source: ImageId) -> Imag
         sum: accum,
         output: out,
         scale: 1.0,
+        less: [0.0; 4],
     });
     out
 }

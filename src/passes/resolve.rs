@@ -1,5 +1,9 @@
 //! The accumulation resolve (glAccum's RETURN): output = scale * accumulation, with
-//! scale = 1 / samples, the one division, written in the output's format.
+//! scale = 1 / samples, the one division, written in the output's format. A view's
+//! refinement step resolves a sum that started at all samples x background (the samples
+//! add their colour less it) but holds only the first `end`: it takes the background of the
+//! samples still to come back out first (`less`; zero elsewhere, which leaves the sum's bits
+//! as they are).
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
@@ -13,6 +17,7 @@ pub struct ResolvePass {
     pub accum: ImageId,
     pub output: ImageId,
     pub scale: f32,
+    pub less: [f32; 4],
     pipeline: FullscreenPipeline,
 }
 
@@ -42,12 +47,23 @@ impl ResolvePass {
         output: ImageId,
         output_format: vk::Format,
         scale: f32,
+        less: [f32; 4],
     ) -> Result<Self> {
+        let pipeline = crate::passes::fullscreen::FullscreenPipeline::new(
+            gpu,
+            "resolve",
+            crate::shaders::ACCUM_RESOLVE_FRAG,
+            output_format,
+            None,
+            None,
+            32,
+        )?;
         Ok(ResolvePass {
             accum,
             output,
             scale,
-            pipeline: crate::passes::fullscreen::scaled_pipeline(gpu, output_format, None)?,
+            less,
+            pipeline,
         })
     }
 }
@@ -55,13 +71,13 @@ impl ResolvePass {
 impl Pass for ResolvePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         // Every pixel is written: the old contents need not be loaded.
-        let scale = [self.scale; 4];
+        let push = [[self.scale; 4], self.less];
         self.pipeline.draw(
             ctx,
             &[self.accum],
             self.output,
             false,
-            bytemuck::bytes_of(&scale),
+            bytemuck::bytes_of(&push),
         )
     }
 
@@ -70,11 +86,12 @@ impl Pass for ResolvePass {
     }
 }
 
-/// glAccum's RETURN: `output = scale * sum`.
+/// glAccum's RETURN: `output = scale * (sum - less)`.
 pub struct Resolve {
     pub sum: ImageId,
     pub output: ImageId,
     pub scale: f32,
+    pub less: [f32; 4],
 }
 
 impl Node for Resolve {
@@ -84,7 +101,14 @@ impl Node for Resolve {
 
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let format = ctx.desc.image(self.output).format;
-        let pass = ResolvePass::new(ctx.gpu, self.sum, self.output, format, self.scale)?;
+        let pass = ResolvePass::new(
+            ctx.gpu,
+            self.sum,
+            self.output,
+            format,
+            self.scale,
+            self.less,
+        )?;
         Ok(Box::new(pass))
     }
 }

@@ -61,14 +61,19 @@ fn check_extension(p: &Path, flag: &str) -> Result<()> {
     }
 }
 
-/// The sample counts refinement shows: doubling from 1, the last one `target`.
+/// The most samples one refinement step adds: input waits while a step runs, and a step of
+/// 64 samples takes about half a second on lavapipe here (a doubling step past 2048 took 4.8 s).
+pub const MAX_STEP: u32 = 64;
+
+/// The sample counts refinement shows: doubling from 1, then [`MAX_STEP`] more at a time, the
+/// last one `target`.
 pub fn next_level(done: u32, target: u32) -> Option<u32> {
     if done >= target {
         None
     } else if done == 0 {
         Some(1)
     } else {
-        Some((done * 2).min(target))
+        Some((done + done.min(MAX_STEP)).min(target))
     }
 }
 
@@ -85,6 +90,13 @@ mod tests {
             done = n;
         }
         assert_eq!(seen, [1, 2, 4, 8, 12]);
+        // Past 64, steps of 64: input is never kept waiting by a long doubling step.
+        let (mut done, mut seen) = (0, Vec::new());
+        while let Some(n) = next_level(done, 300) {
+            seen.push(n);
+            done = n;
+        }
+        assert_eq!(seen, [1, 2, 4, 8, 16, 32, 64, 128, 192, 256, 300]);
         assert_eq!(next_level(0, 1), Some(1));
         assert_eq!(next_level(1, 1), None);
     }

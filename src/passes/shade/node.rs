@@ -234,7 +234,6 @@ impl ShadeView {
         let samples = match sampled {
             Some(pingpong) => {
                 let mut d = self.samples(scene, &draws, pingpong, painter.is_none())?;
-                d.partial = res.features.options.sample_range.is_some();
                 for f in &mut d.frames {
                     f.counts[2] = wide;
                 }

@@ -39,10 +39,6 @@ pub struct SampleData {
     /// Each sample has a depth pre-pass (EQUAL-tested shading); else the draws come in the
     /// painter's order and write the sample's depth (`Features::sample_order`).
     pub pre_pass: bool,
-    /// The frame adds only some of the samples onto a sum kept between frames (the view's
-    /// refinement, `RenderOptions::sample_range`), so the sum cannot start at samples x
-    /// background: each sample draws its background.
-    pub partial: bool,
 }
 
 impl SampleData {
@@ -50,9 +46,11 @@ impl SampleData {
     /// less the background (the MINUS_BACKGROUND variant), instead of a full-screen background
     /// draw per sample, which cost about 15% of a main pass on llvmpipe. Not with a sample
     /// image of its own (its translucent draws blend over the background) nor an environment
-    /// background (it differs per pixel).
+    /// background (it differs per pixel). A view's refinement step, which holds only the first
+    /// samples of such a sum, resolves it less the background still to come
+    /// (src/frame/shading.rs).
     pub fn folds_background(&self) -> bool {
-        !self.pingpong && self.env_background.is_none() && !self.partial
+        !self.pingpong && self.env_background.is_none()
     }
 }
 
@@ -95,7 +93,6 @@ pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<Samp
         env_background: None,
         pingpong,
         pre_pass: true,
-        partial: false,
     })
 }
 
