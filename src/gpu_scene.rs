@@ -10,6 +10,7 @@ use crate::graph::ImageId;
 use crate::passes::envset::LAYOUT_CUBE;
 use crate::scene::{self, Scene};
 use crate::shading::{address_mode, material_uniforms, sampler_info, MaterialUniforms};
+pub use crate::visibility::BackFaces;
 use crate::vk::pipeline::Vertex;
 use crate::vk::{Buffer, Gpu};
 use anyhow::Result;
@@ -66,48 +67,6 @@ pub struct DrawItem {
     /// That point in object space (opaque items draw nearest first from each pass's eye).
     pub centre: Vec3,
     pub back_faces: BackFaces,
-}
-
-/// Whether a pass may cull an item's back faces (they cost rasterisation and, drawn before
-/// the front ones, shading that is then overwritten).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum BackFaces {
-    /// Drawn and lit two-sided: open meshes, translucent items, double-sided glTF materials.
-    Shown,
-    /// A closed, opaque mesh wound counter-clockwise outside: its back faces are hidden
-    /// behind its front ones while the eye is outside the sphere of this radius about the
-    /// object-space origin.
-    HiddenOutside(f32),
-    /// A single-sided glTF material: the file asks for them to be culled.
-    Culled,
-}
-
-impl BackFaces {
-    /// A built-in shape's: the closed ones (sphere, cube) hide their back faces unless
-    /// translucent; the rest are open and drawn two-sided.
-    pub fn of_builtin(shape: &scene::Shape, translucent: bool) -> Self {
-        match (shape, translucent) {
-            (scene::Shape::Builtin(scene::MeshKind::Sphere), false) => {
-                BackFaces::HiddenOutside(1.0)
-            }
-            (scene::Shape::Builtin(scene::MeshKind::Cube), false) => {
-                BackFaces::HiddenOutside(3f32.sqrt())
-            }
-            _ => BackFaces::Shown,
-        }
-    }
-
-    /// Whether back faces are culled for an eye at `eye` (world) and the object at `model`.
-    pub fn cull(self, model: glam::Mat4, eye: Vec3) -> bool {
-        match self {
-            BackFaces::Shown => false,
-            BackFaces::Culled => true,
-            BackFaces::HiddenOutside(r) => {
-                let local = model.inverse().transform_point3(eye);
-                local.is_finite() && local.length() > r * 1.0001
-            }
-        }
-    }
 }
 
 /// The scene's materials and draw items, decided once (no GPU objects).

@@ -13,8 +13,7 @@
 //! that no plane separates) keeps the pre-pass.
 
 use crate::assets::Assets;
-use crate::gpu_scene::BackFaces;
-use crate::scene::{Scene, Shape};
+use crate::scene::{self, Scene, Shape};
 use glam::{Mat4, Vec3};
 
 /// Above this many vertex-against-face tests for one object's convexity, the mesh counts as
@@ -25,6 +24,48 @@ const MAX_CONVEXITY_TESTS: usize = 50_000_000;
 const MAX_FACE_PLANE_TESTS: usize = 2_000_000;
 /// Above this many distinct sample times (motion blur), the pre-pass stays.
 const MAX_TIMES: usize = 64;
+
+/// Whether a pass may cull an item's back faces (they cost rasterisation and, drawn before
+/// the front ones, shading that is then overwritten).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BackFaces {
+    /// Drawn and lit two-sided: open meshes, translucent items, double-sided glTF materials.
+    Shown,
+    /// A closed, opaque mesh wound counter-clockwise outside: its back faces are hidden
+    /// behind its front ones while the eye is outside the sphere of this radius about the
+    /// object-space origin.
+    HiddenOutside(f32),
+    /// A single-sided glTF material: the file asks for them to be culled.
+    Culled,
+}
+
+impl BackFaces {
+    /// A built-in shape's: the closed ones (sphere, cube) hide their back faces unless
+    /// translucent; the rest are open and drawn two-sided.
+    pub fn of_builtin(shape: &scene::Shape, translucent: bool) -> Self {
+        match (shape, translucent) {
+            (scene::Shape::Builtin(scene::MeshKind::Sphere), false) => {
+                BackFaces::HiddenOutside(1.0)
+            }
+            (scene::Shape::Builtin(scene::MeshKind::Cube), false) => {
+                BackFaces::HiddenOutside(3f32.sqrt())
+            }
+            _ => BackFaces::Shown,
+        }
+    }
+
+    /// Whether back faces are culled for an eye at `eye` (world) and the object at `model`.
+    pub fn cull(self, model: Mat4, eye: Vec3) -> bool {
+        match self {
+            BackFaces::Shown => false,
+            BackFaces::Culled => true,
+            BackFaces::HiddenOutside(r) => {
+                let local = model.inverse().transform_point3(eye);
+                local.is_finite() && local.length() > r * 1.0001
+            }
+        }
+    }
+}
 
 /// How an object can cover itself.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -133,6 +133,19 @@ pub fn draw_order(draws: Vec<Draw>, eye_distance: &[f32], view_z: &[f32]) -> Vec
     opaque.into_iter().chain(translucent).collect()
 }
 
+/// The opaque draws in the painter's `order` of their objects; the stable sort keeps the
+/// translucent ones last, in their order.
+fn painter_sort(draws: &mut [Draw], order: &[usize]) {
+    let rank = |d: &Draw| match d.pipeline {
+        0 => order
+            .iter()
+            .position(|&o| o == d.object)
+            .unwrap_or(usize::MAX),
+        _ => usize::MAX,
+    };
+    draws.sort_by_key(rank);
+}
+
 impl ShadeView {
     /// The pass: the draw list filtered, each draw's pipeline state and set 2, the frame
     /// uniforms of the view (and each sample's, when accumulating).
@@ -210,14 +223,7 @@ impl ShadeView {
             _ => None,
         };
         if let Some(order) = painter {
-            let rank = |d: &Draw| match d.pipeline {
-                0 => order
-                    .iter()
-                    .position(|&o| o == d.object)
-                    .unwrap_or(usize::MAX),
-                _ => usize::MAX,
-            };
-            draws.sort_by_key(rank);
+            painter_sort(&mut draws, order);
         }
         let desc = ctx.desc;
         // A 32-bit float target keeps the whole range; the shader clamps to 65504 elsewhere.
