@@ -583,3 +583,108 @@ fn a_sample_range_adds_onto_the_kept_accumulation() {
         specula::graph::check_hazards(&layout.desc, &plan).unwrap();
     }
 }
+
+/// A refinement step's picture on the GPU: samples 0..2 onto a fresh kept accumulation image,
+/// then 2..4 onto the same image. With a background that is not black (folded into the sum,
+/// which starts at all four samples x background), the first step must equal the mean of
+/// single-sample frames 0 and 1 (an independent plan: each a plain depth-tested render of that
+/// sample's camera), and the second `render`'s four-sample picture bit for bit.
+#[test]
+fn an_intermediate_refinement_step_shows_the_mean_of_its_samples() {
+    use specula::features::RenderOptions;
+    use specula::graph::execute::Bindings;
+    use specula::render::Renderer;
+    let scene = scene_from_str(
+        r#"
+[output]
+width = 96
+height = 64
+color = "rgba32f"
+background = [0.2, 0.3, 0.8]
+samples = 4
+antialias = true
+[camera]
+position = [0.0, 0.5, 4.0]
+look_at = [0.0, 0.0, 0.0]
+[[lights]]
+kind = "directional"
+direction = [-0.3, -1.0, -0.5]
+[[objects]]
+mesh = "sphere"
+"#,
+    );
+    let assets = specula::assets::load(&scene).unwrap();
+    let gpu = gpu();
+    let single = |k: usize| {
+        let options = RenderOptions {
+            only_sample: Some(k),
+            ..Default::default()
+        };
+        let r = Renderer::with_options(&gpu, &scene, &assets, options).unwrap();
+        r.run().unwrap();
+        r.read_output().unwrap()
+    };
+    let (s0, s1) = (single(0), single(1));
+    let full = {
+        let r = Renderer::with_options(&gpu, &scene, &assets, RenderOptions::default()).unwrap();
+        r.run().unwrap();
+        r.read_output().unwrap()
+    };
+    let mut kept = None;
+    let mut steps = Vec::new();
+    for range in [0..2, 2..4] {
+        let options = RenderOptions {
+            sample_range: Some(range),
+            ..Default::default()
+        };
+        let r = Renderer::with_options(&gpu, &scene, &assets, options).unwrap();
+        let id = r.layout.accum.expect("an accumulation image");
+        let mut usage = r.plan().images[id.0 as usize].usage;
+        if let Some((_, plan)) = r.steady() {
+            usage |= plan.images[id.0 as usize].usage;
+        }
+        let d = r.desc().image(id);
+        let image = kept.get_or_insert_with(|| {
+            let info = ash::vk::ImageCreateInfo::default()
+                .image_type(ash::vk::ImageType::TYPE_2D)
+                .format(d.format)
+                .extent(ash::vk::Extent3D {
+                    width: d.width,
+                    height: d.height,
+                    depth: 1,
+                })
+                .mip_levels(1)
+                .array_layers(1)
+                .samples(ash::vk::SampleCountFlags::TYPE_1)
+                .tiling(ash::vk::ImageTiling::OPTIMAL)
+                .usage(usage)
+                .initial_layout(ash::vk::ImageLayout::UNDEFINED);
+            gpu.create_image(&info, "kept accumulation").unwrap()
+        });
+        r.run_bound(&Bindings {
+            images: &[(id, image.handle, usage)],
+            wait: None,
+            signal: None,
+        })
+        .unwrap();
+        steps.push(r.read_output().unwrap());
+    }
+    gpu.destroy_image(kept.take().unwrap());
+    let worst = steps[0]
+        .pixels
+        .iter()
+        .zip(s0.pixels.iter().zip(&s1.pixels))
+        .flat_map(|(a, (x, y))| (0..4).map(move |c| (a[c] - 0.5 * (x[c] + y[c])).abs()))
+        .fold(0.0f32, f32::max);
+    // Folding the other two samples' background in and out again rounds at about 1 ulp of
+    // 4 x background; a background counted with the wrong weight is off by 0.1 or more.
+    assert!(
+        worst < 1e-5,
+        "step 0..2 against the mean of samples 0 and 1: {worst}"
+    );
+    assert!(
+        steps[1].pixels == full.pixels,
+        "step 2..4 differs from render's four samples"
+    );
+    assert_clean(&gpu);
+}
