@@ -10,58 +10,6 @@ use specula::features::RenderOptions;
 use specula::image_io::Rgba32f;
 use specula::scene::{AlphaMode, Scene};
 
-fn render_opts(scene: &Scene, assets: &Assets, options: RenderOptions) -> (Rgba32f, Vec<String>) {
-    let gpu = gpu();
-    let (img, names) = {
-        let r = specula::render::Renderer::with_options(&gpu, scene, assets, options)
-            .unwrap_or_else(|e| panic!("{e:#}"));
-        let names = r
-            .plan()
-            .order
-            .iter()
-            .map(|id| r.layout.desc.pass(*id).name.clone())
-            .collect();
-        r.run().unwrap();
-        (r.read_output().unwrap(), names)
-    };
-    assert_clean(&gpu);
-    (img, names)
-}
-
-/// The mean, in f64, of the scene's samples each rendered alone as a single-sample frame.
-fn mean_of_single_samples(scene: &Scene, assets: &Assets) -> Vec<[f64; 4]> {
-    let n = scene.output.samples as usize;
-    let mut sum = vec![[0.0f64; 4]; (scene.output.width * scene.output.height) as usize];
-    for k in 0..n {
-        let options = RenderOptions {
-            only_sample: Some(k),
-            ..Default::default()
-        };
-        let (img, names) = render_opts(scene, assets, options);
-        assert!(
-            !names.iter().any(|n| n.starts_with("accumulate")),
-            "sample {k} alone is the single-sample plan: {names:?}"
-        );
-        for (s, p) in sum.iter_mut().zip(&img.pixels) {
-            for c in 0..4 {
-                s[c] += p[c] as f64;
-            }
-        }
-    }
-    sum.iter().map(|s| s.map(|v| v / n as f64)).collect()
-}
-
-/// The largest difference between the accumulated image and the mean of its samples, and
-/// how many pixels differ between sample 0 and the mean (so the samples do vary).
-fn compare(accumulated: &Rgba32f, mean: &[[f64; 4]]) -> f64 {
-    accumulated
-        .pixels
-        .iter()
-        .zip(mean)
-        .flat_map(|(a, m)| (0..4).map(move |c| (a[c] as f64 - m[c]).abs()))
-        .fold(0.0, f64::max)
-}
-
 /// Pixels whose value in `one` (a single sample) differs from the mean by more than `d`.
 fn varying_pixels(one: &Rgba32f, mean: &[[f64; 4]], d: f64) -> usize {
     one.pixels
@@ -139,7 +87,7 @@ fn check_equals_mean(name: &str, scene: &Scene, assets: &Assets, add_passes: boo
     )
     .0;
     let varying = varying_pixels(&one, &mean, 0.02);
-    let diff = compare(&accumulated, &mean);
+    let diff = max_difference(&accumulated, &mean);
     let dir = out_dir("accum_translucent");
     specula::image_io::save_png_srgb(&dir.join(format!("{name}.png")), &accumulated).unwrap();
     eprintln!("{name}: max |accumulated - mean| {diff:.2e}; {varying} pixels vary by > 0.02");

@@ -6,58 +6,12 @@
 
 mod common;
 use common::*;
-use specula::assets::{self, Assets};
+use specula::assets;
 use specula::features::RenderOptions;
-use specula::image_io::Rgba32f;
 use specula::scene::Scene;
-
-fn render_opts(scene: &Scene, assets: &Assets, options: RenderOptions) -> (Rgba32f, Vec<String>) {
-    let gpu = gpu();
-    let (img, names) = {
-        let r = specula::render::Renderer::with_options(&gpu, scene, assets, options)
-            .unwrap_or_else(|e| panic!("{e:#}"));
-        let names = r
-            .plan()
-            .order
-            .iter()
-            .map(|id| r.layout.desc.pass(*id).name.clone())
-            .collect();
-        r.run().unwrap();
-        (r.read_output().unwrap(), names)
-    };
-    assert_clean(&gpu);
-    (img, names)
-}
 
 fn depth_passes(names: &[String]) -> usize {
     names.iter().filter(|n| n.starts_with("depth ")).count()
-}
-
-/// The mean, in f64, of the scene's samples each rendered alone as a single-sample frame.
-fn mean_of_single_samples(scene: &Scene, assets: &Assets) -> Vec<[f64; 4]> {
-    let n = scene.output.samples as usize;
-    let mut sum = vec![[0.0f64; 4]; (scene.output.width * scene.output.height) as usize];
-    for k in 0..n {
-        let options = RenderOptions {
-            only_sample: Some(k),
-            ..Default::default()
-        };
-        let (img, _) = render_opts(scene, assets, options);
-        for (s, p) in sum.iter_mut().zip(&img.pixels) {
-            for c in 0..4 {
-                s[c] += p[c] as f64;
-            }
-        }
-    }
-    sum.iter().map(|s| s.map(|v| v / n as f64)).collect()
-}
-
-fn max_difference(a: &Rgba32f, mean: &[[f64; 4]]) -> f64 {
-    a.pixels
-        .iter()
-        .zip(mean)
-        .flat_map(|(p, m)| (0..4).map(move |c| (p[c] as f64 - m[c]).abs()))
-        .fold(0.0, f64::max)
 }
 
 /// A checkered floor, a ball resting on it and a cube beside it, antialiased through a lens,

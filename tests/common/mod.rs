@@ -158,3 +158,62 @@ pub fn render(scene: &specula::scene::Scene) -> Rgba32f {
     assert_clean(&gpu);
     img
 }
+
+/// Render `scene` with `options` on a validated device: the image and the plan's pass names
+/// in order.
+pub fn render_opts(
+    scene: &specula::scene::Scene,
+    assets: &specula::assets::Assets,
+    options: specula::features::RenderOptions,
+) -> (Rgba32f, Vec<String>) {
+    let gpu = gpu();
+    let (img, names) = {
+        let r = specula::render::Renderer::with_options(&gpu, scene, assets, options)
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        let names = r
+            .plan()
+            .order
+            .iter()
+            .map(|id| r.layout.desc.pass(*id).name.clone())
+            .collect();
+        r.run().unwrap();
+        (r.read_output().unwrap(), names)
+    };
+    assert_clean(&gpu);
+    (img, names)
+}
+
+/// The mean, in f64, of the scene's samples each rendered alone as a single-sample frame.
+pub fn mean_of_single_samples(
+    scene: &specula::scene::Scene,
+    assets: &specula::assets::Assets,
+) -> Vec<[f64; 4]> {
+    let n = scene.output.samples as usize;
+    let mut sum = vec![[0.0f64; 4]; (scene.output.width * scene.output.height) as usize];
+    for k in 0..n {
+        let options = specula::features::RenderOptions {
+            only_sample: Some(k),
+            ..Default::default()
+        };
+        let (img, names) = render_opts(scene, assets, options);
+        assert!(
+            !names.iter().any(|n| n.starts_with("accumulate")),
+            "sample {k} alone is the single-sample plan: {names:?}"
+        );
+        for (s, p) in sum.iter_mut().zip(&img.pixels) {
+            for c in 0..4 {
+                s[c] += p[c] as f64;
+            }
+        }
+    }
+    sum.iter().map(|s| s.map(|v| v / n as f64)).collect()
+}
+
+/// The largest difference, over pixels and channels, between `a` and an f64 reference.
+pub fn max_difference(a: &Rgba32f, mean: &[[f64; 4]]) -> f64 {
+    a.pixels
+        .iter()
+        .zip(mean)
+        .flat_map(|(p, m)| (0..4).map(move |c| (p[c] as f64 - m[c]).abs()))
+        .fold(0.0, f64::max)
+}
