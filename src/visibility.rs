@@ -133,7 +133,7 @@ fn tolerance(points: &[Vec3]) -> f32 {
 pub struct Placed<'a> {
     pub points: Vec<Vec3>,
     pub layers: Layers,
-    /// Its faces (object-space triangles) for separating planes, with the model matrix.
+    /// Its triangles (indices into `points`), whose planes may separate it from another.
     pub indices: &'a [u32],
 }
 

@@ -244,8 +244,8 @@ fn declare_samples(
         }
     }
     // A refinement step's sum started at all samples x background where the samples fold
-    // it in (`SampleData::folds_background`): the samples still to come take theirs back out.
-    let folds = !pingpong && !show;
+    // it in: the samples still to come take theirs back out.
+    let folds = crate::passes::shade::folds_background(pingpong, show);
     let bg = base.scene.output.background;
     let to_come = (base.features.samples - range.end) as f32;
     let less = match folds && to_come > 0.0 {

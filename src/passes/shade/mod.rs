@@ -9,7 +9,7 @@ pub mod variant;
 
 pub use crate::shading::{FrameUniforms, LightUniform, MaterialUniforms, ObjectPush, MAX_LIGHTS};
 pub use node::{DrawFilter, ShadeNode, ShadeOutput, ShadeView};
-pub use samples::SampleData;
+pub use samples::{folds_background, SampleData};
 
 use crate::gpu_scene::{MeshRef, ShadeMaterial};
 use crate::graph::execute::{Pass, RecordCtx};

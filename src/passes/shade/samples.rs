@@ -41,16 +41,20 @@ pub struct SampleData {
     pub pre_pass: bool,
 }
 
+/// Whether the sum starts at samples x background and each opaque fragment adds its colour
+/// less the background (the MINUS_BACKGROUND variant), instead of a full-screen background
+/// draw per sample, which cost about 15% of a main pass on llvmpipe. Not with a sample image
+/// of its own (`pingpong`: its translucent draws blend over the background) nor an
+/// environment background (it differs per pixel). A view's refinement step, which holds only
+/// the first samples of such a sum, resolves it less the background still to come
+/// (src/frame/shading.rs).
+pub fn folds_background(pingpong: bool, env_background: bool) -> bool {
+    !pingpong && !env_background
+}
+
 impl SampleData {
-    /// Whether the sum starts at samples x background and each opaque fragment adds its colour
-    /// less the background (the MINUS_BACKGROUND variant), instead of a full-screen background
-    /// draw per sample, which cost about 15% of a main pass on llvmpipe. Not with a sample
-    /// image of its own (its translucent draws blend over the background) nor an environment
-    /// background (it differs per pixel). A view's refinement step, which holds only the first
-    /// samples of such a sum, resolves it less the background still to come
-    /// (src/frame/shading.rs).
     pub fn folds_background(&self) -> bool {
-        !self.pingpong && self.env_background.is_none()
+        folds_background(self.pingpong, self.env_background.is_some())
     }
 }
 
@@ -106,7 +110,7 @@ pub(super) struct AccumState {
     /// The constant background's pipeline (with its layout), where a sample draws it: in a
     /// sample image of its own without an environment background.
     pub(super) background_pipeline: Option<(vk::PipelineLayout, vk::Pipeline)>,
-    /// The sum starts at samples x `background` (see [`SampleData::folds_background`]).
+    /// The sum starts at samples x `background` (see [`folds_background`]).
     pub(super) folds_background: bool,
     pub(super) pushes: Vec<Vec<ObjectPush>>,
     pub(super) background: [f32; 4],
