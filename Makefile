@@ -13,11 +13,12 @@ render: setup
 	$(CARGO) run --release -- render --validate -o showcase.png
 	@echo "wrote showcase.png"
 
-# Formatting, lints, then every test (GPU tests run on lavapipe with validation on).
+# Formatting, lints, then every test (GPU tests run on lavapipe with validation on); every test
+# binary runs even after one fails, so a CI log names all the failures at once.
 test: setup
 	$(CARGO) fmt --check
 	$(CARGO) clippy --all-targets -- -D warnings
-	$(CARGO) test -- --test-threads=2
+	$(CARGO) test --no-fail-fast -- --test-threads=2
 
 # The bench keeps the scene it always measured (the built-in showcase before issue 15).
 bench: setup
