@@ -1,9 +1,12 @@
 #version 450
-// specialized: ENV_LAYOUT is the environment's own layout (src/passes/envset.rs).
+// specialized: ENV_LAYOUT is the environment's own layout, ENV_SUN whether it has a sun disc
+// (src/passes/envset.rs).
 // check: ENV_LAYOUT=0
 // check: ENV_LAYOUT=1
 // check: ENV_LAYOUT=2
 // check: ENV_LAYOUT=3
+// check: ENV_LAYOUT=1 ENV_SUN=1
+// check: ENV_LAYOUT=2 ENV_SUN=1
 // The environment as the background: the view ray through each pixel, reconstructed from the
 // inverse view-projection (reversed Z: depth 1 is the near plane, 0 the far one).
 #include "common/envmap.glsl"

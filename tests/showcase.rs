@@ -32,8 +32,8 @@ fn simple_plan_has_mips_shade_output_and_no_hazards() {
 }
 
 /// The built-in showcase (embedded, nothing read from disk) has every technique the README
-/// promises: a mip-mapped textured floor, a procedural sky, a curved mirror, a bump map, fog
-/// and antialiasing; and no translucent pane (refused under accumulation for now).
+/// promises: a mip-mapped textured floor, a procedural sky, a curved mirror, a bump map, fog,
+/// a translucent pane and antialiasing (which then takes the per-sample image path).
 #[test]
 fn showcase_has_every_technique_in_its_plan() {
     use specula::scene::{EnvironmentSource, Reflect, Shape};
@@ -48,7 +48,7 @@ fn showcase_has_every_technique_in_its_plan() {
     assert!(scene.objects.iter().any(|o| m(o).bump.is_some()));
     assert!(scene.objects.iter().any(|o| m(o).reflect == Reflect::Mirror
         && o.shape != Shape::Builtin(specula::scene::MeshKind::Plane)));
-    assert!(scene.objects.iter().all(|o| !m(o).is_translucent()));
+    assert!(scene.objects.iter().any(|o| m(o).is_translucent()));
     let assets = specula::assets::load(&scene).unwrap();
     let layout = specula::frame::describe(&scene, &assets);
     let plan = specula::graph::compile(&layout.desc).unwrap();

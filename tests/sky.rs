@@ -25,14 +25,19 @@ sky = { zenith = [0.1, 0.25, 0.8], horizon = [0.9, 0.85, 0.7], ground = [0.2, 0.
 
 /// The world direction through the centre of pixel (x, y), row 0 at the top.
 fn ray(c: &specula::scene::Camera, w: u32, h: u32, x: u32, y: u32) -> DVec3 {
+    ray_at(c, w, h, x as f64 + 0.5, y as f64 + 0.5)
+}
+
+/// The world direction through the point (px, py) of the image, in pixels from its top left.
+fn ray_at(c: &specula::scene::Camera, w: u32, h: u32, px: f64, py: f64) -> DVec3 {
     let v = |a: [f32; 3]| DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
     let f = (v(c.look_at) - v(c.position)).normalize();
     let r = f.cross(v(c.up)).normalize();
     let u = r.cross(f);
     let t = (c.fov_y as f64).to_radians() / 2.0;
     let t = t.tan();
-    let nx = 2.0 * (x as f64 + 0.5) / w as f64 - 1.0;
-    let ny = 1.0 - 2.0 * (y as f64 + 0.5) / h as f64;
+    let nx = 2.0 * px / w as f64 - 1.0;
+    let ny = 1.0 - 2.0 * py / h as f64;
     (f + r * nx * t * (w as f64 / h as f64) + u * ny * t).normalize()
 }
 
@@ -84,6 +89,87 @@ fn sky_background_matches_the_formula_per_pixel() {
     assert!(
         worst.0 < 0.02,
         "worst error {} at {:?}",
+        worst.0,
+        (worst.1, worst.2)
+    );
+}
+
+/// Hard case: the sun disc magnified far past its map's texels (5 degrees over 96 pixels, so
+/// a 1024-wide map's texel covers about 7 pixels). Baked into the map, its edge followed the
+/// texel grid in stairs (bilinear filtering of a bright step): its edge pixels' coverage was
+/// off by 0.26 on average, 0.49 at worst. Drawn by the lookup, each edge pixel's value is the
+/// disc's area coverage of the pixel against 16 x 16 sub-pixel rays in f64 (0.017 and 0.042
+/// here), so the disc is round.
+#[test]
+fn magnified_sun_edge_is_the_pixel_coverage_of_the_disc() {
+    let scene = scene_from_str(
+        r#"
+[output]
+width = 96
+height = 96
+color = "rgba32f"
+
+[camera]
+position = [0.0, 0.0, 0.0]
+look_at = [0.35, 0.5, -1.0]
+fov_y = 5.0
+
+[environment]
+sky = { sun_direction = [0.35, 0.5, -1.0], sun_size = 3.0, sun_intensity = 4.0, sun_color = [1.0, 1.0, 1.0] }
+"#,
+    );
+    let Some(EnvironmentSource::Sky(k)) = scene.environment.as_ref().map(|e| e.source.clone())
+    else {
+        panic!("a sky")
+    };
+    let img = render(&scene);
+    let (w, h) = (img.width, img.height);
+    const SUB: u32 = 16;
+    let (mut edge, mut sum, mut worst) = (0usize, 0.0f64, (0.0f64, 0, 0));
+    for y in 0..h {
+        for x in 0..w {
+            let inside = (0..SUB * SUB)
+                .filter(|i| {
+                    let (sx, sy) = ((i % SUB) as f64 + 0.5, (i / SUB) as f64 + 0.5);
+                    let d = ray_at(
+                        &scene.camera,
+                        w,
+                        h,
+                        x as f64 + sx / SUB as f64,
+                        y as f64 + sy / SUB as f64,
+                    );
+                    sky::in_sun(&k, d)
+                })
+                .count();
+            let want = inside as f64 / (SUB * SUB) as f64;
+            let d = ray(&scene.camera, w, h, x, y);
+            let p = img.pixels[(y * w + x) as usize];
+            let got = (p[0] as f64 - sky::gradient(&k, d).x) / 4.0;
+            let err = (got - want).abs();
+            if want > 0.0 && want < 1.0 {
+                edge += 1;
+                sum += err;
+            }
+            if err > worst.0 {
+                worst = (err, x, y);
+            }
+        }
+    }
+    // The disc is 3 degrees across in a 5-degree view: its rim crosses about 180 pixels.
+    assert!(edge > 150, "{edge} edge pixels");
+    let mean = sum / edge as f64;
+    eprintln!(
+        "sun edge: {edge} pixels, coverage error mean {mean:.4}, worst {:.4} at {:?}",
+        worst.0,
+        (worst.1, worst.2)
+    );
+    assert!(
+        mean < 0.03,
+        "mean coverage error {mean} over {edge} edge pixels"
+    );
+    assert!(
+        worst.0 < 0.1,
+        "worst coverage error {} at {:?}",
         worst.0,
         (worst.1, worst.2)
     );

@@ -10,13 +10,19 @@
 //
 // ENV_LAYOUT (a define of the includer) is the one layout the shader reads: 0 a constant
 // colour, 1 cube, 2 lat-long, 3 sphere, 5 a flat mirror's image. Only that image is declared,
-// so a set needs no placeholder in the slots this shader does not read.
+// so a set needs no placeholder in the slots this shader does not read. ENV_SUN = 1 adds the
+// procedural sky's sun disc (env_sun) to every lookup; without the define there is none.
+#ifndef ENV_SUN
+#define ENV_SUN 0
+#endif
 
 layout(set = 2, binding = 0) uniform EnvUniforms {
     vec4 color;   // rgb: a constant colour; w: the environment's own layout (0 colour, 1 cube, 2 lat-long, 3 sphere)
     vec4 params;  // x: 1 when the lat-long map places directions on pixel centres (EXR);
                   // y: 1 in a flat mirror's own set (its pre-pass image in the 2D slot env_latlong)
     mat4 mirror_view_proj;  // a flat mirror's pre-pass view-projection
+    vec4 sun;               // xyz: the unit direction towards the sun; w: its angular radius (radians)
+    vec4 sun_radiance;      // rgb: sun_color * sun_intensity; w: 1 when there is a sun
 } env;
 #if ENV_LAYOUT == 1
 layout(set = 2, binding = 1) uniform textureCube env_cube;
@@ -83,8 +89,25 @@ vec4 env_cube_lookup(vec3 r) {
 }
 #endif
 
-// The environment in direction r, in this shader's ENV_LAYOUT.
-vec3 env_lookup(vec3 r) {
+#if ENV_SUN == 1
+// The sky's sun disc, drawn here rather than baked into the map: a bright disc a few texels
+// across, magnified over many pixels, shows the map's texel grid along its edge (bilinear
+// filtering of an HDR step, then the display's clamp). The edge is box-filtered over one
+// pixel's angular footprint (the screen-space gradient of the angle), so it is round and
+// antialiased at any magnification.
+vec3 env_sun(vec3 r) {
+    vec3 d = normalize(r);
+    // The angle to the sun as 2 asin(|d - s| / 2): exact near zero, where acos(d . s) loses
+    // half its digits.
+    float angle = 2.0 * asin(min(0.5 * length(d - env.sun.xyz), 1.0));
+    float w = max(length(vec2(dFdx(angle), dFdy(angle))), 1e-7);
+    float cover = clamp((env.sun.w - angle) / w + 0.5, 0.0, 1.0);
+    return env.sun_radiance.rgb * cover;
+}
+#endif
+
+// The map's own lookup in direction r, in this shader's ENV_LAYOUT.
+vec3 env_map_lookup(vec3 r) {
 #if ENV_LAYOUT == 1
     return env_cube_lookup(r).rgb;
 #elif ENV_LAYOUT == 2
@@ -94,6 +117,16 @@ vec3 env_lookup(vec3 r) {
 #else
     // A constant colour keeps the range of the maps (RGBA16F uploads, clamped to 65504).
     return clamp(env.color.rgb, vec3(-65504.0), vec3(65504.0));
+#endif
+}
+
+// The environment in direction r: the map, plus the sun where the sky has one (kept in the
+// half-float range the maps hold).
+vec3 env_lookup(vec3 r) {
+#if ENV_SUN == 1
+    return min(env_map_lookup(r) + env_sun(r), vec3(65504.0));
+#else
+    return env_map_lookup(r);
 #endif
 }
 

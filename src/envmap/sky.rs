@@ -1,6 +1,8 @@
-//! The procedural sky of `[environment] sky`: evaluated in f64 per direction and made into a
-//! lat-long map on the CPU when the scene loads, so the GPU reads it as any lat-long file
-//! (no shader of its own).
+//! The procedural sky of `[environment] sky`. Its gradient is evaluated in f64 per direction
+//! and made into a lat-long map on the CPU when the scene loads, so the GPU reads it as any
+//! lat-long file. Its sun disc is not in the map: the lookups add it (`env_sun` in
+//! shaders/common/envmap.glsl, from [`sun_uniforms`]), its edge filtered over each pixel's
+//! footprint, because a disc a few texels across shows the texel grid when magnified.
 
 use super::lookup::latlong_st;
 use crate::image_io::Rgba32f;
@@ -12,29 +14,52 @@ fn v3(c: [f32; 3]) -> DVec3 {
     DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64)
 }
 
-/// The sky's radiance towards `d` (any length): above the horizon mix(horizon, zenith, sqrt(y)),
-/// below it mix(horizon, ground, sqrt(-y)) for the unit direction's y; plus
-/// `sun_color * sun_intensity` within `sun_size / 2` degrees of the sun direction, the disc's
-/// edge ramped over one texel of the map (360 / resolution degrees) so it is not jagged.
-pub fn radiance(sky: &Sky, d: DVec3) -> DVec3 {
-    let d = d.normalize();
-    let y = d.y.clamp(-1.0, 1.0);
+/// The sky's gradient towards `d` (any length): above the horizon mix(horizon, zenith,
+/// sqrt(y)), below it mix(horizon, ground, sqrt(-y)) for the unit direction's y.
+pub fn gradient(sky: &Sky, d: DVec3) -> DVec3 {
+    let y = d.normalize().y.clamp(-1.0, 1.0);
     let (far, w) = if y >= 0.0 {
         (v3(sky.zenith), y.sqrt())
     } else {
         (v3(sky.ground), (-y).sqrt())
     };
-    let base = v3(sky.horizon).lerp(far, w);
+    v3(sky.horizon).lerp(far, w)
+}
+
+/// The angle in radians between `d` (any length) and the sun's direction, as the shader takes
+/// it: 2 asin(|d - s| / 2), exact near zero.
+pub fn sun_angle(sky: &Sky, d: DVec3) -> f64 {
     let sun = v3(sky.sun_direction).normalize();
-    let half = (sky.sun_size as f64 / 2.0).to_radians();
-    let edge = (360.0 / sky.resolution.max(2) as f64).to_radians();
-    let angle = d.dot(sun).clamp(-1.0, 1.0).acos();
-    let cover = ((half - angle) / edge + 0.5).clamp(0.0, 1.0);
-    if sky.sun_size > 0.0 {
-        base + v3(sky.sun_color) * (sky.sun_intensity as f64 * cover)
+    2.0 * (0.5 * (d.normalize() - sun).length()).min(1.0).asin()
+}
+
+/// Whether `d` is inside the sun's disc: within `sun_size / 2` degrees of its direction.
+pub fn in_sun(sky: &Sky, d: DVec3) -> bool {
+    sky.sun_size > 0.0 && sun_angle(sky, d) < (sky.sun_size as f64 / 2.0).to_radians()
+}
+
+/// The sky's radiance towards `d`: the gradient, plus `sun_color * sun_intensity` inside the
+/// disc (a hard edge: the renderer filters it over the pixel, a reference over sub-pixel rays).
+pub fn radiance(sky: &Sky, d: DVec3) -> DVec3 {
+    let sun = if in_sun(sky, d) {
+        v3(sky.sun_color) * sky.sun_intensity as f64
     } else {
-        base
+        DVec3::ZERO
+    };
+    gradient(sky, d) + sun
+}
+
+/// The sun as the environment's uniforms hold it (envset::EnvUniforms `sun`, `sun_radiance`):
+/// None for a sky without one. Its radiance is clamped to the half-float range, as the maps are.
+pub fn sun_uniforms(sky: &Sky) -> Option<([f32; 4], [f32; 4])> {
+    let c = v3(sky.sun_color) * sky.sun_intensity as f64;
+    if sky.sun_size <= 0.0 || c.max_element() <= 0.0 {
+        return None;
     }
+    let d = v3(sky.sun_direction).normalize().as_vec3();
+    let half = (sky.sun_size / 2.0).to_radians();
+    let c = c.min(DVec3::splat(65504.0)).as_vec3();
+    Some(([d.x, d.y, d.z, half], [c.x, c.y, c.z, 1.0]))
 }
 
 /// The unit direction at lat-long (s, t) in [0, 1]: the inverse of [`latlong_st`]
@@ -49,8 +74,8 @@ pub fn latlong_dir(s: f64, t: f64) -> DVec3 {
     )
 }
 
-/// The sky as a `resolution` x `resolution / 2` lat-long map, one direction per texel centre
-/// (the PNG convention, `EnvAsset::centres` false). Bands of rows are evaluated on every core:
+/// The sky's gradient (no sun) as a `resolution` x `resolution / 2` lat-long map, one
+/// direction per texel centre (the PNG convention, `EnvAsset::centres` false). Bands of rows are evaluated on every core:
 /// the showcase's 2048 x 1024 map is a tenth of its render's CPU time on one.
 pub fn image(sky: &Sky) -> Rgba32f {
     let w = sky.resolution.max(2);
@@ -64,7 +89,7 @@ pub fn image(sky: &Sky) -> Rgba32f {
                 for (i, p) in out.iter_mut().enumerate() {
                     let (x, y) = (i % w as usize, band * rows + i / w as usize);
                     let d = latlong_dir((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
-                    let c = radiance(sky, d);
+                    let c = gradient(sky, d);
                     *p = [c.x as f32, c.y as f32, c.z as f32, 1.0];
                 }
             });
@@ -124,31 +149,37 @@ mod tests {
         let d = DVec3::new(1.0, 0.0, 0.0) * (1.0f64 - 0.0625).sqrt() + DVec3::Y * 0.25;
         let mid = (v3(k.horizon) + v3(k.zenith)) / 2.0;
         assert!((at(d) - mid).length() < 1e-6, "{:?}", at(d));
-        // The disc: 5 degrees in radius around (0, 1, -1), its edge ramped over one texel
-        // (360 / 256 = 1.4 degrees): full inside 4.2, half at 5, none past 5.8.
+        // The disc: 5 degrees in radius around (0, 1, -1), a hard edge.
         let sun = DVec3::new(0.0, 1.0, -1.0).normalize();
         let tilt = |deg: f64| {
             let a = (45.0f64 + deg).to_radians();
             DVec3::new(0.0, a.sin(), -a.cos())
         };
-        let sky_at = |deg: f64| {
-            radiance(
-                &Sky {
-                    sun_size: 0.0,
-                    ..k.clone()
-                },
-                tilt(deg),
-            )
-            .x
+        assert!((at(sun).x - 5.0 - gradient(&k, sun).x).abs() < 1e-9);
+        for deg in [4.99, -4.99, 0.0] {
+            assert!(in_sun(&k, tilt(deg)), "{deg}");
+            assert!((at(tilt(deg)).x - 5.0 - gradient(&k, tilt(deg)).x).abs() < 1e-9);
+        }
+        for deg in [5.01, -5.01, 30.0] {
+            assert!(!in_sun(&k, tilt(deg)), "{deg}");
+            assert!((at(tilt(deg)) - gradient(&k, tilt(deg))).length() < 1e-12);
+        }
+        // The stable angle agrees with acos where acos is accurate, and resolves 1e-9 rad.
+        for deg in [0.5, 3.0, 60.0, 179.0] {
+            let d = tilt(deg);
+            let acos = d.dot(sun).clamp(-1.0, 1.0).acos();
+            assert!((sun_angle(&k, d) - acos).abs() < 1e-9, "{deg}");
+        }
+        let tiny = sun + DVec3::new(1e-9, 0.0, 0.0);
+        assert!((sun_angle(&k, tiny) - 1e-9).abs() < 1e-12);
+        // No sun: no disc, and no uniforms.
+        let none = Sky {
+            sun_size: 0.0,
+            ..k.clone()
         };
-        assert!((at(sun).x - 5.0 - sky_at(0.0)).abs() < 1e-9);
-        for deg in [4.2, -4.2] {
-            assert!((at(tilt(deg)).x - 5.0 - sky_at(deg)).abs() < 1e-9, "{deg}");
-        }
-        assert!((at(tilt(5.0)).x - 2.5 - sky_at(5.0)).abs() < 1e-6);
-        for deg in [5.8, -5.8, 30.0] {
-            assert!((at(tilt(deg)).x - sky_at(deg)).abs() < 1e-9, "{deg}");
-        }
+        assert!(!in_sun(&none, sun) && sun_uniforms(&none).is_none());
+        let (dir, rad) = sun_uniforms(&k).unwrap();
+        assert!((dir[3] as f64 - 5f64.to_radians()).abs() < 1e-7 && rad == [5.0, 5.0, 5.0, 1.0]);
     }
 
     #[test]
@@ -161,9 +192,10 @@ mod tests {
         assert!((px(17, 0)[2] - 0.8).abs() < 0.01);
         let e = radiance(&k, latlong_dir(0.5, 63.5 / 128.0));
         assert!((px(128, 63)[0] as f64 - e.x).abs() < 1e-6);
-        // The sun's texel is bright, and where texel_of says.
-        let (x, y) = texel_of(&k, DVec3::new(0.0, 1.0, -1.0));
-        assert!(px(x as u32, y as u32)[0] > 5.0, "({x}, {y})");
+        // The map holds no sun (the lookups add it): its texel is the gradient.
+        let sun = DVec3::new(0.0, 1.0, -1.0);
+        let (x, y) = texel_of(&k, sun);
+        assert!(px(x as u32, y as u32)[0] < 1.0, "({x}, {y})");
         assert!(
             (y - 32.0).abs() < 1e-9,
             "45 degrees up is a quarter down the map"

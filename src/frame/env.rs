@@ -91,6 +91,11 @@ pub fn declare(g: &mut NodeGraph, scene: &Scene, asset: Option<&EnvAsset>) -> Op
         }
     }
     let centres = images.latlong == source.latlong && asset.centres;
+    let (sun, sun_radiance) = match &env.source {
+        crate::scene::EnvironmentSource::Sky(sky) => crate::envmap::sky::sun_uniforms(sky),
+        _ => None,
+    }
+    .unwrap_or_default();
     Some(EnvLayout {
         images,
         own: asset.layout,
@@ -102,6 +107,8 @@ pub fn declare(g: &mut NodeGraph, scene: &Scene, asset: Option<&EnvAsset>) -> Op
                 asset.layout as f32,
             ],
             params: [f32::from(u8::from(centres)), 0.0, 0.0, 0.0],
+            sun,
+            sun_radiance,
             ..Default::default()
         },
         shade,

@@ -66,7 +66,11 @@ fn main_view(base: &Base) -> View {
 /// What a mirror's own draws bind as set 2: a curved mirror's cube, or a flat mirror's image
 /// and the flag that reads it.
 fn mirror_env(base: &Base, m: &MirrorLayout) -> EnvBinding {
-    let mut uniforms = base.env.map(|e| e.uniforms).unwrap_or_default();
+    // The mirror's image already holds the sun its pre-pass drew: lookups must not add it again.
+    let mut uniforms = base
+        .env
+        .map(|e| e.uniforms.without_sun())
+        .unwrap_or_default();
     let images = match &m.flat {
         None => EnvImages {
             cube: Some(m.color),

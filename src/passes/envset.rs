@@ -26,6 +26,27 @@ pub struct EnvUniforms {
     pub params: [f32; 4],
     /// A flat mirror's pre-pass view-projection (world -> its image).
     pub mirror_view_proj: [[f32; 4]; 4],
+    /// The procedural sky's sun (`env_sun`): xyz the unit direction towards it, w its angular
+    /// radius in radians.
+    pub sun: [f32; 4],
+    /// rgb: `sun_color * sun_intensity`; w: 1 when there is a sun (the ENV_SUN variants).
+    pub sun_radiance: [f32; 4],
+}
+
+impl EnvUniforms {
+    /// Whether lookups through these uniforms add the sun disc.
+    pub fn has_sun(&self) -> bool {
+        self.sun_radiance[3] > 0.5
+    }
+
+    /// These uniforms without the sun: for an image that already holds it (a mirror's pre-pass).
+    pub fn without_sun(self) -> Self {
+        EnvUniforms {
+            sun: [0.0; 4],
+            sun_radiance: [0.0; 4],
+            ..self
+        }
+    }
 }
 
 /// The images a set binds: a slot is empty where nothing reads that layout.
@@ -85,6 +106,8 @@ pub struct EnvSet {
     pub flat_mirror: bool,
     /// The environment's own layout (LAYOUT_*): what a background drawn from this set reads.
     pub own_layout: u32,
+    /// Lookups through this set add the sky's sun disc (the ENV_SUN variants).
+    pub sun: bool,
 }
 
 impl EnvSet {
@@ -105,6 +128,7 @@ impl EnvSet {
             written: Cell::new(false),
             flat_mirror: uniforms.params[1] > 0.5,
             own_layout: uniforms.color[3] as u32,
+            sun: uniforms.has_sun(),
         };
         match set.create_handles(gpu) {
             Ok(()) => Ok(set),
@@ -280,26 +304,36 @@ impl EnvSet {
     }
 }
 
-/// shaders/env_background.frag for an environment of layout `code` (LAYOUT_*).
-pub fn background_frag(code: u32) -> Result<std::sync::Arc<[u8]>> {
+/// shaders/env_background.frag for the environment of `set`: its own layout, and its sun.
+pub fn background_frag(set: &EnvSet) -> Result<std::sync::Arc<[u8]>> {
     specialized(
         "env_background.frag",
         crate::shaders::ENV_BACKGROUND_FRAG_SOURCE,
-        code,
+        set.own_layout,
+        set.sun,
     )
 }
 
-/// shaders/env_convert.frag reading a source of layout `code` (LAYOUT_*).
+/// shaders/env_convert.frag reading a source of layout `code` (LAYOUT_*). A conversion never
+/// adds the sun: the converted map is looked up with the scene's uniforms, which add it.
 pub fn convert_frag(code: u32) -> Result<std::sync::Arc<[u8]>> {
     specialized(
         "env_convert.frag",
         crate::shaders::ENV_CONVERT_FRAG_SOURCE,
         code,
+        false,
     )
 }
 
-fn specialized(name: &'static str, source: &str, code: u32) -> Result<std::sync::Arc<[u8]>> {
-    let defines = [("ENV_LAYOUT", code)].into_iter().collect();
+fn specialized(
+    name: &'static str,
+    source: &str,
+    code: u32,
+    sun: bool,
+) -> Result<std::sync::Arc<[u8]>> {
+    let defines = [("ENV_LAYOUT", code), ("ENV_SUN", u32::from(sun))]
+        .into_iter()
+        .collect();
     crate::shader_compile::compile(name, source, naga::ShaderStage::Fragment, &defines)
 }
 

@@ -317,7 +317,7 @@ impl ShadePass {
                     gpu,
                     "sky",
                     &sky.set,
-                    &crate::passes::envset::background_frag(sky.set.own_layout)?,
+                    &crate::passes::envset::background_frag(&sky.set)?,
                     64,
                     s.color_format,
                     Some((s.depth_format, vk::CompareOp::ALWAYS)),
@@ -805,6 +805,7 @@ fn draw_variant(s: &ShadeSetup, d: &Draw) -> ShadeVariant {
     ShadeVariant {
         one_sided: d.cull_back && keeps_winding,
         footprint: m.footprint,
+        sun: set.is_some_and(|e| e.sun) && (1..=3).contains(&reflect),
         ..ShadeVariant::of(
             &s.frame,
             &m.uniforms,

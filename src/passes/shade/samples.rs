@@ -166,7 +166,7 @@ impl AccumState {
                     gpu,
                     "environment background (accumulated)",
                     env,
-                    &crate::passes::envset::background_frag(env.own_layout)?,
+                    &crate::passes::envset::background_frag(env)?,
                     64,
                     s.color_format,
                     Some((s.depth_format, vk::CompareOp::EQUAL)),

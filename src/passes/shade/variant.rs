@@ -63,6 +63,8 @@ pub struct ShadeVariant {
     /// Footprint filtering of the base and normal maps, at most this many taps (0: the
     /// sampler's own lookups; shaders/common/footprint.glsl).
     pub footprint: u32,
+    /// The reflection lookups add the procedural sky's sun disc (ENV_SUN; fragment only).
+    pub sun: bool,
 }
 
 impl ShadeVariant {
@@ -108,6 +110,7 @@ impl ShadeVariant {
                 || m.mapping[0] != 0.0
                 || m.mapping[1] != 0.0,
             footprint: 0,
+            sun: false,
         }
     }
 
@@ -156,6 +159,7 @@ impl ShadeVariant {
             ("MINUS_BACKGROUND", b(self.minus_background)),
             ("TRANSFORM", b(self.transform)),
             ("FOOTPRINT", self.footprint),
+            ("ENV_SUN", b(self.sun)),
         ]
         .into_iter()
         .collect()
@@ -183,6 +187,7 @@ impl ShadeVariant {
         vd.remove("MINUS_BACKGROUND");
         vd.remove("TRANSFORM");
         vd.remove("SHOW_ST");
+        vd.remove("ENV_SUN");
         // The vertex stage sees the rule only as whether it reads the object-space normal.
         let reads_normal = self.mapping_rule == RULE_ACTUAL_NORMAL;
         vd.insert(
@@ -246,6 +251,7 @@ impl ShadeVariant {
                     minus_background: next(2) == 1,
                     transform: next(2) == 1,
                     footprint: [0, 0, 1, 4, 16][next(5) as usize],
+                    sun: next(2) == 1,
                 }
             })
             .collect()
