@@ -72,6 +72,93 @@ fn filter_is_bit_exact_against_the_cpu_convolution() {
     }
 }
 
+/// A background of `bg` with a black unlit quad over the middle, in `color`, filtered by
+/// `filter` (a `[filter]` section).
+fn filtered_block(color: &str, bg: f32, filter: &str) -> (Scene, Scene) {
+    let text = |f: &str| {
+        format!(
+            r#"
+[output]
+width = 32
+height = 24
+color = "{color}"
+background = [{bg:e}, {bg:e}, {bg:e}]
+[camera]
+position = [0.0, 0.0, 3.0]
+look_at = [0.0, 0.0, 0.0]
+[[materials]]
+name = "black"
+shading = "unlit"
+color = [0.0, 0.0, 0.0]
+[[objects]]
+mesh = "quad"
+material = "black"
+scale = 0.5
+{f}
+"#
+        )
+    };
+    (scene_from_str(&text("")), scene_from_str(&text(filter)))
+}
+
+/// Hard case: a kernel with negative weights over values near f32's largest. The taps of
+/// [-5 at the left, 5 at the centre] over a background of 1e38 are +5e38 and -5e38: +Inf and
+/// -Inf in f32, whose sum is NaN. The taps read the image clamped to +-bound (f32::MAX over
+/// twice the weights' absolute sum), so every pixel is finite, the flat background filters to
+/// 0 as it should, and the GPU still matches the CPU convolution bit for bit.
+#[test]
+fn filter_of_huge_values_never_meets_inf_minus_inf() {
+    let (plain, filtered) = filtered_block(
+        "rgba32f",
+        1e38,
+        "[filter]\nsize = 3\nweights = [0, 0, 0, -5, 5, 0, 0, 0, 0]\n",
+    );
+    let src = render(&plain);
+    assert!(
+        src.pixels.iter().any(|p| p[0] == 1e38),
+        "the background is 1e38"
+    );
+    let got = render(&filtered);
+    assert!(
+        got.pixels.iter().flatten().all(|v| v.is_finite()),
+        "a non-finite pixel"
+    );
+    // Far from the quad the background is flat: -5 b + 5 b = 0 exactly.
+    assert_eq!(got.pixels[0][0], 0.0);
+    let want = convolve_f32(
+        filtered.filter.as_ref().unwrap(),
+        src.width,
+        src.height,
+        &src.pixels,
+    );
+    let differ = got
+        .pixels
+        .iter()
+        .zip(&want)
+        .filter(|(g, w)| (0..4).any(|c| g[c].to_bits() != w[c].to_bits()))
+        .count();
+    assert_eq!(differ, 0, "pixels that differ from the CPU convolution");
+}
+
+/// Hard case: a sharpen over a half-float image at its top (a background of 60000, as an HDR
+/// sun stored at 65504 is): next to the black quad the sum is 5 x 60000 - 3 x 60000 = 120000,
+/// past half's largest finite value. Vulkan lets a conversion to a 16-bit float attachment
+/// round that to Inf; lavapipe saturates it, so on lavapipe this holds without the resolve's
+/// clamp too (tried): the clamp to the output's range makes it hold on every driver, and this
+/// checks that it leaves the flat background at 60000 and saturates at exactly 65504.
+#[test]
+fn sharpened_half_float_image_saturates_instead_of_inf() {
+    let (_, filtered) = filtered_block("rgba16f", 60000.0, "[filter]\nkernel = \"sharpen\"\n");
+    let got = render(&filtered);
+    assert!(
+        got.pixels.iter().flatten().all(|v| v.is_finite()),
+        "a non-finite pixel"
+    );
+    assert_eq!(got.pixels[0][0], 60000.0, "the flat background");
+    let top = got.pixels.iter().filter(|p| p[0] == 65504.0).count();
+    assert!(top > 8, "{top} pixels saturate at 65504 around the quad");
+}
+
 #[test]
 fn filter_is_a_pass_of_its_own_in_the_graph() {
     let scene = simple_with("[filter]\nkernel = \"gauss5\"\n");

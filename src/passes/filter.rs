@@ -25,6 +25,8 @@ struct TapPush {
     weight: f32,
     alpha_only: i32,
     offset: [i32; 2],
+    /// Texels are clamped to +-bound before the multiply (`ImageFilter::bound`).
+    bound: f32,
 }
 
 /// Declare the filter of `source` (the shaded image): clear, the taps, RETURN into a new
@@ -127,17 +129,20 @@ impl Pass for FilterPass {
             );
             dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
         };
+        let bound = crate::scene::image_filter::bound(&self.taps);
         for t in &self.taps {
             draw(TapPush {
                 weight: t.weight,
                 alpha_only: 0,
                 offset: [t.dx, t.dy],
+                bound,
             });
         }
         draw(TapPush {
             weight: 0.0,
             alpha_only: 1,
             offset: [0, 0],
+            bound,
         });
         unsafe { dev.cmd_end_rendering(ctx.cmd) };
         Ok(())

@@ -3,7 +3,9 @@
 //! refinement step resolves a sum that started at all samples x background (the samples
 //! add their colour less it) but holds only the first `end`: it takes the background of the
 //! samples still to come back out first (`less`; zero elsewhere, which leaves the sum's bits
-//! as they are).
+//! as they are). The result is clamped to the output format's finite range ([`limit`]), which
+//! changes nothing for a mean of shaded samples but keeps a filter's or a composite's sum
+//! past 65504 from becoming Inf in a half-float output.
 
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
@@ -18,7 +20,20 @@ pub struct ResolvePass {
     pub output: ImageId,
     pub scale: f32,
     pub less: [f32; 4],
+    /// The output format's largest finite value.
+    pub limit: f32,
     pipeline: FullscreenPipeline,
+}
+
+/// The largest finite value `format` stores: 65504 for 16-bit floats, f32::MAX otherwise
+/// (normalized formats clamp to [0, 1] as they store).
+pub fn limit(format: vk::Format) -> f32 {
+    match format {
+        vk::Format::R16G16B16A16_SFLOAT | vk::Format::R16_SFLOAT | vk::Format::R16G16_SFLOAT => {
+            65504.0
+        }
+        _ => f32::MAX,
+    }
 }
 
 impl ResolvePass {
@@ -56,13 +71,14 @@ impl ResolvePass {
             output_format,
             None,
             None,
-            32,
+            48,
         )?;
         Ok(ResolvePass {
             accum,
             output,
             scale,
             less,
+            limit: limit(output_format),
             pipeline,
         })
     }
@@ -71,7 +87,7 @@ impl ResolvePass {
 impl Pass for ResolvePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         // Every pixel is written: the old contents need not be loaded.
-        let push = [[self.scale; 4], self.less];
+        let push = [[self.scale; 4], self.less, [self.limit; 4]];
         self.pipeline.draw(
             ctx,
             &[self.accum],

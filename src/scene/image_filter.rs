@@ -59,10 +59,19 @@ impl ImageFilter {
     }
 }
 
+/// What each source texel is clamped to (+-) before its tap's multiply: f32::MAX / (2 sum |w|),
+/// so no product or partial sum of the taps can overflow, and a kernel with negative weights
+/// never adds +Inf and -Inf (NaN). At least 7.5e35 for the largest kernel of unit weights:
+/// real content never reaches it, so the clamp changes no bit of a real image.
+pub fn bound(taps: &[Tap]) -> f32 {
+    let sum: f64 = taps.iter().map(|t| f64::from(t.weight.abs())).sum();
+    (f64::from(f32::MAX) / (2.0 * sum.max(1.0))) as f32
+}
+
 /// The CPU reference, in f32 with the GPU's order: per pixel, start from 0 and add
-/// `weight * source` of each tap in [`ImageFilter::taps`]'s order (clamp to edge); the alpha
-/// is the pixel's own. Each product and sum rounds as one f32 operation, as the shader's
-/// multiply and the blend's add do.
+/// `weight * source` of each tap in [`ImageFilter::taps`]'s order (clamp to edge), each
+/// source value first clamped to +-[`bound`]; the alpha is the pixel's own. Each product and
+/// sum rounds as one f32 operation, as the shader's multiply and the blend's add do.
 pub fn convolve_f32(
     filter: &ImageFilter,
     width: u32,
@@ -70,6 +79,7 @@ pub fn convolve_f32(
     src: &[[f32; 4]],
 ) -> Vec<[f32; 4]> {
     let taps = filter.taps();
+    let b = bound(&taps);
     let (w, h) = (width as i32, height as i32);
     let mut out = Vec::with_capacity(src.len());
     for y in 0..h {
@@ -80,7 +90,7 @@ pub fn convolve_f32(
                 let sy = (y + t.dy).clamp(0, h - 1);
                 let p = src[(sy * w + sx) as usize];
                 for c in 0..3 {
-                    acc[c] += t.weight * p[c];
+                    acc[c] += t.weight * p[c].clamp(-b, b);
                 }
             }
             // The alpha draw adds rgb 0 and the pixel's alpha to an alpha of 0.
