@@ -249,6 +249,13 @@ struct BenchCmd {
 impl BenchCmd {
     /// The study the flags ask for, or the frame bench.
     fn run(self) -> anyhow::Result<u8> {
+        for (flag, path) in [
+            ("--json", &self.json),
+            ("--csv", &self.csv),
+            ("--trace", &self.trace),
+        ] {
+            specula::cli::refuse_scene_as_output(flag, path.as_deref())?;
+        }
         let args = bench::BenchArgs {
             scene: self.scene,
             filters: self.filters,

@@ -159,6 +159,59 @@ fn sharpened_half_float_image_saturates_instead_of_inf() {
     assert!(top > 8, "{top} pixels saturate at 65504 around the quad");
 }
 
+/// `specula graph` of a `[[composite]]` scene shows the frame `render` runs for it: the
+/// renders uploaded, the glAccum steps and RETURN, with no shading of its own (each render is
+/// a frame of its own, made once before; the table names them).
+#[test]
+fn graph_of_a_composite_scene_is_its_combining_frame() {
+    let scene = manifest().join("scenes/composite.toml");
+    let (code, json, err) = specula(&["graph", path_str(&scene), "--json"], &[]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let passes: Vec<(&str, &str, bool)> = v["passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            (
+                p["name"].as_str().unwrap(),
+                p["kind"].as_str().unwrap(),
+                p["culled"].as_bool().unwrap(),
+            )
+        })
+        .collect();
+    let live: Vec<&str> = passes.iter().filter(|p| !p.2).map(|p| p.0).collect();
+    assert_eq!(
+        live,
+        [
+            "upload render 0",
+            "upload render 1",
+            "upload render 2",
+            "accum load",
+            "accum",
+            "accum",
+            "resolve",
+            "output color"
+        ],
+        "{passes:?}"
+    );
+    // The first step LOADs, so the clear is culled: nothing reads what it writes.
+    assert!(
+        passes.contains(&("accum clear", "accumulate", true)),
+        "{passes:?}"
+    );
+    let (code, table, err) = specula(&["graph", path_str(&scene)], &[]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        table
+            .lines()
+            .filter(|l| l.trim_start().starts_with("render "))
+            .count(),
+        3,
+        "{table}"
+    );
+}
+
 #[test]
 fn filter_is_a_pass_of_its_own_in_the_graph() {
     let scene = simple_with("[filter]\nkernel = \"gauss5\"\n");

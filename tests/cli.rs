@@ -32,6 +32,30 @@ fn no_driver_is_one_line_and_exit_2() {
     assert!(!out.exists());
 }
 
+/// `--json` takes an optional file, so `graph --json scene.toml` reads the scene as the JSON's
+/// destination: it used to replace the scene with JSON. A text output named `.toml` is refused
+/// (one line naming the flag and file, exit 2) and the file is left as it was.
+#[test]
+fn a_scene_file_is_never_overwritten_by_a_text_output() {
+    let dir = out_dir("scene_as_output");
+    let scene = dir.join("keep.toml");
+    let text = std::fs::read_to_string(manifest().join("scenes/simple.toml")).unwrap();
+    std::fs::write(&scene, &text).unwrap();
+    for args in [
+        vec!["graph", "--json", path_str(&scene)],
+        vec!["graph", "--dot", path_str(&scene)],
+        vec!["bench", "--json", path_str(&scene)],
+        vec!["bench", "--csv", path_str(&scene)],
+        vec!["bench", "--trace", path_str(&scene)],
+    ] {
+        let (code, _, err) = specula(&args, &[]);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(args[1]) && err.contains("keep.toml"), "{err}");
+        assert_eq!(std::fs::read_to_string(&scene).unwrap(), text, "{args:?}");
+    }
+}
+
 #[test]
 fn graph_json_and_dot() {
     let (code, json, err) = specula(&["graph", "--json"], &[]);

@@ -11,9 +11,30 @@ pub fn graph(
     json: Option<Option<PathBuf>>,
     overrides: &SceneOverrides,
 ) -> Result<u8> {
+    super::refuse_scene_as_output("--dot", dot.as_ref().and_then(|d| d.as_deref()))?;
+    super::refuse_scene_as_output("--json", json.as_ref().and_then(|j| j.as_deref()))?;
     let scene = load_scene_with(scene_path, overrides)?;
     let assets = assets::load(&scene)?;
-    let layout = frame::describe(&scene, &assets);
+    // A `[[composite]]` scene's frame is the one that combines its renders; each render is a
+    // frame of its own, made once before it (as uploads are). Their texels do not change the
+    // graph, so none are made here.
+    let composite: Vec<(usize, frame::FrameLayout)> = scene
+        .composite
+        .iter()
+        .enumerate()
+        .filter_map(|(i, step)| step.scene.as_ref().map(|s| (i, s)))
+        .map(|(i, s)| Ok((i, frame::describe(s, &assets::load(s)?))))
+        .collect::<Result<_>>()?;
+    let layout = if scene.composite.is_empty() {
+        frame::describe(&scene, &assets)
+    } else {
+        let renders = scene
+            .composite
+            .iter()
+            .map(|step| step.scene.as_ref().map(|_| Vec::new()))
+            .collect();
+        frame::composite::describe(&scene, renders)
+    };
     let plan = graph::compile(&layout.desc)?;
     let mut printed = false;
     if let Some(d) = &dot {
@@ -28,6 +49,10 @@ pub fn graph(
         printed = true;
     }
     if !printed {
+        for (step, render) in &composite {
+            let passes = graph::compile(&render.desc)?.order.len();
+            println!("    render {step}: composite step {step}'s scene, a frame of {passes} passes made once before this one");
+        }
         for (i, pid) in plan.order.iter().enumerate() {
             let p = layout.desc.pass(*pid);
             println!(

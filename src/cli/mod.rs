@@ -118,6 +118,22 @@ pub fn validation_status(gpu: &Gpu) -> u8 {
 }
 
 /// `text` into `dest`, or on standard output.
+/// A text output (`--json`, `--dot`, `--csv`, `--trace`) must not name a scene file: with an
+/// optional value, `graph --json scene.toml` reads the scene as the output's name, and the
+/// JSON would replace the scene. One line, exit 2, nothing written.
+pub fn refuse_scene_as_output(flag: &str, path: Option<&Path>) -> Result<()> {
+    match path {
+        Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml")) => {
+            Err(InputError(format!(
+                "{flag} {}: would overwrite a scene file; give the scene first (SCENE {flag} [FILE])",
+                p.display()
+            ))
+            .into())
+        }
+        _ => Ok(()),
+    }
+}
+
 pub fn write_or_print(dest: &Option<PathBuf>, text: &str) -> Result<()> {
     match dest {
         Some(p) => image_io::write_bytes_atomic(p, text.as_bytes())
