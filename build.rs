@@ -8,6 +8,11 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+// The translation itself, shared with the run-time compiler of specialized shaders.
+#[path = "src/naga_spirv.rs"]
+mod naga_spirv;
+use naga_spirv::Error;
+
 /// One line of the expanded source: which file and line it came from.
 struct Origin {
     file: PathBuf,
@@ -108,47 +113,27 @@ fn compile(
     let mut source = String::new();
     let mut map = Vec::new();
     expand(path, &mut source, &mut map, 0)?;
-    let mut options = naga::front::glsl::Options::from(stage);
-    options.defines = defines.iter().cloned().collect();
-    let module = naga::front::glsl::Frontend::default()
-        .parse(&options, &source)
-        .map_err(|errors| {
-            let mut msg = String::new();
-            for e in &errors.errors {
-                let at = e
-                    .location(&source)
-                    .map(|l| locate(&map, l.line_number as usize))
-                    .unwrap_or_else(|| path.display().to_string());
-                let _ = writeln!(msg, "{at}: error: {}", e.kind);
+    naga_spirv::translate(&source, stage, defines.iter().cloned()).map_err(|e| {
+        let at = |line: Option<naga::SourceLocation>| {
+            line.map(|l| locate(&map, l.line_number as usize))
+                .unwrap_or_else(|| path.display().to_string())
+        };
+        match e {
+            Error::Parse(errors) => {
+                let mut msg = String::new();
+                for e in &errors.errors {
+                    let _ = writeln!(msg, "{}: error: {}", at(e.location(&source)), e.kind);
+                }
+                msg
             }
-            msg
-        })?;
-
-    let info = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::all(),
-    )
-    .validate(&module)
-    .map_err(|e| {
-        let at = e
-            .location(&source)
-            .map(|l| locate(&map, l.line_number as usize))
-            .unwrap_or_else(|| path.display().to_string());
-        format!("{at}: validation error: {}", e.emit_to_string(&source))
-    })?;
-
-    let options = naga::back::spv::Options {
-        lang_version: (1, 3),
-        // Empty flags: the default ADJUST_COORDINATE_SPACE flips y for another API's clip space.
-        flags: naga::back::spv::WriterFlags::empty(),
-        ..Default::default()
-    };
-    let pipeline = naga::back::spv::PipelineOptions {
-        shader_stage: stage,
-        entry_point: "main".into(),
-    };
-    naga::back::spv::write_vec(&module, &info, &options, Some(&pipeline))
-        .map_err(|e| format!("{}: SPIR-V output error: {e}", path.display()))
+            Error::Validate(e) => format!(
+                "{}: validation error: {}",
+                at(e.location(&source)),
+                e.emit_to_string(&source)
+            ),
+            Error::Write(e) => format!("{}: SPIR-V output error: {e}", path.display()),
+        }
+    })
 }
 
 fn main() {

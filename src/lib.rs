@@ -22,6 +22,7 @@ pub mod image_io;
 pub mod ktx;
 pub mod metrics;
 pub mod mirror;
+pub mod naga_spirv;
 pub mod node;
 pub mod panic_guard;
 pub mod passes;

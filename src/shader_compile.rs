@@ -2,6 +2,7 @@
 //! SPIR-V module per set of defines, translated by naga the first time a pipeline asks for it
 //! and kept for the life of the process.
 
+use crate::naga_spirv::Error;
 use anyhow::{anyhow, Result};
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -39,7 +40,7 @@ pub fn compile(
     Ok(spv)
 }
 
-/// naga's GLSL front end, validator and SPIR-V back end, as build.rs runs them.
+/// naga's translation (`naga_spirv`, as build.rs runs it), its errors naming the variant.
 fn translate(
     name: &str,
     source: &str,
@@ -50,31 +51,11 @@ fn translate(
         let d: Vec<String> = defines.iter().map(|(k, v)| format!("{k}={v}")).collect();
         format!("{name} [{}]", d.join(" "))
     };
-    let mut options = naga::front::glsl::Options::from(stage);
-    options.defines = defines
-        .iter()
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect();
-    let module = naga::front::glsl::Frontend::default()
-        .parse(&options, source)
-        .map_err(|e| anyhow!("{}: {}", what(), e.emit_to_string(source)))?;
-    let info = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::all(),
-    )
-    .validate(&module)
-    .map_err(|e| anyhow!("{}: {}", what(), e.emit_to_string(source)))?;
-    let options = naga::back::spv::Options {
-        lang_version: (1, 3),
-        // Empty flags: the default ADJUST_COORDINATE_SPACE flips y for another API's clip space.
-        flags: naga::back::spv::WriterFlags::empty(),
-        ..Default::default()
-    };
-    let pipeline = naga::back::spv::PipelineOptions {
-        shader_stage: stage,
-        entry_point: "main".into(),
-    };
-    let words = naga::back::spv::write_vec(&module, &info, &options, Some(&pipeline))
-        .map_err(|e| anyhow!("{}: SPIR-V output: {e}", what()))?;
+    let defines = defines.iter().map(|(k, v)| (k.to_string(), v.to_string()));
+    let words = crate::naga_spirv::translate(source, stage, defines).map_err(|e| match e {
+        Error::Parse(e) => anyhow!("{}: {}", what(), e.emit_to_string(source)),
+        Error::Validate(e) => anyhow!("{}: {}", what(), e.emit_to_string(source)),
+        Error::Write(e) => anyhow!("{}: SPIR-V output: {e}", what()),
+    })?;
     Ok(words.iter().flat_map(|w| w.to_le_bytes()).collect())
 }
