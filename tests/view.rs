@@ -106,6 +106,50 @@ fn screenshot_matches_render() {
     assert!(stats.mean_flip < 0.02, "mean FLIP {}", stats.mean_flip);
 }
 
+/// The built-in showcase, shrunk: its glass pane makes the samples sum by add passes (a
+/// sample image of their own), which take no sample range, so each refinement step renders
+/// all its samples again. The view used to ask for a range anyway and stopped on an internal
+/// error; now it matches `render`.
+#[test]
+fn translucent_accumulated_scene_views_like_render() {
+    let Some(x) = Xvfb::start() else { return };
+    let dir = out_dir("view-translucent");
+    let (shot, rendered) = (dir.join("view.png"), dir.join("render.png"));
+    let _ = std::fs::remove_file(&shot);
+    let scene = dir.join("showcase.toml");
+    let text = std::fs::read_to_string(manifest().join("scenes/showcase.toml"))
+        .unwrap()
+        .replace("width = 1280\nheight = 720", "width = 320\nheight = 180");
+    assert!(text.contains("opacity = 0.45") && text.contains("samples = 4"));
+    std::fs::write(&scene, text).unwrap();
+    let out = view(
+        &x,
+        &[
+            path_str(&scene),
+            "--validate",
+            "--screenshot",
+            path_str(&shot),
+        ],
+    )
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    no_validation_messages(&err);
+    let (code, _, err) = specula(
+        &["render", path_str(&scene), "-o", path_str(&rendered)],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    let a = specula::image_io::load_linear(&shot).unwrap();
+    let b = specula::image_io::load_linear(&rendered).unwrap();
+    assert_eq!((a.width, a.height), (320, 180));
+    assert!(
+        a.pixels == b.pixels,
+        "the view's picture differs from render's"
+    );
+}
+
 fn scene_text(color: &str) -> String {
     format!(
         "[output]\nwidth = 160\nheight = 90\nbackground = [0.0, 0.0, 0.0]\n\n\
@@ -686,5 +730,121 @@ mesh = "sphere"
         steps[1].pixels == full.pixels,
         "step 2..4 differs from render's four samples"
     );
+    assert_clean(&gpu);
+}
+
+/// The view's refinement frame: one frame with a slot per sample of the largest step, its
+/// window moved for each step after the first (`RenderOptions::sample_window`), must show
+/// what a frame built afresh for each step shows (the path it replaces), bit for bit, at every
+/// step of 1, 2, 4, 8 of 8 samples under a folded background; the last is `render`'s picture.
+/// Run again with a window that draws nothing, it shows the kept samples unchanged.
+#[test]
+fn one_refinement_frame_moved_by_its_window_shows_every_step() {
+    use specula::features::{RenderOptions, SharedWindow};
+    use specula::graph::execute::Bindings;
+    use specula::render::Renderer;
+    let scene = scene_from_str(
+        r#"
+[output]
+width = 96
+height = 64
+color = "rgba32f"
+background = [0.2, 0.3, 0.8]
+samples = 8
+antialias = true
+[camera]
+position = [0.0, 0.5, 4.0]
+look_at = [0.0, 0.0, 0.0]
+[[lights]]
+kind = "directional"
+direction = [-0.3, -1.0, -0.5]
+[[objects]]
+mesh = "sphere"
+[[objects]]
+mesh = "torus"
+translate = [0.8, 0.0, -1.0]
+"#,
+    );
+    let assets = specula::assets::load(&scene).unwrap();
+    let gpu = gpu();
+    let full = {
+        let r = Renderer::with_options(&gpu, &scene, &assets, RenderOptions::default()).unwrap();
+        r.run().unwrap();
+        r.read_output().unwrap()
+    };
+    let build = |range: std::ops::Range<u32>, window: Option<SharedWindow>| {
+        let options = RenderOptions {
+            sample_range: Some(range),
+            sample_window: window,
+            ..Default::default()
+        };
+        Renderer::with_options(&gpu, &scene, &assets, options).unwrap()
+    };
+    // One kept accumulation image per path, made for the first frame's usage.
+    let mut kept: Vec<specula::vk::GpuImage> = Vec::new();
+    let run = |r: &Renderer, which: usize, kept: &mut Vec<specula::vk::GpuImage>| {
+        let id = r.layout.accum.expect("an accumulation image");
+        let mut usage = r.plan().images[id.0 as usize].usage;
+        if let Some((_, plan)) = r.steady() {
+            usage |= plan.images[id.0 as usize].usage;
+        }
+        if kept.len() <= which {
+            let d = r.desc().image(id);
+            let info = ash::vk::ImageCreateInfo::default()
+                .image_type(ash::vk::ImageType::TYPE_2D)
+                .format(d.format)
+                .extent(ash::vk::Extent3D {
+                    width: d.width,
+                    height: d.height,
+                    depth: 1,
+                })
+                .mip_levels(1)
+                .array_layers(1)
+                .samples(ash::vk::SampleCountFlags::TYPE_1)
+                .tiling(ash::vk::ImageTiling::OPTIMAL)
+                .usage(usage)
+                .initial_layout(ash::vk::ImageLayout::UNDEFINED);
+            kept.push(gpu.create_image(&info, "kept accumulation").unwrap());
+        }
+        r.run_bound(&Bindings {
+            images: &[(id, kept[which].handle, usage)],
+            wait: None,
+            signal: None,
+        })
+        .unwrap();
+        r.read_output().unwrap()
+    };
+    // Both paths start with the same first frame (samples 0..1 clear the sum), one frame run
+    // onto each path's image. (Bound to a new image, an external image's old view goes: the
+    // resolve's descriptor set, written once, read the destroyed view and crashed lavapipe.)
+    let first = build(0..1, None);
+    assert!(run(&first, 0, &mut kept).pixels == run(&first, 1, &mut kept).pixels);
+    let window = SharedWindow::default();
+    // The largest step of 1, 2, 4, 8 after the first is 4 samples: slots 1..5.
+    let moved = build(1..5, Some(window.clone()));
+    let mut done = 1;
+    for n in [2, 4, 8] {
+        let afresh = run(&build(done..n, None), 0, &mut kept);
+        window.0.set(done - 1, n);
+        let windowed = run(&moved, 1, &mut kept);
+        assert!(
+            windowed.pixels == afresh.pixels,
+            "step {done}..{n}: the moved frame differs from one built for the step"
+        );
+        done = n;
+    }
+    assert!(
+        moved.read_output().unwrap().pixels == full.pixels,
+        "8 samples against render"
+    );
+    // A window past every slot adds nothing: the same picture again.
+    window.0.set(done - 1, done);
+    assert!(
+        run(&moved, 1, &mut kept).pixels == full.pixels,
+        "shown again"
+    );
+    for image in kept {
+        gpu.destroy_image(image);
+    }
     assert_clean(&gpu);
 }

@@ -67,6 +67,7 @@ pub fn describe(scene: &Scene, renders: Vec<Option<Vec<u8>>>) -> FrameLayout {
         output: color,
         scale: ret,
         less: [0.0; 4],
+        refine: None,
     });
     // Read back in bands like the frame's own output (frame::memory::READBACK_BAND_BYTES).
     g.add(Output {

@@ -12,7 +12,7 @@ use crate::passes::depth::SampleDepth;
 use crate::passes::envset::{EnvBinding, EnvImages};
 use crate::passes::oit::{OitComposite, OitImages};
 use crate::passes::oit_sample::OitSample;
-use crate::passes::resolve::Resolve;
+use crate::passes::resolve::{Refine, Resolve};
 use crate::passes::shade::{DrawFilter, ShadeNode, ShadeOutput, ShadeView, Targets};
 use std::rc::Rc;
 
@@ -165,6 +165,10 @@ fn declare_samples(
         !(pingpong && range.is_some()),
         "a sample range adds onto a blending accumulation image"
     );
+    assert!(
+        range.is_some() || base.features.options.sample_window.is_none(),
+        "a sample window moves a sample range"
+    );
     let mut image = |name: &str| {
         g.desc
             .add_image(ImageDesc::transient(name, ACCUM_FORMAT, w, h))
@@ -209,12 +213,15 @@ fn declare_samples(
     // Without a pre-pass (the painter's order, src/visibility.rs) each sample clears and
     // writes its own depth, stored only for the sample's OIT pass.
     let pre_pass = base.features.sample_order.is_none();
+    // A refinement frame's window moves its sample passes between runs (the view's steps).
+    let window = base.features.options.sample_window.clone();
     for sample in range.start as usize..range.end as usize {
         if pre_pass {
             g.add(SampleDepth {
                 sample,
                 view: view.clone(),
                 alpha_tested: base.features.alpha_tested,
+                window: window.clone(),
             });
         }
         g.add(Sample {
@@ -223,12 +230,16 @@ fn declare_samples(
             pre_pass,
             keep_depth: weighted,
             view: view.clone(),
+            window: window.clone(),
         });
         if let Some((images, v)) = &oit {
+            // Weighted OIT draws translucent objects: that frame sums by add passes, which
+            // take no window (asserted above).
             g.add(OitSample {
                 sample,
                 images: *images,
                 view: v.clone(),
+                window: None,
             });
             g.add(OitComposite {
                 images: *images,
@@ -256,11 +267,20 @@ fn declare_samples(
         true => [bg[0] * to_come, bg[1] * to_come, bg[2] * to_come, to_come],
         false => [0.0; 4],
     };
+    let refine = window.map(|window| Refine {
+        window,
+        total: base.features.samples,
+        background: match folds {
+            true => [bg[0], bg[1], bg[2], 1.0],
+            false => [0.0; 4],
+        },
+    });
     g.add(Resolve {
         sum,
         output: base.color,
         scale: 1.0 / range.end as f32,
         less,
+        refine,
     });
     accum
 }

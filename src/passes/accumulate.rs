@@ -9,6 +9,7 @@
 //!   the building block: ACCUM (acc += s src), LOAD (acc = s src), MULT (acc *= s) and
 //!   ADD (acc += v); RETURN is the resolve (src/passes/resolve.rs).
 
+use crate::features::{SampleSlot, SharedWindow};
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
 use crate::node::{BuildCtx, Node, NodeGraph, Prepared};
@@ -220,11 +221,13 @@ pub struct Sample {
     /// Without the pre-pass: store the depth for a later pass (the sample's OIT).
     pub keep_depth: bool,
     pub view: Rc<ShadeView>,
+    /// Moves the sample between runs (`RenderOptions::sample_window`).
+    pub window: Option<SharedWindow>,
 }
 
 pub struct SamplePass {
     shade: Rc<ShadePass>,
-    sample: usize,
+    sample: SampleSlot,
     keep_depth: bool,
 }
 
@@ -276,7 +279,10 @@ impl Node for Sample {
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         Ok(Box::new(SamplePass {
             shade: accumulating(ctx, &self.view)?,
-            sample: self.sample,
+            sample: SampleSlot {
+                slot: self.sample,
+                window: self.window.clone(),
+            },
             keep_depth: self.keep_depth,
         }))
     }
@@ -284,8 +290,11 @@ impl Node for Sample {
 
 impl Pass for SamplePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
+        let Some(sample) = self.sample.sample() else {
+            return Ok(()); // past the window's end this run
+        };
         self.shade
-            .record_sample(ctx, self.sample, self.sample == 0, self.keep_depth)
+            .record_sample(ctx, sample, sample == 0, self.keep_depth)
     }
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {
@@ -468,6 +477,7 @@ pub fn run_ops(
         output: out,
         scale: ret_scale,
         less: [0.0; 4],
+        refine: None,
     });
     g.add(crate::passes::output::Output {
         image: out,

@@ -2,6 +2,7 @@
 //! time into the depth image, so the sample's shading (src/passes/accumulate.rs) adds only
 //! the front-most fragment of each pixel (EQUAL test).
 
+use crate::features::{SampleSlot, SharedWindow};
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageUse, PassDesc, PassKind, Subresource};
 use crate::node::{BuildCtx, Node};
@@ -17,11 +18,13 @@ pub struct SampleDepth {
     pub view: Rc<ShadeView>,
     /// Some draw alpha-tests (a glTF MASK material): the pass samples the view's textures.
     pub alpha_tested: bool,
+    /// Moves the sample between runs (`RenderOptions::sample_window`).
+    pub window: Option<SharedWindow>,
 }
 
 pub struct DepthPass {
     shade: Rc<ShadePass>,
-    sample: usize,
+    sample: SampleSlot,
 }
 
 impl Node for SampleDepth {
@@ -50,14 +53,20 @@ impl Node for SampleDepth {
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         Ok(Box::new(DepthPass {
             shade: accumulating(ctx, &self.view)?,
-            sample: self.sample,
+            sample: SampleSlot {
+                slot: self.sample,
+                window: self.window.clone(),
+            },
         }))
     }
 }
 
 impl Pass for DepthPass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        self.shade.record_depth(ctx, self.sample)
+        match self.sample.sample() {
+            Some(sample) => self.shade.record_depth(ctx, sample),
+            None => Ok(()), // past the window's end this run
+        }
     }
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {

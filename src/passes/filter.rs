@@ -53,6 +53,7 @@ pub fn declare(g: &mut NodeGraph, filter: &ImageFilter, source: ImageId) -> Imag
         output: out,
         scale: 1.0,
         less: [0.0; 4],
+        refine: None,
     });
     out
 }

@@ -9,7 +9,7 @@ use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
 use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
-use std::cell::Cell;
+use std::cell::RefCell;
 
 /// A fullscreen-triangle pipeline reading one texture (texelFetch) into one colour target.
 pub struct FullscreenPipeline {
@@ -21,7 +21,9 @@ pub struct FullscreenPipeline {
     sampler: vk::Sampler,
     /// How many images the set holds (bindings 0..sources).
     sources: u32,
-    written: Cell<bool>,
+    /// The views the set holds: written again when a source's view changes (an external
+    /// image bound to another handle gets a new view, and its old one is destroyed).
+    written: RefCell<Vec<vk::ImageView>>,
 }
 
 impl FullscreenPipeline {
@@ -134,7 +136,7 @@ impl FullscreenPipeline {
             set,
             sampler,
             sources,
-            written: Cell::new(false),
+            written: RefCell::new(Vec::new()),
         })
     }
 
@@ -153,17 +155,21 @@ impl FullscreenPipeline {
             self.sources as usize,
             "one image per binding"
         );
-        if !self.written.get() {
-            let images = sources
+        let views = sources
+            .iter()
+            .map(|&s| ctx.sampled_view(s))
+            .collect::<Result<Vec<_>>>()?;
+        if *self.written.borrow() != views {
+            let images: Vec<_> = views
                 .iter()
-                .map(|&s| {
-                    Ok([vk::DescriptorImageInfo {
+                .map(|&v| {
+                    [vk::DescriptorImageInfo {
                         sampler: vk::Sampler::null(),
-                        image_view: ctx.sampled_view(s)?,
+                        image_view: v,
                         image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    }])
+                    }]
                 })
-                .collect::<Result<Vec<_>>>()?;
+                .collect();
             let sampler = [vk::DescriptorImageInfo {
                 sampler: self.sampler,
                 image_view: vk::ImageView::null(),
@@ -187,8 +193,9 @@ impl FullscreenPipeline {
                     .descriptor_type(vk::DescriptorType::SAMPLER)
                     .image_info(&sampler),
             );
+            // The last run that read the set has finished (each run waits for its fence).
             unsafe { dev.update_descriptor_sets(&writes, &[]) };
-            self.written.set(true);
+            *self.written.borrow_mut() = views;
         }
         let extent = ctx.extent(target, 0);
         let color = [vk::RenderingAttachmentInfo::default()

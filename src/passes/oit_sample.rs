@@ -1,6 +1,7 @@
 //! Accumulation sample N's weighted blended OIT accumulation (`passes::oit`): the shared
 //! accumulating shading pass draws the sample's translucent objects into the OIT targets.
 
+use crate::features::{SampleSlot, SharedWindow};
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{FrameDesc, PassDesc};
 use crate::node::{BuildCtx, Node};
@@ -17,11 +18,13 @@ pub struct OitSample {
     pub sample: usize,
     pub images: OitImages,
     pub view: std::rc::Rc<crate::passes::shade::ShadeView>,
+    /// Moves the sample between runs (`RenderOptions::sample_window`).
+    pub window: Option<SharedWindow>,
 }
 
 struct OitSamplePass {
     shade: std::rc::Rc<crate::passes::shade::ShadePass>,
-    sample: usize,
+    sample: SampleSlot,
 }
 
 impl Node for OitSample {
@@ -35,14 +38,20 @@ impl Node for OitSample {
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         Ok(Box::new(OitSamplePass {
             shade: crate::passes::shade::node::accumulating(ctx, &self.view)?,
-            sample: self.sample,
+            sample: SampleSlot {
+                slot: self.sample,
+                window: self.window.clone(),
+            },
         }))
     }
 }
 
 impl Pass for OitSamplePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        self.shade.record_view(ctx, Some(self.sample))
+        match self.sample.sample() {
+            Some(sample) => self.shade.record_view(ctx, Some(sample)),
+            None => Ok(()), // past the window's end this run
+        }
     }
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {

@@ -7,6 +7,7 @@
 //! changes nothing for a mean of shaded samples but keeps a filter's or a composite's sum
 //! past 65504 from becoming Inf in a half-float output.
 
+use crate::features::SharedWindow;
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
 use crate::node::{BuildCtx, Node};
@@ -15,11 +16,33 @@ use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
 
+/// A refinement frame's resolve (`RenderOptions::sample_window`): each run divides the sum of
+/// the window's first `end` samples by `end`; where the sum started at `total` x `background`
+/// (folded), the `total - end` samples still to come take theirs back out.
+#[derive(Clone, Debug)]
+pub struct Refine {
+    pub window: SharedWindow,
+    pub total: u32,
+    /// The background folded into the sum per sample ([0; 4] where it is not).
+    pub background: [f32; 4],
+}
+
+impl Refine {
+    /// This run's (scale, less).
+    fn scale_less(&self) -> (f32, [f32; 4]) {
+        let end = self.window.0.end().max(1);
+        let to_come = self.total.saturating_sub(end) as f32;
+        (1.0 / end as f32, self.background.map(|c| c * to_come))
+    }
+}
+
 pub struct ResolvePass {
     pub accum: ImageId,
     pub output: ImageId,
     pub scale: f32,
     pub less: [f32; 4],
+    /// Where set, each run's scale and less instead.
+    pub refine: Option<Refine>,
     /// The output format's largest finite value.
     pub limit: f32,
     pipeline: FullscreenPipeline,
@@ -78,6 +101,7 @@ impl ResolvePass {
             output,
             scale,
             less,
+            refine: None,
             limit: limit(output_format),
             pipeline,
         })
@@ -87,7 +111,11 @@ impl ResolvePass {
 impl Pass for ResolvePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         // Every pixel is written: the old contents need not be loaded.
-        let push = [[self.scale; 4], self.less, [self.limit; 4]];
+        let (scale, less) = match &self.refine {
+            Some(r) => r.scale_less(),
+            None => (self.scale, self.less),
+        };
+        let push = [[scale; 4], less, [self.limit; 4]];
         self.pipeline.draw(
             ctx,
             &[self.accum],
@@ -108,6 +136,8 @@ pub struct Resolve {
     pub output: ImageId,
     pub scale: f32,
     pub less: [f32; 4],
+    /// A refinement frame's: the window's scale and less, each run.
+    pub refine: Option<Refine>,
 }
 
 impl Node for Resolve {
@@ -125,6 +155,9 @@ impl Node for Resolve {
             self.scale,
             self.less,
         )?;
-        Ok(Box::new(pass))
+        Ok(Box::new(ResolvePass {
+            refine: self.refine.clone(),
+            ..pass
+        }))
     }
 }

@@ -10,7 +10,7 @@ use super::watch::{scene_files, Watch};
 use super::{next_level, Orbit, ViewArgs, MAX_REFINE};
 use crate::assets::{self, Assets};
 use crate::cli::one_line;
-use crate::features::{DeviceCaps, Features, RenderOptions};
+use crate::features::{DeviceCaps, Features, RenderOptions, SharedWindow};
 use crate::graph::execute::{Bindings, FrameStats};
 use crate::graph::ImageId;
 use crate::passes::accumulate::ACCUM_FORMAT;
@@ -53,6 +53,9 @@ struct Frame<'g> {
     samples: u32,
     /// Running it again shows the same picture (it adds nothing onto kept samples).
     repeatable: bool,
+    /// A refinement frame's window: every step after the first moves its sample slots and
+    /// runs it again, its uploads, mips and pipelines made once.
+    window: Option<SharedWindow>,
 }
 
 /// The accumulation image kept between refinement steps.
@@ -218,12 +221,19 @@ impl<'g> App<'g> {
         }
     }
 
-    /// Steps add their samples onto the kept accumulation image; without RGBA32F blending
-    /// (the add passes) each step renders all its samples again.
+    /// Steps add their samples onto the kept accumulation image; where the frame sums its
+    /// samples by add passes instead (no RGBA32F blending, or translucent draws, which need a
+    /// sample image of their own) each step renders all its samples again.
     fn incremental(&self) -> bool {
-        self.target() > 1
-            && crate::features::can_blend(self.gpu.format_features(ACCUM_FORMAT))
-            && !RenderOptions::from_env().force_accum_pingpong
+        let caps = DeviceCaps::of(self.gpu, &self.assets);
+        let mut s = self.scene.clone();
+        s.output.samples = self.target();
+        // The painter's-order proof does not bear on the answer: skip it.
+        let options = RenderOptions {
+            force_depth_pre_pass: true,
+            ..RenderOptions::from_env()
+        };
+        self.target() > 1 && !Features::decide(&s, &self.assets, caps, options).pingpong
     }
 
     /// The scene through the orbit camera at the window's size, `samples` of its pattern.
@@ -282,9 +292,42 @@ impl<'g> App<'g> {
         w.window.set_title(&t);
     }
 
+    /// The frame for a refinement step after the first, adding samples `done..n` of `s`: the
+    /// last one's where it was made for this scene and swapchain, else a new one with a
+    /// slot for each sample of the largest step, its window set for this step.
+    fn refinement(&mut self, s: &Scene, done: u32, n: u32) -> Result<Frame<'g>> {
+        let w = self.win.as_ref().expect("a window");
+        let now = (w.swapchain.format, w.swapchain.extent);
+        let kept = self
+            .frame
+            .take()
+            .filter(|f| f.window.is_some() && f.declared == now && f.scene == *s);
+        let f = match kept {
+            Some(f) => f,
+            None => {
+                let slots = super::largest_step(s.output.samples).max(n - done);
+                let window = SharedWindow::default();
+                self.build(s, Some(1..1 + slots), Some(window))?
+            }
+        };
+        // Slot j (1..) draws sample j + done - 1: samples done..n, the slots past n skipped.
+        f.window
+            .as_ref()
+            .expect("a refinement frame")
+            .0
+            .set(done - 1, n);
+        Ok(Frame { samples: n, ..f })
+    }
+
     /// The view's frame of `s`: the scene's graph, `range` of its samples added onto the
-    /// kept accumulation image, and the present node into the swapchain's image.
-    fn build(&mut self, s: &Scene, range: Option<Range<u32>>) -> Result<Frame<'g>> {
+    /// kept accumulation image (moved each run by `window`, if any), and the present node
+    /// into the swapchain's image.
+    fn build(
+        &mut self,
+        s: &Scene,
+        range: Option<Range<u32>>,
+        window: Option<SharedWindow>,
+    ) -> Result<Frame<'g>> {
         let encoded = self.encoded(s);
         let size = self.size;
         let w = self.win.as_mut().expect("a window");
@@ -296,6 +339,7 @@ impl<'g> App<'g> {
         let repeatable = range.as_ref().is_none_or(|r| r.start == 0);
         let samples = range.as_ref().map_or(s.output.samples, |r| r.end);
         options.sample_range = range;
+        options.sample_window = window.clone();
         let mut target = None;
         let renderer = Renderer::with_frame(self.gpu, s, &self.assets, options, |g, layout| {
             let e = declared.1;
@@ -315,6 +359,7 @@ impl<'g> App<'g> {
             declared,
             samples: samples.min(crate::accum::sample_count(s).max(1)),
             repeatable,
+            window,
         })
     }
 
@@ -414,12 +459,14 @@ impl<'g> App<'g> {
             return Ok(());
         };
         let t0 = Instant::now();
-        let (s, range) = if self.incremental() {
-            (self.view_scene(target), Some(self.done..n))
-        } else {
-            (self.view_scene(n), None)
+        let incremental = self.incremental();
+        let s = self.view_scene(if incremental { target } else { n });
+        let built = match (incremental, self.done) {
+            (false, _) => self.build(&s, None, None),
+            (true, 0) => self.build(&s, Some(0..n), None),
+            (true, done) => self.refinement(&s, done, n),
         };
-        let frame = match self.build(&s, range) {
+        let frame = match built {
             Ok(f) => f,
             Err(e) => {
                 // The edit parsed but the device refuses it: as bad as a syntax error.
@@ -470,9 +517,12 @@ impl<'g> App<'g> {
             self.done = 0;
             return Ok(());
         }
-        if !f.repeatable {
+        if let (false, Some(window)) = (f.repeatable, &f.window) {
+            // No slot draws: the kept samples resolved again.
+            window.0.set(self.done - 1, self.done);
+        } else if !f.repeatable {
             let (s, kept) = (f.scene.clone(), f.samples);
-            self.frame = Some(self.build(&s, Some(kept..kept))?);
+            self.frame = Some(self.build(&s, Some(kept..kept), None)?);
         }
         match self.show()? {
             Some(stats) => log::info!("shown again: {:.1} ms GPU", stats.gpu_total_ms),

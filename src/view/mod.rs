@@ -77,9 +77,29 @@ pub fn next_level(done: u32, target: u32) -> Option<u32> {
     }
 }
 
+/// The most samples any step after the first adds on the way to `target`: the sample slots
+/// of the view's refinement frame, which every such step reuses.
+pub fn largest_step(target: u32) -> u32 {
+    let (mut done, mut most) = (1, 0);
+    while let Some(n) = next_level(done, target) {
+        most = most.max(n - done);
+        done = n;
+    }
+    most
+}
+
 #[cfg(test)]
 mod tests {
-    use super::next_level;
+    use super::{largest_step, next_level};
+
+    #[test]
+    fn the_largest_step_bounds_every_step_after_the_first() {
+        assert_eq!(largest_step(1), 0);
+        assert_eq!(largest_step(2), 1);
+        assert_eq!(largest_step(12), 4); // 1, 2, 4, 8, 12
+        assert_eq!(largest_step(64), 32);
+        assert_eq!(largest_step(300), 64);
+    }
 
     #[test]
     fn levels_double_up_to_the_target() {
