@@ -628,24 +628,17 @@ fn a_sample_range_adds_onto_the_kept_accumulation() {
     }
 }
 
-/// A refinement step's picture on the GPU: samples 0..2 onto a fresh kept accumulation image,
-/// then 2..4 onto the same image. With a background that is not black (folded into the sum,
-/// which starts at all four samples x background), the first step must equal the mean of
-/// single-sample frames 0 and 1 (an independent plan: each a plain depth-tested render of that
-/// sample's camera), and the second `render`'s four-sample picture bit for bit.
-#[test]
-fn an_intermediate_refinement_step_shows_the_mean_of_its_samples() {
-    use specula::features::RenderOptions;
-    use specula::graph::execute::Bindings;
-    use specula::render::Renderer;
-    let scene = scene_from_str(
+/// A small antialiased scene of `samples` under a background that is not black (folded into
+/// the sum, which starts at all samples x background), with `extra` objects.
+fn refinement_scene(samples: u32, extra: &str) -> specula::scene::Scene {
+    scene_from_str(&format!(
         r#"
 [output]
 width = 96
 height = 64
 color = "rgba32f"
 background = [0.2, 0.3, 0.8]
-samples = 4
+samples = {samples}
 antialias = true
 [camera]
 position = [0.0, 0.5, 4.0]
@@ -655,8 +648,66 @@ kind = "directional"
 direction = [-0.3, -1.0, -0.5]
 [[objects]]
 mesh = "sphere"
-"#,
-    );
+{extra}
+"#
+    ))
+}
+
+/// The kept accumulation image of a refinement frame, and the usage its first and steady
+/// frames need of it.
+fn accum_usage(
+    r: &specula::render::Renderer,
+) -> (specula::graph::ImageId, ash::vk::ImageUsageFlags) {
+    let id = r.layout.accum.expect("an accumulation image");
+    let mut usage = r.plan().images[id.0 as usize].usage;
+    if let Some((_, plan)) = r.steady() {
+        usage |= plan.images[id.0 as usize].usage;
+    }
+    (id, usage)
+}
+
+/// An accumulation image for `r` to add onto, as the view keeps one.
+fn kept_image(gpu: &specula::vk::Gpu, r: &specula::render::Renderer) -> specula::vk::GpuImage {
+    let (id, usage) = accum_usage(r);
+    let d = r.desc().image(id);
+    let info = ash::vk::ImageCreateInfo::default()
+        .image_type(ash::vk::ImageType::TYPE_2D)
+        .format(d.format)
+        .extent(ash::vk::Extent3D {
+            width: d.width,
+            height: d.height,
+            depth: 1,
+        })
+        .mip_levels(1)
+        .array_layers(1)
+        .samples(ash::vk::SampleCountFlags::TYPE_1)
+        .tiling(ash::vk::ImageTiling::OPTIMAL)
+        .usage(usage)
+        .initial_layout(ash::vk::ImageLayout::UNDEFINED);
+    gpu.create_image(&info, "kept accumulation").unwrap()
+}
+
+/// Run refinement frame `r` onto `image`, as the view does, and read its picture.
+fn run_onto(r: &specula::render::Renderer, image: &specula::vk::GpuImage) -> Rgba32f {
+    let (id, usage) = accum_usage(r);
+    r.run_bound(&specula::graph::execute::Bindings {
+        images: &[(id, image.handle, usage)],
+        wait: None,
+        signal: None,
+    })
+    .unwrap();
+    r.read_output().unwrap()
+}
+
+/// A refinement step's picture on the GPU: samples 0..2 onto a fresh kept accumulation image,
+/// then 2..4 onto the same image. With the folded background, the first step must equal the
+/// mean of single-sample frames 0 and 1 (an independent plan: each a plain depth-tested render
+/// of that sample's camera), and the second `render`'s four-sample picture bit for bit.
+#[test]
+fn an_intermediate_refinement_step_shows_the_mean_of_its_samples() {
+    use specula::features::RenderOptions;
+    use specula::render::Renderer;
+    let scene = refinement_scene(4, "");
     let assets = specula::assets::load(&scene).unwrap();
     let gpu = gpu();
     let single = |k: usize| {
@@ -682,36 +733,8 @@ mesh = "sphere"
             ..Default::default()
         };
         let r = Renderer::with_options(&gpu, &scene, &assets, options).unwrap();
-        let id = r.layout.accum.expect("an accumulation image");
-        let mut usage = r.plan().images[id.0 as usize].usage;
-        if let Some((_, plan)) = r.steady() {
-            usage |= plan.images[id.0 as usize].usage;
-        }
-        let d = r.desc().image(id);
-        let image = kept.get_or_insert_with(|| {
-            let info = ash::vk::ImageCreateInfo::default()
-                .image_type(ash::vk::ImageType::TYPE_2D)
-                .format(d.format)
-                .extent(ash::vk::Extent3D {
-                    width: d.width,
-                    height: d.height,
-                    depth: 1,
-                })
-                .mip_levels(1)
-                .array_layers(1)
-                .samples(ash::vk::SampleCountFlags::TYPE_1)
-                .tiling(ash::vk::ImageTiling::OPTIMAL)
-                .usage(usage)
-                .initial_layout(ash::vk::ImageLayout::UNDEFINED);
-            gpu.create_image(&info, "kept accumulation").unwrap()
-        });
-        r.run_bound(&Bindings {
-            images: &[(id, image.handle, usage)],
-            wait: None,
-            signal: None,
-        })
-        .unwrap();
-        steps.push(r.read_output().unwrap());
+        let image = kept.get_or_insert_with(|| kept_image(&gpu, &r));
+        steps.push(run_onto(&r, image));
     }
     gpu.destroy_image(kept.take().unwrap());
     let worst = steps[0]
@@ -741,29 +764,10 @@ mesh = "sphere"
 #[test]
 fn one_refinement_frame_moved_by_its_window_shows_every_step() {
     use specula::features::{RenderOptions, SharedWindow};
-    use specula::graph::execute::Bindings;
     use specula::render::Renderer;
-    let scene = scene_from_str(
-        r#"
-[output]
-width = 96
-height = 64
-color = "rgba32f"
-background = [0.2, 0.3, 0.8]
-samples = 8
-antialias = true
-[camera]
-position = [0.0, 0.5, 4.0]
-look_at = [0.0, 0.0, 0.0]
-[[lights]]
-kind = "directional"
-direction = [-0.3, -1.0, -0.5]
-[[objects]]
-mesh = "sphere"
-[[objects]]
-mesh = "torus"
-translate = [0.8, 0.0, -1.0]
-"#,
+    let scene = refinement_scene(
+        8,
+        "[[objects]]\nmesh = \"torus\"\ntranslate = [0.8, 0.0, -1.0]",
     );
     let assets = specula::assets::load(&scene).unwrap();
     let gpu = gpu();
@@ -780,53 +784,20 @@ translate = [0.8, 0.0, -1.0]
         };
         Renderer::with_options(&gpu, &scene, &assets, options).unwrap()
     };
-    // One kept accumulation image per path, made for the first frame's usage.
-    let mut kept: Vec<specula::vk::GpuImage> = Vec::new();
-    let run = |r: &Renderer, which: usize, kept: &mut Vec<specula::vk::GpuImage>| {
-        let id = r.layout.accum.expect("an accumulation image");
-        let mut usage = r.plan().images[id.0 as usize].usage;
-        if let Some((_, plan)) = r.steady() {
-            usage |= plan.images[id.0 as usize].usage;
-        }
-        if kept.len() <= which {
-            let d = r.desc().image(id);
-            let info = ash::vk::ImageCreateInfo::default()
-                .image_type(ash::vk::ImageType::TYPE_2D)
-                .format(d.format)
-                .extent(ash::vk::Extent3D {
-                    width: d.width,
-                    height: d.height,
-                    depth: 1,
-                })
-                .mip_levels(1)
-                .array_layers(1)
-                .samples(ash::vk::SampleCountFlags::TYPE_1)
-                .tiling(ash::vk::ImageTiling::OPTIMAL)
-                .usage(usage)
-                .initial_layout(ash::vk::ImageLayout::UNDEFINED);
-            kept.push(gpu.create_image(&info, "kept accumulation").unwrap());
-        }
-        r.run_bound(&Bindings {
-            images: &[(id, kept[which].handle, usage)],
-            wait: None,
-            signal: None,
-        })
-        .unwrap();
-        r.read_output().unwrap()
-    };
     // Both paths start with the same first frame (samples 0..1 clear the sum), one frame run
     // onto each path's image. (Bound to a new image, an external image's old view goes: the
     // resolve's descriptor set, written once, read the destroyed view and crashed lavapipe.)
     let first = build(0..1, None);
-    assert!(run(&first, 0, &mut kept).pixels == run(&first, 1, &mut kept).pixels);
+    let (afresh_image, moved_image) = (kept_image(&gpu, &first), kept_image(&gpu, &first));
+    assert!(run_onto(&first, &afresh_image).pixels == run_onto(&first, &moved_image).pixels);
     let window = SharedWindow::default();
     // The largest step of 1, 2, 4, 8 after the first is 4 samples: slots 1..5.
     let moved = build(1..5, Some(window.clone()));
     let mut done = 1;
     for n in [2, 4, 8] {
-        let afresh = run(&build(done..n, None), 0, &mut kept);
+        let afresh = run_onto(&build(done..n, None), &afresh_image);
         window.0.set(done - 1, n);
-        let windowed = run(&moved, 1, &mut kept);
+        let windowed = run_onto(&moved, &moved_image);
         assert!(
             windowed.pixels == afresh.pixels,
             "step {done}..{n}: the moved frame differs from one built for the step"
@@ -840,11 +811,10 @@ translate = [0.8, 0.0, -1.0]
     // A window past every slot adds nothing: the same picture again.
     window.0.set(done - 1, done);
     assert!(
-        run(&moved, 1, &mut kept).pixels == full.pixels,
+        run_onto(&moved, &moved_image).pixels == full.pixels,
         "shown again"
     );
-    for image in kept {
-        gpu.destroy_image(image);
-    }
+    gpu.destroy_image(afresh_image);
+    gpu.destroy_image(moved_image);
     assert_clean(&gpu);
 }
