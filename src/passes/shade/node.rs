@@ -146,24 +146,26 @@ fn painter_sort(draws: &mut [Draw], order: &[usize]) {
     draws.sort_by_key(rank);
 }
 
+/// A shade view's draws, in the order it records them, with what they index.
+struct DrawList<'a> {
+    meshes: Vec<crate::gpu_scene::MeshRef>,
+    draws: Vec<Draw>,
+    /// Each draw's own set 2 (a mirror's), if any.
+    own_env: Vec<Option<&'a EnvBinding>>,
+    /// The distinct blend states, which a draw's `pipeline` 1.. indexes, or in a logic-op
+    /// pass the distinct logic ops.
+    blends: Vec<crate::scene::Blend>,
+    logic_ops: Vec<vk::LogicOp>,
+    /// The proved painter's order the accumulation samples draw in, if any.
+    painter: Option<&'a Vec<usize>>,
+}
+
 impl ShadeView {
-    /// The pass: the draw list filtered, each draw's pipeline state and set 2, the frame
-    /// uniforms of the view (and each sample's, when accumulating).
-    pub fn build(&self, ctx: &BuildCtx) -> Result<ShadePass> {
-        let gpu = ctx.gpu;
-        let res = ctx.scene();
+    /// The scene's draws this view keeps (its filter), each with its pipeline state and
+    /// matrices, in recording order: logic ops in scene order, the others by `draw_order`,
+    /// and accumulation samples without a pre-pass in the proved painter's order.
+    fn draw_list<'a>(&'a self, res: &'a crate::node::SceneRes<'a>) -> DrawList<'a> {
         let (scene, list) = (res.scene, &res.gpu_scene.draws);
-        let materials: Vec<ShadeMaterial> = list
-            .materials
-            .iter()
-            .map(|m| {
-                let mut m = m.clone();
-                if self.pre_pass {
-                    m.uniforms.reflection = m.pre_pass_reflection;
-                }
-                m
-            })
-            .collect();
         let logic = self.filter == DrawFilter::LogicOps;
         let oit = self.filter == DrawFilter::Translucent;
         let mut meshes = Vec::new();
@@ -225,6 +227,41 @@ impl ShadeView {
         if let Some(order) = painter {
             painter_sort(&mut draws, order);
         }
+        DrawList {
+            meshes,
+            draws,
+            own_env,
+            blends,
+            logic_ops,
+            painter,
+        }
+    }
+
+    /// The pass: the draw list, each draw's set 2, the frame uniforms of the view (and each
+    /// sample's, when accumulating).
+    pub fn build(&self, ctx: &BuildCtx) -> Result<ShadePass> {
+        let gpu = ctx.gpu;
+        let res = ctx.scene();
+        let (scene, list) = (res.scene, &res.gpu_scene.draws);
+        let materials: Vec<ShadeMaterial> = list
+            .materials
+            .iter()
+            .map(|m| {
+                let mut m = m.clone();
+                if self.pre_pass {
+                    m.uniforms.reflection = m.pre_pass_reflection;
+                }
+                m
+            })
+            .collect();
+        let DrawList {
+            meshes,
+            mut draws,
+            own_env,
+            blends,
+            logic_ops,
+            painter,
+        } = self.draw_list(res);
         let desc = ctx.desc;
         // A 32-bit float target keeps the whole range; the shader clamps to 65504 elsewhere.
         let target_format = desc.image(self.targets.color).format;
