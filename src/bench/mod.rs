@@ -101,41 +101,9 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     }
     let gpu = open_gpu(a.validate, &a.device)?;
     if a.filters {
-        // Sub-pixel samples per axis of the reference (SPECULA_REFERENCE_FACTOR, default 8).
-        let factor = std::env::var("SPECULA_REFERENCE_FACTOR")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(8u32)
-            .max(1);
-        let rows = filters::run(&gpu, &scene, a.frames, factor)?;
-        say!(
-            a,
-            "device: {} ({}); {}x{}, shade pass median over {} frames; reference {factor}x{factor} supersampled, mip off",
-            gpu.name, gpu.driver, scene.output.width, scene.output.height, a.frames
-        );
-        say!(a, "{}", filters::table(&rows).trim_end());
-        if let Some(plot) = filters::write_outputs(&rows, a, &gpu, &scene.path)? {
-            say!(a, "plot: {}", plot.display());
-        }
-        return Ok(validation_status(&gpu));
+        return filters_study(a, &gpu, &scene);
     }
-    if !(a.min_time.is_finite() && a.min_time >= 0.0) {
-        return Err(InputError(format!(
-            "--min-time: must be a number of seconds >= 0, got {}",
-            a.min_time
-        ))
-        .into());
-    }
-    if let Some(n) = a
-        .save_baseline
-        .as_deref()
-        .filter(|n| !compare::valid_name(n))
-    {
-        return Err(InputError(format!(
-            "--save-baseline: {n:?}: a name of letters, digits, '-', '_' and '.'"
-        ))
-        .into());
-    }
+    check_frame_args(a)?;
     let baseline = a.baseline.as_deref().map(load_baseline).transpose()?;
     // Preparation: scene to ready-to-run (assets loaded, plan compiled, passes built).
     let t0 = Instant::now();
@@ -257,6 +225,49 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     } else {
         status
     })
+}
+
+/// `bench --filters`: each texture filter's shade time against its error, from a
+/// supersampled reference (SPECULA_REFERENCE_FACTOR sub-pixel samples per axis, default 8).
+fn filters_study(a: &BenchArgs, gpu: &crate::vk::Gpu, scene: &crate::scene::Scene) -> Result<u8> {
+    let factor = std::env::var("SPECULA_REFERENCE_FACTOR")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(8u32)
+        .max(1);
+    let rows = filters::run(gpu, scene, a.frames, factor)?;
+    say!(
+        a,
+        "device: {} ({}); {}x{}, shade pass median over {} frames; reference {factor}x{factor} supersampled, mip off",
+        gpu.name, gpu.driver, scene.output.width, scene.output.height, a.frames
+    );
+    say!(a, "{}", filters::table(&rows).trim_end());
+    if let Some(plot) = filters::write_outputs(&rows, a, gpu, &scene.path)? {
+        say!(a, "plot: {}", plot.display());
+    }
+    Ok(validation_status(gpu))
+}
+
+/// The frame bench's own flags, checked before anything renders (one line, exit 2).
+fn check_frame_args(a: &BenchArgs) -> Result<()> {
+    if !(a.min_time.is_finite() && a.min_time >= 0.0) {
+        return Err(InputError(format!(
+            "--min-time: must be a number of seconds >= 0, got {}",
+            a.min_time
+        ))
+        .into());
+    }
+    if let Some(n) = a
+        .save_baseline
+        .as_deref()
+        .filter(|n| !compare::valid_name(n))
+    {
+        return Err(InputError(format!(
+            "--save-baseline: {n:?}: a name of letters, digits, '-', '_' and '.'"
+        ))
+        .into());
+    }
+    Ok(())
 }
 
 /// The version of `bench --json`'s layout (2: percentiles, raw samples and provenance).
