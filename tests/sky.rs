@@ -98,7 +98,7 @@ fn sky_background_matches_the_formula_per_pixel() {
 /// a 1024-wide map's texel covers about 7 pixels). Baked into the map, its edge followed the
 /// texel grid in stairs (bilinear filtering of a bright step): its edge pixels' coverage was
 /// off by 0.26 on average, 0.49 at worst. Drawn by the lookup, each edge pixel's value is the
-/// disc's area coverage of the pixel against 16 x 16 sub-pixel rays in f64 (0.017 and 0.042
+/// disc's area coverage of the pixel against 16 x 16 sub-pixel rays in f64 (0.017 and 0.044
 /// here), so the disc is round.
 #[test]
 fn magnified_sun_edge_is_the_pixel_coverage_of_the_disc() {
@@ -173,6 +173,77 @@ sky = { sun_direction = [0.35, 0.5, -1.0], sun_size = 3.0, sun_intensity = 4.0, 
         worst.0,
         (worst.1, worst.2)
     );
+}
+
+/// Hard case: a sun far smaller than a pixel (0.3 degrees across, a pixel 0.63 degrees). A
+/// pixel's value is the disc's area in it times its radiance, so the image's excess over the
+/// gradient must sum to the disc's area in pixels (about 0.17), measured by 16 x 16 sub-pixel
+/// rays per pixel in f64, wherever the sun falls among the pixels (three placements: a pixel
+/// corner, an edge, inside). The pixel-wide ramp alone, sampled at pixel centres, held 0.092
+/// with the sun on a corner (tried): how bright a small sun shone depended on where it fell.
+#[test]
+fn sub_pixel_sun_keeps_the_disc_energy() {
+    for look_at in [
+        "[0.0, 0.2, -1.0]",
+        "[0.004, 0.2, -1.0]",
+        "[0.0031, 0.2047, -1.0]",
+    ] {
+        let scene = scene_from_str(&format!(
+            r#"
+[output]
+width = 64
+height = 64
+color = "rgba32f"
+
+[camera]
+position = [0.0, 0.0, 0.0]
+look_at = {look_at}
+fov_y = 40.0
+
+[environment]
+sky = {{ sun_direction = [0.0, 0.2, -1.0], sun_size = 0.3, sun_intensity = 1000.0, sun_color = [1.0, 1.0, 1.0] }}
+"#
+        ));
+        let Some(EnvironmentSource::Sky(k)) = scene.environment.as_ref().map(|e| e.source.clone())
+        else {
+            panic!("a sky")
+        };
+        let img = render(&scene);
+        let (w, h) = (img.width, img.height);
+        const SUB: u32 = 16;
+        let (mut got, mut want) = (0.0f64, 0.0f64);
+        for y in 0..h {
+            for x in 0..w {
+                let inside = (0..SUB * SUB)
+                    .filter(|i| {
+                        let (sx, sy) = ((i % SUB) as f64 + 0.5, (i / SUB) as f64 + 0.5);
+                        let d = ray_at(
+                            &scene.camera,
+                            w,
+                            h,
+                            x as f64 + sx / SUB as f64,
+                            y as f64 + sy / SUB as f64,
+                        );
+                        sky::in_sun(&k, d)
+                    })
+                    .count();
+                want += inside as f64 / (SUB * SUB) as f64;
+                // Near the sun only: elsewhere the map's gradient (about 1e-3 from the f64
+                // formula) would add up over the image to as much as the disc.
+                let d = ray(&scene.camera, w, h, x, y);
+                if sky::sun_angle(&k, d).to_degrees() < 2.0 {
+                    let p = img.pixels[(y * w + x) as usize];
+                    got += (p[0] as f64 - sky::gradient(&k, d).x) / 1000.0;
+                }
+            }
+        }
+        eprintln!("sub-pixel sun at {look_at}: {got:.4} pixels of disc, the rays say {want:.4}");
+        assert!(want > 0.1 && want < 0.3, "{want}");
+        assert!(
+            (got - want).abs() < 0.1 * want,
+            "{look_at}: the image holds {got} pixels of sun, the disc is {want}"
+        );
+    }
 }
 
 #[test]

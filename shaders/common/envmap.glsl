@@ -93,15 +93,31 @@ vec4 env_cube_lookup(vec3 r) {
 // The sky's sun disc, drawn here rather than baked into the map: a bright disc a few texels
 // across, magnified over many pixels, shows the map's texel grid along its edge (bilinear
 // filtering of an HDR step, then the display's clamp). The edge is box-filtered over one
-// pixel's angular footprint (the screen-space gradient of the angle), so it is round and
-// antialiased at any magnification.
+// pixel's angular size w, so it is round and antialiased at any magnification.
 vec3 env_sun(vec3 r) {
     vec3 d = normalize(r);
     // The angle to the sun as 2 asin(|d - s| / 2): exact near zero, where acos(d . s) loses
     // half its digits.
     float angle = 2.0 * asin(min(0.5 * length(d - env.sun.xyz), 1.0));
-    float w = max(length(vec2(dFdx(angle), dFdy(angle))), 1e-7);
-    float cover = clamp((env.sun.w - angle) / w + 0.5, 0.0, 1.0);
+    // The pixel's angular size, from the direction (the angle's own gradient is undefined
+    // at the disc's centre, which a small disc puts inside one pixel quad).
+    float w = max(max(length(dFdx(d)), length(dFdy(d))), 1e-7);
+    float radius = env.sun.w;
+    float cover = clamp((radius - angle) / w + 0.5, 0.0, 1.0);
+    if (radius < 0.5 * w) {
+        // A disc smaller than a pixel: a ramp a pixel wide, sampled at pixel centres, would
+        // lose or gain most of its light with where the sun falls among them. Its shape no
+        // longer shows: cover with a square of its area, in pixels, placed where it is (the
+        // offset from the pixel's centre through the direction's screen-space gradients), so
+        // the pixels it overlaps share exactly its area.
+        vec3 jx = dFdx(d);
+        vec3 jy = dFdy(d);
+        vec3 o = d - env.sun.xyz;
+        vec2 at = vec2(dot(o, jx) / max(dot(jx, jx), 1e-30), dot(o, jy) / max(dot(jy, jy), 1e-30));
+        float half_side = 0.5 * radius * sqrt(ENV_PI) / w;
+        vec2 overlap = clamp(min(at + half_side, 0.5) - max(at - half_side, -0.5), 0.0, 1.0);
+        cover = overlap.x * overlap.y;
+    }
     return env.sun_radiance.rgb * cover;
 }
 #endif
