@@ -298,13 +298,14 @@ impl<'g> App<'g> {
     fn refinement(&mut self, s: &Scene, done: u32, n: u32) -> Result<Frame<'g>> {
         let w = self.win.as_ref().expect("a window");
         let now = (w.swapchain.format, w.swapchain.extent);
-        let kept = self
+        let reuse = self
             .frame
-            .take()
-            .filter(|f| f.window.is_some() && f.declared == now && f.scene == *s);
-        let f = match kept {
-            Some(f) => f,
-            None => {
+            .as_ref()
+            .is_some_and(|f| f.window.is_some() && f.declared == now && f.scene == *s);
+        // (A frame that fails to build leaves the last one on screen, as a bad edit does.)
+        let f = match reuse {
+            true => self.frame.take().expect("checked above"),
+            false => {
                 let slots = super::largest_step(s.output.samples).max(n - done);
                 let window = SharedWindow::default();
                 self.build(s, Some(1..1 + slots), Some(window))?
