@@ -258,31 +258,40 @@ fn declare_samples(
             sum = target;
         }
     }
-    // A refinement step's sum started at all samples x background where the samples fold
-    // it in: the samples still to come take theirs back out.
     let folds = crate::passes::shade::folds_background(pingpong, show);
+    declare_resolve(g, base, sum, range.end, folds, window);
+    accum
+}
+
+/// The RETURN of the first `end` samples' `sum` into the frame's colour. A refinement step's
+/// sum started at all samples x background where the samples fold it in (`folds`): the
+/// samples still to come take theirs back out. With a window, each run takes its own `end`.
+fn declare_resolve(
+    g: &mut NodeGraph,
+    base: &Base,
+    sum: ImageId,
+    end: u32,
+    folds: bool,
+    window: Option<crate::features::SharedWindow>,
+) {
     let bg = base.scene.output.background;
-    let to_come = (base.features.samples - range.end) as f32;
-    let less = match folds && to_come > 0.0 {
-        true => [bg[0] * to_come, bg[1] * to_come, bg[2] * to_come, to_come],
+    let background = match folds {
+        true => [bg[0], bg[1], bg[2], 1.0],
         false => [0.0; 4],
     };
-    let refine = window.map(|window| Refine {
-        window,
-        total: base.features.samples,
-        background: match folds {
-            true => [bg[0], bg[1], bg[2], 1.0],
-            false => [0.0; 4],
-        },
-    });
+    let total = base.features.samples;
+    let to_come = total.saturating_sub(end) as f32;
     g.add(Resolve {
         sum,
         output: base.color,
-        scale: 1.0 / range.end as f32,
-        less,
-        refine,
+        scale: 1.0 / end as f32,
+        less: background.map(|c| c * to_come),
+        refine: window.map(|window| Refine {
+            window,
+            total,
+            background,
+        }),
     });
-    accum
 }
 
 /// The logic-op materials' objects, drawn onto the stored `bits` after the encode pass,
