@@ -74,12 +74,7 @@ impl<'g> Renderer<'g> {
         )?;
         let gpu_scene =
             GpuScene::upload(gpu, assets, draws).map_err(|e| out_of_memory(scene, e))?;
-        let mut graph = NodeGraph {
-            desc: layout.desc.clone(),
-            nodes: std::mem::take(&mut layout.nodes),
-        };
-        extend(&mut graph, &layout);
-        layout.desc = graph.desc.clone();
+        let graph = extended(&mut layout, extend);
         let res = SceneRes {
             scene,
             assets,
@@ -122,12 +117,7 @@ impl<'g> Renderer<'g> {
         let renders = composite_renders(gpu, scene, options.clone())?;
         let features = Features::decide(scene, assets, DeviceCaps::of(gpu, assets), options);
         let mut layout = frame::composite::describe(scene, renders);
-        let mut graph = NodeGraph {
-            desc: layout.desc.clone(),
-            nodes: std::mem::take(&mut layout.nodes),
-        };
-        extend(&mut graph, &layout);
-        layout.desc = graph.desc.clone();
+        let graph = extended(&mut layout, extend);
         let prepared = Prepared::new(gpu, graph, None)?;
         Ok(Renderer {
             gpu,
@@ -252,6 +242,21 @@ impl<'g> Renderer<'g> {
     pub fn image_bytes(&self) -> u64 {
         self.prepared().image_bytes()
     }
+}
+
+/// The nodes of `layout` as a graph, with what `extend` adds (its declaration kept in
+/// `layout` too, for the callers that read it).
+fn extended(
+    layout: &mut FrameLayout,
+    extend: impl FnOnce(&mut NodeGraph, &FrameLayout),
+) -> NodeGraph {
+    let mut graph = NodeGraph {
+        desc: layout.desc.clone(),
+        nodes: std::mem::take(&mut layout.nodes),
+    };
+    extend(&mut graph, layout);
+    layout.desc = graph.desc.clone();
+    graph
 }
 
 /// `[[composite]]`: each accum or load step's scene rendered to RGBA32F: its texels, in step

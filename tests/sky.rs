@@ -23,6 +23,40 @@ fov_y = 70.0
 sky = { zenith = [0.1, 0.25, 0.8], horizon = [0.9, 0.85, 0.7], ground = [0.2, 0.15, 0.1], sun_direction = [0.35, 0.5, -1.0], sun_size = 6.0, sun_intensity = 8.0 }
 "#;
 
+/// The scene's procedural sky.
+fn sky_of(scene: &specula::scene::Scene) -> specula::scene::Sky {
+    match scene.environment.as_ref().map(|e| &e.source) {
+        Some(EnvironmentSource::Sky(k)) => k.clone(),
+        _ => panic!("a sky"),
+    }
+}
+
+/// The fraction of pixel (x, y) the sun's disc covers: 16 x 16 sub-pixel rays in f64.
+fn disc_coverage(
+    c: &specula::scene::Camera,
+    k: &specula::scene::Sky,
+    w: u32,
+    h: u32,
+    x: u32,
+    y: u32,
+) -> f64 {
+    const SUB: u32 = 16;
+    let inside = (0..SUB * SUB)
+        .filter(|i| {
+            let (sx, sy) = ((i % SUB) as f64 + 0.5, (i / SUB) as f64 + 0.5);
+            let d = ray_at(
+                c,
+                w,
+                h,
+                x as f64 + sx / SUB as f64,
+                y as f64 + sy / SUB as f64,
+            );
+            sky::in_sun(k, d)
+        })
+        .count();
+    inside as f64 / (SUB * SUB) as f64
+}
+
 /// The world direction through the centre of pixel (x, y), row 0 at the top.
 fn ray(c: &specula::scene::Camera, w: u32, h: u32, x: u32, y: u32) -> DVec3 {
     ray_at(c, w, h, x as f64 + 0.5, y as f64 + 0.5)
@@ -44,10 +78,7 @@ fn ray_at(c: &specula::scene::Camera, w: u32, h: u32, px: f64, py: f64) -> DVec3
 #[test]
 fn sky_background_matches_the_formula_per_pixel() {
     let scene = scene_from_str(SCENE);
-    let Some(EnvironmentSource::Sky(k)) = scene.environment.as_ref().map(|e| e.source.clone())
-    else {
-        panic!("a sky")
-    };
+    let k = sky_of(&scene);
     let img = render(&scene);
     let (w, h) = (img.width, img.height);
     let sun = DVec3::new(0.35, 0.5, -1.0).normalize();
@@ -118,30 +149,13 @@ fov_y = 5.0
 sky = { sun_direction = [0.35, 0.5, -1.0], sun_size = 3.0, sun_intensity = 4.0, sun_color = [1.0, 1.0, 1.0] }
 "#,
     );
-    let Some(EnvironmentSource::Sky(k)) = scene.environment.as_ref().map(|e| e.source.clone())
-    else {
-        panic!("a sky")
-    };
+    let k = sky_of(&scene);
     let img = render(&scene);
     let (w, h) = (img.width, img.height);
-    const SUB: u32 = 16;
     let (mut edge, mut sum, mut worst) = (0usize, 0.0f64, (0.0f64, 0, 0));
     for y in 0..h {
         for x in 0..w {
-            let inside = (0..SUB * SUB)
-                .filter(|i| {
-                    let (sx, sy) = ((i % SUB) as f64 + 0.5, (i / SUB) as f64 + 0.5);
-                    let d = ray_at(
-                        &scene.camera,
-                        w,
-                        h,
-                        x as f64 + sx / SUB as f64,
-                        y as f64 + sy / SUB as f64,
-                    );
-                    sky::in_sun(&k, d)
-                })
-                .count();
-            let want = inside as f64 / (SUB * SUB) as f64;
+            let want = disc_coverage(&scene.camera, &k, w, h, x, y);
             let d = ray(&scene.camera, w, h, x, y);
             let p = img.pixels[(y * w + x) as usize];
             let got = (p[0] as f64 - sky::gradient(&k, d).x) / 4.0;
@@ -204,30 +218,13 @@ fov_y = 40.0
 sky = {{ sun_direction = [0.0, 0.2, -1.0], sun_size = 0.3, sun_intensity = 1000.0, sun_color = [1.0, 1.0, 1.0] }}
 "#
         ));
-        let Some(EnvironmentSource::Sky(k)) = scene.environment.as_ref().map(|e| e.source.clone())
-        else {
-            panic!("a sky")
-        };
+        let k = sky_of(&scene);
         let img = render(&scene);
         let (w, h) = (img.width, img.height);
-        const SUB: u32 = 16;
         let (mut got, mut want) = (0.0f64, 0.0f64);
         for y in 0..h {
             for x in 0..w {
-                let inside = (0..SUB * SUB)
-                    .filter(|i| {
-                        let (sx, sy) = ((i % SUB) as f64 + 0.5, (i / SUB) as f64 + 0.5);
-                        let d = ray_at(
-                            &scene.camera,
-                            w,
-                            h,
-                            x as f64 + sx / SUB as f64,
-                            y as f64 + sy / SUB as f64,
-                        );
-                        sky::in_sun(&k, d)
-                    })
-                    .count();
-                want += inside as f64 / (SUB * SUB) as f64;
+                want += disc_coverage(&scene.camera, &k, w, h, x, y);
                 // Near the sun only: elsewhere the map's gradient (about 1e-3 from the f64
                 // formula) would add up over the image to as much as the disc.
                 let d = ray(&scene.camera, w, h, x, y);

@@ -243,17 +243,8 @@ fn edits_while_open_change_the_picture_and_a_bad_save_keeps_it_running() {
     let green = centre_after(&shot, before, &mut child);
     assert!(green[1] > 0.9 && green[0] < 0.1, "{green:?}");
 
-    child.kill().unwrap();
-    let _ = child.wait();
-    let mut err = String::new();
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let err = stop(child);
     eprintln!("{err}");
-    no_validation_messages(&err);
     let bad: Vec<&str> = err.lines().filter(|l| l.contains("live.toml:")).collect();
     assert_eq!(bad.len(), 1, "one error line for the bad save: {err}");
     assert!(

@@ -18,13 +18,6 @@ pub fn graph(
     // A `[[composite]]` scene's frame is the one that combines its renders; each render is a
     // frame of its own, made once before it (as uploads are). Their texels do not change the
     // graph, so none are made here.
-    let composite: Vec<(usize, frame::FrameLayout)> = scene
-        .composite
-        .iter()
-        .enumerate()
-        .filter_map(|(i, step)| step.scene.as_ref().map(|s| (i, s)))
-        .map(|(i, s)| Ok((i, frame::describe(s, &assets::load(s)?))))
-        .collect::<Result<_>>()?;
     let layout = if scene.composite.is_empty() {
         frame::describe(&scene, &assets)
     } else {
@@ -49,7 +42,9 @@ pub fn graph(
         printed = true;
     }
     if !printed {
-        for (step, render) in &composite {
+        for (step, s) in scene.composite.iter().enumerate() {
+            let Some(s) = &s.scene else { continue };
+            let render = frame::describe(s, &assets::load(s)?);
             let passes = graph::compile(&render.desc)?.order.len();
             println!("    render {step}: composite step {step}'s scene, a frame of {passes} passes made once before this one");
         }

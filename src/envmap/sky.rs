@@ -58,7 +58,7 @@ pub fn sun_uniforms(sky: &Sky) -> Option<([f32; 4], [f32; 4])> {
     }
     let d = v3(sky.sun_direction).normalize().as_vec3();
     let half = (sky.sun_size / 2.0).to_radians();
-    let c = c.min(DVec3::splat(65504.0)).as_vec3();
+    let c = c.min(DVec3::splat(crate::range::HALF_MAX.into())).as_vec3();
     Some(([d.x, d.y, d.z, half], [c.x, c.y, c.z, 1.0]))
 }
 
@@ -75,8 +75,9 @@ pub fn latlong_dir(s: f64, t: f64) -> DVec3 {
 }
 
 /// The sky's gradient (no sun) as a `resolution` x `resolution / 2` lat-long map, one
-/// direction per texel centre (the PNG convention, `EnvAsset::centres` false). Bands of rows are evaluated on every core:
-/// the showcase's 2048 x 1024 map is a tenth of its render's CPU time on one.
+/// direction per texel centre (the PNG convention, `EnvAsset::centres` false). Bands of rows
+/// are evaluated on every core (a 2048 x 1024 map was a tenth of a showcase render's CPU
+/// time on one).
 pub fn image(sky: &Sky) -> Rgba32f {
     let w = sky.resolution.max(2);
     let h = (w / 2).max(1);

@@ -9,7 +9,7 @@ use crate::graph::{ImageDesc, ImageId};
 use crate::node::NodeGraph;
 use crate::passes::accumulate::{AccumOp, AccumStep, Clear, ACCUM_FORMAT};
 use crate::passes::output::Output;
-use crate::passes::resolve::Resolve;
+use crate::passes::resolve::{Resolve, Scale};
 use crate::passes::upload::{Texels, Upload};
 use crate::scene::{CompositeOp, Scene};
 
@@ -65,9 +65,7 @@ pub fn describe(scene: &Scene, renders: Vec<Option<Vec<u8>>>) -> FrameLayout {
     g.add(Resolve {
         sum: accum,
         output: color,
-        scale: ret,
-        less: [0.0; 4],
-        refine: None,
+        scale: Scale::By(ret),
     });
     // Read back in bands like the frame's own output (frame::memory::READBACK_BAND_BYTES).
     g.add(Output {

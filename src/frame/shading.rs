@@ -1,6 +1,7 @@
 //! The frame's shading: the background, then one main pass, or per accumulation sample a
-//! depth pre-pass (where no painter's order makes it unnecessary) and the sample's shading (and, without RGBA32F blending, an add pass), then
-//! the resolve; weighted OIT's two passes; the logic-op pass onto the stored bits.
+//! depth pre-pass (where no painter's order makes it unnecessary) and the sample's shading
+//! (and, without RGBA32F blending, an add pass), then the resolve; weighted OIT's two passes;
+//! the logic-op pass onto the stored bits.
 
 use super::base::Base;
 use super::mirrors::MirrorLayout;
@@ -12,7 +13,7 @@ use crate::passes::depth::SampleDepth;
 use crate::passes::envset::{EnvBinding, EnvImages};
 use crate::passes::oit::{OitComposite, OitImages};
 use crate::passes::oit_sample::OitSample;
-use crate::passes::resolve::{Refine, Resolve};
+use crate::passes::resolve::{End, Resolve, Scale};
 use crate::passes::shade::{DrawFilter, ShadeNode, ShadeOutput, ShadeView, Targets};
 use std::rc::Rc;
 
@@ -279,18 +280,14 @@ fn declare_resolve(
         true => [bg[0], bg[1], bg[2], 1.0],
         false => [0.0; 4],
     };
-    let total = base.features.samples;
-    let to_come = total.saturating_sub(end) as f32;
     g.add(Resolve {
         sum,
         output: base.color,
-        scale: 1.0 / end as f32,
-        less: background.map(|c| c * to_come),
-        refine: window.map(|window| Refine {
-            window,
-            total,
+        scale: Scale::Mean {
+            end: window.map_or(End::Fixed(end), End::Window),
+            total: base.features.samples,
             background,
-        }),
+        },
     });
 }
 

@@ -475,9 +475,7 @@ pub fn run_ops(
     g.add(crate::passes::resolve::Resolve {
         sum: accum,
         output: out,
-        scale: ret_scale,
-        less: [0.0; 4],
-        refine: None,
+        scale: crate::passes::resolve::Scale::By(ret_scale),
     });
     g.add(crate::passes::output::Output {
         image: out,

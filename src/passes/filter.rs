@@ -11,7 +11,7 @@ use crate::graph::{
 use crate::node::{BuildCtx, Node, NodeGraph};
 use crate::passes::accumulate::{Clear, ACCUM_FORMAT};
 use crate::passes::fullscreen::FullscreenPipeline;
-use crate::passes::resolve::Resolve;
+use crate::passes::resolve::{Resolve, Scale};
 use crate::scene::image_filter::{ImageFilter, Tap};
 use crate::vk::pipeline::BlendState;
 use crate::vk::Gpu;
@@ -51,9 +51,7 @@ pub fn declare(g: &mut NodeGraph, filter: &ImageFilter, source: ImageId) -> Imag
     g.add(Resolve {
         sum: accum,
         output: out,
-        scale: 1.0,
-        less: [0.0; 4],
-        refine: None,
+        scale: Scale::By(1.0),
     });
     out
 }
@@ -104,6 +102,7 @@ impl Node for FilterNode {
             source: self.source,
             accum: self.accum,
             taps: self.taps.clone(),
+            bound: crate::scene::image_filter::bound(&self.taps),
             pipe,
         }))
     }
@@ -113,6 +112,8 @@ struct FilterPass {
     source: ImageId,
     accum: ImageId,
     taps: Vec<Tap>,
+    /// What the taps clamp their texels to (`image_filter::bound`).
+    bound: f32,
     pipe: FullscreenPipeline,
 }
 
@@ -130,20 +131,19 @@ impl Pass for FilterPass {
             );
             dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
         };
-        let bound = crate::scene::image_filter::bound(&self.taps);
         for t in &self.taps {
             draw(TapPush {
                 weight: t.weight,
                 alpha_only: 0,
                 offset: [t.dx, t.dy],
-                bound,
+                bound: self.bound,
             });
         }
         draw(TapPush {
             weight: 0.0,
             alpha_only: 1,
             offset: [0, 0],
-            bound,
+            bound: self.bound,
         });
         unsafe { dev.cmd_end_rendering(ctx.cmd) };
         Ok(())

@@ -1,11 +1,12 @@
-//! The accumulation resolve (glAccum's RETURN): output = scale * accumulation, with
-//! scale = 1 / samples, the one division, written in the output's format. A view's
-//! refinement step resolves a sum that started at all samples x background (the samples
-//! add their colour less it) but holds only the first `end`: it takes the background of the
-//! samples still to come back out first (`less`; zero elsewhere, which leaves the sum's bits
-//! as they are). The result is clamped to the output format's finite range ([`limit`]), which
-//! changes nothing for a mean of shaded samples but keeps a filter's or a composite's sum
-//! past 65504 from becoming Inf in a half-float output.
+//! The accumulation resolve (glAccum's RETURN): output = scale * (sum - less), the one
+//! division, written in the output's format ([`Scale`]). An accumulation's mean has
+//! scale = 1 / samples; a view's refinement step resolves a sum that started at all samples x
+//! background (the samples add their colour less it) but holds only the first `end`, so it
+//! takes the background of the samples still to come back out first (`less`; zero elsewhere,
+//! which leaves the sum's bits as they are). The result is clamped to the output format's
+//! finite range (`range::format_max`), which changes nothing for a mean of shaded samples
+//! but keeps a filter's or a composite's sum past 65504 from becoming Inf in a half-float
+//! output.
 
 use crate::features::SharedWindow;
 use crate::graph::execute::{Pass, RecordCtx};
@@ -14,49 +15,59 @@ use crate::node::{BuildCtx, Node};
 use crate::passes::fullscreen::FullscreenPipeline;
 use crate::vk::Gpu;
 use anyhow::Result;
-use ash::vk;
 
-/// A refinement frame's resolve (`RenderOptions::sample_window`): each run divides the sum of
-/// the window's first `end` samples by `end`; where the sum started at `total` x `background`
-/// (folded), the `total - end` samples still to come take theirs back out.
+/// What a RETURN multiplies the sum by, and takes out of it first.
 #[derive(Clone, Debug)]
-pub struct Refine {
-    pub window: SharedWindow,
-    pub total: u32,
-    /// The background folded into the sum per sample ([0; 4] where it is not).
-    pub background: [f32; 4],
+pub enum Scale {
+    /// `value * sum`: glAccum's RETURN with its value (filters, composites).
+    By(f32),
+    /// The mean of the first `end` samples of an accumulation sum of `total`; where the sum
+    /// started at `total` x `background` (folded; [0; 4] where not), the `total - end`
+    /// samples still to come take theirs back out.
+    Mean {
+        end: End,
+        total: u32,
+        background: [f32; 4],
+    },
 }
 
-impl Refine {
+/// How many samples a mean's sum holds.
+#[derive(Clone, Debug)]
+pub enum End {
+    Fixed(u32),
+    /// A refinement frame's window (`RenderOptions::sample_window`), read each run.
+    Window(SharedWindow),
+}
+
+impl Scale {
     /// This run's (scale, less).
     fn scale_less(&self) -> (f32, [f32; 4]) {
-        let end = self.window.0.end().max(1);
-        let to_come = self.total.saturating_sub(end) as f32;
-        (1.0 / end as f32, self.background.map(|c| c * to_come))
+        match self {
+            Scale::By(value) => (*value, [0.0; 4]),
+            Scale::Mean {
+                end,
+                total,
+                background,
+            } => {
+                let end = match end {
+                    End::Fixed(n) => *n,
+                    End::Window(w) => w.0.end(),
+                }
+                .max(1);
+                let to_come = total.saturating_sub(end) as f32;
+                (1.0 / end as f32, background.map(|c| c * to_come))
+            }
+        }
     }
 }
 
 pub struct ResolvePass {
-    pub accum: ImageId,
-    pub output: ImageId,
-    pub scale: f32,
-    pub less: [f32; 4],
-    /// Where set, each run's scale and less instead.
-    pub refine: Option<Refine>,
+    accum: ImageId,
+    output: ImageId,
+    scale: Scale,
     /// The output format's largest finite value.
-    pub limit: f32,
+    limit: f32,
     pipeline: FullscreenPipeline,
-}
-
-/// The largest finite value `format` stores: 65504 for 16-bit floats, f32::MAX otherwise
-/// (normalized formats clamp to [0, 1] as they store).
-pub fn limit(format: vk::Format) -> f32 {
-    match format {
-        vk::Format::R16G16B16A16_SFLOAT | vk::Format::R16_SFLOAT | vk::Format::R16G16_SFLOAT => {
-            65504.0
-        }
-        _ => f32::MAX,
-    }
 }
 
 impl ResolvePass {
@@ -78,43 +89,12 @@ impl ResolvePass {
             pure: false,
         }
     }
-
-    pub fn new(
-        gpu: &Gpu,
-        accum: ImageId,
-        output: ImageId,
-        output_format: vk::Format,
-        scale: f32,
-        less: [f32; 4],
-    ) -> Result<Self> {
-        let pipeline = crate::passes::fullscreen::FullscreenPipeline::new(
-            gpu,
-            "resolve",
-            crate::shaders::ACCUM_RESOLVE_FRAG,
-            output_format,
-            None,
-            None,
-            48,
-        )?;
-        Ok(ResolvePass {
-            accum,
-            output,
-            scale,
-            less,
-            refine: None,
-            limit: limit(output_format),
-            pipeline,
-        })
-    }
 }
 
 impl Pass for ResolvePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         // Every pixel is written: the old contents need not be loaded.
-        let (scale, less) = match &self.refine {
-            Some(r) => r.scale_less(),
-            None => (self.scale, self.less),
-        };
+        let (scale, less) = self.scale.scale_less();
         let push = [[scale; 4], less, [self.limit; 4]];
         self.pipeline.draw(
             ctx,
@@ -134,10 +114,7 @@ impl Pass for ResolvePass {
 pub struct Resolve {
     pub sum: ImageId,
     pub output: ImageId,
-    pub scale: f32,
-    pub less: [f32; 4],
-    /// A refinement frame's: the window's scale and less, each run.
-    pub refine: Option<Refine>,
+    pub scale: Scale,
 }
 
 impl Node for Resolve {
@@ -147,17 +124,21 @@ impl Node for Resolve {
 
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let format = ctx.desc.image(self.output).format;
-        let pass = ResolvePass::new(
+        let pipeline = FullscreenPipeline::new(
             ctx.gpu,
-            self.sum,
-            self.output,
+            "resolve",
+            crate::shaders::ACCUM_RESOLVE_FRAG,
             format,
-            self.scale,
-            self.less,
+            None,
+            None,
+            48,
         )?;
         Ok(Box::new(ResolvePass {
-            refine: self.refine.clone(),
-            ..pass
+            accum: self.sum,
+            output: self.output,
+            scale: self.scale.clone(),
+            limit: crate::range::format_max(format),
+            pipeline,
         }))
     }
 }

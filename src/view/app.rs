@@ -205,10 +205,20 @@ impl<'g> App<'g> {
         }
     }
 
+    /// What the frame of `s` needs, as far as the view's own choices depend on it (without
+    /// the painter's-order proof, which none of them reads).
+    fn features(&self, s: &Scene) -> Features {
+        let caps = DeviceCaps::of(self.gpu, &self.assets);
+        let options = RenderOptions {
+            force_depth_pre_pass: true,
+            ..RenderOptions::from_env()
+        };
+        Features::decide(s, &self.assets, caps, options)
+    }
+
     /// Whether the scene's output is the stored 8-bit bits (shown through a UNORM swapchain).
     fn encoded(&self, s: &Scene) -> bool {
-        let caps = DeviceCaps::of(self.gpu, &self.assets);
-        Features::decide(s, &self.assets, caps, RenderOptions::from_env()).bits
+        self.features(s).bits
     }
 
     /// The samples refinement goes to for the current scene: `output.samples` where something
@@ -225,15 +235,9 @@ impl<'g> App<'g> {
     /// samples by add passes instead (no RGBA32F blending, or translucent draws, which need a
     /// sample image of their own) each step renders all its samples again.
     fn incremental(&self) -> bool {
-        let caps = DeviceCaps::of(self.gpu, &self.assets);
         let mut s = self.scene.clone();
         s.output.samples = self.target();
-        // The painter's-order proof does not bear on the answer: skip it.
-        let options = RenderOptions {
-            force_depth_pre_pass: true,
-            ..RenderOptions::from_env()
-        };
-        self.target() > 1 && !Features::decide(&s, &self.assets, caps, options).pingpong
+        self.target() > 1 && !self.features(&s).pingpong
     }
 
     /// The scene through the orbit camera at the window's size, `samples` of its pattern.

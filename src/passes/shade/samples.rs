@@ -61,10 +61,11 @@ impl SampleData {
 /// Each accumulation sample's frame uniforms and object matrices.
 pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<SampleData> {
     let camera = View::camera(scene);
-    let base = frame_uniforms(scene, &camera)?;
+    let bg = scene.output.background;
+    let mut base = frame_uniforms(scene, &camera)?;
+    base.background = [bg[0], bg[1], bg[2], 1.0];
     let cams = (camera.view, camera.proj);
     let jitter = crate::accum::Jitter::of(scene);
-    let bg = scene.output.background;
     let mut frames = Vec::new();
     let mut pushes = Vec::new();
     for s in crate::accum::scene_samples(scene) {
@@ -75,7 +76,6 @@ pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<Samp
             u.view = c.view.to_cols_array_2d();
             u.camera_pos = [c.eye.x, c.eye.y, c.eye.z, 1.0];
         }
-        u.background = [bg[0], bg[1], bg[2], 1.0];
         frames.push(u);
         pushes.push(
             draws
@@ -93,7 +93,7 @@ pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<Samp
     Ok(SampleData {
         frames,
         pushes,
-        background: [bg[0], bg[1], bg[2], 1.0],
+        background: base.background,
         env_background: None,
         pingpong,
         pre_pass: true,
@@ -110,8 +110,6 @@ pub(super) struct AccumState {
     /// The constant background's pipeline (with its layout), where a sample draws it: in a
     /// sample image of its own without an environment background.
     pub(super) background_pipeline: Option<(vk::PipelineLayout, vk::Pipeline)>,
-    /// The sum starts at samples x `background` (see [`folds_background`]).
-    pub(super) folds_background: bool,
     pub(super) pushes: Vec<Vec<ObjectPush>>,
     pub(super) background: [f32; 4],
     /// Samples overwrite their own image (see `SampleData::pingpong`).
@@ -150,8 +148,7 @@ impl AccumState {
             true => depth_pipelines(gpu, s, layout)?,
             false => (Vec::new(), Vec::new()),
         };
-        let folds_background = d.folds_background();
-        let background_pipeline = match !folds_background && d.env_background.is_none() {
+        let background_pipeline = match !d.folds_background() && d.env_background.is_none() {
             true => Some(crate::passes::fullscreen::constant_pipeline(
                 gpu,
                 s.color_format,
@@ -189,7 +186,6 @@ impl AccumState {
                 depth_pipelines,
                 depth_draws,
                 background_pipeline,
-                folds_background,
                 pushes: d.pushes,
                 background: d.background,
             },
@@ -273,7 +269,7 @@ impl ShadePass {
     ) -> Result<()> {
         let a = self.accum.as_ref().expect("an accumulating shade pass");
         let clear = clear || a.pingpong;
-        let start = match a.folds_background {
+        let start = match folds_background(a.pingpong, a.env_background.is_some()) {
             true => a.background.map(|c| c * a.pushes.len() as f32),
             false => [0.0; 4],
         };
