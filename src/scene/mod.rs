@@ -32,6 +32,7 @@ mod error;
 mod gltf;
 mod gltf_files;
 pub mod image_filter;
+mod keys;
 mod mesh;
 mod overrides;
 mod parse;
@@ -54,6 +55,7 @@ pub use self::gltf::{
     GltfSampler, GltfTextureRef, UvTransform,
 };
 pub use self::image_filter::{ImageFilter, MAX_FILTER_SIZE};
+pub use self::keys::{accepted_keys, AcceptedKey};
 pub use self::mesh::{builtin, generate_tangents, grid, lon, Mesh};
 pub use self::overrides::{apply_override, parse_with_overrides};
 pub use self::procedural::{generate as generate_procedural, ProceduralImage};
