@@ -125,6 +125,10 @@ fn prose(text: &str) -> String {
 fn toml_blocks_are_whole_scenes_unless_marked() {
     let mut scenes = 0;
     for page in pages() {
+        // The suite format's blocks are suites, not scenes (tests/check.rs runs suites).
+        if page == Path::new("docs/SUITE-FORMAT.md") {
+            continue;
+        }
         for b in blocks(&read(&page)) {
             if b.lang != "toml" {
                 continue;
@@ -315,37 +319,35 @@ fn relative_links_resolve_inside_the_repository() {
     assert!(checked > 20, "only {checked} links found");
 }
 
-/// No internal issue numbers, and commit hashes only on docs/benchmarks.md's dated
-/// provenance lines (those that name a revision: `revision` on the line).
+/// No internal issue numbers or work-diary remarks, and commit hashes only on
+/// docs/benchmarks.md's dated provenance lines (those that say `revision`).
 #[test]
 fn no_issue_numbers_or_commit_hashes() {
     let issue = regex::Regex::new(r"(?i)\bissues?\s*#?\d+").unwrap();
-    let hash = regex::Regex::new(r"\b[0-9a-f]{7,40}\b").unwrap();
+    // Abbreviated (7 to 12 digits) or full commit hashes; a 16-digit content hash is not one.
+    let hash = regex::Regex::new(r"\b(?:[0-9a-f]{7,12}|[0-9a-f]{40})\b").unwrap();
+    // Remarks on who worked when, beside whom.
+    let diary = regex::Regex::new(
+        r"(?i)\b(?:this session|next session|other engineers|other agents|shared the machine)\b",
+    )
+    .unwrap();
     let mut problems = Vec::new();
     for page in pages() {
         let benchmarks = page == Path::new("docs/benchmarks.md");
         for (i, line) in read(&page).lines().enumerate() {
             let at = format!("{}:{}", page.display(), i + 1);
-            if let Some(m) = issue.find(line) {
+            for m in issue.find_iter(line).chain(diary.find_iter(line)) {
                 problems.push(format!("{at}: {}", m.as_str()));
             }
             for m in hash.find_iter(line) {
                 let s = m.as_str();
                 let looks_like_hash = s.chars().any(|c| c.is_ascii_digit())
                     && s.chars().any(|c| c.is_ascii_lowercase());
-                if looks_like_hash && !(benchmarks && line.contains("revision")) {
+                if looks_like_hash && !(benchmarks && line.to_lowercase().contains("revision")) {
                     problems.push(format!("{at}: {s}"));
                 }
             }
         }
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
-}
-
-#[test]
-#[ignore]
-fn print_keys() {
-    for k in scene::accepted_keys() {
-        println!("{} {}", k.path, if k.is_table { "(table)" } else { "" });
-    }
 }

@@ -1,6 +1,7 @@
-//! The README's gallery: docs/gallery/NAME.png is what scenes/NAME.toml renders at 480x270
-//! (docs/gallery/gallery.toml, a `specula check` suite; `make gallery` re-blesses it), every
-//! scene has a case there and a picture in the README.
+//! The gallery (docs/gallery.md): docs/gallery/NAME.png is what scenes/NAME.toml renders at
+//! 480x270 (docs/gallery/gallery.toml, a `specula check` suite; `make gallery` re-blesses it),
+//! every scene has a case there and a picture on the gallery page; the README shows the
+//! showcase and the first scene.
 
 mod common;
 use common::*;
@@ -18,7 +19,7 @@ fn scene_names() -> Vec<String> {
 }
 
 #[test]
-fn every_scene_has_a_gallery_case_and_a_readme_picture() {
+fn every_scene_has_a_gallery_case_and_a_picture_on_the_gallery_page() {
     let suite: toml::Table = toml::from_str(
         &std::fs::read_to_string(manifest().join("docs/gallery/gallery.toml")).unwrap(),
     )
@@ -29,14 +30,23 @@ fn every_scene_has_a_gallery_case_and_a_readme_picture() {
         .iter()
         .map(|c| c["name"].as_str().unwrap().to_string())
         .collect();
+    let page = std::fs::read_to_string(manifest().join("docs/gallery.md")).unwrap();
     let readme = std::fs::read_to_string(manifest().join("README.md")).unwrap();
+    for pic in ["docs/gallery/showcase.png", "docs/gallery/first.png"] {
+        assert!(readme.contains(pic), "the README does not show {pic}");
+    }
     for name in scene_names() {
         assert!(
             cases.contains(&name),
             "scenes/{name}.toml has no case in docs/gallery/gallery.toml"
         );
         let pic = format!("docs/gallery/{name}.png");
-        assert!(readme.contains(&pic), "the README does not show {pic}");
+        // The page links its pictures relative to docs/.
+        assert!(
+            page.contains(&format!("(gallery/{name}.png)"))
+                || page.contains(&format!("\"gallery/{name}.png\"")),
+            "docs/gallery.md does not show {pic}"
+        );
         if name != "helmet" {
             // The helmet reads ../shared/data; its picture is made where that exists.
             assert!(
