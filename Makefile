@@ -1,5 +1,5 @@
 # Quick start: `make render` draws the built-in showcase to showcase.png; `make test` runs the tests;
-# `make gallery` re-renders the README's pictures (docs/gallery/*.png) whose scenes changed.
+# `make gallery` re-renders the gallery's pictures (docs/gallery.md, docs/gallery/*.png) whose scenes changed.
 # Both first install what is missing (lavapipe, the Vulkan loader, the validation layer, spirv-tools).
 
 CARGO ?= cargo
@@ -20,11 +20,11 @@ test: setup
 	$(CARGO) clippy --all-targets -- -D warnings
 	$(CARGO) test --no-fail-fast -- --test-threads=2
 
-# The bench keeps the scene it always measured (the built-in showcase before issue 15).
+# The bench keeps the scene it always measured (scenes/simple.toml).
 bench: setup
 	$(CARGO) run --release -- bench scenes/simple.toml --frames 20
 
-# Every scene in scenes/ at 480x270 into docs/gallery/NAME.png (the README's pictures): the
+# Every scene in scenes/ at 480x270 into docs/gallery/NAME.png (docs/gallery.md's pictures): the
 # gallery suite blesses only the pictures that no longer match their scene, or are missing.
 gallery: setup
 	$(CARGO) run --release -- check docs/gallery/gallery.toml --bless --report target/gallery-report

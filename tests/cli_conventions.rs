@@ -1,4 +1,4 @@
-//! Issue 14's command-line conventions: `--set` everywhere, `bench --sweep`, `devices`,
+//! The command-line conventions: `--set` everywhere, `bench --sweep`, `devices`,
 //! several scenes per `render`, `--json`/`--quiet`/`--seed`, and the provenance PNG and EXR
 //! files carry (read back here by readers of the test's own, not the writers' crates).
 

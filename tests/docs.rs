@@ -5,7 +5,7 @@
 //! - docs/scene-format.md documents every key the parser accepts and no key it refuses (the
 //!   accepted keys come from the parser's own types, `scene::accepted_keys`);
 //! - every relative link and picture in README.md and docs/ names a file inside the
-//!   repository, and none reaches outside it;
+//!   repository (and a heading there, for `#anchor`s), and none reaches outside it;
 //! - no internal issue numbers or commit hashes outside docs/benchmarks.md's dated lines.
 
 use std::collections::BTreeSet;
@@ -287,6 +287,30 @@ fn links(text: &str) -> Vec<String> {
         .collect()
 }
 
+/// The anchors of a page's headings as a forge makes them: lower case, punctuation other than
+/// `-` and `_` dropped, spaces turned into `-`.
+fn anchors(text: &str) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    let mut fenced = false;
+    for line in text.lines() {
+        if line.trim_start().starts_with("```") {
+            fenced = !fenced;
+            continue;
+        }
+        if fenced || !line.starts_with('#') {
+            continue;
+        }
+        let title = line.trim_start_matches('#').trim().to_lowercase();
+        let slug: String = title
+            .chars()
+            .filter(|c| c.is_alphanumeric() || *c == '-' || *c == '_' || *c == ' ')
+            .map(|c| if c == ' ' { '-' } else { c })
+            .collect();
+        out.insert(slug);
+    }
+    out
+}
+
 #[test]
 fn relative_links_resolve_inside_the_repository() {
     let repo = root().canonicalize().unwrap();
@@ -297,12 +321,29 @@ fn relative_links_resolve_inside_the_repository() {
             if target.starts_with("http://")
                 || target.starts_with("https://")
                 || target.starts_with("mailto:")
-                || target.starts_with('#')
             {
                 continue;
             }
-            let file = target.split('#').next().unwrap();
+            let (file, anchor) = match target.split_once('#') {
+                Some((f, a)) => (f, Some(a)),
+                None => (target.as_str(), None),
+            };
             let at = format!("{}: ({target})", page.display());
+            if let Some(anchor) = anchor.filter(|_| file.is_empty() || file.ends_with(".md")) {
+                let linked = if file.is_empty() {
+                    root().join(&page)
+                } else {
+                    root().join(&page).parent().unwrap().join(file)
+                };
+                if let Ok(text) = std::fs::read_to_string(&linked) {
+                    if !anchors(&text).contains(anchor) {
+                        problems.push(format!("{at}: no heading makes #{anchor}"));
+                    }
+                }
+                if file.is_empty() {
+                    continue;
+                }
+            }
             if file.starts_with('/') {
                 problems.push(format!("{at}: an absolute path"));
                 continue;
