@@ -14,6 +14,7 @@ impl BenchArgs {
             sets: self.sets.clone(),
             seed: self.seed,
             size: self.size,
+            samples: None,
         }
     }
 

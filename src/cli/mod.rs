@@ -46,54 +46,66 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
     load_scene_with(path, &SceneOverrides::default())
 }
 
-/// What the command line changes in a scene before it is validated.
+/// What the command line changes in a scene before it is validated. Every flag here is a
+/// `--set` of its key, applied to the scene's TOML by the same code in the same place
+/// (`scene::parse_with`), so a flag and the `--set` of its key give the same scene for every
+/// kind of scene (a `[[composite]]` file's renders are parsed from the overridden text too),
+/// and a bad value is named as the flag the user wrote.
 #[derive(Clone, Debug, Default)]
 pub struct SceneOverrides {
     /// `--set key=value`, in order (a later one wins).
     pub sets: Vec<String>,
     /// `--seed N`: `output.seed`, after the `--set`s.
     pub seed: Option<u64>,
-    /// `--width W --height H`.
+    /// `--width W --height H`: `output.width`, `output.height`, after the `--set`s.
     pub size: Option<(u32, u32)>,
+    /// `--samples N`: `output.samples`, after the `--set`s.
+    pub samples: Option<u32>,
 }
 
 impl SceneOverrides {
-    /// The `key=value` list, `--seed` last.
-    pub fn all_sets(&self) -> Vec<String> {
-        let mut v = self.sets.clone();
-        v.extend(self.seed.map(|s| format!("output.seed={s}")));
+    /// Each override with the flag it came from: the `--set`s in order, then `--width`,
+    /// `--height`, `--samples`, `--seed` (the flags win over a `--set` of their key).
+    pub fn overrides(&self) -> Vec<scene::Override> {
+        let mut v: Vec<scene::Override> =
+            self.sets.iter().map(|s| scene::Override::set(s)).collect();
+        let mut flag = |key: &str, flag: &str, value: String| {
+            v.push(scene::Override {
+                spec: format!("{key}={value}"),
+                origin: format!("{flag} {value}"),
+            })
+        };
+        if let Some((w, h)) = self.size {
+            flag("output.width", "--width", w.to_string());
+            flag("output.height", "--height", h.to_string());
+        }
+        if let Some(n) = self.samples {
+            flag("output.samples", "--samples", n.to_string());
+        }
+        if let Some(s) = self.seed {
+            flag("output.seed", "--seed", s.to_string());
+        }
         v
+    }
+
+    /// The `key=value` list of [`Self::overrides`] (the provenance's `overrides`).
+    pub fn all_sets(&self) -> Vec<String> {
+        self.overrides().into_iter().map(|o| o.spec).collect()
     }
 }
 
-/// The scene at `path` (or the built-in showcase) with the command line's overrides: the
-/// `--set`s and `--seed` on its TOML before validation, so errors name their key.
+/// The scene at `path` (or the built-in showcase) with the command line's overrides, all of
+/// them on its TOML before validation, so errors name their key and flag.
 pub fn load_scene_with(path: Option<&Path>, o: &SceneOverrides) -> Result<Scene> {
-    let sets = o.all_sets();
-    let mut s = match path {
-        Some(p) => scene::load_with_overrides(p, &sets)?,
-        None => scene::parse_with_overrides(
+    let sets = o.overrides();
+    Ok(match path {
+        Some(p) => scene::load_with(p, &sets)?,
+        None => scene::parse_with(
             crate::SHOWCASE,
             &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.toml"),
             &sets,
         )?,
-    };
-    apply_size(&mut s, o.size)?;
-    Ok(s)
-}
-
-/// `--width`/`--height` over the scene's size.
-pub fn apply_size(scene: &mut Scene, size: Option<(u32, u32)>) -> Result<()> {
-    if let Some((w, h)) = size {
-        if w == 0 || h == 0 {
-            return Err(
-                InputError(format!("--width/--height: must be at least 1, got {w}x{h}")).into(),
-            );
-        }
-        scene.output.width = w;
-        scene.output.height = h;
-    }
-    Ok(())
+    })
 }
 
 /// The device the options name (validation on with `validate`).

@@ -56,6 +56,7 @@ impl SceneFlags {
             sets: self.sets.clone(),
             seed: self.seed,
             size,
+            samples: None,
         }
     }
 }
@@ -72,16 +73,13 @@ pub fn render(a: &RenderCli, validate: bool, device: &Option<String>) -> Result<
         a.scenes.iter().map(|p| Some(p.as_path())).collect()
     };
     let outputs = output_paths(a.output.as_deref(), &paths)?;
-    let overrides = a.scene.overrides(a.width.zip(a.height));
+    let overrides = SceneOverrides {
+        samples: a.samples,
+        ..a.scene.overrides(a.width.zip(a.height))
+    };
     let mut jobs = Vec::new();
     for (path, out) in paths.iter().zip(&outputs) {
-        let mut scene = load_scene_with(*path, &overrides)?;
-        if let Some(n) = a.samples {
-            if n == 0 {
-                return Err(InputError("--samples: must be at least 1".into()).into());
-            }
-            scene.output.samples = n;
-        }
+        let scene = load_scene_with(*path, &overrides)?;
         check_output(&scene, out)?;
         jobs.push((scene, *path, out));
     }

@@ -55,7 +55,7 @@ pub use self::gltf::{
 };
 pub use self::image_filter::{ImageFilter, MAX_FILTER_SIZE};
 pub use self::mesh::{builtin, generate_tangents, grid, lon, Mesh};
-pub use self::overrides::{apply_override, parse_with_overrides};
+pub use self::overrides::{apply_override, parse_with, parse_with_overrides, Override};
 pub use self::procedural::{generate as generate_procedural, ProceduralImage};
 pub use self::spans::SpanMap;
 pub use self::subdivide::{subdivide, MAX_SUBDIVIDE};
@@ -77,6 +77,12 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
 /// As [`load`], with `key=value` overrides (`--set`) applied before validation
 /// ([`parse_with_overrides`]).
 pub fn load_with_overrides(path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
+    let o: Vec<Override> = sets.iter().map(|s| Override::set(s)).collect();
+    load_with(path, &o)
+}
+
+/// As [`load_with_overrides`], each override with its origin ([`parse_with`]).
+pub fn load_with(path: &Path, sets: &[Override]) -> Result<Scene, SceneError> {
     let io = |message: String| SceneError::at(path, None, "", ErrorKind::Io, message);
     let bytes = crate::image_io::read_input(path, MAX_SCENE_BYTES, "scene file")
         .map_err(|e| io(format!("cannot read the scene file: {e}")))?;
@@ -86,7 +92,7 @@ pub fn load_with_overrides(path: &Path, sets: &[String]) -> Result<Scene, SceneE
             e.utf8_error().valid_up_to()
         ))
     })?;
-    parse_with_overrides(&text, path, sets)
+    parse_with(&text, path, sets)
 }
 
 /// Parse and validate scene text; `path` names the file in errors and is the

@@ -12,8 +12,33 @@ use std::path::Path;
 use super::error::{ErrorKind, SceneError};
 use super::types::Scene;
 
-/// One segment of a key path: a table key, then any `[i]` indices.
+/// The most segments a key may have, names and `[i]` indices counted alike. The deepest key
+/// a scene has is a handful (`materials[2].filter.min` is 4); each segment is one level of
+/// nested tables in the result, which the TOML writer and reader walk recursively, so an
+/// unbounded key (10,000 segments) would overflow the stack, and its text (every nested
+/// table's header repeats its whole path) would grow as the square of its length.
+pub const MAX_KEY_SEGMENTS: usize = 32;
+
+/// One segment of a key path: a table key, then any `[i]` indices. One pass over the key
+/// (each character is looked at a bounded number of times), refused past
+/// [`MAX_KEY_SEGMENTS`] before anything is built.
 fn segments(key: &str) -> Result<Vec<(String, Vec<usize>)>, String> {
+    // Every segment after the first starts with '.' or '[' (outside quotes): count them
+    // first, so a key too deep is refused before its segments are made.
+    let mut depth = 1usize;
+    let mut quoted = false;
+    for c in key.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            '.' | '[' if !quoted => depth += 1,
+            _ => {}
+        }
+    }
+    if depth > MAX_KEY_SEGMENTS {
+        return Err(format!(
+            "{depth} segments (a key has at most {MAX_KEY_SEGMENTS})"
+        ));
+    }
     let mut out = Vec::new();
     let mut rest = key;
     loop {
@@ -81,9 +106,9 @@ fn apply_override_key(table: &mut toml::Table, spec: &str) -> Result<String, Str
         .split_once('=')
         .ok_or_else(|| format!("override {spec:?}: expected key=value"))?;
     let key = key.trim();
-    let fail = |m: String| format!("override {key}: {m}");
-    let value = parse_value(value.trim()).map_err(fail)?;
+    let fail = |m: String| format!("override {}: {m}", short_key(key));
     let segs = segments(key).map_err(fail)?;
+    let value = parse_value(value.trim()).map_err(fail)?;
     let mut cur: &mut toml::Table = table;
     let mut path = String::new();
     let n = segs.len();
@@ -122,10 +147,46 @@ fn apply_override_key(table: &mut toml::Table, spec: &str) -> Result<String, Str
     unreachable!("the last segment returns")
 }
 
+/// A key as an error line shows it: the whole key, or for a very long one its start and its
+/// length (an error line stays one readable line).
+fn short_key(key: &str) -> String {
+    const SHOWN: usize = 60;
+    match key.char_indices().nth(SHOWN) {
+        Some((cut, _)) => format!("{}... ({} bytes)", &key[..cut], key.len()),
+        None => key.to_string(),
+    }
+}
+
+/// One override of a scene key and what the user wrote for it: `--set output.width=320`
+/// is `{ spec: "output.width=320", origin: "--set output.width=320" }`, `--width 320` is
+/// `{ spec: "output.width=320", origin: "--width 320" }`. Errors name the origin.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Override {
+    pub spec: String,
+    pub origin: String,
+}
+
+impl Override {
+    /// A `--set KEY=VALUE`.
+    pub fn set(spec: &str) -> Override {
+        Override {
+            spec: spec.to_string(),
+            origin: format!("--set {}", spec.trim()),
+        }
+    }
+}
+
 /// Parse and validate `text` with `sets` (`key=value`) applied to its TOML table first. An
 /// override that does not apply is an error at its key; an error in the result is placed at
 /// its key in `text`, or, for a key an override set, said to come from that override.
 pub fn parse_with_overrides(text: &str, path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
+    let o: Vec<Override> = sets.iter().map(|s| Override::set(s)).collect();
+    parse_with(text, path, &o)
+}
+
+/// As [`parse_with_overrides`], each override with its origin (`--set ...`, `--width ...`),
+/// which errors about what it set name.
+pub fn parse_with(text: &str, path: &Path, sets: &[Override]) -> Result<Scene, SceneError> {
     if sets.is_empty() {
         return super::parse_str(text, path);
     }
@@ -134,11 +195,13 @@ pub fn parse_with_overrides(text: &str, path: &Path, sets: &[String]) -> Result<
         return super::parse_str(text, path);
     };
     let mut keys = Vec::new();
-    for spec in sets {
+    for o in sets {
+        let spec = &o.spec;
         if !spec.contains('=') {
             let m = format!("--set {spec:?}: expected key=value");
             return Err(SceneError::at(path, None, "", ErrorKind::Syntax, m));
         }
+        let flag = o.origin.split(' ').next().unwrap_or("--set");
         let key = apply_override_key(&mut table, spec).map_err(|m| {
             let (key, message) = split_message(&m);
             SceneError::at(
@@ -146,19 +209,19 @@ pub fn parse_with_overrides(text: &str, path: &Path, sets: &[String]) -> Result<
                 None,
                 key,
                 ErrorKind::Syntax,
-                format!("--set: {message}"),
+                format!("{flag}: {message}"),
             )
         })?;
-        keys.push((key, spec.trim().to_string()));
+        keys.push((key, o.origin.clone()));
     }
     let merged = toml::to_string(&table)
         .map_err(|e| SceneError::at(path, None, "", ErrorKind::Syntax, format!("--set: {e}")))?;
     super::parse_str(&merged, path).map_err(|mut e| {
         let set = keys.iter().rev().find(|(k, _)| covers(k, &e.key));
         match set {
-            Some((_, spec)) => {
+            Some((_, origin)) => {
                 e.pos = None;
-                e.message = format!("{} (from --set {spec})", e.message);
+                e.message = format!("{} (from {origin})", e.message);
             }
             // The merged text's lines are not the file's: place the key in the file.
             None => e.pos = super::parse::span_map_of(text).locate(&e.key),

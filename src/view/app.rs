@@ -77,6 +77,9 @@ struct App<'g> {
     args: ViewArgs,
     proxy: EventLoopProxy<Changed>,
     scene: Scene,
+    /// The scene file's text as last loaded (a `[[composite]]` file's renders are parsed
+    /// from it with the view's overrides).
+    text: Option<String>,
     assets: Assets,
     orbit: Orbit,
     win: Option<Opened>,
@@ -129,6 +132,7 @@ pub fn run(args: ViewArgs, scene: Scene, display: &str) -> Result<u8> {
         proxy: event_loop.create_proxy(),
         orbit: Orbit::of(&scene.camera),
         size: (scene.output.width, scene.output.height),
+        text: std::fs::read_to_string(&args.scene).ok(),
         args,
         scene,
         assets,
@@ -241,16 +245,42 @@ impl<'g> App<'g> {
     }
 
     /// The scene through the orbit camera at the window's size, `samples` of its pattern.
+    /// A `[[composite]]` file's renders are scenes parsed from its text, each with its own
+    /// size and camera: there the view's changes are overrides of the text (as `--set` and
+    /// `--width` are), so every render takes them.
     fn view_scene(&self, samples: u32) -> Scene {
         let mut s = self.scene.clone();
         self.orbit.apply(&mut s.camera);
         (s.output.width, s.output.height) = self.size;
         s.output.samples = samples;
-        s
+        if s.composite.is_empty() {
+            return s;
+        }
+        let Some(text) = &self.text else { return s };
+        let mut sets = super::camera_sets(&s.camera);
+        sets.push(format!("output.width={}", s.output.width));
+        sets.push(format!("output.height={}", s.output.height));
+        sets.push(format!("output.samples={samples}"));
+        sets.push(format!("output.antialias={}", s.output.antialias));
+        let o: Vec<scene::Override> = sets
+            .iter()
+            .map(|spec| scene::Override {
+                spec: spec.clone(),
+                origin: "the view's window".into(),
+            })
+            .collect();
+        match scene::parse_with(text, &self.args.scene, &o) {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("specula view: {e}");
+                s
+            }
+        }
     }
 
     /// Reload the scene and its files; a bad edit keeps everything as it was.
     fn reload(&mut self) {
+        self.text = std::fs::read_to_string(&self.args.scene).ok();
         let loaded = scene::load(&self.args.scene)
             .map_err(anyhow::Error::from)
             .and_then(|s| assets::load(&s).map(|a| (s, a)));

@@ -11,7 +11,7 @@ pub mod orbit;
 mod swapchain;
 pub mod watch;
 
-pub use orbit::{camera_toml, Orbit};
+pub use orbit::{camera_sets, camera_toml, Orbit};
 
 use crate::InputError;
 use anyhow::Result;

@@ -12,6 +12,10 @@ pub struct Orbit {
     pub distance: f32,
     pub yaw: f32,
     pub pitch: f32,
+    /// The camera's `focus_distance` and the distance it was made at: zooming scales the
+    /// focus distance with the distance, so what was in focus (the target, when the camera
+    /// focused on its `look_at`) stays in focus.
+    pub focus: (f32, f32),
 }
 
 const MAX_PITCH: f32 = 1.55; // just short of straight up or down, where `up` is parallel
@@ -26,6 +30,7 @@ impl Orbit {
             distance,
             yaw: d.x.atan2(d.z),
             pitch: (d.y / distance).clamp(-1.0, 1.0).asin(),
+            focus: (c.focus_distance, distance),
         }
     }
 
@@ -57,23 +62,64 @@ impl Orbit {
         self.distance = (self.distance * 0.9f32.powf(steps)).max(1e-3);
     }
 
-    /// `c` with this orbit's position and target.
+    /// The focus distance at this orbit's distance: the camera's own until the distance
+    /// changes (orbiting and panning keep it), then in proportion to the distance, so the
+    /// focal plane stays where it was relative to the target (on it, where it was on it).
+    pub fn focus_distance(&self) -> f32 {
+        let (f, d) = self.focus;
+        if self.distance == d {
+            f
+        } else {
+            f * self.distance / d
+        }
+    }
+
+    /// `c` with this orbit's position, target and focus distance.
     pub fn apply(&self, c: &mut Camera) {
         c.position = self.position().into();
         c.look_at = self.target.into();
+        c.focus_distance = self.focus_distance();
     }
 }
 
-/// The `[camera]` table of `c`, to paste into a scene file.
+/// Every `[camera]` key of `c` as `key=value` overrides (`camera.position=[...]`, ...), each
+/// number written so that it reads back as the same f32.
+pub fn camera_sets(c: &Camera) -> Vec<String> {
+    camera_keys(c)
+        .into_iter()
+        .map(|(k, v)| format!("camera.{k}={v}"))
+        .collect()
+}
+
+fn camera_keys(c: &Camera) -> Vec<(&'static str, String)> {
+    // `{:?}` of an f32 is the shortest text that reads back as it, and always TOML (1.0, 0.1,
+    // 1e-5); the camera's values are finite (validated).
+    let n = |x: f32| format!("{x:?}");
+    let v = |a: &[f32]| {
+        let parts: Vec<String> = a.iter().map(|&x| n(x)).collect();
+        format!("[{}]", parts.join(", "))
+    };
+    vec![
+        ("position", v(&c.position)),
+        ("look_at", v(&c.look_at)),
+        ("up", v(&c.up)),
+        ("fov_y", n(c.fov_y)),
+        ("near", n(c.near)),
+        ("far", n(c.far)),
+        ("aperture", n(c.aperture)),
+        ("focus_distance", n(c.focus_distance)),
+        ("shutter", v(&c.shutter)),
+    ]
+}
+
+/// The `[camera]` table of `c`, every key of it, to paste into a scene file: the pasted
+/// table gives the same camera, bit for bit.
 pub fn camera_toml(c: &Camera) -> String {
-    let v = |a: [f32; 3]| format!("[{:.4}, {:.4}, {:.4}]", a[0], a[1], a[2]);
-    format!(
-        "[camera]\nposition = {}\nlook_at = {}\nup = {}\nfov_y = {}\n",
-        v(c.position),
-        v(c.look_at),
-        v(c.up),
-        c.fov_y
-    )
+    let mut t = String::from("[camera]\n");
+    for (k, v) in camera_keys(c) {
+        t += &format!("{k} = {v}\n");
+    }
+    t
 }
 
 #[cfg(test)]
@@ -117,6 +163,65 @@ mod tests {
         );
         o.zoom(1.0);
         assert!((o.distance - 0.9 * d0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn camera_toml_gives_every_key_back_exactly() {
+        let c = crate::scene::parse_str(
+            "[camera]\nposition = [1.1, 2.0, 5.3]\nlook_at = [0.0, 0.5, 0.1]\nup = [0.0, 1.0, 0.2]\nfov_y = 33.3\nnear = 0.37\nfar = 71.0\naperture = 0.045\nfocus_distance = 4.2\nshutter = [0.25, 0.75]\n",
+            std::path::Path::new("t.toml"),
+        )
+        .unwrap()
+        .camera;
+        let text = camera_toml(&c);
+        let back = crate::scene::parse_str(&text, std::path::Path::new("t.toml")).unwrap();
+        assert_eq!(back.camera, c, "{text}");
+        for k in [
+            "aperture",
+            "focus_distance",
+            "near",
+            "far",
+            "shutter",
+            "up",
+            "fov_y",
+        ] {
+            assert!(text.contains(&format!("\n{k} = ")), "{k} in {text}");
+        }
+    }
+
+    #[test]
+    fn zoom_keeps_the_focal_plane_on_the_target() {
+        // A camera focused on its look_at (distance 5).
+        let c = crate::scene::parse_str(
+            "[camera]\nposition = [0.0, 0.5, 5.0]\nlook_at = [0.0, 0.5, 0.0]\naperture = 0.1\nfocus_distance = 5.0\n",
+            std::path::Path::new("t.toml"),
+        )
+        .unwrap()
+        .camera;
+        let mut o = Orbit::of(&c);
+        let mut same = c.clone();
+        o.apply(&mut same);
+        assert_eq!(
+            same.focus_distance, 5.0,
+            "an unmoved orbit keeps the camera's"
+        );
+        o.zoom(3.0);
+        o.rotate(120.0, 30.0, 800.0);
+        let mut z = c.clone();
+        o.apply(&mut z);
+        let to_target = (Vec3::from(z.look_at) - Vec3::from(z.position)).length();
+        assert!(
+            (z.focus_distance - to_target).abs() < 1e-4 * to_target,
+            "focus {} at a target {to_target} away",
+            z.focus_distance
+        );
+        // Focused short of the target by a fifth: still a fifth short after zooming.
+        let mut near = c.clone();
+        near.focus_distance = 4.0;
+        let mut o = Orbit::of(&near);
+        o.zoom(-2.0);
+        o.apply(&mut near);
+        assert!((near.focus_distance / o.distance - 0.8).abs() < 1e-5);
     }
 
     #[test]
