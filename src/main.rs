@@ -10,7 +10,8 @@ use std::process::ExitCode;
 #[command(
     name = "specula",
     version,
-    about = "A renderer on raw Vulkan: buffers and mapping techniques"
+    about = "A renderer on raw Vulkan: buffers and mapping techniques",
+    arg_required_else_help = true
 )]
 struct Cli {
     #[command(subcommand)]
@@ -42,6 +43,7 @@ enum Command {
     View(cli::ViewCmd),
     /// Print the compiled frame graph: passes, images, barriers.
     Graph {
+        /// The scene file (the built-in showcase when none is given).
         scene: Option<PathBuf>,
         /// Write Graphviz (to FILE, or standard output without one).
         #[arg(long, value_name = "FILE", num_args = 0..=1)]
@@ -49,8 +51,10 @@ enum Command {
         /// Write JSON (to FILE, or standard output without one).
         #[arg(long, value_name = "FILE", num_args = 0..=1)]
         json: Option<Option<PathBuf>>,
+        /// Override output.width (with --height): the same as --set output.width=W.
         #[arg(long, requires = "height")]
         width: Option<u32>,
+        /// Override output.height (with --width): the same as --set output.height=H.
         #[arg(long, requires = "width")]
         height: Option<u32>,
         #[command(flatten)]
@@ -64,8 +68,12 @@ enum Command {
     },
     /// Convert an environment map between the cube, lat-long and sphere layouts on the GPU.
     Envmap {
+        /// The environment map to read (EXR, HDR or PNG): its layout from the EXR envmap
+        /// attribute, else its shape: 1:6 a cube strip, 2:1 lat-long, square a sphere map.
         input: PathBuf,
+        /// The file to write: .exr (linear float, OpenEXR's layouts) or .png (8-bit sRGB).
         output: PathBuf,
+        /// The layout to convert to.
         #[arg(long, value_enum)]
         to: EnvTo,
         /// Cube face size, lat-long height, or sphere map side (default: keeps the resolution).
@@ -76,7 +84,11 @@ enum Command {
     },
     /// Error between two images: RMSE, PSNR and mean FLIP.
     Diff {
+        /// The reference image (PNG or EXR).
+        #[arg(value_name = "REFERENCE")]
         a: PathBuf,
+        /// The image compared with the reference (PNG or EXR).
+        #[arg(value_name = "TEST")]
         b: PathBuf,
         /// Exit 1 when the mean FLIP exceeds this (a number in [0, 1]).
         #[arg(long, value_parser = parse_max_flip)]
@@ -157,8 +169,12 @@ struct CheckCli {
     sets: Vec<String>,
 }
 
+/// The studies (`--filters`, `--convergence`, ...) are one group: two of them are a usage
+/// error naming both, never one run silently in place of the other.
 #[derive(Args)]
+#[command(group(clap::ArgGroup::new("study").multiple(false)))]
 struct BenchCmd {
+    /// The scene file to measure (the built-in showcase when none is given).
     scene: Option<PathBuf>,
     /// Frames to measure.
     #[arg(long, default_value_t = 20)]
@@ -197,19 +213,21 @@ struct BenchCmd {
     #[arg(long, short)]
     quiet: bool,
     /// Render once per filter mode against a supersampled reference: GPU ms, RMSE, PSNR, FLIP.
-    #[arg(long)]
+    #[arg(long, group = "study")]
     filters: bool,
+    /// Override output.width (with --height): the same as --set output.width=W.
     #[arg(long, requires = "height")]
     width: Option<u32>,
+    /// Override output.height (with --width): the same as --set output.height=H.
     #[arg(long, requires = "width")]
     height: Option<u32>,
     /// Error against a 16x-samples reference for N = 1, 2, 4, ... samples of each pattern
-    /// (rows, fitted slopes, and an SVG plot beside --json or convergence.svg).
-    #[arg(long)]
+    /// (a table, fitted slopes, and with --json FILE an SVG plot beside it).
+    #[arg(long, group = "study")]
     convergence: bool,
     /// GPU ms of the translucent work, sorted against weighted blended OIT, and the
     /// weighted image's RMSE / PSNR / FLIP against the sorted one.
-    #[arg(long)]
+    #[arg(long, group = "study")]
     transparency: bool,
     /// The largest N of --convergence (a power of two).
     #[arg(long, default_value_t = 256, requires = "convergence")]
@@ -220,22 +238,22 @@ struct BenchCmd {
     seeds: u32,
     /// Time the scene at 1 and at N samples, frames alternated: the accumulation's cost
     /// per sample against the main pass.
-    #[arg(long, value_name = "N")]
+    #[arg(long, group = "study", value_name = "N")]
     accum_overhead: Option<u32>,
     /// Force the first curved mirror's cube face to 64, 128, 256, 512 and 1024: GPU ms of
     /// its pre-pass and mips, and its reflection's error against the 1024 render.
-    #[arg(long)]
+    #[arg(long, group = "study")]
     mirror_sizes: bool,
     /// Affine texture coordinates with every object subdivided 1, 2, 4 ... 32 times against
     /// the perspective-correct render: RMSE, PSNR, FLIP and shade GPU ms (SVG beside --json).
-    #[arg(long)]
+    #[arg(long, group = "study")]
     subdivision: bool,
     /// The scene's [[composite]] steps added in 8-bit, 8-bit sRGB, RGBA16F and the RGBA32F
     /// accumulation buffer: each one's error against the same steps in f64.
-    #[arg(long)]
+    #[arg(long, group = "study")]
     precision: bool,
     /// One row per value of a scene key: KEY=V1,V2,... (commas inside [] or {} stay).
-    #[arg(long, value_name = "KEY=V1,V2,...")]
+    #[arg(long, group = "study", value_name = "KEY=V1,V2,...")]
     sweep: Option<String>,
     /// With --sweep: an image each value's render is compared with (RMSE, PSNR, FLIP).
     #[arg(long, value_name = "IMAGE", requires = "sweep")]
@@ -314,6 +332,11 @@ fn parse_max_flip(s: &str) -> Result<f64, String> {
     }
 }
 
+/// The standard output failure behind `e`, if that is what it is.
+fn stdout_error(e: &anyhow::Error) -> Option<&cli::StdoutError> {
+    e.chain().find_map(|c| c.downcast_ref::<cli::StdoutError>())
+}
+
 /// The longest error line printed; a longer one is cut (its end said how long it was).
 const MAX_ERROR_CHARS: usize = 2000;
 
@@ -336,6 +359,15 @@ fn one_line_panics() {
             .map(|s| s.to_string())
             .or_else(|| info.payload().downcast_ref::<String>().cloned())
             .unwrap_or_default();
+        // `println!` on a standard output that cannot be written (in code that does not use
+        // `cli::out`): not a bug, and the same ending as `cli::StdoutError`.
+        if let Some(e) = msg.strip_prefix("failed printing to stdout: ") {
+            if e.contains("Broken pipe") {
+                std::process::exit(0);
+            }
+            eprintln!("specula: cannot write to standard output: {e}");
+            std::process::exit(1);
+        }
         let at = info
             .location()
             .map(|l| format!(" at {}:{}", l.file(), l.line()))
@@ -351,20 +383,10 @@ fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     specula::image_io::remove_temporaries_on_signals();
     one_line_panics();
-    // Usage errors on one line too (help and --version print as clap does).
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
-        Err(e) if !e.use_stderr() => e.exit(),
-        Err(e) => {
-            let text = e.render().to_string();
-            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
-            eprintln!(
-                "specula: {}",
-                cap(first.trim_start_matches("error: ").to_string())
-            );
-            return ExitCode::from(2);
-        }
-    };
+    // Usage errors as clap writes them, whole: what is missing or wrong, the valid values,
+    // a suggestion for a near miss, the usage line and "try '--help'"; exit 2 (help and
+    // --version print on standard output, exit 0; bare `specula` prints the help, exit 2).
+    let cli = Cli::parse();
     let result = match cli.command {
         Command::Render { r, dev } => cli::render(&r, dev.validate, &dev.device),
         Command::Devices { json } => cli::devices(json),
@@ -447,6 +469,16 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(code) => ExitCode::from(code),
+        Err(e) if stdout_error(&e).is_some() => {
+            let s = stdout_error(&e).expect("checked");
+            if s.closed() {
+                // The reader has all it wanted (`| head`): end quietly, as `ls` does.
+                ExitCode::SUCCESS
+            } else {
+                eprintln!("specula: {s}");
+                ExitCode::from(1)
+            }
+        }
         Err(e) => {
             eprintln!("specula: {}", cap(cli::one_line(&e)));
             ExitCode::from(cli::exit_code(&e))

@@ -295,3 +295,421 @@ fn a_ten_thousand_segment_key_is_refused_in_one_line() {
     assert!(!err.contains("segments"), "{err}");
     assert!(err.contains("output.a"), "{err}");
 }
+
+// ---------------------------------------------------------------------------
+// Usage errors as clap writes them (issue 25, item 2)
+
+fn no_internal_error(err: &str) {
+    assert!(!err.contains("internal error"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+/// A usage error says what is missing or wrong, the valid values, a suggestion for a near
+/// miss, and "try '--help'"; exit 2.
+#[test]
+fn usage_errors_are_shown_whole() {
+    let cases: [(&[&str], &[&str]); 8] = [
+        (&["envmap", "a.exr", "b.exr"], &["--to <TO>"]),
+        (&["diff", "a.png"], &["<TEST>"]),
+        (&["view"], &["<SCENE>"]),
+        (&["render", "--width", "320"], &["--height <HEIGHT>"]),
+        (
+            &["envmap", "a.exr", "b.exr", "--to", "foo"],
+            &["foo", "cube", "latlong", "sphere"],
+        ),
+        (&["rendr"], &["rendr", "render"]),
+        (&["render", "--sampls", "4"], &["--sampls", "--samples"]),
+        (
+            &[
+                "bench",
+                "scenes/simple.toml",
+                "--convergence",
+                "--seeds",
+                "x",
+            ],
+            &["--seeds", "x"],
+        ),
+    ];
+    for (args, says) in cases {
+        let (code, out, err) = specula(args, &[]);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(out.is_empty(), "{args:?}: {out}");
+        for s in says {
+            assert!(err.contains(s), "{args:?}: wanted {s:?} in: {err}");
+        }
+        assert!(err.contains("--help"), "{args:?}: no \"try --help\": {err}");
+        if err.contains("required arguments were not provided") {
+            assert!(err.contains("Usage:"), "{args:?}: no usage: {err}");
+        }
+        no_internal_error(&err);
+    }
+}
+
+/// Bare `specula` prints the help (its commands), not one line.
+#[test]
+fn bare_specula_prints_the_help() {
+    let (code, out, err) = specula(&[], &[]);
+    let text = format!("{out}{err}");
+    assert_eq!(code, 2, "{text}");
+    for s in [
+        "Usage:",
+        "Commands:",
+        "render",
+        "bench",
+        "view",
+        "check",
+        "--help",
+    ] {
+        assert!(text.contains(s), "{s:?} in {text}");
+    }
+}
+
+/// The subcommands `specula --help` lists.
+fn commands() -> Vec<String> {
+    let (code, out, _) = specula(&["--help"], &[]);
+    assert_eq!(code, 0);
+    let list = out.split("Commands:").nth(1).expect("a command list");
+    let v: Vec<String> = list
+        .lines()
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .map(|l| l.split_whitespace().next().unwrap().to_string())
+        .filter(|c| c != "help")
+        .collect();
+    assert!(v.len() >= 8, "{v:?}");
+    v
+}
+
+/// Every argument of every command has a help line: in `specula CMD --help`, each entry of
+/// its Arguments and Options sections has text beside it.
+#[test]
+fn every_argument_has_a_help_line() {
+    let mut bare = Vec::new();
+    for cmd in commands() {
+        let (code, out, err) = specula(&[cmd.as_str(), "-h"], &[]);
+        assert_eq!(code, 0, "{cmd}: {err}");
+        let mut section = false;
+        for line in out.lines() {
+            if line == "Arguments:" || line == "Options:" {
+                section = true;
+                continue;
+            }
+            if !line.starts_with(' ') {
+                section = false;
+                continue;
+            }
+            let entry = line.trim_start();
+            let indent = line.len() - entry.len();
+            // An entry is indented by two (`  <SCENE>`, `  -o, --output <OUTPUT>`).
+            if section && indent == 2 && entry.starts_with(['-', '<', '[']) {
+                let has_text = entry
+                    .split_once("  ")
+                    .is_some_and(|(_, t)| !t.trim().is_empty());
+                if !has_text {
+                    bare.push(format!("{cmd}: {entry}"));
+                }
+            }
+        }
+    }
+    assert!(bare.is_empty(), "arguments without a help line: {bare:?}");
+}
+
+// ---------------------------------------------------------------------------
+// Standard output that cannot be written (item 3)
+
+/// Run specula with its standard output closed by its reader before it writes (`| head`
+/// having read what it wanted): (status, stderr).
+fn with_stdout_closed(args: &[&str]) -> (i32, String) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args(args)
+        .current_dir(manifest())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_closed_standard_output_ends_quietly() {
+    for args in [
+        &["graph", "scenes/simple.toml"][..],
+        &["graph", "scenes/simple.toml", "--dot"],
+        &["graph", "scenes/composite.toml", "--json"],
+        &["devices"],
+    ] {
+        let (code, err) = with_stdout_closed(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: {err}");
+    }
+}
+
+/// Run specula with standard output on /dev/full: (status, stderr).
+fn into_dev_full(args: &[&str]) -> (i32, String) {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args(args)
+        .current_dir(manifest())
+        .stdout(full)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_full_standard_output_is_one_line() {
+    let dir = fresh("dev-full");
+    let png = dir.join("j.png");
+    for args in [
+        vec!["devices"],
+        vec!["devices", "--json"],
+        vec!["graph", "scenes/simple.toml"],
+        vec![
+            "render",
+            "--quiet",
+            "--json",
+            "scenes/simple.toml",
+            "--width",
+            "16",
+            "--height",
+            "9",
+            "--samples",
+            "1",
+            "-o",
+            path_str(&png),
+        ],
+    ] {
+        let (code, err) = into_dev_full(&args);
+        assert_eq!(code, 1, "{args:?}: {err}");
+        assert_eq!(
+            err.trim(),
+            "specula: cannot write to standard output: No space left on device (os error 28)",
+            "{args:?}"
+        );
+    }
+    // The image was written before its summary could not be.
+    assert!(png.exists());
+}
+
+// ---------------------------------------------------------------------------
+// Default output names and what was written (item 4)
+
+/// specula in the working directory `dir`: (status, stdout, stderr).
+fn specula_in(dir: &Path, args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// `wrote NAME (WxH, N sample(s), S s)`, S a number with two decimals.
+fn assert_wrote(line: &str, name: &str, size: &str, samples: &str) {
+    let want = format!("wrote {name} ({size}, {samples}, ");
+    assert!(line.starts_with(&want), "{line:?} is not {want:?}...");
+    let secs = line[want.len()..].strip_suffix(" s)").expect("ends in s)");
+    let (whole, frac) = secs.split_once('.').expect("seconds with decimals");
+    assert!(whole.parse::<u32>().is_ok() && frac.len() == 2, "{line}");
+}
+
+#[test]
+fn render_writes_stem_png_and_says_so() {
+    let dir = fresh("default-name");
+    let simple = manifest().join("scenes/simple.toml");
+    let orange = manifest().join("scenes/orange.toml");
+    let small = ["--width", "32", "--height", "18", "--samples", "1"];
+    // One scene: STEM.png, as with several (it was specula.png).
+    let mut args = vec!["render", path_str(&simple)];
+    args.extend(small);
+    let (code, out, err) = specula_in(&dir, &args);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.is_empty(), "{out}");
+    assert!(dir.join("simple.png").exists());
+    assert!(!dir.join("specula.png").exists());
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert_wrote(lines[0], "simple.png", "32x18", "1 sample");
+    // Two scenes: a line each, in order, the samples as the scene has them.
+    let mut args = vec![
+        "render",
+        path_str(&simple),
+        path_str(&orange),
+        "--width",
+        "32",
+        "--height",
+        "18",
+        "--samples",
+        "2",
+    ];
+    args.push("--quiet");
+    let (code, _, err) = specula_in(&dir, &args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "--quiet: {err}");
+    args.pop();
+    let (code, _, err) = specula_in(&dir, &args);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 2, "{err}");
+    assert_wrote(lines[0], "simple.png", "32x18", "2 samples");
+    assert_wrote(lines[1], "orange.png", "32x18", "2 samples");
+    assert!(dir.join("orange.png").exists());
+    // The built-in showcase: showcase.png.
+    let (code, _, err) = specula_in(&dir, &["render", "--width", "32", "--height", "18"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(dir.join("showcase.png").exists());
+    assert!(
+        err.lines()
+            .any(|l| l.starts_with("wrote showcase.png (32x18, ")),
+        "{err}"
+    );
+}
+
+/// `-o afile/x.png` where `afile` is a file: said as that, before anything renders.
+#[test]
+fn an_output_under_a_file_says_so() {
+    let dir = fresh("under-a-file");
+    std::fs::write(dir.join("afile"), "").unwrap();
+    let out = dir.join("afile/x.png");
+    let (code, _, err) = specula(&["render", "scenes/simple.toml", "-o", path_str(&out)], &[]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("afile is a file, not a directory"), "{err}");
+    assert!(!err.contains("os error 17"), "{err}");
+}
+
+// ---------------------------------------------------------------------------
+// bench's studies (item 5)
+
+#[test]
+fn two_bench_studies_are_a_usage_error_naming_both() {
+    for (a, b) in [
+        (&["--filters"][..], &["--convergence"][..]),
+        (
+            &["--sweep", "output.samples=1,2"],
+            &["--accum-overhead", "2"],
+        ),
+        (&["--precision"], &["--subdivision"]),
+        (&["--mirror-sizes"], &["--transparency"]),
+    ] {
+        let mut args = vec!["bench", "scenes/simple.toml"];
+        args.extend(a);
+        args.extend(b);
+        let (code, out, err) = specula(&args, &[]);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(out.is_empty(), "{out}");
+        assert!(err.contains(a[0]) && err.contains(b[0]), "{args:?}: {err}");
+        assert!(err.contains("cannot be used with"), "{err}");
+        no_internal_error(&err);
+    }
+}
+
+/// `--convergence` prints a table (not JSON lines) and, without --json, writes no file.
+#[test]
+fn convergence_prints_a_table_and_writes_only_where_asked() {
+    let dir = fresh("convergence");
+    let simple = manifest().join("scenes/simple.toml");
+    let (code, out, err) = specula_in(
+        &dir,
+        &[
+            "bench",
+            path_str(&simple),
+            "--convergence",
+            "--max-samples",
+            "2",
+            "--width",
+            "24",
+            "--height",
+            "14",
+            "--validate",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        !out.lines().any(|l| l.starts_with('{')),
+        "JSON lines: {out}"
+    );
+    let header = out
+        .lines()
+        .find(|l| l.starts_with("pattern"))
+        .unwrap_or_else(|| panic!("a table: {out}"));
+    for c in ["samples", "GPU ms", "RMSE", "PSNR dB", "mean FLIP"] {
+        assert!(header.contains(c), "{header}");
+    }
+    // 5 patterns x N = 1, 2.
+    let rows = out
+        .lines()
+        .filter(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            f.len() == 6 && f[1].parse::<u32>().is_ok() && f[3].parse::<f64>().is_ok()
+        })
+        .count();
+    assert_eq!(rows, 10, "{out}");
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+    assert!(left.is_empty(), "files written without --json: {left:?}");
+}
+
+/// `--versus` rows show both scenes' own medians beside the change.
+#[test]
+fn versus_rows_show_both_scenes_times() {
+    let (code, out, err) = specula(
+        &[
+            "bench",
+            "scenes/simple.toml",
+            "--versus",
+            "scenes/orange.toml",
+            "--frames",
+            "3",
+            "--width",
+            "24",
+            "--height",
+            "14",
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    let tail = out
+        .split("frames interleaved")
+        .nth(1)
+        .expect("the comparison");
+    let header = tail.lines().nth(1).unwrap();
+    assert!(
+        header.contains("this ms") && header.contains("other ms"),
+        "{header}"
+    );
+    let total = tail
+        .lines()
+        .find(|l| l.starts_with("gpu total") || l.starts_with("GPU total"))
+        .unwrap_or_else(|| panic!("a total row: {tail}"));
+    let f: Vec<&str> = total.split_whitespace().collect();
+    let nums: Vec<f64> = f.iter().filter_map(|x| x.parse().ok()).collect();
+    assert!(nums.len() >= 2 && nums[0] > 0.0 && nums[1] > 0.0, "{total}");
+}
+
+// ---------------------------------------------------------------------------
+// view (item 9)
+
+/// A display that cannot be opened is one line without a path into winit's source.
+#[test]
+fn view_without_a_display_names_no_source_path() {
+    let (code, _, err) = specula(&["view", "scenes/simple.toml"], &[("DISPLAY", ":55")]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains(":55"), "{err}");
+    assert!(!err.contains(".rs:") && !err.contains(".cargo"), "{err}");
+}

@@ -584,8 +584,10 @@ fn diff_max_flip_must_be_a_number_in_range() {
     image_io::save_png_srgb(&p, &image_io::Rgba32f::filled(2, 2, [0.5; 4])).unwrap();
     for bad in ["nan", "-1", "inf", "2"] {
         let flag = format!("--max-flip={bad}");
-        let r = run(&["diff", path_str(&p), path_str(&p), &flag], 10);
-        assert_exit2(&r, "max-flip");
+        // A usage error, as clap writes it whole (issue 25): the flag, the value, "--help".
+        let (code, _, err) = run(&["diff", path_str(&p), path_str(&p), &flag], 10);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("max-flip") && err.contains("--help"), "{err}");
     }
     let (code, _, err) = run(&["diff", path_str(&p), path_str(&p), "--max-flip", "0"], 10);
     assert_eq!(code, 0, "{err}");
@@ -884,7 +886,7 @@ fn each_allocation_failure_releases_everything_first() {
         let (code, _, err) = render_with(
             &s,
             &out,
-            &["--validate"],
+            &["--validate", "--quiet"],
             &[("SPECULA_FAIL_ALLOCATION", &v)],
         );
         if code == 0 {

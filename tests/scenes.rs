@@ -154,6 +154,7 @@ fn every_scene_renders_with_validate_and_no_message() {
                 "render",
                 path_str(&path),
                 "--validate",
+                "--quiet",
                 "--width",
                 "96",
                 "--height",

@@ -8,7 +8,6 @@ use crate::scene::Scene;
 use crate::vk::Gpu;
 use crate::{image_io, metrics, InputError};
 use anyhow::Result;
-use std::path::PathBuf;
 
 /// One row of `bench --convergence`.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -86,6 +85,21 @@ pub fn convergence_rows(
     Ok(rows)
 }
 
+/// The rows as `specula bench --convergence` prints them.
+pub fn table(rows: &[ConvergenceRow]) -> String {
+    let mut s = format!(
+        "{:<10} {:>7} {:>9} {:>9} {:>9} {:>10}\n",
+        "pattern", "samples", "GPU ms", "RMSE", "PSNR dB", "mean FLIP"
+    );
+    for r in rows {
+        s += &format!(
+            "{:<10} {:>7} {:>9.3} {:>9.5} {:>9.2} {:>10.5}\n",
+            r.pattern, r.samples, r.gpu_ms, r.rmse, r.psnr, r.flip
+        );
+    }
+    s
+}
+
 /// Least-squares slope and intercept of ln(rmse) against ln(samples) for `pattern`.
 pub fn convergence_fit(rows: &[ConvergenceRow], pattern: &str) -> (f64, f64) {
     let pts: Vec<(f64, f64)> = rows
@@ -132,8 +146,8 @@ pub fn bench_convergence(a: &BenchArgs, max: u32, seeds: u32) -> Result<u8> {
         scene.output.height,
         16 * max
     );
-    for r in &rows {
-        say!(a, "{}", serde_json::to_string(r)?);
+    if a.talk() {
+        print!("{}", table(&rows));
     }
     let target = rows
         .iter()
@@ -162,13 +176,12 @@ pub fn bench_convergence(a: &BenchArgs, max: u32, seeds: u32) -> Result<u8> {
         16 * max,
         gpu.name
     );
-    let svg = super::plot::convergence_svg(&rows, &title)?;
-    let svg_path = a
-        .json_file()
-        .map(|j| j.with_extension("svg"))
-        .unwrap_or_else(|| PathBuf::from("convergence.svg"));
-    image_io::write_bytes_atomic(&svg_path, svg.as_bytes())?;
-    say!(a, "plot: {}", svg_path.display());
+    // The plot only where asked: beside the --json file.
+    if let Some(svg_path) = a.json_file().map(|j| j.with_extension("svg")) {
+        let svg = super::plot::convergence_svg(&rows, &title)?;
+        image_io::write_bytes_atomic(&svg_path, svg.as_bytes())?;
+        say!(a, "plot: {}", svg_path.display());
+    }
     let v = serde_json::json!({
         "width": scene.output.width, "height": scene.output.height,
         "reference_samples": 16 * max, "seeds": seeds, "rows": rows, "fits": fits,

@@ -209,7 +209,7 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     for c in &comparisons {
         say!(a, "{}", c.title);
         if a.talk() {
-            print_comparison(&c.rows);
+            print_comparison(&c.rows, c.columns);
         }
         regressed |= c.rows.iter().any(|r| {
             r.change
@@ -433,6 +433,8 @@ struct Comparison {
     against: &'static str,
     name: String,
     title: String,
+    /// The columns of the two medians: what is compared against, then what is compared.
+    columns: (&'static str, &'static str),
     rows: Vec<Compared>,
 }
 
@@ -453,6 +455,7 @@ fn comparisons(
             against: "baseline",
             name: name.clone(),
             title: format!("against baseline {name} (change of the median, 95% interval):"),
+            columns: ("baseline ms", "this ms"),
             rows: comparison(&base.series, series, a.threshold),
         });
     }
@@ -464,6 +467,7 @@ fn comparisons(
                 "{} against this scene, frames interleaved (change of the median, 95% interval):",
                 path.display()
             ),
+            columns: ("this ms", "other ms"),
             rows: comparison(series, &series_of(other), a.threshold),
         });
     }
@@ -474,6 +478,9 @@ fn comparisons(
 #[derive(serde::Serialize)]
 struct Compared {
     name: String,
+    /// The medians compared: the baseline's (none when it lacks the quantity), the candidate's.
+    baseline_median_ms: Option<f64>,
+    median_ms: f64,
     change: Option<compare::Change>,
 }
 
@@ -482,25 +489,40 @@ fn comparison(baseline: &[Series], candidate: &[Series], threshold: f64) -> Vec<
     candidate
         .iter()
         .filter_map(|c| {
-            let change = match baseline.iter().find(|b| b.name == c.name) {
+            let b = baseline.iter().find(|b| b.name == c.name);
+            let change = match b {
                 Some(b) => Some(compare::compare(&b.samples, &c.samples, threshold)?),
                 None => None,
             };
             Some(Compared {
                 name: c.name.clone(),
+                baseline_median_ms: b.map(|b| Spread::of(&b.samples).p50),
+                median_ms: Spread::of(&c.samples).p50,
                 change,
             })
         })
         .collect()
 }
 
-fn print_comparison(rows: &[Compared]) {
+/// Each quantity's two medians (the columns named by `columns`), its change and verdict.
+fn print_comparison(rows: &[Compared], columns: (&str, &str)) {
+    println!(
+        "{:<28} {:>11} {:>11} {:>9}  {:<20}  verdict",
+        "pass", columns.0, columns.1, "change", "95% interval"
+    );
     for r in rows {
+        let base = r
+            .baseline_median_ms
+            .map_or("-".to_string(), |m| format!("{m:.3}"));
         match r.change {
-            None => println!("{:<28} (not in the baseline)", r.name),
+            None => println!(
+                "{:<28} {base:>11} {:>11.3} (not in the baseline)",
+                r.name, r.median_ms
+            ),
             Some(ch) => println!(
-                "{:<28} {:>+8.1}%  [{:>+7.1}%, {:>+7.1}%]  {}",
+                "{:<28} {base:>11} {:>11.3} {:>+8.1}%  [{:>+7.1}%, {:>+7.1}%]  {}",
                 r.name,
+                r.median_ms,
                 ch.pct,
                 ch.lo,
                 ch.hi,

@@ -76,7 +76,7 @@ impl BenchArgs {
     /// `text` to the `--json` file (atomically) or to standard output.
     pub fn emit_json(&self, text: &str) -> Result<()> {
         if self.json_to_stdout() {
-            println!("{text}");
+            crate::cli::out(text)?;
         } else if let Some(path) = &self.json {
             image_io::write_bytes_atomic(path, text.as_bytes())?;
         }

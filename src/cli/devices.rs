@@ -79,12 +79,12 @@ pub fn devices(json: bool) -> Result<u8> {
     }
     for d in &list {
         if json {
-            println!("{}", serde_json::to_string(d)?);
+            super::out(&serde_json::to_string(d)?)?;
         } else {
-            println!(
+            super::out(&format!(
                 "{}: {} ({}), driver {} (driverVersion {}), Vulkan {}, vendor 0x{:04x} device 0x{:04x}",
                 d.index, d.name, d.kind, d.driver, d.driver_version, d.api_version, d.vendor_id, d.device_id
-            );
+            ))?;
         }
     }
     Ok(0)

@@ -46,24 +46,24 @@ pub fn graph(
             let Some(s) = &s.scene else { continue };
             let render = frame::describe(s, &assets::load(s)?);
             let passes = graph::compile(&render.desc)?.order.len();
-            println!("    render {step}: composite step {step}'s scene, a frame of {passes} passes made once before this one");
+            super::out(&format!("    render {step}: composite step {step}'s scene, a frame of {passes} passes made once before this one"))?;
         }
         for (i, pid) in plan.order.iter().enumerate() {
             let p = layout.desc.pass(*pid);
-            println!(
+            super::out(&format!(
                 "{:>3} {:<10} {:<28} {} barrier(s) before",
                 i,
                 p.kind.as_str(),
                 p.name,
                 plan.barriers[i].len()
-            );
+            ))?;
         }
         for c in &plan.culled {
-            println!(
+            super::out(&format!(
                 "    culled: {} ({})",
                 layout.desc.pass(c.pass).name,
                 c.reason
-            );
+            ))?;
         }
     }
     Ok(0)

@@ -150,9 +150,36 @@ pub fn write_or_print(dest: &Option<PathBuf>, text: &str) -> Result<()> {
     match dest {
         Some(p) => image_io::write_bytes_atomic(p, text.as_bytes())
             .with_context(|| format!("writing {}", p.display())),
-        None => {
-            println!("{text}");
-            Ok(())
-        }
+        None => out(text),
     }
+}
+
+/// Standard output could not be written: closed by its reader (`| head`), which ends the
+/// program quietly, or any other failure (`> /dev/full`), which is one line.
+#[derive(Debug)]
+pub struct StdoutError(pub std::io::Error);
+
+impl std::fmt::Display for StdoutError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot write to standard output: {}", self.0)
+    }
+}
+
+impl std::error::Error for StdoutError {}
+
+impl StdoutError {
+    /// Whether the reader closed it (a pipe's reader gone), which is not a failure.
+    pub fn closed(&self) -> bool {
+        self.0.kind() == std::io::ErrorKind::BrokenPipe
+    }
+}
+
+/// `text` and a newline on standard output, flushed; a failure is a [`StdoutError`] (where
+/// `println!` would panic).
+pub fn out(text: &str) -> Result<()> {
+    use std::io::Write as _;
+    let mut o = std::io::stdout().lock();
+    writeln!(o, "{text}")
+        .and_then(|_| o.flush())
+        .map_err(|e| StdoutError(e).into())
 }

@@ -17,21 +17,22 @@ pub struct RenderCli {
     /// Scene files (the built-in showcase when none is given).
     pub scenes: Vec<PathBuf>,
     /// Output file: .png (8-bit sRGB) or .exr (linear float). `{stem}` is the scene file's
-    /// name without its extension (needed with several scenes; the default is then {stem}.png).
+    /// name without its extension (needed with several scenes). Default: {stem}.png in the
+    /// working directory (showcase.png for the built-in showcase).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Override the scene's accumulation sample count.
+    /// Override output.samples (the accumulation's sample count): the same as --set output.samples=N.
     #[arg(long)]
     pub samples: Option<u32>,
-    /// Override the output width (with --height).
+    /// Override output.width (with --height): the same as --set output.width=W.
     #[arg(long, requires = "height")]
     pub width: Option<u32>,
-    /// Override the output height (with --width).
+    /// Override output.height (with --width): the same as --set output.height=H.
     #[arg(long, requires = "width")]
     pub height: Option<u32>,
     #[command(flatten)]
     pub scene: SceneFlags,
-    /// No progress bar and no warnings; errors only.
+    /// No progress bar, no "wrote FILE" lines and no warnings; errors only.
     #[arg(long, short)]
     pub quiet: bool,
     /// Print one JSON summary line per image on standard output.
@@ -45,7 +46,7 @@ pub struct SceneFlags {
     /// Set a scene key before validation (e.g. camera.fov_y=40, 'materials[2].filter.min=nearest'); repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Override output.seed (the sample patterns' seed).
+    /// Override output.seed (the sample patterns' seed): the same as --set output.seed=N.
     #[arg(long)]
     pub seed: Option<u64>,
 }
@@ -84,22 +85,50 @@ pub fn render(a: &RenderCli, validate: bool, device: &Option<String>) -> Result<
         jobs.push((scene, *path, out));
     }
     let gpu = open_gpu(validate, device)?;
-    for (scene, path, out) in &jobs {
-        let prov = render_one(&gpu, scene, *path, &overrides.all_sets(), out, a.quiet)?;
+    let n = jobs.len();
+    for (i, (scene, path, out)) in jobs.iter().enumerate() {
+        // A batch on a terminal: each scene's bar says which it is.
+        let batch = (n > 1).then(|| format!("scene {} of {n}, ", i + 1));
+        let t0 = Instant::now();
+        let prov = render_one(
+            &gpu,
+            scene,
+            *path,
+            &overrides.all_sets(),
+            out,
+            a.quiet,
+            batch,
+        )?;
+        if !a.quiet {
+            eprintln!("{}", wrote_line(scene, out, t0.elapsed().as_secs_f64()));
+        }
         if a.json {
-            println!("{}", serde_json::to_string(&prov.summary(out))?);
+            super::out(&serde_json::to_string(&prov.summary(out))?)?;
         }
     }
     Ok(validation_status(&gpu))
 }
 
-/// The output path of each scene: `-o` with `{stem}` replaced. Several scenes need `{stem}`
-/// (or no `-o`), and two scenes may not write one file.
+/// What `render` says on standard error for each file it wrote:
+/// `wrote simple.png (1280x720, 16 samples, 0.42 s)`.
+pub fn wrote_line(scene: &Scene, out: &Path, seconds: f64) -> String {
+    let n = crate::accum::sample_count(scene);
+    format!(
+        "wrote {} ({}x{}, {n} sample{}, {seconds:.2} s)",
+        out.display(),
+        scene.output.width,
+        scene.output.height,
+        if n == 1 { "" } else { "s" }
+    )
+}
+
+/// The output path of each scene: `-o` with `{stem}` replaced, `{stem}.png` without one
+/// (one scene or several alike). Several scenes need `{stem}`, and two scenes may not write
+/// one file.
 fn output_paths(output: Option<&Path>, scenes: &[Option<&Path>]) -> Result<Vec<PathBuf>> {
     let pattern = match output {
         Some(o) => o.to_string_lossy().into_owned(),
-        None if scenes.len() > 1 => "{stem}.png".to_string(),
-        None => "specula.png".to_string(),
+        None => "{stem}.png".to_string(),
     };
     if scenes.len() > 1 && !pattern.contains("{stem}") {
         return Err(InputError(format!(
@@ -128,8 +157,24 @@ fn output_paths(output: Option<&Path>, scenes: &[Option<&Path>]) -> Result<Vec<P
     Ok(outs)
 }
 
-/// The extension, and what an EXR cannot hold (exit 2 before the device opens).
+/// The extension, a directory that cannot be made, and what an EXR cannot hold (exit 2
+/// before the device opens).
 fn check_output(scene: &Scene, out: &Path) -> Result<()> {
+    // `-o afile/x.png` where `afile` is a file: said as that, not as "File exists".
+    if let Some(dir) = out.parent() {
+        if let Some(file) = dir
+            .ancestors()
+            .filter(|d| !d.as_os_str().is_empty())
+            .find(|d| d.exists() && !d.is_dir())
+        {
+            return Err(InputError(format!(
+                "{}: -o: {} is a file, not a directory",
+                out.display(),
+                file.display()
+            ))
+            .into());
+        }
+    }
     let ext = out.extension().and_then(|e| e.to_str());
     match ext {
         Some("png") | Some("exr") => {}
@@ -166,11 +211,12 @@ fn render_one(
     sets: &[String],
     out: &Path,
     quiet: bool,
+    batch: Option<String>,
 ) -> Result<Provenance> {
     let t0 = Instant::now();
     let r = Renderer::new(gpu, scene)?;
     let samples = crate::accum::sample_count(scene);
-    if samples > 1 && !quiet && std::io::stderr().is_terminal() {
+    if (samples > 1 || batch.is_some()) && !quiet && std::io::stderr().is_terminal() {
         // A bar over the plan's passes, submitted a few samples at a time.
         let bar = indicatif::ProgressBar::new(r.plan().order.len() as u64);
         bar.set_style(
@@ -180,7 +226,11 @@ fn render_one(
             .expect("a valid template")
             .progress_chars("=> "),
         );
-        bar.set_message(format!("{samples} samples"));
+        bar.set_message(format!(
+            "{}{samples} sample{}",
+            batch.unwrap_or_default(),
+            if samples == 1 { "" } else { "s" }
+        ));
         r.run_with_progress(8, &mut |done, _| bar.set_position(done as u64))?;
         bar.finish_and_clear();
     } else {

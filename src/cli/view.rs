@@ -7,6 +7,7 @@ use std::path::PathBuf;
 /// Open SCENE in a window that refines progressively and reloads on every save.
 #[derive(clap::Args, Debug)]
 pub struct ViewCmd {
+    /// The scene file to open (it is watched: every save reloads it).
     scene: PathBuf,
     /// Save the image (.png or .exr) once refinement reaches output.samples, then exit.
     #[arg(long, value_name = "FILE")]

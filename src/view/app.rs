@@ -115,7 +115,12 @@ pub fn run(args: ViewArgs, scene: Scene, display: &str) -> Result<u8> {
     let scene = for_view(scene, args.keep_refining);
     let event_loop = EventLoop::<Changed>::with_user_event()
         .build()
-        .map_err(|e| InputError(format!("view: cannot open display {display}: {e}")))?;
+        .map_err(|e| {
+            InputError(format!(
+                "view: cannot open display {display}: {}",
+                super::without_source_location(&e.to_string())
+            ))
+        })?;
     let assets = assets::load(&scene)?;
     let mut opts = crate::vk::GpuOptions::from_env();
     opts.validate |= args.validate;

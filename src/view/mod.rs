@@ -34,6 +34,23 @@ pub struct ViewArgs {
 /// The most samples `--keep-refining` goes to.
 pub const MAX_REFINE: u32 = 4096;
 
+/// An OS error as winit writes it, `os error at /home/u/.cargo/registry/src/.../mod.rs:788:
+/// Failed to open connection to X server`, without the place in winit's source (a path in
+/// the builder's cargo registry tells the user nothing): `Failed to open connection to X
+/// server`.
+pub fn without_source_location(text: &str) -> String {
+    let Some(at) = text.find("os error at ") else {
+        return text.to_string();
+    };
+    let rest = &text[at + "os error at ".len()..];
+    let Some(rs) = rest.find(".rs:") else {
+        return text.to_string();
+    };
+    let after = rest[rs + ".rs:".len()..].trim_start_matches(|c: char| c.is_ascii_digit());
+    let message = after.trim_start_matches(':').trim_start();
+    format!("{}{message}", &text[..at])
+}
+
 /// Open the window and run until it is closed (or the screenshot is saved).
 pub fn view(a: ViewArgs) -> Result<u8> {
     let display = std::env::var("DISPLAY").unwrap_or_default();
@@ -99,6 +116,15 @@ mod tests {
         assert_eq!(largest_step(12), 4); // 1, 2, 4, 8, 12
         assert_eq!(largest_step(64), 32);
         assert_eq!(largest_step(300), 64);
+    }
+
+    #[test]
+    fn os_errors_lose_the_place_in_winits_source() {
+        assert_eq!(
+            without_source_location("os error at /root/.cargo/registry/src/index.crates.io-1949cf8c6b5b557f/winit-0.30.13/src/platform_impl/linux/mod.rs:788: Failed to open connection to X server"),
+            "Failed to open connection to X server"
+        );
+        assert_eq!(without_source_location("no display"), "no display");
     }
 
     #[test]
