@@ -246,7 +246,11 @@ fn png_carries_the_same_as_text_chunks_and_diff_compares_them() {
         assert!((got - want).abs() < 1e-5, "{w2c:?}");
     }
     let tb = png_text(&b);
-    assert_eq!(tb["overrides"], "camera.fov_y=40 output.seed=5");
+    // The size flags are overrides of their keys too (issue 25), after the --sets.
+    assert_eq!(
+        tb["overrides"],
+        "camera.fov_y=40 output.width=64 output.height=36 output.seed=5"
+    );
     assert_ne!(tb["worldToNDC"], t["worldToNDC"], "a narrower view");
     let (code, out, err) = specula(&["diff", path_str(&a), path_str(&b)], &[]);
     assert_eq!(code, 0, "{err}");
@@ -566,6 +570,7 @@ fn png_written_row_by_row_has_the_bytes_of_the_whole_image_path() {
             sets: vec![set.clone()],
             seed: None,
             size: Some((40, 23)),
+            samples: None,
         };
         let scene = specula::cli::load_scene_with(Some(&manifest().join(FOG)), &o).unwrap();
         let want = render(&scene).to_srgb8();

@@ -385,16 +385,42 @@ fn stop(mut child: Child) -> String {
 
 #[test]
 fn a_resized_window_renders_at_its_new_size() {
+    let dir = out_dir("view-resize");
+    let (scene, _) = small_scene(&dir);
+    resized_view_is_render_at_that_size(&dir, &scene);
+}
+
+/// A `[[composite]]` scene's renders are scenes of their own: resized, the view used to show
+/// a blank frame (the renders kept the file's size). Now each takes the window's size, as
+/// `render --width --height` does.
+#[test]
+fn a_resized_composite_renders_at_its_new_size() {
+    let dir = out_dir("view-resize-composite");
+    let text = std::fs::read_to_string(manifest().join("scenes/composite.toml"))
+        .unwrap()
+        .replace("width = 640\nheight = 360\n", "width = 192\nheight = 108\n");
+    assert!(
+        text.contains("width = 192"),
+        "the composite scene's size changed"
+    );
+    let scene = manifest().join("scenes/view-resize-composite.toml");
+    // Beside the original: its relative paths (none today) resolve alike.
+    std::fs::write(&scene, &text).unwrap();
+    resized_view_is_render_at_that_size(&dir, &scene);
+    let _ = std::fs::remove_file(&scene);
+}
+
+/// The view of `scene` (192x108) resized to 250x140 shows the floats `render` writes at
+/// 250x140.
+fn resized_view_is_render_at_that_size(dir: &Path, scene: &Path) {
     let Some(x) = Xvfb::start() else { return };
     if !have_xdotool() {
         return;
     }
-    let dir = out_dir("view-resize");
-    let (scene, _) = small_scene(&dir);
     let shot = dir.join("shot.exr");
     let _ = std::fs::remove_file(&shot);
     let args = [
-        path_str(&scene),
+        path_str(scene),
         "--validate",
         "--screenshot",
         path_str(&shot),
@@ -407,7 +433,11 @@ fn a_resized_window_renders_at_its_new_size() {
     let before = modified(&shot);
     xdo(&x, &["windowsize", &win, "250", "140"]);
     let resized = shot_after(&shot, before, Some((250, 140)), &mut child);
-    let reference = render(&scene, (250, 140), &dir.join("render-250x140.exr"));
+    let reference = render(scene, (250, 140), &dir.join("render-250x140.exr"));
+    assert!(
+        reference.pixels.iter().any(|p| *p != reference.pixels[0]),
+        "render gives a picture of one colour"
+    );
     // The same samples added in the same order: the same floats as `render`.
     assert!(
         resized.pixels == reference.pixels,
@@ -483,12 +513,13 @@ fn drag_orbits_reset_restores_c_prints_the_camera_and_s_saves() {
         flip(&orbited, &first)
     );
 
-    // c prints the camera as TOML; pasted into the scene it renders the same view.
+    // c prints the camera as TOML, every key of it (shutter last); pasted into the scene it
+    // renders the same view.
     xdo(&x, &["key", "c"]);
     let mut printed = Vec::new();
     while !printed
         .last()
-        .is_some_and(|l: &String| l.starts_with("fov_y"))
+        .is_some_and(|l: &String| l.starts_with("shutter"))
     {
         let l = lines
             .recv_timeout(Duration::from_secs(30))
@@ -498,6 +529,17 @@ fn drag_orbits_reset_restores_c_prints_the_camera_and_s_saves() {
         }
     }
     let printed = printed.join("\n") + "\n";
+    for k in [
+        "up",
+        "fov_y",
+        "near",
+        "far",
+        "aperture",
+        "focus_distance",
+        "shutter",
+    ] {
+        assert!(printed.contains(&format!("\n{k} = ")), "{k} in {printed}");
+    }
     let start = text.find("[camera]").unwrap();
     let end = start + text[start..].find("\n\n").unwrap();
     let pasted_text = format!("{}{}{}", &text[..start], printed, &text[end..]);
@@ -512,7 +554,8 @@ fn drag_orbits_reset_restores_c_prints_the_camera_and_s_saves() {
     let pasted = dir.join("pasted.toml");
     std::fs::write(&pasted, pasted_text).unwrap();
     let from_paste = render(&pasted, (192, 108), &dir.join("pasted.exr"));
-    // The printed numbers have 4 decimals: near, not bit-equal.
+    // The printed numbers read back as the same floats; the view and render may still
+    // differ in how the picture is made, so near, not bit-equal.
     let f = flip(&from_paste, &orbited);
     assert!(
         f < 0.01,
