@@ -713,3 +713,243 @@ fn view_without_a_display_names_no_source_path() {
     assert!(err.contains(":55"), "{err}");
     assert!(!err.contains(".rs:") && !err.contains(".cargo"), "{err}");
 }
+
+// ---------------------------------------------------------------------------
+// A glTF file as a scene (item 7)
+
+/// The sample models in ../shared/data render as scenes of their own.
+#[test]
+fn gltf_sample_models_render_as_scenes() {
+    let Some(data) = data_dir() else { return };
+    let dir = fresh("gltf-samples");
+    for m in [
+        "gltf-samples-via-assimp/BoxTextured-glTF-Binary/BoxTextured.glb",
+        "gltf-samples-via-assimp/TextureTransformTest/TextureTransformTest.gltf",
+        "trimesh-models/AlphaBlendModeTest.glb",
+        "bevy-assets/FlightHelmet/FlightHelmet.gltf",
+    ] {
+        let model = data.join(m);
+        let stem = model.file_stem().unwrap().to_string_lossy().into_owned();
+        let out = dir.join(format!("{stem}.png"));
+        let (code, _, err) = specula(
+            &[
+                "render",
+                "--validate",
+                "--quiet",
+                path_str(&model),
+                "--width",
+                "64",
+                "--height",
+                "36",
+                "-o",
+                path_str(&out),
+            ],
+            &[],
+        );
+        assert_eq!(code, 0, "{m}: {err}");
+        let (w, h, px) = pixels(&out);
+        assert_eq!((w, h), (64, 36));
+        // The model is in view: the centre differs from the corner (the sky).
+        let at = |x: u32, y: u32| &px[((y * w + x) * 4) as usize..][..4];
+        assert_ne!(at(32, 18), at(0, 0), "{m}: nothing at the centre");
+    }
+}
+
+/// A model without a camera is framed: every corner of its bounds is inside the view.
+#[test]
+fn a_gltf_without_a_camera_is_framed() {
+    let Some(data) = data_dir() else { return };
+    let model = data.join("gltf-samples-via-assimp/BoxTextured-glTF-Binary/BoxTextured.glb");
+    let s = specula::scene::load(&model).unwrap_or_else(|e| panic!("{e}"));
+    let (pos, at) = (
+        glam::Vec3::from(s.camera.position),
+        glam::Vec3::from(s.camera.look_at),
+    );
+    let fwd = (at - pos).normalize();
+    // BoxTextured: the unit cube about the origin (its accessor's min/max; no node transform
+    // but a rotation, which keeps the cube's bounding sphere).
+    let r = 3f32.sqrt() * 0.5;
+    for k in 0..8 {
+        let c = glam::Vec3::new(
+            if k & 1 == 0 { -0.5 } else { 0.5 },
+            if k & 2 == 0 { -0.5 } else { 0.5 },
+            if k & 4 == 0 { -0.5 } else { 0.5 },
+        );
+        let v = c - pos;
+        let angle = v.normalize().dot(fwd).acos().to_degrees();
+        assert!(
+            angle < s.camera.fov_y / 2.0,
+            "corner {c} at {angle} degrees"
+        );
+        let depth = v.dot(fwd);
+        assert!(depth > s.camera.near && depth < s.camera.far, "{depth}");
+    }
+    assert!(at.length() < r, "looks at the centre: {at}");
+    assert_eq!(s.lights.len(), 1, "a default light");
+    assert!(s.environment.is_some(), "a default environment");
+}
+
+/// AlphaBlendModeTest has a camera: the scene's is its node's, its yfov and aspect ratio.
+#[test]
+fn a_gltf_camera_is_the_scenes() {
+    let Some(data) = data_dir() else { return };
+    let model = data.join("trimesh-models/AlphaBlendModeTest.glb");
+    let bytes = std::fs::read(&model).unwrap();
+    let n = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + n]).unwrap();
+    let node = doc["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|n| n.get("camera").is_some())
+        .unwrap();
+    let m: Vec<f64> = node["matrix"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let yfov = doc["cameras"][0]["perspective"]["yfov"].as_f64().unwrap();
+    let s = specula::scene::load(&model).unwrap_or_else(|e| panic!("{e}"));
+    for k in 0..3 {
+        assert!(
+            (s.camera.position[k] as f64 - m[12 + k]).abs() < 1e-5,
+            "{:?}",
+            s.camera.position
+        );
+        // Looking along the node's -Z, up its +Y.
+        let f = (s.camera.look_at[k] - s.camera.position[k]) as f64;
+        let len: f64 = (0..3)
+            .map(|j| ((s.camera.look_at[j] - s.camera.position[j]) as f64).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!((f / len + m[8 + k]).abs() < 1e-4, "forward {k}");
+        assert!((s.camera.up[k] as f64 - m[4 + k]).abs() < 1e-4, "up {k}");
+    }
+    assert!((s.camera.fov_y as f64 - yfov.to_degrees()).abs() < 1e-4);
+    assert_eq!(
+        (s.output.width, s.output.height),
+        (960, 720),
+        "its aspect ratio"
+    );
+}
+
+/// Base64 of `b` (for a data URI).
+fn base64(b: &[u8]) -> String {
+    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in b.chunks(3) {
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
+        for i in 0..4 {
+            if i <= c.len() {
+                s.push(A[(n >> (18 - 6 * i) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+/// A wall (a 4x4 quad at z = 0 facing +Z), a camera 3 in front of it, a point light and a
+/// spot light 1 in front of it: the scene has its camera and both lights (the spot as a
+/// point), and the wall is brightest in front of the lights.
+#[test]
+fn a_gltf_with_a_camera_and_lights() {
+    let dir = fresh("gltf-written");
+    let mut buf = Vec::new();
+    for p in [
+        [-2.0f32, -2.0, 0.0],
+        [2.0, -2.0, 0.0],
+        [2.0, 2.0, 0.0],
+        [-2.0, 2.0, 0.0],
+    ] {
+        for x in p {
+            buf.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        buf.extend_from_slice(&i.to_le_bytes());
+    }
+    let gltf = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [
+            {"type": "point", "color": [1.0, 0.5, 0.25], "intensity": 2.0},
+            {"type": "spot", "intensity": 3.0, "spot": {"outerConeAngle": 0.5}}
+        ]}},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1, 2, 3]}],
+        "nodes": [
+            {"mesh": 0},
+            {"camera": 0, "translation": [0.0, 0.0, 3.0]},
+            {"translation": [-1.0, 0.0, 1.0], "extensions": {"KHR_lights_punctual": {"light": 0}}},
+            {"translation": [1.0, 0.0, 1.0], "extensions": {"KHR_lights_punctual": {"light": 1}}}
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 1.2, "znear": 0.5, "zfar": 20.0}}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "buffers": [{"byteLength": buf.len(), "uri": format!("data:application/octet-stream;base64,{}", base64(&buf))}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 12}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+             "min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 0.0]},
+            {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ]
+    });
+    let path = dir.join("wall.gltf");
+    std::fs::write(&path, serde_json::to_string_pretty(&gltf).unwrap()).unwrap();
+    let s = specula::scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.camera.position, [0.0, 0.0, 3.0]);
+    assert_eq!(s.camera.up, [0.0, 1.0, 0.0]);
+    assert!(s.camera.look_at[2] < 3.0 && s.camera.look_at[0] == 0.0 && s.camera.look_at[1] == 0.0);
+    assert!((s.camera.fov_y - 1.2f32.to_degrees()).abs() < 1e-4);
+    assert_eq!((s.camera.near, s.camera.far), (0.5, 20.0));
+    assert_eq!(s.lights.len(), 2);
+    let point = |l: &specula::scene::Light| match l.kind {
+        specula::scene::LightKind::Point { position } => position,
+        _ => panic!("{l:?} is not a point light"),
+    };
+    assert_eq!(point(&s.lights[0]), [-1.0, 0.0, 1.0]);
+    assert_eq!(s.lights[0].color, [1.0, 0.5, 0.25]);
+    assert_eq!(s.lights[0].intensity, 2.0);
+    assert_eq!(point(&s.lights[1]), [1.0, 0.0, 1.0]);
+    assert_eq!(s.lights[1].intensity, 3.0);
+    // Rendered (the size a --set of the scene's keys): the wall is lit most in front of the
+    // lights, and the spot drawn as a point says so.
+    let out = dir.join("wall.png");
+    let (code, _, err) = specula(
+        &[
+            "render",
+            "--validate",
+            path_str(&path),
+            "--set",
+            "output.width=96",
+            "--set",
+            "output.height=54",
+            "-o",
+            path_str(&out),
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("spot light") && err.contains("point light"),
+        "{err}"
+    );
+    let (w, _, px) = pixels(&out);
+    let lum = |x: u32, y: u32| {
+        let p = &px[((y * w + x) * 4) as usize..][..3];
+        p.iter().map(|&c| c as u32).sum::<u32>()
+    };
+    // In front of the spot (x = +1 at z = 0 is at about 0.3 of the half-width from centre).
+    let (left, right, top) = (lum(36, 27), lum(60, 27), lum(48, 4));
+    assert!(
+        left > top && right > top,
+        "left {left} right {right} top {top}"
+    );
+}

@@ -106,6 +106,41 @@ fn screenshot_matches_render() {
     assert!(stats.mean_flip < 0.02, "mean FLIP {}", stats.mean_flip);
 }
 
+/// A glTF file is a scene (issue 25): the view opens it as `render` renders it.
+#[test]
+fn a_gltf_file_views_as_render_renders_it() {
+    let Some(data) = data_dir() else { return };
+    let Some(x) = Xvfb::start() else { return };
+    let dir = out_dir("view-gltf");
+    let (shot, rendered) = (dir.join("view.png"), dir.join("render.png"));
+    let _ = std::fs::remove_file(&shot);
+    let model = data.join("gltf-samples-via-assimp/BoxTextured-glTF-Binary/BoxTextured.glb");
+    let model = path_str(&model);
+    let out = view(&x, &[model, "--validate", "--screenshot", path_str(&shot)])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    no_validation_messages(&err);
+    let (code, _, err) = specula(
+        &[
+            "render",
+            model,
+            "--validate",
+            "--quiet",
+            "-o",
+            path_str(&rendered),
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    let a = specula::image_io::load_linear(&shot).unwrap();
+    let b = specula::image_io::load_linear(&rendered).unwrap();
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    let stats = specula::metrics::compare(&b, &a).unwrap();
+    assert!(stats.mean_flip < 0.02, "mean FLIP {}", stats.mean_flip);
+}
+
 /// The built-in showcase, shrunk: its glass pane makes the samples sum by add passes (a
 /// sample image of their own), which take no sample range, so each refinement step renders
 /// all its samples again. The view used to ask for a range anyway and stopped on an internal

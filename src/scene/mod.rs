@@ -31,6 +31,7 @@ pub mod composite;
 mod error;
 mod gltf;
 mod gltf_files;
+pub mod gltf_scene;
 pub mod image_filter;
 mod mesh;
 mod overrides;
@@ -84,6 +85,13 @@ pub fn load_with_overrides(path: &Path, sets: &[String]) -> Result<Scene, SceneE
 /// As [`load_with_overrides`], each override with its origin ([`parse_with`]).
 pub fn load_with(path: &Path, sets: &[Override]) -> Result<Scene, SceneError> {
     let io = |message: String| SceneError::at(path, None, "", ErrorKind::Io, message);
+    if gltf_scene::is_gltf(path) {
+        // A glTF file is a scene of its own (`gltf_scene`).
+        let bytes = crate::image_io::read_input(path, gltf::MAX_GLTF_BYTES, "glTF file")
+            .map_err(|e| io(format!("cannot read the glTF file: {e}")))?;
+        let text = gltf_scene::scene_text(path, &bytes)?;
+        return parse_with(&text, path, sets);
+    }
     let bytes = crate::image_io::read_input(path, MAX_SCENE_BYTES, "scene file")
         .map_err(|e| io(format!("cannot read the scene file: {e}")))?;
     let text = String::from_utf8(bytes).map_err(|e| {

@@ -107,7 +107,7 @@ pub fn largest_step(target: u32) -> u32 {
 
 #[cfg(test)]
 mod tests {
-    use super::{largest_step, next_level};
+    use super::{largest_step, next_level, without_source_location};
 
     #[test]
     fn the_largest_step_bounds_every_step_after_the_first() {
