@@ -442,6 +442,17 @@ fn a_closed_standard_output_ends_quietly() {
         &["graph", "scenes/simple.toml", "--dot"],
         &["graph", "scenes/composite.toml", "--json"],
         &["devices"],
+        // Text printed by println! (the bench's tables): the same ending.
+        &[
+            "bench",
+            "scenes/simple.toml",
+            "--frames",
+            "1",
+            "--width",
+            "16",
+            "--height",
+            "9",
+        ],
     ] {
         let (code, err) = with_stdout_closed(args);
         assert_eq!(code, 0, "{args:?}: {err}");
@@ -475,6 +486,16 @@ fn a_full_standard_output_is_one_line() {
         vec!["devices"],
         vec!["devices", "--json"],
         vec!["graph", "scenes/simple.toml"],
+        vec![
+            "bench",
+            "scenes/simple.toml",
+            "--frames",
+            "1",
+            "--width",
+            "16",
+            "--height",
+            "9",
+        ],
         vec![
             "render",
             "--quiet",
