@@ -974,3 +974,25 @@ fn a_gltf_with_a_camera_and_lights() {
         "left {left} right {right} top {top}"
     );
 }
+
+/// A glTF whose camera the scene cannot take (znear past zfar) is one line naming the file and
+/// the key, no line number (the scene text is made from the file, its lines are not the
+/// file's), exit 2, nothing written.
+#[test]
+fn a_gltf_camera_the_scene_cannot_take_names_its_key() {
+    let dir = fresh("gltf-bad-camera");
+    let gltf = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"camera": 0}],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 5.0, "zfar": 1.0}}]
+    });
+    let path = dir.join("bad.gltf");
+    std::fs::write(&path, gltf.to_string()).unwrap();
+    let out = dir.join("bad.png");
+    let (code, _, err) = specula(&["render", path_str(&path), "-o", path_str(&out)], &[]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("bad.gltf: camera."), "{err}");
+    assert!(!out.exists());
+}

@@ -90,7 +90,11 @@ pub fn load_with(path: &Path, sets: &[Override]) -> Result<Scene, SceneError> {
         let bytes = crate::image_io::read_input(path, gltf::MAX_GLTF_BYTES, "glTF file")
             .map_err(|e| io(format!("cannot read the glTF file: {e}")))?;
         let text = gltf_scene::scene_text(path, &bytes)?;
-        return parse_with(&text, path, sets);
+        // The text's lines are not the file's: an error names the key alone.
+        return parse_with(&text, path, sets).map_err(|mut e| {
+            e.pos = None;
+            e
+        });
     }
     let bytes = crate::image_io::read_input(path, MAX_SCENE_BYTES, "scene file")
         .map_err(|e| io(format!("cannot read the scene file: {e}")))?;
