@@ -438,11 +438,13 @@ fn a_resized_composite_renders_at_its_new_size() {
         text.contains("width = 192"),
         "the composite scene's size changed"
     );
-    let scene = manifest().join("scenes/view-resize-composite.toml");
-    // Beside the original: its relative paths (none today) resolve alike.
+    assert!(
+        !text.contains(".png") && !text.contains(".exr"),
+        "no files to resolve"
+    );
+    let scene = dir.join("composite.toml");
     std::fs::write(&scene, &text).unwrap();
     resized_view_is_render_at_that_size(&dir, &scene);
-    let _ = std::fs::remove_file(&scene);
 }
 
 /// The view of `scene` (192x108) resized to 250x140 shows the floats `render` writes at
