@@ -106,6 +106,41 @@ fn screenshot_matches_render() {
     assert!(stats.mean_flip < 0.02, "mean FLIP {}", stats.mean_flip);
 }
 
+/// A glTF file is a scene (issue 25): the view opens it as `render` renders it.
+#[test]
+fn a_gltf_file_views_as_render_renders_it() {
+    let Some(data) = data_dir() else { return };
+    let Some(x) = Xvfb::start() else { return };
+    let dir = out_dir("view-gltf");
+    let (shot, rendered) = (dir.join("view.png"), dir.join("render.png"));
+    let _ = std::fs::remove_file(&shot);
+    let model = data.join("gltf-samples-via-assimp/BoxTextured-glTF-Binary/BoxTextured.glb");
+    let model = path_str(&model);
+    let out = view(&x, &[model, "--validate", "--screenshot", path_str(&shot)])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    no_validation_messages(&err);
+    let (code, _, err) = specula(
+        &[
+            "render",
+            model,
+            "--validate",
+            "--quiet",
+            "-o",
+            path_str(&rendered),
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    let a = specula::image_io::load_linear(&shot).unwrap();
+    let b = specula::image_io::load_linear(&rendered).unwrap();
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    let stats = specula::metrics::compare(&b, &a).unwrap();
+    assert!(stats.mean_flip < 0.02, "mean FLIP {}", stats.mean_flip);
+}
+
 /// The built-in showcase, shrunk: its glass pane makes the samples sum by add passes (a
 /// sample image of their own), which take no sample range, so each refinement step renders
 /// all its samples again. The view used to ask for a range anyway and stopped on an internal
@@ -385,16 +420,44 @@ fn stop(mut child: Child) -> String {
 
 #[test]
 fn a_resized_window_renders_at_its_new_size() {
+    let dir = out_dir("view-resize");
+    let (scene, _) = small_scene(&dir);
+    resized_view_is_render_at_that_size(&dir, &scene);
+}
+
+/// A `[[composite]]` scene's renders are scenes of their own: resized, the view used to show
+/// a blank frame (the renders kept the file's size). Now each takes the window's size, as
+/// `render --width --height` does.
+#[test]
+fn a_resized_composite_renders_at_its_new_size() {
+    let dir = out_dir("view-resize-composite");
+    let text = std::fs::read_to_string(manifest().join("scenes/composite.toml"))
+        .unwrap()
+        .replace("width = 640\nheight = 360\n", "width = 192\nheight = 108\n");
+    assert!(
+        text.contains("width = 192"),
+        "the composite scene's size changed"
+    );
+    assert!(
+        !text.contains(".png") && !text.contains(".exr"),
+        "no files to resolve"
+    );
+    let scene = dir.join("composite.toml");
+    std::fs::write(&scene, &text).unwrap();
+    resized_view_is_render_at_that_size(&dir, &scene);
+}
+
+/// The view of `scene` (192x108) resized to 250x140 shows the floats `render` writes at
+/// 250x140.
+fn resized_view_is_render_at_that_size(dir: &Path, scene: &Path) {
     let Some(x) = Xvfb::start() else { return };
     if !have_xdotool() {
         return;
     }
-    let dir = out_dir("view-resize");
-    let (scene, _) = small_scene(&dir);
     let shot = dir.join("shot.exr");
     let _ = std::fs::remove_file(&shot);
     let args = [
-        path_str(&scene),
+        path_str(scene),
         "--validate",
         "--screenshot",
         path_str(&shot),
@@ -407,7 +470,11 @@ fn a_resized_window_renders_at_its_new_size() {
     let before = modified(&shot);
     xdo(&x, &["windowsize", &win, "250", "140"]);
     let resized = shot_after(&shot, before, Some((250, 140)), &mut child);
-    let reference = render(&scene, (250, 140), &dir.join("render-250x140.exr"));
+    let reference = render(scene, (250, 140), &dir.join("render-250x140.exr"));
+    assert!(
+        reference.pixels.iter().any(|p| *p != reference.pixels[0]),
+        "render gives a picture of one colour"
+    );
     // The same samples added in the same order: the same floats as `render`.
     assert!(
         resized.pixels == reference.pixels,
@@ -483,12 +550,13 @@ fn drag_orbits_reset_restores_c_prints_the_camera_and_s_saves() {
         flip(&orbited, &first)
     );
 
-    // c prints the camera as TOML; pasted into the scene it renders the same view.
+    // c prints the camera as TOML, every key of it (shutter last); pasted into the scene it
+    // renders the same view.
     xdo(&x, &["key", "c"]);
     let mut printed = Vec::new();
     while !printed
         .last()
-        .is_some_and(|l: &String| l.starts_with("fov_y"))
+        .is_some_and(|l: &String| l.starts_with("shutter"))
     {
         let l = lines
             .recv_timeout(Duration::from_secs(30))
@@ -498,6 +566,17 @@ fn drag_orbits_reset_restores_c_prints_the_camera_and_s_saves() {
         }
     }
     let printed = printed.join("\n") + "\n";
+    for k in [
+        "up",
+        "fov_y",
+        "near",
+        "far",
+        "aperture",
+        "focus_distance",
+        "shutter",
+    ] {
+        assert!(printed.contains(&format!("\n{k} = ")), "{k} in {printed}");
+    }
     let start = text.find("[camera]").unwrap();
     let end = start + text[start..].find("\n\n").unwrap();
     let pasted_text = format!("{}{}{}", &text[..start], printed, &text[end..]);
@@ -512,7 +591,8 @@ fn drag_orbits_reset_restores_c_prints_the_camera_and_s_saves() {
     let pasted = dir.join("pasted.toml");
     std::fs::write(&pasted, pasted_text).unwrap();
     let from_paste = render(&pasted, (192, 108), &dir.join("pasted.exr"));
-    // The printed numbers have 4 decimals: near, not bit-equal.
+    // The printed numbers read back as the same floats; the view and render may still
+    // differ in how the picture is made, so near, not bit-equal.
     let f = flip(&from_paste, &orbited);
     assert!(
         f < 0.01,
