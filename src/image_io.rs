@@ -342,6 +342,33 @@ pub fn read_input(path: &Path, limit: u64, what: &str) -> std::io::Result<Vec<u8
     Ok(bytes)
 }
 
+/// As [`read_input`], for a text file: the bytes must be UTF-8 (the error names the first
+/// byte that is not).
+pub fn read_input_text(path: &Path, limit: u64, what: &str) -> std::io::Result<String> {
+    let bytes = read_input(path, limit, what)?;
+    String::from_utf8(bytes).map_err(|e| {
+        std::io::Error::other(format!(
+            "not UTF-8 (at byte {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })
+}
+
+/// Whether `a` and `b` name the same existing file (the same device and inode).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    match (fs::metadata(a), fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// Whether `name` is a plain file name: not empty, no slash or backslash, not `.` or `..`, no NUL.
+/// A name that comes from another run's output (a merged result's image) must be one.
+pub fn is_plain_file_name(name: &str) -> bool {
+    !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\', '\0'])
+}
+
 /// Whether a `width` x `height` image may be decoded (see [`MAX_IMAGE_SIDE`], [`MAX_IMAGE_PIXELS`]);
 /// the error message says which rule it breaks.
 pub fn check_image_size(width: u64, height: u64) -> Result<(), String> {

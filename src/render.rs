@@ -379,10 +379,7 @@ fn translucent_object(scene: &Scene, assets: &Assets) -> Option<usize> {
 /// (`SPECULA_DEVICE_MEMORY`, in MiB, stands in for the heap's size), before anything is
 /// allocated; a frame over it is refused naming the key that brings in the most.
 fn check_memory(gpu: &Gpu, scene: &Scene, e: &memory::MemoryEstimate) -> Result<()> {
-    let heap = std::env::var("SPECULA_DEVICE_MEMORY")
-        .ok()
-        .and_then(|v| v.parse::<u64>().ok())
-        .map_or_else(|| gpu.largest_device_heap(), |mib| mib << 20);
+    let heap = memory::heap_override()?.unwrap_or_else(|| gpu.largest_device_heap());
     let budget = memory::budget(heap);
     if e.total <= budget {
         return Ok(());

@@ -303,14 +303,15 @@ set = ["output.background=[0.9, 0.1, 0.1]"]
     assert_eq!(code, 1, "{out}{err}");
     let r = results(&report);
     assert_eq!(outcome(&r, "flat").0, "pass");
+    // A scene that does not load is the case's input error, not a crash (issue 25).
     let (o, m) = outcome(&r, "malformed");
-    assert_eq!(o, "crash");
+    assert_eq!(o, "error");
     assert!(
         m.contains("malformed.toml:1:8"),
         "the scene's error line: {m}"
     );
     let (o, m) = outcome(&r, "badkey");
-    assert_eq!(o, "crash");
+    assert_eq!(o, "error");
     assert!(
         m.contains("flat.toml") && m.contains("output.samples"),
         "{m}"
@@ -358,6 +359,8 @@ set = ["output.background=[0.9, 0.1, 0.1]"]
         (attempts("panics"), attempts("flaky"), attempts("flat")),
         (3, 2, 1)
     );
+    // An input error is not rerun.
+    assert_eq!((attempts("malformed"), attempts("badkey")), (1, 1));
     let xml = std::fs::read_to_string(&junit).unwrap();
     assert_eq!(
         junit_failing(&xml),
@@ -769,4 +772,121 @@ fn a_case_past_the_timeout_is_a_crash_and_the_others_still_run() {
     let (o, m) = outcome(&r, "stuck");
     assert_eq!((o.as_str(), m.as_str()), ("crash", "timed out after 3 s"));
     assert_eq!(outcome(&r, "ok").0, "pass");
+}
+
+/// A case whose scene cannot load (missing, a FIFO read through `set`, an override the
+/// scene refuses) is `error`: run once, not rerun, unexpected (exit 1) unless it is a known
+/// failure, `<error type="error">` in JUnit; nothing waits on the FIFO (issue 25 item 6,
+/// issue 29's trust rule for a case's scene when it has `set`).
+#[test]
+fn a_case_whose_scene_cannot_load_is_an_error_not_a_crash() {
+    let dir = fresh("input-error");
+    write(&dir.join("flat.toml"), FLAT);
+    flat_golden(&dir.join("golden/ok.png"));
+    let fifo = dir.join("fifo.toml");
+    let c = std::ffi::CString::new(path_str(&fifo)).unwrap();
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    write(&dir.join("known.txt"), "");
+    let suite = dir.join("suite.toml");
+    write(
+        &suite,
+        r#"
+[suite]
+reruns = 2
+timeout = 30
+known_failures = { "*" = "known.txt" }
+[[case]]
+name = "ok"
+scene = "flat.toml"
+[[case]]
+name = "missing"
+scene = "no-such-scene.toml"
+[[case]]
+name = "fifo"
+scene = "fifo.toml"
+set = ["output.width=32"]
+[[case]]
+name = "zero"
+scene = "flat.toml"
+set = ["output.samples=0"]
+"#,
+    );
+    let report = dir.join("report");
+    let junit = dir.join("j.xml");
+    let t = std::time::Instant::now();
+    let args = [
+        path_str(&suite),
+        "--report",
+        path_str(&report),
+        "--junit",
+        path_str(&junit),
+    ];
+    let (code, out, err) = check(&args, &[]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(t.elapsed().as_secs() < 25, "the FIFO was waited on");
+    let r = results(&report);
+    assert_eq!(outcome(&r, "ok").0, "pass");
+    for (name, needle) in [
+        ("missing", "no-such-scene.toml"),
+        ("fifo", "FIFO"),
+        ("zero", "output.samples"),
+    ] {
+        let (o, m) = outcome(&r, name);
+        assert_eq!(o, "error", "{name}: {m}");
+        assert!(m.contains(needle), "{name}: {m}");
+        let c = r["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == name)
+            .unwrap();
+        assert_eq!(c["attempts"], 1, "{name} was rerun");
+    }
+    assert!(out.contains("3 error"), "{out}");
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert_eq!(junit_failing(&xml), ["fifo", "missing", "zero"], "{xml}");
+    assert!(xml.contains("<error type=\"error\""), "{xml}");
+    // Known, they are expected: the run is clean.
+    write(&dir.join("known.txt"), "missing\nfifo\nzero\n");
+    let (code, out, err) = check(&args, &[]);
+    assert_eq!(code, 0, "{out}{err}");
+}
+
+/// Two cases that would write the same golden on this device are a suite error: exit 2,
+/// one line naming both, before any case runs (the second bless replaced the first's).
+#[test]
+fn two_cases_writing_one_golden_are_a_suite_error() {
+    let dir = fresh("shared-golden");
+    write(&dir.join("flat.toml"), FLAT);
+    let suite = dir.join("suite.toml");
+    let report = dir.join("report");
+    for text in [
+        "[[case]]\nname = \"a\"\nscene = \"flat.toml\"\ngolden = \"x.png\"\n[[case]]\nname = \"b\"\nscene = \"flat.toml\"\ngolden = \"./x.png\"\n",
+        // b's default golden is a.png.
+        "[[case]]\nname = \"a\"\nscene = \"flat.toml\"\n[[case]]\nname = \"b\"\nscene = \"flat.toml\"\n[case.expect.\"*\"]\ngolden = \"a.png\"\n",
+    ] {
+        write(&suite, text);
+        let (code, out, err) = check(
+            &[path_str(&suite), "--bless", "--report", path_str(&report)],
+            &[],
+        );
+        assert_eq!(code, 2, "{out}{err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(
+            err.contains("cases \"a\" and \"b\" both write the golden"),
+            "{err}"
+        );
+        assert!(!dir.join("golden").exists(), "something was blessed");
+    }
+    // A golden per case (even one device's entry beside another's default) is fine.
+    write(
+        &suite,
+        "[[case]]\nname = \"a\"\nscene = \"flat.toml\"\n[[case]]\nname = \"b\"\nscene = \"flat.toml\"\n[case.expect.\"no-such-gpu*\"]\ngolden = \"a.png\"\n[case.expect.\"*\"]\ngolden = \"b2.png\"\n",
+    );
+    let (code, out, err) = check(
+        &[path_str(&suite), "--bless", "--report", path_str(&report)],
+        &[],
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(dir.join("golden/a.png").is_file() && dir.join("golden/b2.png").is_file());
 }

@@ -981,3 +981,302 @@ fn banded_readback_writes_the_same_pixels() {
         assert_eq!(format!("{a:?}"), format!("{b:?}"), "{ext}");
     }
 }
+
+// ---------------------------------------------------------------------------
+// Issue 29: one trust rule for every file read, and bounds on the numbers that size work.
+
+/// A results.json of one failing case whose actual image is named `img` (written by hand,
+/// as another run's output could be: no device needed).
+fn forged_result(dir: &Path, img: &str) {
+    std::fs::create_dir_all(dir.join("images")).unwrap();
+    let r = serde_json::json!({
+        "suite": "s", "suite_path": "s.toml", "device": "d", "driver": "dr", "jobs": 1,
+        "shard": null, "wall_s": 0.0, "bless_command": null,
+        "cases": [{
+            "name": "a", "outcome": "fail", "message": "m", "limits": null, "figures": null,
+            "hash": null, "expected_hash": null, "gpu_ms": null, "actual": img,
+            "golden": null, "heat": null, "golden_path": null
+        }]
+    });
+    std::fs::write(dir.join("results.json"), r.to_string()).unwrap();
+}
+
+/// `check --merge` takes a merged result's image names as plain names under its own
+/// `images/` only: an absolute path (`/proc/self/environ` would embed the environment in
+/// the report), `..`, a device or a subdirectory is refused, exit 2, no report; a symbolic
+/// link in `images/` is refused too. A plain name is embedded.
+#[test]
+fn merge_reads_only_plain_image_names_under_the_results_own_images() {
+    let d = scratch("merge-confined");
+    std::fs::write(d.join("secret.txt"), "SECRET-29").unwrap();
+    for (i, bad) in [
+        "/proc/self/environ",
+        "../../secret.txt",
+        "/dev/zero",
+        "sub/x.png",
+        "..",
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let shard = d.join(format!("shard{i}"));
+        forged_result(&shard, bad);
+        let out = d.join(format!("out{i}"));
+        let r = run(
+            &[
+                "check",
+                "--merge",
+                path_str(&shard),
+                "--report",
+                path_str(&out),
+            ],
+            30,
+        );
+        assert_exit2(&r, "is not a plain file name");
+        assert!(
+            !out.join("index.html").exists(),
+            "{bad}: a report was written"
+        );
+        assert!(!out.join("images/secret.txt").exists(), "{bad}");
+    }
+    // A symbolic link under images/ is not followed.
+    let shard = d.join("linked");
+    forged_result(&shard, "a-actual.png");
+    std::os::unix::fs::symlink("/proc/self/environ", shard.join("images/a-actual.png")).unwrap();
+    let out = d.join("out-linked");
+    let r = run(
+        &[
+            "check",
+            "--merge",
+            path_str(&shard),
+            "--report",
+            path_str(&out),
+        ],
+        30,
+    );
+    assert_exit2(&r, "symbolic link");
+    assert!(!out.join("index.html").exists());
+    // A plain name is copied and embedded: the case is an unexpected failure (exit 1).
+    let shard = d.join("plain");
+    forged_result(&shard, "a-actual.png");
+    image_io::save_png_srgb(
+        &shard.join("images/a-actual.png"),
+        &image_io::Rgba32f::filled(2, 2, [0.5; 4]),
+    )
+    .unwrap();
+    let out = d.join("out-plain");
+    let (code, _, err) = run(
+        &[
+            "check",
+            "--merge",
+            path_str(&shard),
+            "--report",
+            path_str(&out),
+        ],
+        30,
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(out.join("images/a-actual.png").is_file());
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains("data:image/png;base64,"));
+    assert!(!html.contains("SECRET"));
+}
+
+/// A golden is a relative path inside `golden_dir`: `..` or an absolute path is refused when
+/// the suite is parsed (before any device is opened), naming `case[i].golden`.
+#[test]
+fn goldens_outside_golden_dir_are_refused_at_parse() {
+    let d = scratch("golden-confined");
+    for (text, key) in [
+        ("golden = \"../../x.png\"\n", "case[0].golden"),
+        ("golden = \"/tmp/specula-29.png\"\n", "case[0].golden"),
+        (
+            "[case.expect.\"llvm*\"]\ngolden = \"a/../../x.png\"\n",
+            "case[0].expect.\"llvm*\".golden",
+        ),
+    ] {
+        let suite = d.join("suite.toml");
+        std::fs::write(
+            &suite,
+            format!("[[case]]\nname = \"a\"\nscene = \"s.toml\"\n{text}"),
+        )
+        .unwrap();
+        let r = run(&["check", path_str(&suite), "--bless"], 30);
+        assert_exit2(&r, key);
+        assert!(r.2.contains("inside golden_dir"), "{}", r.2);
+    }
+    assert!(!Path::new("/tmp/specula-29.png").exists());
+    assert!(!d.join("../x.png").exists());
+}
+
+/// The suite file, a known-failures file and a baseline go through the careful reader: a
+/// FIFO or a device is refused unread (no hang), exit 2 with one line.
+#[test]
+fn suite_known_failures_and_baselines_that_are_fifos_or_devices_are_refused() {
+    let d = scratch("suite-fifo");
+    let fifo = d.join("suite.toml");
+    mkfifo(&fifo);
+    assert_exit2(&run(&["check", path_str(&fifo)], 20), "FIFO");
+    assert_exit2(&run(&["check", "/dev/zero"], 20), "character device");
+    // known_failures, read once the device is named.
+    let kf = d.join("known.txt");
+    mkfifo(&kf);
+    let suite = d.join("kf-suite.toml");
+    std::fs::write(
+        &suite,
+        "[suite]\nknown_failures = { \"*\" = \"known.txt\" }\n[[case]]\nname = \"a\"\nscene = \"s.toml\"\n",
+    )
+    .unwrap();
+    let report = d.join("report");
+    let r = run(
+        &["check", path_str(&suite), "--report", path_str(&report)],
+        60,
+    );
+    assert_exit2(&r, "FIFO");
+    // bench --baseline: a FIFO, and a baseline with more samples than the bootstrap takes.
+    let s = scene_in(&d);
+    let base = d.join("base.json");
+    mkfifo(&base);
+    let r = run(&["bench", path_str(&s), "--baseline", path_str(&base)], 60);
+    assert_exit2(&r, "FIFO");
+    let big = d.join("big.json");
+    let samples: Vec<f64> = (0..20_000).map(|i| 1.0 + i as f64 * 1e-6).collect();
+    let v = serde_json::json!({
+        "schema": "specula-bench/2", "scene_hash": "x",
+        "passes": [{"name": "shade", "kind": "graphics", "samples_ms": samples}]
+    });
+    std::fs::write(&big, v.to_string()).unwrap();
+    let r = run(&["bench", path_str(&s), "--baseline", path_str(&big)], 60);
+    assert_exit2(&r, "20000 samples");
+}
+
+/// `check --junit` / `--csv` never replace an input of the run: the suite, a scene, a
+/// known-failures list (refused before anything runs, the file kept as it was).
+#[test]
+fn check_reports_refuse_to_overwrite_an_input() {
+    let d = scratch("check-overwrite");
+    let suite = d.join("suite.toml");
+    let kf = d.join("known.txt");
+    std::fs::write(&kf, "# none\n").unwrap();
+    let text = "[suite]\nknown_failures = { \"*\" = \"known.txt\" }\n[[case]]\nname = \"a\"\nscene = \"s.toml\"\n";
+    std::fs::write(&suite, text).unwrap();
+    let s = scene_in(&d);
+    for (flag, target, needle) in [
+        ("--junit", &suite, "would overwrite"),
+        ("--csv", &s, "would overwrite"),
+        ("--junit", &kf, "an input of this run"),
+    ] {
+        let report = d.join("report");
+        let r = run(
+            &[
+                "check",
+                path_str(&suite),
+                flag,
+                path_str(target),
+                "--report",
+                path_str(&report),
+            ],
+            30,
+        );
+        assert_exit2(&r, needle);
+        assert!(r.2.contains(flag), "{}", r.2);
+    }
+    assert_eq!(std::fs::read_to_string(&suite).unwrap(), text);
+    assert_eq!(std::fs::read_to_string(&s).unwrap(), SCENE);
+    assert_eq!(std::fs::read_to_string(&kf).unwrap(), "# none\n");
+    // --merge: its results.json is an input.
+    let shard = d.join("shard");
+    forged_result(&shard, "a-actual.png");
+    let res = shard.join("results.json");
+    let before = std::fs::read_to_string(&res).unwrap();
+    let r = run(
+        &[
+            "check",
+            "--merge",
+            path_str(&shard),
+            "--junit",
+            path_str(&res),
+            "--report",
+            path_str(&d.join("m")),
+        ],
+        30,
+    );
+    assert_exit2(&r, "an input of this run");
+    assert_eq!(std::fs::read_to_string(&res).unwrap(), before);
+}
+
+/// `[suite] timeout` is a positive, finite number of seconds (at most a day): `-1`, `nan`,
+/// `inf` and `1e300` panicked in `Duration::from_secs_f64`, `0` timed every case out.
+/// `reruns` and `--reruns` are bounded.
+#[test]
+fn suite_timeout_and_reruns_are_bounded() {
+    let d = scratch("suite-bounds");
+    let suite = d.join("suite.toml");
+    let case = "[[case]]\nname = \"a\"\nscene = \"s.toml\"\n";
+    for t in ["-1", "nan", "inf", "1e300", "0", "0.0", "86401"] {
+        std::fs::write(&suite, format!("[suite]\ntimeout = {t}\n{case}")).unwrap();
+        let r = run(&["check", path_str(&suite)], 30);
+        assert_exit2(&r, "suite.timeout: must be a number of seconds");
+        assert!(r.2.contains("suite.toml:2:11:"), "{}", r.2);
+    }
+    for n in ["101", "-1", "4294967296"] {
+        std::fs::write(&suite, format!("[suite]\nreruns = {n}\n{case}")).unwrap();
+        assert_exit2(
+            &run(&["check", path_str(&suite)], 30),
+            "suite.reruns: must be 0 to 100",
+        );
+    }
+    std::fs::write(&suite, case).unwrap();
+    assert_exit2(
+        &run(&["check", path_str(&suite), "--reruns", "1000"], 30),
+        "--reruns: must be 0 to 100",
+    );
+}
+
+/// Limits that cannot fail are refused: `diff --delta nan` (or out of [0, 1)), `bench
+/// --threshold nan` (or negative); and environment variables that wrapped around.
+#[test]
+fn nan_limits_and_wrapping_environment_variables_are_refused() {
+    let d = scratch("nan-limits");
+    let p = d.join("a.png");
+    image_io::save_png_srgb(&p, &image_io::Rgba32f::filled(2, 2, [0.5; 4])).unwrap();
+    for bad in ["nan", "-0.5", "1", "inf"] {
+        let flag = format!("--delta={bad}");
+        let r = run(
+            &[
+                "diff",
+                path_str(&p),
+                path_str(&p),
+                &flag,
+                "--max-pixels",
+                "0",
+            ],
+            10,
+        );
+        assert_exit2(&r, "--delta: must be in [0, 1)");
+    }
+    let s = scene_in(&d);
+    for bad in ["nan", "-1", "inf"] {
+        let flag = format!("--threshold={bad}");
+        let r = run(&["bench", path_str(&s), "--frames", "1", &flag], 60);
+        assert_exit2(&r, "--threshold: must be a percentage");
+    }
+    let out = d.join("o.png");
+    for bad in ["18446744073709551615", "17592186044416", "0", "lots"] {
+        let r = render_with(&s, &out, &[], &[("SPECULA_DEVICE_MEMORY", bad)]);
+        assert_exit2(&r, "SPECULA_DEVICE_MEMORY: must be a whole number of MiB");
+        assert!(!out.exists());
+    }
+    let args: Vec<String> = ["bench", path_str(&s), "--filters", "--frames", "1"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for bad in ["4294967295", "0", "x"] {
+        let a = args.clone();
+        let r = within(60, move || {
+            let a: Vec<&str> = a.iter().map(String::as_str).collect();
+            specula(&a, &[("SPECULA_REFERENCE_FACTOR", bad)])
+        });
+        assert_exit2(&r, "SPECULA_REFERENCE_FACTOR: must be a whole number");
+    }
+}

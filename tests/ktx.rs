@@ -436,6 +436,15 @@ fn hostile_containers_are_one_line_and_exit_2() {
     let mut window = ktx2(37, 2, 2, 1, 1, &[vec![1; 16]]);
     window[80..88].copy_from_slice(&(1u64 << 40).to_le_bytes()); // a level past the end
     cases.push(("ktx2-window", window, "unexpected end"));
+    // A DFD texel block dimension of 255 panicked inside the ktx2 crate (issue 29).
+    let mut dfd = ktx2(37, 2, 2, 1, 1, &[vec![1; 16]]);
+    let at = u32::from_le_bytes(dfd[48..52].try_into().unwrap()) as usize;
+    dfd[at + 4 + 12] = 255;
+    cases.push(("ktx2-dfd-255", dfd, "texelBlockDimension0 is 255"));
+    // A cube of 8192x8192 RGBA32F faces inflates to 6 GiB: refused from the header, over all
+    // faces and levels (each face alone is within the per-image rule).
+    let cube = ktx2(109, 8192, 8192, 6, 4, &[vec![0; 64]]);
+    cases.push(("ktx2-cube-total", cube, "bytes of texels, over the"));
     for (name, bytes, want) in cases {
         let path = write(&format!("bad-{name}.ktx"), &bytes);
         let scene = out_dir("ktx").join(format!("bad-{name}.toml"));

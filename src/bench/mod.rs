@@ -227,14 +227,29 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     })
 }
 
+/// SPECULA_REFERENCE_FACTOR (default 8): a whole number from 1 whose reference image stays
+/// within the largest output side; anything else is refused (it wrapped around before).
+fn reference_factor(scene: &crate::scene::Scene) -> Result<u32> {
+    let Some(v) = std::env::var_os("SPECULA_REFERENCE_FACTOR") else {
+        return Ok(8);
+    };
+    let side = scene.output.width.max(scene.output.height);
+    let max = (crate::image_io::MAX_IMAGE_SIDE / side.max(1)).max(1);
+    match v.to_str().and_then(|v| v.trim().parse::<u32>().ok()) {
+        Some(f) if (1..=max).contains(&f) => Ok(f),
+        _ => Err(InputError(format!(
+            "SPECULA_REFERENCE_FACTOR: must be a whole number from 1 to {max} (the reference of a {side}-pixel side stays within {}), got {:?}",
+            crate::image_io::MAX_IMAGE_SIDE,
+            v.to_string_lossy()
+        ))
+        .into()),
+    }
+}
+
 /// `bench --filters`: each texture filter's shade time against its error, from a
 /// supersampled reference (SPECULA_REFERENCE_FACTOR sub-pixel samples per axis, default 8).
 fn filters_study(a: &BenchArgs, gpu: &crate::vk::Gpu, scene: &crate::scene::Scene) -> Result<u8> {
-    let factor = std::env::var("SPECULA_REFERENCE_FACTOR")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(8u32)
-        .max(1);
+    let factor = reference_factor(scene)?;
     let rows = filters::run(gpu, scene, a.frames, factor)?;
     say!(
         a,
@@ -250,6 +265,13 @@ fn filters_study(a: &BenchArgs, gpu: &crate::vk::Gpu, scene: &crate::scene::Scen
 
 /// The frame bench's own flags, checked before anything renders (one line, exit 2).
 fn check_frame_args(a: &BenchArgs) -> Result<()> {
+    if !(a.threshold.is_finite() && (0.0..=MAX_THRESHOLD_PCT).contains(&a.threshold)) {
+        return Err(InputError(format!(
+            "--threshold: must be a percentage from 0 to {MAX_THRESHOLD_PCT}, got {}",
+            a.threshold
+        ))
+        .into());
+    }
     if !(a.min_time.is_finite() && a.min_time >= 0.0) {
         return Err(InputError(format!(
             "--min-time: must be a number of seconds >= 0, got {}",
@@ -510,6 +532,14 @@ fn print_comparison(rows: &[Compared]) {
     }
 }
 
+/// The largest `--threshold`, in percent.
+pub const MAX_THRESHOLD_PCT: f64 = 1000.0;
+/// The largest baseline file read (16 MiB).
+pub const MAX_BASELINE_BYTES: u64 = 16 << 20;
+/// The most samples of one pass a baseline may hold (the bootstrap resamples each run 2000
+/// times: more would take minutes, not seconds).
+pub const MAX_BASELINE_SAMPLES: usize = 10_000;
+
 /// A saved run: its scene hash and its series.
 struct Baseline {
     hash: String,
@@ -520,7 +550,8 @@ struct Baseline {
 fn load_baseline(name_or_file: &str) -> Result<(String, Baseline)> {
     let path = compare::baseline_path(name_or_file);
     let bad = |what: String| InputError(format!("{}: --baseline: {what}", path.display()));
-    let text = std::fs::read_to_string(&path).map_err(|e| bad(e.to_string()))?;
+    let text = crate::image_io::read_input_text(&path, MAX_BASELINE_BYTES, "baseline")
+        .map_err(|e| bad(e.to_string()))?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
     if v["schema"] != SCHEMA || !matches!(v["study"].as_str(), None | Some("frame")) {
         return Err(bad(format!(
@@ -540,7 +571,18 @@ fn load_baseline(name_or_file: &str) -> Result<(String, Baseline)> {
                 .map(|s| s.iter().filter_map(|x| x.as_f64()).collect())
                 .unwrap_or_default(),
         })
-        .collect();
+        .collect::<Vec<Series>>();
+    if let Some(s) = series
+        .iter()
+        .find(|s| s.samples.len() > MAX_BASELINE_SAMPLES)
+    {
+        return Err(bad(format!(
+            "pass {:?} has {} samples, more than the {MAX_BASELINE_SAMPLES} a baseline may hold",
+            s.name,
+            s.samples.len()
+        ))
+        .into());
+    }
     let hash = v["scene_hash"].as_str().unwrap_or_default().to_string();
     Ok((name_or_file.to_string(), Baseline { hash, series }))
 }

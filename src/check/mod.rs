@@ -34,8 +34,11 @@ pub enum Outcome {
     Pass,
     /// Over a limit, a wrong hash, or a missing golden.
     Fail,
-    /// A non-zero exit, a panic, a lost device, a timeout, or a scene that does not load.
+    /// A non-zero exit, a panic, a lost device or a timeout.
     Crash,
+    /// The case's input is wrong: its scene does not load, its overrides do not apply, or
+    /// the scene cannot be rendered as given (over the memory budget). Not rerun.
+    Error,
     /// The validation layer reported something.
     Validation,
     Skip,
@@ -49,13 +52,17 @@ impl Outcome {
             Outcome::Pass => "pass",
             Outcome::Fail => "fail",
             Outcome::Crash => "crash",
+            Outcome::Error => "error",
             Outcome::Validation => "validation",
             Outcome::Skip => "skip",
             Outcome::Flake => "flake",
         }
     }
     pub fn is_failure(self) -> bool {
-        matches!(self, Outcome::Fail | Outcome::Crash | Outcome::Validation)
+        matches!(
+            self,
+            Outcome::Fail | Outcome::Crash | Outcome::Error | Outcome::Validation
+        )
     }
 }
 
@@ -251,6 +258,18 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
         return Err(input("--jobs: must be at least 1"));
     }
     let reruns = a.reruns.unwrap_or(suite.reruns);
+    if reruns > suite::MAX_RERUNS {
+        return Err(input(format!(
+            "--reruns: must be 0 to {}, got {reruns}",
+            suite::MAX_RERUNS
+        )));
+    }
+    // The reports must not replace what this run reads.
+    let mut inputs: Vec<PathBuf> = vec![suite_path.clone()];
+    inputs.extend(suite.known_failures.iter().map(|(_, f)| f.clone()));
+    inputs.extend(suite.cases.iter().map(|c| c.scene.clone()));
+    refuse_overwrite("--junit", a.junit.as_deref(), &inputs)?;
+    refuse_overwrite("--csv", a.csv.as_deref(), &inputs)?;
     let report_dir = a
         .report
         .clone()
@@ -268,6 +287,7 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
         (gpu.name.clone(), gpu.driver.clone())
     };
     let known = suite::known_failures(&suite, &device, &driver)?;
+    check_shared_goldens(&suite, &device, &driver)?;
 
     let selected: Vec<&Case> = suite
         .cases
@@ -333,6 +353,63 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
     };
     report::write_all(&record, &report_dir, a.junit.as_deref(), a.csv.as_deref())?;
     Ok(report::summarise(&record, &report_dir))
+}
+
+/// A report written to `out` (`--junit`, `--csv`) must not replace an input of the run
+/// (the suite, a scene, a known-failures list, a merged result), nor any `.toml` file.
+pub(crate) fn refuse_overwrite(flag: &str, out: Option<&Path>, inputs: &[PathBuf]) -> Result<()> {
+    let Some(out) = out else { return Ok(()) };
+    if out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
+    {
+        return Err(input(format!(
+            "{flag} {}: would overwrite a suite or scene file",
+            out.display()
+        )));
+    }
+    if let Some(i) = inputs.iter().find(|i| image_io::same_file(out, i)) {
+        return Err(input(format!(
+            "{flag} {}: would overwrite {}, an input of this run",
+            out.display(),
+            i.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Where blessing `case` on this device would write: the golden its expectation compares
+/// against, or this device's own copy of a default golden. None for hashes and skips.
+fn bless_target(suite: &Suite, case: &Case, device: &str, driver: &str) -> Option<PathBuf> {
+    let (entry, expect) = suite::resolve(suite, case, device, driver)?;
+    let Expect::Golden { path, .. } = &expect else {
+        return None;
+    };
+    let own = (entry == "default")
+        .then(|| suite::device_golden(suite, &expect, device, driver))
+        .flatten();
+    Some(own.unwrap_or_else(|| path.clone()))
+}
+
+/// Two cases that would write the same golden on this device are a suite error (the
+/// second bless would silently replace the first's).
+fn check_shared_goldens(suite: &Suite, device: &str, driver: &str) -> Result<()> {
+    let mut seen: std::collections::HashMap<PathBuf, &str> = std::collections::HashMap::new();
+    for c in &suite.cases {
+        let Some(to) = bless_target(suite, c, device, driver) else {
+            continue;
+        };
+        let key: PathBuf = to.components().collect();
+        if let Some(other) = seen.insert(key, &c.name) {
+            return Err(input(format!(
+                "{}: cases {other:?} and {:?} both write the golden {} on this device; give each case a golden of its own",
+                suite.path.display(),
+                c.name,
+                to.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Run `selected` on `jobs` threads, each case in its own child process.
@@ -403,8 +480,8 @@ fn bless_cases(
                     .with_context(|| format!("cannot create {}", dir.display()))?;
             }
             let from = images.join(c.actual.as_ref().unwrap());
-            let bytes =
-                std::fs::read(&from).with_context(|| format!("cannot read {}", from.display()))?;
+            let bytes = image_io::read_input(&from, report::MAX_REPORT_IMAGE_BYTES, "report image")
+                .with_context(|| format!("cannot read {}", from.display()))?;
             image_io::write_bytes_atomic(&to, &bytes)?;
             c.blessed = true;
             c.message = format!("blessed {}: {}", to.display(), c.message);
@@ -455,7 +532,8 @@ impl Runner<'_> {
         }
         let mut first = self.child(case, 1);
         let mut attempts = 1;
-        if first.outcome.is_failure() {
+        // An input error is the same on every attempt: not a flake, not rerun.
+        if first.outcome.is_failure() && first.outcome != Outcome::Error {
             for k in 1..=self.reruns {
                 attempts += 1;
                 let again = self.child(case, k + 1);
@@ -593,12 +671,13 @@ pub fn case_scene(suite: &Suite, case: &Case) -> Result<Scene> {
     if case.set.is_empty() {
         return Ok(crate::scene::load(&case.scene)?);
     }
-    let text = std::fs::read_to_string(&case.scene).map_err(|e| {
-        input(format!(
-            "{}: cannot read the scene file: {e}",
-            case.scene.display()
-        ))
-    })?;
+    let text = image_io::read_input_text(&case.scene, crate::scene::MAX_SCENE_BYTES, "scene file")
+        .map_err(|e| {
+            input(format!(
+                "{}: cannot read the scene file: {e}",
+                case.scene.display()
+            ))
+        })?;
     let Ok(mut table) = toml::from_str::<toml::Table>(&text) else {
         // Let the scene parser say where the syntax is broken.
         crate::scene::parse_str(&text, &case.scene)?;
@@ -704,9 +783,25 @@ pub fn case_child(
         println!("{RESULT_PREFIX}{}", serde_json::to_string(&r)?);
         return Ok(0);
     }
-    let scene = case_scene(&suite, case)?;
+    // A scene that does not load or cannot be rendered as given is the case's `error`.
+    let input_error = |r: &mut CaseResult, e: anyhow::Error| -> Result<u8> {
+        if !is_input_error(&e) {
+            return Err(e);
+        }
+        r.outcome = Outcome::Error;
+        r.message = format!("{e:#}").replace('\n', " ");
+        println!("{RESULT_PREFIX}{}", serde_json::to_string(&r)?);
+        Ok(0)
+    };
+    let scene = match case_scene(&suite, case) {
+        Ok(s) => s,
+        Err(e) => return input_error(&mut r, e),
+    };
     let (img, bits, gpu_ms) = {
-        let renderer = crate::render::Renderer::new(&gpu, &scene)?;
+        let renderer = match crate::render::Renderer::new(&gpu, &scene) {
+            Ok(x) => x,
+            Err(e) => return input_error(&mut r, e),
+        };
         let stats = renderer.run()?;
         (
             renderer.read_output()?,
@@ -787,6 +882,14 @@ pub fn case_child(
     Ok(0)
 }
 
+/// Whether `e` is about the input (a scene, an override, an image it names), not the
+/// renderer or the device.
+fn is_input_error(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.is::<InputError>() || c.is::<crate::scene::SceneError>() || c.is::<image_io::ImageError>()
+    })
+}
+
 /// `specula diff A B` with limits: prints the figures; 1 when over a limit.
 pub fn diff(
     a: &Path,
@@ -795,6 +898,9 @@ pub fn diff(
     crop: Option<Crop>,
     heatmap: Option<&Path>,
 ) -> Result<u8> {
+    if let Some(d) = limits.delta.filter(|d| !(0.0..1.0).contains(d)) {
+        return Err(input(format!("--delta: must be in [0, 1), got {d}")));
+    }
     let mut ia = image_io::load_linear(a)?;
     let mut ib = image_io::load_linear(b)?;
     if let Some(c) = crop {

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 fn rank(c: &CaseResult) -> u8 {
     if c.unexpected() {
         return match c.outcome {
-            Outcome::Crash => 0,
+            Outcome::Crash | Outcome::Error => 0,
             Outcome::Validation => 1,
             Outcome::Fail => 2,
             _ => 3,
@@ -78,7 +78,7 @@ pub fn summarise(r: &RunRecord, dir: &Path) -> u8 {
     let count = |o: Outcome| r.cases.iter().filter(|c| c.outcome == o).count();
     let unexpected = r.cases.iter().filter(|c| c.unexpected()).count();
     println!(
-        "{}: {} cases on {} in {:.1} s (jobs {}): {} pass, {} fail, {} crash, {} validation, {} flake, {} skip; {} unexpected",
+        "{}: {} cases on {} in {:.1} s (jobs {}): {} pass, {} fail, {} crash, {} error, {} validation, {} flake, {} skip; {} unexpected",
         r.suite,
         r.cases.len(),
         r.device,
@@ -87,6 +87,7 @@ pub fn summarise(r: &RunRecord, dir: &Path) -> u8 {
         count(Outcome::Pass),
         count(Outcome::Fail),
         count(Outcome::Crash),
+        count(Outcome::Error),
         count(Outcome::Validation),
         count(Outcome::Flake),
         count(Outcome::Skip),
@@ -173,12 +174,24 @@ pub fn junit_text(r: &RunRecord) -> String {
     let failures = r
         .cases
         .iter()
-        .filter(|c| c.unexpected() && !matches!(c.outcome, Outcome::Crash | Outcome::Validation))
+        .filter(|c| {
+            c.unexpected()
+                && !matches!(
+                    c.outcome,
+                    Outcome::Crash | Outcome::Error | Outcome::Validation
+                )
+        })
         .count();
     let errors = r
         .cases
         .iter()
-        .filter(|c| c.unexpected() && matches!(c.outcome, Outcome::Crash | Outcome::Validation))
+        .filter(|c| {
+            c.unexpected()
+                && matches!(
+                    c.outcome,
+                    Outcome::Crash | Outcome::Error | Outcome::Validation
+                )
+        })
         .count();
     let skipped = r
         .cases
@@ -210,7 +223,7 @@ pub fn junit_text(r: &RunRecord) -> String {
         let msg = xml_escape(&c.message);
         let body = if c.unexpected() {
             match c.outcome {
-                Outcome::Crash | Outcome::Validation => format!(
+                Outcome::Crash | Outcome::Error | Outcome::Validation => format!(
                     "<error type=\"{}\" message=\"{msg}\">{msg}</error>",
                     c.outcome.as_str()
                 ),
@@ -259,8 +272,19 @@ pub fn base64(bytes: &[u8]) -> String {
     o
 }
 
+/// The largest image file a report embeds or a merge copies (a 16384x16384 RGBA8 PNG
+/// stored without compression, and its chunks).
+pub const MAX_REPORT_IMAGE_BYTES: u64 = 3 << 29;
+/// The largest results.json `--merge` reads.
+pub const MAX_RESULTS_BYTES: u64 = 256 << 20;
+
 fn data_uri(images: &Path, name: &Option<String>) -> Option<String> {
-    let bytes = std::fs::read(images.join(name.as_ref()?)).ok()?;
+    let name = name
+        .as_ref()
+        .filter(|n| crate::image_io::is_plain_file_name(n))?;
+    let bytes =
+        crate::image_io::read_input(&images.join(name), MAX_REPORT_IMAGE_BYTES, "report image")
+            .ok()?;
     Some(format!("data:image/png;base64,{}", base64(&bytes)))
 }
 
@@ -373,10 +397,11 @@ pub fn html(r: &RunRecord, images: &Path) -> String {
     );
     let _ = writeln!(
         h,
-        "<p id=\"summary\"><b>{unexpected} unexpected</b>: {} pass, {} fail, {} crash, {} validation, {} flake, {} skip</p>",
+        "<p id=\"summary\"><b>{unexpected} unexpected</b>: {} pass, {} fail, {} crash, {} error, {} validation, {} flake, {} skip</p>",
         count(Outcome::Pass),
         count(Outcome::Fail),
         count(Outcome::Crash),
+        count(Outcome::Error),
         count(Outcome::Validation),
         count(Outcome::Flake),
         count(Outcome::Skip)
@@ -465,7 +490,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, junit: Option<&Path>, csv: Option<&Pa
     let mut runs: Vec<RunRecord> = Vec::new();
     for d in dirs {
         let p = d.join("results.json");
-        let text = std::fs::read_to_string(&p)
+        let text = crate::image_io::read_input_text(&p, MAX_RESULTS_BYTES, "check result")
             .map_err(|e| crate::InputError(format!("--merge: cannot read {}: {e}", p.display())))?;
         let r: RunRecord = serde_json::from_str(&text).map_err(|e| {
             crate::InputError(format!(
@@ -473,8 +498,31 @@ pub fn merge(dirs: &[PathBuf], out: &Path, junit: Option<&Path>, csv: Option<&Pa
                 p.display()
             ))
         })?;
+        // Image names come from another run: plain names under its own images/ only.
+        for c in &r.cases {
+            for (field, img) in [
+                ("actual", &c.actual),
+                ("golden", &c.golden),
+                ("heat", &c.heat),
+            ] {
+                if let Some(n) = img
+                    .as_ref()
+                    .filter(|n| !crate::image_io::is_plain_file_name(n))
+                {
+                    return Err(crate::InputError(format!(
+                        "--merge: {}: case {:?}: {field} {n:?} is not a plain file name in its images/ directory",
+                        p.display(),
+                        c.name
+                    ))
+                    .into());
+                }
+            }
+        }
         runs.push(r);
     }
+    let inputs: Vec<PathBuf> = dirs.iter().map(|d| d.join("results.json")).collect();
+    super::refuse_overwrite("--junit", junit, &inputs)?;
+    super::refuse_overwrite("--csv", csv, &inputs)?;
     let out_images = out.join("images");
     std::fs::create_dir_all(&out_images)
         .with_context(|| format!("cannot create {}", out_images.display()))?;
@@ -495,8 +543,25 @@ pub fn merge(dirs: &[PathBuf], out: &Path, junit: Option<&Path>, csv: Option<&Pa
                     .canonicalize()
                     .ok()
                     .is_some_and(|f| to.canonicalize().ok() == Some(f));
+                let linked =
+                    std::fs::symlink_metadata(&from).is_ok_and(|m| m.file_type().is_symlink());
+                if linked {
+                    return Err(crate::InputError(format!(
+                        "--merge: {}: a symbolic link; a result's images are plain files",
+                        from.display()
+                    ))
+                    .into());
+                }
                 if from.exists() && !same {
-                    std::fs::copy(&from, &to)
+                    let bytes =
+                        crate::image_io::read_input(&from, MAX_REPORT_IMAGE_BYTES, "report image")
+                            .map_err(|e| {
+                                crate::InputError(format!(
+                                    "--merge: cannot read {}: {e}",
+                                    from.display()
+                                ))
+                            })?;
+                    crate::image_io::write_bytes_atomic(&to, &bytes)
                         .with_context(|| format!("cannot copy {}", from.display()))?;
                 }
             }

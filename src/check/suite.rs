@@ -24,8 +24,8 @@ struct MetaToml {
     name: Option<String>,
     golden_dir: Option<String>,
     default_device: Option<Spanned<String>>,
-    reruns: Option<u32>,
-    timeout: Option<f64>,
+    reruns: Option<Spanned<i64>>,
+    timeout: Option<Spanned<f64>>,
     data_dir: Option<String>,
     #[serde(default)]
     known_failures: BTreeMap<String, Spanned<String>>,
@@ -122,6 +122,15 @@ pub struct Suite {
     pub cases: Vec<Case>,
 }
 
+/// The largest suite file read (16 MiB); a larger one is refused before it is read.
+pub const MAX_SUITE_BYTES: u64 = 16 << 20;
+/// The largest known-failures file read (1 MiB: a case name a line).
+pub const MAX_KNOWN_FAILURES_BYTES: u64 = 1 << 20;
+/// The most reruns of a failing case (`[suite] reruns`, `--reruns`).
+pub const MAX_RERUNS: u32 = 100;
+/// The longest a case may run, in seconds (`[suite] timeout`): one day.
+pub const MAX_TIMEOUT_S: f64 = 86_400.0;
+
 /// 1-based line and column of a byte offset.
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -201,12 +210,13 @@ fn literal_len(p: &str) -> usize {
 
 /// Read and check the suite file. Every problem is one line naming the file, line and key.
 pub fn load(path: &Path) -> Result<Suite, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        InputError(format!(
-            "{}: cannot read the suite file: {e}",
-            path.display()
-        ))
-    })?;
+    let text =
+        crate::image_io::read_input_text(path, MAX_SUITE_BYTES, "suite file").map_err(|e| {
+            InputError(format!(
+                "{}: cannot read the suite file: {e}",
+                path.display()
+            ))
+        })?;
     parse(&text, path)
 }
 
@@ -219,11 +229,22 @@ fn case_entries(
     golden_dir: &Path,
     base: &Limits,
 ) -> Result<Vec<Entry>, InputError> {
-    let golden_of = |g: &Option<Spanned<String>>| {
-        golden_dir.join(
-            g.as_ref()
-                .map_or(format!("{name}.png"), |g| g.get_ref().clone()),
-        )
+    let golden_of = |g: &Option<Spanned<String>>, k: &str| -> Result<PathBuf, InputError> {
+        let Some(g) = g else {
+            return Ok(golden_dir.join(format!("{name}.png")));
+        };
+        let rel = Path::new(g.get_ref());
+        if !confined(rel) {
+            return Err(ctx.err(
+                g.span().start,
+                k,
+                format!(
+                    "{:?}: a golden is a relative path inside golden_dir (no '..', not absolute)",
+                    g.get_ref()
+                ),
+            ));
+        }
+        Ok(golden_dir.join(rel))
     };
     let mut entries = Vec::new();
     for (pattern, e) in &c.expect {
@@ -235,7 +256,7 @@ fn case_entries(
             Expect::Hash(check_hash(ctx, h, &format!("{k}hash"))?)
         } else {
             Expect::Golden {
-                path: golden_of(&ex.golden),
+                path: golden_of(&ex.golden, &format!("{k}golden"))?,
                 limits: ctx.limits(
                     &LimitsFlat {
                         max_mean_flip: ex.max_mean_flip.clone(),
@@ -278,7 +299,7 @@ fn case_entries(
             Expect::Hash(check_hash(ctx, h, &format!("{key}hash"))?)
         } else {
             Expect::Golden {
-                path: golden_of(&c.golden),
+                path: golden_of(&c.golden, &format!("{key}golden"))?,
                 limits: ctx.limits(&own, base, key)?,
             }
         };
@@ -288,6 +309,15 @@ fn case_entries(
         });
     }
     Ok(entries)
+}
+
+/// Whether `rel` stays inside the directory it is joined to: relative, made of plain names
+/// (and `.`), with at least one name.
+pub fn confined(rel: &Path) -> bool {
+    use std::path::Component;
+    rel.components()
+        .all(|c| matches!(c, Component::Normal(_) | Component::CurDir))
+        && rel.components().any(|c| matches!(c, Component::Normal(_)))
 }
 
 pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
@@ -314,6 +344,35 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
         }
     } else {
         base
+    };
+    let reruns = match &raw.suite.reruns {
+        None => 1,
+        Some(r) => match u32::try_from(*r.get_ref()) {
+            Ok(n) if n <= MAX_RERUNS => n,
+            _ => {
+                return Err(ctx.err(
+                    r.span().start,
+                    "suite.reruns",
+                    format!("must be 0 to {MAX_RERUNS}, got {}", r.get_ref()),
+                ))
+            }
+        },
+    };
+    let timeout_s = match &raw.suite.timeout {
+        None => 600.0,
+        Some(t) => {
+            let v = *t.get_ref();
+            if !(v.is_finite() && v > 0.0 && v <= MAX_TIMEOUT_S) {
+                return Err(ctx.err(
+                    t.span().start,
+                    "suite.timeout",
+                    format!(
+                        "must be a number of seconds over 0 and at most {MAX_TIMEOUT_S}, got {v}"
+                    ),
+                ));
+            }
+            v
+        }
     };
     let mut cases: Vec<Case> = Vec::new();
     for (i, c) in raw.cases.iter().enumerate() {
@@ -371,8 +430,8 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
         }),
         golden_dir,
         default_device: raw.suite.default_device.map(|d| d.into_inner()),
-        reruns: raw.suite.reruns.unwrap_or(1),
-        timeout_s: raw.suite.timeout.unwrap_or(600.0),
+        reruns,
+        timeout_s,
         data_dir,
         known_failures: raw
             .suite
@@ -485,13 +544,15 @@ pub fn known_failures(
         if !device_matches(pattern, device, driver) {
             continue;
         }
-        let text = std::fs::read_to_string(file).map_err(|e| {
-            InputError(format!(
-                "{}: suite.known_failures.{pattern:?}: cannot read {}: {e}",
-                suite.path.display(),
-                file.display()
-            ))
-        })?;
+        let text =
+            crate::image_io::read_input_text(file, MAX_KNOWN_FAILURES_BYTES, "known-failures file")
+                .map_err(|e| {
+                    InputError(format!(
+                        "{}: suite.known_failures.{pattern:?}: cannot read {}: {e}",
+                        suite.path.display(),
+                        file.display()
+                    ))
+                })?;
         for (n, line) in text.lines().enumerate() {
             let name = line.split('#').next().unwrap_or("").trim();
             if name.is_empty() {

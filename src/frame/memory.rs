@@ -144,6 +144,27 @@ fn texture_key(scene: &Scene, assets: &Assets, t: usize) -> String {
     format!("objects[{o}].gltf")
 }
 
+/// `SPECULA_DEVICE_MEMORY` (MiB): the size that stands in for the device's largest heap,
+/// None when unset. A value that is not a whole number of MiB from 1, or whose bytes do not
+/// fit in 64 bits (it wrapped around before), is refused.
+pub fn heap_override() -> Result<Option<u64>, crate::InputError> {
+    let Some(v) = std::env::var_os("SPECULA_DEVICE_MEMORY") else {
+        return Ok(None);
+    };
+    v.to_str()
+        .and_then(|s| s.trim().parse::<u64>().ok())
+        .filter(|&mib| mib > 0)
+        .and_then(|mib| mib.checked_mul(1 << 20))
+        .map(Some)
+        .ok_or_else(|| {
+            crate::InputError(format!(
+                "SPECULA_DEVICE_MEMORY: must be a whole number of MiB from 1 to {}, got {:?}",
+                u64::MAX >> 20,
+                v.to_string_lossy()
+            ))
+        })
+}
+
 /// The device budget for a frame: [`HEAP_SHARE`] of `heap` bytes.
 pub fn budget(heap: u64) -> u64 {
     heap / HEAP_SHARE.1 * HEAP_SHARE.0

@@ -7,6 +7,7 @@ use ash::vk;
 use std::io::Read;
 
 pub(super) fn parse(b: &[u8]) -> Result<Container, String> {
+    check_dfd(b)?;
     let reader = ::ktx2::Reader::new(b).map_err(|e| format!("KTX2: {e}"))?;
     let h = reader.header();
     let Some(format) = h.format else {
@@ -36,6 +37,19 @@ pub(super) fn parse(b: &[u8]) -> Result<Container, String> {
         ));
     }
     let levels = check_shape(h.pixel_width, h.pixel_height, h.face_count, h.level_count)?;
+    // What the levels inflate to, every face of every level, before any is inflated.
+    let total: u64 = (0..levels)
+        .map(|l| face_bytes(&layout, h.pixel_width, h.pixel_height, l) * u64::from(h.face_count))
+        .sum();
+    if total > super::MAX_KTX_BYTES {
+        return Err(format!(
+            "{}x{} {format:?}, {} face(s), {levels} level(s): {total} bytes of texels, over the {}-byte limit",
+            h.pixel_width,
+            h.pixel_height,
+            h.face_count,
+            super::MAX_KTX_BYTES
+        ));
+    }
     let scheme = h.supercompression_scheme;
     let mut out = Vec::with_capacity(levels as usize);
     for (level, stored) in reader.levels().enumerate() {
@@ -79,6 +93,40 @@ pub(super) fn parse(b: &[u8]) -> Result<Container, String> {
         levels: out,
         sanitized: 0,
     })
+}
+
+/// The DFD's basic blocks, checked where the `ktx2` crate would panic: a texel block
+/// dimension byte of 255 (the crate adds 1 to it in a `u8`). Other structure is left to
+/// the crate, which reports it as an error.
+fn check_dfd(b: &[u8]) -> Result<(), String> {
+    let word = |at: usize| -> Option<u32> {
+        Some(u32::from_le_bytes(b.get(at..at + 4)?.try_into().ok()?))
+    };
+    let (Some(offset), Some(length)) = (word(48), word(52)) else {
+        return Ok(());
+    };
+    let (start, end) = (offset as usize, offset as usize + length as usize);
+    if end > b.len() || length < 4 {
+        return Ok(());
+    }
+    let mut at = start + 4;
+    while at + 8 <= end {
+        let first = word(at).unwrap_or(0);
+        let size = usize::from(u16::from_le_bytes([b[at + 6], b[at + 7]]));
+        let (vendor, kind) = (first & 0x1_ffff, first >> 17);
+        if vendor == 0 && kind == 0 && at + 16 <= end {
+            if let Some(d) = b[at + 12..at + 16].iter().position(|&d| d == 255) {
+                return Err(format!(
+                    "KTX2 data format descriptor: texelBlockDimension{d} is 255 (at most 254: the dimension minus one)"
+                ));
+            }
+        }
+        if size < 8 {
+            break;
+        }
+        at += size;
+    }
+    Ok(())
 }
 
 /// A supercompressed level, read to at most one byte past `expected` (so a stream that

@@ -84,10 +84,13 @@ pub fn load(path: &Path) -> Result<Container, ImageError> {
 }
 
 /// Parses a whole KTX 1.1 or KTX2 file held in memory; the error is one line.
+/// A panic in the `ktx2` crate on a header it did not expect is caught (as the EXR reader's
+/// are) and is this file's error, not the process's end.
 pub fn parse(bytes: &[u8]) -> Result<Container, String> {
     let mut c = match kind(bytes) {
         Some(Kind::Ktx1) => ktx1::parse(bytes)?,
-        Some(Kind::Ktx2) => ktx2::parse(bytes)?,
+        Some(Kind::Ktx2) => crate::panic_guard::catch(|| ktx2::parse(bytes))
+            .map_err(|p| format!("KTX2: the reader failed on this file ({p})"))??,
         None => return Err("not a KTX 1.1 or KTX2 file (bad identifier)".into()),
     };
     for level in &mut c.levels {
