@@ -67,6 +67,43 @@ impl MeshData {
     }
 }
 
+/// The most triangles all subdivided meshes of a scene make together (4 times one mesh's
+/// limit): 24 objects each within the per-mesh limit asked for 3.6 GB.
+pub const MAX_SUBDIVIDED_TOTAL: usize = 4 * scene::subdivide::MAX_SUBDIVIDED_TRIANGLES;
+
+/// The triangles subdivision has made so far over all objects, and the object that made most.
+#[derive(Default)]
+struct SubdividedTotal {
+    triangles: usize,
+    largest: (usize, usize),
+}
+
+impl SubdividedTotal {
+    /// Counts `triangles` made by object `i`; over [`MAX_SUBDIVIDED_TOTAL`], the error names
+    /// the object's `subdivide` that makes the most.
+    fn add(&mut self, scene: &Scene, i: usize, triangles: usize) -> Result<()> {
+        self.triangles = self.triangles.saturating_add(triangles);
+        if i == self.largest.0 {
+            self.largest.1 += triangles;
+        } else if triangles > self.largest.1 {
+            self.largest = (i, triangles);
+        }
+        if self.triangles <= MAX_SUBDIVIDED_TOTAL {
+            return Ok(());
+        }
+        let (o, t) = self.largest;
+        let key = format!("objects[{o}].subdivide");
+        let e = scene.error_at(
+            &key,
+            format!(
+                "the subdivided meshes make {} triangles or more together (this object {t}), more than the {MAX_SUBDIVIDED_TOTAL} a scene may have",
+                self.triangles
+            ),
+        );
+        Err(InputError(e.to_string()).into())
+    }
+}
+
 /// Object `i`'s mesh `m` split by its `subdivide` level; a result over
 /// [`scene::subdivide::MAX_SUBDIVIDED_TRIANGLES`] is bad input naming the key. Level 1 is
 /// the mesh itself, of any size the loaders accept (no copy, no limit).
@@ -74,6 +111,7 @@ fn subdivided<'m>(
     scene: &Scene,
     i: usize,
     m: &'m scene::Mesh,
+    total: &mut SubdividedTotal,
 ) -> Result<std::borrow::Cow<'m, scene::Mesh>> {
     let n = scene.objects[i].subdivide;
     if n <= 1 {
@@ -92,6 +130,7 @@ fn subdivided<'m>(
         );
         return Err(InputError(e.to_string()).into());
     }
+    total.add(scene, i, triangles)?;
     Ok(std::borrow::Cow::Owned(scene::subdivide(m, n)))
 }
 
@@ -217,12 +256,24 @@ pub fn load(scene: &Scene) -> Result<Assets> {
     }
     let mut meshes = Vec::new();
     let mut gltf = Vec::new();
+    // The built-in meshes' subdivision over all objects, before any is made.
+    let mut total = SubdividedTotal::default();
+    for (i, o) in scene.objects.iter().enumerate() {
+        if let (scene::Shape::Builtin(kind), n) = (&o.shape, o.subdivide) {
+            if n > 1 {
+                let t = scene::builtin(*kind).triangle_count();
+                total.add(scene, i, t.saturating_mul((n as usize).pow(2)))?;
+            }
+        }
+    }
+    let mut total = SubdividedTotal::default();
     for (i, o) in scene.objects.iter().enumerate() {
         match &o.shape {
             scene::Shape::Builtin(kind) => meshes.push(MeshData::from_mesh(&*subdivided(
                 scene,
                 i,
                 &scene::builtin(*kind),
+                &mut total,
             )?)),
             scene::Shape::Gltf(_) => {
                 let model = scene
@@ -282,7 +333,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         sampler(p.material.normal_texture.as_ref());
                     gltf.push(GltfDraw {
                         object: i,
-                        mesh: MeshData::from_mesh(&*subdivided(scene, i, &p.mesh)?),
+                        mesh: MeshData::from_mesh(&*subdivided(scene, i, &p.mesh, &mut total)?),
                         color: p.material.base_color_factor,
                         texture: t.map(|t| first + t.image),
                         normal: p
@@ -332,10 +383,12 @@ mod tests {
             tangents: vec![[1.0, 0.0, 0.0, 1.0]; 3],
             indices: [0, 1, 2].repeat(triangles),
         };
-        let same = subdivided(&scene, 0, &mesh).unwrap();
+        let same = subdivided(&scene, 0, &mesh, &mut SubdividedTotal::default()).unwrap();
         assert!(matches!(same, std::borrow::Cow::Borrowed(_)));
         scene.objects[0].subdivide = 2;
-        let e = subdivided(&scene, 0, &mesh).unwrap_err().to_string();
+        let e = subdivided(&scene, 0, &mesh, &mut SubdividedTotal::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("objects[0].subdivide"), "{e}");
     }
 

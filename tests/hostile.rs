@@ -1280,3 +1280,128 @@ fn nan_limits_and_wrapping_environment_variables_are_refused() {
         assert_exit2(&r, "SPECULA_REFERENCE_FACTOR: must be a whole number");
     }
 }
+
+// ---------------------------------------------------------------------------
+// Issue 29: budgets. What an input asks for is bounded before it is spent.
+
+/// A scene of `body` in its own directory; `render` it to o.png: (status, stdout, stderr).
+fn render_scene(d: &Path, body: &str) -> (i32, String, String) {
+    let s = d.join("s.toml");
+    std::fs::write(&s, body).unwrap();
+    let out = d.join("o.png");
+    let _ = std::fs::remove_file(&out);
+    let r = render_with(&s, &out, &[], &[]);
+    if r.0 != 0 {
+        assert!(!out.exists(), "an output was written: {}", r.2);
+    }
+    r
+}
+
+/// `output.samples = 4294967295` asked for a 172 GB allocation (abort); `bench
+/// --accum-overhead 4294967295` the same. Both are refused naming the key, exit 2.
+#[test]
+fn huge_sample_counts_are_refused_before_allocating() {
+    let d = scratch("samples-budget");
+    let t = Instant::now();
+    let r = render_scene(
+        &d,
+        "[output]\nsamples = 4294967295\n\n[[objects]]\nmesh = \"cube\"\n",
+    );
+    assert_exit2(
+        &r,
+        "s.toml:2:1: output.samples: must be at most 65536, got 4294967295",
+    );
+    let s = scene_in(&d);
+    let r = run(
+        &["bench", path_str(&s), "--accum-overhead", "4294967295"],
+        60,
+    );
+    assert_exit2(&r, "--accum-overhead: at most 65536 samples");
+    assert!(t.elapsed() < Duration::from_secs(30));
+    // The limit itself parses.
+    specula::scene::parse_str("[output]\nsamples = 65536\n", &d.join("ok.toml")).unwrap();
+}
+
+/// 24 spheres each within the per-mesh subdivision limit made 3.6 GB (abort): all objects'
+/// subdivided triangles together are bounded, the error naming a `subdivide` key.
+#[test]
+fn subdivision_is_bounded_over_all_objects() {
+    let d = scratch("subdivide-budget");
+    let mut body = String::from("[output]\nwidth = 32\nheight = 18\n\n");
+    for i in 0..24 {
+        body += &format!(
+            "[[objects]]\nmesh = \"sphere\"\nsubdivide = 32\ntranslate = [{i}.0, 0.0, -5.0]\n\n"
+        );
+    }
+    let t = Instant::now();
+    let r = render_scene(&d, &body);
+    assert_exit2(&r, "].subdivide: the subdivided meshes make");
+    assert!(
+        r.2.contains("more than the 16777216 a scene may have"),
+        "{}",
+        r.2
+    );
+    assert!(t.elapsed() < Duration::from_secs(30));
+    // One of them alone renders.
+    let one = "[output]\nwidth = 32\nheight = 18\n\n[[objects]]\nmesh = \"sphere\"\nsubdivide = 32\ntranslate = [0.0, 0.0, -5.0]\n";
+    let (code, _, err) = render_scene(&d, one);
+    assert_eq!(code, 0, "{err}");
+}
+
+/// A procedural texture obeys the texel rule of image files (8192 x 8192 at most): 16384 made
+/// 4 GiB of float texels (abort).
+#[test]
+fn procedural_textures_obey_the_image_texel_rule() {
+    let d = scratch("procedural-budget");
+    let tex = |size: u32| {
+        format!("[[textures]]\nname = \"t\"\nprocedural = {{ kind = \"checker\", size = {size}, cells = 4 }}\n\n[[materials]]\nname = \"m\"\ntexture = \"t\"\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\n")
+    };
+    let r = render_scene(&d, &tex(16384));
+    assert_exit2(
+        &r,
+        "s.toml:3:34: textures[0].procedural.size: 16384 makes 268435456 texels",
+    );
+    let r = render_scene(&d, &tex(8193));
+    assert_exit2(&r, "textures[0].procedural.size");
+    specula::scene::parse_str(&tex(8192), &d.join("ok.toml")).unwrap();
+}
+
+/// 2,000 overlays ended in SIGSEGV; more than 256 are refused naming the first one over,
+/// and 256 render.
+#[test]
+fn overlays_are_bounded_and_those_within_render() {
+    let d = scratch("overlay-budget");
+    let overlays = |n: usize| {
+        let mut s = String::from("[output]\nwidth = 64\nheight = 36\n\n[[textures]]\nname = \"cursor\"\nprocedural = { kind = \"checker\", size = 4, cells = 2 }\nmipmaps = false\n\n[[objects]]\nmesh = \"cube\"\n\n");
+        for i in 0..n {
+            s += &format!(
+                "[[overlays]]\nat = [{}, {}]\nop = \"xor\"\n\n",
+                i % 60,
+                i % 32
+            );
+        }
+        s
+    };
+    let t = Instant::now();
+    let r = render_scene(&d, &overlays(2000));
+    assert_exit2(
+        &r,
+        "overlays[256]: at most 256 overlays, the scene has 2000",
+    );
+    assert!(t.elapsed() < Duration::from_secs(30));
+    let (code, _, err) = render_scene(&d, &overlays(256));
+    assert_eq!(code, 0, "{err}");
+}
+
+/// A composite step whose `set` gives its render a composite of its own nested 256 x 256
+/// renders past the step cap: refused naming the step's `set`.
+#[test]
+fn composites_do_not_nest() {
+    let d = scratch("composite-nest");
+    let body = "[output]\nwidth = 32\nheight = 18\n\n[[objects]]\nmesh = \"cube\"\n\n[[composite]]\nop = \"load\"\nweight = 1.0\nset = ['composite=[{ op = \"load\", weight = 1.0 }]']\n";
+    let t = Instant::now();
+    let r = render_scene(&d, body);
+    assert_exit2(&r, "composite[0].set: ");
+    assert!(r.2.contains("composites do not nest"), "{}", r.2);
+    assert!(t.elapsed() < Duration::from_secs(30));
+}

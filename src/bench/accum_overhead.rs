@@ -19,6 +19,13 @@ pub fn bench_accum_overhead(a: &BenchArgs, samples: u32) -> Result<u8> {
         )
         .into());
     }
+    let max = crate::scene::MAX_SAMPLES;
+    if samples > max {
+        return Err(InputError(format!(
+            "--accum-overhead: at most {max} samples (output.samples' limit), got {samples}"
+        ))
+        .into());
+    }
     let gpu = open_gpu(a.validate, &a.device)?;
     scene.output.samples = 1;
     let plain = Renderer::new(&gpu, &scene)?;

@@ -61,6 +61,14 @@ pub(super) fn parse_renders(
         for spec in &step.sets {
             crate::scene::overrides::apply_override(&mut table, spec).map_err(err)?;
         }
+        // A render with a composite of its own would nest MAX_COMPOSITE_STEPS renders a
+        // level, past the step cap (issue 29): composites do not nest.
+        if table.contains_key("composite") {
+            return Err(err(
+                "a step's render cannot have a composite of its own (composites do not nest)"
+                    .into(),
+            ));
+        }
         let sub_text = toml::to_string(&table).map_err(|e| err(e.to_string()))?;
         let sub = super::parse::parse_scene(&sub_text, path, check_files).map_err(|e| {
             err(format!(

@@ -63,6 +63,7 @@ pub use self::transform::rotation_xyz;
 pub use self::types::*;
 pub use self::validate::{
     check_limits, check_texture_size, DeviceLimits, MAX_ANISOTROPY, MAX_IMAGE_SIDE, MAX_LIGHTS,
+    MAX_OVERLAYS, MAX_SAMPLES,
 };
 
 /// The largest scene file read (16 MiB); a larger one is refused before it is read.

@@ -18,6 +18,12 @@ pub const MAX_FOOTPRINT: u32 = crate::footprint::MAX_TAPS;
 /// (`passes::shade::MAX_LIGHTS`, which a unit test keeps equal to this). Checked here so a
 /// scene with more is refused before any device is created.
 pub const MAX_LIGHTS: usize = 8;
+/// The most accumulation samples a frame may take (`output.samples`): each is a sample record,
+/// a camera and a draw of the frame, so 2^32 - 1 asked for 172 GB of host memory at once.
+pub const MAX_SAMPLES: u32 = 65_536;
+/// The most `[[overlays]]` a scene may have: each is a pass of the frame graph and about half
+/// a MB of host memory (2,000 ended in SIGSEGV).
+pub const MAX_OVERLAYS: usize = 256;
 
 /// What the device can hold, from `VkPhysicalDeviceLimits` (pass
 /// `max_sampler_anisotropy = 1.0` when the `samplerAnisotropy` feature is off).
@@ -230,6 +236,21 @@ fn output(c: &Check, scene: &Scene) -> R {
     if o.samples < 1 {
         return Err(c.err("output.samples", "must be >= 1, got 0"));
     }
+    if o.samples > MAX_SAMPLES {
+        return Err(c.err(
+            "output.samples",
+            format!("must be at most {MAX_SAMPLES}, got {}", o.samples),
+        ));
+    }
+    if scene.overlays.len() > MAX_OVERLAYS {
+        return Err(c.err(
+            &format!("overlays[{MAX_OVERLAYS}]"),
+            format!(
+                "at most {MAX_OVERLAYS} overlays, the scene has {}",
+                scene.overlays.len()
+            ),
+        ));
+    }
     c.color("output.background", &o.background)?;
     Ok(())
 }
@@ -380,6 +401,22 @@ fn environment_and_fog(c: &Check, scene: &Scene) -> R {
     Ok(())
 }
 
+/// A procedural texture of `size` x `size` under the rule image files obey (at most
+/// [`crate::image_io::MAX_IMAGE_PIXELS`] texels): 16384 made 4 GiB of float texels.
+fn procedural_texels(c: &Check, key: &str, size: u32) -> R {
+    let texels = u64::from(size) * u64::from(size);
+    if texels > crate::image_io::MAX_IMAGE_PIXELS {
+        return Err(c.err(
+            &format!("{key}.size"),
+            format!(
+                "{size} makes {texels} texels, more than the {} (8192x8192) an image may have",
+                crate::image_io::MAX_IMAGE_PIXELS
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// The textures.
 fn textures(c: &Check, scene: &Scene) -> R {
     for (i, t) in scene.textures.iter().enumerate() {
@@ -392,6 +429,7 @@ fn textures(c: &Check, scene: &Scene) -> R {
                 colors,
             } => {
                 c.int_range(&format!("{key}.size"), *size, 1, MAX_IMAGE_SIDE)?;
+                procedural_texels(c, &key, *size)?;
                 c.int_range(&format!("{key}.cells"), *cells, 1, *size)?;
                 for (k, col) in colors.iter().enumerate() {
                     c.color(&format!("{key}.colors[{k}]"), col)?;
@@ -399,6 +437,7 @@ fn textures(c: &Check, scene: &Scene) -> R {
             }
             TextureSource::Dimples { size, cells } => {
                 c.int_range(&format!("{key}.size"), *size, 1, MAX_IMAGE_SIDE)?;
+                procedural_texels(c, &key, *size)?;
                 c.int_range(&format!("{key}.cells"), *cells, 1, *size)?;
             }
         }
