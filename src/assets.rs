@@ -221,7 +221,53 @@ fn load_file(path: &Path, srgb: bool, mipmaps: scene::Mipmaps) -> Result<Texture
     })
 }
 
+/// The decoded texels of every texture entry (each file from its header, each procedural
+/// texture from its size) against [`crate::frame::memory::budget`] of the host's memory,
+/// before any is decoded: an entry's texels are held decoded and again for the device, and
+/// each entry is decoded on its own. Over it, the error names the entry that takes most.
+fn check_texture_budget(scene: &Scene) -> Result<()> {
+    let budget = crate::frame::memory::budget(crate::frame::memory::host_memory());
+    let mut total: u64 = 0;
+    let mut largest: Option<(String, u64)> = None;
+    for (i, t) in scene.textures.iter().enumerate() {
+        let (key, one) = match &t.source {
+            scene::TextureSource::Path(p) => (
+                format!("textures[{i}].path"),
+                image_io::header_texels(p).map_or(0, |(n, b)| n.saturating_mul(b)),
+            ),
+            scene::TextureSource::Checker { size, .. }
+            | scene::TextureSource::Dimples { size, .. } => (
+                format!("textures[{i}].procedural.size"),
+                // Float texels as generated, then 8-bit ones.
+                u64::from(*size) * u64::from(*size) * 20,
+            ),
+        };
+        let bytes = one.saturating_mul(2);
+        total = total.saturating_add(bytes);
+        if largest.as_ref().is_none_or(|(_, b)| bytes > *b) {
+            largest = Some((key, bytes));
+        }
+    }
+    match largest {
+        Some((key, bytes)) if total > budget => {
+            let mib = |b: u64| b.div_ceil(1 << 20);
+            let e = scene.error_at(
+                &key,
+                format!(
+                    "the textures need about {} MiB of host memory decoded (this one {} MiB), more than 3/4 of the host's memory ({} MiB)",
+                    mib(total),
+                    mib(bytes),
+                    mib(budget)
+                ),
+            );
+            Err(InputError(e.to_string()).into())
+        }
+        _ => Ok(()),
+    }
+}
+
 pub fn load(scene: &Scene) -> Result<Assets> {
+    check_texture_budget(scene)?;
     // An image that does not load names the scene key that named it.
     let textures = scene
         .textures

@@ -369,6 +369,53 @@ pub fn is_plain_file_name(name: &str) -> bool {
     !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\', '\0'])
 }
 
+/// The texels an image file holds (every face of a container) and the bytes one takes once
+/// decoded (4 for PNG and JPEG, 16 for the float formats and containers, an upper bound),
+/// from its header alone: what a budget counts before anything is decoded. None when the
+/// header cannot be read or breaks [`check_image_size`] (decoding then says why).
+pub fn header_texels(path: &Path) -> Option<(u64, u64)> {
+    use image::ImageFormat;
+    let (mut file, _) = open_input(path).ok()?;
+    let mut head = Vec::with_capacity(80);
+    (&mut file).take(80).read_to_end(&mut head).ok()?;
+    let word = |at: usize| -> Option<u64> {
+        Some(u64::from(u32::from_le_bytes(
+            head.get(at..at + 4)?.try_into().ok()?,
+        )))
+    };
+    let sized = |w: u64, h: u64, faces: u64, texel: u64| {
+        check_image_size(w, h)
+            .ok()
+            .map(|_| (w * h * faces.min(6), texel))
+    };
+    if head.starts_with(&crate::ktx::KTX2_MAGIC) {
+        return sized(word(20)?, word(24)?.max(1), word(36)?.max(1), 16);
+    }
+    if head.starts_with(&crate::ktx::KTX1_MAGIC) {
+        return sized(word(36)?, word(40)?.max(1), word(52)?.max(1), 16);
+    }
+    file.rewind().ok()?;
+    let format = image::guess_format(&head)
+        .ok()
+        .or_else(|| ImageFormat::from_path(path).ok())?;
+    match format {
+        ImageFormat::OpenExr => {
+            let meta =
+                exr::meta::MetaData::read_from_buffered(BufReader::new(&file), false).ok()?;
+            let size = meta.headers.first()?.layer_size;
+            sized(size.0 as u64, size.1 as u64, 1, 16)
+        }
+        ImageFormat::Png | ImageFormat::Jpeg | ImageFormat::Hdr => {
+            let (w, h) = image::ImageReader::with_format(BufReader::new(file), format)
+                .into_dimensions()
+                .ok()?;
+            let texel = if format == ImageFormat::Hdr { 16 } else { 4 };
+            sized(u64::from(w), u64::from(h), 1, texel)
+        }
+        _ => None,
+    }
+}
+
 /// Whether a `width` x `height` image may be decoded (see [`MAX_IMAGE_SIDE`], [`MAX_IMAGE_PIXELS`]);
 /// the error message says which rule it breaks.
 pub fn check_image_size(width: u64, height: u64) -> Result<(), String> {
@@ -1028,7 +1075,49 @@ impl Drop for TempGuard {
     }
 }
 
+/// Child processes to end with this one (`check`'s cases), by pid; 0 is a free slot.
+static CHILDREN: [std::sync::atomic::AtomicI32; 64] =
+    [const { std::sync::atomic::AtomicI32::new(0) }; 64];
+
+/// A registered child process: SIGINT, SIGTERM, SIGHUP or SIGQUIT to this process sends it
+/// SIGKILL before this one dies (so no case keeps its device, or hangs without a timeout).
+/// Unregistered on drop, once the child has been waited for.
+pub struct ChildGuard(Option<usize>);
+
+impl ChildGuard {
+    pub fn register(pid: u32) -> ChildGuard {
+        let pid = i32::try_from(pid).unwrap_or(0);
+        if pid <= 0 {
+            return ChildGuard(None);
+        }
+        for (i, slot) in CHILDREN.iter().enumerate() {
+            if slot
+                .compare_exchange(0, pid, Ordering::SeqCst, Ordering::SeqCst)
+                .is_ok()
+            {
+                return ChildGuard(Some(i));
+            }
+        }
+        ChildGuard(None)
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(i) = self.0 {
+            CHILDREN[i].store(0, Ordering::SeqCst);
+        }
+    }
+}
+
 extern "C" fn on_signal(sig: libc::c_int) {
+    for slot in &CHILDREN {
+        let pid = slot.load(Ordering::SeqCst);
+        if pid > 0 {
+            // SAFETY: kill is async-signal-safe.
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+    }
     for slot in &TEMPS {
         let p = slot.load(Ordering::SeqCst);
         if !p.is_null() {
@@ -1043,10 +1132,17 @@ extern "C" fn on_signal(sig: libc::c_int) {
     }
 }
 
-/// On SIGINT, SIGTERM, SIGHUP and SIGQUIT, remove the temporary files of the saves under way,
+/// On SIGINT, SIGTERM, SIGHUP, SIGQUIT and SIGXFSZ (a write past `ulimit -f`), remove the
+/// temporary files of the saves under way and kill the registered children ([`ChildGuard`]),
 /// then die of the signal as before. Call once, early in `main`.
 pub fn remove_temporaries_on_signals() {
-    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGQUIT] {
+    for sig in [
+        libc::SIGINT,
+        libc::SIGTERM,
+        libc::SIGHUP,
+        libc::SIGQUIT,
+        libc::SIGXFSZ,
+    ] {
         // SAFETY: installs a handler that only calls async-signal-safe functions.
         unsafe {
             let mut action: libc::sigaction = std::mem::zeroed();

@@ -890,3 +890,83 @@ fn two_cases_writing_one_golden_are_a_suite_error() {
     assert_eq!(code, 0, "{out}{err}");
     assert!(dir.join("golden/a.png").is_file() && dir.join("golden/b2.png").is_file());
 }
+
+/// The processes whose parent is `pid` (from /proc/*/stat).
+fn children_of(pid: u32) -> Vec<u32> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid ...: comm may hold spaces, so split after its ')'.
+        let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+            continue;
+        };
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        if f.get(1).and_then(|p| p.parse::<u32>().ok()) == Some(pid) {
+            if let Ok(c) = e.file_name().to_string_lossy().parse() {
+                v.push(c);
+            }
+        }
+    }
+    v
+}
+
+/// Whether process `pid` is still alive (not gone, not a zombie).
+fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| {
+            s.rsplit_once(')')
+                .map(|(_, r)| r.split_whitespace().next() != Some("Z"))
+        })
+        .unwrap_or(false)
+}
+
+/// SIGTERM, SIGINT or SIGHUP to `check` ends its running cases too: a hung case (its own
+/// device, a timeout of 600 s) was orphaned and kept running (issue 29).
+#[test]
+fn a_signal_to_check_ends_its_cases() {
+    for sig in [libc::SIGTERM, libc::SIGINT, libc::SIGHUP] {
+        let dir = fresh(&format!("signal-{sig}"));
+        write(&dir.join("flat.toml"), FLAT);
+        write(
+            &dir.join("suite.toml"),
+            "[[case]]\nname = \"stuck\"\nscene = \"flat.toml\"\n",
+        );
+        let mut parent = std::process::Command::new(env!("CARGO_BIN_EXE_specula"))
+            .arg("check")
+            .arg(dir.join("suite.toml"))
+            .arg("--report")
+            .arg(dir.join("report"))
+            .env_remove("CI")
+            .env("SPECULA_CHECK_INJECT", "stuck:hang")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let t = std::time::Instant::now();
+        let child = loop {
+            if let Some(c) = children_of(parent.id()).first() {
+                break *c;
+            }
+            assert!(t.elapsed().as_secs() < 60, "no case started");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        // Let the case reach its hang (past its own start-up).
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        unsafe { libc::kill(parent.id() as i32, sig) };
+        let status = parent.wait().unwrap();
+        use std::os::unix::process::ExitStatusExt;
+        assert_eq!(status.signal(), Some(sig), "{status:?}");
+        let t = std::time::Instant::now();
+        while alive(child) && t.elapsed().as_secs() < 10 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let left = alive(child);
+        if left {
+            unsafe { libc::kill(child as i32, libc::SIGKILL) };
+        }
+        assert!(!left, "signal {sig}: case {child} outlived check");
+    }
+}

@@ -1405,3 +1405,81 @@ fn composites_do_not_nest() {
     assert!(r.2.contains("composites do not nest"), "{}", r.2);
     assert!(t.elapsed() < Duration::from_secs(30));
 }
+
+/// 16 textures naming one small 8192x8192 PNG were decoded 16 times (abort under a 4 GiB
+/// address space): the decoded texels of every entry are counted from the headers against
+/// 3/4 of the host's memory (here `prlimit --as`), before any is decoded, naming the entry
+/// that takes most. One of them alone renders.
+#[test]
+fn textures_are_budgeted_from_their_headers_before_decoding() {
+    let d = scratch("texture-budget");
+    let png = d.join("big.png");
+    image::RgbaImage::new(4096, 4096).save(&png).unwrap();
+    assert!(std::fs::metadata(&png).unwrap().len() < 1 << 20);
+    let scene = |n: usize| {
+        let mut s = String::from("[output]\nwidth = 64\nheight = 36\n\n");
+        for i in 0..n {
+            s += &format!("[[textures]]\nname = \"t{i}\"\npath = \"big.png\"\n\n");
+        }
+        s + "[[materials]]\nname = \"m\"\ntexture = \"t0\"\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\n"
+    };
+    let s = d.join("s.toml");
+    let out = d.join("o.png");
+    let limited = |n: usize| {
+        std::fs::write(&s, scene(n)).unwrap();
+        let _ = std::fs::remove_file(&out);
+        let args: Vec<String> = ["--as=4294967296", env!("CARGO_BIN_EXE_specula"), "render"]
+            .iter()
+            .map(|x| x.to_string())
+            .chain([
+                path_str(&s).to_string(),
+                "-o".into(),
+                path_str(&out).to_string(),
+            ])
+            .collect();
+        within(120, move || {
+            let o = std::process::Command::new("prlimit")
+                .args(&args)
+                .output()
+                .unwrap();
+            (
+                o.status.code().unwrap_or(-1),
+                String::from_utf8_lossy(&o.stdout).into_owned(),
+                String::from_utf8_lossy(&o.stderr).into_owned(),
+            )
+        })
+    };
+    let t = Instant::now();
+    let r = limited(64);
+    assert_exit2(&r, "s.toml:7:1: textures[0].path: the textures need about");
+    assert!(
+        r.2.contains("3/4 of the host's memory (3072 MiB)"),
+        "{}",
+        r.2
+    );
+    assert!(!out.exists());
+    assert!(t.elapsed() < Duration::from_secs(30));
+    let (code, _, err) = limited(1);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.exists());
+}
+
+/// A write past the file-size limit (`ulimit -f`, SIGXFSZ) leaves no temporary file: the
+/// process dies of the signal, as on SIGTERM, after removing it.
+#[test]
+fn sigxfsz_during_a_write_leaves_no_temporary() {
+    let d = scratch("sigxfsz");
+    let s = scene_in(&d);
+    let out = d.join("out.exr");
+    let status = std::process::Command::new("prlimit")
+        .args(["--fsize=1024", env!("CARGO_BIN_EXE_specula"), "render"])
+        .arg(&s)
+        .args(["--width", "1024", "--height", "1024", "-o"])
+        .arg(&out)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(libc::SIGXFSZ), "{status:?}");
+    assert_eq!(entries(&d), ["s.toml"], "temporary file left behind");
+}

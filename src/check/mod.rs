@@ -585,6 +585,8 @@ impl Runner<'_> {
                 return CaseResult::new(&case.name, Outcome::Crash, format!("cannot start: {e}"))
             }
         };
+        // A signal that ends `check` ends its cases too (image_io's signal handler).
+        let _registered = image_io::ChildGuard::register(child.id());
         let mut out_pipe = child.stdout.take().expect("piped");
         let mut err_pipe = child.stderr.take().expect("piped");
         let out_t = std::thread::spawn(move || {

@@ -367,7 +367,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
                     t.span().start,
                     "suite.timeout",
                     format!(
-                        "must be a number of seconds over 0 and at most {MAX_TIMEOUT_S}, got {v}"
+                        "must be a number of seconds over 0 and at most {MAX_TIMEOUT_S}, got {v:?}"
                     ),
                 ));
             }
