@@ -375,6 +375,8 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
         }
     };
     let mut cases: Vec<Case> = Vec::new();
+    // Names seen so far, to their case: one lookup a case (a scan made 200,000 cases quadratic).
+    let mut names: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
     for (i, c) in raw.cases.iter().enumerate() {
         let key = format!("case[{i}].");
         let c = c.get_ref();
@@ -390,11 +392,11 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
                 format!("{name:?}: use letters, digits, '-', '_' and '.'"),
             ));
         }
-        if let Some(prev) = cases.iter().find(|p| p.name == name) {
+        if names.insert(name.clone(), i).is_some() {
             return Err(ctx.err(
                 c.name.span().start,
                 &format!("{key}name"),
-                format!("{:?} is the name of another case", prev.name),
+                format!("{name:?} is the name of another case"),
             ));
         }
         for s in &c.set {
