@@ -144,6 +144,55 @@ fn texture_key(scene: &Scene, assets: &Assets, t: usize) -> String {
     format!("objects[{o}].gltf")
 }
 
+/// `SPECULA_DEVICE_MEMORY` (MiB): the size that stands in for the device's largest heap,
+/// None when unset. A value that is not a whole number of MiB from 1, or whose bytes do not
+/// fit in 64 bits (it wrapped around before), is refused.
+pub fn heap_override() -> Result<Option<u64>, crate::InputError> {
+    let Some(v) = std::env::var_os("SPECULA_DEVICE_MEMORY") else {
+        return Ok(None);
+    };
+    v.to_str()
+        .and_then(|s| s.trim().parse::<u64>().ok())
+        .filter(|&mib| mib > 0)
+        .and_then(|mib| mib.checked_mul(1 << 20))
+        .map(Some)
+        .ok_or_else(|| {
+            crate::InputError(format!(
+                "SPECULA_DEVICE_MEMORY: must be a whole number of MiB from 1 to {}, got {:?}",
+                u64::MAX >> 20,
+                v.to_string_lossy()
+            ))
+        })
+}
+
+/// The host's memory a run may plan to use: the physical memory, or the address-space limit
+/// (`ulimit -v`, `prlimit --as`) where that is lower.
+pub fn host_memory() -> u64 {
+    // SAFETY: sysconf and getrlimit only read system configuration.
+    let (pages, page, limit) = unsafe {
+        let mut r = libc::rlimit {
+            rlim_cur: libc::RLIM_INFINITY,
+            rlim_max: libc::RLIM_INFINITY,
+        };
+        let ok = libc::getrlimit(libc::RLIMIT_AS, &mut r) == 0;
+        (
+            libc::sysconf(libc::_SC_PHYS_PAGES),
+            libc::sysconf(libc::_SC_PAGESIZE),
+            if ok && r.rlim_cur != libc::RLIM_INFINITY {
+                r.rlim_cur
+            } else {
+                u64::MAX
+            },
+        )
+    };
+    let physical = if pages > 0 && page > 0 {
+        pages as u64 * page as u64
+    } else {
+        u64::MAX
+    };
+    physical.min(limit)
+}
+
 /// The device budget for a frame: [`HEAP_SHARE`] of `heap` bytes.
 pub fn budget(heap: u64) -> u64 {
     heap / HEAP_SHARE.1 * HEAP_SHARE.0

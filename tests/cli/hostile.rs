@@ -983,3 +983,505 @@ fn banded_readback_writes_the_same_pixels() {
         assert_eq!(format!("{a:?}"), format!("{b:?}"), "{ext}");
     }
 }
+
+// ---------------------------------------------------------------------------
+// Issue 29: one trust rule for every file read, and bounds on the numbers that size work.
+
+/// A results.json of one failing case whose actual image is named `img` (written by hand,
+/// as another run's output could be: no device needed).
+fn forged_result(dir: &Path, img: &str) {
+    std::fs::create_dir_all(dir.join("images")).unwrap();
+    let r = serde_json::json!({
+        "suite": "s", "suite_path": "s.toml", "device": "d", "driver": "dr", "jobs": 1,
+        "shard": null, "wall_s": 0.0, "bless_command": null,
+        "cases": [{
+            "name": "a", "outcome": "fail", "message": "m", "limits": null, "figures": null,
+            "hash": null, "expected_hash": null, "gpu_ms": null, "actual": img,
+            "golden": null, "heat": null, "golden_path": null
+        }]
+    });
+    std::fs::write(dir.join("results.json"), r.to_string()).unwrap();
+}
+
+/// `check --merge` takes a merged result's image names as plain names under its own
+/// `images/` only: an absolute path (`/proc/self/environ` would embed the environment in
+/// the report), `..`, a device or a subdirectory is refused, exit 2, no report; a symbolic
+/// link in `images/` is refused too. A plain name is embedded.
+#[test]
+fn merge_reads_only_plain_image_names_under_the_results_own_images() {
+    let d = scratch("merge-confined");
+    std::fs::write(d.join("secret.txt"), "SECRET-29").unwrap();
+    for (i, bad) in [
+        "/proc/self/environ",
+        "../../secret.txt",
+        "/dev/zero",
+        "sub/x.png",
+        "..",
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let shard = d.join(format!("shard{i}"));
+        forged_result(&shard, bad);
+        let out = d.join(format!("out{i}"));
+        let r = run(
+            &[
+                "check",
+                "--merge",
+                path_str(&shard),
+                "--report",
+                path_str(&out),
+            ],
+            30,
+        );
+        assert_exit2(&r, "is not a plain file name");
+        assert!(
+            !out.join("index.html").exists(),
+            "{bad}: a report was written"
+        );
+        assert!(!out.join("images/secret.txt").exists(), "{bad}");
+    }
+    // A symbolic link under images/ is not followed.
+    let shard = d.join("linked");
+    forged_result(&shard, "a-actual.png");
+    std::os::unix::fs::symlink("/proc/self/environ", shard.join("images/a-actual.png")).unwrap();
+    let out = d.join("out-linked");
+    let r = run(
+        &[
+            "check",
+            "--merge",
+            path_str(&shard),
+            "--report",
+            path_str(&out),
+        ],
+        30,
+    );
+    assert_exit2(&r, "symbolic link");
+    assert!(!out.join("index.html").exists());
+    // A plain name is copied and embedded: the case is an unexpected failure (exit 1).
+    let shard = d.join("plain");
+    forged_result(&shard, "a-actual.png");
+    image_io::save_png_srgb(
+        &shard.join("images/a-actual.png"),
+        &image_io::Rgba32f::filled(2, 2, [0.5; 4]),
+    )
+    .unwrap();
+    let out = d.join("out-plain");
+    let (code, _, err) = run(
+        &[
+            "check",
+            "--merge",
+            path_str(&shard),
+            "--report",
+            path_str(&out),
+        ],
+        30,
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(out.join("images/a-actual.png").is_file());
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains("data:image/png;base64,"));
+    assert!(!html.contains("SECRET"));
+}
+
+/// A golden is a relative path inside `golden_dir`: `..` or an absolute path is refused when
+/// the suite is parsed (before any device is opened), naming `case[i].golden`.
+#[test]
+fn goldens_outside_golden_dir_are_refused_at_parse() {
+    let d = scratch("golden-confined");
+    for (text, key) in [
+        ("golden = \"../../x.png\"\n", "case[0].golden"),
+        ("golden = \"/tmp/specula-29.png\"\n", "case[0].golden"),
+        (
+            "[case.expect.\"llvm*\"]\ngolden = \"a/../../x.png\"\n",
+            "case[0].expect.\"llvm*\".golden",
+        ),
+    ] {
+        let suite = d.join("suite.toml");
+        std::fs::write(
+            &suite,
+            format!("[[case]]\nname = \"a\"\nscene = \"s.toml\"\n{text}"),
+        )
+        .unwrap();
+        let r = run(&["check", path_str(&suite), "--bless"], 30);
+        assert_exit2(&r, key);
+        assert!(r.2.contains("inside golden_dir"), "{}", r.2);
+    }
+    assert!(!Path::new("/tmp/specula-29.png").exists());
+    assert!(!d.join("../x.png").exists());
+}
+
+/// The suite file, a known-failures file and a baseline go through the careful reader: a
+/// FIFO or a device is refused unread (no hang), exit 2 with one line.
+#[test]
+fn suite_known_failures_and_baselines_that_are_fifos_or_devices_are_refused() {
+    let d = scratch("suite-fifo");
+    let fifo = d.join("suite.toml");
+    mkfifo(&fifo);
+    assert_exit2(&run(&["check", path_str(&fifo)], 20), "FIFO");
+    assert_exit2(&run(&["check", "/dev/zero"], 20), "character device");
+    // known_failures, read once the device is named.
+    let kf = d.join("known.txt");
+    mkfifo(&kf);
+    let suite = d.join("kf-suite.toml");
+    std::fs::write(
+        &suite,
+        "[suite]\nknown_failures = { \"*\" = \"known.txt\" }\n[[case]]\nname = \"a\"\nscene = \"s.toml\"\n",
+    )
+    .unwrap();
+    let report = d.join("report");
+    let r = run(
+        &["check", path_str(&suite), "--report", path_str(&report)],
+        60,
+    );
+    assert_exit2(&r, "FIFO");
+    // bench --baseline: a FIFO, and a baseline with more samples than the bootstrap takes.
+    let s = scene_in(&d);
+    let base = d.join("base.json");
+    mkfifo(&base);
+    let r = run(&["bench", path_str(&s), "--baseline", path_str(&base)], 60);
+    assert_exit2(&r, "FIFO");
+    let big = d.join("big.json");
+    let samples: Vec<f64> = (0..20_000).map(|i| 1.0 + i as f64 * 1e-6).collect();
+    let v = serde_json::json!({
+        "schema": "specula-bench/2", "scene_hash": "x",
+        "passes": [{"name": "shade", "kind": "graphics", "samples_ms": samples}]
+    });
+    std::fs::write(&big, v.to_string()).unwrap();
+    let r = run(&["bench", path_str(&s), "--baseline", path_str(&big)], 60);
+    assert_exit2(&r, "20000 samples");
+}
+
+/// `check --junit` / `--csv` never replace an input of the run: the suite, a scene, a
+/// known-failures list (refused before anything runs, the file kept as it was).
+#[test]
+fn check_reports_refuse_to_overwrite_an_input() {
+    let d = scratch("check-overwrite");
+    let suite = d.join("suite.toml");
+    let kf = d.join("known.txt");
+    std::fs::write(&kf, "# none\n").unwrap();
+    let text = "[suite]\nknown_failures = { \"*\" = \"known.txt\" }\n[[case]]\nname = \"a\"\nscene = \"s.toml\"\n";
+    std::fs::write(&suite, text).unwrap();
+    let s = scene_in(&d);
+    for (flag, target, needle) in [
+        ("--junit", &suite, "would overwrite"),
+        ("--csv", &s, "would overwrite"),
+        ("--junit", &kf, "an input of this run"),
+    ] {
+        let report = d.join("report");
+        let r = run(
+            &[
+                "check",
+                path_str(&suite),
+                flag,
+                path_str(target),
+                "--report",
+                path_str(&report),
+            ],
+            30,
+        );
+        assert_exit2(&r, needle);
+        assert!(r.2.contains(flag), "{}", r.2);
+    }
+    assert_eq!(std::fs::read_to_string(&suite).unwrap(), text);
+    assert_eq!(std::fs::read_to_string(&s).unwrap(), SCENE);
+    assert_eq!(std::fs::read_to_string(&kf).unwrap(), "# none\n");
+    // --merge: its results.json is an input.
+    let shard = d.join("shard");
+    forged_result(&shard, "a-actual.png");
+    let res = shard.join("results.json");
+    let before = std::fs::read_to_string(&res).unwrap();
+    let r = run(
+        &[
+            "check",
+            "--merge",
+            path_str(&shard),
+            "--junit",
+            path_str(&res),
+            "--report",
+            path_str(&d.join("m")),
+        ],
+        30,
+    );
+    assert_exit2(&r, "an input of this run");
+    assert_eq!(std::fs::read_to_string(&res).unwrap(), before);
+}
+
+/// `[suite] timeout` is a positive, finite number of seconds (at most a day): `-1`, `nan`,
+/// `inf` and `1e300` panicked in `Duration::from_secs_f64`, `0` timed every case out.
+/// `reruns` and `--reruns` are bounded.
+#[test]
+fn suite_timeout_and_reruns_are_bounded() {
+    let d = scratch("suite-bounds");
+    let suite = d.join("suite.toml");
+    let case = "[[case]]\nname = \"a\"\nscene = \"s.toml\"\n";
+    for t in ["-1", "nan", "inf", "1e300", "0", "0.0", "86401"] {
+        std::fs::write(&suite, format!("[suite]\ntimeout = {t}\n{case}")).unwrap();
+        let r = run(&["check", path_str(&suite)], 30);
+        assert_exit2(&r, "suite.timeout: must be a number of seconds");
+        assert!(r.2.contains("suite.toml:2:11:"), "{}", r.2);
+    }
+    for n in ["101", "-1", "4294967296"] {
+        std::fs::write(&suite, format!("[suite]\nreruns = {n}\n{case}")).unwrap();
+        assert_exit2(
+            &run(&["check", path_str(&suite)], 30),
+            "suite.reruns: must be 0 to 100",
+        );
+    }
+    std::fs::write(&suite, case).unwrap();
+    assert_exit2(
+        &run(&["check", path_str(&suite), "--reruns", "1000"], 30),
+        "--reruns: must be 0 to 100",
+    );
+}
+
+/// Limits that cannot fail are refused: `diff --delta nan` (or out of [0, 1)), `bench
+/// --threshold nan` (or negative); and environment variables that wrapped around.
+#[test]
+fn nan_limits_and_wrapping_environment_variables_are_refused() {
+    let d = scratch("nan-limits");
+    let p = d.join("a.png");
+    image_io::save_png_srgb(&p, &image_io::Rgba32f::filled(2, 2, [0.5; 4])).unwrap();
+    for bad in ["nan", "-0.5", "1", "inf"] {
+        let flag = format!("--delta={bad}");
+        let r = run(
+            &[
+                "diff",
+                path_str(&p),
+                path_str(&p),
+                &flag,
+                "--max-pixels",
+                "0",
+            ],
+            10,
+        );
+        assert_exit2(&r, "--delta: must be in [0, 1)");
+    }
+    let s = scene_in(&d);
+    for bad in ["nan", "-1", "inf"] {
+        let flag = format!("--threshold={bad}");
+        let r = run(&["bench", path_str(&s), "--frames", "1", &flag], 60);
+        assert_exit2(&r, "--threshold: must be a percentage");
+    }
+    let out = d.join("o.png");
+    for bad in ["18446744073709551615", "17592186044416", "0", "lots"] {
+        let r = render_with(&s, &out, &[], &[("SPECULA_DEVICE_MEMORY", bad)]);
+        assert_exit2(&r, "SPECULA_DEVICE_MEMORY: must be a whole number of MiB");
+        assert!(!out.exists());
+    }
+    let args: Vec<String> = ["bench", path_str(&s), "--filters", "--frames", "1"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for bad in ["4294967295", "0", "x"] {
+        let a = args.clone();
+        let r = within(60, move || {
+            let a: Vec<&str> = a.iter().map(String::as_str).collect();
+            specula(&a, &[("SPECULA_REFERENCE_FACTOR", bad)])
+        });
+        assert_exit2(&r, "SPECULA_REFERENCE_FACTOR: must be a whole number");
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Issue 29: budgets. What an input asks for is bounded before it is spent.
+
+/// A scene of `body` in its own directory; `render` it to o.png: (status, stdout, stderr).
+fn render_scene(d: &Path, body: &str) -> (i32, String, String) {
+    let s = d.join("s.toml");
+    std::fs::write(&s, body).unwrap();
+    let out = d.join("o.png");
+    let _ = std::fs::remove_file(&out);
+    let r = render_with(&s, &out, &[], &[]);
+    if r.0 != 0 {
+        assert!(!out.exists(), "an output was written: {}", r.2);
+    }
+    r
+}
+
+/// `output.samples = 4294967295` asked for a 172 GB allocation (abort); `bench
+/// --accum-overhead 4294967295` the same. Both are refused naming the key, exit 2.
+#[test]
+fn huge_sample_counts_are_refused_before_allocating() {
+    let d = scratch("samples-budget");
+    let t = Instant::now();
+    let r = render_scene(
+        &d,
+        "[output]\nsamples = 4294967295\n\n[[objects]]\nmesh = \"cube\"\n",
+    );
+    assert_exit2(
+        &r,
+        "s.toml:2:1: output.samples: must be at most 65536, got 4294967295",
+    );
+    let s = scene_in(&d);
+    let r = run(
+        &["bench", path_str(&s), "--accum-overhead", "4294967295"],
+        60,
+    );
+    assert_exit2(&r, "--accum-overhead: at most 65536 samples");
+    assert!(t.elapsed() < Duration::from_secs(30));
+    // The limit itself parses.
+    specula::scene::parse_str("[output]\nsamples = 65536\n", &d.join("ok.toml")).unwrap();
+}
+
+/// 24 spheres each within the per-mesh subdivision limit made 3.6 GB (abort): all objects'
+/// subdivided triangles together are bounded, the error naming a `subdivide` key.
+#[test]
+fn subdivision_is_bounded_over_all_objects() {
+    let d = scratch("subdivide-budget");
+    let mut body = String::from("[output]\nwidth = 32\nheight = 18\n\n");
+    for i in 0..24 {
+        body += &format!(
+            "[[objects]]\nmesh = \"sphere\"\nsubdivide = 32\ntranslate = [{i}.0, 0.0, -5.0]\n\n"
+        );
+    }
+    let t = Instant::now();
+    let r = render_scene(&d, &body);
+    assert_exit2(&r, "].subdivide: the subdivided meshes make");
+    assert!(
+        r.2.contains("more than the 16777216 a scene may have"),
+        "{}",
+        r.2
+    );
+    assert!(t.elapsed() < Duration::from_secs(30));
+    // One of them alone renders.
+    let one = "[output]\nwidth = 32\nheight = 18\n\n[[objects]]\nmesh = \"sphere\"\nsubdivide = 32\ntranslate = [0.0, 0.0, -5.0]\n";
+    let (code, _, err) = render_scene(&d, one);
+    assert_eq!(code, 0, "{err}");
+}
+
+/// A procedural texture obeys the texel rule of image files (8192 x 8192 at most): 16384 made
+/// 4 GiB of float texels (abort).
+#[test]
+fn procedural_textures_obey_the_image_texel_rule() {
+    let d = scratch("procedural-budget");
+    let tex = |size: u32| {
+        format!("[[textures]]\nname = \"t\"\nprocedural = {{ kind = \"checker\", size = {size}, cells = 4 }}\n\n[[materials]]\nname = \"m\"\ntexture = \"t\"\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\n")
+    };
+    let r = render_scene(&d, &tex(16384));
+    assert_exit2(
+        &r,
+        "s.toml:3:34: textures[0].procedural.size: 16384 makes 268435456 texels",
+    );
+    let r = render_scene(&d, &tex(8193));
+    assert_exit2(&r, "textures[0].procedural.size");
+    specula::scene::parse_str(&tex(8192), &d.join("ok.toml")).unwrap();
+}
+
+/// 2,000 overlays ended in SIGSEGV; more than 256 are refused naming the first one over,
+/// and 256 render.
+#[test]
+fn overlays_are_bounded_and_those_within_render() {
+    let d = scratch("overlay-budget");
+    let overlays = |n: usize| {
+        let mut s = String::from("[output]\nwidth = 64\nheight = 36\n\n[[textures]]\nname = \"cursor\"\nprocedural = { kind = \"checker\", size = 4, cells = 2 }\nmipmaps = false\n\n[[objects]]\nmesh = \"cube\"\n\n");
+        for i in 0..n {
+            s += &format!(
+                "[[overlays]]\nat = [{}, {}]\nop = \"xor\"\n\n",
+                i % 60,
+                i % 32
+            );
+        }
+        s
+    };
+    let t = Instant::now();
+    let r = render_scene(&d, &overlays(2000));
+    assert_exit2(
+        &r,
+        "overlays[256]: at most 256 overlays, the scene has 2000",
+    );
+    assert!(t.elapsed() < Duration::from_secs(30));
+    let (code, _, err) = render_scene(&d, &overlays(256));
+    assert_eq!(code, 0, "{err}");
+}
+
+/// A composite step whose `set` gives its render a composite of its own nested 256 x 256
+/// renders past the step cap: refused naming the step's `set`.
+#[test]
+fn composites_do_not_nest() {
+    let d = scratch("composite-nest");
+    let body = "[output]\nwidth = 32\nheight = 18\n\n[[objects]]\nmesh = \"cube\"\n\n[[composite]]\nop = \"load\"\nweight = 1.0\nset = ['composite=[{ op = \"load\", weight = 1.0 }]']\n";
+    let t = Instant::now();
+    let r = render_scene(&d, body);
+    assert_exit2(&r, "composite[0].set: ");
+    assert!(r.2.contains("composites do not nest"), "{}", r.2);
+    assert!(t.elapsed() < Duration::from_secs(30));
+}
+
+/// 16 textures naming one small 8192x8192 PNG were decoded 16 times (abort under a 4 GiB
+/// address space): the decoded texels of every entry are counted from the headers against
+/// 3/4 of the host's memory (here `prlimit --as`), before any is decoded, naming the entry
+/// that takes most. One of them alone renders.
+#[test]
+fn textures_are_budgeted_from_their_headers_before_decoding() {
+    let d = scratch("texture-budget");
+    let png = d.join("big.png");
+    image::RgbaImage::new(4096, 4096).save(&png).unwrap();
+    assert!(std::fs::metadata(&png).unwrap().len() < 1 << 20);
+    let scene = |n: usize| {
+        let mut s = String::from("[output]\nwidth = 64\nheight = 36\n\n");
+        for i in 0..n {
+            s += &format!("[[textures]]\nname = \"t{i}\"\npath = \"big.png\"\n\n");
+        }
+        s + "[[materials]]\nname = \"m\"\ntexture = \"t0\"\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\n"
+    };
+    let s = d.join("s.toml");
+    let out = d.join("o.png");
+    let limited = |n: usize| {
+        std::fs::write(&s, scene(n)).unwrap();
+        let _ = std::fs::remove_file(&out);
+        let args: Vec<String> = ["--as=4294967296", env!("CARGO_BIN_EXE_specula"), "render"]
+            .iter()
+            .map(|x| x.to_string())
+            .chain([
+                path_str(&s).to_string(),
+                "-o".into(),
+                path_str(&out).to_string(),
+            ])
+            .collect();
+        within(120, move || {
+            let o = std::process::Command::new("prlimit")
+                .args(&args)
+                .output()
+                .unwrap();
+            (
+                o.status.code().unwrap_or(-1),
+                String::from_utf8_lossy(&o.stdout).into_owned(),
+                String::from_utf8_lossy(&o.stderr).into_owned(),
+            )
+        })
+    };
+    let t = Instant::now();
+    let r = limited(64);
+    assert_exit2(&r, "s.toml:7:1: textures[0].path: the textures need about");
+    assert!(
+        r.2.contains("3/4 of the host's memory (3072 MiB)"),
+        "{}",
+        r.2
+    );
+    assert!(!out.exists());
+    assert!(t.elapsed() < Duration::from_secs(30));
+    let (code, _, err) = limited(1);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.exists());
+}
+
+/// A write past the file-size limit (`ulimit -f`, SIGXFSZ) leaves no temporary file: the
+/// process dies of the signal, as on SIGTERM, after removing it.
+#[test]
+fn sigxfsz_during_a_write_leaves_no_temporary() {
+    let d = scratch("sigxfsz");
+    let s = scene_in(&d);
+    let out = d.join("out.exr");
+    let status = std::process::Command::new("prlimit")
+        .args(["--fsize=1024", env!("CARGO_BIN_EXE_specula"), "render"])
+        .arg(&s)
+        .args(["--width", "1024", "--height", "1024", "-o"])
+        .arg(&out)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(libc::SIGXFSZ), "{status:?}");
+    assert_eq!(entries(&d), ["s.toml"], "temporary file left behind");
+}
