@@ -670,32 +670,22 @@ pub fn error_line(stderr: &str) -> Option<String> {
 /// The scene of a case with its overrides applied to the TOML table before parsing, so
 /// that errors name the scene file and the key. `{data}` in an override is the data directory.
 pub fn case_scene(suite: &Suite, case: &Case) -> Result<Scene> {
-    if case.set.is_empty() {
-        return Ok(crate::scene::load(&case.scene)?);
-    }
-    let text = image_io::read_input_text(&case.scene, crate::scene::MAX_SCENE_BYTES, "scene file")
-        .map_err(|e| {
-            input(format!(
-                "{}: cannot read the scene file: {e}",
-                case.scene.display()
-            ))
-        })?;
-    let Ok(mut table) = toml::from_str::<toml::Table>(&text) else {
-        // Let the scene parser say where the syntax is broken.
-        crate::scene::parse_str(&text, &case.scene)?;
-        unreachable!("text that is not TOML does not parse as a scene");
-    };
     // Absolute, since the scene resolves relative paths against its own directory.
     let data = std::path::absolute(&suite.data_dir)
         .unwrap_or_else(|_| suite.data_dir.clone())
         .to_string_lossy()
         .replace('\\', "/");
-    for s in &case.set {
-        apply_override(&mut table, &s.replace("{data}", &data))
-            .map_err(|e| input(format!("{}: case {}: {e}", suite.path.display(), case.name)))?;
-    }
-    let text = toml::to_string(&table).context("cannot write the overridden scene")?;
-    Ok(crate::scene::parse_str(&text, &case.scene)?)
+    // The one override path every command uses (a glTF case included), each `set` named as
+    // the case's.
+    let sets: Vec<crate::scene::Override> = case
+        .set
+        .iter()
+        .map(|s| crate::scene::Override {
+            spec: s.replace("{data}", &data),
+            origin: format!("{}: case {}: set {}", suite.path.display(), case.name, s.trim()),
+        })
+        .collect();
+    Ok(crate::scene::load_with(&case.scene, &sets)?)
 }
 
 /// `--set`s that cannot apply to any scene (no `=`, a malformed key or value) fail before a
