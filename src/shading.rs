@@ -226,20 +226,34 @@ fn blend_factor(f: scene::BlendFactor) -> vk::BlendFactor {
     }
 }
 
-/// The scene's blending equation as the pipeline's (colour and alpha alike).
+/// The scene's blending equation as the pipeline's. Output alpha is coverage: `"alpha"`
+/// composites alpha with "over" (ONE, ONE_MINUS_SRC_ALPHA: a + (1 - a) Ad), `"additive"` and
+/// `"multiply"` (and a table spelling their factors) add no coverage and keep the stored
+/// alpha (R, G and B written); any other table blends alpha with its own factors, as colour.
 pub fn blend_state(b: &scene::Blend) -> crate::vk::pipeline::BlendState {
+    use crate::vk::pipeline::BlendState;
     use scene::BlendOp as O;
-    crate::vk::pipeline::BlendState {
-        src: blend_factor(b.src),
-        dst: blend_factor(b.dst),
-        op: match b.op {
+    let mut state = BlendState::same(
+        blend_factor(b.src),
+        blend_factor(b.dst),
+        match b.op {
             O::Add => vk::BlendOp::ADD,
             O::Subtract => vk::BlendOp::SUBTRACT,
             O::ReverseSubtract => vk::BlendOp::REVERSE_SUBTRACT,
             O::Min => vk::BlendOp::MIN,
             O::Max => vk::BlendOp::MAX,
         },
+    );
+    if *b == scene::Blend::ALPHA {
+        state.alpha = Some((
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+            vk::BlendOp::ADD,
+        ));
+    } else if *b == scene::Blend::ADDITIVE || *b == scene::Blend::MULTIPLY {
+        state.mask = BlendState::RGB;
     }
+    state
 }
 
 /// The colour target's format for `output.color`.

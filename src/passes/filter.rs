@@ -84,11 +84,7 @@ impl Node for FilterNode {
     }
 
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
-        let add = BlendState {
-            src: vk::BlendFactor::ONE,
-            dst: vk::BlendFactor::ONE,
-            op: vk::BlendOp::ADD,
-        };
+        let add = BlendState::same(vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD);
         let pipe = FullscreenPipeline::new(
             ctx.gpu,
             "filter tap",

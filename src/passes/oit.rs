@@ -12,7 +12,7 @@ use crate::graph::{
 };
 use crate::node::{BuildCtx, Node};
 use crate::passes::fullscreen::FullscreenPipeline;
-use crate::vk::pipeline::BlendState;
+use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
 use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
@@ -23,16 +23,8 @@ pub const REVEALAGE_FORMAT: vk::Format = vk::Format::R16_SFLOAT;
 
 /// The two targets' blends, in attachment order.
 pub const BLENDS: [BlendState; 2] = [
-    BlendState {
-        src: vk::BlendFactor::ONE,
-        dst: vk::BlendFactor::ONE,
-        op: vk::BlendOp::ADD,
-    },
-    BlendState {
-        src: vk::BlendFactor::ZERO,
-        dst: vk::BlendFactor::ONE_MINUS_SRC_COLOR,
-        op: vk::BlendOp::ADD,
-    },
+    BlendState::same(vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD),
+    BlendState::same(vk::BlendFactor::ZERO, vk::BlendFactor::ONE_MINUS_SRC_COLOR, vk::BlendOp::ADD),
 ];
 
 /// What the accumulation targets are cleared to: nothing added, everything revealed.
@@ -100,7 +92,11 @@ pub fn declare_accumulate(
 pub struct CompositePass {
     images: OitImages,
     color: ImageId,
+    /// The colour: C = (1 - r) avg + r Cd, the stored alpha kept.
     pipe: FullscreenPipeline,
+    /// Then the alpha, as coverage: "over" of 1 - r, A = (1 - r) + r Ad (its own draw, so the
+    /// colour's factors and bits stay those of the revealage itself).
+    alpha: vk::Pipeline,
 }
 
 impl CompositePass {
@@ -126,25 +122,61 @@ impl CompositePass {
     }
 
     pub fn new(gpu: &Gpu, images: OitImages, color: ImageId, format: vk::Format) -> Result<Self> {
-        // C = (1 - r) avg + r Cd: the shader writes alpha = r.
-        let over = BlendState {
-            src: vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
-            dst: vk::BlendFactor::SRC_ALPHA,
+        // C = (1 - r) avg + r Cd: the shader writes alpha = r (push constant 0).
+        let mut over = BlendState::same(
+            vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+            vk::BlendFactor::SRC_ALPHA,
+            vk::BlendOp::ADD,
+        );
+        over.mask = BlendState::RGB;
+        let pipe = FullscreenPipeline::with_sources(
+            gpu,
+            "oit composite",
+            crate::shaders::OIT_COMPOSITE_FRAG,
+            format,
+            Some(over),
+            None,
+            4,
+            2,
+        )?;
+        // A = 1 * (1 - r) + (1 - (1 - r)) Ad: the shader writes alpha = 1 - r (push constant 1).
+        let coverage = BlendState {
+            src: vk::BlendFactor::ZERO,
+            dst: vk::BlendFactor::ONE,
             op: vk::BlendOp::ADD,
+            alpha: Some((
+                vk::BlendFactor::ONE,
+                vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+                vk::BlendOp::ADD,
+            )),
+            mask: vk::ColorComponentFlags::A,
+        };
+        let alpha = gpu.create_graphics_pipeline(&GraphicsDesc {
+            name: "oit composite alpha",
+            vert: crate::shaders::FULLSCREEN_VERT,
+            frag: crate::shaders::OIT_COMPOSITE_FRAG,
+            layout: pipe.layout,
+            color_formats: &[format],
+            depth_format: None,
+            depth_test: None,
+            depth_write: false,
+            blend: Some(coverage),
+            logic_op: None,
+            input: VertexInput::None,
+            cull: vk::CullModeFlags::NONE,
+        });
+        let alpha = match alpha {
+            Ok(p) => p,
+            Err(e) => {
+                pipe.destroy(gpu);
+                return Err(e);
+            }
         };
         Ok(CompositePass {
             images,
             color,
-            pipe: FullscreenPipeline::with_sources(
-                gpu,
-                "oit composite",
-                crate::shaders::OIT_COMPOSITE_FRAG,
-                format,
-                Some(over),
-                None,
-                0,
-                2,
-            )?,
+            pipe,
+            alpha,
         })
     }
 }
@@ -152,10 +184,23 @@ impl CompositePass {
 impl Pass for CompositePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         let sources = [self.images.accum, self.images.revealage];
-        self.pipe.draw(ctx, &sources, self.color, true, &[])
+        let _extent = self.pipe.begin(ctx, &sources, self.color, true)?;
+        let dev = &ctx.gpu.device;
+        let stage = vk::ShaderStageFlags::FRAGMENT;
+        // Both draws in one rendering: rasterization order puts the alpha after the colour.
+        unsafe {
+            dev.cmd_push_constants(ctx.cmd, self.pipe.layout, stage, 0, &0u32.to_ne_bytes());
+            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
+            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, self.alpha);
+            dev.cmd_push_constants(ctx.cmd, self.pipe.layout, stage, 0, &1u32.to_ne_bytes());
+            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
+            dev.cmd_end_rendering(ctx.cmd);
+        }
+        Ok(())
     }
 
     fn destroy(self: Box<Self>, gpu: &Gpu) {
+        unsafe { gpu.device.destroy_pipeline(self.alpha, None) };
         self.pipe.destroy(gpu);
     }
 }

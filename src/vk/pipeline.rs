@@ -14,12 +14,33 @@ pub struct Vertex {
     pub tangent: [f32; 4],
 }
 
-/// Blending for one colour attachment: (src, dst, op) for colour and alpha alike.
+/// Blending for one colour attachment: (src, dst, op) for colour, and for alpha unless
+/// `alpha` gives its own; `mask` is what it writes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BlendState {
     pub src: vk::BlendFactor,
     pub dst: vk::BlendFactor,
     pub op: vk::BlendOp,
+    /// Alpha's own (src, dst, op); `None`: the colour's.
+    pub alpha: Option<(vk::BlendFactor, vk::BlendFactor, vk::BlendOp)>,
+    /// The components written (a logic op writes R, G and B whatever this says).
+    pub mask: vk::ColorComponentFlags,
+}
+
+impl BlendState {
+    /// R, G and B written, the stored alpha kept.
+    pub const RGB: vk::ColorComponentFlags = vk::ColorComponentFlags::from_raw(0b0111);
+
+    /// (src, dst, op) for colour and alpha alike, all four components written.
+    pub const fn same(src: vk::BlendFactor, dst: vk::BlendFactor, op: vk::BlendOp) -> Self {
+        BlendState {
+            src,
+            dst,
+            op,
+            alpha: None,
+            mask: vk::ColorComponentFlags::RGBA,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -151,22 +172,21 @@ impl Gpu {
                 // A writing mode (logic op) acts on the colour bits, as on the lecture's RGB
                 // frame buffer: the stored alpha is kept (an XOR cursor must not punch holes).
                 let mask = if d.logic_op.is_some() {
-                    vk::ColorComponentFlags::R
-                        | vk::ColorComponentFlags::G
-                        | vk::ColorComponentFlags::B
+                    BlendState::RGB
                 } else {
-                    vk::ColorComponentFlags::RGBA
+                    blend.map_or(vk::ColorComponentFlags::RGBA, |b| b.mask)
                 };
                 let mut a = vk::PipelineColorBlendAttachmentState::default().color_write_mask(mask);
                 if let Some(b) = blend {
+                    let (src_a, dst_a, op_a) = b.alpha.unwrap_or((b.src, b.dst, b.op));
                     a = a
                         .blend_enable(true)
                         .src_color_blend_factor(b.src)
                         .dst_color_blend_factor(b.dst)
                         .color_blend_op(b.op)
-                        .src_alpha_blend_factor(b.src)
-                        .dst_alpha_blend_factor(b.dst)
-                        .alpha_blend_op(b.op);
+                        .src_alpha_blend_factor(src_a)
+                        .dst_alpha_blend_factor(dst_a)
+                        .alpha_blend_op(op_a);
                 }
                 a
             })
