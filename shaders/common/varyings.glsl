@@ -19,14 +19,22 @@ layout(location = 1) VARYING vec3 v_normal;
 #if NEEDS_UV && (AFFINE == 0 || SHOW_UV == 1)
 layout(location = 2) VARYING vec2 v_uv;
 #endif
-#if NEEDS_UV && (AFFINE == 1 || SHOW_UV == 1)
+// Affine (screen-space linear) varyings: a * w and w, interpolated perspective-correct and
+// divided per fragment, which is exactly screen-space interpolation of a; `noperspective` itself
+// (NATIVE_AFFINE = 1, SPECULA_NATIVE_NOPERSPECTIVE=1) is wrong on lavapipe once a triangle
+// reaches well past the frame (README "Interpolation").
+#if NEEDS_UV && (AFFINE == 1 || SHOW_UV == 1) && NATIVE_AFFINE == 1
 layout(location = 3) noperspective VARYING vec2 v_uv_affine;
+#elif NEEDS_UV && (AFFINE == 1 || SHOW_UV == 1)
+layout(location = 3) VARYING vec3 v_uv_affine_w;
 #endif
 #if NEEDS_OBJECT && AFFINE == 0
 layout(location = 4) VARYING vec3 v_object;
 #endif
-#if NEEDS_OBJECT && AFFINE == 1
+#if NEEDS_OBJECT && AFFINE == 1 && NATIVE_AFFINE == 1
 layout(location = 5) noperspective VARYING vec3 v_object_affine;
+#elif NEEDS_OBJECT && AFFINE == 1
+layout(location = 5) VARYING vec4 v_object_affine_w;
 #endif
 #if NEEDS_OBJECT_NORMAL
 layout(location = 6) VARYING vec3 v_object_normal;

@@ -160,6 +160,7 @@ impl ShadeVariant {
             ("TRANSFORM", b(self.transform)),
             ("FOOTPRINT", self.footprint),
             ("ENV_SUN", b(self.sun)),
+            ("NATIVE_AFFINE", b(native_affine())),
         ]
         .into_iter()
         .collect()
@@ -282,4 +283,12 @@ mod tests {
         let (b, _) = v.modules().unwrap();
         assert!(Arc::ptr_eq(&a, &b));
     }
+}
+
+/// `SPECULA_NATIVE_NOPERSPECTIVE=1`: affine varyings as the driver's own `noperspective`
+/// (wrong on lavapipe past the frame; README "Interpolation"), for comparison only. By default
+/// they are emulated: a * w and w perspective-correct, divided per fragment.
+pub fn native_affine() -> bool {
+    static NATIVE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *NATIVE.get_or_init(|| std::env::var("SPECULA_NATIVE_NOPERSPECTIVE").is_ok_and(|v| v == "1"))
 }
