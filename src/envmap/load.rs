@@ -6,7 +6,7 @@ use super::lookup::openexr_cube_to_vulkan;
 use super::{is_exr, EnvAsset};
 use crate::image_io::{self, Rgba32f};
 use crate::passes::envset;
-use crate::scene::{EnvironmentSource, Scene};
+use crate::scene::{CubeLayout, EnvironmentSource, Scene};
 use crate::texels::TextureData;
 use crate::InputError;
 use anyhow::Result;
@@ -61,23 +61,83 @@ fn ktx_faces(path: &Path, key: &str, faces: u32) -> Result<Vec<Rgba32f>> {
         .collect())
 }
 
-/// Load an OpenEXR cube strip as six Vulkan faces (or a KTX cube map's six faces).
+/// The line a single-file cube that is not OpenEXR (nor KTX) gets without a layout.
+const NEEDS_LAYOUT: &str = "a single-file cube that is not OpenEXR has no standard layout: set \
+environment.cube_layout = \"opengl\" (faces +X -X +Y -Y +Z -Z in OpenGL's orientation: a 1:6 \
+or 6:1 strip, a 4:3 or 3:4 cross) or \"openexr\" (OpenEXR's vertical strip)";
+
+/// Load an OpenEXR cube strip as six Vulkan faces (or a KTX cube map's six faces). A file
+/// that is neither OpenEXR nor KTX is refused: its layout must be given (`cube_layout`).
 pub fn load_openexr_cube(path: &Path, key: &str) -> Result<TextureData> {
     if crate::ktx::is_container(path) {
         return Ok(stack_faces(&ktx_faces(path, key, 6)?));
     }
-    let img = image_io::load_linear(path).map_err(|e| InputError(format!("{key}: {e}")))?;
-    if img.height != 6 * img.width || img.width == 0 {
-        return Err(input(
-            path,
-            key,
-            format!(
-                "a cube map is six square faces stacked vertically, {}x{} is not",
-                img.width, img.height
-            ),
-        ));
+    if !is_exr(path) {
+        return Err(input(path, key, NEEDS_LAYOUT));
     }
-    Ok(stack_faces(&openexr_cube_to_vulkan(&img)))
+    load_cube_file(path, key, CubeLayout::OpenExr)
+}
+
+/// Load a single-file cube laid out as `layout` says, as six Vulkan faces.
+pub fn load_cube_file(path: &Path, key: &str, layout: CubeLayout) -> Result<TextureData> {
+    let img = image_io::load_linear(path).map_err(|e| InputError(format!("{key}: {e}")))?;
+    let faces = cube_faces(&img, layout).map_err(|e| input(path, key, e))?;
+    Ok(stack_faces(&faces))
+}
+
+/// Where face k (+X -X +Y -Y +Z -Z) of an OpenGL-oriented cross lies, in face units.
+const HORIZONTAL_CROSS: [(u32, u32); 6] = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)];
+const VERTICAL_CROSS: [(u32, u32); 6] = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)];
+
+/// The six Vulkan faces of a single-file cube laid out as `layout`: OpenEXR's strip resampled
+/// at OpenEXR's pixel positions; OpenGL-oriented faces cut out as they are (OpenGL's face
+/// table is Vulkan's), from a 1:6 strip (faces top to bottom), a 6:1 strip (left to right), a
+/// 4:3 cross (+Y above -X +Z +X -Z, -Y below +Z) or a 3:4 cross (+Y above -X +Z +X, then -Y
+/// and -Z below +Z, -Z turned 180 degrees as a vertical cross unfolds it).
+pub fn cube_faces(img: &Rgba32f, layout: CubeLayout) -> Result<Vec<Rgba32f>, String> {
+    let (w, h) = (img.width, img.height);
+    if layout == CubeLayout::OpenExr {
+        if h != 6 * w || w == 0 {
+            return Err(format!(
+                "cube_layout = \"openexr\" is six square faces stacked vertically, {w}x{h} is not"
+            ));
+        }
+        return Ok(openexr_cube_to_vulkan(img));
+    }
+    let (n, at): (u32, Vec<(u32, u32)>) = if w > 0 && h == 6 * w {
+        (w, (0..6).map(|k| (0, k)).collect())
+    } else if h > 0 && w == 6 * h {
+        (h, (0..6).map(|k| (k, 0)).collect())
+    } else if w % 4 == 0 && w > 0 && 4 * h == 3 * w {
+        (w / 4, HORIZONTAL_CROSS.to_vec())
+    } else if w % 3 == 0 && w > 0 && 3 * h == 4 * w {
+        (w / 3, VERTICAL_CROSS.to_vec())
+    } else {
+        return Err(format!(
+            "cube_layout = \"opengl\" reads a 1:6 or 6:1 strip or a 4:3 or 3:4 cross of square faces, {w}x{h} is none"
+        ));
+    };
+    let vertical_cross = n * 3 == w && h == 4 * n;
+    Ok(at
+        .iter()
+        .enumerate()
+        .map(|(k, &(fx, fy))| {
+            // A vertical cross's -Z is upside down and mirrored (turned 180 degrees).
+            let turned = vertical_cross && k == 5;
+            let mut pixels = Vec::with_capacity((n * n) as usize);
+            for j in 0..n {
+                for i in 0..n {
+                    let (x, y) = if turned { (n - 1 - i, n - 1 - j) } else { (i, j) };
+                    pixels.push(img.pixels[((fy * n + y) * w + fx * n + x) as usize]);
+                }
+            }
+            Rgba32f {
+                width: n,
+                height: n,
+                pixels,
+            }
+        })
+        .collect())
 }
 
 /// Load the scene's environment.
@@ -101,6 +161,12 @@ pub fn load(scene: &Scene) -> Result<Option<EnvAsset>> {
         EnvironmentSource::CubeExr(p) => EnvAsset {
             layout: envset::LAYOUT_CUBE,
             data: Some(load_openexr_cube(p, "environment.cube")?),
+            centres: false,
+            color: [0.0; 3],
+        },
+        EnvironmentSource::CubeFile(p, layout) => EnvAsset {
+            layout: envset::LAYOUT_CUBE,
+            data: Some(load_cube_file(p, "environment.cube", *layout)?),
             centres: false,
             color: [0.0; 3],
         },
@@ -176,6 +242,15 @@ pub fn load_file(path: &Path) -> Result<EnvAsset> {
         }
     };
     let data = if layout == envset::LAYOUT_CUBE {
+        if !is_exr(path) {
+            // No key to say the layout with here: a scene's environment.cube_layout can.
+            return Err(InputError(format!(
+                "{}: a 1:6 cube strip that is not OpenEXR has no standard layout (OpenEXR's or \
+                 OpenGL's faces?): render it from a scene with environment.cube_layout, or as six files",
+                path.display()
+            ))
+            .into());
+        }
         load_openexr_cube(path, "cube")?
     } else {
         TextureData::from_rgba32f(&img)

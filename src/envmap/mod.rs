@@ -8,7 +8,7 @@ pub mod lookup;
 pub mod sky;
 
 pub use convert::{convert, ToLayout};
-pub use load::{load, load_file, load_openexr_cube};
+pub use load::{cube_faces, load, load_cube_file, load_file, load_openexr_cube};
 pub use lookup::*;
 
 use crate::passes::envset;

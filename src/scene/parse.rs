@@ -479,13 +479,22 @@ fn environment(
                     ),
                 ));
             }
+            if e.cube_layout.is_some() && !matches!(e.cube, Some(CubeValue::One(_))) {
+                return Err(ctx.err(
+                    "environment.cube_layout",
+                    ErrorKind::Conflict,
+                    "says how a single-file cube (cube = \"file\") is laid out; there is none",
+                ));
+            }
             let source = if let Some(cube) = e.cube {
                 match cube {
-                    CubeValue::One(p) => EnvironmentSource::CubeExr(ctx.file(
-                        "environment.cube",
-                        &p,
-                        IMAGE_EXTENSIONS,
-                    )?),
+                    CubeValue::One(p) => {
+                        let p = ctx.file("environment.cube", &p, IMAGE_EXTENSIONS)?;
+                        match e.cube_layout {
+                            Some(layout) => EnvironmentSource::CubeFile(p, layout),
+                            None => EnvironmentSource::CubeExr(p),
+                        }
+                    }
                     CubeValue::Six(faces) => {
                         let mut out: [PathBuf; 6] = Default::default();
                         for (k, (slot, p)) in out.iter_mut().zip(faces.iter()).enumerate() {

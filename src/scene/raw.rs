@@ -171,6 +171,7 @@ pub const DEFAULT_LIGHT_DIRECTION: [f32; 3] = [-0.3, -1.0, -0.2];
 #[serde(deny_unknown_fields, default)]
 pub(super) struct RawEnvironment {
     pub(super) cube: Option<CubeValue>,
+    pub(super) cube_layout: Option<CubeLayout>,
     pub(super) equirect: Option<String>,
     pub(super) sphere: Option<String>,
     #[serde(deserialize_with = "exact_opt")]
@@ -216,6 +217,7 @@ impl Default for RawEnvironment {
     fn default() -> Self {
         RawEnvironment {
             cube: None,
+            cube_layout: None,
             equirect: None,
             sphere: None,
             color: None,

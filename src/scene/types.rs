@@ -92,6 +92,12 @@ string_enum! {
     Transparency { Sorted = "sorted", Weighted = "weighted" }
 }
 string_enum! {
+    /// `environment.cube_layout`: how a single-file cube is laid out and oriented. `openexr`:
+    /// OpenEXR's vertical strip (the default for an EXR); `opengl`: faces +X -X +Y -Y +Z -Z
+    /// each in OpenGL's (= Vulkan's) orientation, as a 1:6 or 6:1 strip or a 4:3 or 3:4 cross.
+    CubeLayout { OpenExr = "openexr", OpenGl = "opengl" }
+}
+string_enum! {
     /// `fog.mode`.
     FogMode { Linear = "linear", Exp = "exp", Exp2 = "exp2" }
 }
@@ -316,6 +322,8 @@ pub enum EnvironmentSource {
     /// `cube = "env.exr"`: one image, six faces stacked vertically in
     /// OpenEXR's layout.
     CubeExr(PathBuf),
+    /// `cube = "env.png"` with `cube_layout`: one image laid out as that says.
+    CubeFile(PathBuf, CubeLayout),
     /// `equirect = "sky.exr"`: a latitude-longitude map.
     Equirect(PathBuf),
     /// `sphere = "probe.png"`: a sphere map.
@@ -349,7 +357,9 @@ impl EnvironmentSource {
     /// (`None` for a constant colour, which every lookup reads alike).
     pub fn layout(&self) -> Option<Lookup> {
         match self {
-            EnvironmentSource::Cube6(_) | EnvironmentSource::CubeExr(_) => Some(Lookup::Cube),
+            EnvironmentSource::Cube6(_)
+            | EnvironmentSource::CubeExr(_)
+            | EnvironmentSource::CubeFile(..) => Some(Lookup::Cube),
             EnvironmentSource::Equirect(_) | EnvironmentSource::Sky(_) => Some(Lookup::Latlong),
             EnvironmentSource::Sphere(_) => Some(Lookup::Sphere),
             EnvironmentSource::Color(_) => None,
@@ -361,6 +371,7 @@ impl EnvironmentSource {
         match self {
             EnvironmentSource::Cube6(faces) => faces.iter().collect(),
             EnvironmentSource::CubeExr(p)
+            | EnvironmentSource::CubeFile(p, _)
             | EnvironmentSource::Equirect(p)
             | EnvironmentSource::Sphere(p) => vec![p],
             EnvironmentSource::Color(_) | EnvironmentSource::Sky(_) => Vec::new(),
