@@ -217,6 +217,10 @@ void main() {
     }
     out_color.a = 1.0;
 #endif
+    // output.sample_clamp: each sample's colour at most this before it is accumulated.
+    if (frame.counts.w != 0u) {
+        out_color.rgb = min(out_color.rgb, vec3(uintBitsToFloat(frame.counts.w)));
+    }
 #if MINUS_BACKGROUND == 1
     // An accumulation sample added onto a sum that starts at samples x background: the pixels
     // no object covers keep the background with no full-screen draw per sample.

@@ -101,6 +101,12 @@ pub fn frame_uniforms(scene: &Scene, view: &View) -> Result<FrameUniforms> {
     }
     u.counts[0] = scene.lights.len() as u32;
     u.counts[1] = u32::from(view.mirrored);
+    // output.sample_clamp, as f32 bits (0: off): the view's own samples only, not a mirror's
+    // cube faces (their reflection is clamped where the view shades it).
+    u.counts[3] = match scene.output.sample_clamp {
+        Some(m) if !view.mirrored => m.to_bits(),
+        _ => 0,
+    };
     if let Some(f) = &scene.fog {
         let mode = match f.mode {
             scene::FogMode::Linear => 1.0,

@@ -281,6 +281,7 @@ fn convert(raw: RawScene, ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
         seed: o.seed,
         background: o.background,
         transparency: o.transparency,
+        sample_clamp: o.sample_clamp,
     };
     let c = raw.camera;
     let camera = Camera {

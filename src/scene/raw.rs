@@ -73,6 +73,7 @@ pub(super) struct RawOutput {
     #[serde(deserialize_with = "exact")]
     pub(super) background: [f32; 3],
     pub(super) transparency: Transparency,
+    pub(super) sample_clamp: Option<f32>,
 }
 
 impl Default for RawOutput {
@@ -88,6 +89,7 @@ impl Default for RawOutput {
             seed: 0,
             background: [0.0; 3],
             transparency: Transparency::Sorted,
+            sample_clamp: None,
         }
     }
 }

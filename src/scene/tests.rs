@@ -161,6 +161,7 @@ fn example_reads_every_value_as_written() {
             seed: 0,
             background: [0.0; 3],
             transparency: Transparency::Sorted,
+            sample_clamp: None,
         }
     );
     assert_eq!(
@@ -487,7 +488,7 @@ const BAD: &[(&str, &str)] = &[
     // Unknown keys, in tables, arrays of tables, inline tables, at the top.
     (
         "[output]\nwidth = 640\ncolour = \"rgba8\"\n",
-        "scenes/a.toml:3:1: output.colour: unknown key (expected one of width, height, color, depth, samples, pattern, antialias, seed, background, transparency)",
+        "scenes/a.toml:3:1: output.colour: unknown key (expected one of width, height, color, depth, samples, pattern, antialias, seed, background, transparency, sample_clamp)",
     ),
     ("[outptu]\n", "scenes/a.toml:1:2: outptu: unknown key (expected one of output, camera, ambient, lights, environment, fog, textures, materials, objects, overlays, filter, composite)"),
     (

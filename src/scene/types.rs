@@ -254,6 +254,9 @@ pub struct Output {
     /// Translucent draws sorted back to front (exact "alpha" blending) or McGuire and
     /// Bavoil's weighted blended order-independent approximation; sorted.
     pub transparency: Transparency,
+    /// Each sample's colour clamped to at most this (per channel) before it is accumulated:
+    /// biased, but no lone sample that sees the sun speckles a silhouette; absent: off. > 0.
+    pub sample_clamp: Option<f32>,
 }
 
 /// `[camera]`.

@@ -231,6 +231,14 @@ fn output(c: &Check, scene: &Scene) -> R {
         return Err(c.err("output.samples", "must be >= 1, got 0"));
     }
     c.color("output.background", &o.background)?;
+    if let Some(m) = o.sample_clamp {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(c.err(
+                "output.sample_clamp",
+                format!("must be a finite number > 0, got {}", num(m)),
+            ));
+        }
+    }
     Ok(())
 }
 
