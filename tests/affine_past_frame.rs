@@ -166,7 +166,9 @@ fn model(v: &View, subdivide: u32) -> Model {
                     continue; // a shared edge: the same value from either side
                 }
                 let uv = [0, 1].map(|d| {
-                    wa * mesh.uvs[a][d] as f64 + wb * mesh.uvs[b][d] as f64 + wc * mesh.uvs[c][d] as f64
+                    wa * mesh.uvs[a][d] as f64
+                        + wb * mesh.uvs[b][d] as f64
+                        + wc * mesh.uvs[c][d] as f64
                 });
                 let p = [0, 1, 2].map(|d| {
                     wa * mesh.positions[a][d] as f64
@@ -186,7 +188,10 @@ fn model(v: &View, subdivide: u32) -> Model {
             }
         }
     }
-    assert!(reach > 1.5, "the floor reaches NDC {reach:.2}: past the frame");
+    assert!(
+        reach > 1.5,
+        "the floor reaches NDC {reach:.2}: past the frame"
+    );
     out
 }
 
@@ -288,6 +293,8 @@ fn the_grazing_model_tells_affine_from_perspective() {
             .fold(0.0, f64::max)
     };
     let (a1, a4) = (apart(1), apart(4));
-    eprintln!("grazing: affine vs perspective planar (s, t) up to {a1:.3} (n = 1), {a4:.3} (n = 4)");
+    eprintln!(
+        "grazing: affine vs perspective planar (s, t) up to {a1:.3} (n = 1), {a4:.3} (n = 4)"
+    );
     assert!(a1 > 0.05 && a4 < a1, "{a1} {a4}");
 }

@@ -17,7 +17,11 @@ fn scene(name: &str, sets: &[&str]) -> specula::scene::Scene {
 /// How many pixels have alpha other than 1, and the smallest alpha.
 fn holes(img: &Rgba32f) -> (usize, f32) {
     let n = img.pixels.iter().filter(|p| p[3] != 1.0).count();
-    let min = img.pixels.iter().map(|p| p[3]).fold(f32::INFINITY, f32::min);
+    let min = img
+        .pixels
+        .iter()
+        .map(|p| p[3])
+        .fold(f32::INFINITY, f32::min);
     (n, min)
 }
 
@@ -87,7 +91,10 @@ material = "b"
         // The old blend (colour factors on alpha) left 0.45^2 + 0.55 = 0.7525 (and less where
         // both layers lie) at the centre for "alpha": check the centre was drawn at all.
         let c = img.pixels[(16 * 32 + 16) as usize];
-        assert!(c[0] != 0.2 || c[2] != 0.3, "{blend}: nothing drawn at the centre: {c:?}");
+        assert!(
+            c[0] != 0.2 || c[2] != 0.3,
+            "{blend}: nothing drawn at the centre: {c:?}"
+        );
     }
 }
 
@@ -140,7 +147,10 @@ fn helmet_lenses_alpha_is_coverage() {
     ] {
         let mut all: Vec<&str> = SMALL.to_vec();
         all.extend_from_slice(sets);
-        check_rendered(&format!("helmet.toml {sets:?}"), &scene("helmet.toml", &all));
+        check_rendered(
+            &format!("helmet.toml {sets:?}"),
+            &scene("helmet.toml", &all),
+        );
     }
 }
 

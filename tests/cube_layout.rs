@@ -66,7 +66,13 @@ fn face(strip: &Rgba32f, k: u32) -> Rgba32f {
 
 /// `faces` placed at (column, row) in face units of a `cols` x `rows` canvas; face 5 turned
 /// 180 degrees where `turn_last`.
-fn assemble(faces: &[Rgba32f], at: &[(u32, u32)], cols: u32, rows: u32, turn_last: bool) -> Rgba32f {
+fn assemble(
+    faces: &[Rgba32f],
+    at: &[(u32, u32)],
+    cols: u32,
+    rows: u32,
+    turn_last: bool,
+) -> Rgba32f {
     let n = faces[0].width;
     let (w, h) = (cols * n, rows * n);
     let mut img = Rgba32f {
@@ -113,14 +119,35 @@ fn ryfjallet_strip_and_crosses_render_as_its_six_faces() {
         files.join(", ")
     ))));
     let layouts = [
-        ("strip 6:1", assemble(&faces, &(0..6).map(|k| (k, 0)).collect::<Vec<_>>(), 6, 1, false)),
+        (
+            "strip 6:1",
+            assemble(
+                &faces,
+                &(0..6).map(|k| (k, 0)).collect::<Vec<_>>(),
+                6,
+                1,
+                false,
+            ),
+        ),
         (
             "cross 4:3",
-            assemble(&faces, &[(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)], 4, 3, false),
+            assemble(
+                &faces,
+                &[(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)],
+                4,
+                3,
+                false,
+            ),
         ),
         (
             "cross 3:4",
-            assemble(&faces, &[(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)], 3, 4, true),
+            assemble(
+                &faces,
+                &[(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)],
+                3,
+                4,
+                true,
+            ),
         ),
     ];
     let mut sources = vec![("strip 1:6 (the file)".to_string(), strip_path.clone())];
@@ -141,7 +168,10 @@ fn ryfjallet_strip_and_crosses_render_as_its_six_faces() {
     let env = format!("cube = \"{}\"\ncube_layout = \"openexr\"", p(&strip_path));
     let seams = flip(&six, &render(&scene_from_str(&scene(&env))));
     eprintln!("strip 1:6, openexr: mean FLIP {seams:.5}");
-    assert!(seams > 0.05, "OpenEXR's orientation should not match: {seams}");
+    assert!(
+        seams > 0.05,
+        "OpenEXR's orientation should not match: {seams}"
+    );
 }
 
 #[test]
@@ -153,15 +183,51 @@ fn cube_faces_cut_each_layout_exactly() {
             width: n,
             height: n,
             pixels: (0..n * n)
-                .map(|i| [k as f32 / 8.0, (i % n) as f32 / 8.0, (i / n) as f32 / 8.0, 1.0])
+                .map(|i| {
+                    [
+                        k as f32 / 8.0,
+                        (i % n) as f32 / 8.0,
+                        (i / n) as f32 / 8.0,
+                        1.0,
+                    ]
+                })
                 .collect(),
         })
         .collect();
-    let strip16 = assemble(&faces, &(0..6).map(|k| (0, k)).collect::<Vec<_>>(), 1, 6, false);
-    let strip61 = assemble(&faces, &(0..6).map(|k| (k, 0)).collect::<Vec<_>>(), 6, 1, false);
-    let hcross = assemble(&faces, &[(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)], 4, 3, false);
-    let vcross = assemble(&faces, &[(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)], 3, 4, true);
-    for (name, img) in [("1:6", strip16), ("6:1", strip61), ("4:3", hcross), ("3:4", vcross)] {
+    let strip16 = assemble(
+        &faces,
+        &(0..6).map(|k| (0, k)).collect::<Vec<_>>(),
+        1,
+        6,
+        false,
+    );
+    let strip61 = assemble(
+        &faces,
+        &(0..6).map(|k| (k, 0)).collect::<Vec<_>>(),
+        6,
+        1,
+        false,
+    );
+    let hcross = assemble(
+        &faces,
+        &[(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)],
+        4,
+        3,
+        false,
+    );
+    let vcross = assemble(
+        &faces,
+        &[(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)],
+        3,
+        4,
+        true,
+    );
+    for (name, img) in [
+        ("1:6", strip16),
+        ("6:1", strip61),
+        ("4:3", hcross),
+        ("3:4", vcross),
+    ] {
         let got = specula::envmap::cube_faces(&img, specula::scene::CubeLayout::OpenGl).unwrap();
         assert_eq!(got, faces, "{name}");
     }
@@ -185,7 +251,10 @@ fn png_cube_without_a_layout_is_one_line_naming_the_key() {
     image_io::save(&strip, &img).unwrap();
     let dir = out_dir("cube_layout");
     for (env, want) in [
-        (format!("cube = \"{}\"", p(&strip)), "environment.cube_layout"),
+        (
+            format!("cube = \"{}\"", p(&strip)),
+            "environment.cube_layout",
+        ),
         (
             format!("cube = \"{}\"\ncube_layout = \"gl\"", p(&strip)),
             "environment.cube_layout",
@@ -213,6 +282,9 @@ fn png_cube_without_a_layout_is_one_line_naming_the_key() {
     );
     assert_eq!(code, 2, "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(err.contains("plain-strip.png") && err.contains("cube_layout"), "{err}");
+    assert!(
+        err.contains("plain-strip.png") && err.contains("cube_layout"),
+        "{err}"
+    );
     assert!(!o.exists());
 }

@@ -62,7 +62,11 @@ fn disc(scene: &specula::scene::Scene, within: f64) -> Vec<(u32, u32)> {
             }
         }
     }
-    assert!(out.len() > 100, "the silhouette is in view: {} pixels", out.len());
+    assert!(
+        out.len() > 100,
+        "the silhouette is in view: {} pixels",
+        out.len()
+    );
     out
 }
 
@@ -86,7 +90,10 @@ fn lone_pixels(img: &Rgba32f, band: &[(u32, u32)]) -> Vec<(u32, u32, f64)> {
 
 fn report(what: &str, lone: &[(u32, u32, f64)]) {
     let worst = lone.iter().map(|l| l.2).fold(0.0, f64::max);
-    eprintln!("{what}: {} lone bright pixel(s), worst +{worst:.3}", lone.len());
+    eprintln!(
+        "{what}: {} lone bright pixel(s), worst +{worst:.3}",
+        lone.len()
+    );
 }
 
 /// The largest channel over the pixels whose ray passes 3 pixels or more inside the ball.
@@ -119,7 +126,10 @@ fn helmet_mirror_ball_is_clamped_only_when_asked_and_its_silhouette_has_no_lone_
     // sample (so no mean of samples) is.
     assert!(max_off > 1.0, "the default is unclamped: {max_off}");
     assert!(max_on <= 1.0, "each sample clamped to 1: {max_on}");
-    assert!(lone_on.is_empty(), "lone bright pixels with the clamp: {lone_on:?}");
+    assert!(
+        lone_on.is_empty(),
+        "lone bright pixels with the clamp: {lone_on:?}"
+    );
 }
 
 #[test]
@@ -153,7 +163,11 @@ material = "bright"
     assert_eq!(&centre[..3], &[0.5, 0.25, 0.5], "{centre:?}");
     let img = render(&scene_from_str(&toml("")));
     let centre = img.pixels[(8 * 16 + 8) as usize];
-    assert_eq!(&centre[..3], &[3.0, 0.25, 3.0], "off by default: {centre:?}");
+    assert_eq!(
+        &centre[..3],
+        &[3.0, 0.25, 3.0],
+        "off by default: {centre:?}"
+    );
     let dir = out_dir("sample_clamp");
     for bad in ["0", "-1.0", "nan", "inf", "\"high\""] {
         let path = dir.join("bad.toml");
@@ -163,7 +177,10 @@ material = "bright"
         let (code, _, err) = specula(&["render", path_str(&path), "-o", path_str(&o)], &[]);
         assert_eq!(code, 2, "{bad}: {err}");
         assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
-        assert!(err.contains("output.sample_clamp") && err.contains("bad.toml"), "{err}");
+        assert!(
+            err.contains("output.sample_clamp") && err.contains("bad.toml"),
+            "{err}"
+        );
         assert!(!o.exists());
     }
 }

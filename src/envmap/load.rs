@@ -127,7 +127,11 @@ pub fn cube_faces(img: &Rgba32f, layout: CubeLayout) -> Result<Vec<Rgba32f>, Str
             let mut pixels = Vec::with_capacity((n * n) as usize);
             for j in 0..n {
                 for i in 0..n {
-                    let (x, y) = if turned { (n - 1 - i, n - 1 - j) } else { (i, j) };
+                    let (x, y) = if turned {
+                        (n - 1 - i, n - 1 - j)
+                    } else {
+                        (i, j)
+                    };
                     pixels.push(img.pixels[((fy * n + y) * w + fx * n + x) as usize]);
                 }
             }

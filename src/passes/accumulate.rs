@@ -25,7 +25,8 @@ use std::rc::Rc;
 
 pub use crate::features::{can_blend, ACCUM_FORMAT};
 
-const ADD: BlendState = BlendState::same(vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD);
+const ADD: BlendState =
+    BlendState::same(vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD);
 
 /// Begin rendering to `target` alone, loading it, or clearing it to `clear`.
 pub(crate) fn begin_color(ctx: &RecordCtx, target: ImageId, clear: Option<[f32; 4]>) -> Result<()> {
@@ -113,7 +114,11 @@ impl AccumOpPass {
             AccumOp::Load { .. } => (Some(scaled_pipeline(gpu, format, None)?), None),
             AccumOp::Multiply { .. } => {
                 // dst * src, src = the scale.
-                let mult = BlendState::same(vk::BlendFactor::ZERO, vk::BlendFactor::SRC_COLOR, vk::BlendOp::ADD);
+                let mult = BlendState::same(
+                    vk::BlendFactor::ZERO,
+                    vk::BlendFactor::SRC_COLOR,
+                    vk::BlendOp::ADD,
+                );
                 (
                     None,
                     Some(constant_pipeline(gpu, format, None, Some(mult))?),

@@ -24,7 +24,11 @@ pub const REVEALAGE_FORMAT: vk::Format = vk::Format::R16_SFLOAT;
 /// The two targets' blends, in attachment order.
 pub const BLENDS: [BlendState; 2] = [
     BlendState::same(vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD),
-    BlendState::same(vk::BlendFactor::ZERO, vk::BlendFactor::ONE_MINUS_SRC_COLOR, vk::BlendOp::ADD),
+    BlendState::same(
+        vk::BlendFactor::ZERO,
+        vk::BlendFactor::ONE_MINUS_SRC_COLOR,
+        vk::BlendOp::ADD,
+    ),
 ];
 
 /// What the accumulation targets are cleared to: nothing added, everything revealed.

@@ -640,7 +640,11 @@ fn bind_if_new(ctx: &RecordCtx, bound: &mut vk::Pipeline, p: vk::Pipeline) {
 
 /// ONE + ONE: a sample added into the accumulation image; None (overwrite) with `pingpong`.
 fn additive(pingpong: bool) -> Option<BlendState> {
-    (!pingpong).then_some(BlendState::same(vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD))
+    (!pingpong).then_some(BlendState::same(
+        vk::BlendFactor::ONE,
+        vk::BlendFactor::ONE,
+        vk::BlendOp::ADD,
+    ))
 }
 
 /// Begin rendering `extent` into `color` and `depth`, with the shading passes' y-flipped

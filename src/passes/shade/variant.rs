@@ -259,6 +259,14 @@ impl ShadeVariant {
     }
 }
 
+/// `SPECULA_NATIVE_NOPERSPECTIVE=1`: affine varyings as the driver's own `noperspective`
+/// (wrong on lavapipe past the frame; README "Interpolation"), for comparison only. By default
+/// they are emulated: a * w and w perspective-correct, divided per fragment.
+pub fn native_affine() -> bool {
+    static NATIVE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *NATIVE.get_or_init(|| std::env::var("SPECULA_NATIVE_NOPERSPECTIVE").is_ok_and(|v| v == "1"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -283,12 +291,4 @@ mod tests {
         let (b, _) = v.modules().unwrap();
         assert!(Arc::ptr_eq(&a, &b));
     }
-}
-
-/// `SPECULA_NATIVE_NOPERSPECTIVE=1`: affine varyings as the driver's own `noperspective`
-/// (wrong on lavapipe past the frame; README "Interpolation"), for comparison only. By default
-/// they are emulated: a * w and w perspective-correct, divided per fragment.
-pub fn native_affine() -> bool {
-    static NATIVE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *NATIVE.get_or_init(|| std::env::var("SPECULA_NATIVE_NOPERSPECTIVE").is_ok_and(|v| v == "1"))
 }
