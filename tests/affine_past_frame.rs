@@ -6,8 +6,9 @@
 //! screen-space barycentrics in the projected triangle, the varying interpolated with them,
 //! the mapping applied in f64.
 //!
-//! On lavapipe (Mesa 22.3.6) the driver's own `noperspective` fails this
-//! (`SPECULA_NATIVE_NOPERSPECTIVE=1` selects it; README "Interpolation").
+//! On lavapipe (Mesa 22.3.6) the driver's own `noperspective` fails this (off by 0.20 straight
+//! down, NaN at the grazing view): `SPECULA_NATIVE_NOPERSPECTIVE=1` selects it
+//! (docs/scene-format.md, materials[].interpolation).
 
 mod common;
 use common::*;
@@ -222,8 +223,8 @@ fn mapping_st(mapping: &str, uv: [f64; 2], p: [f64; 3]) -> Option<([f64; 2], [bo
 
 /// (max, RMS) of |GPU - model| over the compared pixels, and the largest |affine - perspective|
 /// of the model there (how far the two interpolations are apart on this view).
-fn compare(img: &Rgba32f, m: &Model, mapping: &str) -> (f64, f64, f64, usize) {
-    let (mut max, mut sum, mut n, mut apart) = (0f64, 0f64, 0usize, 0f64);
+fn compare(img: &Rgba32f, m: &Model, mapping: &str) -> (f64, f64, f64, usize, usize) {
+    let (mut max, mut sum, mut n, mut apart, mut nan) = (0f64, 0f64, 0usize, 0f64, 0usize);
     for (k, (px, r)) in img.pixels.iter().zip(m).enumerate() {
         let (uv, p, pp) = r.unwrap_or_else(|| panic!("pixel {k}: the floor covers the frame"));
         assert_eq!(px[3], 3.0, "pixel {k}: the (s, t) output covers the frame");
@@ -241,6 +242,7 @@ fn compare(img: &Rgba32f, m: &Model, mapping: &str) -> (f64, f64, f64, usize) {
             if use_[c] {
                 let d = (px[c] as f64 - st[c]).abs();
                 // NaN (which the driver's noperspective gives here) counts as infinitely wrong.
+                nan += usize::from(d.is_nan());
                 let d = if d.is_nan() { f64::INFINITY } else { d };
                 max = max.max(d);
                 sum += d * d;
@@ -249,7 +251,7 @@ fn compare(img: &Rgba32f, m: &Model, mapping: &str) -> (f64, f64, f64, usize) {
         }
     }
     assert!(n > (W * H) as usize / 8, "{mapping}: {n} values compared");
-    (max, (sum / n as f64).sqrt(), apart, n)
+    (max, (sum / n as f64).sqrt(), apart, n, nan)
 }
 
 fn check(name: &str, v: &View, levels: &[u32], tolerance: f64) -> Vec<String> {
@@ -258,10 +260,10 @@ fn check(name: &str, v: &View, levels: &[u32], tolerance: f64) -> Vec<String> {
         let m = model(v, n);
         for mapping in ["uv", "planar", "cylindrical", "spherical", "box"] {
             let img = render_st(&scene_toml(v, mapping, n));
-            let (max, rms, apart, count) = compare(&img, &m, mapping);
+            let (max, rms, apart, count, nan) = compare(&img, &m, mapping);
             eprintln!(
                 "{name} subdivide {n:2} {mapping:11}: max {max:.2e} RMS {rms:.2e} over {count} \
-                 values (affine vs perspective model: {apart:.3})"
+                 values, {nan} NaN (affine vs perspective model: {apart:.3})"
             );
             if max > tolerance {
                 failures.push(format!(

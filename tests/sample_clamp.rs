@@ -3,7 +3,7 @@
 //! beach sky's sun (brighter than 1) by default and no more than the clamp with it; with it on
 //! no pixel of the ball's silhouette is brighter than each of its four neighbours by more than
 //! `LONE` (the issue reported lone pixels +0.3 to +0.9 above theirs; this build measures
-//! +0.112 at most with the clamp off as on: README "HDR silhouettes").
+//! +0.112 at most with the clamp off as on: docs/scene-format.md, output.sample_clamp).
 
 mod common;
 use common::*;

@@ -22,7 +22,7 @@ layout(location = 2) VARYING vec2 v_uv;
 // Affine (screen-space linear) varyings: a * w and w, interpolated perspective-correct and
 // divided per fragment, which is exactly screen-space interpolation of a; `noperspective` itself
 // (NATIVE_AFFINE = 1, SPECULA_NATIVE_NOPERSPECTIVE=1) is wrong on lavapipe once a triangle
-// reaches well past the frame (README "Interpolation").
+// reaches well past the frame (docs/scene-format.md, materials[].interpolation).
 #if NEEDS_UV && (AFFINE == 1 || SHOW_UV == 1) && NATIVE_AFFINE == 1
 layout(location = 3) noperspective VARYING vec2 v_uv_affine;
 #elif NEEDS_UV && (AFFINE == 1 || SHOW_UV == 1)

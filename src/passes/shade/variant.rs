@@ -260,8 +260,9 @@ impl ShadeVariant {
 }
 
 /// `SPECULA_NATIVE_NOPERSPECTIVE=1`: affine varyings as the driver's own `noperspective`
-/// (wrong on lavapipe past the frame; README "Interpolation"), for comparison only. By default
-/// they are emulated: a * w and w perspective-correct, divided per fragment.
+/// (wrong on lavapipe past the frame: docs/scene-format.md, materials[].interpolation), for
+/// comparison only. By default they are emulated: a * w and w perspective-correct, divided
+/// per fragment.
 pub fn native_affine() -> bool {
     static NATIVE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *NATIVE.get_or_init(|| std::env::var("SPECULA_NATIVE_NOPERSPECTIVE").is_ok_and(|v| v == "1"))
