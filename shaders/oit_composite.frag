@@ -15,13 +15,17 @@ layout(location = 0) out vec4 out_color;
 
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
-    vec4 acc = texelFetch(sampler2D(accum_texture, point_sampler), p, 0);
     float r = texelFetch(sampler2D(revealage_texture, point_sampler), p, 0).r;
     if (mode.alpha != 0u) {
-        // Coverage only (the pipeline writes A alone): nothing translucent, 1 - r = 0, A kept.
+        // Coverage only (the pipeline writes A alone). Nothing translucent here: r = 1, and
+        // 1 * 0 + 1 * Ad would keep A exactly; skip the blend.
+        if (r == 1.0) {
+            discard;
+        }
         out_color = vec4(0.0, 0.0, 0.0, 1.0 - r);
         return;
     }
+    vec4 acc = texelFetch(sampler2D(accum_texture, point_sampler), p, 0);
     // Half floats overflow past 65504: keep the average finite (the paper's guard).
     if (isinf(max(max(abs(acc.r), abs(acc.g)), max(abs(acc.b), abs(acc.a))))) {
         acc.rgb = vec3(acc.a);

@@ -21,6 +21,12 @@ pub const ACCUM_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 /// Half float rather than the paper's R8: a product of many (1 - a) keeps its precision.
 pub const REVEALAGE_FORMAT: vk::Format = vk::Format::R16_SFLOAT;
 
+/// 0 * src + 1 * dst: the destination kept, exactly (the sources are finite). The composite
+/// blends all four components this way rather than masking some: a partial write mask costs
+/// llvmpipe about twice the pass.
+const KEEP: (vk::BlendFactor, vk::BlendFactor, vk::BlendOp) =
+    (vk::BlendFactor::ZERO, vk::BlendFactor::ONE, vk::BlendOp::ADD);
+
 /// The two targets' blends, in attachment order.
 pub const BLENDS: [BlendState; 2] = [
     BlendState::same(vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD),
@@ -132,7 +138,7 @@ impl CompositePass {
             vk::BlendFactor::SRC_ALPHA,
             vk::BlendOp::ADD,
         );
-        over.mask = BlendState::RGB;
+        over.alpha = Some(KEEP);
         let pipe = FullscreenPipeline::with_sources(
             gpu,
             "oit composite",
@@ -153,7 +159,7 @@ impl CompositePass {
                 vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
                 vk::BlendOp::ADD,
             )),
-            mask: vk::ColorComponentFlags::A,
+            mask: vk::ColorComponentFlags::RGBA,
         };
         let alpha = gpu.create_graphics_pipeline(&GraphicsDesc {
             name: "oit composite alpha",
