@@ -235,7 +235,7 @@ fn blend_factor(f: scene::BlendFactor) -> vk::BlendFactor {
 /// The scene's blending equation as the pipeline's. Output alpha is coverage: `"alpha"`
 /// composites alpha with "over" (ONE, ONE_MINUS_SRC_ALPHA: a + (1 - a) Ad), `"additive"` and
 /// `"multiply"` (and a table spelling their factors) add no coverage and keep the stored
-/// alpha (R, G and B written); any other table blends alpha with its own factors, as colour.
+/// alpha; any other table blends alpha with its own factors, as colour.
 pub fn blend_state(b: &scene::Blend) -> crate::vk::pipeline::BlendState {
     use crate::vk::pipeline::BlendState;
     use scene::BlendOp as O;
@@ -257,7 +257,13 @@ pub fn blend_state(b: &scene::Blend) -> crate::vk::pipeline::BlendState {
             vk::BlendOp::ADD,
         ));
     } else if *b == scene::Blend::ADDITIVE || *b == scene::Blend::MULTIPLY {
-        state.mask = BlendState::RGB;
+        // 0 * a + 1 * Ad: the stored alpha kept exactly (blended, not masked: a partial write
+        // mask costs llvmpipe about twice the draw).
+        state.alpha = Some((
+            vk::BlendFactor::ZERO,
+            vk::BlendFactor::ONE,
+            vk::BlendOp::ADD,
+        ));
     }
     state
 }

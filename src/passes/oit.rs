@@ -24,8 +24,11 @@ pub const REVEALAGE_FORMAT: vk::Format = vk::Format::R16_SFLOAT;
 /// 0 * src + 1 * dst: the destination kept, exactly (the sources are finite). The composite
 /// blends all four components this way rather than masking some: a partial write mask costs
 /// llvmpipe about twice the pass.
-const KEEP: (vk::BlendFactor, vk::BlendFactor, vk::BlendOp) =
-    (vk::BlendFactor::ZERO, vk::BlendFactor::ONE, vk::BlendOp::ADD);
+const KEEP: (vk::BlendFactor, vk::BlendFactor, vk::BlendOp) = (
+    vk::BlendFactor::ZERO,
+    vk::BlendFactor::ONE,
+    vk::BlendOp::ADD,
+);
 
 /// The two targets' blends, in attachment order.
 pub const BLENDS: [BlendState; 2] = [
