@@ -101,6 +101,12 @@ pub fn frame_uniforms(scene: &Scene, view: &View) -> Result<FrameUniforms> {
     }
     u.counts[0] = scene.lights.len() as u32;
     u.counts[1] = u32::from(view.mirrored);
+    // output.sample_clamp, as f32 bits (0: off): the view's own samples only, not a mirror's
+    // cube faces (their reflection is clamped where the view shades it).
+    u.counts[3] = match scene.output.sample_clamp {
+        Some(m) if !view.mirrored => m.to_bits(),
+        _ => 0,
+    };
     if let Some(f) = &scene.fog {
         let mode = match f.mode {
             scene::FogMode::Linear => 1.0,
@@ -226,20 +232,40 @@ fn blend_factor(f: scene::BlendFactor) -> vk::BlendFactor {
     }
 }
 
-/// The scene's blending equation as the pipeline's (colour and alpha alike).
+/// The scene's blending equation as the pipeline's. Output alpha is coverage: `"alpha"`
+/// composites alpha with "over" (ONE, ONE_MINUS_SRC_ALPHA: a + (1 - a) Ad), `"additive"` and
+/// `"multiply"` (and a table spelling their factors) add no coverage and keep the stored
+/// alpha; any other table blends alpha with its own factors, as colour.
 pub fn blend_state(b: &scene::Blend) -> crate::vk::pipeline::BlendState {
+    use crate::vk::pipeline::BlendState;
     use scene::BlendOp as O;
-    crate::vk::pipeline::BlendState {
-        src: blend_factor(b.src),
-        dst: blend_factor(b.dst),
-        op: match b.op {
+    let mut state = BlendState::same(
+        blend_factor(b.src),
+        blend_factor(b.dst),
+        match b.op {
             O::Add => vk::BlendOp::ADD,
             O::Subtract => vk::BlendOp::SUBTRACT,
             O::ReverseSubtract => vk::BlendOp::REVERSE_SUBTRACT,
             O::Min => vk::BlendOp::MIN,
             O::Max => vk::BlendOp::MAX,
         },
+    );
+    if *b == scene::Blend::ALPHA {
+        state.alpha = Some((
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+            vk::BlendOp::ADD,
+        ));
+    } else if *b == scene::Blend::ADDITIVE || *b == scene::Blend::MULTIPLY {
+        // 0 * a + 1 * Ad: the stored alpha kept exactly (blended, not masked: a partial write
+        // mask costs llvmpipe about twice the draw).
+        state.alpha = Some((
+            vk::BlendFactor::ZERO,
+            vk::BlendFactor::ONE,
+            vk::BlendOp::ADD,
+        ));
     }
+    state
 }
 
 /// The colour target's format for `output.color`.

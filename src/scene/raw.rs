@@ -73,6 +73,7 @@ pub(super) struct RawOutput {
     #[serde(deserialize_with = "exact")]
     pub(super) background: [f32; 3],
     pub(super) transparency: Transparency,
+    pub(super) sample_clamp: Option<f32>,
 }
 
 impl Default for RawOutput {
@@ -88,6 +89,7 @@ impl Default for RawOutput {
             seed: 0,
             background: [0.0; 3],
             transparency: Transparency::Sorted,
+            sample_clamp: None,
         }
     }
 }
@@ -171,6 +173,7 @@ pub const DEFAULT_LIGHT_DIRECTION: [f32; 3] = [-0.3, -1.0, -0.2];
 #[serde(deny_unknown_fields, default)]
 pub(super) struct RawEnvironment {
     pub(super) cube: Option<CubeValue>,
+    pub(super) cube_layout: Option<CubeLayout>,
     pub(super) equirect: Option<String>,
     pub(super) sphere: Option<String>,
     #[serde(deserialize_with = "exact_opt")]
@@ -216,6 +219,7 @@ impl Default for RawEnvironment {
     fn default() -> Self {
         RawEnvironment {
             cube: None,
+            cube_layout: None,
             equirect: None,
             sphere: None,
             color: None,
