@@ -3,7 +3,7 @@
 //! something opaque (here the opaque background) lies behind, the output's alpha is 1: in the
 //! image read back, the PNG and the EXR, sorted and weighted, with and without accumulation.
 
-mod common;
+use crate::common;
 use common::*;
 use specula::image_io::{self, Rgba32f};
 

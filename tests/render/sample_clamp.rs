@@ -5,7 +5,7 @@
 //! `LONE` (the issue reported lone pixels +0.3 to +0.9 above theirs; this build measures
 //! +0.112 at most with the clamp off as on: docs/scene-format.md, output.sample_clamp).
 
-mod common;
+use crate::common;
 use common::*;
 use glam::DVec3;
 use specula::image_io::Rgba32f;

@@ -4,7 +4,7 @@
 //! files by this test, and so do the 6:1 strip and the two crosses made from those faces; read
 //! in OpenEXR's orientation it has seams. A PNG cube without the key is refused in one line.
 
-mod common;
+use crate::common;
 use common::*;
 use specula::image_io::{self, Rgba32f};
 use std::path::{Path, PathBuf};

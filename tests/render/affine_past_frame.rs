@@ -10,7 +10,7 @@
 //! down, NaN at the grazing view): `SPECULA_NATIVE_NOPERSPECTIVE=1` selects it
 //! (docs/scene-format.md, materials[].interpolation).
 
-mod common;
+use crate::common;
 use common::*;
 use glam::{DMat4, DVec3, DVec4};
 use specula::image_io::Rgba32f;
