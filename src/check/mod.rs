@@ -682,7 +682,12 @@ pub fn case_scene(suite: &Suite, case: &Case) -> Result<Scene> {
         .iter()
         .map(|s| crate::scene::Override {
             spec: s.replace("{data}", &data),
-            origin: format!("{}: case {}: set {}", suite.path.display(), case.name, s.trim()),
+            origin: format!(
+                "{}: case {}: set {}",
+                suite.path.display(),
+                case.name,
+                s.trim()
+            ),
         })
         .collect();
     Ok(crate::scene::load_with(&case.scene, &sets)?)

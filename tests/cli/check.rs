@@ -970,3 +970,44 @@ fn a_signal_to_check_ends_its_cases() {
         assert!(!left, "signal {sig}: case {child} outlived check");
     }
 }
+
+/// A glTF file is a case's scene like a scene file, with or without `set`: the case's
+/// overrides go through the scene loader's one override path (a `set` once made `check` read
+/// the binary file as scene text: "not UTF-8").
+#[test]
+fn a_gltf_case_with_set_renders_and_blesses() {
+    let Some(data) = data_dir() else { return };
+    let model = data.join("gltf-samples-via-assimp/BoxTextured-glTF-Binary/BoxTextured.glb");
+    if !model.is_file() {
+        eprintln!("skipped: {} not found", model.display());
+        return;
+    }
+    let dir = fresh("gltf-case");
+    let suite = dir.join("suite.toml");
+    let report = dir.join("report");
+    write(
+        &suite,
+        &format!(
+            "[[case]]\nname = \"box\"\nscene = {:?}\nset = [\"output.width=48\", \"output.height=32\"]\n\
+             [[case]]\nname = \"box-plain\"\nscene = {:?}\n",
+            path_str(&model),
+            path_str(&model)
+        ),
+    );
+    let (code, out, err) = check(
+        &[path_str(&suite), "--bless", "--report", path_str(&report)],
+        &[],
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    let golden = image_io::load_linear(&dir.join("golden/box.png")).unwrap();
+    assert_eq!(
+        (golden.width, golden.height),
+        (48, 32),
+        "the case's set sized it"
+    );
+    let (code, out, err) = check(&[path_str(&suite), "--report", path_str(&report)], &[]);
+    assert_eq!(code, 0, "{out}{err}");
+    let r = results(&report);
+    assert_eq!(outcome(&r, "box").0, "pass", "{r}");
+    assert_eq!(outcome(&r, "box-plain").0, "pass", "{r}");
+}

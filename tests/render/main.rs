@@ -1,6 +1,4 @@
 //! Integration tests: render (one binary, one module per feature, so the library links once).
-#[path = "../common/mod.rs"]
-mod common;
 mod accum;
 mod accum_scenes;
 mod accum_translucent;
@@ -8,6 +6,8 @@ mod accum_uses;
 mod affine_past_frame;
 mod alpha_coverage;
 mod bump_ramp;
+#[path = "../common/mod.rs"]
+mod common;
 mod compositing;
 mod convergence_scenes;
 mod cube_layout;
