@@ -21,6 +21,9 @@ pub struct Assets {
     pub gltf: Vec<GltfDraw>,
     /// The `[environment]` map, when the scene has one.
     pub environment: Option<crate::envmap::EnvAsset>,
+    /// glTF primitives whose tangents MikkTSpace generated (only those drawn with a material
+    /// that reads tangents; `GltfModel::generated_tangents`).
+    pub generated_tangents: usize,
 }
 
 /// One glTF primitive to draw: its mesh (node transforms baked) and base colour.
@@ -45,6 +48,10 @@ pub struct GltfDraw {
     pub material: scene::GltfMaterial,
 }
 
+/// The tangent a vertex of a mesh without tangents carries (never read: module docs of
+/// `passes::shade::variant`, `ShadeVariant::attributes`).
+pub const UNUSED_TANGENT: [f32; 4] = [1.0, 0.0, 0.0, 1.0];
+
 pub struct MeshData {
     pub vertices: Vec<Vertex>,
     pub indices: Vec<u32>,
@@ -52,12 +59,15 @@ pub struct MeshData {
 
 impl MeshData {
     pub fn from_mesh(m: &scene::Mesh) -> Self {
+        // A mesh without tangents (nothing it is drawn with reads them: only the NORMAL_MAP
+        // shading variant binds location 3) gets a constant in the unchanged vertex layout.
+        let tangent = |i: usize| m.tangents.get(i).copied().unwrap_or(UNUSED_TANGENT);
         let vertices = (0..m.positions.len())
             .map(|i| Vertex {
                 position: m.positions[i],
                 normal: m.normals[i],
                 uv: m.uvs[i],
-                tangent: m.tangents[i],
+                tangent: tangent(i),
             })
             .collect();
         MeshData {
@@ -217,6 +227,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
     }
     let mut meshes = Vec::new();
     let mut gltf = Vec::new();
+    let mut generated_tangents = 0;
     for (i, o) in scene.objects.iter().enumerate() {
         match &o.shape {
             scene::Shape::Builtin(kind) => meshes.push(MeshData::from_mesh(&*subdivided(
@@ -228,6 +239,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                 let model = scene
                     .load_gltf(i)
                     .map_err(|e| crate::InputError(e.to_string()))?;
+                generated_tangents += model.generated_tangents;
                 let first = textures.len();
                 let image = |img: &scene::GltfImage, format| TextureData {
                     width: img.width,
@@ -311,6 +323,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         meshes,
         gltf,
         environment,
+        generated_tangents,
     })
 }
 

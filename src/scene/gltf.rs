@@ -55,6 +55,9 @@ pub struct GltfModel {
     pub skipped_primitives: usize,
     /// Triangles of zero area dropped (module docs).
     pub degenerate_triangles: usize,
+    /// Primitives whose tangents MikkTSpace generated (those whose material reads tangents
+    /// and whose file gives none it can use); the others carry none (`Mesh::tangents` empty).
+    pub generated_tangents: usize,
 }
 
 /// One triangle primitive in the scene's object space (node transforms baked).
@@ -156,7 +159,14 @@ impl Scene {
             panic!("objects[{object}] is not a glTF object");
         };
         let key = format!("objects[{object}].gltf");
-        load_gltf(path).map_err(|e| {
+        // Tangents only where the draw's material reads them (a normal map: the shading's
+        // NORMAL_MAP variant is the only one that reads the tangent attribute).
+        let scene_material = self.objects[object].material.map(|m| &self.materials[m]);
+        let reads = |m: &GltfMaterial| match scene_material {
+            Some(sm) => sm.normal_map.is_some(),
+            None => reads_tangents(m),
+        };
+        load_gltf_with(path, &reads).map_err(|e| {
             let mut err = self.error_at(&key, format!("{}: {}", path.display(), e.message()));
             err.kind = crate::scene::error::ErrorKind::Asset;
             err
@@ -167,8 +177,24 @@ impl Scene {
 /// The largest .gltf or .glb file read (the GLB format's own limit).
 pub const MAX_GLTF_BYTES: u64 = u32::MAX as u64;
 
-/// Load a .gltf or .glb file: see the module docs.
+/// Whether a draw with the file's own material `m` reads tangents: a normal texture on
+/// TEXCOORD_0 (the only set loaded; `assets` binds no other).
+pub fn reads_tangents(m: &GltfMaterial) -> bool {
+    m.normal_texture.as_ref().is_some_and(|n| n.tex_coord == 0)
+}
+
+/// Load a .gltf or .glb file with every attribute (tangents for every primitive): see the
+/// module docs.
 pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
+    load_gltf_with(path, &|_| true)
+}
+
+/// Load a .gltf or .glb file, building tangents only for the primitives whose material
+/// `tangents` says reads them (the others' `Mesh::tangents` is empty).
+pub fn load_gltf_with(
+    path: &Path,
+    tangents: &(dyn Fn(&GltfMaterial) -> bool + Sync),
+) -> Result<GltfModel, GltfError> {
     let invalid = |message: String| GltfError::Invalid {
         path: path.to_path_buf(),
         message,
@@ -235,6 +261,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
         images,
         skipped_primitives: 0,
         degenerate_triangles: 0,
+        generated_tangents: 0,
     };
     match check_tree(&doc).map_err(invalid)? {
         Some(roots) => {
@@ -253,7 +280,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
                     )));
                 }
                 if let Some(mesh) = node.mesh() {
-                    add_mesh(&mesh, world, &buffers, &mut model, path)?;
+                    add_mesh(&mesh, world, &buffers, &mut model, path, tangents)?;
                 }
                 let children: Vec<_> = node.children().collect();
                 stack.extend(children.into_iter().rev().map(|c| (c, world)));
@@ -262,7 +289,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
         // No scene: every mesh, untransformed.
         None => {
             for mesh in doc.meshes() {
-                add_mesh(&mesh, Mat4::IDENTITY, &buffers, &mut model, path)?;
+                add_mesh(&mesh, Mat4::IDENTITY, &buffers, &mut model, path, tangents)?;
             }
         }
     }
@@ -359,6 +386,7 @@ fn add_mesh(
     buffers: &[Vec<u8>],
     model: &mut GltfModel,
     path: &Path,
+    tangents: &(dyn Fn(&GltfMaterial) -> bool + Sync),
 ) -> Result<(), GltfError> {
     for prim in mesh.primitives() {
         let at = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
@@ -368,7 +396,9 @@ fn add_mesh(
             buffers,
             path,
             &at,
+            tangents,
             &mut model.degenerate_triangles,
+            &mut model.generated_tangents,
         )? {
             Some(m) => model.primitives.push(GltfPrimitive {
                 name: mesh.name().map(str::to_string),
@@ -610,7 +640,9 @@ fn load_primitive(
     buffers: &[Vec<u8>],
     path: &Path,
     at: &str,
+    reads_tangents: &(dyn Fn(&GltfMaterial) -> bool + Sync),
     degenerate: &mut usize,
+    generated: &mut usize,
 ) -> Result<Option<(Mesh, GltfMaterial)>, GltfError> {
     use gltf::mesh::Mode;
     let invalid = |message: String| GltfError::Invalid {
@@ -747,8 +779,12 @@ fn load_primitive(
             material.uv_transform_applied = true;
         }
     }
-    if !tangents_valid {
+    if !reads_tangents(&material) {
+        // Nothing reads them: none built (the upload fills a constant), no MikkTSpace.
+        mesh.tangents = Vec::new();
+    } else if !tangents_valid {
         generate_tangents(&mut mesh);
+        *generated += 1;
     }
     Ok(Some((mesh, material)))
 }
