@@ -7,6 +7,7 @@ use crate::vk::pipeline::Vertex;
 use crate::InputError;
 use anyhow::Result;
 use ash::vk;
+use rayon::prelude::*;
 use std::path::Path;
 
 pub use crate::texels::{to_half, TextureData, HALF_MAX};
@@ -74,6 +75,16 @@ impl MeshData {
             vertices,
             indices: m.indices.clone(),
         }
+    }
+
+    /// [`MeshData::from_mesh`] of a mesh no longer needed: its indices move (no copy) and its
+    /// attributes are freed as soon as the vertices are built.
+    pub fn from_owned(mut m: scene::Mesh) -> Self {
+        let indices = std::mem::take(&mut m.indices);
+        let mut d = MeshData::from_mesh(&m);
+        drop(m);
+        d.indices = indices;
+        d
     }
 }
 
@@ -194,9 +205,10 @@ fn load_file(path: &Path, srgb: bool, mipmaps: scene::Mipmaps) -> Result<Texture
 
 pub fn load(scene: &Scene) -> Result<Assets> {
     // An image that does not load names the scene key that named it.
+    // Decoded in parallel; the first failure in the scene's order is the one reported.
     let textures = scene
         .textures
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, t)| {
             load_texture_keyed(t).map_err(|(what, e)| {
@@ -205,9 +217,11 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                     ("path", _) => format!("textures[{i}]"),
                     (what, _) => format!("textures[{i}].{what}"),
                 };
-                scene.error_at(&key, e).into()
+                anyhow::Error::from(scene.error_at(&key, e))
             })
         })
+        .collect::<Vec<Result<_>>>()
+        .into_iter()
         .collect::<Result<Vec<_>>>()?;
     let mut textures = textures;
     // Bump height maps at full precision (TextureData::to_height), unless a material also
@@ -241,23 +255,19 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                     .map_err(|e| crate::InputError(e.to_string()))?;
                 generated_tangents += model.generated_tangents;
                 let first = textures.len();
-                let image = |img: &scene::GltfImage, format| TextureData {
+                let count = model.images.len();
+                let image = |img: &scene::GltfImage, bytes: Vec<u8>, format| TextureData {
                     width: img.width,
                     height: img.height,
                     format,
-                    bytes: img.rgba8.clone(),
+                    bytes,
                     sanitized: 0,
                     mips: Vec::new(),
                 };
-                textures.extend(
-                    model
-                        .images
-                        .iter()
-                        .map(|img| image(img, vk::Format::R8G8B8A8_SRGB)),
-                );
                 // Normal maps hold vectors, not colours: a UNORM copy of each image one uses,
-                // so the sampler does not sRGB-decode it.
-                let mut linear: Vec<Option<usize>> = vec![None; model.images.len()];
+                // so the sampler does not sRGB-decode it; the copies follow the file's images.
+                let mut linear: Vec<Option<usize>> = vec![None; count];
+                let mut copies = Vec::new();
                 for p in &model.primitives {
                     let Some(n) = p
                         .material
@@ -268,10 +278,20 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         continue;
                     };
                     if linear[n.image].is_none() {
-                        linear[n.image] = Some(textures.len());
-                        textures.push(image(&model.images[n.image], vk::Format::R8G8B8A8_UNORM));
+                        linear[n.image] = Some(first + count + copies.len());
+                        let img = &model.images[n.image];
+                        copies.push(image(img, img.rgba8.clone(), vk::Format::R8G8B8A8_UNORM));
                     }
                 }
+                let scene::GltfModel {
+                    primitives, images, ..
+                } = model;
+                // The file's images move in (no copy).
+                textures.extend(images.into_iter().map(|mut img| {
+                    let bytes = std::mem::take(&mut img.rgba8);
+                    image(&img, bytes, vk::Format::R8G8B8A8_SRGB)
+                }));
+                textures.extend(copies);
                 // A texture's sampler as a filter (wrap_s) and its wrap_t.
                 let sampler = |t: Option<&scene::GltfTextureRef>| {
                     let filter = t.map_or_else(scene::Filter::default, |t| scene::Filter {
@@ -287,14 +307,19 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         t.map_or(scene::WrapMode::Repeat, |t| t.sampler.wrap_t),
                     )
                 };
-                for p in &model.primitives {
+                // The model's meshes become upload data one at a time, each freed once built.
+                for p in primitives {
                     let t = p.material.base_color_texture.as_ref();
                     let (filter, wrap_t) = sampler(t);
                     let (normal_filter, normal_wrap_t) =
                         sampler(p.material.normal_texture.as_ref());
                     gltf.push(GltfDraw {
                         object: i,
-                        mesh: MeshData::from_mesh(&*subdivided(scene, i, &p.mesh)?),
+                        mesh: if scene.objects[i].subdivide <= 1 {
+                            MeshData::from_owned(p.mesh)
+                        } else {
+                            MeshData::from_mesh(&*subdivided(scene, i, &p.mesh)?)
+                        },
                         color: p.material.base_color_factor,
                         texture: t.map(|t| first + t.image),
                         normal: p

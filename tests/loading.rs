@@ -12,18 +12,33 @@ use std::path::{Path, PathBuf};
 /// (mirrored in s on the right half, so MikkTSpace splits the seam's vertices), indexed, no
 /// TANGENT and no material. Returns the .gltf path.
 fn write_grid(dir: &Path, name: &str, k: u32) -> PathBuf {
+    write_grid_with(dir, name, k, true, 0.2)
+}
+
+/// [`write_grid`] with or without NORMAL, with height `amplitude` (0: flat).
+fn write_grid_with(dir: &Path, name: &str, k: u32, normals: bool, amplitude: f32) -> PathBuf {
     let n = k + 1;
     let (mut pos, mut nrm, mut uv) = (Vec::new(), Vec::new(), Vec::new());
     for j in 0..n {
         for i in 0..n {
-            let (x, z) = (i as f32 / k as f32 * 2.0 - 1.0, j as f32 / k as f32 * 2.0 - 1.0);
+            let (x, z) = (
+                i as f32 / k as f32 * 2.0 - 1.0,
+                j as f32 / k as f32 * 2.0 - 1.0,
+            );
             // y = 0.2 sin(2x) cos(z): a smooth surface, so tangents vary per vertex.
-            let y = 0.2 * (2.0 * x).sin() * z.cos();
-            let (dx, dz) = (0.4 * (2.0 * x).cos() * z.cos(), -0.2 * (2.0 * x).sin() * z.sin());
+            let y = amplitude * (2.0 * x).sin() * z.cos();
+            let (dx, dz) = (
+                2.0 * amplitude * (2.0 * x).cos() * z.cos(),
+                -amplitude * (2.0 * x).sin() * z.sin(),
+            );
             let l = (dx * dx + 1.0 + dz * dz).sqrt();
             pos.push([x, y, z]);
             nrm.push([-dx / l, 1.0 / l, -dz / l]);
-            let s = if x <= 0.0 { (x + 1.0) * 0.5 } else { (1.0 - x) * 0.5 };
+            let s = if x <= 0.0 {
+                (x + 1.0) * 0.5
+            } else {
+                (1.0 - x) * 0.5
+            };
             uv.push([s, (z + 1.0) * 0.5]);
         }
     }
@@ -44,12 +59,16 @@ fn write_grid(dir: &Path, name: &str, k: u32) -> PathBuf {
     let p = view(&f32s(&pos.concat()));
     let q = view(&f32s(&nrm.concat()));
     let t = view(&f32s(&uv.concat()));
-    let i = view(&idx.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>());
+    let i = view(
+        &idx.iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect::<Vec<u8>>(),
+    );
     let count = n * n;
     let json = format!(
         r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}],
 "nodes": [{{"mesh": 0}}],
-"meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}}, "indices": 3}}]}}],
+"meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, {normal}"TEXCOORD_0": 2}}, "indices": 3}}]}}],
 "buffers": [{{"uri": "{name}.bin", "byteLength": {len}}}],
 "bufferViews": [
  {{"buffer": 0, "byteOffset": {}, "byteLength": {}}}, {{"buffer": 0, "byteOffset": {}, "byteLength": {}}},
@@ -69,6 +88,7 @@ fn write_grid(dir: &Path, name: &str, k: u32) -> PathBuf {
         i.1,
         idx.len(),
         len = bin.len(),
+        normal = if normals { "\"NORMAL\": 1, " } else { "" },
     );
     std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
     let path = dir.join(format!("{name}.gltf"));
@@ -126,7 +146,10 @@ fn a_mesh_whose_material_reads_no_tangent_builds_none() {
     let scene = scene_with(&gltf, &[None, Some("plain"), Some("bumped")]);
     let a = assets::load(&scene).unwrap();
     assert_eq!(a.gltf.len(), 3);
-    assert_eq!(a.generated_tangents, 0, "MikkTSpace ran for a mesh nothing reads tangents of");
+    assert_eq!(
+        a.generated_tangents, 0,
+        "MikkTSpace ran for a mesh nothing reads tangents of"
+    );
     for g in &a.gltf {
         assert!(has_no_tangents(&g.mesh));
         // Not split at the mirrored seam either: one vertex per file vertex.
@@ -146,7 +169,10 @@ fn a_primitive_drawn_with_two_materials_is_built_for_each() {
     let scene = scene_with(&gltf, &[Some("plain"), Some("mapped"), None]);
     let a = assets::load(&scene).unwrap();
     assert_eq!(a.gltf.len(), 3);
-    assert_eq!(a.generated_tangents, 1, "tangents once, for the normal-mapped draw");
+    assert_eq!(
+        a.generated_tangents, 1,
+        "tangents once, for the normal-mapped draw"
+    );
     assert!(has_no_tangents(&a.gltf[0].mesh));
     assert!(!has_no_tangents(&a.gltf[1].mesh));
     assert!(has_no_tangents(&a.gltf[2].mesh));
@@ -237,4 +263,30 @@ fn a_normal_mapped_meshs_tangents_are_mikktspaces_bit_for_bit() {
         }
     }
     assert_eq!(exact, mesh.vertices.len(), "a vertex no corner uses");
+}
+
+#[test]
+fn flat_normals_share_the_vertices_of_flat_regions_where_no_tangents_are_built() {
+    let dir = out_dir("loading");
+    let flat = write_grid_with(&dir, "flat_no_normals", 8, false, 0.0);
+    let curved = write_grid_with(&dir, "curved_no_normals", 8, false, 0.2);
+    let scene = scene_with(&flat, &[Some("plain"), Some("mapped")]);
+    let a = assets::load(&scene).unwrap();
+    let (shared, corners) = (&a.gltf[0].mesh, &a.gltf[1].mesh);
+    // A plane: every triangle's normal is +Y, so every vertex stays one vertex ...
+    assert_eq!(shared.vertices.len(), 81);
+    assert!(shared.vertices.iter().all(|v| v.normal == [0.0, 1.0, 0.0]));
+    // ... except where tangents are built from the corners (one vertex per corner).
+    assert!(corners.vertices.len() >= 8 * 8 * 6);
+    // The same triangles either way: equal corner positions, uvs and normals, in order.
+    assert_eq!(shared.indices.len(), corners.indices.len());
+    for (&i, &j) in shared.indices.iter().zip(&corners.indices) {
+        let (a, b) = (shared.vertices[i as usize], corners.vertices[j as usize]);
+        assert_eq!((a.position, a.normal, a.uv), (b.position, b.normal, b.uv));
+    }
+    // A curved surface: neighbouring triangles' normals differ, so (almost) every corner is
+    // its own vertex.
+    let scene = scene_with(&curved, &[Some("plain")]);
+    let a = assets::load(&scene).unwrap();
+    assert!(a.gltf[0].mesh.vertices.len() > 8 * 8 * 5);
 }

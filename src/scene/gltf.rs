@@ -8,10 +8,15 @@
 //! the image), and flipped again where
 //! det M < 0 (a mirroring node), and there the triangles' winding is reversed
 //! too, so front faces stay counter-clockwise. Missing normals: flat (the
-//! primitive is de-indexed, one normal per triangle). Missing TEXCOORD_0:
-//! zeros. Missing tangents: MikkTSpace (`mesh::generate_tangents`). Strips and
-//! fans become lists; points and lines are skipped (counted in
-//! `GltfModel::skipped_primitives`).
+//! primitive is de-indexed, one normal per triangle; where no tangents are built, a
+//! vertex whose triangles all have bitwise the same normal stays one vertex). Missing
+//! TEXCOORD_0: zeros. Tangents are built only for a primitive whose material reads them
+//! (`load_gltf_with`; `Scene::load_gltf` asks the draw's material: a normal map), the
+//! others carry none (`Mesh::tangents` empty): the file's where it gives them, else
+//! MikkTSpace (`mesh::generate_tangents`, counted in `GltfModel::generated_tangents`).
+//! Strips and fans become lists; points and lines are skipped (counted in
+//! `GltfModel::skipped_primitives`). Images decode, and primitives build, in parallel
+//! (rayon); the first error in the file's order is the one reported.
 //!
 //! KHR_texture_transform: the base colour texture's transform, when it reads
 //! TEXCOORD_0, is applied to the primitive's UVs at load (and the tangents
@@ -38,6 +43,7 @@
 use std::path::Path;
 
 use glam::{Mat3, Mat4, Vec3};
+use rayon::prelude::*;
 
 use crate::scene::error::SceneError;
 use crate::scene::gltf_files::*;
@@ -252,9 +258,13 @@ pub fn load_gltf_with(
     let doc = gltf::Document::from_json(root).map_err(import)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = load_buffers(&doc, base, blob).map_err(invalid)?;
-    let images = doc
-        .images()
-        .map(|img| load_image(&img, base, &buffers, path))
+    // Images decode in parallel; the first failure in the file's order is the one reported.
+    let images: Vec<gltf::Image<'_>> = doc.images().collect();
+    let images = images
+        .par_iter()
+        .map(|img| load_image(img, base, &buffers, path))
+        .collect::<Vec<_>>()
+        .into_iter()
         .collect::<Result<Vec<_>, _>>()?;
     let mut model = GltfModel {
         primitives: Vec::new(),
@@ -263,6 +273,8 @@ pub fn load_gltf_with(
         degenerate_triangles: 0,
         generated_tangents: 0,
     };
+    // The meshes to build with their node's transform, in the walk's order.
+    let mut jobs: Vec<(gltf::Mesh<'_>, Mat4)> = Vec::new();
     match check_tree(&doc).map_err(invalid)? {
         Some(roots) => {
             // Depth first, without recursion (a legal chain may be 100,000 nodes deep).
@@ -280,7 +292,7 @@ pub fn load_gltf_with(
                     )));
                 }
                 if let Some(mesh) = node.mesh() {
-                    add_mesh(&mesh, world, &buffers, &mut model, path, tangents)?;
+                    jobs.push((mesh, world));
                 }
                 let children: Vec<_> = node.children().collect();
                 stack.extend(children.into_iter().rev().map(|c| (c, world)));
@@ -288,11 +300,10 @@ pub fn load_gltf_with(
         }
         // No scene: every mesh, untransformed.
         None => {
-            for mesh in doc.meshes() {
-                add_mesh(&mesh, Mat4::IDENTITY, &buffers, &mut model, path, tangents)?;
-            }
+            jobs.extend(doc.meshes().map(|m| (m, Mat4::IDENTITY)));
         }
     }
+    add_meshes(&jobs, &buffers, &mut model, path, tangents)?;
     if model.degenerate_triangles > 0 {
         log::warn!(
             "{}: skipped {} triangle(s) of zero area",
@@ -380,30 +391,46 @@ fn check_tree(doc: &gltf::Document) -> Result<Option<Vec<gltf::Node<'_>>>, Strin
     Ok(Some(roots))
 }
 
-fn add_mesh(
-    mesh: &gltf::Mesh<'_>,
-    world: Mat4,
+/// Every primitive of every (mesh, transform), built in parallel (independent meshes) and
+/// added in order; the first error in that order is the one reported.
+fn add_meshes(
+    jobs: &[(gltf::Mesh<'_>, Mat4)],
     buffers: &[Vec<u8>],
     model: &mut GltfModel,
     path: &Path,
     tangents: &(dyn Fn(&GltfMaterial) -> bool + Sync),
 ) -> Result<(), GltfError> {
-    for prim in mesh.primitives() {
-        let at = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
-        match load_primitive(
-            &prim,
-            world,
-            buffers,
-            path,
-            &at,
-            tangents,
-            &mut model.degenerate_triangles,
-            &mut model.generated_tangents,
-        )? {
-            Some(m) => model.primitives.push(GltfPrimitive {
+    let prims: Vec<(&gltf::Mesh<'_>, gltf::Primitive<'_>, Mat4)> = jobs
+        .iter()
+        .flat_map(|(mesh, world)| mesh.primitives().map(move |p| (mesh, p, *world)))
+        .collect();
+    let built = prims
+        .par_iter()
+        .map(|(mesh, prim, world)| {
+            let at = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
+            let (mut degenerate, mut generated) = (0, 0);
+            let m = load_primitive(
+                prim,
+                *world,
+                buffers,
+                path,
+                &at,
+                tangents,
+                &mut degenerate,
+                &mut generated,
+            )?;
+            Ok((m, degenerate, generated))
+        })
+        .collect::<Vec<Result<_, GltfError>>>();
+    for ((mesh, _, _), b) in prims.iter().zip(built) {
+        let (m, degenerate, generated) = b?;
+        model.degenerate_triangles += degenerate;
+        model.generated_tangents += generated;
+        match m {
+            Some((m, material)) => model.primitives.push(GltfPrimitive {
                 name: mesh.name().map(str::to_string),
-                mesh: m.0,
-                material: m.1,
+                mesh: m,
+                material,
             }),
             None => model.skipped_primitives += 1,
         }
@@ -661,11 +688,27 @@ fn load_primitive(
     }
     let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
     let missing = |what: &str| invalid(format!("{what} could not be read"));
-    let positions: Vec<[f32; 3]> = reader
+    // One pass: read, check, transform and check again (the file's own non-finite value is
+    // reported before one the transform makes, as when checked in two passes).
+    let linear = Mat3::from_mat4(world);
+    let mut world_positions: Vec<[f32; 3]> = Vec::with_capacity(n);
+    let mut first_bad_world = None;
+    for (k, p) in reader
         .read_positions()
         .ok_or_else(|| missing("POSITION"))?
-        .collect();
-    check_finite("POSITION", &positions).map_err(invalid)?;
+        .enumerate()
+    {
+        if !p.iter().all(|x| x.is_finite()) {
+            return Err(invalid(format!(
+                "POSITION: element {k} is not finite ({p:?})"
+            )));
+        }
+        let w = world.transform_point3(Vec3::from(p)).to_array();
+        if first_bad_world.is_none() && !w.iter().all(|x| x.is_finite()) {
+            first_bad_world = Some((k, w));
+        }
+        world_positions.push(w);
+    }
     let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(Iterator::collect);
     if let Some(v) = &normals {
         check_finite("NORMAL", v).map_err(invalid)?;
@@ -695,23 +738,22 @@ fn load_primitive(
     let Some(indices) = triangle_list(prim.mode(), raw_indices).map_err(invalid)? else {
         return Ok(None);
     };
-    if uvs.len() != n
+    if world_positions.len() != n
+        || uvs.len() != n
         || normals.as_ref().is_some_and(|v| v.len() != n)
         || tangents.as_ref().is_some_and(|v| v.len() != n)
     {
         return Err(invalid("attributes of different lengths".to_owned()));
     }
 
-    // Bake the node transform.
-    let linear = Mat3::from_mat4(world);
+    // The node transform (positions already baked above).
     let normal_matrix = linear.inverse().transpose();
     let mirrored = linear.determinant() < 0.0;
-    let world_positions: Vec<[f32; 3]> = positions
-        .iter()
-        .map(|&p| world.transform_point3(Vec3::from(p)).to_array())
-        .collect();
-    check_finite("POSITION after the node transform", &world_positions).map_err(invalid)?;
-    drop(positions);
+    if let Some((k, w)) = first_bad_world {
+        return Err(invalid(format!(
+            "POSITION after the node transform: element {k} is not finite ({w:?})"
+        )));
+    }
     // Triangles of zero area draw nothing and stall or break MikkTSpace: drop them (in place).
     let before = indices.len() / 3;
     let mut indices = indices;
@@ -764,7 +806,9 @@ fn load_primitive(
                     .collect();
             }
         }
-        None => flatten(&mut mesh),
+        // Shared corners only where no tangents are built from them (MikkTSpace's per-vertex
+        // split would then merge near-equal corner tangents that were separate before).
+        None => flatten(&mut mesh, !reads_tangents(&material_of(&prim.material()))),
     }
 
     let mut material = material_of(&prim.material());
@@ -789,13 +833,49 @@ fn load_primitive(
     Ok(Some((mesh, material)))
 }
 
-/// De-index into one vertex per corner with the triangle's own normal.
-fn flatten(mesh: &mut Mesh) {
-    let mut out = Mesh::default();
-    for f in mesh.indices.chunks_exact(3) {
+/// De-index into one vertex per corner with the triangle's own normal. With `share`, a vertex
+/// whose triangles' normals are all equal (a flat region; +0 and -0 components count as equal,
+/// as the arithmetic that reads them does) stays one vertex: the same values at every corner,
+/// so the same image, at a fraction of the vertices.
+fn flatten(mesh: &mut Mesh, share: bool) {
+    let face = |f: &[u32]| {
         let p = |k: usize| Vec3::from(mesh.positions[f[k] as usize]);
-        let g = normalize_or((p(1) - p(0)).cross(p(2) - p(0)), Vec3::Z).to_array();
+        normalize_or((p(1) - p(0)).cross(p(2) - p(0)), Vec3::Z).to_array()
+    };
+    // Per vertex: u32::MAX where its triangles disagree (or it is unused), else its new index.
+    let mut shared: Vec<u32> = Vec::new();
+    let mut out = Mesh::default();
+    if share {
+        let mut normal: Vec<Option<[f32; 3]>> = vec![None; mesh.positions.len()];
+        let mut agree = vec![true; mesh.positions.len()];
+        for f in mesh.indices.chunks_exact(3) {
+            let g = face(f);
+            for &v in f {
+                match normal[v as usize] {
+                    None => normal[v as usize] = Some(g),
+                    Some(h) if h == g => {}
+                    Some(_) => agree[v as usize] = false,
+                }
+            }
+        }
+        shared = vec![u32::MAX; mesh.positions.len()];
+        for v in 0..mesh.positions.len() {
+            if let (true, Some(n)) = (agree[v], normal[v]) {
+                shared[v] = out.positions.len() as u32;
+                out.positions.push(mesh.positions[v]);
+                out.uvs.push(mesh.uvs[v]);
+                out.normals.push(n);
+            }
+        }
+    }
+    out.indices.reserve(mesh.indices.len());
+    for f in mesh.indices.chunks_exact(3) {
+        let g = face(f);
         for &v in f {
+            if share && shared[v as usize] != u32::MAX {
+                out.indices.push(shared[v as usize]);
+                continue;
+            }
             out.indices.push(out.positions.len() as u32);
             out.positions.push(mesh.positions[v as usize]);
             out.uvs.push(mesh.uvs[v as usize]);

@@ -51,8 +51,8 @@ use std::path::Path;
 
 pub use self::error::{ErrorKind, Pos, SceneError};
 pub use self::gltf::{
-    load_gltf, load_gltf_with, reads_tangents, AlphaMode, GltfError, GltfImage, GltfMaterial, GltfModel, GltfPrimitive,
-    GltfSampler, GltfTextureRef, UvTransform,
+    load_gltf, load_gltf_with, reads_tangents, AlphaMode, GltfError, GltfImage, GltfMaterial,
+    GltfModel, GltfPrimitive, GltfSampler, GltfTextureRef, UvTransform,
 };
 pub use self::image_filter::{ImageFilter, MAX_FILTER_SIZE};
 pub use self::keys::{accepted_keys, AcceptedKey};
