@@ -408,24 +408,15 @@ fn add_meshes(
         .par_iter()
         .map(|(mesh, prim, world)| {
             let at = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
-            let (mut degenerate, mut generated) = (0, 0);
-            let m = load_primitive(
-                prim,
-                *world,
-                buffers,
-                path,
-                &at,
-                tangents,
-                &mut degenerate,
-                &mut generated,
-            )?;
-            Ok((m, degenerate, generated))
+            let mut counts = PrimitiveCounts::default();
+            let m = load_primitive(prim, *world, buffers, path, &at, tangents, &mut counts)?;
+            Ok((m, counts))
         })
         .collect::<Vec<Result<_, GltfError>>>();
     for ((mesh, _, _), b) in prims.iter().zip(built) {
-        let (m, degenerate, generated) = b?;
-        model.degenerate_triangles += degenerate;
-        model.generated_tangents += generated;
+        let (m, counts) = b?;
+        model.degenerate_triangles += counts.degenerate;
+        model.generated_tangents += counts.generated;
         match m {
             Some((m, material)) => model.primitives.push(GltfPrimitive {
                 name: mesh.name().map(str::to_string),
@@ -659,6 +650,15 @@ fn triangle_list(
     }))
 }
 
+/// What building one primitive dropped and generated (summed into the `GltfModel`).
+#[derive(Default)]
+struct PrimitiveCounts {
+    /// Triangles of zero area dropped.
+    degenerate: usize,
+    /// 1 where MikkTSpace generated its tangents.
+    generated: usize,
+}
+
 /// One primitive -> (mesh, material); `None` for points and lines, and for a primitive with
 /// no triangle of nonzero area. `at` names it in errors.
 fn load_primitive(
@@ -668,8 +668,7 @@ fn load_primitive(
     path: &Path,
     at: &str,
     reads_tangents: &(dyn Fn(&GltfMaterial) -> bool + Sync),
-    degenerate: &mut usize,
-    generated: &mut usize,
+    counts: &mut PrimitiveCounts,
 ) -> Result<Option<(Mesh, GltfMaterial)>, GltfError> {
     use gltf::mesh::Mode;
     let invalid = |message: String| GltfError::Invalid {
@@ -768,7 +767,7 @@ fn load_primitive(
         }
     }
     indices.truncate(3 * kept);
-    *degenerate += before - indices.len() / 3;
+    counts.degenerate += before - indices.len() / 3;
     if indices.is_empty() {
         return Ok(None);
     }
@@ -828,7 +827,7 @@ fn load_primitive(
         mesh.tangents = Vec::new();
     } else if !tangents_valid {
         generate_tangents(&mut mesh);
-        *generated += 1;
+        counts.generated += 1;
     }
     Ok(Some((mesh, material)))
 }
