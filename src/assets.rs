@@ -7,6 +7,7 @@ use crate::vk::pipeline::Vertex;
 use crate::InputError;
 use anyhow::Result;
 use ash::vk;
+use rayon::prelude::*;
 use std::path::Path;
 
 pub use crate::texels::{to_half, TextureData, HALF_MAX};
@@ -21,6 +22,9 @@ pub struct Assets {
     pub gltf: Vec<GltfDraw>,
     /// The `[environment]` map, when the scene has one.
     pub environment: Option<crate::envmap::EnvAsset>,
+    /// glTF primitives whose tangents MikkTSpace generated (only those drawn with a material
+    /// that reads tangents; `GltfModel::generated_tangents`).
+    pub generated_tangents: usize,
 }
 
 /// One glTF primitive to draw: its mesh (node transforms baked) and base colour.
@@ -45,6 +49,10 @@ pub struct GltfDraw {
     pub material: scene::GltfMaterial,
 }
 
+/// The tangent a vertex of a mesh without tangents carries (never read: module docs of
+/// `passes::shade::variant`, `ShadeVariant::attributes`).
+pub const UNUSED_TANGENT: [f32; 4] = [1.0, 0.0, 0.0, 1.0];
+
 pub struct MeshData {
     pub vertices: Vec<Vertex>,
     pub indices: Vec<u32>,
@@ -52,18 +60,31 @@ pub struct MeshData {
 
 impl MeshData {
     pub fn from_mesh(m: &scene::Mesh) -> Self {
+        // A mesh without tangents (nothing it is drawn with reads them: only the NORMAL_MAP
+        // shading variant binds location 3) gets a constant in the unchanged vertex layout.
+        let tangent = |i: usize| m.tangents.get(i).copied().unwrap_or(UNUSED_TANGENT);
         let vertices = (0..m.positions.len())
             .map(|i| Vertex {
                 position: m.positions[i],
                 normal: m.normals[i],
                 uv: m.uvs[i],
-                tangent: m.tangents[i],
+                tangent: tangent(i),
             })
             .collect();
         MeshData {
             vertices,
             indices: m.indices.clone(),
         }
+    }
+
+    /// [`MeshData::from_mesh`] of a mesh no longer needed: its indices move (no copy) and its
+    /// attributes are freed as soon as the vertices are built.
+    pub fn from_owned(mut m: scene::Mesh) -> Self {
+        let indices = std::mem::take(&mut m.indices);
+        let mut d = MeshData::from_mesh(&m);
+        drop(m);
+        d.indices = indices;
+        d
     }
 }
 
@@ -269,9 +290,10 @@ fn check_texture_budget(scene: &Scene) -> Result<()> {
 pub fn load(scene: &Scene) -> Result<Assets> {
     check_texture_budget(scene)?;
     // An image that does not load names the scene key that named it.
+    // Decoded in parallel; the first failure in the scene's order is the one reported.
     let textures = scene
         .textures
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, t)| {
             load_texture_keyed(t).map_err(|(what, e)| {
@@ -280,9 +302,11 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                     ("path", _) => format!("textures[{i}]"),
                     (what, _) => format!("textures[{i}].{what}"),
                 };
-                scene.error_at(&key, e).into()
+                anyhow::Error::from(scene.error_at(&key, e))
             })
         })
+        .collect::<Vec<Result<_>>>()
+        .into_iter()
         .collect::<Result<Vec<_>>>()?;
     let mut textures = textures;
     // Bump height maps at full precision (TextureData::to_height), unless a material also
@@ -313,6 +337,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         }
     }
     let mut total = SubdividedTotal::default();
+    let mut generated_tangents = 0;
     for (i, o) in scene.objects.iter().enumerate() {
         match &o.shape {
             scene::Shape::Builtin(kind) => meshes.push(MeshData::from_mesh(&*subdivided(
@@ -325,24 +350,21 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                 let model = scene
                     .load_gltf(i)
                     .map_err(|e| crate::InputError(e.to_string()))?;
+                generated_tangents += model.generated_tangents;
                 let first = textures.len();
-                let image = |img: &scene::GltfImage, format| TextureData {
+                let count = model.images.len();
+                let image = |img: &scene::GltfImage, bytes: Vec<u8>, format| TextureData {
                     width: img.width,
                     height: img.height,
                     format,
-                    bytes: img.rgba8.clone(),
+                    bytes,
                     sanitized: 0,
                     mips: Vec::new(),
                 };
-                textures.extend(
-                    model
-                        .images
-                        .iter()
-                        .map(|img| image(img, vk::Format::R8G8B8A8_SRGB)),
-                );
                 // Normal maps hold vectors, not colours: a UNORM copy of each image one uses,
-                // so the sampler does not sRGB-decode it.
-                let mut linear: Vec<Option<usize>> = vec![None; model.images.len()];
+                // so the sampler does not sRGB-decode it; the copies follow the file's images.
+                let mut linear: Vec<Option<usize>> = vec![None; count];
+                let mut copies = Vec::new();
                 for p in &model.primitives {
                     let Some(n) = p
                         .material
@@ -353,10 +375,20 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         continue;
                     };
                     if linear[n.image].is_none() {
-                        linear[n.image] = Some(textures.len());
-                        textures.push(image(&model.images[n.image], vk::Format::R8G8B8A8_UNORM));
+                        linear[n.image] = Some(first + count + copies.len());
+                        let img = &model.images[n.image];
+                        copies.push(image(img, img.rgba8.clone(), vk::Format::R8G8B8A8_UNORM));
                     }
                 }
+                let scene::GltfModel {
+                    primitives, images, ..
+                } = model;
+                // The file's images move in (no copy).
+                textures.extend(images.into_iter().map(|mut img| {
+                    let bytes = std::mem::take(&mut img.rgba8);
+                    image(&img, bytes, vk::Format::R8G8B8A8_SRGB)
+                }));
+                textures.extend(copies);
                 // A texture's sampler as a filter (wrap_s) and its wrap_t.
                 let sampler = |t: Option<&scene::GltfTextureRef>| {
                     let filter = t.map_or_else(scene::Filter::default, |t| scene::Filter {
@@ -372,14 +404,19 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                         t.map_or(scene::WrapMode::Repeat, |t| t.sampler.wrap_t),
                     )
                 };
-                for p in &model.primitives {
+                // The model's meshes become upload data one at a time, each freed once built.
+                for p in primitives {
                     let t = p.material.base_color_texture.as_ref();
                     let (filter, wrap_t) = sampler(t);
                     let (normal_filter, normal_wrap_t) =
                         sampler(p.material.normal_texture.as_ref());
                     gltf.push(GltfDraw {
                         object: i,
-                        mesh: MeshData::from_mesh(&*subdivided(scene, i, &p.mesh, &mut total)?),
+                        mesh: if scene.objects[i].subdivide <= 1 {
+                            MeshData::from_owned(p.mesh)
+                        } else {
+                            MeshData::from_mesh(&*subdivided(scene, i, &p.mesh, &mut total)?)
+                        },
                         color: p.material.base_color_factor,
                         texture: t.map(|t| first + t.image),
                         normal: p
@@ -408,6 +445,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         meshes,
         gltf,
         environment,
+        generated_tangents,
     })
 }
 

@@ -17,6 +17,7 @@ mod footprint;
 mod gltf_materials;
 mod gltf_samplers;
 mod hdr_range;
+mod loading;
 mod lod;
 mod mirror;
 mod painter_order;
