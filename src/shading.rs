@@ -179,7 +179,8 @@ pub fn mapping_rule_code(m: &scene::Material) -> u32 {
     }
 }
 
-/// A scene material's uniforms (reflection and glTF alpha are filled in by the draw list).
+/// A scene material's uniforms (reflection is filled in by the draw list, and a glTF
+/// primitive's own alpha mode replaces `alpha`).
 pub fn material_uniforms(m: &scene::Material) -> MaterialUniforms {
     let mapping = match m.mapping {
         scene::Mapping::Uv => 0.0,
@@ -211,7 +212,14 @@ pub fn material_uniforms(m: &scene::Material) -> MaterialUniforms {
             0.0,
         ],
         reflection: [0.0; 4],
-        alpha: [0.0; 4],
+        // Output alpha is coverage: an opaque material covers its pixel whatever its texture's
+        // alpha says (glTF's OPAQUE mode, 1). Translucent materials blend their alpha, and
+        // logic ops write the source's bits as they are (0: alpha as computed).
+        alpha: if m.is_translucent() || m.logic_op.is_some() {
+            [0.0; 4]
+        } else {
+            [1.0, 0.0, 0.0, 0.0]
+        },
         transform: [a, d, b, e],
     }
 }

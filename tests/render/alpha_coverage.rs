@@ -205,8 +205,17 @@ fn reblessed_translucent_pictures_are_opaque() {
         "docs/gallery/showcase.png",
         "docs/gallery/transparency.png",
         "docs/gallery/transparency-stack.png",
+        "docs/gallery/ktx-textures.png",
     ] {
         let img = image_io::load_linear(&manifest().join(path)).unwrap();
         assert_opaque(path, &img);
     }
+}
+
+/// An opaque material covers its pixel whatever its texture's alpha: the KTX crate's texture
+/// keeps a height map in alpha (down to 101/255 where it was written as the output's alpha).
+#[test]
+fn an_opaque_material_with_texture_alpha_is_coverage() {
+    let Some(_) = data_dir() else { return };
+    check_rendered("ktx-textures", &scene("ktx-textures.toml", &SMALL));
 }
