@@ -104,17 +104,19 @@ pub struct RenderOptions {
 
 impl RenderOptions {
     /// The defaults, with the switches the environment sets (`SPECULA_MIP_FALLBACK=1`,
-    /// `SPECULA_ACCUM_PINGPONG=1`).
+    /// `SPECULA_ACCUM_PINGPONG=1`, `SPECULA_DEPTH_PRE_PASS=1`, and in debug builds the test
+    /// hook `SPECULA_READBACK_BAND`): see [`crate::config`].
     pub fn from_env() -> Self {
-        let on = |k: &str| std::env::var(k).is_ok_and(|v| v == "1");
+        Self::from_config(crate::config::Config::get())
+    }
+
+    /// The defaults, with the switches `config` sets.
+    pub fn from_config(config: &crate::config::Config) -> Self {
         RenderOptions {
-            force_mip_fallback: on("SPECULA_MIP_FALLBACK"),
-            force_accum_pingpong: on("SPECULA_ACCUM_PINGPONG"),
-            force_depth_pre_pass: on("SPECULA_DEPTH_PRE_PASS"),
-            readback_band_bytes: std::env::var("SPECULA_READBACK_BAND")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .filter(|&b| b > 0),
+            force_mip_fallback: config.mip_fallback,
+            force_accum_pingpong: config.accum_pingpong,
+            force_depth_pre_pass: config.depth_pre_pass,
+            readback_band_bytes: config.hooks.readback_band,
             ..Default::default()
         }
     }

@@ -11,6 +11,7 @@ pub mod bench;
 pub mod camera;
 pub mod check;
 pub mod cli;
+pub mod config;
 pub mod envmap;
 pub mod exr_levels;
 pub mod features;

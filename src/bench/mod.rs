@@ -230,7 +230,7 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
 /// SPECULA_REFERENCE_FACTOR (default 8): a whole number from 1 whose reference image stays
 /// within the largest output side; anything else is refused (it wrapped around before).
 fn reference_factor(scene: &crate::scene::Scene) -> Result<u32> {
-    let Some(v) = std::env::var_os("SPECULA_REFERENCE_FACTOR") else {
+    let Some(v) = &crate::config::Config::get().reference_factor else {
         return Ok(8);
     };
     let side = scene.output.width.max(scene.output.height);

@@ -372,8 +372,8 @@ mod tests {
     #[test]
     fn convergence_plot_has_ticks_labels_and_each_fitted_slope() {
         let svg = convergence_svg(&synthetic_rows(), "test").unwrap();
-        if let Ok(dir) = std::env::var("SPECULA_PLOT_DIR") {
-            std::fs::write(format!("{dir}/convergence-test.svg"), &svg).unwrap();
+        if let Some(dir) = &crate::config::Config::get().hooks.plot_dir {
+            std::fs::write(dir.join("convergence-test.svg"), &svg).unwrap();
         }
         for want in [
             "random: slope -0.50",

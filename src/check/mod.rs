@@ -237,7 +237,7 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
     let bless = match &a.bless {
         None => None,
         Some(r) => {
-            if std::env::var("CI").is_ok_and(|v| v == "true") {
+            if crate::config::Config::get().ci {
                 return Err(input(
                     "--bless: nothing is blessed under CI=true (bless on your own machine)",
                 ));
@@ -724,12 +724,12 @@ fn image_name(case: &str, what: &str) -> String {
     format!("{case}-{what}.png")
 }
 
-/// Test hooks (`SPECULA_CHECK_INJECT=CASE:MODE`) so the tests can reach the crash, flake and
-/// validation paths on a correct renderer: `panic`, `exit` (status 1 after a `specula:`
-/// line), `panic-once` (panics on the first attempt only), `validation` (adds one message),
-/// `hang` (sleeps an hour: the suite's timeout).
+/// Test hooks (`SPECULA_CHECK_INJECT=CASE:MODE`, debug builds only: `config::TestHooks`) so
+/// the tests can reach the crash, flake and validation paths on a correct renderer: `panic`,
+/// `exit` (status 1 after a `specula:` line), `panic-once` (panics on the first attempt
+/// only), `validation` (adds one message), `hang` (sleeps an hour: the suite's timeout).
 fn injected(case: &str) -> Option<String> {
-    let v = std::env::var("SPECULA_CHECK_INJECT").ok()?;
+    let v = crate::config::Config::get().hooks.check_inject.as_deref()?;
     v.split(',').find_map(|item| {
         let (c, mode) = item.split_once(':')?;
         (c == case).then(|| mode.to_string())

@@ -333,8 +333,9 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
     })?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let golden_dir = dir.join(raw.suite.golden_dir.as_deref().unwrap_or("golden"));
-    let data_dir = std::env::var_os("SPECULA_DATA")
-        .map(PathBuf::from)
+    let data_dir = crate::config::Config::get()
+        .data
+        .clone()
         .unwrap_or_else(|| dir.join(raw.suite.data_dir.as_deref().unwrap_or("data")));
     let base = ctx.limits(&raw.defaults, &Limits::default(), "defaults.")?;
     let base = if base == Limits::default() {

@@ -148,7 +148,7 @@ fn texture_key(scene: &Scene, assets: &Assets, t: usize) -> String {
 /// None when unset. A value that is not a whole number of MiB from 1, or whose bytes do not
 /// fit in 64 bits (it wrapped around before), is refused.
 pub fn heap_override() -> Result<Option<u64>, crate::InputError> {
-    let Some(v) = std::env::var_os("SPECULA_DEVICE_MEMORY") else {
+    let Some(v) = &crate::config::Config::get().device_memory else {
         return Ok(None);
     };
     v.to_str()

@@ -890,8 +890,9 @@ mod tests {
     use std::path::PathBuf;
 
     fn data_dir() -> Option<PathBuf> {
-        let dir = std::env::var_os("SPECULA_DATA")
-            .map(PathBuf::from)
+        let dir = crate::config::Config::get()
+            .data
+            .clone()
             .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
         if dir.is_dir() {
             Some(dir)

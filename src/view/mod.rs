@@ -53,7 +53,7 @@ pub fn without_source_location(text: &str) -> String {
 
 /// Open the window and run until it is closed (or the screenshot is saved).
 pub fn view(a: ViewArgs) -> Result<u8> {
-    let display = std::env::var("DISPLAY").unwrap_or_default();
+    let display = &crate::config::Config::get().display;
     if display.is_empty() {
         return Err(InputError(
             "view: no display (DISPLAY is not set): run it in a desktop session, or under Xvfb (xvfb-run specula view SCENE)".into(),

@@ -23,11 +23,10 @@ pub struct GpuOptions {
 impl GpuOptions {
     /// Options from the environment: `SPECULA_VALIDATE=1`, `SPECULA_DEVICE=name`.
     pub fn from_env() -> Self {
+        let config = crate::config::Config::get();
         GpuOptions {
-            validate: std::env::var("SPECULA_VALIDATE").is_ok_and(|v| v == "1"),
-            device: std::env::var("SPECULA_DEVICE")
-                .ok()
-                .filter(|s| !s.is_empty()),
+            validate: config.validate,
+            device: config.device.clone(),
         }
     }
 }

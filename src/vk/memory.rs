@@ -5,8 +5,8 @@ use anyhow::{anyhow, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::{AllocationError, MemoryLocation};
+#[cfg(debug_assertions)]
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::OnceLock;
 
 /// The device had no memory for an image or buffer (exit status 2: the scene does not fit
 /// this device). Whatever was allocated before is released by the callers' error paths.
@@ -14,21 +14,23 @@ use std::sync::OnceLock;
 #[error("{0}")]
 pub struct OutOfDeviceMemory(pub String);
 
-/// `SPECULA_FAIL_ALLOCATION=N`: the process's Nth image or buffer allocation, and every one
-/// after it, fails as out of device memory. Tests use it to reach each error path that a
-/// full device would; unset, nothing is made to fail.
+/// `SPECULA_FAIL_ALLOCATION=N` (a test hook, debug builds only: `config::TestHooks`): the
+/// process's Nth image or buffer allocation, and every one after it, fails as out of device
+/// memory. Tests use it to reach each error path that a full device would; unset, nothing is
+/// made to fail.
+#[cfg(debug_assertions)]
 fn injected_failure() -> bool {
-    static FROM: OnceLock<Option<u64>> = OnceLock::new();
     static COUNT: AtomicU64 = AtomicU64::new(0);
-    let from = FROM.get_or_init(|| {
-        std::env::var("SPECULA_FAIL_ALLOCATION")
-            .ok()
-            .and_then(|v| v.parse().ok())
-    });
-    match from {
-        Some(n) => COUNT.fetch_add(1, Ordering::Relaxed) + 1 >= *n,
+    match crate::config::Config::get().hooks.fail_allocation {
+        Some(n) => COUNT.fetch_add(1, Ordering::Relaxed) + 1 >= n,
         None => false,
     }
+}
+
+/// A release build injects no failure.
+#[cfg(not(debug_assertions))]
+fn injected_failure() -> bool {
+    false
 }
 
 /// A Vulkan error of creating `what`, out-of-memory ones as [`OutOfDeviceMemory`].

@@ -264,8 +264,7 @@ impl ShadeVariant {
 /// comparison only. By default they are emulated: a * w and w perspective-correct, divided
 /// per fragment.
 pub fn native_affine() -> bool {
-    static NATIVE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *NATIVE.get_or_init(|| std::env::var("SPECULA_NATIVE_NOPERSPECTIVE").is_ok_and(|v| v == "1"))
+    crate::config::Config::get().native_noperspective
 }
 
 #[cfg(test)]
