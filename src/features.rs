@@ -5,62 +5,28 @@
 use crate::assets::Assets;
 use crate::scene::{self, Scene};
 use ash::vk;
-use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::Arc;
 
-/// `specula view`'s reusable refinement frame: a frame declared with the sample passes of
-/// `sample_range` (its slots) draws, each run, the samples this window moves them to, so one
-/// prepared frame (its uploads, mips and pipelines made once) serves every refinement step.
-/// Slot `j` draws sample `j + shift` while that is below `end`, and is skipped past it; the
-/// resolve divides by `end`.
-#[derive(Debug, Default)]
-pub struct SampleWindow {
-    shift: AtomicU32,
-    end: AtomicU32,
-}
+/// `specula view`'s refinement window: a per-run argument ([`Bindings::window`]), not a
+/// decision of the frame.
+///
+/// [`Bindings::window`]: crate::graph::execute::Bindings::window
+pub use crate::graph::execute::SampleWindow;
 
-impl SampleWindow {
-    /// Move the slots for the next run: slot `j` draws sample `j + shift`, up to `end`.
-    pub fn set(&self, shift: u32, end: u32) {
-        self.shift.store(shift, Ordering::Relaxed);
-        self.end.store(end, Ordering::Relaxed);
-    }
-
-    /// The sample slot `j` draws this run, or None when it is past the window's end.
-    pub fn sample(&self, j: usize) -> Option<usize> {
-        let k = j + self.shift.load(Ordering::Relaxed) as usize;
-        (k < self.end.load(Ordering::Relaxed) as usize).then_some(k)
-    }
-
-    /// The samples in the sum after this run.
-    pub fn end(&self) -> u32 {
-        self.end.load(Ordering::Relaxed)
-    }
-}
-
-/// A window shared by the frame's passes and its caller (equal when it is the same one).
-#[derive(Clone, Debug, Default)]
-pub struct SharedWindow(pub Arc<SampleWindow>);
-
-impl PartialEq for SharedWindow {
-    fn eq(&self, other: &Self) -> bool {
-        Arc::ptr_eq(&self.0, &other.0)
-    }
-}
-
-/// An accumulation sample pass's slot: the sample it draws, moved by the window if any.
-#[derive(Clone, Debug)]
+/// An accumulation sample pass's slot: the sample it draws, moved by the run's window where
+/// the frame is `windowed` ([`RenderOptions::windowed`]).
+#[derive(Clone, Copy, Debug)]
 pub struct SampleSlot {
     pub slot: usize,
-    pub window: Option<SharedWindow>,
+    pub windowed: bool,
 }
 
 impl SampleSlot {
-    /// The sample to draw this run (None: skip the pass).
-    pub fn sample(&self) -> Option<usize> {
-        match &self.window {
-            Some(w) => w.0.sample(self.slot),
-            None => Some(self.slot),
+    /// The sample to draw in a run given `window` (None: skip the pass). A windowed slot run
+    /// without a window draws nothing.
+    pub fn sample(&self, window: Option<SampleWindow>) -> Option<usize> {
+        match self.windowed {
+            true => window.unwrap_or_default().sample(self.slot),
+            false => Some(self.slot),
         }
     }
 }
@@ -92,8 +58,9 @@ pub struct RenderOptions {
     /// external image the caller keeps between frames), and resolve the sum of the first
     /// `end`. Needs a blending accumulation image (not the add passes).
     pub sample_range: Option<std::ops::Range<u32>>,
-    /// With `sample_range`: the window that moves its sample passes between runs.
-    pub sample_window: Option<SharedWindow>,
+    /// With `sample_range`: its sample passes are slots that each run's window
+    /// ([`crate::graph::execute::Bindings::window`]) moves to the samples of that run.
+    pub windowed: bool,
     /// Keep every accumulation sample's depth pre-pass even where the painter's order makes
     /// it unnecessary (tests and benches compare the two; `SPECULA_DEPTH_PRE_PASS=1`).
     pub force_depth_pre_pass: bool,
@@ -281,4 +248,30 @@ pub fn can_blend(features: vk::FormatFeatureFlags) -> bool {
     features.contains(
         vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A windowed slot draws what the run's window moves it to (skipped past its end, and
+    /// when the run has no window); a plain slot draws its own sample whatever it is given.
+    #[test]
+    fn a_slot_draws_what_the_runs_window_gives() {
+        let window = SampleWindow { shift: 3, end: 6 };
+        let moved = |slot| SampleSlot {
+            slot,
+            windowed: true,
+        };
+        assert_eq!(moved(1).sample(Some(window)), Some(4));
+        assert_eq!(moved(2).sample(Some(window)), Some(5));
+        assert_eq!(moved(3).sample(Some(window)), None);
+        assert_eq!(moved(0).sample(None), None);
+        let fixed = SampleSlot {
+            slot: 2,
+            windowed: false,
+        };
+        assert_eq!(fixed.sample(Some(window)), Some(2));
+        assert_eq!(fixed.sample(None), Some(2));
+    }
 }

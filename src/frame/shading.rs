@@ -167,7 +167,7 @@ fn declare_samples(
         "a sample range adds onto a blending accumulation image"
     );
     assert!(
-        range.is_some() || base.features.options.sample_window.is_none(),
+        range.is_some() || !base.features.options.windowed,
         "a sample window moves a sample range"
     );
     let mut image = |name: &str| {
@@ -214,15 +214,15 @@ fn declare_samples(
     // Without a pre-pass (the painter's order, src/visibility.rs) each sample clears and
     // writes its own depth, stored only for the sample's OIT pass.
     let pre_pass = base.features.sample_order.is_none();
-    // A refinement frame's window moves its sample passes between runs (the view's steps).
-    let window = base.features.options.sample_window.clone();
+    // A refinement frame's sample passes are moved by each run's window (the view's steps).
+    let windowed = base.features.options.windowed;
     for sample in range.start as usize..range.end as usize {
         if pre_pass {
             g.add(SampleDepth {
                 sample,
                 view: view.clone(),
                 alpha_tested: base.features.alpha_tested,
-                window: window.clone(),
+                windowed,
             });
         }
         g.add(Sample {
@@ -231,7 +231,7 @@ fn declare_samples(
             pre_pass,
             keep_depth: weighted,
             view: view.clone(),
-            window: window.clone(),
+            windowed,
         });
         if let Some((images, v)) = &oit {
             // Weighted OIT draws translucent objects: that frame sums by add passes, which
@@ -240,7 +240,7 @@ fn declare_samples(
                 sample,
                 images: *images,
                 view: v.clone(),
-                window: None,
+                windowed: false,
             });
             g.add(OitComposite {
                 images: *images,
@@ -260,20 +260,20 @@ fn declare_samples(
         }
     }
     let folds = crate::passes::shade::folds_background(pingpong, show);
-    declare_resolve(g, base, sum, range.end, folds, window);
+    declare_resolve(g, base, sum, range.end, folds, windowed);
     accum
 }
 
 /// The RETURN of the first `end` samples' `sum` into the frame's colour. A refinement step's
 /// sum started at all samples x background where the samples fold it in (`folds`): the
-/// samples still to come take theirs back out. With a window, each run takes its own `end`.
+/// samples still to come take theirs back out. Windowed, each run takes its window's `end`.
 fn declare_resolve(
     g: &mut NodeGraph,
     base: &Base,
     sum: ImageId,
     end: u32,
     folds: bool,
-    window: Option<crate::features::SharedWindow>,
+    windowed: bool,
 ) {
     let bg = base.scene.output.background;
     let background = match folds {
@@ -284,7 +284,11 @@ fn declare_resolve(
         sum,
         output: base.color,
         scale: Scale::Mean {
-            end: window.map_or(End::Fixed(end), End::Window),
+            end: if windowed {
+                End::Window
+            } else {
+                End::Fixed(end)
+            },
             total: base.features.samples,
             background,
         },

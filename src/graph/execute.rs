@@ -40,6 +40,8 @@ pub struct RecordCtx<'a> {
     pub gpu: &'a Gpu,
     pub cmd: vk::CommandBuffer,
     pub desc: &'a FrameDesc,
+    /// The run's sample window ([`Bindings::window`]).
+    pub window: Option<SampleWindow>,
     exec: &'a Executor,
 }
 
@@ -122,6 +124,27 @@ pub struct Bindings<'a> {
     pub wait: Option<vk::Semaphore>,
     /// Signalled by its last.
     pub signal: Option<vk::Semaphore>,
+    /// This run's sample window, for a frame whose sample passes it moves (`specula view`'s
+    /// refinement frame, `features::SampleSlot`); None for every other frame.
+    pub window: Option<SampleWindow>,
+}
+
+/// A refinement frame's samples for one run: slot `j` draws sample `j + shift` while that is
+/// below `end`, and is skipped past it; the resolve divides by `end`. A per-run argument
+/// ([`Bindings::window`], read by passes as [`RecordCtx::window`]), so one prepared frame
+/// (its uploads, mips and pipelines made once) serves every refinement step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SampleWindow {
+    pub shift: u32,
+    pub end: u32,
+}
+
+impl SampleWindow {
+    /// The sample slot `j` draws this run, or None when it is past the window's end.
+    pub fn sample(&self, j: usize) -> Option<usize> {
+        let k = j + self.shift as usize;
+        (k < self.end as usize).then_some(k)
+    }
 }
 
 pub struct Executor {
@@ -419,6 +442,7 @@ impl Executor {
             gpu,
             cmd,
             desc,
+            window: bindings.window,
             exec: self,
         };
         let total = plan.order.len();

@@ -9,7 +9,7 @@
 //!   the building block: ACCUM (acc += s src), LOAD (acc = s src), MULT (acc *= s) and
 //!   ADD (acc += v); RETURN is the resolve (src/passes/resolve.rs).
 
-use crate::features::{SampleSlot, SharedWindow};
+use crate::features::SampleSlot;
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
 use crate::node::{BuildCtx, Node, NodeGraph, Prepared};
@@ -218,8 +218,8 @@ pub struct Sample {
     /// Without the pre-pass: store the depth for a later pass (the sample's OIT).
     pub keep_depth: bool,
     pub view: Rc<ShadeView>,
-    /// Moves the sample between runs (`RenderOptions::sample_window`).
-    pub window: Option<SharedWindow>,
+    /// Each run's window moves the sample (`RenderOptions::windowed`).
+    pub windowed: bool,
 }
 
 pub struct SamplePass {
@@ -278,7 +278,7 @@ impl Node for Sample {
             shade: accumulating(ctx, &self.view)?,
             sample: SampleSlot {
                 slot: self.sample,
-                window: self.window.clone(),
+                windowed: self.windowed,
             },
             keep_depth: self.keep_depth,
         }))
@@ -287,7 +287,7 @@ impl Node for Sample {
 
 impl Pass for SamplePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let Some(sample) = self.sample.sample() else {
+        let Some(sample) = self.sample.sample(ctx.window) else {
             return Ok(()); // past the window's end this run
         };
         self.shade

@@ -2,7 +2,7 @@
 //! time into the depth image, so the sample's shading (src/passes/accumulate.rs) adds only
 //! the front-most fragment of each pixel (EQUAL test).
 
-use crate::features::{SampleSlot, SharedWindow};
+use crate::features::SampleSlot;
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Access, FrameDesc, ImageUse, PassDesc, PassKind, Subresource};
 use crate::node::{BuildCtx, Node};
@@ -18,8 +18,8 @@ pub struct SampleDepth {
     pub view: Rc<ShadeView>,
     /// Some draw alpha-tests (a glTF MASK material): the pass samples the view's textures.
     pub alpha_tested: bool,
-    /// Moves the sample between runs (`RenderOptions::sample_window`).
-    pub window: Option<SharedWindow>,
+    /// Each run's window moves the sample (`RenderOptions::windowed`).
+    pub windowed: bool,
 }
 
 pub struct DepthPass {
@@ -55,7 +55,7 @@ impl Node for SampleDepth {
             shade: accumulating(ctx, &self.view)?,
             sample: SampleSlot {
                 slot: self.sample,
-                window: self.window.clone(),
+                windowed: self.windowed,
             },
         }))
     }
@@ -63,7 +63,7 @@ impl Node for SampleDepth {
 
 impl Pass for DepthPass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        match self.sample.sample() {
+        match self.sample.sample(ctx.window) {
             Some(sample) => self.shade.record_depth(ctx, sample),
             None => Ok(()), // past the window's end this run
         }

@@ -1,7 +1,7 @@
 //! Accumulation sample N's weighted blended OIT accumulation (`passes::oit`): the shared
 //! accumulating shading pass draws the sample's translucent objects into the OIT targets.
 
-use crate::features::{SampleSlot, SharedWindow};
+use crate::features::SampleSlot;
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{FrameDesc, PassDesc};
 use crate::node::{BuildCtx, Node};
@@ -18,8 +18,8 @@ pub struct OitSample {
     pub sample: usize,
     pub images: OitImages,
     pub view: std::rc::Rc<crate::passes::shade::ShadeView>,
-    /// Moves the sample between runs (`RenderOptions::sample_window`).
-    pub window: Option<SharedWindow>,
+    /// Each run's window moves the sample (`RenderOptions::windowed`).
+    pub windowed: bool,
 }
 
 struct OitSamplePass {
@@ -40,7 +40,7 @@ impl Node for OitSample {
             shade: crate::passes::shade::node::accumulating(ctx, &self.view)?,
             sample: SampleSlot {
                 slot: self.sample,
-                window: self.window.clone(),
+                windowed: self.windowed,
             },
         }))
     }
@@ -48,7 +48,7 @@ impl Node for OitSample {
 
 impl Pass for OitSamplePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        match self.sample.sample() {
+        match self.sample.sample(ctx.window) {
             Some(sample) => self.shade.record_view(ctx, Some(sample)),
             None => Ok(()), // past the window's end this run
         }

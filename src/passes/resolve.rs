@@ -8,8 +8,7 @@
 //! but keeps a filter's or a composite's sum past 65504 from becoming Inf in a half-float
 //! output.
 
-use crate::features::SharedWindow;
-use crate::graph::execute::{Pass, RecordCtx};
+use crate::graph::execute::{Pass, RecordCtx, SampleWindow};
 use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
 use crate::node::{BuildCtx, Node};
 use crate::passes::fullscreen::FullscreenPipeline;
@@ -35,13 +34,13 @@ pub enum Scale {
 #[derive(Clone, Debug)]
 pub enum End {
     Fixed(u32),
-    /// A refinement frame's window (`RenderOptions::sample_window`), read each run.
-    Window(SharedWindow),
+    /// A refinement frame's: each run's window (`RenderOptions::windowed`) gives it.
+    Window,
 }
 
 impl Scale {
-    /// This run's (scale, less).
-    fn scale_less(&self) -> (f32, [f32; 4]) {
+    /// The (scale, less) of a run given `window`.
+    fn scale_less(&self, window: Option<SampleWindow>) -> (f32, [f32; 4]) {
         match self {
             Scale::By(value) => (*value, [0.0; 4]),
             Scale::Mean {
@@ -51,7 +50,7 @@ impl Scale {
             } => {
                 let end = match end {
                     End::Fixed(n) => *n,
-                    End::Window(w) => w.0.end(),
+                    End::Window => window.unwrap_or_default().end,
                 }
                 .max(1);
                 let to_come = total.saturating_sub(end) as f32;
@@ -94,7 +93,7 @@ impl ResolvePass {
 impl Pass for ResolvePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         // Every pixel is written: the old contents need not be loaded.
-        let (scale, less) = self.scale.scale_less();
+        let (scale, less) = self.scale.scale_less(ctx.window);
         let push = [[scale; 4], less, [self.limit; 4]];
         self.pipeline.draw(
             ctx,

@@ -10,7 +10,7 @@ use super::watch::{scene_files, Watch};
 use super::{next_level, Orbit, ViewArgs, MAX_REFINE};
 use crate::assets::{self, Assets};
 use crate::cli::one_line;
-use crate::features::{DeviceCaps, Features, RenderOptions, SharedWindow};
+use crate::features::{DeviceCaps, Features, RenderOptions, SampleWindow};
 use crate::graph::execute::{Bindings, FrameStats};
 use crate::graph::ImageId;
 use crate::passes::accumulate::ACCUM_FORMAT;
@@ -53,9 +53,9 @@ struct Frame<'g> {
     samples: u32,
     /// Running it again shows the same picture (it adds nothing onto kept samples).
     repeatable: bool,
-    /// A refinement frame's window: every step after the first moves its sample slots and
-    /// runs it again, its uploads, mips and pipelines made once.
-    window: Option<SharedWindow>,
+    /// A refinement frame's window for its next run: every step after the first moves its
+    /// sample slots and runs it again, its uploads, mips and pipelines made once.
+    window: Option<SampleWindow>,
 }
 
 /// The accumulation image kept between refinement steps.
@@ -346,27 +346,29 @@ impl<'g> App<'g> {
             true => self.frame.take().expect("checked above"),
             false => {
                 let slots = super::largest_step(s.output.samples).max(n - done);
-                let window = SharedWindow::default();
-                self.build(s, Some(1..1 + slots), Some(window))?
+                self.build(s, Some(1..1 + slots), Some(SampleWindow::default()))?
             }
         };
         // Slot j (1..) draws sample j + done - 1: samples done..n, the slots past n skipped.
-        f.window
-            .as_ref()
-            .expect("a refinement frame")
-            .0
-            .set(done - 1, n);
-        Ok(Frame { samples: n, ..f })
+        let window = SampleWindow {
+            shift: done - 1,
+            end: n,
+        };
+        Ok(Frame {
+            samples: n,
+            window: Some(window),
+            ..f
+        })
     }
 
     /// The view's frame of `s`: the scene's graph, `range` of its samples added onto the
-    /// kept accumulation image (moved each run by `window`, if any), and the present node
-    /// into the swapchain's image.
+    /// kept accumulation image (moved each run by its window, where `window` gives the
+    /// first), and the present node into the swapchain's image.
     fn build(
         &mut self,
         s: &Scene,
         range: Option<Range<u32>>,
-        window: Option<SharedWindow>,
+        window: Option<SampleWindow>,
     ) -> Result<Frame<'g>> {
         let encoded = self.encoded(s);
         let size = self.size;
@@ -379,7 +381,7 @@ impl<'g> App<'g> {
         let repeatable = range.as_ref().is_none_or(|r| r.start == 0);
         let samples = range.as_ref().map_or(s.output.samples, |r| r.end);
         options.sample_range = range;
-        options.sample_window = window.clone();
+        options.windowed = window.is_some();
         let mut target = None;
         let renderer = Renderer::with_frame(self.gpu, s, &self.assets, options, |g, layout| {
             let e = declared.1;
@@ -467,6 +469,7 @@ impl<'g> App<'g> {
         let images: Vec<_> = b.images.iter().copied().chain(accum).collect();
         let stats = f.renderer.run_bound(&Bindings {
             images: &images,
+            window: f.window,
             ..b
         })?;
         let fresh = w.swapchain.present(self.gpu, acquired)?;
@@ -557,9 +560,13 @@ impl<'g> App<'g> {
             self.done = 0;
             return Ok(());
         }
-        if let (false, Some(window)) = (f.repeatable, &f.window) {
+        if let (false, true) = (f.repeatable, f.window.is_some()) {
             // No slot draws: the kept samples resolved again.
-            window.0.set(self.done - 1, self.done);
+            let window = SampleWindow {
+                shift: self.done - 1,
+                end: self.done,
+            };
+            self.frame.as_mut().expect("checked above").window = Some(window);
         } else if !f.repeatable {
             let (s, kept) = (f.scene.clone(), f.samples);
             self.frame = Some(self.build(&s, Some(kept..kept), None)?);

@@ -198,6 +198,7 @@ impl Swapchain {
             images: &a.image,
             wait: Some(self.acquired),
             signal: Some(self.done[a.index as usize]),
+            window: None,
         }
     }
 

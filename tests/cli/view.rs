@@ -760,11 +760,21 @@ fn kept_image(gpu: &specula::vk::Gpu, r: &specula::render::Renderer) -> specula:
 
 /// Run refinement frame `r` onto `image`, as the view does, and read its picture.
 fn run_onto(r: &specula::render::Renderer, image: &specula::vk::GpuImage) -> Rgba32f {
+    run_moved_onto(r, image, None)
+}
+
+/// [`run_onto`], the run given `window` (a refinement frame's samples this run).
+fn run_moved_onto(
+    r: &specula::render::Renderer,
+    image: &specula::vk::GpuImage,
+    window: Option<specula::features::SampleWindow>,
+) -> Rgba32f {
     let (id, usage) = accum_usage(r);
     r.run_bound(&specula::graph::execute::Bindings {
         images: &[(id, image.handle, usage)],
         wait: None,
         signal: None,
+        window,
     })
     .unwrap();
     r.read_output().unwrap()
@@ -828,13 +838,13 @@ fn an_intermediate_refinement_step_shows_the_mean_of_its_samples() {
 }
 
 /// The view's refinement frame: one frame with a slot per sample of the largest step, its
-/// window moved for each step after the first (`RenderOptions::sample_window`), must show
+/// window (a run's argument, `Bindings::window`) moved for each step after the first, must show
 /// what a frame built afresh for each step shows (the path it replaces), bit for bit, at every
 /// step of 1, 2, 4, 8 of 8 samples under a folded background; the last is `render`'s picture.
 /// Run again with a window that draws nothing, it shows the kept samples unchanged.
 #[test]
 fn one_refinement_frame_moved_by_its_window_shows_every_step() {
-    use specula::features::{RenderOptions, SharedWindow};
+    use specula::features::{RenderOptions, SampleWindow};
     use specula::render::Renderer;
     let scene = refinement_scene(
         8,
@@ -847,10 +857,10 @@ fn one_refinement_frame_moved_by_its_window_shows_every_step() {
         r.run().unwrap();
         r.read_output().unwrap()
     };
-    let build = |range: std::ops::Range<u32>, window: Option<SharedWindow>| {
+    let build = |range: std::ops::Range<u32>, windowed: bool| {
         let options = RenderOptions {
             sample_range: Some(range),
-            sample_window: window,
+            windowed,
             ..Default::default()
         };
         Renderer::with_options(&gpu, &scene, &assets, options).unwrap()
@@ -858,17 +868,19 @@ fn one_refinement_frame_moved_by_its_window_shows_every_step() {
     // Both paths start with the same first frame (samples 0..1 clear the sum), one frame run
     // onto each path's image. (Bound to a new image, an external image's old view goes: the
     // resolve's descriptor set, written once, read the destroyed view and crashed lavapipe.)
-    let first = build(0..1, None);
+    let first = build(0..1, false);
     let (afresh_image, moved_image) = (kept_image(&gpu, &first), kept_image(&gpu, &first));
     assert!(run_onto(&first, &afresh_image).pixels == run_onto(&first, &moved_image).pixels);
-    let window = SharedWindow::default();
     // The largest step of 1, 2, 4, 8 after the first is 4 samples: slots 1..5.
-    let moved = build(1..5, Some(window.clone()));
+    let moved = build(1..5, true);
     let mut done = 1;
     for n in [2, 4, 8] {
-        let afresh = run_onto(&build(done..n, None), &afresh_image);
-        window.0.set(done - 1, n);
-        let windowed = run_onto(&moved, &moved_image);
+        let afresh = run_onto(&build(done..n, false), &afresh_image);
+        let window = SampleWindow {
+            shift: done - 1,
+            end: n,
+        };
+        let windowed = run_moved_onto(&moved, &moved_image, Some(window));
         assert!(
             windowed.pixels == afresh.pixels,
             "step {done}..{n}: the moved frame differs from one built for the step"
@@ -880,9 +892,12 @@ fn one_refinement_frame_moved_by_its_window_shows_every_step() {
         "8 samples against render"
     );
     // A window past every slot adds nothing: the same picture again.
-    window.0.set(done - 1, done);
+    let past = SampleWindow {
+        shift: done - 1,
+        end: done,
+    };
     assert!(
-        run_onto(&moved, &moved_image).pixels == full.pixels,
+        run_moved_onto(&moved, &moved_image, Some(past)).pixels == full.pixels,
         "shown again"
     );
     gpu.destroy_image(afresh_image);
