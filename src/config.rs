@@ -200,14 +200,14 @@ mod tests {
     #[cfg(debug_assertions)]
     #[test]
     fn hooks_are_live_in_debug_builds() {
-        assert!(TEST_HOOKS);
+        let c = Config::from_vars(vars(&[("SPECULA_FAIL_ALLOCATION", "3")]));
+        assert_eq!(c.hooks.fail_allocation, Some(3));
     }
 
     /// `cargo test --release --lib config::`: a release build reads no hook.
     #[cfg(not(debug_assertions))]
     #[test]
     fn hooks_are_compiled_out_in_release() {
-        assert!(!TEST_HOOKS);
         let c = Config::from_vars(vars(&[
             ("SPECULA_FAIL_ALLOCATION", "1"),
             ("SPECULA_CHECK_INJECT", "a:panic"),

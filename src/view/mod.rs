@@ -64,7 +64,7 @@ pub fn view(a: ViewArgs) -> Result<u8> {
         check_extension(p, "--screenshot")?;
     }
     let scene = crate::scene::load(&a.scene)?;
-    app::run(a, scene, &display)
+    app::run(a, scene, display)
 }
 
 fn check_extension(p: &Path, flag: &str) -> Result<()> {
