@@ -25,6 +25,17 @@ pub struct Assets {
     /// glTF primitives whose tangents MikkTSpace generated (only those drawn with a material
     /// that reads tangents; `GltfModel::generated_tangents`).
     pub generated_tangents: usize,
+    /// For each scene texture, the entry that holds its texels (itself, or the first entry
+    /// the same as it: [`Assets::texture`]); glTF images each hold their own.
+    shared: Vec<usize>,
+}
+
+impl Assets {
+    /// The texels of texture `t` (an index into [`Assets::textures`]): an entry the same as
+    /// one before it holds its size and format only, and reads the texels of that one.
+    pub fn texture(&self, t: usize) -> &TextureData {
+        &self.textures[self.shared.get(t).copied().unwrap_or(t)]
+    }
 }
 
 /// One glTF primitive to draw: its mesh (node transforms baked) and base colour.
@@ -156,13 +167,15 @@ fn subdivided<'m>(
 }
 
 pub fn load_texture(t: &scene::Texture) -> Result<TextureData> {
-    load_texture_keyed(t).map_err(|(_, e)| InputError(e).into())
+    let data = decode_texture(t).map_err(|e| InputError(e))?;
+    finish_texture(t, data).map_err(|(_, e)| InputError(e).into())
 }
 
-/// A texture's texels, or the error with the key it concerns (`path`, `mipmaps`, `channel`).
-fn load_texture_keyed(t: &scene::Texture) -> Result<TextureData, (&'static str, String)> {
+/// A texture's source decoded as its `color_space` reads it (the file's stored levels kept
+/// when `mipmaps = "file"` reads an EXR's): what entries naming the same source share.
+fn decode_texture(t: &scene::Texture) -> Result<TextureData, String> {
     let srgb = t.color_space == scene::ColorSpace::Srgb;
-    let mut data = if let Some(p) = scene::generate_procedural(&t.source) {
+    if let Some(p) = scene::generate_procedural(&t.source) {
         // Procedural texels are values as a file would store them: 8 bits, read per color_space.
         let pixels = p
             .texels
@@ -174,13 +187,25 @@ fn load_texture_keyed(t: &scene::Texture) -> Result<TextureData, (&'static str, 
             height: p.height,
             pixels,
         };
-        TextureData::from_rgba8(&img, srgb)
-    } else {
-        let scene::TextureSource::Path(path) = &t.source else {
-            unreachable!("generate_procedural covers every procedural source")
-        };
-        load_file(path, srgb, t.mipmaps).map_err(|e| ("path", e))?
+        return Ok(TextureData::from_rgba8(&img, srgb));
+    }
+    let scene::TextureSource::Path(path) = &t.source else {
+        unreachable!("generate_procedural covers every procedural source")
     };
+    load_file(path, srgb, t.mipmaps)
+}
+
+/// What [`decode_texture`] depends on: entries with the same key share one decode.
+fn decode_key(t: &scene::Texture) -> (&scene::TextureSource, scene::ColorSpace, bool) {
+    (&t.source, t.color_space, t.mipmaps == scene::Mipmaps::File)
+}
+
+/// An entry's texels from its decoded source, or the error with the key it concerns
+/// (`mipmaps`, `channel`).
+fn finish_texture(
+    t: &scene::Texture,
+    mut data: TextureData,
+) -> Result<TextureData, (&'static str, String)> {
     let levels = data.stored_levels();
     match t.mipmaps {
         scene::Mipmaps::File if levels == 1 && data.width.max(data.height) > 1 => {
@@ -244,13 +269,19 @@ fn load_file(path: &Path, srgb: bool, mipmaps: scene::Mipmaps) -> Result<Texture
 
 /// The decoded texels of every texture entry (each file from its header, each procedural
 /// texture from its size) against [`crate::frame::memory::budget`] of the host's memory,
-/// before any is decoded: an entry's texels are held decoded and again for the device, and
-/// each entry is decoded on its own. Over it, the error names the entry that takes most.
+/// before any is decoded: each source is decoded once however many entries name it, and
+/// each entry that reads it differently (channel, mipmaps, colour space) is held again for
+/// the device; an entry the same as one before is not held again ([`shared_textures`]).
+/// Over it, the error names the entry that takes most.
 fn check_texture_budget(scene: &Scene) -> Result<()> {
     let budget = crate::frame::memory::budget(crate::frame::memory::host_memory());
+    let shared = shared_textures(scene);
     let mut total: u64 = 0;
     let mut largest: Option<(String, u64)> = None;
     for (i, t) in scene.textures.iter().enumerate() {
+        if shared[i] != i {
+            continue;
+        }
         let (key, one) = match &t.source {
             scene::TextureSource::Path(p) => (
                 format!("textures[{i}].path"),
@@ -263,7 +294,9 @@ fn check_texture_budget(scene: &Scene) -> Result<()> {
                 u64::from(*size) * u64::from(*size) * 20,
             ),
         };
-        let bytes = one.saturating_mul(2);
+        // The decode, unless an entry before decoded the same source.
+        let decoded = (0..i).all(|u| decode_key(&scene.textures[u]) != decode_key(t));
+        let bytes = one.saturating_mul(if decoded { 2 } else { 1 });
         total = total.saturating_add(bytes);
         if largest.as_ref().is_none_or(|(_, b)| bytes > *b) {
             largest = Some((key, bytes));
@@ -287,42 +320,122 @@ fn check_texture_budget(scene: &Scene) -> Result<()> {
     }
 }
 
+/// Whether scene texture `t` is kept as a full-precision height map
+/// ([`TextureData::to_height`]): a material's bump height that no material also reads as a
+/// colour or normal map (then it keeps its 8-bit texels).
+fn is_height_map(scene: &Scene, t: usize) -> bool {
+    let height = scene
+        .materials
+        .iter()
+        .any(|m| m.bump.as_ref().is_some_and(|b| b.height == t));
+    let other = scene
+        .materials
+        .iter()
+        .any(|m| m.texture == Some(t) || m.normal_map == Some(t));
+    height && !other
+}
+
+/// For each scene texture, the first entry whose texels are the same (itself when none
+/// before is): the same source, `color_space`, `channel` and `mipmaps`, and the same use as a
+/// height map. Only the first of each is held ([`Assets::texture`]).
+fn shared_textures(scene: &Scene) -> Vec<usize> {
+    let same = |a: usize, b: usize| {
+        let (x, y) = (&scene.textures[a], &scene.textures[b]);
+        x.source == y.source
+            && x.color_space == y.color_space
+            && x.channel == y.channel
+            && x.mipmaps == y.mipmaps
+            && is_height_map(scene, a) == is_height_map(scene, b)
+    };
+    let mut first: Vec<usize> = Vec::with_capacity(scene.textures.len());
+    for t in 0..scene.textures.len() {
+        let f = (0..t).find(|&u| first[u] == u && same(u, t)).unwrap_or(t);
+        first.push(f);
+    }
+    first
+}
+
 pub fn load(scene: &Scene) -> Result<Assets> {
     check_texture_budget(scene)?;
-    // An image that does not load names the scene key that named it.
-    // Decoded in parallel; the first failure in the scene's order is the one reported.
-    let textures = scene
-        .textures
-        .par_iter()
-        .enumerate()
-        .map(|(i, t)| {
-            load_texture_keyed(t).map_err(|(what, e)| {
-                let key = match (what, &t.source) {
-                    ("path", scene::TextureSource::Path(_)) => format!("textures[{i}].path"),
-                    ("path", _) => format!("textures[{i}]"),
-                    (what, _) => format!("textures[{i}].{what}"),
-                };
-                anyhow::Error::from(scene.error_at(&key, e))
-            })
-        })
-        .collect::<Vec<Result<_>>>()
-        .into_iter()
-        .collect::<Result<Vec<_>>>()?;
-    let mut textures = textures;
-    // Bump height maps at full precision (TextureData::to_height), unless a material also
-    // reads the same texture as a colour or normal map (then it keeps its 8-bit texels).
-    for (t, data) in textures.iter_mut().enumerate() {
-        let height = scene
-            .materials
-            .iter()
-            .any(|m| m.bump.as_ref().is_some_and(|b| b.height == t));
-        let other = scene
-            .materials
-            .iter()
-            .any(|m| m.texture == Some(t) || m.normal_map == Some(t));
-        if height && !other {
-            *data = data.to_height();
+    let shared = shared_textures(scene);
+    // An image that does not load names the scene key that named it. Each source is decoded
+    // once however many entries name it (16 entries naming one 8192x8192 PNG decoded it 16
+    // times); the entries that read it differently (channel, mipmaps) are made from that
+    // decode. Decoded in parallel; the first failure in the scene's order is the one reported.
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for t in (0..scene.textures.len()).filter(|&t| shared[t] == t) {
+        let key = decode_key(&scene.textures[t]);
+        match groups
+            .iter_mut()
+            .find(|g| decode_key(&scene.textures[g[0]]) == key)
+        {
+            Some(g) => g.push(t),
+            None => groups.push(vec![t]),
         }
+    }
+    let key_of = |t: usize, what: &str| match (what, &scene.textures[t].source) {
+        ("path", scene::TextureSource::Path(_)) => format!("textures[{t}].path"),
+        ("path", _) => format!("textures[{t}]"),
+        (what, _) => format!("textures[{t}].{what}"),
+    };
+    let made: Vec<Vec<(usize, Result<TextureData>)>> = groups
+        .par_iter()
+        .map(|g| match decode_texture(&scene.textures[g[0]]) {
+            Err(e) => {
+                let e = scene.error_at(&key_of(g[0], "path"), e);
+                vec![(g[0], Err(anyhow::Error::from(e)))]
+            }
+            Ok(decoded) => {
+                let mut decoded = Some(decoded);
+                g.iter()
+                    .enumerate()
+                    .map(|(k, &t)| {
+                        // The last entry of the source takes the decode itself (no copy).
+                        let data = if k + 1 == g.len() {
+                            decoded.take().expect("taken by the last entry only")
+                        } else {
+                            decoded.clone().expect("taken by the last entry only")
+                        };
+                        let st = &scene.textures[t];
+                        let r = finish_texture(st, data)
+                            .map(|d| {
+                                if is_height_map(scene, t) {
+                                    d.to_height()
+                                } else {
+                                    d
+                                }
+                            })
+                            .map_err(|(what, e)| scene.error_at(&key_of(t, what), e).into());
+                        (t, r)
+                    })
+                    .collect()
+            }
+        })
+        .collect();
+    let mut made: Vec<(usize, Result<TextureData>)> = made.into_iter().flatten().collect();
+    made.sort_by_key(|(t, _)| *t);
+    let mut held: Vec<Option<TextureData>> = (0..scene.textures.len()).map(|_| None).collect();
+    for (t, r) in made {
+        held[t] = Some(r?);
+    }
+    // An entry the same as one before holds its size and format only (no texels).
+    let mut textures: Vec<TextureData> = Vec::with_capacity(scene.textures.len());
+    for (t, &f) in shared.iter().enumerate() {
+        let data = match held[t].take() {
+            Some(d) => d,
+            None => {
+                let d: &TextureData = &textures[f];
+                TextureData {
+                    width: d.width,
+                    height: d.height,
+                    format: d.format,
+                    bytes: Vec::new(),
+                    sanitized: 0,
+                    mips: vec![Vec::new(); d.mips.len()],
+                }
+            }
+        };
+        textures.push(data);
     }
     let mut meshes = Vec::new();
     let mut gltf = Vec::new();
@@ -446,6 +559,7 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         gltf,
         environment,
         generated_tangents,
+        shared,
     })
 }
 

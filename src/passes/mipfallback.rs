@@ -141,7 +141,7 @@ impl Node for MipFallback {
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let d = ctx.desc.image(self.image);
         let chain = ctx.shared(&format!("mip fallback chain {}", self.texture), || {
-            let data = &ctx.scene().assets.textures[self.texture];
+            let data = ctx.scene().assets.texture(self.texture);
             cpu_chain(
                 data.format,
                 data.width,

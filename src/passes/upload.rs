@@ -111,7 +111,7 @@ impl Node for Upload {
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let d = ctx.desc.image(self.image);
         if let Texels::Levels(t) = self.texels {
-            let data = &ctx.scene().assets.textures[t];
+            let data = ctx.scene().assets.texture(t);
             let levels = data
                 .levels()
                 .take(d.mip_levels as usize)
@@ -132,7 +132,7 @@ impl Node for Upload {
         let zeros;
         let white;
         let bytes: &[u8] = match &self.texels {
-            Texels::Texture(t) | Texels::Levels(t) => &ctx.scene().assets.textures[*t].bytes,
+            Texels::Texture(t) | Texels::Levels(t) => &ctx.scene().assets.texture(*t).bytes,
             Texels::White => {
                 white = TextureData::white();
                 &white.bytes

@@ -1408,23 +1408,121 @@ fn composites_do_not_nest() {
     assert!(t.elapsed() < Duration::from_secs(30));
 }
 
-/// 16 textures naming one small 8192x8192 PNG were decoded 16 times (abort under a 4 GiB
-/// address space): the decoded texels of every entry are counted from the headers against
-/// 3/4 of the host's memory (here `prlimit --as`), before any is decoded, naming the entry
-/// that takes most. One of them alone renders.
+/// `specula render s.toml -o out` under a 4 GiB address space (`prlimit --as`), the scene
+/// being `text`: (status, stdout, stderr).
+fn render_limited(s: &Path, out: &Path, text: &str) -> (i32, String, String) {
+    std::fs::write(s, text).unwrap();
+    let _ = std::fs::remove_file(out);
+    let args: Vec<String> = ["--as=4294967296", env!("CARGO_BIN_EXE_specula"), "render"]
+        .iter()
+        .map(|x| x.to_string())
+        .chain([
+            path_str(s).to_string(),
+            "-o".into(),
+            path_str(out).to_string(),
+        ])
+        .collect();
+    within(120, move || {
+        let o = std::process::Command::new("prlimit")
+            .args(&args)
+            .output()
+            .unwrap();
+        (
+            o.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    })
+}
+
+/// Texture entries `[[textures]]` named t0.. with the lines `entry(i)` each, the first one on
+/// a cube: a 64x36 scene.
+fn texture_scene(n: usize, entry: impl Fn(usize) -> String) -> String {
+    let mut s = String::from("[output]\nwidth = 64\nheight = 36\n\n");
+    for i in 0..n {
+        s += &format!("[[textures]]\nname = \"t{i}\"\n{}\n", entry(i));
+    }
+    s + "[[materials]]\nname = \"m\"\ntexture = \"t0\"\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\n"
+}
+
+/// 16 textures naming one 8192x8192 PNG decoded it 16 times, and the budget counted it 16
+/// times (refused under a 4 GiB address space): a source is decoded once however many
+/// entries name it, entries the same as one before hold no texels of their own, and the
+/// budget counts it so. Entries reading it differently (a channel, no mipmaps, linear) are
+/// made from the same decode.
+#[test]
+fn a_texture_named_by_many_entries_is_decoded_once() {
+    let d = scratch("texture-shared");
+    let png = d.join("big.png");
+    image::RgbaImage::from_pixel(8192, 8192, image::Rgba([200, 100, 50, 255]))
+        .save(&png)
+        .unwrap();
+    assert!(std::fs::metadata(&png).unwrap().len() < 16 << 20);
+    let s = d.join("s.toml");
+    let out = d.join("o.png");
+    let t = Instant::now();
+    let r = render_limited(
+        &s,
+        &out,
+        &texture_scene(16, |_| "path = \"big.png\"\n".into()),
+    );
+    assert_eq!(r.0, 0, "{}", r.2);
+    assert!(t.elapsed() < Duration::from_secs(60));
+    let same = image::open(&out).unwrap().to_rgba8().into_raw();
+    // The same picture as one entry alone (its texels are the first entry's).
+    let one = d.join("one.png");
+    let r = render_limited(
+        &s,
+        &one,
+        &texture_scene(1, |_| "path = \"big.png\"\n".into()),
+    );
+    assert_eq!(r.0, 0, "{}", r.2);
+    assert_eq!(image::open(&one).unwrap().to_rgba8().into_raw(), same);
+    // Ways of reading one file that need their own texels, from one decode: the picture is
+    // that of the first entry alone.
+    let small = d.join("small.png");
+    image::RgbaImage::from_fn(512, 512, |x, y| image::Rgba([x as u8, y as u8, 50, 255]))
+        .save(&small)
+        .unwrap();
+    let ways = [
+        "path = \"small.png\"\n",
+        "path = \"small.png\"\nchannel = \"r\"\n",
+        "path = \"small.png\"\nmipmaps = false\n",
+        "path = \"small.png\"\ncolor_space = \"linear\"\n",
+    ];
+    let r = render_limited(&s, &one, &texture_scene(1, |_| ways[0].into()));
+    assert_eq!(r.0, 0, "{}", r.2);
+    let alone = image::open(&one).unwrap().to_rgba8().into_raw();
+    for first in [0, 3] {
+        let r = render_limited(
+            &s,
+            &out,
+            &texture_scene(8, |i| ways[(first + i) % 4].into()),
+        );
+        assert_eq!(r.0, 0, "{}", r.2);
+        let got = image::open(&out).unwrap().to_rgba8().into_raw();
+        if first == 0 {
+            assert_eq!(got, alone);
+        } else {
+            // Linear first: the texture reads darker than the sRGB one.
+            assert_ne!(got, alone);
+        }
+    }
+}
+
+/// Distinct texture files (64 copies of a 4096x4096 PNG) are counted from their headers
+/// against 3/4 of the host's memory (here `prlimit --as`), before any is decoded, naming the
+/// entry that takes most. One of them alone renders.
 #[test]
 fn textures_are_budgeted_from_their_headers_before_decoding() {
     let d = scratch("texture-budget");
-    let png = d.join("big.png");
+    let png = d.join("big0.png");
     image::RgbaImage::new(4096, 4096).save(&png).unwrap();
     assert!(std::fs::metadata(&png).unwrap().len() < 1 << 20);
-    let scene = |n: usize| {
-        let mut s = String::from("[output]\nwidth = 64\nheight = 36\n\n");
-        for i in 0..n {
-            s += &format!("[[textures]]\nname = \"t{i}\"\npath = \"big.png\"\n\n");
-        }
-        s + "[[materials]]\nname = \"m\"\ntexture = \"t0\"\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\n"
-    };
+    for i in 1..64 {
+        std::fs::copy(&png, d.join(format!("big{i}.png"))).unwrap();
+    }
+    let scene = |n: usize| texture_scene(n, |i| format!("path = \"big{i}.png\"\n"));
     let s = d.join("s.toml");
     let out = d.join("o.png");
     let limited = |n: usize| {
