@@ -194,7 +194,7 @@ pub fn material_uniforms(m: &scene::Material) -> MaterialUniforms {
     } else {
         0.0
     };
-    let [[a, b, c], [d, e, f]] = m.texture_transform();
+    let [[a, b, c], [d, e, f]] = bounded_transform(m.texture_transform(), m.filter.wrap);
     MaterialUniforms {
         color: [m.color[0], m.color[1], m.color[2], m.opacity],
         specular: [m.specular[0], m.specular[1], m.specular[2], m.shininess],
@@ -222,6 +222,37 @@ pub fn material_uniforms(m: &scene::Material) -> MaterialUniforms {
         },
         transform: [a, d, b, e],
     }
+}
+
+/// The largest texture-transform coefficient the shader gets (2^24: past it an f32 (u, v)
+/// holds no fraction, so no picture changes beyond it but for being finite).
+const TRANSFORM_BOUND: f32 = 16_777_216.0;
+
+/// A texture transform as the shader gets it, finite however large its finite coefficients
+/// (`mapping_offset = [3e38, -3e38]` rendered 1,130 NaN values, a huge invertible
+/// `mapping_matrix` 570): a linear part past [`TRANSFORM_BOUND`] is scaled down as a whole
+/// (its shape, invertibility and zeros kept), and an offset past it is reduced modulo the
+/// wrap's period (1 for repeat, 2 for mirror: the same texel) or, clamped, to the bound (the
+/// same edge). Transforms within the bound, every existing picture's, are returned as they are.
+pub fn bounded_transform(t: [[f32; 3]; 2], wrap: scene::WrapMode) -> [[f32; 3]; 2] {
+    let [[mut a, mut b, mut c], [mut d, mut e, mut f]] = t;
+    let largest = a.abs().max(b.abs()).max(d.abs()).max(e.abs());
+    if largest > TRANSFORM_BOUND {
+        let k = (TRANSFORM_BOUND as f64) / (largest as f64);
+        for x in [&mut a, &mut b, &mut d, &mut e] {
+            *x = (*x as f64 * k) as f32;
+        }
+    }
+    for x in [&mut c, &mut f] {
+        if x.abs() > TRANSFORM_BOUND {
+            *x = match wrap {
+                scene::WrapMode::Repeat => x.rem_euclid(1.0),
+                scene::WrapMode::Mirror => x.rem_euclid(2.0),
+                scene::WrapMode::Clamp => TRANSFORM_BOUND.copysign(*x),
+            };
+        }
+    }
+    [[a, b, c], [d, e, f]]
 }
 
 fn blend_factor(f: scene::BlendFactor) -> vk::BlendFactor {

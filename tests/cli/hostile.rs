@@ -1583,3 +1583,50 @@ fn sigxfsz_during_a_write_leaves_no_temporary() {
     assert_eq!(status.signal(), Some(libc::SIGXFSZ), "{status:?}");
     assert_eq!(entries(&d), ["s.toml"], "temporary file left behind");
 }
+
+/// A huge finite texture transform is legal and renders finite pixels: `mapping_offset =
+/// [3e38, -3e38]` rendered 1,130 NaN values, a huge invertible `mapping_matrix` 570. Each
+/// wrap mode, and the offset modulo the period renders the texture as no offset does.
+#[test]
+fn huge_finite_texture_transforms_render_finite_pixels() {
+    let d = scratch("huge-transform");
+    let s = d.join("s.toml");
+    let out = d.join("o.exr");
+    // The texture alone, through the footprint filter, and as a bump map's height too.
+    let scene = |mapping: &str, wrap: &str| {
+        format!("[output]\nwidth = 96\nheight = 36\n\n[[textures]]\nname = \"t\"\nprocedural = {{ kind = \"checker\", size = 64, cells = 8 }}\n\n[[textures]]\nname = \"h\"\nprocedural = {{ kind = \"dimples\", size = 64, cells = 4 }}\n\n[[materials]]\nname = \"m\"\ntexture = \"t\"\n{mapping}\nfilter = {{ wrap = \"{wrap}\" }}\n\n[[materials]]\nname = \"f\"\ntexture = \"t\"\n{mapping}\nfilter = {{ wrap = \"{wrap}\", footprint = 4 }}\n\n[[materials]]\nname = \"b\"\ntexture = \"t\"\nbump = {{ height = \"h\" }}\n{mapping}\nfilter = {{ wrap = \"{wrap}\" }}\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\nrotate = [30.0, 40.0, 0.0]\ntranslate = [-1.5, 0.0, 0.0]\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"f\"\nrotate = [30.0, 40.0, 0.0]\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"b\"\nrotate = [30.0, 40.0, 0.0]\ntranslate = [1.5, 0.0, 0.0]\n")
+    };
+    let render = |text: String| -> Vec<f32> {
+        std::fs::write(&s, &text).unwrap();
+        let _ = std::fs::remove_file(&out);
+        let r = render_with(&s, &out, &[], &[]);
+        assert_eq!(r.0, 0, "{}\n{text}", r.2);
+        match image_io::load(&out).unwrap() {
+            image_io::LoadedImage::Hdr(img) => img.pixels.into_iter().flatten().collect(),
+            image_io::LoadedImage::Ldr(_) => panic!("an EXR read as 8 bits"),
+        }
+    };
+    for wrap in ["repeat", "mirror", "clamp"] {
+        for mapping in [
+            "mapping_offset = [3e38, -3e38]",
+            "mapping_matrix = [[3e38, 1e38, 3e38], [-2e38, 3e38, -3e38]]",
+            "mapping_matrix = [[1e30, 0, 0], [0, 1e30, 0]]",
+            "mapping_scale = [1e38, -1e38]",
+        ] {
+            let px = render(scene(mapping, wrap));
+            let bad = px.iter().filter(|v| !v.is_finite()).count();
+            assert_eq!(bad, 0, "{bad} values not finite: {mapping}, wrap {wrap}");
+        }
+    }
+    // 2^25 and 2^26 are whole periods of repeat and mirror: the same picture as no offset.
+    let none = render(scene("", "repeat"));
+    assert_eq!(
+        render(scene("mapping_offset = [33554432, -67108864]", "repeat")),
+        none
+    );
+    let none = render(scene("", "mirror"));
+    assert_eq!(
+        render(scene("mapping_offset = [33554432, -67108864]", "mirror")),
+        none
+    );
+}
