@@ -144,8 +144,33 @@ pub fn cube_faces(img: &Rgba32f, layout: CubeLayout) -> Result<Vec<Rgba32f>, Str
         .collect())
 }
 
-/// Load the scene's environment.
+/// Load the scene's environment; an error names the `environment.*` key at its place in the
+/// scene file, as other scene errors do (it lacked the file:line:col).
 pub fn load(scene: &Scene) -> Result<Option<EnvAsset>> {
+    load_env(scene).map_err(|e| match e.downcast_ref::<InputError>() {
+        Some(InputError(m)) => match keyed(m) {
+            Some((key, rest)) => scene.error_at(&key, rest).into(),
+            None => e,
+        },
+        None => e,
+    })
+}
+
+/// The `environment.*` key an environment error names and the message without it: from
+/// "{key}: {what}" or "{path}: {key}: {what}" ("{path}: {what}" then).
+fn keyed(m: &str) -> Option<(String, String)> {
+    let at = if m.starts_with("environment.") {
+        0
+    } else {
+        m.find(": environment.")? + 2
+    };
+    let end = at + m[at..].find(": ")?;
+    let key = m[at..end].to_string();
+    let rest = format!("{}{}", &m[..at], &m[end + 2..]);
+    Some((key, rest))
+}
+
+fn load_env(scene: &Scene) -> Result<Option<EnvAsset>> {
     let Some(env) = &scene.environment else {
         return Ok(None);
     };

@@ -1630,3 +1630,36 @@ fn huge_finite_texture_transforms_render_finite_pixels() {
         none
     );
 }
+
+/// An environment map's error names its `environment.*` key at its place in the scene, as
+/// other scene errors do (it lacked the file:line:col).
+#[test]
+fn environment_errors_name_the_key_at_its_place() {
+    let d = scratch("env-errors");
+    std::fs::write(d.join("junk.png"), b"not a png at all").unwrap();
+    image_io::save_png_srgb(
+        &d.join("wide.png"),
+        &image_io::Rgba32f::filled(4, 2, [0.5; 4]),
+    )
+    .unwrap();
+    image_io::save_png_srgb(
+        &d.join("sq.png"),
+        &image_io::Rgba32f::filled(2, 2, [0.5; 4]),
+    )
+    .unwrap();
+    let body =
+        "[output]\nwidth = 32\nheight = 18\n\n[[objects]]\nmesh = \"cube\"\n\n[environment]\n";
+    let r = render_scene(&d, &format!("{body}equirect = \"junk.png\"\n"));
+    assert_exit2(&r, "s.toml:9:1: environment.equirect: ");
+    assert!(r.2.contains("junk.png"), "{}", r.2);
+    let cube =
+        "cube = [\"sq.png\", \"sq.png\", \"wide.png\", \"sq.png\", \"sq.png\", \"sq.png\"]\n";
+    let r = render_scene(&d, &format!("{body}{cube}"));
+    assert_exit2(&r, "s.toml:9:");
+    assert!(r.2.contains(": environment.cube[2]: "), "{}", r.2);
+    assert!(
+        r.2.contains("wide.png: cube faces must be square"),
+        "{}",
+        r.2
+    );
+}
