@@ -167,7 +167,7 @@ fn subdivided<'m>(
 }
 
 pub fn load_texture(t: &scene::Texture) -> Result<TextureData> {
-    let data = decode_texture(t).map_err(|e| InputError(e))?;
+    let data = decode_texture(t).map_err(InputError)?;
     finish_texture(t, data).map_err(|(_, e)| InputError(e).into())
 }
 

@@ -126,26 +126,43 @@ pub fn wrote_line(scene: &Scene, out: &Path, seconds: f64) -> String {
 /// (one scene or several alike). Several scenes need `{stem}`, and two scenes may not write
 /// one file.
 fn output_paths(output: Option<&Path>, scenes: &[Option<&Path>]) -> Result<Vec<PathBuf>> {
-    let pattern = match output {
-        Some(o) => o.to_string_lossy().into_owned(),
-        None => "{stem}.png".to_string(),
+    use std::ffi::OsString;
+    use std::os::unix::ffi::{OsStrExt, OsStringExt};
+    // Bytes as given, never through a lossy string: `-o $'d\xff/x.png'` wrote into a new
+    // directory `d\u{fffd}`.
+    let pattern: &[u8] = match output {
+        Some(o) => o.as_os_str().as_bytes(),
+        None => b"{stem}.png",
     };
-    if scenes.len() > 1 && !pattern.contains("{stem}") {
+    let shown = String::from_utf8_lossy(pattern);
+    let has_stem = pattern.windows(6).any(|w| w == b"{stem}");
+    if scenes.len() > 1 && !has_stem {
         return Err(InputError(format!(
-            "-o {pattern}: {} scenes would write one file: put {{stem}} in it (e.g. out/{{stem}}.png)",
+            "-o {shown}: {} scenes would write one file: put {{stem}} in it (e.g. out/{{stem}}.png)",
             scenes.len()
         ))
         .into());
     }
     let mut outs: Vec<PathBuf> = Vec::new();
     for s in scenes {
-        let stem = s
+        let stem: &[u8] = s
             .and_then(|p| p.file_stem())
-            .map_or("showcase".into(), |x| x.to_string_lossy());
-        let out = PathBuf::from(pattern.replace("{stem}", &stem));
+            .map_or(b"showcase".as_slice(), |x| x.as_bytes());
+        let mut bytes = Vec::with_capacity(pattern.len());
+        let mut rest = pattern;
+        while !rest.is_empty() {
+            if rest.starts_with(b"{stem}") {
+                bytes.extend_from_slice(stem);
+                rest = &rest[6..];
+            } else {
+                bytes.push(rest[0]);
+                rest = &rest[1..];
+            }
+        }
+        let out = PathBuf::from(OsString::from_vec(bytes));
         if let Some(i) = outs.iter().position(|o| *o == out) {
             return Err(InputError(format!(
-                "-o {pattern}: scenes {} and {} both write {}",
+                "-o {shown}: scenes {} and {} both write {}",
                 i + 1,
                 outs.len() + 1,
                 out.display()

@@ -1663,3 +1663,30 @@ fn environment_errors_name_the_key_at_its_place() {
         r.2
     );
 }
+
+/// `-o $'d\xff/x.png'` wrote into a new directory `d\u{fffd}`: output paths are kept as bytes
+/// end to end (the directory made, the temporary name and the rename), `{stem}` too.
+#[test]
+fn a_non_utf8_output_path_is_written_where_it_names() {
+    use std::os::unix::ffi::{OsStrExt, OsStringExt};
+    let d = scratch("non-utf8-output");
+    let s = scene_in(&d);
+    let mut o = d.as_os_str().as_bytes().to_vec();
+    o.extend_from_slice(b"/d\xff/x\xfe{stem}.png");
+    let out = std::ffi::OsString::from_vec(o);
+    let r = std::process::Command::new(env!("CARGO_BIN_EXE_specula"))
+        .arg("render")
+        .arg(&s)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let dir = d.join(std::ffi::OsStr::from_bytes(b"d\xff"));
+    let names: Vec<Vec<u8>> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().as_bytes().to_vec())
+        .collect();
+    assert_eq!(names, [b"x\xfes.png".to_vec()]);
+    assert!(!d.join("d\u{fffd}").exists());
+}
