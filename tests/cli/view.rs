@@ -889,3 +889,63 @@ fn one_refinement_frame_moved_by_its_window_shows_every_step() {
     gpu.destroy_image(moved_image);
     assert_clean(&gpu);
 }
+
+/// `view` keeps its last picture on a hostile save: a 10,000-segment key, a huge sample count
+/// and a procedural texture past the texel rule each end in one line, the window staying and
+/// the picture not replaced; the next good save shows.
+#[test]
+fn a_hostile_save_keeps_the_last_picture() {
+    let Some(x) = Xvfb::start() else { return };
+    let dir = out_dir("view-hostile");
+    let (scene, shot): (PathBuf, PathBuf) = (dir.join("live.toml"), dir.join("live.png"));
+    let _ = std::fs::remove_file(&shot);
+    save(&scene, &scene_text("[1.0, 0.0, 0.0]"));
+    let mut child = view(
+        &x,
+        &[
+            path_str(&scene),
+            "--screenshot",
+            path_str(&shot),
+            "--keep-open",
+        ],
+    )
+    .spawn()
+    .unwrap();
+    let red = centre_after(&shot, None, &mut child);
+    assert!(red[0] > 0.9 && red[2] < 0.1, "{red:?}");
+    let deep = format!(
+        "{}\n[{}]\nx = 1\n",
+        scene_text("[0.0, 1.0, 0.0]"),
+        vec!["a"; 10_000].join(".")
+    );
+    let samples =
+        scene_text("[0.0, 1.0, 0.0]").replace("[output]\n", "[output]\nsamples = 4294967295\n");
+    let procedural = format!(
+        "{}\n[[textures]]\nname = \"t\"\nprocedural = {{ kind = \"checker\", size = 16384, cells = 4 }}\n",
+        scene_text("[0.0, 1.0, 0.0]")
+    );
+    let before = modified(&shot);
+    for bad in [&deep, &samples, &procedural] {
+        save(&scene, bad);
+        std::thread::sleep(Duration::from_secs(2));
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "a hostile save closed the window"
+        );
+        assert_eq!(
+            modified(&shot),
+            before,
+            "a hostile save replaced the picture"
+        );
+    }
+    save(&scene, &scene_text("[0.0, 0.0, 1.0]"));
+    let blue = centre_after(&shot, before, &mut child);
+    assert!(blue[2] > 0.9 && blue[0] < 0.1, "{blue:?}");
+    let err = stop(child);
+    eprintln!("{err}");
+    let bad: Vec<&str> = err.lines().filter(|l| l.contains("live.toml:")).collect();
+    assert_eq!(bad.len(), 3, "one error line for each hostile save: {err}");
+    assert!(bad[1].contains("output.samples"), "{}", bad[1]);
+    assert!(bad[2].contains("textures[0].procedural.size"), "{}", bad[2]);
+    assert!(!err.contains("panicked"), "{err}");
+}
