@@ -1408,23 +1408,121 @@ fn composites_do_not_nest() {
     assert!(t.elapsed() < Duration::from_secs(30));
 }
 
-/// 16 textures naming one small 8192x8192 PNG were decoded 16 times (abort under a 4 GiB
-/// address space): the decoded texels of every entry are counted from the headers against
-/// 3/4 of the host's memory (here `prlimit --as`), before any is decoded, naming the entry
-/// that takes most. One of them alone renders.
+/// `specula render s.toml -o out` under a 4 GiB address space (`prlimit --as`), the scene
+/// being `text`: (status, stdout, stderr).
+fn render_limited(s: &Path, out: &Path, text: &str) -> (i32, String, String) {
+    std::fs::write(s, text).unwrap();
+    let _ = std::fs::remove_file(out);
+    let args: Vec<String> = ["--as=4294967296", env!("CARGO_BIN_EXE_specula"), "render"]
+        .iter()
+        .map(|x| x.to_string())
+        .chain([
+            path_str(s).to_string(),
+            "-o".into(),
+            path_str(out).to_string(),
+        ])
+        .collect();
+    within(120, move || {
+        let o = std::process::Command::new("prlimit")
+            .args(&args)
+            .output()
+            .unwrap();
+        (
+            o.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    })
+}
+
+/// Texture entries `[[textures]]` named t0.. with the lines `entry(i)` each, the first one on
+/// a cube: a 64x36 scene.
+fn texture_scene(n: usize, entry: impl Fn(usize) -> String) -> String {
+    let mut s = String::from("[output]\nwidth = 64\nheight = 36\n\n");
+    for i in 0..n {
+        s += &format!("[[textures]]\nname = \"t{i}\"\n{}\n", entry(i));
+    }
+    s + "[[materials]]\nname = \"m\"\ntexture = \"t0\"\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\n"
+}
+
+/// 16 textures naming one 8192x8192 PNG decoded it 16 times, and the budget counted it 16
+/// times (refused under a 4 GiB address space): a source is decoded once however many
+/// entries name it, entries the same as one before hold no texels of their own, and the
+/// budget counts it so. Entries reading it differently (a channel, no mipmaps, linear) are
+/// made from the same decode.
+#[test]
+fn a_texture_named_by_many_entries_is_decoded_once() {
+    let d = scratch("texture-shared");
+    let png = d.join("big.png");
+    image::RgbaImage::from_pixel(8192, 8192, image::Rgba([200, 100, 50, 255]))
+        .save(&png)
+        .unwrap();
+    assert!(std::fs::metadata(&png).unwrap().len() < 16 << 20);
+    let s = d.join("s.toml");
+    let out = d.join("o.png");
+    let t = Instant::now();
+    let r = render_limited(
+        &s,
+        &out,
+        &texture_scene(16, |_| "path = \"big.png\"\n".into()),
+    );
+    assert_eq!(r.0, 0, "{}", r.2);
+    assert!(t.elapsed() < Duration::from_secs(60));
+    let same = image::open(&out).unwrap().to_rgba8().into_raw();
+    // The same picture as one entry alone (its texels are the first entry's).
+    let one = d.join("one.png");
+    let r = render_limited(
+        &s,
+        &one,
+        &texture_scene(1, |_| "path = \"big.png\"\n".into()),
+    );
+    assert_eq!(r.0, 0, "{}", r.2);
+    assert_eq!(image::open(&one).unwrap().to_rgba8().into_raw(), same);
+    // Ways of reading one file that need their own texels, from one decode: the picture is
+    // that of the first entry alone.
+    let small = d.join("small.png");
+    image::RgbaImage::from_fn(512, 512, |x, y| image::Rgba([x as u8, y as u8, 50, 255]))
+        .save(&small)
+        .unwrap();
+    let ways = [
+        "path = \"small.png\"\n",
+        "path = \"small.png\"\nchannel = \"r\"\n",
+        "path = \"small.png\"\nmipmaps = false\n",
+        "path = \"small.png\"\ncolor_space = \"linear\"\n",
+    ];
+    let r = render_limited(&s, &one, &texture_scene(1, |_| ways[0].into()));
+    assert_eq!(r.0, 0, "{}", r.2);
+    let alone = image::open(&one).unwrap().to_rgba8().into_raw();
+    for first in [0, 3] {
+        let r = render_limited(
+            &s,
+            &out,
+            &texture_scene(8, |i| ways[(first + i) % 4].into()),
+        );
+        assert_eq!(r.0, 0, "{}", r.2);
+        let got = image::open(&out).unwrap().to_rgba8().into_raw();
+        if first == 0 {
+            assert_eq!(got, alone);
+        } else {
+            // Linear first: the texture reads darker than the sRGB one.
+            assert_ne!(got, alone);
+        }
+    }
+}
+
+/// Distinct texture files (64 copies of a 4096x4096 PNG) are counted from their headers
+/// against 3/4 of the host's memory (here `prlimit --as`), before any is decoded, naming the
+/// entry that takes most. One of them alone renders.
 #[test]
 fn textures_are_budgeted_from_their_headers_before_decoding() {
     let d = scratch("texture-budget");
-    let png = d.join("big.png");
+    let png = d.join("big0.png");
     image::RgbaImage::new(4096, 4096).save(&png).unwrap();
     assert!(std::fs::metadata(&png).unwrap().len() < 1 << 20);
-    let scene = |n: usize| {
-        let mut s = String::from("[output]\nwidth = 64\nheight = 36\n\n");
-        for i in 0..n {
-            s += &format!("[[textures]]\nname = \"t{i}\"\npath = \"big.png\"\n\n");
-        }
-        s + "[[materials]]\nname = \"m\"\ntexture = \"t0\"\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\n"
-    };
+    for i in 1..64 {
+        std::fs::copy(&png, d.join(format!("big{i}.png"))).unwrap();
+    }
+    let scene = |n: usize| texture_scene(n, |i| format!("path = \"big{i}.png\"\n"));
     let s = d.join("s.toml");
     let out = d.join("o.png");
     let limited = |n: usize| {
@@ -1484,4 +1582,111 @@ fn sigxfsz_during_a_write_leaves_no_temporary() {
     use std::os::unix::process::ExitStatusExt;
     assert_eq!(status.signal(), Some(libc::SIGXFSZ), "{status:?}");
     assert_eq!(entries(&d), ["s.toml"], "temporary file left behind");
+}
+
+/// A huge finite texture transform is legal and renders finite pixels: `mapping_offset =
+/// [3e38, -3e38]` rendered 1,130 NaN values, a huge invertible `mapping_matrix` 570. Each
+/// wrap mode, and the offset modulo the period renders the texture as no offset does.
+#[test]
+fn huge_finite_texture_transforms_render_finite_pixels() {
+    let d = scratch("huge-transform");
+    let s = d.join("s.toml");
+    let out = d.join("o.exr");
+    // The texture alone, through the footprint filter, and as a bump map's height too.
+    let scene = |mapping: &str, wrap: &str| {
+        format!("[output]\nwidth = 96\nheight = 36\n\n[[textures]]\nname = \"t\"\nprocedural = {{ kind = \"checker\", size = 64, cells = 8 }}\n\n[[textures]]\nname = \"h\"\nprocedural = {{ kind = \"dimples\", size = 64, cells = 4 }}\n\n[[materials]]\nname = \"m\"\ntexture = \"t\"\n{mapping}\nfilter = {{ wrap = \"{wrap}\" }}\n\n[[materials]]\nname = \"f\"\ntexture = \"t\"\n{mapping}\nfilter = {{ wrap = \"{wrap}\", footprint = 4 }}\n\n[[materials]]\nname = \"b\"\ntexture = \"t\"\nbump = {{ height = \"h\" }}\n{mapping}\nfilter = {{ wrap = \"{wrap}\" }}\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"m\"\nrotate = [30.0, 40.0, 0.0]\ntranslate = [-1.5, 0.0, 0.0]\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"f\"\nrotate = [30.0, 40.0, 0.0]\n\n[[objects]]\nmesh = \"cube\"\nmaterial = \"b\"\nrotate = [30.0, 40.0, 0.0]\ntranslate = [1.5, 0.0, 0.0]\n")
+    };
+    let render = |text: String| -> Vec<f32> {
+        std::fs::write(&s, &text).unwrap();
+        let _ = std::fs::remove_file(&out);
+        let r = render_with(&s, &out, &[], &[]);
+        assert_eq!(r.0, 0, "{}\n{text}", r.2);
+        match image_io::load(&out).unwrap() {
+            image_io::LoadedImage::Hdr(img) => img.pixels.into_iter().flatten().collect(),
+            image_io::LoadedImage::Ldr(_) => panic!("an EXR read as 8 bits"),
+        }
+    };
+    for wrap in ["repeat", "mirror", "clamp"] {
+        for mapping in [
+            "mapping_offset = [3e38, -3e38]",
+            "mapping_matrix = [[3e38, 1e38, 3e38], [-2e38, 3e38, -3e38]]",
+            "mapping_matrix = [[1e30, 0, 0], [0, 1e30, 0]]",
+            "mapping_scale = [1e38, -1e38]",
+        ] {
+            let px = render(scene(mapping, wrap));
+            let bad = px.iter().filter(|v| !v.is_finite()).count();
+            assert_eq!(bad, 0, "{bad} values not finite: {mapping}, wrap {wrap}");
+        }
+    }
+    // 2^25 and 2^26 are whole periods of repeat and mirror: the same picture as no offset.
+    let none = render(scene("", "repeat"));
+    assert_eq!(
+        render(scene("mapping_offset = [33554432, -67108864]", "repeat")),
+        none
+    );
+    let none = render(scene("", "mirror"));
+    assert_eq!(
+        render(scene("mapping_offset = [33554432, -67108864]", "mirror")),
+        none
+    );
+}
+
+/// An environment map's error names its `environment.*` key at its place in the scene, as
+/// other scene errors do (it lacked the file:line:col).
+#[test]
+fn environment_errors_name_the_key_at_its_place() {
+    let d = scratch("env-errors");
+    std::fs::write(d.join("junk.png"), b"not a png at all").unwrap();
+    image_io::save_png_srgb(
+        &d.join("wide.png"),
+        &image_io::Rgba32f::filled(4, 2, [0.5; 4]),
+    )
+    .unwrap();
+    image_io::save_png_srgb(
+        &d.join("sq.png"),
+        &image_io::Rgba32f::filled(2, 2, [0.5; 4]),
+    )
+    .unwrap();
+    let body =
+        "[output]\nwidth = 32\nheight = 18\n\n[[objects]]\nmesh = \"cube\"\n\n[environment]\n";
+    let r = render_scene(&d, &format!("{body}equirect = \"junk.png\"\n"));
+    assert_exit2(&r, "s.toml:9:1: environment.equirect: ");
+    assert!(r.2.contains("junk.png"), "{}", r.2);
+    let cube =
+        "cube = [\"sq.png\", \"sq.png\", \"wide.png\", \"sq.png\", \"sq.png\", \"sq.png\"]\n";
+    let r = render_scene(&d, &format!("{body}{cube}"));
+    assert_exit2(&r, "s.toml:9:");
+    assert!(r.2.contains(": environment.cube[2]: "), "{}", r.2);
+    assert!(
+        r.2.contains("wide.png: cube faces must be square"),
+        "{}",
+        r.2
+    );
+}
+
+/// `-o $'d\xff/x.png'` wrote into a new directory `d\u{fffd}`: output paths are kept as bytes
+/// end to end (the directory made, the temporary name and the rename), `{stem}` too.
+#[test]
+fn a_non_utf8_output_path_is_written_where_it_names() {
+    use std::os::unix::ffi::{OsStrExt, OsStringExt};
+    let d = scratch("non-utf8-output");
+    let s = scene_in(&d);
+    let mut o = d.as_os_str().as_bytes().to_vec();
+    o.extend_from_slice(b"/d\xff/x\xfe{stem}.png");
+    let out = std::ffi::OsString::from_vec(o);
+    let r = std::process::Command::new(env!("CARGO_BIN_EXE_specula"))
+        .arg("render")
+        .arg(&s)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let dir = d.join(std::ffi::OsStr::from_bytes(b"d\xff"));
+    let names: Vec<Vec<u8>> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().as_bytes().to_vec())
+        .collect();
+    assert_eq!(names, [b"x\xfes.png".to_vec()]);
+    assert!(!d.join("d\u{fffd}").exists());
 }
