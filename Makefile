@@ -11,7 +11,6 @@ setup:
 
 render: setup
 	$(CARGO) run --release -- render --validate -o showcase.png
-	@echo "wrote showcase.png"
 
 # Formatting, lints, then every test (GPU tests run on lavapipe with validation on); every test
 # binary runs even after one fails, so a CI log names all the failures at once.
