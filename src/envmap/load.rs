@@ -187,15 +187,12 @@ fn load_env(scene: &Scene) -> Result<Option<EnvAsset>> {
             centres: false,
             color: *c,
         },
-        EnvironmentSource::CubeExr(p) => EnvAsset {
-            layout: envset::LAYOUT_CUBE,
-            data: Some(load_openexr_cube(p, "environment.cube")?),
-            centres: false,
-            color: [0.0; 3],
-        },
         EnvironmentSource::CubeFile(p, layout) => EnvAsset {
             layout: envset::LAYOUT_CUBE,
-            data: Some(load_cube_file(p, "environment.cube", *layout)?),
+            data: Some(match layout {
+                Some(layout) => load_cube_file(p, "environment.cube", *layout)?,
+                None => load_openexr_cube(p, "environment.cube")?,
+            }),
             centres: false,
             color: [0.0; 3],
         },

@@ -168,29 +168,22 @@ pub fn heap_override() -> Result<Option<u64>, crate::InputError> {
 /// The host's memory a run may plan to use: the physical memory, or the address-space limit
 /// (`ulimit -v`, `prlimit --as`) where that is lower.
 pub fn host_memory() -> u64 {
-    // SAFETY: sysconf and getrlimit only read system configuration.
-    let (pages, page, limit) = unsafe {
+    // SAFETY: getrlimit only reads the process's limits.
+    let limit = unsafe {
         let mut r = libc::rlimit {
             rlim_cur: libc::RLIM_INFINITY,
             rlim_max: libc::RLIM_INFINITY,
         };
         let ok = libc::getrlimit(libc::RLIMIT_AS, &mut r) == 0;
-        (
-            libc::sysconf(libc::_SC_PHYS_PAGES),
-            libc::sysconf(libc::_SC_PAGESIZE),
-            if ok && r.rlim_cur != libc::RLIM_INFINITY {
-                r.rlim_cur
-            } else {
-                u64::MAX
-            },
-        )
+        if ok && r.rlim_cur != libc::RLIM_INFINITY {
+            r.rlim_cur
+        } else {
+            u64::MAX
+        }
     };
-    let physical = if pages > 0 && page > 0 {
-        pages as u64 * page as u64
-    } else {
-        u64::MAX
-    };
-    physical.min(limit)
+    crate::vk::context::physical_memory()
+        .unwrap_or(u64::MAX)
+        .min(limit)
 }
 
 /// The device budget for a frame: [`HEAP_SHARE`] of `heap` bytes.

@@ -99,15 +99,22 @@ pub fn load_with(path: &Path, sets: &[Override]) -> Result<Scene, SceneError> {
             e
         });
     }
-    let bytes = crate::image_io::read_input(path, MAX_SCENE_BYTES, "scene file")
-        .map_err(|e| io(format!("cannot read the scene file: {e}")))?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        io(format!(
-            "cannot read the scene file: not UTF-8 (at byte {})",
-            e.utf8_error().valid_up_to()
-        ))
-    })?;
-    parse_with(&text, path, sets)
+    parse_with(&read_text(path)?, path, sets)
+}
+
+/// A scene file's text, read as every input is (a regular file of at most
+/// [`MAX_SCENE_BYTES`], UTF-8): for [`load_with`], and for the view, which parses a
+/// `[[composite]]` file's text again with its window's overrides.
+pub fn read_text(path: &Path) -> Result<String, SceneError> {
+    crate::image_io::read_input_text(path, MAX_SCENE_BYTES, "scene file").map_err(|e| {
+        SceneError::at(
+            path,
+            None,
+            "",
+            ErrorKind::Io,
+            format!("cannot read the scene file: {e}"),
+        )
+    })
 }
 
 /// Parse and validate scene text; `path` names the file in errors and is the

@@ -491,10 +491,7 @@ fn environment(
                 match cube {
                     CubeValue::One(p) => {
                         let p = ctx.file("environment.cube", &p, IMAGE_EXTENSIONS)?;
-                        match e.cube_layout {
-                            Some(layout) => EnvironmentSource::CubeFile(p, layout),
-                            None => EnvironmentSource::CubeExr(p),
-                        }
+                        EnvironmentSource::CubeFile(p, e.cube_layout)
                     }
                     CubeValue::Six(faces) => {
                         let mut out: [PathBuf; 6] = Default::default();

@@ -417,7 +417,7 @@ op = "copy"
     let env = s.environment.as_ref().unwrap();
     assert_eq!(
         env.source,
-        EnvironmentSource::CubeExr(PathBuf::from("scenes/env.exr"))
+        EnvironmentSource::CubeFile(PathBuf::from("scenes/env.exr"), None)
     );
     assert!(!env.show);
     assert_eq!(s.materials[0].lookup_for(env), Some(Lookup::Cube));

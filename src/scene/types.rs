@@ -322,11 +322,9 @@ pub struct Environment {
 pub enum EnvironmentSource {
     /// `cube = [px, nx, py, ny, pz, nz]`: six images, Vulkan's face order.
     Cube6([PathBuf; 6]),
-    /// `cube = "env.exr"`: one image, six faces stacked vertically in
-    /// OpenEXR's layout.
-    CubeExr(PathBuf),
-    /// `cube = "env.png"` with `cube_layout`: one image laid out as that says.
-    CubeFile(PathBuf, CubeLayout),
+    /// `cube = "env.exr"`: one image laid out as `cube_layout` says; without it, six faces
+    /// stacked vertically in OpenEXR's layout (an EXR), or a KTX cube map.
+    CubeFile(PathBuf, Option<CubeLayout>),
     /// `equirect = "sky.exr"`: a latitude-longitude map.
     Equirect(PathBuf),
     /// `sphere = "probe.png"`: a sphere map.
@@ -360,9 +358,7 @@ impl EnvironmentSource {
     /// (`None` for a constant colour, which every lookup reads alike).
     pub fn layout(&self) -> Option<Lookup> {
         match self {
-            EnvironmentSource::Cube6(_)
-            | EnvironmentSource::CubeExr(_)
-            | EnvironmentSource::CubeFile(..) => Some(Lookup::Cube),
+            EnvironmentSource::Cube6(_) | EnvironmentSource::CubeFile(..) => Some(Lookup::Cube),
             EnvironmentSource::Equirect(_) | EnvironmentSource::Sky(_) => Some(Lookup::Latlong),
             EnvironmentSource::Sphere(_) => Some(Lookup::Sphere),
             EnvironmentSource::Color(_) => None,
@@ -373,8 +369,7 @@ impl EnvironmentSource {
     pub fn files(&self) -> Vec<&PathBuf> {
         match self {
             EnvironmentSource::Cube6(faces) => faces.iter().collect(),
-            EnvironmentSource::CubeExr(p)
-            | EnvironmentSource::CubeFile(p, _)
+            EnvironmentSource::CubeFile(p, _)
             | EnvironmentSource::Equirect(p)
             | EnvironmentSource::Sphere(p) => vec![p],
             EnvironmentSource::Color(_) | EnvironmentSource::Sky(_) => Vec::new(),

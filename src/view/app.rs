@@ -137,7 +137,7 @@ pub fn run(args: ViewArgs, scene: Scene, display: &str) -> Result<u8> {
         proxy: event_loop.create_proxy(),
         orbit: Orbit::of(&scene.camera),
         size: (scene.output.width, scene.output.height),
-        text: std::fs::read_to_string(&args.scene).ok(),
+        text: scene::read_text(&args.scene).ok(),
         args,
         scene,
         assets,
@@ -285,7 +285,7 @@ impl<'g> App<'g> {
 
     /// Reload the scene and its files; a bad edit keeps everything as it was.
     fn reload(&mut self) {
-        self.text = std::fs::read_to_string(&self.args.scene).ok();
+        self.text = scene::read_text(&self.args.scene).ok();
         let loaded = scene::load(&self.args.scene)
             .map_err(anyhow::Error::from)
             .and_then(|s| assets::load(&s).map(|a| (s, a)));

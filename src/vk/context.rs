@@ -231,14 +231,7 @@ impl Gpu {
         if self.props.device_type != vk::PhysicalDeviceType::CPU {
             return heap;
         }
-        // SAFETY: sysconf only reads system configuration.
-        let (pages, page) = unsafe {
-            (
-                libc::sysconf(libc::_SC_PHYS_PAGES),
-                libc::sysconf(libc::_SC_PAGESIZE),
-            )
-        };
-        heap.max(pages.max(0) as u64 * page.max(0) as u64)
+        heap.max(physical_memory().unwrap_or(0))
     }
 
     /// Timestamp period in nanoseconds per tick.
@@ -442,4 +435,16 @@ impl Drop for Gpu {
             self.instance.destroy_instance(None);
         }
     }
+}
+
+/// The host's physical memory in bytes, None where the system does not say.
+pub fn physical_memory() -> Option<u64> {
+    // SAFETY: sysconf only reads system configuration.
+    let (pages, page) = unsafe {
+        (
+            libc::sysconf(libc::_SC_PHYS_PAGES),
+            libc::sysconf(libc::_SC_PAGESIZE),
+        )
+    };
+    (pages > 0 && page > 0).then(|| pages as u64 * page as u64)
 }
