@@ -528,16 +528,7 @@ fn a_full_standard_output_is_one_line() {
 
 /// specula in the working directory `dir`: (status, stdout, stderr).
 fn specula_in(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_specula"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    common::specula_in(dir, args, &[])
 }
 
 /// `wrote NAME (WxH, N sample(s), S s)`, S a number with two decimals.

@@ -124,8 +124,14 @@ pub fn simple_scene() -> specula::scene::Scene {
 
 /// Run the specula binary; returns (status, stdout, stderr).
 pub fn specula(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
+    specula_in(&manifest(), args, env)
+}
+
+/// As [`specula`], in the working directory `dir`. The validation layer and synchronization
+/// validation are on (`SPECULA_VALIDATE=1`, exit 3 on any message) unless `env` says otherwise.
+pub fn specula_in(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
     let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_specula"));
-    cmd.args(args).current_dir(manifest());
+    cmd.args(args).current_dir(dir).env("SPECULA_VALIDATE", "1");
     for (k, v) in env {
         cmd.env(k, v);
     }
