@@ -8,5 +8,6 @@ mod common;
 mod docs;
 mod gallery;
 mod hostile;
+mod layering;
 mod scenes;
 mod view;
