@@ -5,9 +5,9 @@
 
 use crate::assets::{Assets, MeshData};
 use crate::camera::View;
+use crate::envmap::EnvLayout;
 use crate::features::Features;
 use crate::graph::ImageId;
-use crate::passes::envset::LAYOUT_CUBE;
 use crate::scene::{self, Scene};
 use crate::shading::{address_mode, material_uniforms, sampler_info, MaterialUniforms};
 pub use crate::visibility::BackFaces;
@@ -97,7 +97,7 @@ impl DrawList {
                         // A mirror reads its own pre-pass (its draw's set 2 holds a curved
                         // mirror's cube, or a flat mirror's image and the flag that reads it).
                         reflection: if mirrored_materials.contains(&mi) {
-                            [m.reflectivity, LAYOUT_CUBE as f32, 0.0, 0.0]
+                            [m.reflectivity, EnvLayout::Cube.code() as f32, 0.0, 0.0]
                         } else {
                             own
                         },

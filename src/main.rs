@@ -415,9 +415,9 @@ fn main() -> ExitCode {
             &input,
             &output,
             match to {
-                EnvTo::Cube => specula::envmap::ToLayout::Cube,
-                EnvTo::Latlong => specula::envmap::ToLayout::Latlong,
-                EnvTo::Sphere => specula::envmap::ToLayout::Sphere,
+                EnvTo::Cube => specula::cli::ToLayout::Cube,
+                EnvTo::Latlong => specula::cli::ToLayout::Latlong,
+                EnvTo::Sphere => specula::cli::ToLayout::Sphere,
             },
             size,
             dev.validate,

@@ -1,6 +1,7 @@
 //! `bench --convergence`: error against samples and GPU time for each sample pattern.
 
 use super::output::say;
+use super::plot::{self, Axes, Fit, Series};
 use super::BenchArgs;
 use crate::cli::{open_gpu, validation_status};
 use crate::render::Renderer;
@@ -178,7 +179,7 @@ pub fn bench_convergence(a: &BenchArgs, max: u32, seeds: u32) -> Result<u8> {
     );
     // The plot only where asked: beside the --json file.
     if let Some(svg_path) = a.json_file().map(|j| j.with_extension("svg")) {
-        let svg = super::plot::convergence_svg(&rows, &title)?;
+        let svg = plot(&rows, &title)?;
         image_io::write_bytes_atomic(&svg_path, svg.as_bytes())?;
         say!(a, "plot: {}", svg_path.display());
     }
@@ -188,4 +189,84 @@ pub fn bench_convergence(a: &BenchArgs, max: u32, seeds: u32) -> Result<u8> {
     });
     a.write_json(&gpu, "convergence", &scene.path, v)?;
     Ok(validation_status(&gpu))
+}
+
+/// The study's plot: RMSE against samples per pixel, each pattern with its fitted power law
+/// ([`convergence_fit`]), and RMSE against the frame's GPU time.
+pub fn plot(rows: &[ConvergenceRow], title: &str) -> Result<String> {
+    let series = |name: &str, x: fn(&ConvergenceRow) -> f64| Series {
+        name: name.into(),
+        points: rows
+            .iter()
+            .filter(|r| r.pattern == name && r.rmse > 0.0 && x(r) > 0.0)
+            .map(|r| (x(r), r.rmse))
+            .collect(),
+    };
+    let fits: Vec<(Series, Fit)> = PATTERNS
+        .iter()
+        .map(|p| {
+            let (slope, intercept) = convergence_fit(rows, p.as_str());
+            (series(p.as_str(), |r| r.samples as f64), Fit { slope, intercept })
+        })
+        .collect();
+    let times: Vec<Series> = PATTERNS
+        .iter()
+        .map(|p| series(p.as_str(), |r| r.gpu_ms))
+        .collect();
+    let by_samples = Axes {
+        caption: "RMSE against samples per pixel",
+        x: "samples per pixel (log)",
+        y: "RMSE against the reference (log)",
+    };
+    let by_time = Axes {
+        caption: "RMSE against GPU time per frame",
+        x: "GPU ms per frame (log)",
+        y: "RMSE against the reference (log)",
+    };
+    plot::fits_and_lines_svg(title, (&by_samples, &fits), (&by_time, &times))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rows on exact power laws: rmse = 0.1 * n^slope, each pattern its own slope.
+    fn synthetic_rows() -> Vec<ConvergenceRow> {
+        let slopes = [-0.5, -0.75, -0.8, -0.85, -0.95];
+        let mut rows = Vec::new();
+        for (p, s) in PATTERNS.iter().zip(slopes) {
+            for k in 0..9 {
+                let n = 1u32 << k;
+                rows.push(ConvergenceRow {
+                    samples: n,
+                    pattern: p.as_str().into(),
+                    gpu_ms: 0.4 * n as f64,
+                    rmse: 0.1 * (n as f64).powf(s),
+                    psnr: 0.0,
+                    flip: 0.0,
+                });
+            }
+        }
+        rows
+    }
+
+    #[test]
+    fn convergence_plot_has_ticks_labels_and_each_fitted_slope() {
+        let svg = plot(&synthetic_rows(), "test").unwrap();
+        if let Some(dir) = &crate::config::Config::get().hooks.plot_dir {
+            std::fs::write(dir.join("convergence-test.svg"), &svg).unwrap();
+        }
+        for want in [
+            "random: slope -0.50",
+            "sobol: slope -0.95",
+            "samples per pixel (log)",
+            "GPU ms per frame (log)",
+        ] {
+            assert!(svg.contains(want), "{want} missing");
+        }
+        // Tick numbers are text elements of their own lines.
+        for tick in ["1e-2", "1e-3", "10", "100"] {
+            assert!(svg.lines().any(|l| l.trim() == tick), "tick {tick} missing");
+        }
+    }
 }

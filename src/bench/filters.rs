@@ -9,6 +9,7 @@
 //! CPU (factor^2 samples per pixel, area averaging). Printed: the shade pass's GPU time
 //! (median over frames), RMSE, PSNR and mean FLIP.
 
+use super::plot::{self, Axes, Mark};
 use crate::graph::execute::FrameStats;
 use crate::image_io::Rgba32f;
 use crate::metrics;
@@ -184,7 +185,7 @@ pub fn table(rows: &[Row]) -> String {
 }
 
 /// With `--json`: the rows as JSON there (a file or `-`), and with a file their plot
-/// (`plot::filters_svg`) beside it, FILE with .svg; the plot's path.
+/// ([`plot`]) beside it, FILE with .svg; the plot's path.
 pub fn write_outputs(
     rows: &[Row],
     a: &super::BenchArgs,
@@ -205,7 +206,59 @@ pub fn write_outputs(
     };
     let path = json.with_extension("svg");
     let title = format!("Texture filters: speed against error ({})", gpu.name);
-    let svg = super::plot::filters_svg(rows, &title)?;
+    let svg = self::plot(rows, &title)?;
     crate::image_io::write_bytes_atomic(&path, svg.as_bytes())?;
     Ok(Some(path))
+}
+
+/// The study's plot: mean FLIP against the shade pass's median GPU time, a labelled point
+/// per mode (speed to the left, error down: the best mode sits lower left).
+pub fn plot(rows: &[Row], title: &str) -> Result<String> {
+    let marks: Vec<Mark> = rows
+        .iter()
+        .map(|r| Mark {
+            at: (r.shade_ms, r.stats.mean_flip),
+            tag: r.mode.to_string(),
+            legend: Some(format!("{} (PSNR {:.1} dB)", r.mode, r.stats.psnr)),
+        })
+        .collect();
+    let axes = Axes {
+        caption: title,
+        x: "shade pass, median GPU ms",
+        y: "mean FLIP against the supersampled reference",
+    };
+    plot::marks_svg(&axes, &marks)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn filters_plot_names_every_mode_with_its_psnr() {
+        let rows: Vec<Row> = MODES
+            .iter()
+            .enumerate()
+            .map(|(k, m)| Row {
+                mode: m.name,
+                anisotropy: m.anisotropy,
+                footprint: m.footprint,
+                shade_ms: 1.0 + k as f64,
+                stats: metrics::ErrorStats {
+                    rmse: 0.1 / (1.0 + k as f64),
+                    psnr: 20.0 + k as f64,
+                    mean_flip: 0.05 - 0.01 * k as f64,
+                },
+            })
+            .collect();
+        let svg = plot(&rows, "filters").unwrap();
+        for want in [
+            "nearest (PSNR 20.0 dB)",
+            "trilinear+aniso16 (PSNR 24.0 dB)",
+            "shade pass, median GPU ms",
+        ] {
+            assert!(svg.contains(want), "{want} missing");
+        }
+        assert!(svg.lines().any(|l| l.trim() == "3.00"), "an x tick");
+    }
 }

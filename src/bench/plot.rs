@@ -1,18 +1,47 @@
 //! The bench studies' plots, drawn with `plotters` as SVG: log axes where the study spans
-//! decades, tick marks with numbers, a grid, axis titles, a legend.
+//! decades, tick marks with numbers, a grid, axis titles, a legend. The plots take generic
+//! series (named points, fits, labelled marks); each study turns its rows into them
+//! (`convergence::plot`, `filters::plot`, `subdivision::plot`), so this file knows no study.
 //!
-//! - [`convergence_svg`]: RMSE against samples per pattern (points, and the least-squares
-//!   line whose slope the legend gives), and RMSE against the frame's GPU time.
-//! - [`filters_svg`]: mean FLIP against the shade pass's GPU time, one point per filter mode.
-//! - [`subdivision_svg`]: RMSE and mean FLIP against the subdivision level, and RMSE against
-//!   the shade pass's GPU time.
+//! - [`fits_and_lines_svg`]: two log-log panels, points with each series' fitted power law
+//!   (the legend gives the slope), and lines through series.
+//! - [`marks_svg`]: one panel of labelled points on linear axes, a legend entry each.
+//! - [`lines_and_marks_svg`]: a log-log panel of lines, and a panel (linear x, log y) of
+//!   labelled points joined in order.
 
-use super::convergence::{convergence_fit, ConvergenceRow, PATTERNS};
-use super::filters::Row as FilterRow;
-use super::subdivision::Row as SubdivisionRow;
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+/// A panel's caption and its axes' titles.
+#[derive(Clone, Copy, Debug)]
+pub struct Axes<'a> {
+    pub caption: &'a str,
+    pub x: &'a str,
+    pub y: &'a str,
+}
+
+/// A named series of (x, y) points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A fitted power law y = e^intercept * x^slope.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fit {
+    pub slope: f64,
+    pub intercept: f64,
+}
+
+/// One labelled point: `tag` is written beside it, `legend` (if any) in the legend.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mark {
+    pub at: (f64, f64),
+    pub tag: String,
+    pub legend: Option<String>,
+}
 
 const COLORS: [RGBColor; 5] = [
     RGBColor(0xd6, 0x27, 0x28),
@@ -59,8 +88,6 @@ fn short(v: &f64) -> String {
     }
 }
 
-/// The convergence study: two panels side by side (error against samples with fitted
-/// slopes, and error against GPU time).
 /// A chart with logarithmic axes on an SVG drawing.
 type LogLogChart<'a, 'b> =
     ChartContext<'a, SVGBackend<'b>, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
@@ -107,7 +134,14 @@ fn legend<'a, 'b: 'a, CT: plotters::coord::CoordTranslate>(
         .map_err(|e| anyhow!("{e}"))
 }
 
-pub fn convergence_svg(rows: &[ConvergenceRow], title: &str) -> Result<String> {
+/// Two log-log panels side by side under `title`: on the left each series' points and its
+/// fitted power law (a series without points is left out), on the right lines through each
+/// series' points.
+pub fn fits_and_lines_svg(
+    title: &str,
+    (fit_axes, fits): (&Axes, &[(Series, Fit)]),
+    (line_axes, lines): (&Axes, &[Series]),
+) -> Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1100, 480)).into_drawing_area();
@@ -116,98 +150,84 @@ pub fn convergence_svg(rows: &[ConvergenceRow], title: &str) -> Result<String> {
             .titled(title, ("sans-serif", 18))
             .map_err(|e| anyhow!("{e}"))?;
         let (left, right) = root.split_horizontally(550);
-        samples_panel(&left, rows)?;
-        time_panel(&right, rows)?;
+        fits_panel(&left, fit_axes, fits)?;
+        lines_panel(&right, line_axes, lines, SeriesLabelPosition::UpperRight)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     Ok(svg)
 }
 
-fn samples_panel(area: &DrawingArea<SVGBackend, Shift>, rows: &[ConvergenceRow]) -> Result<()> {
-    let xs = log_range(rows.iter().map(|r| r.samples as f64), 1.3);
-    let ys = log_range(rows.iter().map(|r| r.rmse), 1.4);
-    let mut chart = log_log_chart(
-        area,
-        "RMSE against samples per pixel",
-        (xs.clone(), ys),
-        (
-            "samples per pixel (log)",
-            "RMSE against the reference (log)",
-        ),
-    )?;
-    for (k, p) in PATTERNS.iter().enumerate() {
-        let name = p.as_str();
+fn fits_panel(
+    area: &DrawingArea<SVGBackend, Shift>,
+    axes: &Axes,
+    fits: &[(Series, Fit)],
+) -> Result<()> {
+    let all = || fits.iter().flat_map(|(s, _)| s.points.iter());
+    let xs = log_range(all().map(|p| p.0), 1.3);
+    let ys = log_range(all().map(|p| p.1), 1.4);
+    let mut chart = log_log_chart(area, axes.caption, (xs.clone(), ys), (axes.x, axes.y))?;
+    for (k, (s, fit)) in fits.iter().enumerate() {
         let color = COLORS[k % COLORS.len()];
-        let pts: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.pattern == name && r.rmse > 0.0)
-            .map(|r| (r.samples as f64, r.rmse))
-            .collect();
-        if pts.is_empty() {
+        if s.points.is_empty() {
             continue;
         }
-        let (slope, b) = convergence_fit(rows, name);
-        // The fitted power law rmse = e^b * n^slope, over the measured samples.
-        let fit = [xs.start * 1.3, xs.end / 1.3].map(|n| (n, (b + slope * n.ln()).exp()));
+        let Fit { slope, intercept } = *fit;
+        // The fitted power law, over the points' x range.
+        let line = [xs.start * 1.3, xs.end / 1.3].map(|n| (n, (intercept + slope * n.ln()).exp()));
         chart
-            .draw_series(DashedLineSeries::new(fit, 6, 4, color.stroke_width(1)))
+            .draw_series(DashedLineSeries::new(line, 6, 4, color.stroke_width(1)))
             .map_err(|e| anyhow!("{e}"))?
-            .label(format!("{name}: slope {slope:+.2}"))
+            .label(format!("{}: slope {slope:+.2}", s.name))
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
         chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+            .draw_series(s.points.iter().map(|&p| Circle::new(p, 3, color.filled())))
             .map_err(|e| anyhow!("{e}"))?;
     }
     legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
     Ok(())
 }
 
-fn time_panel(area: &DrawingArea<SVGBackend, Shift>, rows: &[ConvergenceRow]) -> Result<()> {
-    let xs = log_range(rows.iter().map(|r| r.gpu_ms), 1.3);
-    let ys = log_range(rows.iter().map(|r| r.rmse), 1.4);
-    let mut chart = log_log_chart(
-        area,
-        "RMSE against GPU time per frame",
-        (xs, ys),
-        ("GPU ms per frame (log)", "RMSE against the reference (log)"),
-    )?;
-    for (k, p) in PATTERNS.iter().enumerate() {
+fn lines_panel(
+    area: &DrawingArea<SVGBackend, Shift>,
+    axes: &Axes,
+    lines: &[Series],
+    at: SeriesLabelPosition,
+) -> Result<()> {
+    let all = || lines.iter().flat_map(|s| s.points.iter());
+    let xs = log_range(all().map(|p| p.0), 1.3);
+    let ys = log_range(all().map(|p| p.1), 1.4);
+    let mut chart = log_log_chart(area, axes.caption, (xs, ys), (axes.x, axes.y))?;
+    for (k, s) in lines.iter().enumerate() {
         let color = COLORS[k % COLORS.len()];
-        let pts: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.pattern == p.as_str() && r.rmse > 0.0 && r.gpu_ms > 0.0)
-            .map(|r| (r.gpu_ms, r.rmse))
-            .collect();
         chart
-            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+            .draw_series(LineSeries::new(s.points.clone(), color.stroke_width(2)))
             .map_err(|e| anyhow!("{e}"))?
-            .label(p.as_str())
+            .label(s.name.as_str())
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
         chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+            .draw_series(s.points.iter().map(|&p| Circle::new(p, 3, color.filled())))
             .map_err(|e| anyhow!("{e}"))?;
     }
-    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    legend(&mut chart, at)?;
     Ok(())
 }
 
-/// The filter study: mean FLIP against the shade pass's median GPU time, a labelled point
-/// per mode (speed to the left, error down: the best mode sits lower left).
-pub fn filters_svg(rows: &[FilterRow], title: &str) -> Result<String> {
+/// One panel of labelled points on linear axes, each its own colour and legend entry
+/// (room on the right for the last point's tag), `axes.caption` its title.
+pub fn marks_svg(axes: &Axes, marks: &[Mark]) -> Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (760, 480)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-        // Room on the right for the last point's name.
-        let xs = lin_range(rows.iter().map(|r| r.shade_ms));
+        let xs = lin_range(marks.iter().map(|m| m.at.0));
         let xs = xs.start..xs.end + 0.15 * (xs.end - xs.start);
-        let ys = lin_range(rows.iter().map(|r| r.stats.mean_flip));
+        let ys = lin_range(marks.iter().map(|m| m.at.1));
         let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 16))
+            .caption(axes.caption, ("sans-serif", 16))
             .margin(14)
             .x_label_area_size(42)
             .y_label_area_size(62)
@@ -215,31 +235,32 @@ pub fn filters_svg(rows: &[FilterRow], title: &str) -> Result<String> {
             .map_err(|e| anyhow!("{e}"))?;
         chart
             .configure_mesh()
-            .x_desc("shade pass, median GPU ms")
+            .x_desc(axes.x)
             .max_light_lines(2)
-            .y_desc("mean FLIP against the supersampled reference")
+            .y_desc(axes.y)
             .x_label_formatter(&|v| format!("{v:.2}"))
             .y_label_formatter(&|v| format!("{v:.3}"))
             .light_line_style(RGBColor(0xee, 0xee, 0xee))
             .draw()
             .map_err(|e| anyhow!("{e}"))?;
-        for (k, r) in rows.iter().enumerate() {
+        for (k, m) in marks.iter().enumerate() {
             let color = COLORS[k % COLORS.len()];
-            let p = (r.shade_ms, r.stats.mean_flip);
-            let label = format!("{} (PSNR {:.1} dB)", r.mode, r.stats.psnr);
-            // The point, and its name a few pixels above and to the right of it.
-            let mark = EmptyElement::at(p)
+            // The point, and its tag a few pixels above and to the right of it.
+            let mark = EmptyElement::at(m.at)
                 + Circle::new((0, 0), 5, color.filled())
                 + Text::new(
-                    r.mode.to_string(),
+                    m.tag.clone(),
                     (7, -17),
                     ("sans-serif", 12).into_font().color(&color),
                 );
-            chart
+            let drawn = chart
                 .draw_series(std::iter::once(mark))
-                .map_err(|e| anyhow!("{e}"))?
-                .label(label)
-                .legend(move |(x, y)| Circle::new((x + 8, y), 5, color.filled()));
+                .map_err(|e| anyhow!("{e}"))?;
+            if let Some(l) = &m.legend {
+                drawn
+                    .label(l.as_str())
+                    .legend(move |(x, y)| Circle::new((x + 8, y), 5, color.filled()));
+            }
         }
         legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
@@ -247,12 +268,13 @@ pub fn filters_svg(rows: &[FilterRow], title: &str) -> Result<String> {
     Ok(svg)
 }
 
-/// One figure of a subdivision row.
-type RowValue = fn(&SubdivisionRow) -> f64;
-
-/// The subdivision study: two panels, the error (RMSE and mean FLIP) against the level
-/// (log-log), and RMSE against the shade pass's median GPU time.
-pub fn subdivision_svg(rows: &[SubdivisionRow], title: &str) -> Result<String> {
+/// Two panels side by side under `title`: lines through each series (log-log), and the
+/// marks joined in order, linear x against log y.
+pub fn lines_and_marks_svg(
+    title: &str,
+    (line_axes, lines): (&Axes, &[Series]),
+    (mark_axes, marks): (&Axes, &[Mark]),
+) -> Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1100, 480)).into_drawing_area();
@@ -261,50 +283,13 @@ pub fn subdivision_svg(rows: &[SubdivisionRow], title: &str) -> Result<String> {
             .titled(title, ("sans-serif", 18))
             .map_err(|e| anyhow!("{e}"))?;
         let (left, right) = root.split_horizontally(550);
-        let level = |r: &SubdivisionRow| r.level as f64;
-        let series: [(&str, RowValue); 2] = [
-            ("RMSE", |r| r.stats.rmse),
-            ("mean FLIP", |r| r.stats.mean_flip),
-        ];
-        let xs = log_range(rows.iter().map(level), 1.3);
-        let ys = log_range(
-            rows.iter().flat_map(|r| [r.stats.rmse, r.stats.mean_flip]),
-            1.4,
-        );
-        let mut chart = log_log_chart(
-            &left,
-            "Error against the subdivision level",
-            (xs, ys),
-            (
-                "subdivide n (each triangle into n^2; log)",
-                "affine against perspective-correct (log)",
-            ),
-        )?;
-        for (k, (name, f)) in series.into_iter().enumerate() {
-            let color = COLORS[k % COLORS.len()];
-            let pts: Vec<(f64, f64)> = rows
-                .iter()
-                .filter(|r| f(r) > 0.0)
-                .map(|r| (level(r), f(r)))
-                .collect();
-            chart
-                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                .map_err(|e| anyhow!("{e}"))?
-                .label(name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-            chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-                .map_err(|e| anyhow!("{e}"))?;
-        }
-        legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
+        lines_panel(&left, line_axes, lines, SeriesLabelPosition::LowerLeft)?;
 
-        let xs = lin_range(rows.iter().map(|r| r.shade_ms));
+        let xs = lin_range(marks.iter().map(|m| m.at.0));
         let xs = xs.start..xs.end + 0.15 * (xs.end - xs.start);
-        let ys = log_range(rows.iter().map(|r| r.stats.rmse), 1.4);
+        let ys = log_range(marks.iter().map(|m| m.at.1), 1.4);
         let mut chart = ChartBuilder::on(&right)
-            .caption("RMSE against the shade pass's GPU time", ("sans-serif", 15))
+            .caption(mark_axes.caption, ("sans-serif", 15))
             .margin(12)
             .x_label_area_size(42)
             .y_label_area_size(62)
@@ -312,30 +297,22 @@ pub fn subdivision_svg(rows: &[SubdivisionRow], title: &str) -> Result<String> {
             .map_err(|e| anyhow!("{e}"))?;
         chart
             .configure_mesh()
-            .x_desc("shade pass, median GPU ms")
-            .y_desc("RMSE (log)")
+            .x_desc(mark_axes.x)
+            .y_desc(mark_axes.y)
             .x_label_formatter(&|v| format!("{v:.2}"))
             .y_label_formatter(&sci)
             .light_line_style(RGBColor(0xee, 0xee, 0xee))
             .draw()
             .map_err(|e| anyhow!("{e}"))?;
         let color = COLORS[1];
-        let pts: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.stats.rmse > 0.0)
-            .map(|r| (r.shade_ms, r.stats.rmse))
-            .collect();
+        let pts: Vec<(f64, f64)> = marks.iter().map(|m| m.at).collect();
         chart
-            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
             .map_err(|e| anyhow!("{e}"))?;
-        for (r, p) in rows.iter().zip(&pts) {
-            let mark = EmptyElement::at(*p)
+        for m in marks {
+            let mark = EmptyElement::at(m.at)
                 + Circle::new((0, 0), 4, color.filled())
-                + Text::new(
-                    format!("n = {}", r.level),
-                    (7, -14),
-                    ("sans-serif", 12).into_font(),
-                );
+                + Text::new(m.tag.clone(), (7, -14), ("sans-serif", 12).into_font());
             chart
                 .draw_series(std::iter::once(mark))
                 .map_err(|e| anyhow!("{e}"))?;
@@ -349,38 +326,43 @@ pub fn subdivision_svg(rows: &[SubdivisionRow], title: &str) -> Result<String> {
 mod tests {
     use super::*;
 
-    /// Rows on exact power laws: rmse = 0.1 * n^slope, each pattern its own slope.
-    pub fn synthetic_rows() -> Vec<ConvergenceRow> {
-        let slopes = [-0.5, -0.75, -0.8, -0.85, -0.95];
-        let mut rows = Vec::new();
-        for (p, s) in PATTERNS.iter().zip(slopes) {
-            for k in 0..9 {
-                let n = 1u32 << k;
-                rows.push(ConvergenceRow {
-                    samples: n,
-                    pattern: p.as_str().into(),
-                    gpu_ms: 0.4 * n as f64,
-                    rmse: 0.1 * (n as f64).powf(s),
-                    psnr: 0.0,
-                    flip: 0.0,
-                });
-            }
+    fn axes() -> Axes<'static> {
+        Axes {
+            caption: "the caption",
+            x: "x title (log)",
+            y: "y title (log)",
         }
-        rows
+    }
+
+    /// Points on exact power laws y = 0.1 * x^slope and their fits.
+    fn power_laws() -> Vec<(Series, Fit)> {
+        [("a", -0.5), ("b", -0.95)]
+            .iter()
+            .map(|&(name, slope)| {
+                let points = (0..9)
+                    .map(|k| (f64::from(1u32 << k), 0.1 * f64::from(1u32 << k).powf(slope)))
+                    .collect();
+                let fit = Fit {
+                    slope,
+                    intercept: 0.1f64.ln(),
+                };
+                (
+                    Series {
+                        name: name.into(),
+                        points,
+                    },
+                    fit,
+                )
+            })
+            .collect()
     }
 
     #[test]
-    fn convergence_plot_has_ticks_labels_and_each_fitted_slope() {
-        let svg = convergence_svg(&synthetic_rows(), "test").unwrap();
-        if let Some(dir) = &crate::config::Config::get().hooks.plot_dir {
-            std::fs::write(dir.join("convergence-test.svg"), &svg).unwrap();
-        }
-        for want in [
-            "random: slope -0.50",
-            "sobol: slope -0.95",
-            "samples per pixel (log)",
-            "GPU ms per frame (log)",
-        ] {
+    fn fits_and_lines_have_ticks_titles_and_each_slope() {
+        let fits = power_laws();
+        let lines: Vec<Series> = fits.iter().map(|(s, _)| s.clone()).collect();
+        let svg = fits_and_lines_svg("test", (&axes(), &fits), (&axes(), &lines)).unwrap();
+        for want in ["a: slope -0.50", "b: slope -0.95", "x title (log)", "the caption"] {
             assert!(svg.contains(want), "{want} missing");
         }
         // Tick numbers are text elements of their own lines.
@@ -390,57 +372,26 @@ mod tests {
     }
 
     #[test]
-    fn filters_plot_names_every_mode_with_its_psnr() {
-        let rows: Vec<FilterRow> = super::super::filters::MODES
-            .iter()
-            .enumerate()
-            .map(|(k, m)| FilterRow {
-                mode: m.name,
-                anisotropy: m.anisotropy,
-                footprint: m.footprint,
-                shade_ms: 1.0 + k as f64,
-                stats: crate::metrics::ErrorStats {
-                    rmse: 0.1 / (1.0 + k as f64),
-                    psnr: 20.0 + k as f64,
-                    mean_flip: 0.05 - 0.01 * k as f64,
-                },
+    fn marks_carry_their_tags_and_legends() {
+        let marks: Vec<Mark> = (0..3)
+            .map(|k| Mark {
+                at: (1.0 + k as f64, 0.05 - 0.01 * k as f64),
+                tag: format!("m{k}"),
+                legend: (k != 1).then(|| format!("mark {k} in the legend")),
             })
             .collect();
-        let svg = filters_svg(&rows, "filters").unwrap();
-        for want in [
-            "nearest (PSNR 20.0 dB)",
-            "trilinear+aniso16 (PSNR 24.0 dB)",
-            "shade pass, median GPU ms",
-        ] {
+        let svg = marks_svg(&axes(), &marks).unwrap();
+        for want in ["m0", "m1", "mark 0 in the legend", "mark 2 in the legend"] {
             assert!(svg.contains(want), "{want} missing");
         }
+        assert!(!svg.contains("mark 1 in the legend"));
         assert!(svg.lines().any(|l| l.trim() == "3.00"), "an x tick");
-    }
-
-    #[test]
-    fn subdivision_plot_has_both_panels_and_every_level() {
-        let rows: Vec<SubdivisionRow> = super::super::subdivision::LEVELS
-            .iter()
-            .map(|&n| SubdivisionRow {
-                level: n,
-                triangles: 4 * (n * n) as usize,
-                shade_ms: 1.0 + 0.01 * (n * n) as f64,
-                stats: crate::metrics::ErrorStats {
-                    rmse: 0.1 / (n * n) as f64,
-                    psnr: 20.0,
-                    mean_flip: 0.05 / n as f64,
-                },
-            })
-            .collect();
-        let svg = subdivision_svg(&rows, "subdivision").unwrap();
-        for want in [
-            "RMSE",
-            "mean FLIP",
-            "n = 1",
-            "n = 32",
-            "shade pass, median GPU ms",
-        ] {
-            assert!(svg.contains(want), "{want} missing");
-        }
+        let both = lines_and_marks_svg(
+            "both",
+            (&axes(), &[power_laws()[0].0.clone()]),
+            (&axes(), &marks),
+        )
+        .unwrap();
+        assert!(both.contains("m2") && both.contains("the caption"));
     }
 }

@@ -8,6 +8,7 @@
 //! error falls as the triangles shrink, but never reaches zero at a fixed screen size.
 
 use super::output::say;
+use super::plot::{self, Axes, Mark, Series};
 use crate::graph::execute::FrameStats;
 use crate::image_io::Rgba32f;
 use crate::metrics;
@@ -132,9 +133,78 @@ pub fn bench_subdivision(a: &super::BenchArgs) -> Result<u8> {
     if let Some(json) = a.json_file() {
         let path = json.with_extension("svg");
         let title = format!("Subdivision against affine flaws ({})", gpu.name);
-        let svg = super::plot::subdivision_svg(&rows, &title)?;
+        let svg = plot(&rows, &title)?;
         crate::image_io::write_bytes_atomic(&path, svg.as_bytes())?;
         say!(a, "plot: {}", path.display());
     }
     Ok(crate::cli::validation_status(&gpu))
+}
+
+/// The study's plot: the error (RMSE and mean FLIP) against the level (log-log), and RMSE
+/// against the shade pass's median GPU time, a point per level.
+pub fn plot(rows: &[Row], title: &str) -> Result<String> {
+    let series = |name: &str, f: fn(&Row) -> f64| Series {
+        name: name.into(),
+        points: rows
+            .iter()
+            .filter(|r| f(r) > 0.0)
+            .map(|r| (r.level as f64, f(r)))
+            .collect(),
+    };
+    let errors = [
+        series("RMSE", |r| r.stats.rmse),
+        series("mean FLIP", |r| r.stats.mean_flip),
+    ];
+    let marks: Vec<Mark> = rows
+        .iter()
+        .filter(|r| r.stats.rmse > 0.0)
+        .map(|r| Mark {
+            at: (r.shade_ms, r.stats.rmse),
+            tag: format!("n = {}", r.level),
+            legend: None,
+        })
+        .collect();
+    let by_level = Axes {
+        caption: "Error against the subdivision level",
+        x: "subdivide n (each triangle into n^2; log)",
+        y: "affine against perspective-correct (log)",
+    };
+    let by_time = Axes {
+        caption: "RMSE against the shade pass's GPU time",
+        x: "shade pass, median GPU ms",
+        y: "RMSE (log)",
+    };
+    plot::lines_and_marks_svg(title, (&by_level, &errors), (&by_time, &marks))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn subdivision_plot_has_both_panels_and_every_level() {
+        let rows: Vec<Row> = LEVELS
+            .iter()
+            .map(|&n| Row {
+                level: n,
+                triangles: 4 * (n * n) as usize,
+                shade_ms: 1.0 + 0.01 * (n * n) as f64,
+                stats: metrics::ErrorStats {
+                    rmse: 0.1 / (n * n) as f64,
+                    psnr: 20.0,
+                    mean_flip: 0.05 / n as f64,
+                },
+            })
+            .collect();
+        let svg = plot(&rows, "subdivision").unwrap();
+        for want in [
+            "RMSE",
+            "mean FLIP",
+            "n = 1",
+            "n = 32",
+            "shade pass, median GPU ms",
+        ] {
+            assert!(svg.contains(want), "{want} missing");
+        }
+    }
 }

@@ -8,7 +8,7 @@ pub(crate) mod render;
 mod view;
 
 pub use devices::{devices, list_devices, DeviceInfo};
-pub use envmap::envmap;
+pub use envmap::{convert_envmap, envmap, ToLayout};
 pub use graph::graph;
 pub use render::{render, RenderCli, SceneFlags};
 pub use view::ViewCmd;

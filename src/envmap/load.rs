@@ -3,9 +3,8 @@
 //! KTX or KTX2 cube map's six faces are Vulkan's already).
 
 use super::lookup::openexr_cube_to_vulkan;
-use super::{is_exr, EnvAsset};
+use super::{is_exr, EnvAsset, EnvLayout};
 use crate::image_io::{self, Rgba32f};
-use crate::passes::envset;
 use crate::scene::{CubeLayout, EnvironmentSource, Scene};
 use crate::texels::TextureData;
 use crate::InputError;
@@ -182,13 +181,13 @@ fn load_env(scene: &Scene) -> Result<Option<EnvAsset>> {
     };
     let asset = match &env.source {
         EnvironmentSource::Color(c) => EnvAsset {
-            layout: envset::LAYOUT_COLOR,
+            layout: EnvLayout::Color,
             data: None,
             centres: false,
             color: *c,
         },
         EnvironmentSource::CubeFile(p, layout) => EnvAsset {
-            layout: envset::LAYOUT_CUBE,
+            layout: EnvLayout::Cube,
             data: Some(match layout {
                 Some(layout) => load_cube_file(p, "environment.cube", *layout)?,
                 None => load_openexr_cube(p, "environment.cube")?,
@@ -218,26 +217,26 @@ fn load_env(scene: &Scene) -> Result<Option<EnvAsset>> {
                 faces.push(img);
             }
             EnvAsset {
-                layout: envset::LAYOUT_CUBE,
+                layout: EnvLayout::Cube,
                 data: Some(stack_faces(&faces)),
                 centres: false,
                 color: [0.0; 3],
             }
         }
         EnvironmentSource::Equirect(p) => EnvAsset {
-            layout: envset::LAYOUT_LATLONG,
+            layout: EnvLayout::Latlong,
             data: Some(TextureData::from_rgba32f(&file(p, "environment.equirect")?)),
             centres: is_exr(p),
             color: [0.0; 3],
         },
         EnvironmentSource::Sky(sky) => EnvAsset {
-            layout: envset::LAYOUT_LATLONG,
+            layout: EnvLayout::Latlong,
             data: Some(TextureData::from_rgba32f(&super::sky::image(sky))),
             centres: false,
             color: [0.0; 3],
         },
         EnvironmentSource::Sphere(p) => EnvAsset {
-            layout: envset::LAYOUT_SPHERE,
+            layout: EnvLayout::Sphere,
             data: Some(TextureData::from_rgba32f(&file(p, "environment.sphere")?)),
             centres: false,
             color: [0.0; 3],
@@ -252,11 +251,11 @@ pub fn load_file(path: &Path) -> Result<EnvAsset> {
     let img = image_io::load_linear(path)?;
     let kind = image_io::exr_env_kind(path);
     let layout = match kind {
-        Some(image_io::EnvKind::Cube) => envset::LAYOUT_CUBE,
-        Some(image_io::EnvKind::LatLong) => envset::LAYOUT_LATLONG,
-        None if img.height == 6 * img.width => envset::LAYOUT_CUBE,
-        None if img.width == 2 * img.height => envset::LAYOUT_LATLONG,
-        None if img.width == img.height => envset::LAYOUT_SPHERE,
+        Some(image_io::EnvKind::Cube) => EnvLayout::Cube,
+        Some(image_io::EnvKind::LatLong) => EnvLayout::Latlong,
+        None if img.height == 6 * img.width => EnvLayout::Cube,
+        None if img.width == 2 * img.height => EnvLayout::Latlong,
+        None if img.width == img.height => EnvLayout::Sphere,
         None => {
             return Err(InputError(format!(
                 "{}: not an environment map: {}x{} is neither 1:6 (cube), 2:1 (lat-long) nor square (sphere)",
@@ -267,7 +266,7 @@ pub fn load_file(path: &Path) -> Result<EnvAsset> {
             .into())
         }
     };
-    let data = if layout == envset::LAYOUT_CUBE {
+    let data = if layout == EnvLayout::Cube {
         if !is_exr(path) {
             // No key to say the layout with here: a scene's environment.cube_layout can.
             return Err(InputError(format!(
@@ -284,7 +283,7 @@ pub fn load_file(path: &Path) -> Result<EnvAsset> {
     Ok(EnvAsset {
         layout,
         data: Some(data),
-        centres: layout == envset::LAYOUT_LATLONG && is_exr(path),
+        centres: layout == EnvLayout::Latlong && is_exr(path),
         color: [0.0; 3],
     })
 }

@@ -1,14 +1,13 @@
 //! The environment in the frame: its own map uploaded and mipmapped, and converted on the
 //! GPU into each other layout that a material's lookup or the background reads.
 
-use crate::envmap::convert::declare_source;
 use crate::envmap::{material_reflection, EnvAsset};
 use crate::graph::{mip_count, ImageDesc};
 use crate::node::NodeGraph;
 use crate::passes::envconvert::{ConvertTarget, EnvConvert};
 use crate::passes::envset::{self, EnvBinding, EnvImages};
 use crate::passes::mipgen::MipPass;
-use crate::passes::upload::Texels;
+use crate::passes::upload::{Texels, Upload};
 use crate::scene::Scene;
 use ash::vk;
 
@@ -57,11 +56,11 @@ pub fn declare(g: &mut NodeGraph, scene: &Scene, asset: Option<&EnvAsset>) -> Op
         }
     }
     if env.show {
-        needed[asset.layout as usize] = true;
+        needed[asset.layout.code() as usize] = true;
     }
     let (source, mut images) = match &asset.data {
         Some(_) => {
-            let name = match asset.layout {
+            let name = match asset.layout.code() {
                 envset::LAYOUT_CUBE => "environment cube",
                 envset::LAYOUT_LATLONG => "environment lat-long",
                 _ => "environment sphere",
@@ -78,7 +77,7 @@ pub fn declare(g: &mut NodeGraph, scene: &Scene, asset: Option<&EnvAsset>) -> Op
             envset::LAYOUT_LATLONG,
             envset::LAYOUT_SPHERE,
         ] {
-            if needed[code as usize] && code != asset.layout {
+            if needed[code as usize] && code != asset.layout.code() {
                 convert_into(
                     g,
                     asset,
@@ -98,13 +97,13 @@ pub fn declare(g: &mut NodeGraph, scene: &Scene, asset: Option<&EnvAsset>) -> Op
     .unwrap_or_default();
     Some(EnvLayout {
         images,
-        own: asset.layout,
+        own: asset.layout.code(),
         uniforms: envset::EnvUniforms {
             color: [
                 asset.color[0],
                 asset.color[1],
                 asset.color[2],
-                asset.layout as f32,
+                asset.layout.code() as f32,
             ],
             params: [f32::from(u8::from(centres)), 0.0, 0.0, 0.0],
             sun,
@@ -126,7 +125,7 @@ fn convert_into(
     source: EnvImages,
     images: &mut EnvImages,
 ) {
-    let (name, tw, th) = match (code, asset.layout) {
+    let (name, tw, th) = match (code, asset.layout.code()) {
         (envset::LAYOUT_CUBE, envset::LAYOUT_LATLONG) => ("environment cube", h / 2, h / 2),
         (envset::LAYOUT_CUBE, _) => ("environment cube", w / 2, w / 2),
         (envset::LAYOUT_LATLONG, envset::LAYOUT_CUBE) => ("environment lat-long", 4 * w, 2 * w),
@@ -151,7 +150,7 @@ fn convert_into(
             target,
             kind,
             source,
-            layout: asset.layout,
+            layout: asset.layout.code(),
             centres: asset.centres,
         });
     }
@@ -159,4 +158,28 @@ fn convert_into(
         g.add(m);
     }
     *images.slot(code) = Some(target);
+}
+
+/// Declare an environment's own map (uploaded from `texels`, mipmapped) in the slot of its
+/// layout, the set's only image (also `specula envmap`'s source, `cli::envmap`).
+pub fn declare_source(
+    g: &mut NodeGraph,
+    asset: &EnvAsset,
+    texels: Texels,
+    name: &str,
+) -> EnvImages {
+    let data = asset.data.as_ref().expect("a map");
+    let mut images = EnvImages::default();
+    let mut d = ImageDesc::transient(name, data.format, data.width, data.height)
+        .with_mips(mip_count(data.width, data.height));
+    if asset.layout == crate::envmap::EnvLayout::Cube {
+        d = d.cube();
+    }
+    let id = g.desc.add_image(d);
+    g.add(Upload { image: id, texels });
+    for m in MipPass::chain(&g.desc, id) {
+        g.add(m);
+    }
+    *images.slot(asset.layout.code()) = Some(id);
+    images
 }

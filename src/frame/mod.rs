@@ -7,7 +7,7 @@
 
 mod base;
 pub mod composite;
-mod env;
+pub mod env;
 pub mod memory;
 mod mirrors;
 mod shading;

@@ -7,15 +7,16 @@
 use crate::graph::execute::RecordCtx;
 use crate::graph::{FrameDesc, ImageId, ImageUse};
 use crate::vk::{Buffer, Gpu};
+use crate::envmap::EnvLayout;
 use anyhow::Result;
 use ash::vk;
 use std::cell::Cell;
 
-/// Layout codes of envmap.glsl.
-pub const LAYOUT_COLOR: u32 = 0;
-pub const LAYOUT_CUBE: u32 = 1;
-pub const LAYOUT_LATLONG: u32 = 2;
-pub const LAYOUT_SPHERE: u32 = 3;
+/// Layout codes of envmap.glsl: `envmap::EnvLayout`'s.
+pub const LAYOUT_COLOR: u32 = EnvLayout::Color.code();
+pub const LAYOUT_CUBE: u32 = EnvLayout::Cube.code();
+pub const LAYOUT_LATLONG: u32 = EnvLayout::Latlong.code();
+pub const LAYOUT_SPHERE: u32 = EnvLayout::Sphere.code();
 
 /// Mirrors `EnvUniforms` in shaders/common/envmap.glsl (std140).
 #[repr(C)]

@@ -3,16 +3,10 @@
 //! pixels per tap (`passes::filter`). Here the kernels and the CPU reference.
 
 use crate::scene::types::FilterKernel;
+pub use crate::scene::types::ImageFilter;
 
 /// The largest kernel side (odd): 15 x 15 = 225 taps.
 pub const MAX_FILTER_SIZE: u32 = 15;
-
-/// A square kernel of odd side `size`, row-major from the top-left tap (dy = -r, dx = -r).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ImageFilter {
-    pub size: u32,
-    pub weights: Vec<f32>,
-}
 
 /// One tap: the source pixel at (x + dx, y + dy) times `weight`.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -58,7 +58,7 @@ pub use self::gltf::{
 pub use self::image_filter::{ImageFilter, MAX_FILTER_SIZE};
 pub use self::keys::{accepted_keys, AcceptedKey};
 pub use self::mesh::{builtin, generate_tangents, grid, lon, Mesh};
-pub use self::overrides::{apply_override, parse_with, parse_with_overrides, Override};
+pub use self::overrides::{apply_override, Override};
 pub use self::procedural::{generate as generate_procedural, ProceduralImage};
 pub use self::spans::SpanMap;
 pub use self::subdivide::{subdivide, MAX_SUBDIVIDE};
@@ -114,6 +114,60 @@ pub fn read_text(path: &Path) -> Result<String, SceneError> {
             ErrorKind::Io,
             format!("cannot read the scene file: {e}"),
         )
+    })
+}
+
+/// Parse and validate `text` with `sets` (`key=value`) applied to its TOML table first. An
+/// override that does not apply is an error at its key; an error in the result is placed at
+/// its key in `text`, or, for a key an override set, said to come from that override.
+pub fn parse_with_overrides(text: &str, path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
+    let o: Vec<Override> = sets.iter().map(|s| Override::set(s)).collect();
+    parse_with(text, path, &o)
+}
+
+/// As [`parse_with_overrides`], each override with its origin (`--set ...`, `--width ...`),
+/// which errors about what it set name.
+pub fn parse_with(text: &str, path: &Path, sets: &[Override]) -> Result<Scene, SceneError> {
+    if sets.is_empty() {
+        return parse_str(text, path);
+    }
+    // Broken TOML: the parser says where, before any override.
+    let Ok(mut table) = toml::from_str::<toml::Table>(text) else {
+        return parse_str(text, path);
+    };
+    let mut keys = Vec::new();
+    for o in sets {
+        let spec = &o.spec;
+        if !spec.contains('=') {
+            let m = format!("--set {spec:?}: expected key=value");
+            return Err(SceneError::at(path, None, "", ErrorKind::Syntax, m));
+        }
+        let flag = o.origin.split(' ').next().unwrap_or("--set");
+        let key = overrides::apply_override_key(&mut table, spec).map_err(|m| {
+            let (key, message) = overrides::split_message(&m);
+            SceneError::at(
+                path,
+                None,
+                key,
+                ErrorKind::Syntax,
+                format!("{flag}: {message}"),
+            )
+        })?;
+        keys.push((key, o.origin.clone()));
+    }
+    let merged = toml::to_string(&table)
+        .map_err(|e| SceneError::at(path, None, "", ErrorKind::Syntax, format!("--set: {e}")))?;
+    parse_str(&merged, path).map_err(|mut e| {
+        let set = keys.iter().rev().find(|(k, _)| overrides::covers(k, &e.key));
+        match set {
+            Some((_, origin)) => {
+                e.pos = None;
+                e.message = format!("{} (from {origin})", e.message);
+            }
+            // The merged text's lines are not the file's: place the key in the file.
+            None => e.pos = spans::span_map_of(text).locate(&e.key),
+        }
+        e
     })
 }
 

@@ -7,10 +7,6 @@
 //! `{ kind = "checker" }`); a bare word that is not TOML (`weighted`) is taken as a string.
 //! `specula check` cases and `--set` on the command line both come here.
 
-use std::path::Path;
-
-use super::error::{ErrorKind, SceneError};
-use super::types::Scene;
 
 /// The most segments a key may have, names and `[i]` indices counted alike. The deepest key
 /// a scene has is a handful (`materials[2].filter.min` is 4); each segment is one level of
@@ -101,7 +97,7 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), String>
 }
 
 /// As [`apply_override`], returning the key it set.
-fn apply_override_key(table: &mut toml::Table, spec: &str) -> Result<String, String> {
+pub(super) fn apply_override_key(table: &mut toml::Table, spec: &str) -> Result<String, String> {
     let (key, value) = spec
         .split_once('=')
         .ok_or_else(|| format!("override {spec:?}: expected key=value"))?;
@@ -176,62 +172,8 @@ impl Override {
     }
 }
 
-/// Parse and validate `text` with `sets` (`key=value`) applied to its TOML table first. An
-/// override that does not apply is an error at its key; an error in the result is placed at
-/// its key in `text`, or, for a key an override set, said to come from that override.
-pub fn parse_with_overrides(text: &str, path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
-    let o: Vec<Override> = sets.iter().map(|s| Override::set(s)).collect();
-    parse_with(text, path, &o)
-}
-
-/// As [`parse_with_overrides`], each override with its origin (`--set ...`, `--width ...`),
-/// which errors about what it set name.
-pub fn parse_with(text: &str, path: &Path, sets: &[Override]) -> Result<Scene, SceneError> {
-    if sets.is_empty() {
-        return super::parse_str(text, path);
-    }
-    // Broken TOML: the parser says where, before any override.
-    let Ok(mut table) = toml::from_str::<toml::Table>(text) else {
-        return super::parse_str(text, path);
-    };
-    let mut keys = Vec::new();
-    for o in sets {
-        let spec = &o.spec;
-        if !spec.contains('=') {
-            let m = format!("--set {spec:?}: expected key=value");
-            return Err(SceneError::at(path, None, "", ErrorKind::Syntax, m));
-        }
-        let flag = o.origin.split(' ').next().unwrap_or("--set");
-        let key = apply_override_key(&mut table, spec).map_err(|m| {
-            let (key, message) = split_message(&m);
-            SceneError::at(
-                path,
-                None,
-                key,
-                ErrorKind::Syntax,
-                format!("{flag}: {message}"),
-            )
-        })?;
-        keys.push((key, o.origin.clone()));
-    }
-    let merged = toml::to_string(&table)
-        .map_err(|e| SceneError::at(path, None, "", ErrorKind::Syntax, format!("--set: {e}")))?;
-    super::parse_str(&merged, path).map_err(|mut e| {
-        let set = keys.iter().rev().find(|(k, _)| covers(k, &e.key));
-        match set {
-            Some((_, origin)) => {
-                e.pos = None;
-                e.message = format!("{} (from {origin})", e.message);
-            }
-            // The merged text's lines are not the file's: place the key in the file.
-            None => e.pos = super::parse::span_map_of(text).locate(&e.key),
-        }
-        e
-    })
-}
-
 /// Whether an error at `error_key` is about what the override of `key` set.
-fn covers(key: &str, error_key: &str) -> bool {
+pub(super) fn covers(key: &str, error_key: &str) -> bool {
     error_key == key
         || error_key
             .strip_prefix(key)
@@ -239,7 +181,7 @@ fn covers(key: &str, error_key: &str) -> bool {
 }
 
 /// "override KEY: MESSAGE" -> (KEY, MESSAGE).
-fn split_message(m: &str) -> (&str, &str) {
+pub(super) fn split_message(m: &str) -> (&str, &str) {
     m.strip_prefix("override ")
         .and_then(|r| r.split_once(": "))
         .unwrap_or(("", m))

@@ -3,9 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::scene::composite::{self, CompositeStep};
+use serde::Deserialize;
+
 use crate::scene::error::{ErrorKind, SceneError};
-use crate::scene::image_filter::ImageFilter;
+use crate::scene::overrides::apply_override_key;
 use crate::scene::raw::*;
 use crate::scene::spans::{join_key, DocIndex, Lines, SpanMap};
 use crate::scene::types::*;
@@ -42,8 +43,9 @@ pub(crate) fn parse_scene(text: &str, path: &Path, check_files: bool) -> Result<
     };
     let mut scene = convert(raw, &ctx)?;
     validate::validate(&scene)?;
-    let size = (scene.output.width, scene.output.height);
-    composite::parse_renders(text, path, &mut scene.composite, size, check_files, &spans)?;
+    if !scene.composite.is_empty() {
+        step_renders(text, &mut scene, &ctx)?;
+    }
     // A safety net behind the range checks: no `nan`/`inf` literal anywhere.
     if let Some((key, offset, literal)) = index.non_finite.first() {
         return Err(SceneError::at(
@@ -57,11 +59,119 @@ pub(crate) fn parse_scene(text: &str, path: &Path, check_files: bool) -> Result<
     Ok(scene)
 }
 
-/// Where each key path of `text` is written (an empty map for broken TOML).
-pub(crate) fn span_map_of(text: &str) -> SpanMap {
-    let lines = Lines::new(text);
-    let (doc, _) = toml::de::DeTable::parse_recoverable(text);
-    DocIndex::build(doc.get_ref()).span_map(&lines)
+/// `[[composite]]`: each accum or load step's render, the file's table without its
+/// `[[composite]]` entries and with the step's `set` overrides (the `--set` syntax) applied,
+/// built as the file itself is (deserialised, converted, validated: a scene value, not TOML
+/// written out again), so a bad override is bad input before anything renders. Errors
+/// name `composite[i].set` and say which override or key failed.
+fn step_renders(text: &str, scene: &mut Scene, ctx: &Ctx<'_>) -> Result<(), SceneError> {
+    let path = ctx.path;
+    let mut base = toml::from_str::<toml::Table>(text).map_err(|e| {
+        SceneError::at(
+            path,
+            None,
+            "composite",
+            ErrorKind::Syntax,
+            e.message().to_string(),
+        )
+    })?;
+    base.remove("composite");
+    let output = (scene.output.width, scene.output.height);
+    for (i, step) in scene.composite.iter_mut().enumerate() {
+        if !matches!(step.op, CompositeOp::Accum | CompositeOp::Load) {
+            continue;
+        }
+        let key = format!("composite[{i}].set");
+        let err = |m: String| SceneError::at(path, ctx.spans.locate(&key), &key, ErrorKind::Range, m);
+        let mut table = base.clone();
+        let mut set = Vec::new();
+        for spec in &step.sets {
+            set.push(apply_override_key(&mut table, spec).map_err(err)?);
+        }
+        // A render with a composite of its own would nest MAX_COMPOSITE_STEPS renders a
+        // level, past the step cap: composites do not nest.
+        if table.contains_key("composite") {
+            return Err(err(
+                "a step's render cannot have a composite of its own (composites do not nest)"
+                    .into(),
+            ));
+        }
+        let sub = step_render(table, &set, ctx).map_err(|e| {
+            err(format!(
+                "the render with these overrides: {}: {}",
+                e.key, e.message
+            ))
+        })?;
+        if (sub.output.width, sub.output.height) != output {
+            return Err(err(
+                "a render must keep the output size (the buffer is one size)".into(),
+            ));
+        }
+        step.scene = Some(Box::new(sub));
+    }
+    Ok(())
+}
+
+/// One step's render from its table (`set`: the keys its overrides set, which a type error
+/// in it is about: the file's own keys were read once already).
+fn step_render(table: toml::Table, set: &[String], ctx: &Ctx<'_>) -> Result<Scene, SceneError> {
+    let at = |key: &str, kind, message| SceneError::at(ctx.path, None, key, kind, message);
+    if let Some(key) = non_finite(&toml::Value::Table(table.clone()), String::new()) {
+        return Err(at(&key, ErrorKind::Range, "must be finite".into()));
+    }
+    let raw = RawScene::deserialize(table).map_err(|e| {
+        let (kind, message, field) = humanize(e.message());
+        // The path toml names ("in `output.width`"), without array indices; the override
+        // that set a key under it, with them.
+        let shown = e.to_string();
+        let within = shown
+            .lines()
+            .find_map(|l| l.strip_prefix("in `")?.strip_suffix('`'))
+            .unwrap_or_default()
+            .to_string();
+        let unindexed = |k: &str| {
+            let mut out = String::new();
+            let mut depth = 0;
+            for c in k.chars() {
+                match c {
+                    '[' => depth += 1,
+                    ']' => depth -= 1,
+                    c if depth == 0 => out.push(c),
+                    _ => {}
+                }
+            }
+            out
+        };
+        let key = set
+            .iter()
+            .rev()
+            .find(|k| unindexed(k).starts_with(&within))
+            .cloned()
+            .unwrap_or(within);
+        let key = match field {
+            Some(f) => join_key(&key, &f),
+            None => key,
+        };
+        at(&key, kind, message)
+    })?;
+    let sub = convert(raw, ctx)?;
+    validate::validate(&sub)?;
+    Ok(sub)
+}
+
+/// The first float in `v` that is not finite (`nan`, `inf` from an override), by key.
+fn non_finite(v: &toml::Value, key: String) -> Option<String> {
+    match v {
+        toml::Value::Float(f) if !f.is_finite() => Some(key),
+        toml::Value::Table(t) => t
+            .iter()
+            .find_map(|(k, v)| non_finite(v, join_key(&key, k))),
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| non_finite(v, format!("{key}[{i}]"))),
+        _ => None,
+    }
 }
 
 /// A serde error -> one line at the key its span points to, in our words.

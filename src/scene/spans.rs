@@ -283,6 +283,13 @@ impl DocIndex {
     }
 }
 
+/// Where each key path of `text` is written (an empty map for broken TOML).
+pub(crate) fn span_map_of(text: &str) -> SpanMap {
+    let lines = Lines::new(text);
+    let (doc, _) = toml::de::DeTable::parse_recoverable(text);
+    DocIndex::build(doc.get_ref()).span_map(&lines)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

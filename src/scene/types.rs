@@ -222,12 +222,35 @@ pub struct Scene {
     pub objects: Vec<Object>,
     pub overlays: Vec<Overlay>,
     /// `[filter]`: the image convolved by the accumulation buffer; absent unless given.
-    pub filter: Option<crate::scene::image_filter::ImageFilter>,
+    pub filter: Option<ImageFilter>,
     /// `[[composite]]`: renders combined by the accumulation buffer; none unless given.
-    pub composite: Vec<crate::scene::composite::CompositeStep>,
+    pub composite: Vec<CompositeStep>,
     /// Where each key (and array element) was written: for errors found after
     /// parsing (device limits, asset decoding) through [`Scene::error_at`].
     pub spans: SpanMap,
+}
+
+/// `[filter]`'s kernel (`image_filter` makes the named ones and the taps): a square of odd
+/// side `size`, row-major from the top-left tap (dy = -r, dx = -r).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageFilter {
+    pub size: u32,
+    pub weights: Vec<f32>,
+}
+
+/// One `[[composite]]` entry (`composite`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompositeStep {
+    pub op: CompositeOp,
+    /// The scale of accum, load, mult and return; 1.
+    pub weight: f32,
+    /// The constant `add` adds; [0, 0, 0, 0].
+    pub value: [f32; 4],
+    /// `key=value` overrides of this step's render.
+    pub sets: Vec<String>,
+    /// The render of an accum or load step: the scene with `sets` applied, built by the
+    /// parser with the file (`parse`).
+    pub scene: Option<Box<Scene>>,
 }
 
 /// `[output]`.

@@ -67,15 +67,8 @@ const FILE_LEVEL: &[&str] = &["scene", "bench", "envmap", "cli", "check", "view"
 const KNOWN: &[&str] = &[
     // Being fixed: the violations found when this test was written.
     "assets -> frame (src/assets.rs",
-    "circle between files: [bench::convergence, bench::filters, bench::plot, bench::subdivision]",
-    "circle between files: [scene::composite, scene::image_filter, scene::mesh, scene::overrides, scene::parse, scene::raw, scene::subdivide, scene::types, scene::validate]",
     "circle between modules: [cli, view]",
     "circle between modules: [image_io, ktx]",
-    "envmap -> node (src/envmap/convert.rs",
-    "envmap -> passes (src/envmap/convert.rs",
-    "envmap -> passes (src/envmap/load.rs",
-    "envmap -> passes (src/envmap/mod.rs",
-    "gpu_scene -> passes (src/gpu_scene.rs",
 ];
 
 fn root() -> PathBuf {

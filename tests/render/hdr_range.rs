@@ -7,7 +7,8 @@
 use crate::common;
 use common::*;
 use glam::DVec3;
-use specula::envmap::{self, ToLayout};
+use specula::cli::{convert_envmap, ToLayout};
+use specula::envmap;
 use specula::image_io::{self, Rgba32f};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -200,7 +201,7 @@ fn exr_texel_of_70000_stays_finite_as_environment_texture_and_conversion() {
         let asset = envmap::load_file(src).unwrap();
         for to in [ToLayout::Cube, ToLayout::Latlong, ToLayout::Sphere] {
             let exr_latlong = true;
-            let img = envmap::convert(&gpu, &asset, to, None, exr_latlong).unwrap();
+            let img = convert_envmap(&gpu, &asset, to, None, exr_latlong).unwrap();
             let n = non_finite(&img);
             let name = src.file_name().unwrap().to_string_lossy();
             println!("envmap {name} --to {to:?}: {n} non-finite pixels");
