@@ -3,7 +3,6 @@
 
 use crate::image_io::{self, LoadedImage};
 use crate::scene::{self, Scene};
-use crate::vk::pipeline::Vertex;
 use crate::InputError;
 use anyhow::Result;
 use ash::vk;
@@ -63,6 +62,30 @@ pub struct GltfDraw {
 /// The tangent a vertex of a mesh without tangents carries (never read: module docs of
 /// `passes::shade::variant`, `ShadeVariant::attributes`).
 pub const UNUSED_TANGENT: [f32; 4] = [1.0, 0.0, 0.0, 1.0];
+
+/// The interleaved vertex every mesh is drawn with (shaders/shade.vert's inputs).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Vertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub uv: [f32; 2],
+    pub tangent: [f32; 4],
+}
+
+impl Vertex {
+    /// The bytes from one vertex to the next.
+    pub const STRIDE: u32 = std::mem::size_of::<Vertex>() as u32;
+    /// Each attribute as a pipeline reads it, (location, float components, byte offset):
+    /// 0 position, 1 normal, 2 uv, 3 tangent (the vk layer takes this description,
+    /// `vk::pipeline::VertexLayout`).
+    pub const ATTRIBUTES: [(u32, u32, u32); 4] = [
+        (0, 3, std::mem::offset_of!(Vertex, position) as u32),
+        (1, 3, std::mem::offset_of!(Vertex, normal) as u32),
+        (2, 2, std::mem::offset_of!(Vertex, uv) as u32),
+        (3, 4, std::mem::offset_of!(Vertex, tangent) as u32),
+    ];
+}
 
 pub struct MeshData {
     pub vertices: Vec<Vertex>,

@@ -11,7 +11,7 @@ use crate::graph::ImageId;
 use crate::scene::{self, Scene};
 use crate::shading::{address_mode, material_uniforms, sampler_info, MaterialUniforms};
 pub use crate::visibility::BackFaces;
-use crate::vk::pipeline::Vertex;
+use crate::assets::Vertex;
 use crate::vk::{Buffer, Gpu};
 use anyhow::Result;
 use ash::vk;

@@ -4,14 +4,13 @@ use super::Gpu;
 use anyhow::{Context as _, Result};
 use ash::vk;
 
-/// The interleaved vertex every mesh is drawn with.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Vertex {
-    pub position: [f32; 3],
-    pub normal: [f32; 3],
-    pub uv: [f32; 2],
-    pub tangent: [f32; 4],
+/// An interleaved vertex buffer's layout as a pipeline reads it: the stride, and each
+/// attribute's (location, float components, byte offset). The CPU side says what it is
+/// (`assets::Vertex::LAYOUT`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VertexLayout {
+    pub stride: u32,
+    pub attributes: &'static [(u32, u32, u32)],
 }
 
 /// Blending for one colour attachment: (src, dst, op) for colour, and for alpha unless
@@ -47,12 +46,13 @@ impl BlendState {
 pub enum VertexInput {
     /// No vertex buffer: the vertex shader makes a fullscreen triangle from gl_VertexIndex.
     None,
-    /// One buffer of [`Vertex`].
-    Mesh,
-    /// One buffer of [`Vertex`], only its position read (location 0): depth-only passes.
-    MeshPosition,
-    /// One buffer of [`Vertex`], the attributes of mask bit k (location k) read.
-    Attributes(u32),
+    /// One buffer of this layout, every attribute read.
+    Mesh(VertexLayout),
+    /// One buffer of this layout, only its first attribute (the position) read: depth-only
+    /// passes.
+    MeshPosition(VertexLayout),
+    /// One buffer of this layout, the attributes of mask bit k (location k) read.
+    Attributes(VertexLayout, u32),
 }
 
 pub struct GraphicsDesc<'a> {
@@ -109,45 +109,39 @@ impl Gpu {
                 .module(fs)
                 .name(c"main"),
         ];
-        let bindings = [vk::VertexInputBindingDescription {
-            binding: 0,
-            stride: std::mem::size_of::<Vertex>() as u32,
-            input_rate: vk::VertexInputRate::VERTEX,
-        }];
-        let attrs = [
-            (0, vk::Format::R32G32B32_SFLOAT, 0),
-            (1, vk::Format::R32G32B32_SFLOAT, 12),
-            (2, vk::Format::R32G32_SFLOAT, 24),
-            (3, vk::Format::R32G32B32A32_SFLOAT, 32),
-        ]
-        .map(
-            |(location, format, offset)| vk::VertexInputAttributeDescription {
+        let (layout, mask) = match d.input {
+            VertexInput::None => (None, 0),
+            VertexInput::Mesh(l) => (Some(l), u32::MAX),
+            VertexInput::MeshPosition(l) => (Some(l), 1),
+            VertexInput::Attributes(l, mask) => (Some(l), mask),
+        };
+        let bindings: Vec<_> = layout
+            .iter()
+            .map(|l| vk::VertexInputBindingDescription {
+                binding: 0,
+                stride: l.stride,
+                input_rate: vk::VertexInputRate::VERTEX,
+            })
+            .collect();
+        let attrs: Vec<_> = layout
+            .iter()
+            .flat_map(|l| l.attributes.iter())
+            .filter(|(location, _, _)| mask & 1 << location != 0)
+            .map(|&(location, n, offset)| vk::VertexInputAttributeDescription {
                 location,
                 binding: 0,
-                format,
+                format: [
+                    vk::Format::R32_SFLOAT,
+                    vk::Format::R32G32_SFLOAT,
+                    vk::Format::R32G32B32_SFLOAT,
+                    vk::Format::R32G32B32A32_SFLOAT,
+                ][n as usize - 1],
                 offset,
-            },
-        );
-        let picked: Vec<_> = match d.input {
-            VertexInput::Attributes(mask) => attrs
-                .iter()
-                .filter(|a| mask & 1 << a.location != 0)
-                .copied()
-                .collect(),
-            _ => Vec::new(),
-        };
-        let vertex_input = match d.input {
-            VertexInput::None => vk::PipelineVertexInputStateCreateInfo::default(),
-            VertexInput::Mesh => vk::PipelineVertexInputStateCreateInfo::default()
-                .vertex_binding_descriptions(&bindings)
-                .vertex_attribute_descriptions(&attrs),
-            VertexInput::MeshPosition => vk::PipelineVertexInputStateCreateInfo::default()
-                .vertex_binding_descriptions(&bindings)
-                .vertex_attribute_descriptions(&attrs[..1]),
-            VertexInput::Attributes(_) => vk::PipelineVertexInputStateCreateInfo::default()
-                .vertex_binding_descriptions(&bindings)
-                .vertex_attribute_descriptions(&picked),
-        };
+            })
+            .collect();
+        let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
+            .vertex_binding_descriptions(&bindings)
+            .vertex_attribute_descriptions(&attrs);
         let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
             .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
         let viewport = vk::PipelineViewportStateCreateInfo::default()

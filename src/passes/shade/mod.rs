@@ -21,6 +21,12 @@ use ash::vk;
 use std::cell::Cell;
 use variant::ShadeVariant;
 
+/// How the mesh passes read a vertex buffer: `assets::Vertex`'s layout.
+pub(crate) const MESH_LAYOUT: crate::vk::pipeline::VertexLayout = crate::vk::pipeline::VertexLayout {
+    stride: crate::assets::Vertex::STRIDE,
+    attributes: &crate::assets::Vertex::ATTRIBUTES,
+};
+
 pub struct Draw {
     /// The scene object drawn (its motion moves it across accumulation samples).
     pub object: usize,
@@ -869,7 +875,7 @@ fn pipelines(
             depth_write: false,
             blend: None,
             logic_op: None,
-            input: VertexInput::Attributes(var.attributes()),
+            input: VertexInput::Attributes(MESH_LAYOUT, var.attributes()),
             cull: vk::CullModeFlags::from_raw(cull),
         };
         match state {

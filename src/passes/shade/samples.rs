@@ -396,7 +396,7 @@ fn depth_pipelines(
                 depth_write: true,
                 blend: None,
                 logic_op: None,
-                input: VertexInput::MeshPosition,
+                input: VertexInput::MeshPosition(super::MESH_LAYOUT),
                 cull: vk::CullModeFlags::from_raw(key.1),
             };
             let modules = match key.0 {
@@ -407,7 +407,7 @@ fn depth_pipelines(
                 g.name = "depth pre-pass (alpha test)";
                 g.vert = vert;
                 g.frag = frag;
-                g.input = VertexInput::Attributes(v.attributes());
+                g.input = VertexInput::Attributes(super::MESH_LAYOUT, v.attributes());
             }
             let p = gpu.create_graphics_pipeline(&g)?;
             made.push((key, p));
