@@ -291,13 +291,13 @@ fn load_file(path: &Path, srgb: bool, mipmaps: scene::Mipmaps) -> Result<Texture
 }
 
 /// The decoded texels of every texture entry (each file from its header, each procedural
-/// texture from its size) against [`crate::frame::memory::budget`] of the host's memory,
+/// texture from its size) against [`crate::budget::budget`] of the host's memory,
 /// before any is decoded: each source is decoded once however many entries name it, and
 /// each entry that reads it differently (channel, mipmaps, colour space) is held again for
 /// the device; an entry the same as one before is not held again ([`shared_textures`]).
 /// Over it, the error names the entry that takes most.
 fn check_texture_budget(scene: &Scene) -> Result<()> {
-    let budget = crate::frame::memory::budget(crate::frame::memory::host_memory());
+    let budget = crate::budget::budget(crate::budget::host_memory());
     let shared = shared_textures(scene);
     let mut total: u64 = 0;
     let mut largest: Option<(String, u64)> = None;

@@ -8,6 +8,7 @@
 pub mod accum;
 pub mod assets;
 pub mod bench;
+pub mod budget;
 pub mod camera;
 pub mod check;
 pub mod cli;

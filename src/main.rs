@@ -40,7 +40,7 @@ enum Command {
     /// Time every pass of the frame graph on the GPU (medians over frames).
     Bench(BenchCmd),
     /// Open a scene in a window: progressive refinement, orbit/pan/zoom, reload on save.
-    View(cli::ViewCmd),
+    View(specula::view::ViewCmd),
     /// Print the compiled frame graph: passes, images, barriers.
     Graph {
         /// The scene file (the built-in showcase when none is given).

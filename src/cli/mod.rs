@@ -5,13 +5,11 @@ mod devices;
 mod envmap;
 mod graph;
 pub(crate) mod render;
-mod view;
 
 pub use devices::{devices, list_devices, DeviceInfo};
 pub use envmap::{convert_envmap, envmap, ToLayout};
 pub use graph::graph;
 pub use render::{render, RenderCli, SceneFlags};
-pub use view::ViewCmd;
 
 use crate::scene::{self, Scene};
 use crate::vk::{Gpu, GpuOptions};

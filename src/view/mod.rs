@@ -7,10 +7,12 @@
 //! its error line).
 
 mod app;
+mod command;
 pub mod orbit;
 mod swapchain;
 pub mod watch;
 
+pub use command::ViewCmd;
 pub use orbit::{camera_sets, camera_toml, Orbit};
 
 use crate::InputError;

@@ -39,7 +39,14 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("scene", &["scene"]),
     (
         "readers",
-        &["metrics", "exr_levels", "image_io", "ktx", "provenance::record"],
+        &[
+            "metrics",
+            "exr_levels",
+            "image_io",
+            "ktx",
+            "provenance::record",
+            "budget",
+        ],
     ),
     ("graph", &["graph"]),
     ("vk", &["vk"]),
@@ -66,8 +73,6 @@ const FILE_LEVEL: &[&str] = &["scene", "bench", "envmap", "cli", "check", "view"
 /// beside it, and an entry that no longer occurs fails too (take it off).
 const KNOWN: &[&str] = &[
     // Being fixed: the violations found when this test was written.
-    "assets -> frame (src/assets.rs",
-    "circle between modules: [cli, view]",
     "circle between modules: [image_io, ktx]",
 ];
 

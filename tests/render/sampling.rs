@@ -13,7 +13,7 @@ use common::*;
 use specula::assets::{self, Assets, MeshData};
 use specula::image_io::Rgba32f;
 use specula::render::Renderer;
-use specula::vk::pipeline::Vertex;
+use specula::assets::Vertex;
 use specula::vk::Gpu;
 
 const W: u32 = 64;

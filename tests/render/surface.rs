@@ -188,7 +188,7 @@ fn normal_png(name: &str, c: V3) -> (std::path::PathBuf, V3) {
 /// The quad's area (x, y in [-1, 1], z = 0, facing +Z) as two halves that meet at x = 0, with
 /// the vertices `half(x0, x1)` makes.
 fn two_halves(
-    half: impl Fn(f32, f32) -> Vec<specula::vk::pipeline::Vertex>,
+    half: impl Fn(f32, f32) -> Vec<specula::assets::Vertex>,
 ) -> specula::assets::MeshData {
     let mut vertices = half(-1.0, 0.0);
     vertices.extend(half(0.0, 1.0));
@@ -277,8 +277,8 @@ fn normals_of(
         .collect()
 }
 
-fn vertex(p: [f32; 2], uv: [f32; 2], t: [f32; 4]) -> specula::vk::pipeline::Vertex {
-    specula::vk::pipeline::Vertex {
+fn vertex(p: [f32; 2], uv: [f32; 2], t: [f32; 4]) -> specula::assets::Vertex {
+    specula::assets::Vertex {
         position: [p[0], p[1], 0.0],
         normal: [0.0, 0.0, 1.0],
         uv,

@@ -1,6 +1,7 @@
-//! `specula view SCENE`: the command line of the live view window (`crate::view`).
+//! `specula view SCENE`: the command line of the live view window, beside the view it opens
+//! (the view uses the commands' shared helpers in `cli`, so its command line lives here).
 
-use crate::view::{self, ViewArgs};
+use super::ViewArgs;
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -31,7 +32,7 @@ pub struct ViewCmd {
 
 impl ViewCmd {
     pub fn run(self) -> Result<u8> {
-        view::view(ViewArgs {
+        super::view(ViewArgs {
             scene: self.scene,
             screenshot: self.screenshot,
             keep_open: self.keep_open,
