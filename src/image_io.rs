@@ -369,6 +369,15 @@ pub fn is_plain_file_name(name: &str) -> bool {
     !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\', '\0'])
 }
 
+/// The first bytes of a KTX 1 container (`ktx` reads it).
+pub const KTX1_MAGIC: [u8; 12] = [
+    0xAB, b'K', b'T', b'X', b' ', b'1', b'1', 0xBB, b'\r', b'\n', 0x1A, b'\n',
+];
+/// The first bytes of a KTX 2 container.
+pub const KTX2_MAGIC: [u8; 12] = [
+    0xAB, b'K', b'T', b'X', b' ', b'2', b'0', 0xBB, b'\r', b'\n', 0x1A, b'\n',
+];
+
 /// The texels an image file holds (every face of a container) and the bytes one takes once
 /// decoded (4 for PNG and JPEG, 16 for the float formats and containers, an upper bound),
 /// from its header alone: what a budget counts before anything is decoded. None when the
@@ -388,10 +397,10 @@ pub fn header_texels(path: &Path) -> Option<(u64, u64)> {
             .ok()
             .map(|_| (w * h * faces.min(6), texel))
     };
-    if head.starts_with(&crate::ktx::KTX2_MAGIC) {
+    if head.starts_with(&KTX2_MAGIC) {
         return sized(word(20)?, word(24)?.max(1), word(36)?.max(1), 16);
     }
-    if head.starts_with(&crate::ktx::KTX1_MAGIC) {
+    if head.starts_with(&KTX1_MAGIC) {
         return sized(word(36)?, word(40)?.max(1), word(52)?.max(1), 16);
     }
     file.rewind().ok()?;

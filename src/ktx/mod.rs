@@ -41,12 +41,8 @@ pub enum Kind {
     Ktx2,
 }
 
-pub const KTX1_MAGIC: [u8; 12] = [
-    0xAB, b'K', b'T', b'X', b' ', b'1', b'1', 0xBB, b'\r', b'\n', 0x1A, b'\n',
-];
-pub const KTX2_MAGIC: [u8; 12] = [
-    0xAB, b'K', b'T', b'X', b' ', b'2', b'0', 0xBB, b'\r', b'\n', 0x1A, b'\n',
-];
+/// The containers' first bytes: the careful reader's (`image_io` sniffs them too).
+pub use crate::image_io::{KTX1_MAGIC, KTX2_MAGIC};
 
 /// The container kind of a file starting with `head`, if it is one.
 pub fn kind(head: &[u8]) -> Option<Kind> {

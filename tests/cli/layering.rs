@@ -69,12 +69,9 @@ const LAYERS: &[(&str, &[&str])] = &[
 /// its `mod.rs`, and `mod.rs` may use its files: that is the module's own front).
 const FILE_LEVEL: &[&str] = &["scene", "bench", "envmap", "cli", "check", "view", "provenance"];
 
-/// Known violations, each the start of a line [`violations`] writes. Each needs its reason
-/// beside it, and an entry that no longer occurs fails too (take it off).
-const KNOWN: &[&str] = &[
-    // Being fixed: the violations found when this test was written.
-    "circle between modules: [image_io, ktx]",
-];
+/// Known violations, each the start of a line [`violations`] writes: none. An entry needs
+/// its reason beside it, and one that no longer occurs fails too (take it off).
+const KNOWN: &[&str] = &[];
 
 fn root() -> PathBuf {
     match option_env!("CARGO_MANIFEST_DIR") {
