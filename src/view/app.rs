@@ -13,7 +13,6 @@ use crate::cli::one_line;
 use crate::features::{DeviceCaps, Features, RenderOptions, SampleWindow};
 use crate::graph::execute::{Bindings, FrameStats};
 use crate::graph::ImageId;
-use crate::passes::accumulate::ACCUM_FORMAT;
 use crate::passes::present::{swapchain_image, Present};
 use crate::provenance::Provenance;
 use crate::render::Renderer;
@@ -421,6 +420,8 @@ impl<'g> App<'g> {
         }
         let d = f.renderer.desc().image(id);
         let fits = |a: &Accum| a.size == (d.width, d.height) && a.usage.contains(usage);
+        // The format the frame declared for it (the accumulation pass's), not a constant.
+        let format = d.format;
         if !self.accum.as_ref().is_some_and(fits) {
             anyhow::ensure!(f.repeatable, "the kept accumulation image was lost");
             if let Some(a) = self.accum.take() {
@@ -429,7 +430,7 @@ impl<'g> App<'g> {
             }
             let info = vk::ImageCreateInfo::default()
                 .image_type(vk::ImageType::TYPE_2D)
-                .format(ACCUM_FORMAT)
+                .format(format)
                 .extent(vk::Extent3D {
                     width: d.width,
                     height: d.height,
