@@ -3,6 +3,7 @@
 //! logic op) and, on the GPU, each item's mesh uploaded once. The main pass, each mirror
 //! face, the accumulation samples, the logic ops and OIT are filters over the same list.
 
+use crate::assets::Vertex;
 use crate::assets::{Assets, MeshData};
 use crate::camera::View;
 use crate::envmap::EnvLayout;
@@ -11,7 +12,6 @@ use crate::graph::ImageId;
 use crate::scene::{self, Scene};
 use crate::shading::{address_mode, material_uniforms, sampler_info, MaterialUniforms};
 pub use crate::visibility::BackFaces;
-use crate::assets::Vertex;
 use crate::vk::{Buffer, Gpu};
 use anyhow::Result;
 use ash::vk;

@@ -206,7 +206,10 @@ pub fn plot(rows: &[ConvergenceRow], title: &str) -> Result<String> {
         .iter()
         .map(|p| {
             let (slope, intercept) = convergence_fit(rows, p.as_str());
-            (series(p.as_str(), |r| r.samples as f64), Fit { slope, intercept })
+            (
+                series(p.as_str(), |r| r.samples as f64),
+                Fit { slope, intercept },
+            )
         })
         .collect();
     let times: Vec<Series> = PATTERNS

@@ -362,7 +362,12 @@ mod tests {
         let fits = power_laws();
         let lines: Vec<Series> = fits.iter().map(|(s, _)| s.clone()).collect();
         let svg = fits_and_lines_svg("test", (&axes(), &fits), (&axes(), &lines)).unwrap();
-        for want in ["a: slope -0.50", "b: slope -0.95", "x title (log)", "the caption"] {
+        for want in [
+            "a: slope -0.50",
+            "b: slope -0.95",
+            "x title (log)",
+            "the caption",
+        ] {
             assert!(svg.contains(want), "{want} missing");
         }
         // Tick numbers are text elements of their own lines.

@@ -4,10 +4,10 @@
 //! shader reading set 2 is specialized to one layout (`ENV_LAYOUT`) and declares only that
 //! image, so an empty slot is never statically used and needs no placeholder.
 
+use crate::envmap::EnvLayout;
 use crate::graph::execute::RecordCtx;
 use crate::graph::{FrameDesc, ImageId, ImageUse};
 use crate::vk::{Buffer, Gpu};
-use crate::envmap::EnvLayout;
 use anyhow::Result;
 use ash::vk;
 use std::cell::Cell;

@@ -158,7 +158,10 @@ pub fn parse_with(text: &str, path: &Path, sets: &[Override]) -> Result<Scene, S
     let merged = toml::to_string(&table)
         .map_err(|e| SceneError::at(path, None, "", ErrorKind::Syntax, format!("--set: {e}")))?;
     parse_str(&merged, path).map_err(|mut e| {
-        let set = keys.iter().rev().find(|(k, _)| overrides::covers(k, &e.key));
+        let set = keys
+            .iter()
+            .rev()
+            .find(|(k, _)| overrides::covers(k, &e.key));
         match set {
             Some((_, origin)) => {
                 e.pos = None;

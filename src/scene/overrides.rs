@@ -7,7 +7,6 @@
 //! `{ kind = "checker" }`); a bare word that is not TOML (`weighted`) is taken as a string.
 //! `specula check` cases and `--set` on the command line both come here.
 
-
 /// The most segments a key may have, names and `[i]` indices counted alike. The deepest key
 /// a scene has is a handful (`materials[2].filter.min` is 4); each segment is one level of
 /// nested tables in the result, which the TOML writer and reader walk recursively, so an

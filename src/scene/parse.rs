@@ -82,7 +82,8 @@ fn step_renders(text: &str, scene: &mut Scene, ctx: &Ctx<'_>) -> Result<(), Scen
             continue;
         }
         let key = format!("composite[{i}].set");
-        let err = |m: String| SceneError::at(path, ctx.spans.locate(&key), &key, ErrorKind::Range, m);
+        let err =
+            |m: String| SceneError::at(path, ctx.spans.locate(&key), &key, ErrorKind::Range, m);
         let mut table = base.clone();
         let mut set = Vec::new();
         for spec in &step.sets {
@@ -163,9 +164,7 @@ fn step_render(table: toml::Table, set: &[String], ctx: &Ctx<'_>) -> Result<Scen
 fn non_finite(v: &toml::Value, key: String) -> Option<String> {
     match v {
         toml::Value::Float(f) if !f.is_finite() => Some(key),
-        toml::Value::Table(t) => t
-            .iter()
-            .find_map(|(k, v)| non_finite(v, join_key(&key, k))),
+        toml::Value::Table(t) => t.iter().find_map(|(k, v)| non_finite(v, join_key(&key, k))),
         toml::Value::Array(a) => a
             .iter()
             .enumerate()

@@ -127,17 +127,19 @@ impl Gpu {
             .iter()
             .flat_map(|l| l.attributes.iter())
             .filter(|(location, _, _)| mask & 1 << location != 0)
-            .map(|&(location, n, offset)| vk::VertexInputAttributeDescription {
-                location,
-                binding: 0,
-                format: [
-                    vk::Format::R32_SFLOAT,
-                    vk::Format::R32G32_SFLOAT,
-                    vk::Format::R32G32B32_SFLOAT,
-                    vk::Format::R32G32B32A32_SFLOAT,
-                ][n as usize - 1],
-                offset,
-            })
+            .map(
+                |&(location, n, offset)| vk::VertexInputAttributeDescription {
+                    location,
+                    binding: 0,
+                    format: [
+                        vk::Format::R32_SFLOAT,
+                        vk::Format::R32G32_SFLOAT,
+                        vk::Format::R32G32B32_SFLOAT,
+                        vk::Format::R32G32B32A32_SFLOAT,
+                    ][n as usize - 1],
+                    offset,
+                },
+            )
             .collect();
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&bindings)

@@ -67,7 +67,15 @@ const LAYERS: &[(&str, &[&str])] = &[
 
 /// Directory modules whose files are checked for circles among themselves (a file may use
 /// its `mod.rs`, and `mod.rs` may use its files: that is the module's own front).
-const FILE_LEVEL: &[&str] = &["scene", "bench", "envmap", "cli", "check", "view", "provenance"];
+const FILE_LEVEL: &[&str] = &[
+    "scene",
+    "bench",
+    "envmap",
+    "cli",
+    "check",
+    "view",
+    "provenance",
+];
 
 /// Known violations, each the start of a line [`violations`] writes: none. An entry needs
 /// its reason beside it, and one that no longer occurs fails too (take it off).
@@ -488,10 +496,9 @@ fn unit_of(path: &[String]) -> Option<(String, usize)> {
             let root_item = segs.is_empty()
                 && (path.is_empty()
                     || (path.len() == 1 && !path[0].starts_with(|c: char| c.is_lowercase())));
-            if (matches && !segs.is_empty()) || root_item {
-                if best.as_ref().is_none_or(|b| segs.len() >= b.2) {
-                    best = Some((u.to_string(), li, segs.len()));
-                }
+            let better = best.as_ref().is_none_or(|b| segs.len() >= b.2);
+            if ((matches && !segs.is_empty()) || root_item) && better {
+                best = Some((u.to_string(), li, segs.len()));
             }
         }
     }
@@ -501,10 +508,7 @@ fn unit_of(path: &[String]) -> Option<(String, usize)> {
 /// The strongly connected components of more than one node (each a circle), sorted.
 fn circles(edges: &BTreeMap<String, BTreeSet<String>>) -> Vec<Vec<String>> {
     // Kosaraju: reach sets are small here, so compare reachability both ways.
-    let nodes: BTreeSet<&String> = edges
-        .keys()
-        .chain(edges.values().flatten())
-        .collect();
+    let nodes: BTreeSet<&String> = edges.keys().chain(edges.values().flatten()).collect();
     let reach = |from: &String| -> BTreeSet<String> {
         let mut seen = BTreeSet::new();
         let mut stack = vec![from.clone()];
@@ -517,7 +521,8 @@ fn circles(edges: &BTreeMap<String, BTreeSet<String>>) -> Vec<Vec<String>> {
         }
         seen
     };
-    let reaches: BTreeMap<&String, BTreeSet<String>> = nodes.iter().map(|n| (*n, reach(n))).collect();
+    let reaches: BTreeMap<&String, BTreeSet<String>> =
+        nodes.iter().map(|n| (*n, reach(n))).collect();
     let mut done = BTreeSet::new();
     let mut out = Vec::new();
     for n in &nodes {
@@ -576,7 +581,12 @@ fn violations(root: &Path) -> Vec<String> {
                     let at = upward
                         .entry(format!("{from} -> {to} ({name}"))
                         .or_insert_with(|| {
-                            (u.line, BTreeSet::new(), LAYERS[to_layer].0, LAYERS[from_layer].0)
+                            (
+                                u.line,
+                                BTreeSet::new(),
+                                LAYERS[to_layer].0,
+                                LAYERS[from_layer].0,
+                            )
                         });
                     at.0 = at.0.min(u.line);
                     at.1.insert(u.path.join("::"));
@@ -584,7 +594,11 @@ fn violations(root: &Path) -> Vec<String> {
             }
             // Files of one directory module.
             if let (Some(d), Some(e)) = (module.first(), target.first()) {
-                if d == e && FILE_LEVEL.contains(&d.as_str()) && module.len() > 1 && target.len() > 1 {
+                if d == e
+                    && FILE_LEVEL.contains(&d.as_str())
+                    && module.len() > 1
+                    && target.len() > 1
+                {
                     let a = module[..2].join("::");
                     let b = target[..2].join("::");
                     if a != b {
@@ -601,7 +615,10 @@ fn violations(root: &Path) -> Vec<String> {
     }
     for (key, (line, paths, to, from)) in upward {
         let paths: Vec<String> = paths.iter().map(|p| format!("`{p}`")).collect();
-        out.insert(format!("{key}:{line}: {}; {to} is above {from})", paths.join(", ")));
+        out.insert(format!(
+            "{key}:{line}: {}; {to} is above {from})",
+            paths.join(", ")
+        ));
     }
     // A circle through two layers has an upward import in it (reported above): circles are
     // looked for among one layer's units.
@@ -609,7 +626,9 @@ fn violations(root: &Path) -> Vec<String> {
     let unit_edges: BTreeMap<String, BTreeSet<String>> = units
         .iter()
         .map(|(a, bs)| {
-            let same = bs.keys().filter(|b| layer(a).map(|l| l.1) == layer(b).map(|l| l.1));
+            let same = bs
+                .keys()
+                .filter(|b| layer(a).map(|l| l.1) == layer(b).map(|l| l.1));
             (a.clone(), same.cloned().collect())
         })
         .collect();
@@ -712,7 +731,8 @@ fn the_checker_finds_an_upward_import_and_a_circle() {
     );
     let v = violations(&dir);
     assert!(
-        v.iter().any(|l| l.starts_with("scene -> render (src/scene/parse.rs:2")),
+        v.iter()
+            .any(|l| l.starts_with("scene -> render (src/scene/parse.rs:2")),
         "{v:?}"
     );
     // A circle between two files of scene/: types -> parse -> types.
@@ -720,7 +740,8 @@ fn the_checker_finds_an_upward_import_and_a_circle() {
     write("src/scene/types.rs", "pub struct Scene(super::parse::X);\n");
     let v = violations(&dir);
     assert!(
-        v.iter().any(|l| l.starts_with("circle between files: [scene::parse, scene::types]")),
+        v.iter()
+            .any(|l| l.starts_with("circle between files: [scene::parse, scene::types]")),
         "{v:?}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

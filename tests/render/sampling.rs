@@ -10,10 +10,10 @@
 
 use crate::common;
 use common::*;
+use specula::assets::Vertex;
 use specula::assets::{self, Assets, MeshData};
 use specula::image_io::Rgba32f;
 use specula::render::Renderer;
-use specula::assets::Vertex;
 use specula::vk::Gpu;
 
 const W: u32 = 64;

@@ -22,10 +22,11 @@ use std::cell::Cell;
 use variant::ShadeVariant;
 
 /// How the mesh passes read a vertex buffer: `assets::Vertex`'s layout.
-pub(crate) const MESH_LAYOUT: crate::vk::pipeline::VertexLayout = crate::vk::pipeline::VertexLayout {
-    stride: crate::assets::Vertex::STRIDE,
-    attributes: &crate::assets::Vertex::ATTRIBUTES,
-};
+pub(crate) const MESH_LAYOUT: crate::vk::pipeline::VertexLayout =
+    crate::vk::pipeline::VertexLayout {
+        stride: crate::assets::Vertex::STRIDE,
+        attributes: &crate::assets::Vertex::ATTRIBUTES,
+    };
 
 pub struct Draw {
     /// The scene object drawn (its motion moves it across accumulation samples).
