@@ -40,7 +40,7 @@ enum Command {
     /// Time every pass of the frame graph on the GPU (medians over frames).
     Bench(BenchCmd),
     /// Open a scene in a window: progressive refinement, orbit/pan/zoom, reload on save.
-    View(cli::ViewCmd),
+    View(specula::view::ViewCmd),
     /// Print the compiled frame graph: passes, images, barriers.
     Graph {
         /// The scene file (the built-in showcase when none is given).
@@ -415,9 +415,9 @@ fn main() -> ExitCode {
             &input,
             &output,
             match to {
-                EnvTo::Cube => specula::envmap::ToLayout::Cube,
-                EnvTo::Latlong => specula::envmap::ToLayout::Latlong,
-                EnvTo::Sphere => specula::envmap::ToLayout::Sphere,
+                EnvTo::Cube => specula::cli::ToLayout::Cube,
+                EnvTo::Latlong => specula::cli::ToLayout::Latlong,
+                EnvTo::Sphere => specula::cli::ToLayout::Sphere,
             },
             size,
             dev.validate,
