@@ -167,6 +167,9 @@ struct CheckCli {
     /// Set a scene key in every case, after the case's own (KEY=VALUE; repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// Run even on a driver the suite's `[suite] require` does not accept.
+    #[arg(long)]
+    any_driver: bool,
 }
 
 /// The studies (`--filters`, `--convergence`, ...) are one group: two of them are a usage
@@ -457,6 +460,7 @@ fn main() -> ExitCode {
             merge: c.merge,
             reruns: c.reruns,
             sets: c.sets,
+            any_driver: c.any_driver,
         }),
         Command::CheckCase {
             suite,

@@ -169,6 +169,8 @@ pub struct CheckArgs {
     pub reruns: Option<u32>,
     /// `--set key=value` on every case, after the case's own.
     pub sets: Vec<String>,
+    /// `--any-driver`: run even where the suite's `require` is not met.
+    pub any_driver: bool,
 }
 
 fn input(msg: impl Into<String>) -> anyhow::Error {
@@ -286,6 +288,19 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
         })?;
         (gpu.name.clone(), gpu.driver.clone())
     };
+    if let Some(why) = suite
+        .require
+        .as_ref()
+        .and_then(|r| r.unmet(&device, &driver))
+    {
+        if !a.any_driver {
+            return Err(input(format!(
+                "{}: suite.require: {why} (device {device}); run on the driver the suite requires, or pass --any-driver",
+                suite.path.display()
+            )));
+        }
+        eprintln!("check: --any-driver: {why}; the goldens were not made on this driver");
+    }
     let known = suite::known_failures(&suite, &device, &driver)?;
     check_shared_goldens(&suite, &device, &driver)?;
 

@@ -29,6 +29,14 @@ struct MetaToml {
     data_dir: Option<String>,
     #[serde(default)]
     known_failures: BTreeMap<String, Spanned<String>>,
+    require: Option<Spanned<RequireToml>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RequireToml {
+    driver: Option<Spanned<String>>,
+    version: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize, Clone)]
@@ -119,7 +127,156 @@ pub struct Suite {
     pub data_dir: PathBuf,
     /// Device pattern -> known-failures file.
     pub known_failures: Vec<(String, PathBuf)>,
+    /// `[suite] require`: the driver (and version) the suite's goldens were made on.
+    pub require: Option<Require>,
     pub cases: Vec<Case>,
+}
+
+/// `[suite] require = { driver = "llvmpipe", version = ">= 22.3" }`: the driver the suite
+/// must run on, and the range of its version.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Require {
+    /// A pattern (as the device entries': `*`, `?`, case-insensitive) on the driver's name
+    /// (its first word, `llvmpipe`), the whole driver string or the device name.
+    pub driver: Option<String>,
+    /// Every comparison must hold (`">= 22.3, < 23"`).
+    pub version: Vec<(VersionOp, Vec<u64>)>,
+    /// The text as written, for messages.
+    pub version_text: Option<String>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VersionOp {
+    Ge,
+    Gt,
+    Le,
+    Lt,
+    Eq,
+}
+
+impl VersionOp {
+    fn holds(self, o: std::cmp::Ordering) -> bool {
+        use std::cmp::Ordering::*;
+        match self {
+            VersionOp::Ge => o != Less,
+            VersionOp::Gt => o == Greater,
+            VersionOp::Le => o != Greater,
+            VersionOp::Lt => o == Less,
+            VersionOp::Eq => o == Equal,
+        }
+    }
+}
+
+/// Versions compared component by component, a missing component as 0 (22.3 = 22.3.0).
+fn compare_versions(a: &[u64], b: &[u64]) -> std::cmp::Ordering {
+    let n = a.len().max(b.len());
+    (0..n)
+        .map(|i| {
+            a.get(i)
+                .copied()
+                .unwrap_or(0)
+                .cmp(&b.get(i).copied().unwrap_or(0))
+        })
+        .find(|o| o.is_ne())
+        .unwrap_or(std::cmp::Ordering::Equal)
+}
+
+/// `22.3.6` -> [22, 3, 6]; None unless dot-separated numbers (at most 4, each < 2^32).
+fn parse_version_number(s: &str) -> Option<Vec<u64>> {
+    let v: Vec<u64> = s
+        .split('.')
+        .map(|p| {
+            (!p.is_empty() && p.len() <= 9 && p.chars().all(|c| c.is_ascii_digit()))
+                .then(|| p.parse().ok())
+                .flatten()
+        })
+        .collect::<Option<_>>()?;
+    (!v.is_empty() && v.len() <= 4).then_some(v)
+}
+
+/// A version requirement: comparisons separated by commas, each `>=`, `>`, `<=`, `<`, `=`
+/// (or `==`; none is `=`) and a version of dot-separated numbers.
+pub fn parse_version_req(s: &str) -> Result<Vec<(VersionOp, Vec<u64>)>, String> {
+    let mut out = Vec::new();
+    for part in s.split(',') {
+        let p = part.trim();
+        let (op, rest) = [
+            (">=", VersionOp::Ge),
+            ("<=", VersionOp::Le),
+            ("==", VersionOp::Eq),
+            (">", VersionOp::Gt),
+            ("<", VersionOp::Lt),
+            ("=", VersionOp::Eq),
+        ]
+        .iter()
+        .find_map(|(t, op)| p.strip_prefix(t).map(|r| (*op, r)))
+        .unwrap_or((VersionOp::Eq, p));
+        let v = parse_version_number(rest.trim()).ok_or_else(|| {
+            format!(
+                "{s:?}: expected comparisons such as \">= 22.3\" or \">= 22.3, < 23\" (numbers separated by dots)"
+            )
+        })?;
+        out.push((op, v));
+    }
+    Ok(out)
+}
+
+/// The driver's version from its string (`llvmpipe Mesa 22.3.6 (LLVM 15.0.6)`): the number
+/// after `Mesa` where there is one (lavapipe's `driverVersion` is 0.0.1, the Mesa version
+/// is in the driver info), else the first dotted number in the string (`535.104.05`).
+pub fn driver_version(driver: &str) -> Option<Vec<u64>> {
+    let words: Vec<&str> = driver
+        .split(|c: char| c.is_whitespace() || "(),;".contains(c))
+        .filter(|w| !w.is_empty())
+        .collect();
+    let number = |w: &str| {
+        let w = w.trim_start_matches(['v', 'V']);
+        // "22.3.6-1ubuntu1", "23.0.0-devel": the leading numbers.
+        let end = w
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(w.len());
+        parse_version_number(w[..end].trim_end_matches('.'))
+    };
+    if let Some(i) = words.iter().position(|w| w.eq_ignore_ascii_case("mesa")) {
+        if let Some(v) = words.get(i + 1).and_then(|w| number(w)) {
+            return Some(v);
+        }
+    }
+    words.iter().find_map(|w| number(w).filter(|v| v.len() >= 2))
+}
+
+pub fn version_text(v: &[u64]) -> String {
+    v.iter().map(u64::to_string).collect::<Vec<_>>().join(".")
+}
+
+impl Require {
+    /// None when `device` with `driver` meets the requirement, else why not.
+    pub fn unmet(&self, device: &str, driver: &str) -> Option<String> {
+        if let Some(want) = &self.driver {
+            let name = driver.split_whitespace().next().unwrap_or("");
+            if !(glob(want, name) || device_matches(want, device, driver)) {
+                return Some(format!("the driver is {driver:?}, not {want:?}"));
+            }
+        }
+        if let Some(text) = &self.version_text {
+            let Some(have) = driver_version(driver) else {
+                return Some(format!(
+                    "the driver {driver:?} says no version to compare with {text:?}"
+                ));
+            };
+            if !self
+                .version
+                .iter()
+                .all(|(op, v)| op.holds(compare_versions(&have, v)))
+            {
+                return Some(format!(
+                    "the driver {driver:?} is version {}, not {text:?}",
+                    version_text(&have)
+                ));
+            }
+        }
+        None
+    }
 }
 
 /// The largest suite file read (16 MiB); a larger one is refused before it is read.
@@ -375,6 +532,36 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
             v
         }
     };
+    let require = match &raw.suite.require {
+        None => None,
+        Some(r) => {
+            let req = r.get_ref();
+            if req.driver.is_none() && req.version.is_none() {
+                return Err(ctx.err(
+                    r.span().start,
+                    "suite.require",
+                    "give a driver, a version or both",
+                ));
+            }
+            if let Some(d) = req.driver.as_ref().filter(|d| d.get_ref().trim().is_empty()) {
+                return Err(ctx.err(
+                    d.span().start,
+                    "suite.require.driver",
+                    "must not be empty",
+                ));
+            }
+            let version = match &req.version {
+                None => Vec::new(),
+                Some(v) => parse_version_req(v.get_ref())
+                    .map_err(|e| ctx.err(v.span().start, "suite.require.version", e))?,
+            };
+            Some(Require {
+                driver: req.driver.as_ref().map(|d| d.get_ref().trim().to_string()),
+                version,
+                version_text: req.version.as_ref().map(|v| v.get_ref().clone()),
+            })
+        }
+    };
     let mut cases: Vec<Case> = Vec::new();
     // Names seen so far, to their case: one lookup a case (a scan made 200,000 cases quadratic).
     let mut names: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
@@ -442,6 +629,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
             .into_iter()
             .map(|(p, f)| (p, dir.join(f.get_ref())))
             .collect(),
+        require,
         cases,
     })
 }
@@ -713,6 +901,50 @@ max_pixels = 30
         let e = parse_err("[[case]]\nname = \"x\"\n");
         assert!(e.contains("scene"), "{e}");
     }
+    #[test]
+    fn driver_versions_and_requirements() {
+        let lp = "llvmpipe Mesa 22.3.6 (LLVM 15.0.6)";
+        assert_eq!(driver_version(lp), Some(vec![22, 3, 6]));
+        assert_eq!(driver_version("NVIDIA 535.104.05"), Some(vec![535, 104, 5]));
+        assert_eq!(
+            driver_version("radv Mesa 23.1.0-devel (git-1234)"),
+            Some(vec![23, 1, 0])
+        );
+        assert_eq!(driver_version("llvmpipe"), None);
+        let req = |d: Option<&str>, v: Option<&str>| Require {
+            driver: d.map(String::from),
+            version: v.map_or(Vec::new(), |v| parse_version_req(v).unwrap()),
+            version_text: v.map(String::from),
+        };
+        let dev = "llvmpipe (LLVM 15.0.6, 256 bits)";
+        assert_eq!(req(Some("llvmpipe"), Some(">= 22.3")).unmet(dev, lp), None);
+        assert_eq!(req(Some("LLVMPIPE"), Some("= 22.3.6")).unmet(dev, lp), None);
+        assert_eq!(req(None, Some(">= 22.3, < 23")).unmet(dev, lp), None);
+        assert_eq!(req(None, Some("22.3.6")).unmet(dev, lp), None);
+        assert_eq!(req(Some("*pipe"), None).unmet(dev, lp), None);
+        let e = req(Some("radv"), None).unmet(dev, lp).unwrap();
+        assert!(e.contains("not \"radv\""), "{e}");
+        let e = req(None, Some("> 22.3.6")).unmet(dev, lp).unwrap();
+        assert!(e.contains("version 22.3.6"), "{e}");
+        assert!(req(None, Some("< 22.3")).unmet(dev, lp).is_some());
+        assert!(req(None, Some(">= 23")).unmet(dev, lp).is_some());
+        assert!(req(None, Some("= 22.3")).unmet(dev, lp).is_some());
+        assert!(req(None, Some(">= 1")).unmet(dev, "llvmpipe").is_some());
+        for bad in ["", ">=", "~> 22", "22.x", ">= 22,", "1.2.3.4.5"] {
+            assert!(parse_version_req(bad).is_err(), "{bad}");
+        }
+        let s = parse_ok(
+            "[suite]\nrequire = { driver = \"llvmpipe\", version = \">= 22.3\" }\n",
+        );
+        assert_eq!(s.require.unwrap().version, vec![(VersionOp::Ge, vec![22, 3])]);
+        let e = parse_err("[suite]\nrequire = { version = \"new\" }\n");
+        assert!(e.starts_with("/s/suite.toml:2:23: suite.require.version:"), "{e}");
+        let e = parse_err("[suite]\nrequire = { drive = \"x\" }\n");
+        assert!(e.contains("drive"), "{e}");
+        let e = parse_err("[suite]\nrequire = {}\n");
+        assert!(e.contains("suite.require:"), "{e}");
+    }
+
     #[test]
     fn another_device_prefers_its_own_copy_of_a_default_golden() {
         let dir = std::env::temp_dir().join(format!("specula-suite-own-{}", std::process::id()));

@@ -9,14 +9,14 @@ use specula::image_io::{self, Rgba32f};
 use std::path::{Path, PathBuf};
 
 /// A fresh scratch directory.
-fn fresh(name: &str) -> PathBuf {
+pub(crate) fn fresh(name: &str) -> PathBuf {
     let d = manifest().join("target/test-out/check").join(name);
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
-fn write(p: &Path, s: &str) {
+pub(crate) fn write(p: &Path, s: &str) {
     std::fs::create_dir_all(p.parent().unwrap()).unwrap();
     std::fs::write(p, s).unwrap();
 }
@@ -24,7 +24,7 @@ fn write(p: &Path, s: &str) {
 /// Run `specula check` with these arguments (and environment).
 /// `specula check ARGS` with `env`. CI's own `CI=true` is removed first: these tests bless
 /// suites of their own under target/ (the refusal under CI=true has a test that sets it).
-fn check(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
+pub(crate) fn check(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
     let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_specula"));
     cmd.arg("check")
         .args(args)
@@ -41,11 +41,11 @@ fn check(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
     )
 }
 
-fn results(report: &Path) -> serde_json::Value {
+pub(crate) fn results(report: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(report.join("results.json")).unwrap()).unwrap()
 }
 
-fn outcome(r: &serde_json::Value, case: &str) -> (String, String) {
+pub(crate) fn outcome(r: &serde_json::Value, case: &str) -> (String, String) {
     let c = r["cases"]
         .as_array()
         .unwrap()
@@ -74,15 +74,15 @@ fn junit_failing(xml: &str) -> Vec<String> {
 }
 
 /// A background-only scene: every pixel is the background, so its golden is analytic.
-const FLAT: &str = "[output]\nwidth = 64\nheight = 36\nbackground = [0.2, 0.4, 0.6]\n";
+pub(crate) const FLAT: &str = "[output]\nwidth = 64\nheight = 36\nbackground = [0.2, 0.4, 0.6]\n";
 
-fn flat_golden(path: &Path) {
+pub(crate) fn flat_golden(path: &Path) {
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     image_io::save_png_srgb(path, &Rgba32f::filled(64, 36, [0.2, 0.4, 0.6, 1.0])).unwrap();
 }
 
 /// A lit sphere over a floor at 320x180: enough structure for FLIP.
-const SPHERE: &str = r#"
+pub(crate) const SPHERE: &str = r#"
 [output]
 width = 320
 height = 180
@@ -396,7 +396,7 @@ set = ["output.background=[0.9, 0.1, 0.1]"]
 }
 
 /// FNV-1a 64 of bytes, written out here from its definition.
-fn fnv1a64(bytes: &[u8]) -> u64 {
+pub(crate) fn fnv1a64(bytes: &[u8]) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     for &b in bytes {
         h = (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);

@@ -1,5 +1,6 @@
 //! Integration tests: cli (one binary, one module per feature, so the library links once).
 mod check;
+mod check_driver;
 mod cli;
 mod cli_conventions;
 mod cli_options;
