@@ -170,6 +170,9 @@ struct CheckCli {
     /// Run even on a driver the suite's `[suite] require` does not accept.
     #[arg(long)]
     any_driver: bool,
+    /// With --bless: bless an image even when a second render of the case differs from it.
+    #[arg(long, requires = "bless")]
+    bless_nondeterministic: bool,
 }
 
 /// The studies (`--filters`, `--convergence`, ...) are one group: two of them are a usage
@@ -461,6 +464,7 @@ fn main() -> ExitCode {
             reruns: c.reruns,
             sets: c.sets,
             any_driver: c.any_driver,
+            bless_nondeterministic: c.bless_nondeterministic,
         }),
         Command::CheckCase {
             suite,

@@ -324,9 +324,54 @@ pub fn measure(
     b: &Rgba32f,
     limits: &Limits,
 ) -> Result<(Figures, Rgba32f), MetricsError> {
-    let (errors, heat) = flip_map(a, b)?;
-    let rmse = rmse(a, b);
-    let mean_flip = errors.iter().map(|&e| f64::from(e)).sum::<f64>() / errors.len() as f64;
+    measure_ignoring(a, b, limits, &[])
+}
+
+/// As [`measure`], the pixels inside any of `ignore` counting for nothing: FLIP is computed
+/// over the whole image (its filters see the ignored pixels' neighbourhood as it is), then
+/// every figure (RMSE, mean, percentile, pixels over delta, the pixel count) is over the
+/// other pixels only; none left gives zeros. Ignored pixels are grey in the heat map.
+/// Rectangles are clipped to the image.
+pub fn measure_ignoring(
+    a: &Rgba32f,
+    b: &Rgba32f,
+    limits: &Limits,
+    ignore: &[Crop],
+) -> Result<(Figures, Rgba32f), MetricsError> {
+    let (mut errors, mut heat) = flip_map(a, b)?;
+    let (rmse, mean_flip) = if ignore.is_empty() {
+        let mean = errors.iter().map(|&e| f64::from(e)).sum::<f64>() / errors.len() as f64;
+        (rmse(a, b), mean)
+    } else {
+        let w = a.width as usize;
+        let inside = |i: usize| {
+            let (x, y) = ((i % w) as u64, (i / w) as u64);
+            ignore.iter().any(|c| {
+                x >= u64::from(c.x)
+                    && x < u64::from(c.x) + u64::from(c.width)
+                    && y >= u64::from(c.y)
+                    && y < u64::from(c.y) + u64::from(c.height)
+            })
+        };
+        let mut kept = Vec::with_capacity(errors.len());
+        let mut sq = 0.0;
+        for (i, e) in errors.iter().enumerate() {
+            if inside(i) {
+                heat.pixels[i] = [0.2, 0.2, 0.2, 1.0];
+                continue;
+            }
+            kept.push(*e);
+            let (p, q) = (a.pixels[i], b.pixels[i]);
+            for c in 0..3 {
+                let d = display(p[c]) - display(q[c]);
+                sq += d * d;
+            }
+        }
+        errors = kept;
+        let n = errors.len().max(1) as f64;
+        let mean = errors.iter().map(|&e| f64::from(e)).sum::<f64>() / n;
+        ((sq / (3.0 * n)).sqrt(), mean)
+    };
     let delta = limits.delta.unwrap_or(DEFAULT_DELTA);
     Ok((
         Figures {

@@ -105,6 +105,13 @@ pub struct CaseResult {
     /// Set when `--bless` rewrote the golden.
     #[serde(default)]
     pub blessed: bool,
+    /// What made the golden compared against (its PNG text chunks: device, driver,
+    /// software, revision, ...); empty for a golden written before goldens carried it.
+    #[serde(default)]
+    pub golden_provenance: Option<std::collections::BTreeMap<String, String>>,
+    /// `--bless` rendered the case a second time and the image differed: not blessed.
+    #[serde(default)]
+    pub nondeterministic: bool,
 }
 
 impl CaseResult {
@@ -130,6 +137,8 @@ impl CaseResult {
             bless_to: None,
             golden_missing: false,
             blessed: false,
+            golden_provenance: None,
+            nondeterministic: false,
         }
     }
 
@@ -171,6 +180,8 @@ pub struct CheckArgs {
     pub sets: Vec<String>,
     /// `--any-driver`: run even where the suite's `require` is not met.
     pub any_driver: bool,
+    /// `--bless-nondeterministic`: bless an image even when a second render differs.
+    pub bless_nondeterministic: bool,
 }
 
 fn input(msg: impl Into<String>) -> anyhow::Error {
@@ -333,11 +344,18 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
             && (c.golden_missing || c.outcome == Outcome::Fail)
     };
     if let Some(re) = &bless {
-        bless_cases(&mut cases, re.as_ref(), &images, &blessable)?;
+        bless_cases(
+            &runner,
+            &selected,
+            &mut cases,
+            re.as_ref(),
+            &blessable,
+            a.bless_nondeterministic,
+        )?;
     }
     let to_bless: Vec<&str> = cases
         .iter()
-        .filter(|c| blessable(c) && !c.blessed)
+        .filter(|c| blessable(c) && !c.blessed && !c.nondeterministic)
         .map(|c| c.name.as_str())
         .collect();
     let bless_command = (!to_bless.is_empty()).then(|| {
@@ -397,13 +415,13 @@ pub(crate) fn refuse_overwrite(flag: &str, out: Option<&Path>, inputs: &[PathBuf
 /// against, or this device's own copy of a default golden. None for hashes and skips.
 fn bless_target(suite: &Suite, case: &Case, device: &str, driver: &str) -> Option<PathBuf> {
     let (entry, expect) = suite::resolve(suite, case, device, driver)?;
-    let Expect::Golden { path, .. } = &expect else {
+    let Expect::Golden { paths, .. } = &expect else {
         return None;
     };
     let own = (entry == "default")
         .then(|| suite::device_golden(suite, &expect, device, driver))
         .flatten();
-    Some(own.unwrap_or_else(|| path.clone()))
+    own.or_else(|| paths.first().cloned())
 }
 
 /// Two cases that would write the same golden on this device are a suite error (the
@@ -480,28 +498,84 @@ fn mark_known(cases: &mut [CaseResult], known: &[String]) {
     }
 }
 
-/// Write each blessable case's actual image over its golden (those `re` matches, or all).
+/// Write each blessable case's actual image over its golden (those `re` matches, or all),
+/// after rendering the case a second time: an image that differs from itself is not
+/// blessed (a reference made of noise would defend a bug) unless `nondeterministic_ok`.
 fn bless_cases(
+    runner: &Runner,
+    selected: &[&Case],
     cases: &mut [CaseResult],
     re: Option<&regex::Regex>,
-    images: &Path,
     blessable: &dyn Fn(&CaseResult) -> bool,
+    nondeterministic_ok: bool,
 ) -> Result<()> {
+    let second_dir = runner.images.join(".bless-second");
     for c in cases.iter_mut() {
-        if blessable(c) && re.is_none_or(|r| r.is_match(&c.name)) {
-            let to = PathBuf::from(c.bless_to.as_ref().unwrap());
-            if let Some(dir) = to.parent() {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("cannot create {}", dir.display()))?;
-            }
-            let from = images.join(c.actual.as_ref().unwrap());
-            let bytes = image_io::read_input(&from, report::MAX_REPORT_IMAGE_BYTES, "report image")
-                .with_context(|| format!("cannot read {}", from.display()))?;
-            image_io::write_bytes_atomic(&to, &bytes)?;
-            c.blessed = true;
-            c.message = format!("blessed {}: {}", to.display(), c.message);
-            eprintln!("check: blessed {}", to.display());
+        if !(blessable(c) && re.is_none_or(|r| r.is_match(&c.name))) {
+            continue;
         }
+        let from = runner.images.join(c.actual.as_ref().unwrap());
+        // The noise floor: the same case again, in a directory of its own.
+        let case = selected.iter().find(|k| k.name == c.name).expect("ran");
+        std::fs::create_dir_all(&second_dir)
+            .with_context(|| format!("cannot create {}", second_dir.display()))?;
+        let again = runner.child_in(case, c.attempts + 1, &second_dir);
+        let differs = match again.actual.as_ref() {
+            Some(name) if again.outcome != Outcome::Crash => {
+                let first = image_io::load_linear(&from)?;
+                let second = image_io::load_linear(&second_dir.join(name))?;
+                if (first.width, first.height) != (second.width, second.height) {
+                    Some(format!(
+                        "{}x{} then {}x{}",
+                        first.width, first.height, second.width, second.height
+                    ))
+                } else {
+                    let n = first
+                        .pixels
+                        .iter()
+                        .zip(&second.pixels)
+                        .filter(|(a, b)| a != b)
+                        .count();
+                    (n > 0).then(|| format!("{n} of {} pixels differ", first.pixels.len()))
+                }
+            }
+            _ => Some(format!(
+                "the second render did not finish: {}",
+                again.message
+            )),
+        };
+        let _ = std::fs::remove_dir_all(&second_dir);
+        if let Some(how) = &differs {
+            if !nondeterministic_ok {
+                c.nondeterministic = true;
+                c.message = format!(
+                    "not blessed: its image differs from itself on a second render ({how}); --bless-nondeterministic blesses it anyway; {}",
+                    c.message
+                );
+                eprintln!(
+                    "check: not blessed {}: its image differs from itself on a second render ({how}); --bless-nondeterministic blesses it anyway",
+                    c.name
+                );
+                continue;
+            }
+            eprintln!(
+                "check: {}: its image differs from itself on a second render ({how}); blessed anyway (--bless-nondeterministic)",
+                c.name
+            );
+        }
+        let to = PathBuf::from(c.bless_to.as_ref().unwrap());
+        if let Some(dir) = to.parent() {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+        }
+        let bytes = image_io::read_input(&from, report::MAX_REPORT_IMAGE_BYTES, "report image")
+            .with_context(|| format!("cannot read {}", from.display()))?;
+        image_io::write_bytes_atomic(&to, &bytes)?;
+        c.blessed = true;
+        c.nondeterministic = differs.is_some();
+        c.golden_provenance = Some(crate::provenance::read(&to));
+        c.message = format!("blessed {}: {}", to.display(), c.message);
+        eprintln!("check: blessed {}", to.display());
     }
     Ok(())
 }
@@ -572,6 +646,11 @@ impl Runner<'_> {
 
     /// One child process for the case.
     fn child(&self, case: &Case, attempt: u32) -> CaseResult {
+        self.child_in(case, attempt, self.images)
+    }
+
+    /// One child process for the case, writing its images into `out`.
+    fn child_in(&self, case: &Case, attempt: u32, out: &Path) -> CaseResult {
         let exe = match std::env::current_exe() {
             Ok(e) => e,
             Err(e) => return CaseResult::new(&case.name, Outcome::Crash, format!("{e}")),
@@ -582,7 +661,7 @@ impl Runner<'_> {
             .arg("--case")
             .arg(&case.name)
             .arg("--out")
-            .arg(self.images)
+            .arg(out)
             .arg("--attempt")
             .arg(attempt.to_string())
             .stdin(Stdio::null())
@@ -742,7 +821,9 @@ fn image_name(case: &str, what: &str) -> String {
 /// Test hooks (`SPECULA_CHECK_INJECT=CASE:MODE`, debug builds only: `config::TestHooks`) so
 /// the tests can reach the crash, flake and validation paths on a correct renderer: `panic`,
 /// `exit` (status 1 after a `specula:` line), `panic-once` (panics on the first attempt
-/// only), `validation` (adds one message), `hang` (sleeps an hour: the suite's timeout).
+/// only), `validation` (adds one message), `hang` (sleeps an hour: the suite's timeout),
+/// `nondeterministic` (the first pixel's red changes with the attempt: an image that differs
+/// from itself, for `--bless`'s second render).
 fn injected(case: &str) -> Option<String> {
     let v = crate::config::Config::get().hooks.check_inject.as_deref()?;
     v.split(',').find_map(|item| {
@@ -809,6 +890,7 @@ pub fn case_child(
         Ok(s) => s,
         Err(e) => return input_error(&mut r, e),
     };
+    let t0 = Instant::now();
     let (img, bits, gpu_ms) = {
         let renderer = match crate::render::Renderer::new(&gpu, &scene) {
             Ok(x) => x,
@@ -822,10 +904,27 @@ pub fn case_child(
         )
     };
     r.gpu_ms = Some(gpu_ms);
-    let bytes = bits.unwrap_or_else(|| img.to_srgb8());
+    let mut bytes = bits.unwrap_or_else(|| img.to_srgb8());
+    if inject.as_deref() == Some("nondeterministic") {
+        // A different first pixel on every attempt: an image that differs from itself.
+        if let Some(p) = bytes.pixels.first_mut() {
+            p[0] = p[0].wrapping_add(attempt as u8);
+        }
+    }
+    // What made the image, as `render` writes it, and the revision: a blessed golden
+    // is this file and keeps it.
+    let mut prov = crate::provenance::Provenance::of(
+        &gpu,
+        &scene,
+        Some(&case.scene),
+        &case.set,
+        t0.elapsed().as_secs_f64(),
+    );
+    prov.text
+        .insert("revision".into(), crate::bench::revision());
     let actual_name = image_name(case_name, "actual");
     let actual_path = out.join(&actual_name);
-    image_io::save_png8(&actual_path, &bytes)?;
+    image_io::save_png8_with(&actual_path, &bytes, Some(&prov))?;
     r.actual = Some(actual_name);
     let mut problems: Vec<String> = Vec::new();
     match &expect {
@@ -838,33 +937,125 @@ pub fn case_child(
             r.hash = Some(got);
             r.expected_hash = Some(want.clone());
         }
-        Expect::Golden { path, limits } => {
+        Expect::Golden {
+            paths,
+            limits,
+            ignore,
+        } => {
             r.limits = Some(*limits);
-            r.golden_path = Some(path.to_string_lossy().into_owned());
             let own = (r.entry == "default")
                 .then(|| suite::device_golden(&suite, &expect, &gpu.name, &gpu.driver))
                 .flatten();
-            r.bless_to = Some(own.as_ref().unwrap_or(path).to_string_lossy().into_owned());
+            // --bless writes the device's own copy, else the first golden of the list (the
+            // one no two cases share; the others are accepted alternatives, read only).
+            let missing: Vec<&PathBuf> = paths.iter().filter(|p| !p.exists()).collect();
+            let to = own.as_ref().unwrap_or(&paths[0]);
+            r.bless_to = Some(to.to_string_lossy().into_owned());
             r.hash = Some(hash_rgba8(&bytes));
-            if !path.exists() {
-                r.golden_missing = true;
-                problems.push(format!("missing golden {}", path.display()));
-            } else {
+            let outside = ignore
+                .iter()
+                .find(|c| {
+                    u64::from(c.x) + u64::from(c.width) > u64::from(bytes.width)
+                        || u64::from(c.y) + u64::from(c.height) > u64::from(bytes.height)
+                })
+                .copied();
+            if let Some(c) = outside {
+                r.bless_to = None;
+                r.outcome = Outcome::Error;
+                r.message = format!(
+                    "{}: case {case_name}: ignore {{ x = {}, y = {}, w = {}, h = {} }} is outside the {}x{} image",
+                    suite.path.display(),
+                    c.x,
+                    c.y,
+                    c.width,
+                    c.height,
+                    bytes.width,
+                    bytes.height
+                );
+                println!("{RESULT_PREFIX}{}", serde_json::to_string(&r)?);
+                return Ok(0);
+            }
+            // What the PNG holds, as the goldens do.
+            let actual = image_io::load_linear(&actual_path)?;
+            // Each existing golden in turn: the first within the limits passes; else the
+            // closest (lowest mean FLIP) is the one reported.
+            struct Tried {
+                path: PathBuf,
+                figures: Option<Figures>,
+                heat: Option<image_io::Rgba32f>,
+                problems: Vec<String>,
+            }
+            let mut best: Option<Tried> = None;
+            for path in paths.iter().filter(|p| p.exists()) {
                 let golden = image_io::load_linear(path)?;
-                let golden_name = image_name(case_name, "golden");
-                std::fs::copy(path, out.join(&golden_name))
-                    .with_context(|| format!("cannot copy {}", path.display()))?;
-                r.golden = Some(golden_name);
-                // What the PNG holds, as the golden does.
-                let actual = image_io::load_linear(&actual_path)?;
-                match metrics::measure(&golden, &actual, limits) {
-                    Err(e) => problems.push(format!("{e} (golden {})", path.display())),
-                    Ok((figures, heat)) => {
+                let t = match metrics::measure_ignoring(&golden, &actual, limits, ignore) {
+                    Err(e) => Tried {
+                        path: path.clone(),
+                        figures: None,
+                        heat: None,
+                        problems: vec![format!("{e} (golden {})", path.display())],
+                    },
+                    Ok((figures, heat)) => Tried {
+                        path: path.clone(),
+                        problems: limits.violations(&figures),
+                        figures: Some(figures),
+                        heat: Some(heat),
+                    },
+                };
+                let pass = t.problems.is_empty();
+                let better = best.as_ref().is_none_or(|b| {
+                    let m = |t: &Tried| t.figures.map_or(f64::INFINITY, |f| f.mean_flip);
+                    m(&t) < m(b)
+                });
+                if pass || better {
+                    best = Some(t);
+                }
+                if pass {
+                    break;
+                }
+            }
+            match best {
+                None => {
+                    r.golden_missing = true;
+                    r.golden_path = Some(paths[0].to_string_lossy().into_owned());
+                    for p in &missing {
+                        problems.push(format!("missing golden {}", p.display()));
+                    }
+                }
+                Some(t) => {
+                    let golden_name = image_name(case_name, "golden");
+                    std::fs::copy(&t.path, out.join(&golden_name))
+                        .with_context(|| format!("cannot copy {}", t.path.display()))?;
+                    r.golden = Some(golden_name);
+                    r.golden_path = Some(t.path.to_string_lossy().into_owned());
+                    r.golden_provenance = Some(crate::provenance::read(&t.path));
+                    if let Some(heat) = &t.heat {
                         let heat_name = image_name(case_name, "flip");
-                        image_io::save_png_srgb(&out.join(&heat_name), &heat)?;
+                        image_io::save_png_srgb(&out.join(&heat_name), heat)?;
                         r.heat = Some(heat_name);
-                        problems.extend(limits.violations(&figures));
-                        r.figures = Some(figures);
+                    }
+                    r.figures = t.figures;
+                    if !t.problems.is_empty() {
+                        problems.extend(t.problems);
+                        if paths.len() > 1 {
+                            problems.push(format!(
+                                "none of the {} goldens matches (the closest is {}{})",
+                                paths.len(),
+                                t.path.display(),
+                                if missing.is_empty() {
+                                    String::new()
+                                } else {
+                                    format!(
+                                        "; missing {}",
+                                        missing
+                                            .iter()
+                                            .map(|p| p.display().to_string())
+                                            .collect::<Vec<_>>()
+                                            .join(", ")
+                                    )
+                                }
+                            ));
+                        }
                     }
                 }
             }
@@ -999,6 +1190,57 @@ mod tests {
         let scene = "warn something\nspecula: /s/a.toml:1:8: expected `]`\n";
         assert_eq!(error_line(scene).unwrap(), "/s/a.toml:1:8: expected `]`");
         assert_eq!(error_line("").as_deref(), None);
+    }
+
+    #[test]
+    fn ignored_pixels_count_for_nothing() {
+        use image_io::Rgba32f;
+        // b differs from a in one 2x2 block at (4, 4), by 0.5 in linear red.
+        let a = Rgba32f::filled(16, 8, [0.25, 0.25, 0.25, 1.0]);
+        let mut b = a.clone();
+        for (x, y) in [(4, 4), (5, 4), (4, 5), (5, 5)] {
+            b.pixels[y * 16 + x][0] = 0.75;
+        }
+        let limits = Limits::default();
+        let (all, _) = metrics::measure(&a, &b, &limits).unwrap();
+        assert_eq!(all.pixels, 128);
+        assert!(all.rmse > 0.0 && all.mean_flip > 0.0);
+        // The same call with no region is the same figures, bit for bit.
+        let (none, _) = metrics::measure_ignoring(&a, &b, &limits, &[]).unwrap();
+        assert_eq!(none, all);
+        // The block ignored: RMSE over the other 124 pixels is 0.
+        let block = Crop {
+            x: 4,
+            y: 4,
+            width: 2,
+            height: 2,
+        };
+        let (f, heat) = metrics::measure_ignoring(&a, &b, &limits, &[block]).unwrap();
+        assert_eq!(f.pixels, 124);
+        assert_eq!(f.rmse, 0.0);
+        assert_eq!(heat.pixels[4 * 16 + 4], [0.2, 0.2, 0.2, 1.0]);
+        // Another region ignored: the RMSE is the block's squared error over the kept
+        // pixels, in display (sRGB-encoded) values.
+        let corner = Crop {
+            x: 0,
+            y: 0,
+            width: 4,
+            height: 2,
+        };
+        let (f, _) = metrics::measure_ignoring(&a, &b, &limits, &[corner]).unwrap();
+        assert_eq!(f.pixels, 120);
+        let d = f64::from(image_io::srgb_encode(0.75)) - f64::from(image_io::srgb_encode(0.25));
+        let want = (4.0 * d * d / (3.0 * 120.0)).sqrt();
+        assert!((f.rmse - want).abs() < 1e-6, "{} vs {want}", f.rmse);
+        // Everything ignored: zeros, not NaN.
+        let whole = Crop {
+            x: 0,
+            y: 0,
+            width: 16,
+            height: 8,
+        };
+        let (f, _) = metrics::measure_ignoring(&a, &b, &limits, &[whole]).unwrap();
+        assert_eq!((f.pixels, f.rmse, f.mean_flip), (0, 0.0, 0.0));
     }
 
     #[test]

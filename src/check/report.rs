@@ -374,6 +374,24 @@ fn figures_table(c: &CaseResult) -> String {
     t
 }
 
+/// What made the golden: device, driver, software and revision from its text chunks, each
+/// "unknown" where the golden does not say (one blessed before goldens carried it).
+pub fn provenance_line(p: &std::collections::BTreeMap<String, String>) -> String {
+    let get = |k: &str| {
+        p.get(k)
+            .filter(|v| !v.is_empty())
+            .map_or("unknown".to_string(), |v| xml_escape(v))
+    };
+    format!(
+        "<p class=\"meta provenance\" data-known=\"{}\">golden made by: device <b>{}</b>, driver {}, software {}, revision {}</p>",
+        !p.is_empty(),
+        get("device"),
+        get("driver"),
+        get("software"),
+        get("revision"),
+    )
+}
+
 pub fn html(r: &RunRecord, images: &Path) -> String {
     let mut h = String::new();
     let title = format!("specula check: {}", r.suite);
@@ -453,6 +471,9 @@ pub fn html(r: &RunRecord, images: &Path) -> String {
             );
         }
         h += &figures_table(c);
+        if let Some(p) = &c.golden_provenance {
+            h += &provenance_line(p);
+        }
         let actual = data_uri(images, &c.actual);
         let golden = data_uri(images, &c.golden);
         let heat = data_uri(images, &c.heat);

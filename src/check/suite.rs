@@ -1,6 +1,6 @@
 //! The suite file (docs/SUITE-FORMAT.md): cases, overrides, expectations keyed by device.
 
-use crate::metrics::{parse_percentile, Limits, PixelLimit};
+use crate::metrics::{parse_percentile, Crop, Limits, PixelLimit};
 use crate::InputError;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -39,6 +39,24 @@ struct RequireToml {
     version: Option<Spanned<String>>,
 }
 
+/// `golden = "a.png"` or `golden = ["a.png", "b.png"]` (several accepted references).
+#[derive(Deserialize, Clone)]
+#[serde(untagged)]
+enum GoldenToml {
+    One(String),
+    Many(Vec<String>),
+}
+
+/// One ignored rectangle: `{ x = 0, y = 0, w = 16, h = 16 }`, in pixels.
+#[derive(Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+struct RectToml {
+    x: i64,
+    y: i64,
+    w: i64,
+    h: i64,
+}
+
 #[derive(Deserialize, Clone)]
 #[serde(untagged)]
 enum PixelsToml {
@@ -49,7 +67,8 @@ enum PixelsToml {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ExpectToml {
-    golden: Option<Spanned<String>>,
+    golden: Option<Spanned<GoldenToml>>,
+    ignore: Option<Spanned<Vec<RectToml>>>,
     hash: Option<Spanned<String>>,
     skip: Option<String>,
     max_mean_flip: Option<Spanned<f64>>,
@@ -66,6 +85,7 @@ struct LimitsFlat {
     percentile: Option<Spanned<String>>,
     max_pixels: Option<Spanned<PixelsToml>>,
     delta: Option<Spanned<f64>>,
+    ignore: Option<Spanned<Vec<RectToml>>>,
 }
 
 #[derive(Deserialize)]
@@ -77,7 +97,8 @@ struct CaseToml {
     set: Vec<Spanned<String>>,
     #[serde(default)]
     data: Vec<String>,
-    golden: Option<Spanned<String>>,
+    golden: Option<Spanned<GoldenToml>>,
+    ignore: Option<Spanned<Vec<RectToml>>>,
     hash: Option<Spanned<String>>,
     max_mean_flip: Option<Spanned<f64>>,
     percentile: Option<Spanned<String>>,
@@ -90,8 +111,13 @@ struct CaseToml {
 /// What a case expects on a device.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Expect {
-    /// Compare with this golden image within these limits.
-    Golden { path: PathBuf, limits: Limits },
+    /// Compare with these golden images (passing when any is within the limits; the first
+    /// is the one `--bless` replaces), the pixels in `ignore` counting for nothing.
+    Golden {
+        paths: Vec<PathBuf>,
+        limits: Limits,
+        ignore: Vec<Crop>,
+    },
     /// The 8-bit output hashes to exactly this (`fnv1a64:` and 16 hex digits).
     Hash(String),
     /// Explicitly skipped on this device, with the reason.
@@ -242,7 +268,9 @@ pub fn driver_version(driver: &str) -> Option<Vec<u64>> {
             return Some(v);
         }
     }
-    words.iter().find_map(|w| number(w).filter(|v| v.len() >= 2))
+    words
+        .iter()
+        .find_map(|w| number(w).filter(|v| v.len() >= 2))
 }
 
 pub fn version_text(v: &[u64]) -> String {
@@ -283,6 +311,12 @@ impl Require {
 pub const MAX_SUITE_BYTES: u64 = 16 << 20;
 /// The largest known-failures file read (1 MiB: a case name a line).
 pub const MAX_KNOWN_FAILURES_BYTES: u64 = 1 << 20;
+/// The longest case name, in characters: it names files (`<name>-actual.png`, the default
+/// golden `<name>.png`), and a file name has at most 255 bytes.
+pub const MAX_CASE_NAME: usize = 200;
+/// The most accepted references of one expectation, and ignored rectangles.
+pub const MAX_GOLDENS: usize = 16;
+pub const MAX_IGNORE: usize = 256;
 /// The most reruns of a failing case (`[suite] reruns`, `--reruns`).
 pub const MAX_RERUNS: u32 = 100;
 /// The longest a case may run, in seconds (`[suite] timeout`): one day.
@@ -345,6 +379,50 @@ impl Ctx<'_> {
     }
 }
 
+impl Ctx<'_> {
+    /// An `ignore` list: rectangles of non-negative integers, w and h at least 1.
+    fn ignore(
+        &self,
+        l: &Option<Spanned<Vec<RectToml>>>,
+        base: &[Crop],
+        key: &str,
+    ) -> Result<Vec<Crop>, InputError> {
+        let Some(l) = l else {
+            return Ok(base.to_vec());
+        };
+        if l.get_ref().len() > MAX_IGNORE {
+            return Err(self.err(
+                l.span().start,
+                &format!("{key}ignore"),
+                format!("at most {MAX_IGNORE} rectangles, got {}", l.get_ref().len()),
+            ));
+        }
+        l.get_ref()
+            .iter()
+            .enumerate()
+            .map(|(j, r)| {
+                let u = |v: i64, min: i64| u32::try_from(v).ok().filter(|&v| i64::from(v) >= min);
+                match (u(r.x, 0), u(r.y, 0), u(r.w, 1), u(r.h, 1)) {
+                    (Some(x), Some(y), Some(width), Some(height)) => Ok(Crop {
+                        x,
+                        y,
+                        width,
+                        height,
+                    }),
+                    _ => Err(self.err(
+                        l.span().start,
+                        &format!("{key}ignore[{j}]"),
+                        format!(
+                            "x = {}, y = {}, w = {}, h = {}: x and y from 0, w and h from 1 (pixels)",
+                            r.x, r.y, r.w, r.h
+                        ),
+                    )),
+                }
+            })
+            .collect()
+    }
+}
+
 fn check_hash(ctx: &Ctx, h: &Spanned<String>, key: &str) -> Result<String, InputError> {
     let s = h.get_ref().to_ascii_lowercase();
     let ok = s
@@ -385,23 +463,57 @@ fn case_entries(
     name: &str,
     golden_dir: &Path,
     base: &Limits,
+    base_ignore: &[Crop],
 ) -> Result<Vec<Entry>, InputError> {
-    let golden_of = |g: &Option<Spanned<String>>, k: &str| -> Result<PathBuf, InputError> {
+    let golden_of = |g: &Option<Spanned<GoldenToml>>,
+                     k: &str|
+     -> Result<Vec<PathBuf>, InputError> {
         let Some(g) = g else {
-            return Ok(golden_dir.join(format!("{name}.png")));
+            return Ok(vec![golden_dir.join(format!("{name}.png"))]);
         };
-        let rel = Path::new(g.get_ref());
-        if !confined(rel) {
+        let (list, many) = match g.get_ref() {
+            GoldenToml::One(p) => (vec![p.clone()], false),
+            GoldenToml::Many(v) => (v.clone(), true),
+        };
+        if list.is_empty() || list.len() > MAX_GOLDENS {
             return Err(ctx.err(
                 g.span().start,
                 k,
-                format!(
-                    "{:?}: a golden is a relative path inside golden_dir (no '..', not absolute)",
-                    g.get_ref()
-                ),
+                format!("give 1 to {MAX_GOLDENS} goldens, got {}", list.len()),
             ));
         }
-        Ok(golden_dir.join(rel))
+        let mut out: Vec<PathBuf> = Vec::new();
+        for (j, p) in list.iter().enumerate() {
+            let rel = Path::new(p);
+            let kj = if many {
+                format!("{k}[{j}]")
+            } else {
+                k.to_string()
+            };
+            if !confined(rel) {
+                return Err(ctx.err(
+                    g.span().start,
+                    &kj,
+                    format!(
+                        "{p:?}: a golden is a relative path inside golden_dir (no '..', not absolute)"
+                    ),
+                ));
+            }
+            let path = golden_dir.join(rel);
+            if out.contains(&path) {
+                return Err(ctx.err(g.span().start, &kj, format!("{p:?} is listed twice")));
+            }
+            out.push(path);
+        }
+        Ok(out)
+    };
+    let no_ignore_with_hash = |i: &Option<Spanned<Vec<RectToml>>>, k: &str| match i {
+        Some(i) => Err(ctx.err(
+            i.span().start,
+            &format!("{k}ignore"),
+            "a hash is of every pixel: ignore applies to golden comparisons",
+        )),
+        None => Ok(()),
     };
     let mut entries = Vec::new();
     for (pattern, e) in &c.expect {
@@ -410,20 +522,23 @@ fn case_entries(
         let expect = if let Some(reason) = &ex.skip {
             Expect::Skip(reason.clone())
         } else if let Some(h) = &ex.hash {
+            no_ignore_with_hash(&ex.ignore, &k)?;
             Expect::Hash(check_hash(ctx, h, &format!("{k}hash"))?)
         } else {
             Expect::Golden {
-                path: golden_of(&ex.golden, &format!("{k}golden"))?,
+                paths: golden_of(&ex.golden, &format!("{k}golden"))?,
                 limits: ctx.limits(
                     &LimitsFlat {
                         max_mean_flip: ex.max_mean_flip.clone(),
                         percentile: ex.percentile.clone(),
                         max_pixels: ex.max_pixels.clone(),
                         delta: ex.delta.clone(),
+                        ignore: None,
                     },
                     base,
                     &k,
                 )?,
+                ignore: ctx.ignore(&ex.ignore, base_ignore, &k)?,
             }
         };
         entries.push(Entry {
@@ -437,8 +552,10 @@ fn case_entries(
         percentile: c.percentile.clone(),
         max_pixels: c.max_pixels.clone(),
         delta: c.delta.clone(),
+        ignore: None,
     };
     let has_own = c.golden.is_some()
+        || c.ignore.is_some()
         || c.hash.is_some()
         || own.max_mean_flip.is_some()
         || own.percentile.is_some()
@@ -453,11 +570,13 @@ fn case_entries(
     }
     if has_own || c.expect.is_empty() {
         let expect = if let Some(h) = &c.hash {
+            no_ignore_with_hash(&c.ignore, key)?;
             Expect::Hash(check_hash(ctx, h, &format!("{key}hash"))?)
         } else {
             Expect::Golden {
-                path: golden_of(&c.golden, &format!("{key}golden"))?,
+                paths: golden_of(&c.golden, &format!("{key}golden"))?,
                 limits: ctx.limits(&own, base, key)?,
+                ignore: ctx.ignore(&c.ignore, base_ignore, key)?,
             }
         };
         entries.push(Entry {
@@ -495,6 +614,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
         .clone()
         .unwrap_or_else(|| dir.join(raw.suite.data_dir.as_deref().unwrap_or("data")));
     let base = ctx.limits(&raw.defaults, &Limits::default(), "defaults.")?;
+    let base_ignore = ctx.ignore(&raw.defaults.ignore, &[], "defaults.")?;
     let base = if base == Limits::default() {
         Limits {
             max_mean_flip: Some(0.02),
@@ -543,12 +663,12 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
                     "give a driver, a version or both",
                 ));
             }
-            if let Some(d) = req.driver.as_ref().filter(|d| d.get_ref().trim().is_empty()) {
-                return Err(ctx.err(
-                    d.span().start,
-                    "suite.require.driver",
-                    "must not be empty",
-                ));
+            if let Some(d) = req
+                .driver
+                .as_ref()
+                .filter(|d| d.get_ref().trim().is_empty())
+            {
+                return Err(ctx.err(d.span().start, "suite.require.driver", "must not be empty"));
             }
             let version = match &req.version {
                 None => Vec::new(),
@@ -569,6 +689,16 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
         let key = format!("case[{i}].");
         let c = c.get_ref();
         let name = c.name.get_ref().clone();
+        if name.chars().count() > MAX_CASE_NAME {
+            return Err(ctx.err(
+                c.name.span().start,
+                &format!("{key}name"),
+                format!(
+                    "{} characters; at most {MAX_CASE_NAME} (a case's name names its files)",
+                    name.chars().count()
+                ),
+            ));
+        }
         if name.is_empty()
             || !name
                 .chars()
@@ -596,7 +726,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Suite, InputError> {
                 ));
             }
         }
-        let mut entries = case_entries(&ctx, c, &key, &name, &golden_dir, &base)?;
+        let mut entries = case_entries(&ctx, c, &key, &name, &golden_dir, &base, &base_ignore)?;
         // Lookup order: device entries, most specific first (ties by name), then default.
         entries.sort_by(|a, b| {
             (a.pattern == "default")
@@ -689,14 +819,15 @@ pub fn resolve(suite: &Suite, case: &Case, device: &str, driver: &str) -> Option
         }
     }
     let default = case.entries.iter().find(|e| e.pattern == "default")?;
-    if let Expect::Golden { limits, .. } = &default.expect {
+    if let Expect::Golden { limits, ignore, .. } = &default.expect {
         if let Some(own) = device_golden(suite, &default.expect, device, driver) {
             if own.exists() {
                 return Some((
                     format!("{} (own golden)", device_slug(device)),
                     Expect::Golden {
-                        path: own,
+                        paths: vec![own],
                         limits: *limits,
+                        ignore: ignore.clone(),
                     },
                 ));
             }
@@ -705,8 +836,8 @@ pub fn resolve(suite: &Suite, case: &Case, device: &str, driver: &str) -> Option
     Some(("default".into(), default.expect.clone()))
 }
 
-/// Where this device's own copy of a default golden lives, when the device is not the
-/// suite's default device (None when it is, or when the suite names none).
+/// Where this device's own copy of a default golden (its first) lives, when the device is
+/// not the suite's default device (None when it is, or when the suite names none).
 pub fn device_golden(
     suite: &Suite,
     expect: &Expect,
@@ -717,10 +848,10 @@ pub fn device_golden(
     if device_matches(d, device, driver) {
         return None;
     }
-    let Expect::Golden { path, .. } = expect else {
+    let Expect::Golden { paths, .. } = expect else {
         return None;
     };
-    let rel = path.strip_prefix(&suite.golden_dir).ok()?;
+    let rel = paths.first()?.strip_prefix(&suite.golden_dir).ok()?;
     Some(suite.golden_dir.join(device_slug(device)).join(rel))
 }
 
@@ -821,13 +952,14 @@ max_pixels = 30
         assert_eq!(
             e,
             Expect::Golden {
-                path: "/s/golden/lp/a.png".into(),
+                paths: vec!["/s/golden/lp/a.png".into()],
                 limits: Limits {
                     max_mean_flip: Some(0.01),
                     percentile: None,
                     max_pixels: Some(PixelLimit::Fraction(0.005)),
                     delta: None
-                }
+                },
+                ignore: vec![],
             }
         );
         let (k, e) = resolve(&s, a, "softpipe", "x").unwrap();
@@ -840,12 +972,13 @@ max_pixels = 30
         assert_eq!(
             e,
             Expect::Golden {
-                path: "/s/golden/a.png".into(),
+                paths: vec!["/s/golden/a.png".into()],
                 limits: Limits {
                     max_mean_flip: Some(0.01),
                     percentile: Some((99.0, 0.1)),
                     ..Limits::default()
-                }
+                },
+                ignore: vec![],
             }
         );
         // b has an entry for radv only: no expectation elsewhere.
@@ -861,11 +994,12 @@ max_pixels = 30
         assert_eq!(
             e,
             Expect::Golden {
-                path: "/s/golden/x.png".into(),
+                paths: vec!["/s/golden/x.png".into()],
                 limits: Limits {
                     max_mean_flip: Some(0.02),
                     ..Limits::default()
-                }
+                },
+                ignore: vec![],
             }
         );
         assert_eq!(s.reruns, 1);
@@ -933,16 +1067,138 @@ max_pixels = 30
         for bad in ["", ">=", "~> 22", "22.x", ">= 22,", "1.2.3.4.5"] {
             assert!(parse_version_req(bad).is_err(), "{bad}");
         }
-        let s = parse_ok(
-            "[suite]\nrequire = { driver = \"llvmpipe\", version = \">= 22.3\" }\n",
+        let s = parse_ok("[suite]\nrequire = { driver = \"llvmpipe\", version = \">= 22.3\" }\n");
+        assert_eq!(
+            s.require.unwrap().version,
+            vec![(VersionOp::Ge, vec![22, 3])]
         );
-        assert_eq!(s.require.unwrap().version, vec![(VersionOp::Ge, vec![22, 3])]);
         let e = parse_err("[suite]\nrequire = { version = \"new\" }\n");
-        assert!(e.starts_with("/s/suite.toml:2:23: suite.require.version:"), "{e}");
+        assert!(
+            e.starts_with("/s/suite.toml:2:23: suite.require.version:"),
+            "{e}"
+        );
         let e = parse_err("[suite]\nrequire = { drive = \"x\" }\n");
         assert!(e.contains("drive"), "{e}");
         let e = parse_err("[suite]\nrequire = {}\n");
         assert!(e.contains("suite.require:"), "{e}");
+    }
+
+    #[test]
+    fn several_goldens_ignore_regions_and_long_names() {
+        let s = parse_ok(
+            r#"
+[defaults]
+ignore = [{ x = 0, y = 0, w = 4, h = 2 }]
+[[case]]
+name = "a"
+scene = "a.toml"
+golden = ["a.png", "alt/a-radv.png"]
+[[case]]
+name = "b"
+scene = "b.toml"
+ignore = [{ x = 1, y = 2, w = 3, h = 4 }, { x = 0, y = 0, w = 1, h = 1 }]
+[case.expect."lp*"]
+golden = "lp/b.png"
+"#,
+        );
+        let Expect::Golden { paths, ignore, .. } = &s.cases[0].entries[0].expect else {
+            panic!()
+        };
+        assert_eq!(
+            paths,
+            &[
+                PathBuf::from("/s/golden/a.png"),
+                "/s/golden/alt/a-radv.png".into()
+            ]
+        );
+        let border = Crop {
+            x: 0,
+            y: 0,
+            width: 4,
+            height: 2,
+        };
+        assert_eq!(ignore, &[border]);
+        // A device entry starts from [defaults]; the case's own ignore is its default entry's.
+        let Expect::Golden { ignore, .. } = &s.cases[1].entries[0].expect else {
+            panic!()
+        };
+        assert_eq!(ignore, &[border]);
+        let Expect::Golden { ignore, .. } = &s.cases[1].entries[1].expect else {
+            panic!()
+        };
+        assert_eq!(
+            ignore,
+            &[
+                Crop {
+                    x: 1,
+                    y: 2,
+                    width: 3,
+                    height: 4
+                },
+                Crop {
+                    x: 0,
+                    y: 0,
+                    width: 1,
+                    height: 1
+                }
+            ]
+        );
+        let case = |extra: &str| format!("[[case]]\nname = \"x\"\nscene = \"x\"\n{extra}\n");
+        for (extra, want) in [
+            ("golden = []", "case[0].golden: give 1 to 16 goldens"),
+            (
+                "golden = [\"a.png\", \"../b.png\"]",
+                "case[0].golden[1]: \"../b.png\"",
+            ),
+            (
+                "golden = [\"a.png\", \"a.png\"]",
+                "case[0].golden[1]: \"a.png\" is listed twice",
+            ),
+            ("golden = \"/abs.png\"", "case[0].golden: \"/abs.png\""),
+            (
+                "ignore = [{ x = -1, y = 0, w = 1, h = 1 }]",
+                "case[0].ignore[0]: x = -1",
+            ),
+            (
+                "ignore = [{ x = 0, y = 0, w = 1, h = 1 }, { x = 0, y = 0, w = 0, h = 1 }]",
+                "case[0].ignore[1]:",
+            ),
+            ("ignore = [{ x = 0, y = 0, w = 1 }]", "missing field `h`"),
+            (
+                "hash = \"fnv1a64:0123456789abcdef\"\nignore = [{ x = 0, y = 0, w = 1, h = 1 }]",
+                "case[0].ignore: a hash",
+            ),
+        ] {
+            let e = parse_err(&case(extra));
+            assert!(e.contains(want), "{extra}: {e}");
+        }
+        let long = "n".repeat(MAX_CASE_NAME + 1);
+        let e = parse_err(&format!("[[case]]\nname = \"{long}\"\nscene = \"x\"\n"));
+        assert!(
+            e.starts_with("/s/suite.toml:2:8: case[0].name: 201 characters"),
+            "{e}"
+        );
+        let e = parse_err("[[case]]\nname = \"a\\u0007b\"\nscene = \"x\"\n");
+        assert!(e.contains("case[0].name"), "{e}");
+        parse_ok(&format!(
+            "[[case]]\nname = \"{}\"\nscene = \"x\"\n",
+            "n".repeat(MAX_CASE_NAME)
+        ));
+    }
+
+    /// The manual's example suite is a suite, every key of it accepted.
+    #[test]
+    fn the_documented_suite_parses() {
+        let page = include_str!("../../docs/SUITE-FORMAT.md");
+        let start = page.find("```toml\n").expect("a toml block") + 8;
+        let block = &page[start..start + page[start..].find("```").unwrap()];
+        let s = parse_ok(block);
+        assert!(s.require.is_some());
+        let c = &s.cases[0];
+        let lp = c.entries.iter().find(|e| e.pattern == "lavapipe*").unwrap();
+        assert!(matches!(&lp.expect, Expect::Golden { paths, .. } if paths.len() == 2));
+        let d = c.entries.iter().find(|e| e.pattern == "default").unwrap();
+        assert!(matches!(&d.expect, Expect::Golden { ignore, .. } if ignore.len() == 1));
     }
 
     #[test]
@@ -975,7 +1231,7 @@ max_pixels = 30
         std::fs::write(&own, b"png").unwrap();
         let (k, e) = resolve(&s, c, "AMD RADV NAVI", "radv").unwrap();
         assert_eq!(k, "amd-radv-navi (own golden)");
-        assert!(matches!(e, Expect::Golden { path, .. } if path == own));
+        assert!(matches!(e, Expect::Golden { paths, .. } if paths == [own.clone()]));
         assert_eq!(
             resolve(&s, c, "llvmpipe (LLVM 15)", "llvmpipe").unwrap().0,
             "default"

@@ -41,7 +41,10 @@ fn a_suite_runs_on_the_driver_it_requires_and_is_refused_elsewhere() {
     assert_eq!(outcome(&results(&r1), "a").0, "fail");
     // Not met: a newer version, and another driver. One line, exit 2, no report written.
     for (what, req) in [
-        ("version", format!("{{ driver = \"{name}\", version = \"> {version}\" }}")),
+        (
+            "version",
+            format!("{{ driver = \"{name}\", version = \"> {version}\" }}"),
+        ),
         ("driver", "{ driver = \"no-such-driver\" }".to_string()),
     ] {
         let p = dir.join(format!("unmet-{what}.toml"));

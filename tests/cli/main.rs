@@ -1,6 +1,7 @@
 //! Integration tests: cli (one binary, one module per feature, so the library links once).
 mod check;
 mod check_driver;
+mod check_golden;
 mod cli;
 mod cli_conventions;
 mod cli_options;
