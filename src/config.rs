@@ -5,6 +5,9 @@
 //!
 //! - User-facing: `SPECULA_DEVICE`, `SPECULA_DEVICE_MEMORY`, `SPECULA_DATA`, `SPECULA_VALIDATE`
 //!   (and `SPECULA_REFERENCE_FACTOR` for `bench --filters`).
+//! - CI systems' own, for `check --shard auto`: `CI_NODE_INDEX`, `CI_NODE_TOTAL` (GitLab's
+//!   `parallel:`, 1-based) and `JOB_COMPLETION_INDEX` (a Kubernetes Indexed Job, 0-based),
+//!   kept as text and checked by `check::shard_from`.
 //! - Comparison switches (render the same picture another way, to compare):
 //!   `SPECULA_MIP_FALLBACK`, `SPECULA_ACCUM_PINGPONG`, `SPECULA_DEPTH_PRE_PASS`,
 //!   `SPECULA_NATIVE_NOPERSPECTIVE`.
@@ -49,6 +52,10 @@ pub struct Config {
     pub ci: bool,
     /// `DISPLAY` (empty: unset): `view` needs one.
     pub display: String,
+    /// `CI_NODE_INDEX`, `CI_NODE_TOTAL`, `JOB_COMPLETION_INDEX`, as given (`check --shard auto`).
+    pub ci_node_index: Option<String>,
+    pub ci_node_total: Option<String>,
+    pub job_completion_index: Option<String>,
     /// The test hooks (always empty in a release build).
     pub hooks: TestHooks,
 }
@@ -95,6 +102,9 @@ impl Config {
             native_noperspective: on("SPECULA_NATIVE_NOPERSPECTIVE"),
             ci: text("CI").is_some_and(|v| v == "true"),
             display: text("DISPLAY").unwrap_or_default(),
+            ci_node_index: text("CI_NODE_INDEX"),
+            ci_node_total: text("CI_NODE_TOTAL"),
+            job_completion_index: text("JOB_COMPLETION_INDEX"),
             hooks: TestHooks::from_vars(&var),
         }
     }
@@ -152,6 +162,9 @@ mod tests {
             ("SPECULA_NATIVE_NOPERSPECTIVE", "1"),
             ("CI", "true"),
             ("DISPLAY", ":0"),
+            ("CI_NODE_INDEX", "2"),
+            ("CI_NODE_TOTAL", "3"),
+            ("JOB_COMPLETION_INDEX", "0"),
             ("SPECULA_FAIL_ALLOCATION", "7"),
             ("SPECULA_CHECK_INJECT", "a:panic"),
             ("SPECULA_READBACK_BAND", "4000"),
@@ -169,6 +182,9 @@ mod tests {
             native_noperspective: true,
             ci: true,
             display: ":0".into(),
+            ci_node_index: Some("2".into()),
+            ci_node_total: Some("3".into()),
+            job_completion_index: Some("0".into()),
             hooks: if TEST_HOOKS {
                 TestHooks {
                     fail_allocation: Some(7),

@@ -155,11 +155,12 @@ struct CheckCli {
     /// refused under CI=true.
     #[arg(long, value_name = "REGEX", num_args = 0..=1)]
     bless: Option<Option<String>>,
-    /// Run every N-th case starting at the K-th (1 <= K <= N).
-    #[arg(long, value_name = "K/N")]
+    /// Run every N-th case starting at the K-th (1 <= K <= N); `auto`: GitLab's
+    /// CI_NODE_INDEX/CI_NODE_TOTAL; `auto/N`: Kubernetes' JOB_COMPLETION_INDEX (0-based) of N.
+    #[arg(long, value_name = "K/N|auto|auto/N")]
     shard: Option<String>,
     /// Join the reports in these directories (from --shard runs) into --report.
-    #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["filter", "bless", "shard", "jobs", "device"])]
+    #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["filter", "bless", "shard", "jobs", "device", "balance"])]
     merge: Vec<PathBuf>,
     /// Reruns of a failing case before it is a failure (a pass on a rerun is a flake).
     #[arg(long)]
@@ -173,6 +174,9 @@ struct CheckCli {
     /// With --bless: bless an image even when a second render of the case differs from it.
     #[arg(long, requires = "bless")]
     bless_nondeterministic: bool,
+    /// With --shard: split by the case durations of an earlier run's results.json.
+    #[arg(long, value_name = "RESULTS.json")]
+    balance: Option<PathBuf>,
 }
 
 /// The studies (`--filters`, `--convergence`, ...) are one group: two of them are a usage
@@ -465,6 +469,7 @@ fn main() -> ExitCode {
             sets: c.sets,
             any_driver: c.any_driver,
             bless_nondeterministic: c.bless_nondeterministic,
+            balance: c.balance,
         }),
         Command::CheckCase {
             suite,

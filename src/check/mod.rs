@@ -182,6 +182,8 @@ pub struct CheckArgs {
     pub any_driver: bool,
     /// `--bless-nondeterministic`: bless an image even when a second render differs.
     pub bless_nondeterministic: bool,
+    /// `--balance results.json`: split the shards by that run's durations.
+    pub balance: Option<PathBuf>,
 }
 
 fn input(msg: impl Into<String>) -> anyhow::Error {
@@ -195,6 +197,112 @@ fn regex_arg(flag: &str, r: &str) -> Result<regex::Regex> {
             e.to_string().replace('\n', " ")
         ))
     })
+}
+
+/// The most shards a suite is split into.
+pub const MAX_SHARDS: usize = 100_000;
+
+/// `--shard`: `K/N`; `auto` (GitLab's `CI_NODE_INDEX`/`CI_NODE_TOTAL`, 1-based); `auto/N`
+/// (Kubernetes' `JOB_COMPLETION_INDEX`, 0-based, of N). The variables come from `cfg`.
+pub fn shard_from(s: &str, cfg: &crate::config::Config) -> Result<(usize, usize), String> {
+    let var = |name: &str, v: &Option<String>, what: &str| -> Result<usize, String> {
+        let v = v
+            .as_deref()
+            .ok_or_else(|| format!("--shard {s}: {name} is not set ({what})"))?;
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("--shard {s}: {name}={v:?} is not a whole number ({what})"))
+    };
+    if s == "auto" {
+        let gitlab = "GitLab sets it in a job with `parallel: N`";
+        let k = var("CI_NODE_INDEX", &cfg.ci_node_index, gitlab)?;
+        let n = var("CI_NODE_TOTAL", &cfg.ci_node_total, gitlab)?;
+        if n == 0 || n > MAX_SHARDS || k == 0 || k > n {
+            return Err(format!(
+                "--shard auto: CI_NODE_INDEX={k} of CI_NODE_TOTAL={n}: expected 1 <= CI_NODE_INDEX <= CI_NODE_TOTAL <= {MAX_SHARDS}"
+            ));
+        }
+        return Ok((k, n));
+    }
+    if let Some(n) = s.strip_prefix("auto/") {
+        let n: usize = n
+            .trim()
+            .parse()
+            .ok()
+            .filter(|&n| (1..=MAX_SHARDS).contains(&n))
+            .ok_or_else(|| format!("--shard {s}: expected auto/N with N from 1 to {MAX_SHARDS}"))?;
+        let i = var(
+            "JOB_COMPLETION_INDEX",
+            &cfg.job_completion_index,
+            "a Kubernetes Indexed Job sets it in each pod",
+        )?;
+        if i >= n {
+            return Err(format!(
+                "--shard {s}: JOB_COMPLETION_INDEX={i}: expected 0 to {} (0-based, of {n})",
+                n - 1
+            ));
+        }
+        return Ok((i + 1, n));
+    }
+    parse_shard(s)
+}
+
+/// Which shard (0-based) each of `names` goes to, of `n`: the cases `durations` knows
+/// (seconds from an earlier run), longest first, each into the shard with the least time so
+/// far (ties: the lower shard); then the others, in order, each into the shard with the
+/// fewest cases (ties: the lower shard). The same inputs give every shard the same split.
+pub fn balance(
+    names: &[&str],
+    durations: &std::collections::HashMap<String, f64>,
+    n: usize,
+) -> Vec<usize> {
+    let mut out = vec![0usize; names.len()];
+    let mut load = vec![0.0f64; n];
+    let mut count = vec![0usize; n];
+    let mut known: Vec<(usize, f64)> = names
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| durations.get(*c).map(|&d| (i, d)))
+        .collect();
+    known.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    let lightest = |v: &[f64]| {
+        (0..v.len())
+            .min_by(|&a, &b| v[a].total_cmp(&v[b]).then(a.cmp(&b)))
+            .expect("n >= 1")
+    };
+    let mut placed = vec![false; names.len()];
+    for (i, d) in known {
+        let s = lightest(&load);
+        out[i] = s;
+        load[s] += d;
+        count[s] += 1;
+        placed[i] = true;
+    }
+    for i in (0..names.len()).filter(|&i| !placed[i]) {
+        let s = (0..n)
+            .min_by(|&a, &b| count[a].cmp(&count[b]).then(a.cmp(&b)))
+            .expect("n >= 1");
+        out[i] = s;
+        count[s] += 1;
+    }
+    out
+}
+
+/// The case durations an earlier run recorded (its results.json), for `--balance`.
+fn recorded_durations(path: &Path) -> Result<std::collections::HashMap<String, f64>> {
+    let text = image_io::read_input_text(path, report::MAX_RESULTS_BYTES, "check result")
+        .map_err(|e| input(format!("--balance: cannot read {}: {e}", path.display())))?;
+    let r: RunRecord = serde_json::from_str(&text).map_err(|e| {
+        input(format!(
+            "--balance: {}: not a specula check result: {e}",
+            path.display()
+        ))
+    })?;
+    Ok(r.cases
+        .into_iter()
+        .filter(|c| c.wall_s.is_finite() && c.wall_s >= 0.0)
+        .map(|c| (c.name, c.wall_s))
+        .collect())
 }
 
 /// `K/N`, 1 <= K <= N.
@@ -261,9 +369,14 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
     let shard = a
         .shard
         .as_deref()
-        .map(parse_shard)
+        .map(|s| shard_from(s, crate::config::Config::get()))
         .transpose()
         .map_err(input)?;
+    let durations = match (&a.balance, shard) {
+        (Some(_), None) => return Err(input("--balance: give --shard with it")),
+        (Some(p), Some(_)) => Some(recorded_durations(p)?),
+        (None, _) => None,
+    };
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -283,13 +396,13 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
     inputs.extend(suite.cases.iter().map(|c| c.scene.clone()));
     refuse_overwrite("--junit", a.junit.as_deref(), &inputs)?;
     refuse_overwrite("--csv", a.csv.as_deref(), &inputs)?;
+    check_output_file("--junit", a.junit.as_deref())?;
+    check_output_file("--csv", a.csv.as_deref())?;
     let report_dir = a
         .report
         .clone()
         .unwrap_or_else(|| PathBuf::from("check-report"));
-    let images = report_dir.join("images");
-    std::fs::create_dir_all(&images)
-        .with_context(|| format!("cannot create {}", images.display()))?;
+    let images = prepare_report_dir(&report_dir)?;
 
     // The device's name, from a device of our own that is closed before any case runs.
     let (device, driver) = {
@@ -315,14 +428,30 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
     let known = suite::known_failures(&suite, &device, &driver)?;
     check_shared_goldens(&suite, &device, &driver)?;
 
-    let selected: Vec<&Case> = suite
+    let filtered: Vec<&Case> = suite
         .cases
         .iter()
         .filter(|c| filter.as_ref().is_none_or(|f| f.is_match(&c.name)))
-        .enumerate()
-        .filter(|(i, _)| shard.is_none_or(|(k, n)| i % n == k - 1))
-        .map(|(_, c)| c)
         .collect();
+    let selected: Vec<&Case> = match (shard, &durations) {
+        (None, _) => filtered,
+        (Some((k, n)), None) => filtered
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| i % n == k - 1)
+            .map(|(_, c)| c)
+            .collect(),
+        (Some((k, n)), Some(d)) => {
+            let names: Vec<&str> = filtered.iter().map(|c| c.name.as_str()).collect();
+            let to = balance(&names, d, n);
+            filtered
+                .into_iter()
+                .zip(to)
+                .filter(|(_, s)| *s == k - 1)
+                .map(|(c, _)| c)
+                .collect()
+        }
+    };
 
     let started = Instant::now();
     let runner = Runner {
@@ -379,13 +508,81 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
         device,
         driver,
         jobs,
-        shard: a.shard.clone(),
+        shard: match (&a.shard, shard) {
+            (Some(s), Some((k, n))) if s.starts_with("auto") => Some(format!("{k}/{n} ({s})")),
+            (s, _) => s.clone(),
+        }
+        .map(|s| {
+            if durations.is_some() {
+                format!("{s}, balanced")
+            } else {
+                s
+            }
+        }),
         wall_s: started.elapsed().as_secs_f64(),
         cases,
         bless_command,
     };
     report::write_all(&record, &report_dir, a.junit.as_deref(), a.csv.as_deref())?;
     Ok(report::summarise(&record, &report_dir))
+}
+
+/// An output file (`--junit`, `--csv`) that can be written: not a directory, in a
+/// directory that exists and takes a new file (tried with an empty one, removed at once).
+/// Checked before any case runs, so a run does not end, after every case, unable to write.
+pub(crate) fn check_output_file(flag: &str, out: Option<&Path>) -> Result<()> {
+    let Some(out) = out else { return Ok(()) };
+    if out.is_dir() {
+        return Err(input(format!("{flag} {}: is a directory", out.display())));
+    }
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    probe_dir(flag, out, dir)
+}
+
+/// The report directory (`--report`): created (with `images/`) and writable, before any
+/// case runs.
+pub(crate) fn prepare_report_dir(dir: &Path) -> Result<PathBuf> {
+    let images = dir.join("images");
+    if let Err(e) = std::fs::create_dir_all(&images) {
+        return Err(input(format!(
+            "--report {}: cannot create {}: {e}",
+            dir.display(),
+            images.display()
+        )));
+    }
+    probe_dir("--report", dir, dir)?;
+    probe_dir("--report", dir, &images)?;
+    Ok(images)
+}
+
+fn probe_dir(flag: &str, out: &Path, dir: &Path) -> Result<()> {
+    if !dir.is_dir() {
+        return Err(input(format!(
+            "{flag} {}: the directory {} does not exist",
+            out.display(),
+            dir.display()
+        )));
+    }
+    let probe = dir.join(format!(".specula-probe-{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
+        Err(e) => Err(input(format!(
+            "{flag} {}: cannot write in {}: {e}",
+            out.display(),
+            dir.display()
+        ))),
+    }
 }
 
 /// A report written to `out` (`--junit`, `--csv`) must not replace an input of the run
@@ -1146,6 +1343,121 @@ pub fn diff(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shards_from_the_ci_variables() {
+        use crate::config::Config;
+        let cfg = |i: Option<&str>, t: Option<&str>, j: Option<&str>| Config {
+            ci_node_index: i.map(String::from),
+            ci_node_total: t.map(String::from),
+            job_completion_index: j.map(String::from),
+            ..Config::default()
+        };
+        assert_eq!(
+            shard_from("auto", &cfg(Some("2"), Some("3"), None)),
+            Ok((2, 3))
+        );
+        assert_eq!(
+            shard_from("auto/4", &cfg(None, None, Some("0"))),
+            Ok((1, 4))
+        );
+        assert_eq!(
+            shard_from("auto/4", &cfg(None, None, Some("3"))),
+            Ok((4, 4))
+        );
+        assert_eq!(shard_from("2/5", &cfg(None, None, None)), Ok((2, 5)));
+        for (s, c, want) in [
+            (
+                "auto",
+                cfg(None, Some("3"), None),
+                "CI_NODE_INDEX is not set",
+            ),
+            (
+                "auto",
+                cfg(Some("1"), None, None),
+                "CI_NODE_TOTAL is not set",
+            ),
+            (
+                "auto",
+                cfg(Some("0"), Some("3"), None),
+                "expected 1 <= CI_NODE_INDEX",
+            ),
+            (
+                "auto",
+                cfg(Some("4"), Some("3"), None),
+                "expected 1 <= CI_NODE_INDEX",
+            ),
+            (
+                "auto",
+                cfg(Some("x"), Some("3"), None),
+                "CI_NODE_INDEX=\"x\" is not a whole number",
+            ),
+            (
+                "auto/3",
+                cfg(None, None, None),
+                "JOB_COMPLETION_INDEX is not set",
+            ),
+            ("auto/3", cfg(None, None, Some("3")), "expected 0 to 2"),
+            ("auto/3", cfg(None, None, Some("-1")), "not a whole number"),
+            ("auto/0", cfg(None, None, Some("0")), "expected auto/N"),
+            ("auto/x", cfg(None, None, Some("0")), "expected auto/N"),
+        ] {
+            let e = shard_from(s, &c).unwrap_err();
+            assert!(e.contains(want), "{s}: {e}");
+            assert!(!e.contains('\n'));
+        }
+    }
+
+    #[test]
+    fn balancing_puts_the_longest_first_into_the_lightest_shard() {
+        let d: std::collections::HashMap<String, f64> = [
+            ("a", 5.0),
+            ("b", 4.0),
+            ("c", 3.0),
+            ("d", 3.0),
+            ("e", 2.0),
+            ("f", 1.0),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        // By hand: a->0 (5), b->1 (4), c->1 (7), d->0 (8), e->1 (9), f->0 (9).
+        assert_eq!(
+            balance(&["a", "b", "c", "d", "e", "f"], &d, 2),
+            [0, 1, 1, 0, 1, 0]
+        );
+        // One long case among short ones: by count (every other case) one shard has it and
+        // two more, 12 s against 3 s; by duration it is alone, 10 s against 5 s.
+        let d: std::collections::HashMap<String, f64> = [
+            ("h", 10.0),
+            ("s1", 1.0),
+            ("s2", 1.0),
+            ("s3", 1.0),
+            ("s4", 1.0),
+            ("s5", 1.0),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        let names = ["h", "s1", "s2", "s3", "s4", "s5"];
+        let to = balance(&names, &d, 2);
+        let load = |s: usize| -> f64 {
+            names
+                .iter()
+                .zip(&to)
+                .filter(|(_, &t)| t == s)
+                .map(|(n, _)| d[*n])
+                .sum()
+        };
+        assert_eq!((load(0), load(1)), (10.0, 5.0));
+        // Cases the earlier run did not have go by count, after the known ones.
+        let to = balance(&["h", "new1", "s1", "new2", "new3"], &d, 2);
+        // h->0, s1->1; then counts 1,1: new1->0, new2->1, new3->0.
+        assert_eq!(to, [0, 0, 1, 1, 0]);
+        // Every case lands in exactly one of n shards, n larger than the cases too.
+        let to = balance(&names, &d, 9);
+        assert!(to.iter().all(|&s| s < 9));
+    }
 
     #[test]
     fn shards_parse() {

@@ -544,13 +544,15 @@ pub fn merge(dirs: &[PathBuf], out: &Path, junit: Option<&Path>, csv: Option<&Pa
     let inputs: Vec<PathBuf> = dirs.iter().map(|d| d.join("results.json")).collect();
     super::refuse_overwrite("--junit", junit, &inputs)?;
     super::refuse_overwrite("--csv", csv, &inputs)?;
-    let out_images = out.join("images");
-    std::fs::create_dir_all(&out_images)
-        .with_context(|| format!("cannot create {}", out_images.display()))?;
+    super::check_output_file("--junit", junit)?;
+    super::check_output_file("--csv", csv)?;
+    let out_images = super::prepare_report_dir(out)?;
     let mut cases: Vec<CaseResult> = Vec::new();
+    // Names seen: one lookup a case (a scan of `cases` made a large merge quadratic).
+    let mut seen: std::collections::HashSet<String> = std::collections::HashSet::new();
     for (d, r) in dirs.iter().zip(&runs) {
         for c in &r.cases {
-            if cases.iter().any(|k| k.name == c.name) {
+            if !seen.insert(c.name.clone()) {
                 return Err(crate::InputError(format!(
                     "--merge: case {:?} is in more than one of the directories (the same shard twice?)",
                     c.name

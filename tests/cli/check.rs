@@ -23,13 +23,18 @@ pub(crate) fn write(p: &Path, s: &str) {
 
 /// Run `specula check` with these arguments (and environment).
 /// `specula check ARGS` with `env`. CI's own `CI=true` is removed first: these tests bless
-/// suites of their own under target/ (the refusal under CI=true has a test that sets it).
+/// suites of their own under target/ (the refusal under CI=true has a test that sets it);
+/// so are the shard variables CI systems set.
 pub(crate) fn check(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
     let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_specula"));
     cmd.arg("check")
         .args(args)
         .current_dir(manifest())
-        .env_remove("CI");
+        .env_remove("CI")
+        // A CI system's own shard variables would reach `--shard auto` (tests/cli/check_shards.rs).
+        .env_remove("CI_NODE_INDEX")
+        .env_remove("CI_NODE_TOTAL")
+        .env_remove("JOB_COMPLETION_INDEX");
     for (k, v) in env {
         cmd.env(k, v);
     }

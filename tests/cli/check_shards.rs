@@ -77,7 +77,10 @@ fn three_balanced_shards_merge_into_the_unsharded_result() {
     }
     // Each case in exactly one shard, and the split is what --balance computes from the
     // durations the first run recorded.
-    let names: Vec<Vec<String>> = shards.iter().map(|r| verdicts(r).into_keys().collect()).collect();
+    let names: Vec<Vec<String>> = shards
+        .iter()
+        .map(|r| verdicts(r).into_keys().collect())
+        .collect();
     let mut every: Vec<&String> = names.iter().flatten().collect();
     every.sort();
     every.dedup();
@@ -87,9 +90,17 @@ fn three_balanced_shards_merge_into_the_unsharded_result() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|c| (c["name"].as_str().unwrap().to_string(), c["wall_s"].as_f64().unwrap()))
+        .map(|c| {
+            (
+                c["name"].as_str().unwrap().to_string(),
+                c["wall_s"].as_f64().unwrap(),
+            )
+        })
         .collect();
-    let order: Vec<String> = (0..6).map(|i| format!("c{i}")).chain(["long".to_string()]).collect();
+    let order: Vec<String> = (0..6)
+        .map(|i| format!("c{i}"))
+        .chain(["long".to_string()])
+        .collect();
     let refs: Vec<&str> = order.iter().map(String::as_str).collect();
     let to = specula::check::balance(&refs, &durations, 3);
     for (k, got) in names.iter().enumerate() {
@@ -113,7 +124,11 @@ fn three_balanced_shards_merge_into_the_unsharded_result() {
     let slowest_shard = names.iter().find(|n| n.contains(&longest)).unwrap();
     let rest: f64 = durations.values().sum::<f64>() - durations[&longest];
     if durations[&longest] > rest / 2.0 {
-        assert_eq!(slowest_shard, &vec![longest.clone()], "{names:?} {durations:?}");
+        assert_eq!(
+            slowest_shard,
+            &vec![longest.clone()],
+            "{names:?} {durations:?}"
+        );
     }
 
     // Merged, the three are the unsharded run: the same cases, outcomes and hashes.
@@ -146,11 +161,27 @@ fn three_balanced_shards_merge_into_the_unsharded_result() {
 
     // Missing or bad variables: one line, exit 2, before any case runs.
     for (shard, env, what) in [
-        ("auto", vec![("CI_NODE_TOTAL", "3")], "CI_NODE_INDEX is not set"),
-        ("auto", vec![("CI_NODE_INDEX", "4"), ("CI_NODE_TOTAL", "3")], "CI_NODE_INDEX"),
-        ("auto", vec![("CI_NODE_INDEX", "one"), ("CI_NODE_TOTAL", "3")], "not a whole number"),
+        (
+            "auto",
+            vec![("CI_NODE_TOTAL", "3")],
+            "CI_NODE_INDEX is not set",
+        ),
+        (
+            "auto",
+            vec![("CI_NODE_INDEX", "4"), ("CI_NODE_TOTAL", "3")],
+            "CI_NODE_INDEX",
+        ),
+        (
+            "auto",
+            vec![("CI_NODE_INDEX", "one"), ("CI_NODE_TOTAL", "3")],
+            "not a whole number",
+        ),
         ("auto/3", vec![], "JOB_COMPLETION_INDEX is not set"),
-        ("auto/3", vec![("JOB_COMPLETION_INDEX", "3")], "expected 0 to 2"),
+        (
+            "auto/3",
+            vec![("JOB_COMPLETION_INDEX", "3")],
+            "expected 0 to 2",
+        ),
     ] {
         let r = dir.join("bad");
         let (code, out, err) = check(
@@ -176,5 +207,8 @@ fn three_balanced_shards_merge_into_the_unsharded_result() {
         &[],
     );
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("--balance") && err.contains("not a specula check result"), "{err}");
+    assert!(
+        err.contains("--balance") && err.contains("not a specula check result"),
+        "{err}"
+    );
 }

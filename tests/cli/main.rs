@@ -2,6 +2,8 @@
 mod check;
 mod check_driver;
 mod check_golden;
+mod check_outputs;
+mod check_shards;
 mod cli;
 mod cli_conventions;
 mod cli_options;

@@ -2,11 +2,12 @@
 //! a user hands specula: scene files (parser and validator), glTF files (loader, with its
 //! buffers and images), PNG, JPEG, OpenEXR (level 0 and stored mip levels) and Radiance HDR
 //! images, KTX 1.1 / KTX2 containers (with what a texture makes of them), `specula check`
-//! suite files (with each case's `set` on a scene) and `--set` values.
+//! suite files (with each case's `set` on a scene), `--set` values and the `results.json`
+//! of a check run that `check --merge` reads.
 //!
 //! Each target mutates the files of its corpus (`tests/fuzz/<target>/`: seeds, and every
 //! crash found, kept as a regression case) for `SPECULA_FUZZ_SECS` seconds (default 7, so
-//! the nine targets take about a minute; set more for a longer run) and checks each input
+//! the ten targets take about a minute; set more for a longer run) and checks each input
 //! ends in Ok or in an error of one line (at most 2000 characters) — never a panic, a hang
 //! (over `PER_INPUT` on a worker thread) or an allocation over `CAP` (refused by this test's
 //! global allocator, which aborts the run: the input is left in `target/fuzz-work/`).
@@ -383,6 +384,8 @@ enum Kind {
     Suite,
     /// `--set KEY=VALUE` lines, applied to `scenes/simple.toml`.
     Set,
+    /// A `specula check` run's `results.json`, merged (`check --merge`) into a report.
+    Merge,
 }
 
 impl Kind {
@@ -397,6 +400,7 @@ impl Kind {
             Kind::Ktx => "ktx",
             Kind::Suite => "suite",
             Kind::Set => "set",
+            Kind::Merge => "merge",
         }
     }
     fn ext(self) -> &'static str {
@@ -410,6 +414,7 @@ impl Kind {
             Kind::Ktx => "ktx",
             Kind::Suite => "toml",
             Kind::Set => "txt",
+            Kind::Merge => "json",
         }
     }
 }
@@ -468,6 +473,34 @@ fn exec(kind: Kind, input: &Path, bytes: &[u8]) -> Result<(), String> {
         Kind::Set => {
             let text = String::from_utf8_lossy(bytes);
             with_sets(&text.lines().map(str::to_owned).collect::<Vec<_>>())
+        }
+        Kind::Merge => {
+            // A shard's report directory (its results.json, an image its cases may name)
+            // merged into another: whatever the names say, nothing is read from outside
+            // the shard's images/ and nothing is written outside the merged report.
+            let work = input.parent().unwrap();
+            let shard = work.join("shard");
+            std::fs::create_dir_all(shard.join("images")).unwrap();
+            std::fs::write(shard.join("results.json"), bytes).unwrap();
+            let png = corpus_dir(Kind::Png).join("rgba-4x4.png");
+            if !shard.join("images/a-actual.png").exists() {
+                std::fs::copy(png, shard.join("images/a-actual.png")).unwrap();
+            }
+            let out = work.join("merged");
+            let r = specula::check::report::merge(&[shard], &out, None, None)
+                .map(|_| ())
+                .map_err(|e| format!("{e:#}"));
+            if let Ok(entries) = std::fs::read_dir(out.join("images")) {
+                for e in entries {
+                    let n = e.unwrap().file_name();
+                    let n = n.to_string_lossy();
+                    assert!(
+                        specula::image_io::is_plain_file_name(&n),
+                        "merge wrote {n:?}"
+                    );
+                }
+            }
+            r
         }
         Kind::Exr => {
             specula::image_io::load(input).map_err(|e| e.to_string())?;
@@ -616,8 +649,12 @@ fn fuzz(kind: Kind) {
         let (_, donor) = &corpus[rng.below(corpus.len())];
         let mut input = base.clone();
         for _ in 0..1 + rng.below(4) {
-            let text = matches!(kind, Kind::Scene | Kind::Gltf | Kind::Suite | Kind::Set);
-            if kind == Kind::Gltf && rng.chance(2) && mutate_json(&mut rng, &mut input) {
+            let text = matches!(
+                kind,
+                Kind::Scene | Kind::Gltf | Kind::Suite | Kind::Set | Kind::Merge
+            );
+            let json = matches!(kind, Kind::Gltf | Kind::Merge);
+            if json && rng.chance(2) && mutate_json(&mut rng, &mut input) {
                 continue;
             }
             if text && rng.chance(2) {
@@ -694,6 +731,11 @@ fn fuzz_suite() {
 #[test]
 fn fuzz_set() {
     fuzz(Kind::Set);
+}
+
+#[test]
+fn fuzz_merge() {
+    fuzz(Kind::Merge);
 }
 
 /// Writes the seed corpus (run once with `--ignored`; the files are committed).
