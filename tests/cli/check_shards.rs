@@ -49,9 +49,25 @@ fn three_balanced_shards_merge_into_the_unsharded_result() {
     assert_eq!(code, 1, "{out}{err}");
     let want = verdicts(&all);
     assert_eq!(want.len(), 7);
-    let recorded = all.join("results.json");
+    // The durations of "an earlier run", made up so the split is known by hand: "long"
+    // took 10 s, c0..c4 1 s each, and c5 is not in it (a case added since).
+    let mut earlier = results(&all);
+    let cases: Vec<serde_json::Value> = earlier["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["name"] != "c5")
+        .map(|c| {
+            let mut c = c.clone();
+            c["wall_s"] = serde_json::json!(if c["name"] == "long" { 10.0 } else { 1.0 });
+            c
+        })
+        .collect();
+    earlier["cases"] = serde_json::Value::Array(cases);
+    let recorded = dir.join("earlier.json");
+    write(&recorded, &earlier.to_string());
 
-    // GitLab: CI_NODE_INDEX 1..3 of CI_NODE_TOTAL 3, balanced by the run above.
+    // GitLab: CI_NODE_INDEX 1..3 of CI_NODE_TOTAL 3, balanced by that run.
     let mut shards = Vec::new();
     for k in 1..=3 {
         let r = dir.join(format!("shard{k}"));
@@ -70,66 +86,26 @@ fn three_balanced_shards_merge_into_the_unsharded_result() {
             ],
             &[("CI_NODE_INDEX", &idx), ("CI_NODE_TOTAL", "3")],
         );
-        assert!(code <= 1, "{out}{err}");
+        assert_eq!(code, 1, "{out}{err}");
         let shard = results(&r)["shard"].as_str().unwrap().to_string();
         assert_eq!(shard, format!("{k}/3 (auto), balanced"));
         shards.push(r);
     }
-    // Each case in exactly one shard, and the split is what --balance computes from the
-    // durations the first run recorded.
+    // By hand, longest first into the lightest shard (ties: the lower): long -> 1 (10 s);
+    // c0 -> 2, c1 -> 3, c2 -> 2, c3 -> 3, c4 -> 2; then c5, unknown, into the shard with the
+    // fewest cases: 1. By count the shards would be c0 c3 long | c1 c4 | c2 c5.
     let names: Vec<Vec<String>> = shards
         .iter()
         .map(|r| verdicts(r).into_keys().collect())
         .collect();
-    let mut every: Vec<&String> = names.iter().flatten().collect();
-    every.sort();
-    every.dedup();
-    assert_eq!(every.len(), 7, "{names:?}");
-    assert_eq!(names.iter().map(Vec::len).sum::<usize>(), 7, "{names:?}");
-    let durations: std::collections::HashMap<String, f64> = results(&all)["cases"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|c| {
-            (
-                c["name"].as_str().unwrap().to_string(),
-                c["wall_s"].as_f64().unwrap(),
-            )
-        })
-        .collect();
-    let order: Vec<String> = (0..6)
-        .map(|i| format!("c{i}"))
-        .chain(["long".to_string()])
-        .collect();
-    let refs: Vec<&str> = order.iter().map(String::as_str).collect();
-    let to = specula::check::balance(&refs, &durations, 3);
-    for (k, got) in names.iter().enumerate() {
-        let mut expect: Vec<String> = refs
-            .iter()
-            .zip(&to)
-            .filter(|(_, s)| **s == k)
-            .map(|(n, _)| n.to_string())
-            .collect();
-        expect.sort();
-        assert_eq!(got, &expect, "shard {}", k + 1);
-    }
-    // The longest case the first run recorded is alone in its shard: with 7 cases in 3
-    // shards it takes the first, and the others fill the two lighter ones.
-    let longest = durations
-        .iter()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .unwrap()
-        .0
-        .clone();
-    let slowest_shard = names.iter().find(|n| n.contains(&longest)).unwrap();
-    let rest: f64 = durations.values().sum::<f64>() - durations[&longest];
-    if durations[&longest] > rest / 2.0 {
-        assert_eq!(
-            slowest_shard,
-            &vec![longest.clone()],
-            "{names:?} {durations:?}"
-        );
-    }
+    assert_eq!(
+        names,
+        [
+            vec!["c5".to_string(), "long".into()],
+            vec!["c0".into(), "c2".into(), "c4".into()],
+            vec!["c1".into(), "c3".into()],
+        ]
+    );
 
     // Merged, the three are the unsharded run: the same cases, outcomes and hashes.
     let merged = dir.join("merged");
