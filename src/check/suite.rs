@@ -1195,7 +1195,7 @@ golden = "lp/b.png"
         let s = parse_ok(block);
         assert!(s.require.is_some());
         let c = &s.cases[0];
-        let lp = c.entries.iter().find(|e| e.pattern == "lavapipe*").unwrap();
+        let lp = c.entries.iter().find(|e| e.pattern == "llvmpipe*").unwrap();
         assert!(matches!(&lp.expect, Expect::Golden { paths, .. } if paths.len() == 2));
         let d = c.entries.iter().find(|e| e.pattern == "default").unwrap();
         assert!(matches!(&d.expect, Expect::Golden { ignore, .. } if ignore.len() == 1));
