@@ -105,6 +105,13 @@ pub struct CaseResult {
     /// Set when `--bless` rewrote the golden.
     #[serde(default)]
     pub blessed: bool,
+    /// What made the golden compared against (its PNG text chunks: device, driver,
+    /// software, revision, ...); empty for a golden written before goldens carried it.
+    #[serde(default)]
+    pub golden_provenance: Option<std::collections::BTreeMap<String, String>>,
+    /// `--bless` rendered the case a second time and the image differed: not blessed.
+    #[serde(default)]
+    pub nondeterministic: bool,
 }
 
 impl CaseResult {
@@ -130,6 +137,8 @@ impl CaseResult {
             bless_to: None,
             golden_missing: false,
             blessed: false,
+            golden_provenance: None,
+            nondeterministic: false,
         }
     }
 
@@ -169,6 +178,12 @@ pub struct CheckArgs {
     pub reruns: Option<u32>,
     /// `--set key=value` on every case, after the case's own.
     pub sets: Vec<String>,
+    /// `--any-driver`: run even where the suite's `require` is not met.
+    pub any_driver: bool,
+    /// `--bless-nondeterministic`: bless an image even when a second render differs.
+    pub bless_nondeterministic: bool,
+    /// `--balance results.json`: split the shards by that run's durations.
+    pub balance: Option<PathBuf>,
 }
 
 fn input(msg: impl Into<String>) -> anyhow::Error {
@@ -182,6 +197,112 @@ fn regex_arg(flag: &str, r: &str) -> Result<regex::Regex> {
             e.to_string().replace('\n', " ")
         ))
     })
+}
+
+/// The most shards a suite is split into.
+pub const MAX_SHARDS: usize = 100_000;
+
+/// `--shard`: `K/N`; `auto` (GitLab's `CI_NODE_INDEX`/`CI_NODE_TOTAL`, 1-based); `auto/N`
+/// (Kubernetes' `JOB_COMPLETION_INDEX`, 0-based, of N). The variables come from `cfg`.
+pub fn shard_from(s: &str, cfg: &crate::config::Config) -> Result<(usize, usize), String> {
+    let var = |name: &str, v: &Option<String>, what: &str| -> Result<usize, String> {
+        let v = v
+            .as_deref()
+            .ok_or_else(|| format!("--shard {s}: {name} is not set ({what})"))?;
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("--shard {s}: {name}={v:?} is not a whole number ({what})"))
+    };
+    if s == "auto" {
+        let gitlab = "GitLab sets it in a job with `parallel: N`";
+        let k = var("CI_NODE_INDEX", &cfg.ci_node_index, gitlab)?;
+        let n = var("CI_NODE_TOTAL", &cfg.ci_node_total, gitlab)?;
+        if n == 0 || n > MAX_SHARDS || k == 0 || k > n {
+            return Err(format!(
+                "--shard auto: CI_NODE_INDEX={k} of CI_NODE_TOTAL={n}: expected 1 <= CI_NODE_INDEX <= CI_NODE_TOTAL <= {MAX_SHARDS}"
+            ));
+        }
+        return Ok((k, n));
+    }
+    if let Some(n) = s.strip_prefix("auto/") {
+        let n: usize = n
+            .trim()
+            .parse()
+            .ok()
+            .filter(|&n| (1..=MAX_SHARDS).contains(&n))
+            .ok_or_else(|| format!("--shard {s}: expected auto/N with N from 1 to {MAX_SHARDS}"))?;
+        let i = var(
+            "JOB_COMPLETION_INDEX",
+            &cfg.job_completion_index,
+            "a Kubernetes Indexed Job sets it in each pod",
+        )?;
+        if i >= n {
+            return Err(format!(
+                "--shard {s}: JOB_COMPLETION_INDEX={i}: expected 0 to {} (0-based, of {n})",
+                n - 1
+            ));
+        }
+        return Ok((i + 1, n));
+    }
+    parse_shard(s)
+}
+
+/// Which shard (0-based) each of `names` goes to, of `n`: the cases `durations` knows
+/// (seconds from an earlier run), longest first, each into the shard with the least time so
+/// far (ties: the lower shard); then the others, in order, each into the shard with the
+/// fewest cases (ties: the lower shard). The same inputs give every shard the same split.
+pub fn balance(
+    names: &[&str],
+    durations: &std::collections::HashMap<String, f64>,
+    n: usize,
+) -> Vec<usize> {
+    let mut out = vec![0usize; names.len()];
+    let mut load = vec![0.0f64; n];
+    let mut count = vec![0usize; n];
+    let mut known: Vec<(usize, f64)> = names
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| durations.get(*c).map(|&d| (i, d)))
+        .collect();
+    known.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    let lightest = |v: &[f64]| {
+        (0..v.len())
+            .min_by(|&a, &b| v[a].total_cmp(&v[b]).then(a.cmp(&b)))
+            .expect("n >= 1")
+    };
+    let mut placed = vec![false; names.len()];
+    for (i, d) in known {
+        let s = lightest(&load);
+        out[i] = s;
+        load[s] += d;
+        count[s] += 1;
+        placed[i] = true;
+    }
+    for i in (0..names.len()).filter(|&i| !placed[i]) {
+        let s = (0..n)
+            .min_by(|&a, &b| count[a].cmp(&count[b]).then(a.cmp(&b)))
+            .expect("n >= 1");
+        out[i] = s;
+        count[s] += 1;
+    }
+    out
+}
+
+/// The case durations an earlier run recorded (its results.json), for `--balance`.
+fn recorded_durations(path: &Path) -> Result<std::collections::HashMap<String, f64>> {
+    let text = image_io::read_input_text(path, report::MAX_RESULTS_BYTES, "check result")
+        .map_err(|e| input(format!("--balance: cannot read {}: {e}", path.display())))?;
+    let r: RunRecord = serde_json::from_str(&text).map_err(|e| {
+        input(format!(
+            "--balance: {}: not a specula check result: {e}",
+            path.display()
+        ))
+    })?;
+    Ok(r.cases
+        .into_iter()
+        .filter(|c| c.wall_s.is_finite() && c.wall_s >= 0.0)
+        .map(|c| (c.name, c.wall_s))
+        .collect())
 }
 
 /// `K/N`, 1 <= K <= N.
@@ -248,9 +369,14 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
     let shard = a
         .shard
         .as_deref()
-        .map(parse_shard)
+        .map(|s| shard_from(s, crate::config::Config::get()))
         .transpose()
         .map_err(input)?;
+    let durations = match (&a.balance, shard) {
+        (Some(_), None) => return Err(input("--balance: give --shard with it")),
+        (Some(p), Some(_)) => Some(recorded_durations(p)?),
+        (None, _) => None,
+    };
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -270,13 +396,13 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
     inputs.extend(suite.cases.iter().map(|c| c.scene.clone()));
     refuse_overwrite("--junit", a.junit.as_deref(), &inputs)?;
     refuse_overwrite("--csv", a.csv.as_deref(), &inputs)?;
+    check_output_file("--junit", a.junit.as_deref())?;
+    check_output_file("--csv", a.csv.as_deref())?;
     let report_dir = a
         .report
         .clone()
         .unwrap_or_else(|| PathBuf::from("check-report"));
-    let images = report_dir.join("images");
-    std::fs::create_dir_all(&images)
-        .with_context(|| format!("cannot create {}", images.display()))?;
+    let images = prepare_report_dir(&report_dir)?;
 
     // The device's name, from a device of our own that is closed before any case runs.
     let (device, driver) = {
@@ -286,17 +412,46 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
         })?;
         (gpu.name.clone(), gpu.driver.clone())
     };
+    if let Some(why) = suite
+        .require
+        .as_ref()
+        .and_then(|r| r.unmet(&device, &driver))
+    {
+        if !a.any_driver {
+            return Err(input(format!(
+                "{}: suite.require: {why} (device {device}); run on the driver the suite requires, or pass --any-driver",
+                suite.path.display()
+            )));
+        }
+        eprintln!("check: --any-driver: {why}; the goldens were not made on this driver");
+    }
     let known = suite::known_failures(&suite, &device, &driver)?;
     check_shared_goldens(&suite, &device, &driver)?;
 
-    let selected: Vec<&Case> = suite
+    let filtered: Vec<&Case> = suite
         .cases
         .iter()
         .filter(|c| filter.as_ref().is_none_or(|f| f.is_match(&c.name)))
-        .enumerate()
-        .filter(|(i, _)| shard.is_none_or(|(k, n)| i % n == k - 1))
-        .map(|(_, c)| c)
         .collect();
+    let selected: Vec<&Case> = match (shard, &durations) {
+        (None, _) => filtered,
+        (Some((k, n)), None) => filtered
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| i % n == k - 1)
+            .map(|(_, c)| c)
+            .collect(),
+        (Some((k, n)), Some(d)) => {
+            let names: Vec<&str> = filtered.iter().map(|c| c.name.as_str()).collect();
+            let to = balance(&names, d, n);
+            filtered
+                .into_iter()
+                .zip(to)
+                .filter(|(_, s)| *s == k - 1)
+                .map(|(c, _)| c)
+                .collect()
+        }
+    };
 
     let started = Instant::now();
     let runner = Runner {
@@ -318,11 +473,18 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
             && (c.golden_missing || c.outcome == Outcome::Fail)
     };
     if let Some(re) = &bless {
-        bless_cases(&mut cases, re.as_ref(), &images, &blessable)?;
+        bless_cases(
+            &runner,
+            &selected,
+            &mut cases,
+            re.as_ref(),
+            &blessable,
+            a.bless_nondeterministic,
+        )?;
     }
     let to_bless: Vec<&str> = cases
         .iter()
-        .filter(|c| blessable(c) && !c.blessed)
+        .filter(|c| blessable(c) && !c.blessed && !c.nondeterministic)
         .map(|c| c.name.as_str())
         .collect();
     let bless_command = (!to_bless.is_empty()).then(|| {
@@ -346,13 +508,81 @@ pub fn run(a: &CheckArgs) -> Result<u8> {
         device,
         driver,
         jobs,
-        shard: a.shard.clone(),
+        shard: match (&a.shard, shard) {
+            (Some(s), Some((k, n))) if s.starts_with("auto") => Some(format!("{k}/{n} ({s})")),
+            (s, _) => s.clone(),
+        }
+        .map(|s| {
+            if durations.is_some() {
+                format!("{s}, balanced")
+            } else {
+                s
+            }
+        }),
         wall_s: started.elapsed().as_secs_f64(),
         cases,
         bless_command,
     };
     report::write_all(&record, &report_dir, a.junit.as_deref(), a.csv.as_deref())?;
     Ok(report::summarise(&record, &report_dir))
+}
+
+/// An output file (`--junit`, `--csv`) that can be written: not a directory, in a
+/// directory that exists and takes a new file (tried with an empty one, removed at once).
+/// Checked before any case runs, so a run does not end, after every case, unable to write.
+pub(crate) fn check_output_file(flag: &str, out: Option<&Path>) -> Result<()> {
+    let Some(out) = out else { return Ok(()) };
+    if out.is_dir() {
+        return Err(input(format!("{flag} {}: is a directory", out.display())));
+    }
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    probe_dir(flag, out, dir)
+}
+
+/// The report directory (`--report`): created (with `images/`) and writable, before any
+/// case runs.
+pub(crate) fn prepare_report_dir(dir: &Path) -> Result<PathBuf> {
+    let images = dir.join("images");
+    if let Err(e) = std::fs::create_dir_all(&images) {
+        return Err(input(format!(
+            "--report {}: cannot create {}: {e}",
+            dir.display(),
+            images.display()
+        )));
+    }
+    probe_dir("--report", dir, dir)?;
+    probe_dir("--report", dir, &images)?;
+    Ok(images)
+}
+
+fn probe_dir(flag: &str, out: &Path, dir: &Path) -> Result<()> {
+    if !dir.is_dir() {
+        return Err(input(format!(
+            "{flag} {}: the directory {} does not exist",
+            out.display(),
+            dir.display()
+        )));
+    }
+    let probe = dir.join(format!(".specula-probe-{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
+        Err(e) => Err(input(format!(
+            "{flag} {}: cannot write in {}: {e}",
+            out.display(),
+            dir.display()
+        ))),
+    }
 }
 
 /// A report written to `out` (`--junit`, `--csv`) must not replace an input of the run
@@ -382,13 +612,13 @@ pub(crate) fn refuse_overwrite(flag: &str, out: Option<&Path>, inputs: &[PathBuf
 /// against, or this device's own copy of a default golden. None for hashes and skips.
 fn bless_target(suite: &Suite, case: &Case, device: &str, driver: &str) -> Option<PathBuf> {
     let (entry, expect) = suite::resolve(suite, case, device, driver)?;
-    let Expect::Golden { path, .. } = &expect else {
+    let Expect::Golden { paths, .. } = &expect else {
         return None;
     };
     let own = (entry == "default")
         .then(|| suite::device_golden(suite, &expect, device, driver))
         .flatten();
-    Some(own.unwrap_or_else(|| path.clone()))
+    own.or_else(|| paths.first().cloned())
 }
 
 /// Two cases that would write the same golden on this device are a suite error (the
@@ -465,28 +695,84 @@ fn mark_known(cases: &mut [CaseResult], known: &[String]) {
     }
 }
 
-/// Write each blessable case's actual image over its golden (those `re` matches, or all).
+/// Write each blessable case's actual image over its golden (those `re` matches, or all),
+/// after rendering the case a second time: an image that differs from itself is not
+/// blessed (a reference made of noise would defend a bug) unless `nondeterministic_ok`.
 fn bless_cases(
+    runner: &Runner,
+    selected: &[&Case],
     cases: &mut [CaseResult],
     re: Option<&regex::Regex>,
-    images: &Path,
     blessable: &dyn Fn(&CaseResult) -> bool,
+    nondeterministic_ok: bool,
 ) -> Result<()> {
+    let second_dir = runner.images.join(".bless-second");
     for c in cases.iter_mut() {
-        if blessable(c) && re.is_none_or(|r| r.is_match(&c.name)) {
-            let to = PathBuf::from(c.bless_to.as_ref().unwrap());
-            if let Some(dir) = to.parent() {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("cannot create {}", dir.display()))?;
-            }
-            let from = images.join(c.actual.as_ref().unwrap());
-            let bytes = image_io::read_input(&from, report::MAX_REPORT_IMAGE_BYTES, "report image")
-                .with_context(|| format!("cannot read {}", from.display()))?;
-            image_io::write_bytes_atomic(&to, &bytes)?;
-            c.blessed = true;
-            c.message = format!("blessed {}: {}", to.display(), c.message);
-            eprintln!("check: blessed {}", to.display());
+        if !(blessable(c) && re.is_none_or(|r| r.is_match(&c.name))) {
+            continue;
         }
+        let from = runner.images.join(c.actual.as_ref().unwrap());
+        // The noise floor: the same case again, in a directory of its own.
+        let case = selected.iter().find(|k| k.name == c.name).expect("ran");
+        std::fs::create_dir_all(&second_dir)
+            .with_context(|| format!("cannot create {}", second_dir.display()))?;
+        let again = runner.child_in(case, c.attempts + 1, &second_dir);
+        let differs = match again.actual.as_ref() {
+            Some(name) if again.outcome != Outcome::Crash => {
+                let first = image_io::load_linear(&from)?;
+                let second = image_io::load_linear(&second_dir.join(name))?;
+                if (first.width, first.height) != (second.width, second.height) {
+                    Some(format!(
+                        "{}x{} then {}x{}",
+                        first.width, first.height, second.width, second.height
+                    ))
+                } else {
+                    let n = first
+                        .pixels
+                        .iter()
+                        .zip(&second.pixels)
+                        .filter(|(a, b)| a != b)
+                        .count();
+                    (n > 0).then(|| format!("{n} of {} pixels differ", first.pixels.len()))
+                }
+            }
+            _ => Some(format!(
+                "the second render did not finish: {}",
+                again.message
+            )),
+        };
+        let _ = std::fs::remove_dir_all(&second_dir);
+        if let Some(how) = &differs {
+            if !nondeterministic_ok {
+                c.nondeterministic = true;
+                c.message = format!(
+                    "not blessed: its image differs from itself on a second render ({how}); --bless-nondeterministic blesses it anyway; {}",
+                    c.message
+                );
+                eprintln!(
+                    "check: not blessed {}: its image differs from itself on a second render ({how}); --bless-nondeterministic blesses it anyway",
+                    c.name
+                );
+                continue;
+            }
+            eprintln!(
+                "check: {}: its image differs from itself on a second render ({how}); blessed anyway (--bless-nondeterministic)",
+                c.name
+            );
+        }
+        let to = PathBuf::from(c.bless_to.as_ref().unwrap());
+        if let Some(dir) = to.parent() {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+        }
+        let bytes = image_io::read_input(&from, report::MAX_REPORT_IMAGE_BYTES, "report image")
+            .with_context(|| format!("cannot read {}", from.display()))?;
+        image_io::write_bytes_atomic(&to, &bytes)?;
+        c.blessed = true;
+        c.nondeterministic = differs.is_some();
+        c.golden_provenance = Some(crate::provenance::read(&to));
+        c.message = format!("blessed {}: {}", to.display(), c.message);
+        eprintln!("check: blessed {}", to.display());
     }
     Ok(())
 }
@@ -557,6 +843,11 @@ impl Runner<'_> {
 
     /// One child process for the case.
     fn child(&self, case: &Case, attempt: u32) -> CaseResult {
+        self.child_in(case, attempt, self.images)
+    }
+
+    /// One child process for the case, writing its images into `out`.
+    fn child_in(&self, case: &Case, attempt: u32, out: &Path) -> CaseResult {
         let exe = match std::env::current_exe() {
             Ok(e) => e,
             Err(e) => return CaseResult::new(&case.name, Outcome::Crash, format!("{e}")),
@@ -567,7 +858,7 @@ impl Runner<'_> {
             .arg("--case")
             .arg(&case.name)
             .arg("--out")
-            .arg(self.images)
+            .arg(out)
             .arg("--attempt")
             .arg(attempt.to_string())
             .stdin(Stdio::null())
@@ -727,7 +1018,9 @@ fn image_name(case: &str, what: &str) -> String {
 /// Test hooks (`SPECULA_CHECK_INJECT=CASE:MODE`, debug builds only: `config::TestHooks`) so
 /// the tests can reach the crash, flake and validation paths on a correct renderer: `panic`,
 /// `exit` (status 1 after a `specula:` line), `panic-once` (panics on the first attempt
-/// only), `validation` (adds one message), `hang` (sleeps an hour: the suite's timeout).
+/// only), `validation` (adds one message), `hang` (sleeps an hour: the suite's timeout),
+/// `nondeterministic` (the first pixel's red changes with the attempt: an image that differs
+/// from itself, for `--bless`'s second render).
 fn injected(case: &str) -> Option<String> {
     let v = crate::config::Config::get().hooks.check_inject.as_deref()?;
     v.split(',').find_map(|item| {
@@ -794,6 +1087,7 @@ pub fn case_child(
         Ok(s) => s,
         Err(e) => return input_error(&mut r, e),
     };
+    let t0 = Instant::now();
     let (img, bits, gpu_ms) = {
         let renderer = match crate::render::Renderer::new(&gpu, &scene) {
             Ok(x) => x,
@@ -807,10 +1101,27 @@ pub fn case_child(
         )
     };
     r.gpu_ms = Some(gpu_ms);
-    let bytes = bits.unwrap_or_else(|| img.to_srgb8());
+    let mut bytes = bits.unwrap_or_else(|| img.to_srgb8());
+    if inject.as_deref() == Some("nondeterministic") {
+        // A different first pixel on every attempt: an image that differs from itself.
+        if let Some(p) = bytes.pixels.first_mut() {
+            p[0] = p[0].wrapping_add(attempt as u8);
+        }
+    }
+    // What made the image, as `render` writes it, and the revision: a blessed golden
+    // is this file and keeps it.
+    let mut prov = crate::provenance::Provenance::of(
+        &gpu,
+        &scene,
+        Some(&case.scene),
+        &case.set,
+        t0.elapsed().as_secs_f64(),
+    );
+    prov.text
+        .insert("revision".into(), crate::bench::revision());
     let actual_name = image_name(case_name, "actual");
     let actual_path = out.join(&actual_name);
-    image_io::save_png8(&actual_path, &bytes)?;
+    image_io::save_png8_with(&actual_path, &bytes, Some(&prov))?;
     r.actual = Some(actual_name);
     let mut problems: Vec<String> = Vec::new();
     match &expect {
@@ -823,33 +1134,125 @@ pub fn case_child(
             r.hash = Some(got);
             r.expected_hash = Some(want.clone());
         }
-        Expect::Golden { path, limits } => {
+        Expect::Golden {
+            paths,
+            limits,
+            ignore,
+        } => {
             r.limits = Some(*limits);
-            r.golden_path = Some(path.to_string_lossy().into_owned());
             let own = (r.entry == "default")
                 .then(|| suite::device_golden(&suite, &expect, &gpu.name, &gpu.driver))
                 .flatten();
-            r.bless_to = Some(own.as_ref().unwrap_or(path).to_string_lossy().into_owned());
+            // --bless writes the device's own copy, else the first golden of the list (the
+            // one no two cases share; the others are accepted alternatives, read only).
+            let missing: Vec<&PathBuf> = paths.iter().filter(|p| !p.exists()).collect();
+            let to = own.as_ref().unwrap_or(&paths[0]);
+            r.bless_to = Some(to.to_string_lossy().into_owned());
             r.hash = Some(hash_rgba8(&bytes));
-            if !path.exists() {
-                r.golden_missing = true;
-                problems.push(format!("missing golden {}", path.display()));
-            } else {
+            let outside = ignore
+                .iter()
+                .find(|c| {
+                    u64::from(c.x) + u64::from(c.width) > u64::from(bytes.width)
+                        || u64::from(c.y) + u64::from(c.height) > u64::from(bytes.height)
+                })
+                .copied();
+            if let Some(c) = outside {
+                r.bless_to = None;
+                r.outcome = Outcome::Error;
+                r.message = format!(
+                    "{}: case {case_name}: ignore {{ x = {}, y = {}, w = {}, h = {} }} is outside the {}x{} image",
+                    suite.path.display(),
+                    c.x,
+                    c.y,
+                    c.width,
+                    c.height,
+                    bytes.width,
+                    bytes.height
+                );
+                println!("{RESULT_PREFIX}{}", serde_json::to_string(&r)?);
+                return Ok(0);
+            }
+            // What the PNG holds, as the goldens do.
+            let actual = image_io::load_linear(&actual_path)?;
+            // Each existing golden in turn: the first within the limits passes; else the
+            // closest (lowest mean FLIP) is the one reported.
+            struct Tried {
+                path: PathBuf,
+                figures: Option<Figures>,
+                heat: Option<image_io::Rgba32f>,
+                problems: Vec<String>,
+            }
+            let mut best: Option<Tried> = None;
+            for path in paths.iter().filter(|p| p.exists()) {
                 let golden = image_io::load_linear(path)?;
-                let golden_name = image_name(case_name, "golden");
-                std::fs::copy(path, out.join(&golden_name))
-                    .with_context(|| format!("cannot copy {}", path.display()))?;
-                r.golden = Some(golden_name);
-                // What the PNG holds, as the golden does.
-                let actual = image_io::load_linear(&actual_path)?;
-                match metrics::measure(&golden, &actual, limits) {
-                    Err(e) => problems.push(format!("{e} (golden {})", path.display())),
-                    Ok((figures, heat)) => {
+                let t = match metrics::measure_ignoring(&golden, &actual, limits, ignore) {
+                    Err(e) => Tried {
+                        path: path.clone(),
+                        figures: None,
+                        heat: None,
+                        problems: vec![format!("{e} (golden {})", path.display())],
+                    },
+                    Ok((figures, heat)) => Tried {
+                        path: path.clone(),
+                        problems: limits.violations(&figures),
+                        figures: Some(figures),
+                        heat: Some(heat),
+                    },
+                };
+                let pass = t.problems.is_empty();
+                let better = best.as_ref().is_none_or(|b| {
+                    let m = |t: &Tried| t.figures.map_or(f64::INFINITY, |f| f.mean_flip);
+                    m(&t) < m(b)
+                });
+                if pass || better {
+                    best = Some(t);
+                }
+                if pass {
+                    break;
+                }
+            }
+            match best {
+                None => {
+                    r.golden_missing = true;
+                    r.golden_path = Some(paths[0].to_string_lossy().into_owned());
+                    for p in &missing {
+                        problems.push(format!("missing golden {}", p.display()));
+                    }
+                }
+                Some(t) => {
+                    let golden_name = image_name(case_name, "golden");
+                    std::fs::copy(&t.path, out.join(&golden_name))
+                        .with_context(|| format!("cannot copy {}", t.path.display()))?;
+                    r.golden = Some(golden_name);
+                    r.golden_path = Some(t.path.to_string_lossy().into_owned());
+                    r.golden_provenance = Some(crate::provenance::read(&t.path));
+                    if let Some(heat) = &t.heat {
                         let heat_name = image_name(case_name, "flip");
-                        image_io::save_png_srgb(&out.join(&heat_name), &heat)?;
+                        image_io::save_png_srgb(&out.join(&heat_name), heat)?;
                         r.heat = Some(heat_name);
-                        problems.extend(limits.violations(&figures));
-                        r.figures = Some(figures);
+                    }
+                    r.figures = t.figures;
+                    if !t.problems.is_empty() {
+                        problems.extend(t.problems);
+                        if paths.len() > 1 {
+                            problems.push(format!(
+                                "none of the {} goldens matches (the closest is {}{})",
+                                paths.len(),
+                                t.path.display(),
+                                if missing.is_empty() {
+                                    String::new()
+                                } else {
+                                    format!(
+                                        "; missing {}",
+                                        missing
+                                            .iter()
+                                            .map(|p| p.display().to_string())
+                                            .collect::<Vec<_>>()
+                                            .join(", ")
+                                    )
+                                }
+                            ));
+                        }
                     }
                 }
             }
@@ -942,6 +1345,121 @@ mod tests {
     use super::*;
 
     #[test]
+    fn shards_from_the_ci_variables() {
+        use crate::config::Config;
+        let cfg = |i: Option<&str>, t: Option<&str>, j: Option<&str>| Config {
+            ci_node_index: i.map(String::from),
+            ci_node_total: t.map(String::from),
+            job_completion_index: j.map(String::from),
+            ..Config::default()
+        };
+        assert_eq!(
+            shard_from("auto", &cfg(Some("2"), Some("3"), None)),
+            Ok((2, 3))
+        );
+        assert_eq!(
+            shard_from("auto/4", &cfg(None, None, Some("0"))),
+            Ok((1, 4))
+        );
+        assert_eq!(
+            shard_from("auto/4", &cfg(None, None, Some("3"))),
+            Ok((4, 4))
+        );
+        assert_eq!(shard_from("2/5", &cfg(None, None, None)), Ok((2, 5)));
+        for (s, c, want) in [
+            (
+                "auto",
+                cfg(None, Some("3"), None),
+                "CI_NODE_INDEX is not set",
+            ),
+            (
+                "auto",
+                cfg(Some("1"), None, None),
+                "CI_NODE_TOTAL is not set",
+            ),
+            (
+                "auto",
+                cfg(Some("0"), Some("3"), None),
+                "expected 1 <= CI_NODE_INDEX",
+            ),
+            (
+                "auto",
+                cfg(Some("4"), Some("3"), None),
+                "expected 1 <= CI_NODE_INDEX",
+            ),
+            (
+                "auto",
+                cfg(Some("x"), Some("3"), None),
+                "CI_NODE_INDEX=\"x\" is not a whole number",
+            ),
+            (
+                "auto/3",
+                cfg(None, None, None),
+                "JOB_COMPLETION_INDEX is not set",
+            ),
+            ("auto/3", cfg(None, None, Some("3")), "expected 0 to 2"),
+            ("auto/3", cfg(None, None, Some("-1")), "not a whole number"),
+            ("auto/0", cfg(None, None, Some("0")), "expected auto/N"),
+            ("auto/x", cfg(None, None, Some("0")), "expected auto/N"),
+        ] {
+            let e = shard_from(s, &c).unwrap_err();
+            assert!(e.contains(want), "{s}: {e}");
+            assert!(!e.contains('\n'));
+        }
+    }
+
+    #[test]
+    fn balancing_puts_the_longest_first_into_the_lightest_shard() {
+        let d: std::collections::HashMap<String, f64> = [
+            ("a", 5.0),
+            ("b", 4.0),
+            ("c", 3.0),
+            ("d", 3.0),
+            ("e", 2.0),
+            ("f", 1.0),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        // By hand: a->0 (5), b->1 (4), c->1 (7), d->0 (8), e->1 (9), f->0 (9).
+        assert_eq!(
+            balance(&["a", "b", "c", "d", "e", "f"], &d, 2),
+            [0, 1, 1, 0, 1, 0]
+        );
+        // One long case among short ones: by count (every other case) one shard has it and
+        // two more, 12 s against 3 s; by duration it is alone, 10 s against 5 s.
+        let d: std::collections::HashMap<String, f64> = [
+            ("h", 10.0),
+            ("s1", 1.0),
+            ("s2", 1.0),
+            ("s3", 1.0),
+            ("s4", 1.0),
+            ("s5", 1.0),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        let names = ["h", "s1", "s2", "s3", "s4", "s5"];
+        let to = balance(&names, &d, 2);
+        let load = |s: usize| -> f64 {
+            names
+                .iter()
+                .zip(&to)
+                .filter(|(_, &t)| t == s)
+                .map(|(n, _)| d[*n])
+                .sum()
+        };
+        assert_eq!((load(0), load(1)), (10.0, 5.0));
+        // Cases the earlier run did not have go by count, after the known ones.
+        let to = balance(&["h", "new1", "s1", "new2", "new3"], &d, 2);
+        // h->0, s1->1; then counts 1,1: new1->0, new2->1, new3->0.
+        assert_eq!(to, [0, 0, 1, 1, 0]);
+        // Every case lands in exactly one of n shards, n larger than the cases too.
+        let to = balance(&names, &d, 9);
+        assert!(to.iter().all(|&s| s < 9));
+    }
+
+    #[test]
     fn shards_parse() {
         assert_eq!(parse_shard("1/1"), Ok((1, 1)));
         assert_eq!(parse_shard("3/4"), Ok((3, 4)));
@@ -984,6 +1502,57 @@ mod tests {
         let scene = "warn something\nspecula: /s/a.toml:1:8: expected `]`\n";
         assert_eq!(error_line(scene).unwrap(), "/s/a.toml:1:8: expected `]`");
         assert_eq!(error_line("").as_deref(), None);
+    }
+
+    #[test]
+    fn ignored_pixels_count_for_nothing() {
+        use image_io::Rgba32f;
+        // b differs from a in one 2x2 block at (4, 4), by 0.5 in linear red.
+        let a = Rgba32f::filled(16, 8, [0.25, 0.25, 0.25, 1.0]);
+        let mut b = a.clone();
+        for (x, y) in [(4, 4), (5, 4), (4, 5), (5, 5)] {
+            b.pixels[y * 16 + x][0] = 0.75;
+        }
+        let limits = Limits::default();
+        let (all, _) = metrics::measure(&a, &b, &limits).unwrap();
+        assert_eq!(all.pixels, 128);
+        assert!(all.rmse > 0.0 && all.mean_flip > 0.0);
+        // The same call with no region is the same figures, bit for bit.
+        let (none, _) = metrics::measure_ignoring(&a, &b, &limits, &[]).unwrap();
+        assert_eq!(none, all);
+        // The block ignored: RMSE over the other 124 pixels is 0.
+        let block = Crop {
+            x: 4,
+            y: 4,
+            width: 2,
+            height: 2,
+        };
+        let (f, heat) = metrics::measure_ignoring(&a, &b, &limits, &[block]).unwrap();
+        assert_eq!(f.pixels, 124);
+        assert_eq!(f.rmse, 0.0);
+        assert_eq!(heat.pixels[4 * 16 + 4], [0.2, 0.2, 0.2, 1.0]);
+        // Another region ignored: the RMSE is the block's squared error over the kept
+        // pixels, in display (sRGB-encoded) values.
+        let corner = Crop {
+            x: 0,
+            y: 0,
+            width: 4,
+            height: 2,
+        };
+        let (f, _) = metrics::measure_ignoring(&a, &b, &limits, &[corner]).unwrap();
+        assert_eq!(f.pixels, 120);
+        let d = f64::from(image_io::srgb_encode(0.75)) - f64::from(image_io::srgb_encode(0.25));
+        let want = (4.0 * d * d / (3.0 * 120.0)).sqrt();
+        assert!((f.rmse - want).abs() < 1e-6, "{} vs {want}", f.rmse);
+        // Everything ignored: zeros, not NaN.
+        let whole = Crop {
+            x: 0,
+            y: 0,
+            width: 16,
+            height: 8,
+        };
+        let (f, _) = metrics::measure_ignoring(&a, &b, &limits, &[whole]).unwrap();
+        assert_eq!((f.pixels, f.rmse, f.mean_flip), (0, 0.0, 0.0));
     }
 
     #[test]

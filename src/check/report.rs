@@ -374,6 +374,24 @@ fn figures_table(c: &CaseResult) -> String {
     t
 }
 
+/// What made the golden: device, driver, software and revision from its text chunks, each
+/// "unknown" where the golden does not say (one blessed before goldens carried it).
+pub fn provenance_line(p: &std::collections::BTreeMap<String, String>) -> String {
+    let get = |k: &str| {
+        p.get(k)
+            .filter(|v| !v.is_empty())
+            .map_or("unknown".to_string(), |v| xml_escape(v))
+    };
+    format!(
+        "<p class=\"meta provenance\" data-known=\"{}\">golden made by: device <b>{}</b>, driver {}, software {}, revision {}</p>",
+        !p.is_empty(),
+        get("device"),
+        get("driver"),
+        get("software"),
+        get("revision"),
+    )
+}
+
 pub fn html(r: &RunRecord, images: &Path) -> String {
     let mut h = String::new();
     let title = format!("specula check: {}", r.suite);
@@ -453,6 +471,9 @@ pub fn html(r: &RunRecord, images: &Path) -> String {
             );
         }
         h += &figures_table(c);
+        if let Some(p) = &c.golden_provenance {
+            h += &provenance_line(p);
+        }
         let actual = data_uri(images, &c.actual);
         let golden = data_uri(images, &c.golden);
         let heat = data_uri(images, &c.heat);
@@ -523,13 +544,15 @@ pub fn merge(dirs: &[PathBuf], out: &Path, junit: Option<&Path>, csv: Option<&Pa
     let inputs: Vec<PathBuf> = dirs.iter().map(|d| d.join("results.json")).collect();
     super::refuse_overwrite("--junit", junit, &inputs)?;
     super::refuse_overwrite("--csv", csv, &inputs)?;
-    let out_images = out.join("images");
-    std::fs::create_dir_all(&out_images)
-        .with_context(|| format!("cannot create {}", out_images.display()))?;
+    super::check_output_file("--junit", junit)?;
+    super::check_output_file("--csv", csv)?;
+    let out_images = super::prepare_report_dir(out)?;
     let mut cases: Vec<CaseResult> = Vec::new();
+    // Names seen: one lookup a case (a scan of `cases` made a large merge quadratic).
+    let mut seen: std::collections::HashSet<String> = std::collections::HashSet::new();
     for (d, r) in dirs.iter().zip(&runs) {
         for c in &r.cases {
-            if cases.iter().any(|k| k.name == c.name) {
+            if !seen.insert(c.name.clone()) {
                 return Err(crate::InputError(format!(
                     "--merge: case {:?} is in more than one of the directories (the same shard twice?)",
                     c.name

@@ -1,5 +1,9 @@
 //! Integration tests: cli (one binary, one module per feature, so the library links once).
 mod check;
+mod check_driver;
+mod check_golden;
+mod check_outputs;
+mod check_shards;
 mod cli;
 mod cli_conventions;
 mod cli_options;
