@@ -62,6 +62,8 @@ pub mod panic_guard;
 pub mod passes;
 // Sample patterns: `samples` is for the accumulation tests.
 #[doc(hidden)]
+pub mod provenance;
+#[doc(hidden)]
 pub mod sampling;
 #[doc(hidden)]
 pub mod texels;
@@ -74,7 +76,6 @@ pub(crate) mod camera;
 pub(crate) mod gpu_scene;
 pub(crate) mod mirror;
 pub(crate) mod naga_spirv;
-pub(crate) mod provenance;
 pub(crate) mod range;
 pub(crate) mod shader_compile;
 pub(crate) mod shading;
