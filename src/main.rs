@@ -206,6 +206,13 @@ struct BenchCmd {
     /// Exit 1 when a pass regressed against --baseline or --versus.
     #[arg(long)]
     fail_on_regression: bool,
+    /// Refuse (exit 2) a --baseline measured on another machine or driver, instead of warning.
+    #[arg(long, requires = "baseline")]
+    strict: bool,
+    /// Append this run to the history in DIR (under its revision), print each pass's trend
+    /// and flag a lasting change (a change-point test over the runs).
+    #[arg(long, value_name = "DIR")]
+    history: Option<PathBuf>,
     /// Also write the results as JSON (`-`: to standard output, instead of the text).
     #[arg(long, value_name = "FILE|-")]
     json: Option<PathBuf>,
@@ -267,6 +274,7 @@ struct BenchCmd {
 impl BenchCmd {
     /// The study the flags ask for, or the frame bench.
     fn run(self) -> anyhow::Result<u8> {
+        bench::machine::mark_start();
         for (flag, path) in [
             ("--json", &self.json),
             ("--csv", &self.csv),
@@ -287,6 +295,8 @@ impl BenchCmd {
             versus: self.versus,
             threshold: self.threshold,
             fail_on_regression: self.fail_on_regression,
+            strict: self.strict,
+            history: self.history,
             json: self.json,
             quiet: self.quiet,
             size: self.width.zip(self.height),

@@ -6,6 +6,8 @@ pub mod accum_overhead;
 pub mod compare;
 pub mod convergence;
 pub mod filters;
+pub mod history;
+pub mod machine;
 pub mod mirror_sizes;
 pub mod output;
 pub mod plot;
@@ -52,6 +54,10 @@ pub struct BenchArgs {
     pub threshold: f64,
     /// Exit 1 when something regressed.
     pub fail_on_regression: bool,
+    /// Refuse a baseline from another machine or driver (exit 2) instead of warning.
+    pub strict: bool,
+    /// Append the run to this history directory and print the trend (`history`).
+    pub history: Option<PathBuf>,
     /// Where the JSON goes: a file, or `-` for standard output (then no text goes there).
     pub json: Option<PathBuf>,
     /// No text for people on standard output (warnings and errors still go to stderr).
@@ -105,15 +111,22 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
     }
     check_frame_args(a)?;
     let baseline = a.baseline.as_deref().map(load_baseline).transpose()?;
+    if let Some((name, base)) = &baseline {
+        check_machine(a, name, base, &gpu)?;
+    }
     // Preparation: scene to ready-to-run (assets loaded, plan compiled, passes built).
     let t0 = Instant::now();
-    let r = Renderer::new(&gpu, &scene)?;
+    let mut r = Renderer::new(&gpu, &scene)?;
     let prepare_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let versus = match &a.versus {
-        Some(p) => Some(Renderer::new(&gpu, &a.load_scene(Some(p))?)?),
-        None => None,
+    let (first, frames, other_frames) = match &a.versus {
+        Some(p) => {
+            let other = a.load_scene(Some(p))?;
+            let (r2, m) = measure_versus(&gpu, r, &scene, &other, a)?;
+            r = r2;
+            m
+        }
+        None => measure(&r, None, a)?,
     };
-    let (first, frames, other_frames) = measure(&r, versus.as_ref(), a)?;
     let compile_us = time_us(200, || {
         let _ = graph::compile(&r.layout.desc);
     });
@@ -131,8 +144,8 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         scene.output.height,
         frames.len(),
         a.warmup,
-        if versus.is_some() {
-            ", interleaved with --versus"
+        if a.versus.is_some() {
+            ", interleaved with --versus (two rounds, ABBA)"
         } else {
             ""
         },
@@ -182,6 +195,9 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
         &hash,
     );
     let body = serde_json::json!({
+        "timestamp": std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64()),
         "timestamp_period_ns": gpu.timestamp_period(),
         "width": scene.output.width, "height": scene.output.height,
         "frames": frames.len(), "warmup": a.warmup,
@@ -196,7 +212,16 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
             "against": c.against, "name": c.name, "threshold_pct": a.threshold, "rows": c.rows,
         })).collect::<Vec<_>>(),
     });
-    let text = BenchArgs::json_text(a.json_header(&gpu, "frame", &scene.path), body)?;
+    let mut doc = BenchArgs::json_value(a.json_header(&gpu, "frame", &scene.path), body);
+    let mut trends = None;
+    if let Some(dir) = &a.history {
+        let stored = serde_json::to_string_pretty(&doc)?;
+        let (line, t, json) = history::trends(dir, &doc, a.threshold);
+        history::append(dir, &revision(), &stored)?;
+        doc["history"] = json;
+        trends = Some((line, t));
+    }
+    let text = serde_json::to_string_pretty(&doc)?;
     if let Some(name) = &a.save_baseline {
         let dir = compare::baseline_dir();
         std::fs::create_dir_all(&dir)
@@ -216,8 +241,27 @@ pub fn bench(a: &BenchArgs) -> Result<u8> {
                 .is_some_and(|c| c.verdict == compare::Verdict::Regressed)
         });
     }
+    if let Some((line, t)) = &trends {
+        say!(a, "{line}");
+        if a.talk() {
+            history::print(t, a.threshold);
+        }
+        let flagged: Vec<String> = t
+            .iter()
+            .filter_map(|t| {
+                let c = t.change.filter(|c| history::flagged(c, a.threshold))?;
+                Some(format!("{} {:+.1}%", t.name, c.pct))
+            })
+            .collect();
+        if !flagged.is_empty() {
+            eprintln!(
+                "warning: --history: a lasting change (change-point test, p < {}): {}",
+                history::ALPHA,
+                flagged.join(", ")
+            );
+        }
+    }
     a.emit_json(&text)?;
-    drop(versus);
     drop(r);
     let status = validation_status(&gpu);
     Ok(if status == 0 && regressed && a.fail_on_regression {
@@ -279,6 +323,13 @@ fn check_frame_args(a: &BenchArgs) -> Result<()> {
         ))
         .into());
     }
+    if let Some(d) = a.history.as_deref().filter(|d| d.exists() && !d.is_dir()) {
+        return Err(InputError(format!(
+            "{}: --history: not a directory (the history is a directory of runs)",
+            d.display()
+        ))
+        .into());
+    }
     if let Some(n) = a
         .save_baseline
         .as_deref()
@@ -296,25 +347,38 @@ fn check_frame_args(a: &BenchArgs) -> Result<()> {
 pub const SCHEMA: &str = "specula-bench/2";
 
 /// Run the first frame (the once-per-scene passes run in it alone), the warm-up frames,
-/// then measure `frames` steady frames (and more until `min_time`); with `other`, its frames
-/// alternate with this scene's (A B A B ...), so load from elsewhere biases neither.
+/// then measure `frames` steady frames (and more until `min_time`). With `other`, the two
+/// scenes' frames are measured in pairs whose order alternates, A B, B A, A B, ... (ABBA):
+/// each scene runs first in half the pairs and second in the other half, so what the
+/// position in a pair costs or saves falls on both alike, and so does a load that rises or
+/// falls through the run.
 pub(crate) fn measure(
     r: &Renderer,
     other: Option<&Renderer>,
     a: &BenchArgs,
 ) -> Result<(FrameStats, Vec<TracedFrame>, Option<Vec<TracedFrame>>)> {
+    round(r, other, a.warmup, a.frames as usize, a.min_time)
+}
+
+/// One round of [`measure`]: `frames` frames (and more until `min_time` seconds).
+fn round(
+    r: &Renderer,
+    other: Option<&Renderer>,
+    warmup: u32,
+    frames: usize,
+    min_time: f64,
+) -> Result<(FrameStats, Vec<TracedFrame>, Option<Vec<TracedFrame>>)> {
     let first = r.run()?;
     if let Some(o) = other {
         o.run()?;
     }
-    for _ in 0..a.warmup {
-        r.run()?;
-        if let Some(o) = other {
-            o.run()?;
+    for k in 0..warmup as usize {
+        for s in pair(r, other, k).into_iter().flatten() {
+            s.run()?;
         }
     }
     let start = Instant::now();
-    let mut frames = Vec::new();
+    let mut measured = Vec::new();
     let mut others = other.map(|_| Vec::new());
     let run = |r: &Renderer| -> Result<TracedFrame> {
         let start_us = start.elapsed().as_secs_f64() * 1e6;
@@ -323,13 +387,84 @@ pub(crate) fn measure(
             stats: r.run()?,
         })
     };
-    while frames.len() < a.frames as usize || start.elapsed().as_secs_f64() < a.min_time {
-        frames.push(run(r)?);
-        if let (Some(o), Some(v)) = (other, others.as_mut()) {
-            v.push(run(o)?);
+    while measured.len() < frames || start.elapsed().as_secs_f64() < min_time {
+        let k = measured.len();
+        for (s, is_other) in pair(r, other, k)
+            .into_iter()
+            .zip([k % 2 == 1, k % 2 == 0])
+            .filter_map(|(s, o)| Some((s?, o)))
+        {
+            let f = run(s)?;
+            match others.as_mut() {
+                Some(v) if is_other => v.push(f),
+                _ => measured.push(f),
+            }
         }
     }
-    Ok((first, frames, others))
+    Ok((first, measured, others))
+}
+
+/// The `k`-th pair's order (see [`measure`]): this scene first in even pairs, the other
+/// first in odd ones.
+fn pair<'a, 'g>(
+    r: &'a Renderer<'g>,
+    other: Option<&'a Renderer<'g>>,
+    k: usize,
+) -> [Option<&'a Renderer<'g>>; 2] {
+    match other {
+        Some(o) if k % 2 == 1 => [Some(o), Some(r)],
+        _ => [Some(r), other],
+    }
+}
+
+/// `--versus`: this scene (`r`, already prepared) against `other`, in two rounds whose
+/// every ordering is the mirror of the other's. A renderer's first frame fixes something
+/// that lasts: on lavapipe, whichever of two renderers runs its first frame first records
+/// its command buffers about 10% slower for the rest of the run, whatever the pairs' order
+/// after it (the driver's command storage, allocated on the host in that first frame). So
+/// the first round runs this scene's first frame first and the second round, with both
+/// scenes prepared afresh, the other's; each round measures half the frames in ABBA pairs.
+/// The renderer of the second round (whose plan the trace and the once-per-scene lines
+/// describe, the same plan as the first's) comes back with the frames of both rounds.
+#[allow(clippy::type_complexity)]
+fn measure_versus<'g>(
+    gpu: &'g crate::vk::Gpu,
+    r: Renderer<'g>,
+    scene: &crate::scene::Scene,
+    other: &crate::scene::Scene,
+    a: &BenchArgs,
+) -> Result<(
+    Renderer<'g>,
+    (FrameStats, Vec<TracedFrame>, Option<Vec<TracedFrame>>),
+)> {
+    let n = a.frames as usize;
+    let (first_half, second_half) = (n.div_ceil(2), n / 2);
+    let o = Renderer::new(gpu, other)?;
+    let (first, mut frames, others) = round(&r, Some(&o), a.warmup, first_half, a.min_time / 2.0)?;
+    let mut others = others.expect("a round with another scene");
+    drop(o);
+    drop(r);
+    if second_half == 0 {
+        // One frame asked for: a second round has nothing to measure (and no mirror).
+        return Ok((Renderer::new(gpu, scene)?, (first, frames, Some(others))));
+    }
+    // The mirror: the other scene prepared and run first, and first in the first pair.
+    let o = Renderer::new(gpu, other)?;
+    let r = Renderer::new(gpu, scene)?;
+    let (_, theirs, mine) = round(&o, Some(&r), a.warmup, second_half, a.min_time / 2.0)?;
+    // The second round's clock starts again: its frames follow the first's in the trace.
+    let offset = frames
+        .iter()
+        .chain(&others)
+        .map(|f| f.start_us + (f.stats.record_ms + f.stats.submit_wait_ms) * 1e3)
+        .fold(0.0, f64::max);
+    let shift = |mut f: TracedFrame| {
+        f.start_us += offset;
+        f
+    };
+    frames.extend(mine.expect("a round with another scene").into_iter().map(shift));
+    others.extend(theirs.into_iter().map(shift));
+    Ok((r, (first, frames, Some(others))))
 }
 
 /// The passes of the first frame that steady frames skip, with their GPU time in it.
@@ -562,10 +697,32 @@ pub const MAX_BASELINE_BYTES: u64 = 16 << 20;
 /// times: more would take minutes, not seconds).
 pub const MAX_BASELINE_SAMPLES: usize = 10_000;
 
-/// A saved run: its scene hash and its series.
-struct Baseline {
-    hash: String,
-    series: Vec<Series>,
+/// A saved run: its scene hash, its series, and where it ran (device, driver, machine).
+pub struct Baseline {
+    pub hash: String,
+    pub series: Vec<Series>,
+    pub provenance: serde_json::Value,
+}
+
+/// A baseline from another machine or driver: a warning of one line naming what differs, or
+/// with `--strict` a refusal (exit 2), before anything is measured.
+fn check_machine(a: &BenchArgs, name: &str, base: &Baseline, gpu: &crate::vk::Gpu) -> Result<()> {
+    let this = serde_json::json!({
+        "device": gpu.name, "driver": gpu.driver, "machine": machine::describe(),
+    });
+    let d = machine::differences(&base.provenance, &this);
+    if d.is_empty() {
+        return Ok(());
+    }
+    let what = format!(
+        "baseline {name} was measured on another machine or driver ({})",
+        d.join("; ")
+    );
+    if a.strict {
+        return Err(InputError(format!("--baseline {name}: --strict: {what}")).into());
+    }
+    eprintln!("warning: {what}: the comparison is across machines");
+    Ok(())
 }
 
 /// Read baseline `name_or_file` (exit 2, one line, when it is missing or not a bench JSON).
@@ -574,39 +731,46 @@ fn load_baseline(name_or_file: &str) -> Result<(String, Baseline)> {
     let bad = |what: String| InputError(format!("{}: --baseline: {what}", path.display()));
     let text = crate::image_io::read_input_text(&path, MAX_BASELINE_BYTES, "baseline")
         .map_err(|e| bad(e.to_string()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    let base = parse_baseline(&text).map_err(bad)?;
+    Ok((name_or_file.to_string(), base))
+}
+
+/// A baseline from the text of a bench JSON (`--json` or `--save-baseline` wrote it): its
+/// passes' samples, its scene hash and where it ran; the error says what is wrong, in one
+/// line (the caller names the file).
+pub fn parse_baseline(text: &str) -> Result<Baseline, String> {
+    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
     if v["schema"] != SCHEMA || !matches!(v["study"].as_str(), None | Some("frame")) {
-        return Err(bad(format!(
+        return Err(format!(
             "not a {SCHEMA} file (bench --json or --save-baseline writes one)"
-        ))
-        .into());
+        ));
     }
-    let series = v["passes"]
-        .as_array()
-        .ok_or_else(|| bad("no passes".into()))?
-        .iter()
-        .map(|p| Series {
-            name: p["name"].as_str().unwrap_or_default().to_string(),
+    let passes = v["passes"].as_array().ok_or("no passes")?;
+    let mut series = Vec::with_capacity(passes.len().min(1024));
+    for p in passes {
+        let samples = p["samples_ms"].as_array().map_or(&[][..], |s| s.as_slice());
+        let name = p["name"].as_str().unwrap_or_default();
+        if samples.len() > MAX_BASELINE_SAMPLES {
+            return Err(format!(
+                "pass {name:?} has {} samples, more than the {MAX_BASELINE_SAMPLES} a baseline may hold",
+                samples.len()
+            ));
+        }
+        series.push(Series {
+            name: name.to_string(),
             kind: p["kind"].as_str().unwrap_or_default().to_string(),
-            samples: p["samples_ms"]
-                .as_array()
-                .map(|s| s.iter().filter_map(|x| x.as_f64()).collect())
-                .unwrap_or_default(),
-        })
-        .collect::<Vec<Series>>();
-    if let Some(s) = series
-        .iter()
-        .find(|s| s.samples.len() > MAX_BASELINE_SAMPLES)
-    {
-        return Err(bad(format!(
-            "pass {:?} has {} samples, more than the {MAX_BASELINE_SAMPLES} a baseline may hold",
-            s.name,
-            s.samples.len()
-        ))
-        .into());
+            samples: samples.iter().filter_map(|x| x.as_f64()).collect(),
+        });
     }
     let hash = v["scene_hash"].as_str().unwrap_or_default().to_string();
-    Ok((name_or_file.to_string(), Baseline { hash, series }))
+    let provenance = serde_json::json!({
+        "device": v["device"], "driver": v["driver"], "machine": v["machine"],
+    });
+    Ok(Baseline {
+        hash,
+        series,
+        provenance,
+    })
 }
 
 /// `frame,pass,kind,start_ms,gpu_ms`, one row per frame and pass.

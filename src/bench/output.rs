@@ -1,7 +1,8 @@
 //! Where a bench run's results go. Text for people goes to standard output unless `--quiet`,
 //! or unless `--json -` puts the JSON there (then standard output is only that document, for
 //! scripts). Every JSON a bench run writes, the frame bench's and each study's, starts with the
-//! same header: schema, study, revision, arguments, scene, scene hash, device and driver.
+//! same header: schema, study, revision, arguments, scene, scene hash, device, driver and the
+//! machine (`super::machine`).
 
 use super::{revision, scene_hash, BenchArgs, SCHEMA};
 use crate::image_io;
@@ -46,16 +47,22 @@ impl BenchArgs {
             "scene_hash": scene_hash(self.scene.as_deref()),
             "device": gpu.name,
             "driver": gpu.driver,
+            "machine": super::machine::describe(),
         })
     }
 
-    /// `header` with `body`'s fields added after it, as text.
-    pub fn json_text(header: serde_json::Value, body: serde_json::Value) -> Result<String> {
+    /// `header` with `body`'s fields added after it.
+    pub fn json_value(header: serde_json::Value, body: serde_json::Value) -> serde_json::Value {
         let mut v = header;
         if let (Some(h), serde_json::Value::Object(b)) = (v.as_object_mut(), body) {
             h.extend(b);
         }
-        Ok(serde_json::to_string_pretty(&v)?)
+        v
+    }
+
+    /// [`BenchArgs::json_value`] as text.
+    pub fn json_text(header: serde_json::Value, body: serde_json::Value) -> Result<String> {
+        Ok(serde_json::to_string_pretty(&Self::json_value(header, body))?)
     }
 
     /// Write a study's results where `--json` asks (nothing without it): its header, then `body`.
