@@ -35,6 +35,7 @@ pub mod scene;
 pub mod shader_compile;
 pub mod shading;
 pub mod texels;
+pub mod tev;
 pub mod view;
 pub mod visibility;
 pub mod vk;

@@ -38,6 +38,10 @@ pub struct RenderCli {
     /// Print one JSON summary line per image on standard output.
     #[arg(long)]
     pub json: bool,
+    /// Send the image to a display server of tev's protocol at HOST:PORT (tev, HDRView) as it
+    /// refines: 1, 2, 4, ... samples, each step's picture.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub tev: Option<String>,
 }
 
 /// `--set` and `--seed`, shared by the commands that load scenes.
@@ -84,6 +88,12 @@ pub fn render(a: &RenderCli, validate: bool, device: &Option<String>) -> Result<
         check_output(&scene, out)?;
         jobs.push((scene, *path, out));
     }
+    // The display server before the device: one that is not there is refused before
+    // anything renders.
+    let mut tev = match &a.tev {
+        Some(addr) => Some(crate::tev::Tev::connect(addr)?),
+        None => None,
+    };
     let gpu = open_gpu(validate, device)?;
     let n = jobs.len();
     for (i, (scene, path, out)) in jobs.iter().enumerate() {
@@ -98,6 +108,7 @@ pub fn render(a: &RenderCli, validate: bool, device: &Option<String>) -> Result<
             out,
             a.quiet,
             batch,
+            tev.as_mut(),
         )?;
         if !a.quiet {
             eprintln!("{}", wrote_line(scene, out, t0.elapsed().as_secs_f64()));
@@ -220,7 +231,9 @@ fn check_output(scene: &Scene, out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Render `scene` into `out` (its directory made when missing); its provenance.
+/// Render `scene` into `out` (its directory made when missing); its provenance. With a
+/// display server, the picture refines on it step by step ([`refine`]).
+#[allow(clippy::too_many_arguments)]
 fn render_one(
     gpu: &Gpu,
     scene: &Scene,
@@ -229,37 +242,183 @@ fn render_one(
     out: &Path,
     quiet: bool,
     batch: Option<String>,
+    tev: Option<&mut crate::tev::Tev>,
 ) -> Result<Provenance> {
     let t0 = Instant::now();
-    let r = Renderer::new(gpu, scene)?;
     let samples = crate::accum::sample_count(scene);
-    if (samples > 1 || batch.is_some()) && !quiet && std::io::stderr().is_terminal() {
-        // A bar over the plan's passes, submitted a few samples at a time.
-        let bar = indicatif::ProgressBar::new(r.plan().order.len() as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {percent}% of {msg}",
-            )
-            .expect("a valid template")
-            .progress_chars("=> "),
-        );
-        bar.set_message(format!(
-            "{}{samples} sample{}",
-            batch.unwrap_or_default(),
-            if samples == 1 { "" } else { "s" }
-        ));
-        r.run_with_progress(8, &mut |done, _| bar.set_position(done as u64))?;
-        bar.finish_and_clear();
-    } else {
-        r.run()?;
-    }
+    let (r, kept) = match tev {
+        Some(tev) => {
+            let name = out
+                .file_name()
+                .map_or("specula".into(), |n| n.to_string_lossy().into_owned());
+            refine(gpu, scene, &mut |img| tev.show(&name, img))?
+        }
+        None => {
+            let r = Renderer::new(gpu, scene)?;
+            if (samples > 1 || batch.is_some()) && !quiet && std::io::stderr().is_terminal() {
+                // A bar over the plan's passes, submitted a few samples at a time.
+                let bar = indicatif::ProgressBar::new(r.plan().order.len() as u64);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{elapsed_precise} [{bar:40}] {percent}% of {msg}",
+                    )
+                    .expect("a valid template")
+                    .progress_chars("=> "),
+                );
+                bar.set_message(format!(
+                    "{}{samples} sample{}",
+                    batch.unwrap_or_default(),
+                    if samples == 1 { "" } else { "s" }
+                ));
+                r.run_with_progress(8, &mut |done, _| bar.set_position(done as u64))?;
+                bar.finish_and_clear();
+            } else {
+                r.run()?;
+            }
+            (r, None)
+        }
+    };
     let prov = Provenance::of(gpu, scene, path, sets, t0.elapsed().as_secs_f64());
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .map_err(|e| InputError(format!("{}: -o: {e}", dir.display())))?;
     }
-    save_output(&r, out, &prov)?;
+    let saved = save_output(&r, out, &prov);
+    drop(r);
+    if let Some(image) = kept {
+        gpu.destroy_image(image);
+    }
+    saved?;
     Ok(prov)
+}
+
+/// Render `scene` as `specula view` refines it, calling `show` with each step's picture:
+/// 1, 2, 4, ... samples (then 64 more at a time), each step adding its new samples onto a
+/// kept accumulation image, so the whole costs about one render of all the samples. The last
+/// step's picture is the render's, bit for bit (the view's tests check that its steps sum as
+/// one frame does). Where the frame sums its samples by add passes instead (translucent draws,
+/// no RGBA32F blending) each step renders its samples afresh; a `[[composite]]` scene, or one
+/// of one sample, is one step. The renderer of the last step, and the kept image to free
+/// after it.
+pub(crate) fn refine<'g>(
+    gpu: &'g Gpu,
+    scene: &Scene,
+    show: &mut dyn FnMut(&crate::image_io::Rgba32f),
+) -> Result<(Renderer<'g>, Option<crate::vk::GpuImage>)> {
+    use crate::features::{DeviceCaps, Features, RenderOptions, SampleWindow};
+    use crate::graph::execute::Bindings;
+    use crate::view::{largest_step, next_level};
+    let target = crate::accum::sample_count(scene);
+    let assets = crate::assets::load(scene)?;
+    let mut once = |s: &Scene| -> Result<Renderer<'g>> {
+        let r = Renderer::with_assets(gpu, s, &assets)?;
+        r.run()?;
+        show(&r.read_output()?);
+        Ok(r)
+    };
+    if target <= 1 || !scene.composite.is_empty() {
+        return Ok((once(scene)?, None));
+    }
+    let options = RenderOptions::from_env();
+    let caps = DeviceCaps::of(gpu, &assets);
+    if Features::decide(scene, &assets, caps, options.clone()).pingpong {
+        log::info!("--tev: {target} samples, each step rendered afresh");
+        let mut done = 0;
+        while let Some(n) = next_level(done, target) {
+            let mut s = scene.clone();
+            s.output.samples = n;
+            let r = once(if n == target { scene } else { &s })?;
+            if n == target {
+                return Ok((r, None));
+            }
+            done = n;
+        }
+        unreachable!("the last level is the target");
+    }
+    log::info!("--tev: {target} samples, each step added onto the kept ones");
+    let first = Renderer::with_options(
+        gpu,
+        scene,
+        &assets,
+        RenderOptions {
+            sample_range: Some(0..1),
+            ..options.clone()
+        },
+    )?;
+    let moved = Renderer::with_options(
+        gpu,
+        scene,
+        &assets,
+        RenderOptions {
+            sample_range: Some(1..1 + largest_step(target)),
+            windowed: true,
+            ..options
+        },
+    )?;
+    let id = first
+        .layout
+        .accum
+        .filter(|&i| first.desc().image(i).external)
+        .context("a refinement frame without a kept accumulation image")?;
+    let mut usage = ash::vk::ImageUsageFlags::empty();
+    for r in [&first, &moved] {
+        usage |= r.plan().images[id.0 as usize].usage;
+        if let Some((_, plan)) = r.steady() {
+            usage |= plan.images[id.0 as usize].usage;
+        }
+    }
+    let d = first.desc().image(id);
+    let info = ash::vk::ImageCreateInfo::default()
+        .image_type(ash::vk::ImageType::TYPE_2D)
+        .format(d.format)
+        .extent(ash::vk::Extent3D {
+            width: d.width,
+            height: d.height,
+            depth: 1,
+        })
+        .mip_levels(1)
+        .array_layers(1)
+        .samples(ash::vk::SampleCountFlags::TYPE_1)
+        .tiling(ash::vk::ImageTiling::OPTIMAL)
+        .usage(usage)
+        .sharing_mode(ash::vk::SharingMode::EXCLUSIVE)
+        .initial_layout(ash::vk::ImageLayout::UNDEFINED);
+    let kept = gpu.create_image(&info, "render --tev accumulation")?;
+    let run = |r: &Renderer, window: Option<SampleWindow>| -> Result<()> {
+        r.run_bound(&Bindings {
+            images: &[(id, kept.handle, usage)],
+            wait: None,
+            signal: None,
+            window,
+        })?;
+        Ok(())
+    };
+    let steps = (|| -> Result<()> {
+        run(&first, None)?;
+        show(&first.read_output()?);
+        let mut done = 1;
+        while let Some(n) = next_level(done, target) {
+            run(
+                &moved,
+                Some(SampleWindow {
+                    shift: done - 1,
+                    end: n,
+                }),
+            )?;
+            show(&moved.read_output()?);
+            done = n;
+        }
+        Ok(())
+    })();
+    drop(first);
+    match steps {
+        Ok(()) => Ok((moved, Some(kept))),
+        Err(e) => {
+            drop(moved);
+            gpu.destroy_image(kept);
+            Err(e)
+        }
+    }
 }
 
 /// Write the rendered output to `out` (PNG or EXR by its extension) through a temporary file

@@ -21,6 +21,10 @@ pub struct ViewCmd {
     /// Refine past output.samples (doubling, up to 4096 samples).
     #[arg(long)]
     keep_refining: bool,
+    /// Also send each refinement step's picture to a display server of tev's protocol at
+    /// HOST:PORT (tev, HDRView).
+    #[arg(long, value_name = "HOST:PORT")]
+    tev: Option<String>,
     /// Run with the Khronos validation layer and synchronization validation; any message makes the exit status 3.
     #[arg(long)]
     validate: bool,
@@ -37,6 +41,7 @@ impl ViewCmd {
             keep_open: self.keep_open,
             output: self.output,
             keep_refining: self.keep_refining,
+            tev: self.tev,
             validate: self.validate,
             device: self.device,
         })

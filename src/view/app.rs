@@ -98,6 +98,8 @@ struct App<'g> {
     cursor: (f64, f64),
     dragging: Option<MouseButton>,
     fatal: Option<anyhow::Error>,
+    /// Where each step's picture is also sent (`--tev`).
+    tev: Option<crate::tev::Tev>,
 }
 
 /// The scene as the view renders it: `--keep-refining` on a scene where nothing varies
@@ -111,7 +113,12 @@ fn for_view(mut scene: Scene, keep_refining: bool) -> Scene {
     scene
 }
 
-pub fn run(args: ViewArgs, scene: Scene, display: &str) -> Result<u8> {
+pub fn run(
+    args: ViewArgs,
+    scene: Scene,
+    display: &str,
+    tev: Option<crate::tev::Tev>,
+) -> Result<u8> {
     let scene = for_view(scene, args.keep_refining);
     let event_loop = EventLoop::<Changed>::with_user_event()
         .build()
@@ -151,6 +158,7 @@ pub fn run(args: ViewArgs, scene: Scene, display: &str) -> Result<u8> {
         cursor: (0.0, 0.0),
         dragging: None,
         fatal: None,
+        tev,
     };
     let ran = event_loop
         .run_app(&mut app)
@@ -540,6 +548,7 @@ impl<'g> App<'g> {
             );
         }
         self.set_title(Some(&stats));
+        self.send_to_tev()?;
         if n >= target {
             if let Some(p) = self.args.screenshot.clone() {
                 self.write(&p)?;
@@ -575,6 +584,24 @@ impl<'g> App<'g> {
             Some(stats) => log::info!("shown again: {:.1} ms GPU", stats.gpu_total_ms),
             None => self.frame = None,
         }
+        Ok(())
+    }
+
+    /// The picture on screen to the display server, where there is one (`--tev`): its
+    /// output read back as `render` writes an EXR of it.
+    fn send_to_tev(&mut self) -> Result<()> {
+        let (Some(tev), Some(f)) = (self.tev.as_mut(), &self.frame) else {
+            return Ok(());
+        };
+        if !tev.connected() {
+            return Ok(());
+        }
+        let name = self
+            .args
+            .scene
+            .file_name()
+            .map_or("specula view".into(), |n| n.to_string_lossy().into_owned());
+        tev.show(&name, &f.renderer.read_output()?);
         Ok(())
     }
 

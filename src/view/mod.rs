@@ -27,6 +27,8 @@ pub struct ViewArgs {
     pub output: PathBuf,
     /// Refine past `output.samples` (up to [`MAX_REFINE`]).
     pub keep_refining: bool,
+    /// A display server (`HOST:PORT`) each refinement step's picture is sent to (`crate::tev`).
+    pub tev: Option<String>,
     pub validate: bool,
     pub device: Option<String>,
 }
@@ -64,7 +66,12 @@ pub fn view(a: ViewArgs) -> Result<u8> {
         check_extension(p, "--screenshot")?;
     }
     let scene = crate::scene::load(&a.scene)?;
-    app::run(a, scene, display)
+    // The display server before the window: one that is not there is refused first.
+    let tev = match &a.tev {
+        Some(addr) => Some(crate::tev::Tev::connect(addr)?),
+        None => None,
+    };
+    app::run(a, scene, display, tev)
 }
 
 fn check_extension(p: &Path, flag: &str) -> Result<()> {

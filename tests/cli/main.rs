@@ -10,4 +10,5 @@ mod docs;
 mod gallery;
 mod hostile;
 mod scenes;
+mod tev;
 mod view;
