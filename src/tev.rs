@@ -203,7 +203,10 @@ mod tests {
     #[test]
     fn packets_are_laid_out_as_tev_reads_them() {
         let c = create_packet("a", 3, 2);
-        assert_eq!(u32::from_le_bytes(c[..4].try_into().unwrap()) as usize, c.len());
+        assert_eq!(
+            u32::from_le_bytes(c[..4].try_into().unwrap()) as usize,
+            c.len()
+        );
         assert_eq!(&c[4..8], &[CREATE_IMAGE, 1, b'a', 0]);
         assert_eq!(i32::from_le_bytes(c[8..12].try_into().unwrap()), 3);
         assert_eq!(&c[c.len() - 8..], b"R\0G\0B\0A\0");
@@ -215,7 +218,10 @@ mod tests {
         let u: Vec<Vec<u8>> = update_packets("a", &img).collect();
         assert_eq!(u.len(), 1);
         let p = &u[0];
-        assert_eq!(u32::from_le_bytes(p[..4].try_into().unwrap()) as usize, p.len());
+        assert_eq!(
+            u32::from_le_bytes(p[..4].try_into().unwrap()) as usize,
+            p.len()
+        );
         // type, focus, "a\0", 4 channels, "R\0G\0B\0A\0", x y w h, 4 offsets, 4 strides, data
         let header = 4 + 1 + 1 + 2 + 4 + 8 + 16 + 32 + 32;
         assert_eq!(p.len(), header + 6 * 16);
@@ -247,7 +253,10 @@ mod tests {
             .port();
         let e = Tev::connect(&format!("127.0.0.1:{port}")).err().unwrap();
         let line = format!("{e:#}");
-        assert!(line.starts_with("--tev 127.0.0.1:") && !line.contains('\n'), "{line}");
+        assert!(
+            line.starts_with("--tev 127.0.0.1:") && !line.contains('\n'),
+            "{line}"
+        );
         assert!(Tev::connect("no-port").is_err());
     }
 }

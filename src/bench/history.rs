@@ -259,7 +259,9 @@ fn load(dir: &Path, this: &Value) -> Loaded {
             .as_array()
             .map(|ps| {
                 ps.iter()
-                    .filter_map(|p| Some((p["name"].as_str()?.to_string(), p["median_ms"].as_f64()?)))
+                    .filter_map(|p| {
+                        Some((p["name"].as_str()?.to_string(), p["median_ms"].as_f64()?))
+                    })
                     .collect()
             })
             .unwrap_or_default();
@@ -296,7 +298,9 @@ pub fn trends(dir: &Path, this: &Value, threshold_pct: f64) -> (String, Vec<Tren
             .as_array()
             .map(|ps| {
                 ps.iter()
-                    .filter_map(|p| Some((p["name"].as_str()?.to_string(), p["median_ms"].as_f64()?)))
+                    .filter_map(|p| {
+                        Some((p["name"].as_str()?.to_string(), p["median_ms"].as_f64()?))
+                    })
                     .collect()
             })
             .unwrap_or_default(),

@@ -462,7 +462,11 @@ fn measure_versus<'g>(
         f.start_us += offset;
         f
     };
-    frames.extend(mine.expect("a round with another scene").into_iter().map(shift));
+    frames.extend(
+        mine.expect("a round with another scene")
+            .into_iter()
+            .map(shift),
+    );
     others.extend(theirs.into_iter().map(shift));
     Ok((r, (first, frames, Some(others))))
 }

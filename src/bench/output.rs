@@ -62,7 +62,9 @@ impl BenchArgs {
 
     /// [`BenchArgs::json_value`] as text.
     pub fn json_text(header: serde_json::Value, body: serde_json::Value) -> Result<String> {
-        Ok(serde_json::to_string_pretty(&Self::json_value(header, body))?)
+        Ok(serde_json::to_string_pretty(&Self::json_value(
+            header, body,
+        ))?)
     }
 
     /// Write a study's results where `--json` asks (nothing without it): its header, then `body`.

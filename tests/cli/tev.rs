@@ -91,11 +91,10 @@ fn listen(keep: Option<usize>) -> (String, JoinHandle<Seen>) {
                     let (x, y, tw, th) = (f.i32(), f.i32(), f.i32(), f.i32());
                     let offsets: Vec<i64> = (0..c).map(|_| f.i64()).collect();
                     let strides: Vec<i64> = (0..c).map(|_| f.i64()).collect();
-                    let data: Vec<f32> = f
-                        .0
-                        .chunks_exact(4)
-                        .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
-                        .collect();
+                    let data: Vec<f32> =
+                        f.0.chunks_exact(4)
+                            .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+                            .collect();
                     for (ci, name) in names.iter().enumerate() {
                         let k = ["R", "G", "B", "A"].iter().position(|n| n == name).unwrap();
                         for py in 0..th {
@@ -247,4 +246,71 @@ fn a_missing_or_vanishing_server_is_said_once() {
     let (code, _, err) = specula(&args, &[]);
     assert_eq!(code, 0, "{err}");
     assert!(bits(&exr(&out)) == bits(&exr(&plain)));
+}
+
+/// `view --tev`: each refinement step's picture is sent as the window shows it (1, 2, 4, 8
+/// of 8 samples), the last the view's own `--screenshot` EXR bit for bit. Skipped without
+/// Xvfb (Debian's `xvfb`).
+#[test]
+fn view_sends_each_refinement_step() {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Stdio};
+    if !Path::new("/usr/bin/Xvfb").exists() {
+        eprintln!("skipped: /usr/bin/Xvfb not found (scripts/setup.sh installs xvfb)");
+        return;
+    }
+    let mut xvfb = Command::new("/usr/bin/Xvfb")
+        .args([
+            "-displayfd",
+            "1",
+            "-screen",
+            "0",
+            "640x480x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start Xvfb");
+    let mut line = String::new();
+    BufReader::new(xvfb.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let display = format!(":{}", line.trim());
+    let dir = out_dir("tev_view");
+    let scene = dir.join("eight.toml");
+    std::fs::write(
+        &scene,
+        "[output]\nwidth = 96\nheight = 54\nsamples = 8\nantialias = true\n\
+         [camera]\nposition = [0.0, 1.0, 4.0]\nlook_at = [0.0, 0.5, 0.0]\n\
+         [[lights]]\nkind = \"point\"\nposition = [0.0, 4.0, 2.0]\n\
+         [[materials]]\nname = \"red\"\ncolor = [0.9, 0.2, 0.1]\n\
+         [[objects]]\nmesh = \"sphere\"\nmaterial = \"red\"\n",
+    )
+    .unwrap();
+    let shot = dir.join("shot.exr");
+    let _ = std::fs::remove_file(&shot);
+    let (addr, server) = listen(None);
+    let out = Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args(["view", path_str(&scene), "--validate", "--tev", &addr])
+        .args(["--screenshot", path_str(&shot)])
+        .env("DISPLAY", &display)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let _ = xvfb.kill();
+    let _ = xvfb.wait();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let seen = server.join().unwrap();
+    assert_eq!(seen.created.len(), 1, "one image");
+    assert_eq!(seen.created[0].0, "eight.toml");
+    assert_eq!(seen.pictures.len(), 4, "steps 1, 2, 4, 8");
+    let last = seen.pictures.last().unwrap();
+    assert!(
+        bits(last) == bits(&exr(&shot)),
+        "the last step against the screenshot"
+    );
+    assert!(bits(&seen.pictures[0]) != bits(last));
 }
