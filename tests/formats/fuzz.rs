@@ -2,11 +2,12 @@
 //! a user hands specula: scene files (parser and validator), glTF files (loader, with its
 //! buffers and images), PNG, JPEG, OpenEXR (level 0 and stored mip levels) and Radiance HDR
 //! images, KTX 1.1 / KTX2 containers (with what a texture makes of them), `specula check`
-//! suite files (with each case's `set` on a scene) and `--set` values.
+//! suite files (with each case's `set` on a scene), `--set` values and `bench --baseline`
+//! files (each series compared with itself).
 //!
 //! Each target mutates the files of its corpus (`tests/fuzz/<target>/`: seeds, and every
 //! crash found, kept as a regression case) for `SPECULA_FUZZ_SECS` seconds (default 7, so
-//! the nine targets take about a minute; set more for a longer run) and checks each input
+//! the ten targets take about a minute; set more for a longer run) and checks each input
 //! ends in Ok or in an error of one line (at most 2000 characters) — never a panic, a hang
 //! (over `PER_INPUT` on a worker thread) or an allocation over `CAP` (refused by this test's
 //! global allocator, which aborts the run: the input is left in `target/fuzz-work/`).
@@ -383,6 +384,8 @@ enum Kind {
     Suite,
     /// `--set KEY=VALUE` lines, applied to `scenes/simple.toml`.
     Set,
+    /// `bench --baseline FILE`: a bench JSON, each of its series compared with itself.
+    Baseline,
 }
 
 impl Kind {
@@ -397,6 +400,7 @@ impl Kind {
             Kind::Ktx => "ktx",
             Kind::Suite => "suite",
             Kind::Set => "set",
+            Kind::Baseline => "baseline",
         }
     }
     fn ext(self) -> &'static str {
@@ -410,6 +414,7 @@ impl Kind {
             Kind::Ktx => "ktx",
             Kind::Suite => "toml",
             Kind::Set => "txt",
+            Kind::Baseline => "json",
         }
     }
 }
@@ -468,6 +473,28 @@ fn exec(kind: Kind, input: &Path, bytes: &[u8]) -> Result<(), String> {
         Kind::Set => {
             let text = String::from_utf8_lossy(bytes);
             with_sets(&text.lines().map(str::to_owned).collect::<Vec<_>>())
+        }
+        Kind::Baseline => {
+            // As `bench --baseline` reads it: UTF-8 text (the careful reader's rule), parsed;
+            // then what a run does with it: where it ran against itself (no difference), and
+            // each series against itself, which must be within noise at a change of 0.
+            let text = std::str::from_utf8(bytes).map_err(|e| e.to_string())?;
+            let base = specula::bench::parse_baseline(text)?;
+            // (A baseline without a machine cannot be confirmed as this one's.)
+            let d = specula::bench::machine::differences(&base.provenance, &base.provenance);
+            let recorded = base.provenance["machine"].is_object();
+            assert_eq!(d.len(), usize::from(!recorded), "{d:?}");
+            for s in base.series.iter().filter(|s| s.samples.len() <= 500) {
+                let Some(c) = specula::bench::compare::compare(&s.samples, &s.samples, 5.0) else {
+                    continue;
+                };
+                assert!(
+                    c.pct == 0.0 && c.verdict == specula::bench::compare::Verdict::WithinNoise,
+                    "{} against itself: {c:?}",
+                    s.name
+                );
+            }
+            Ok(())
         }
         Kind::Exr => {
             specula::image_io::load(input).map_err(|e| e.to_string())?;
@@ -616,8 +643,12 @@ fn fuzz(kind: Kind) {
         let (_, donor) = &corpus[rng.below(corpus.len())];
         let mut input = base.clone();
         for _ in 0..1 + rng.below(4) {
-            let text = matches!(kind, Kind::Scene | Kind::Gltf | Kind::Suite | Kind::Set);
-            if kind == Kind::Gltf && rng.chance(2) && mutate_json(&mut rng, &mut input) {
+            let text = matches!(
+                kind,
+                Kind::Scene | Kind::Gltf | Kind::Suite | Kind::Set | Kind::Baseline
+            );
+            let json = matches!(kind, Kind::Gltf | Kind::Baseline);
+            if json && rng.chance(2) && mutate_json(&mut rng, &mut input) {
                 continue;
             }
             if text && rng.chance(2) {
@@ -694,6 +725,11 @@ fn fuzz_suite() {
 #[test]
 fn fuzz_set() {
     fuzz(Kind::Set);
+}
+
+#[test]
+fn fuzz_baseline() {
+    fuzz(Kind::Baseline);
 }
 
 /// Writes the seed corpus (run once with `--ignored`; the files are committed).
