@@ -104,9 +104,31 @@ pub fn differences(baseline: &Value, this: &Value) -> Vec<String> {
     d
 }
 
+/// The mean of a run's 1-minute load before and after it, where recorded.
+fn load_of(run: &Value) -> Option<f64> {
+    let m = &run["machine"];
+    let l: Vec<f64> = ["load_before", "load_after"]
+        .iter()
+        .filter_map(|k| m[k][0].as_f64())
+        .collect();
+    (!l.is_empty()).then(|| l.iter().sum::<f64>() / l.len() as f64)
+}
+
+/// Where the machine was much busier in one run than in the other (the 1-minute load
+/// averages differ by more than one core's worth and by more than a quarter): the two loads.
+/// On lavapipe a busier machine is slower frames, whatever the code.
+pub fn load_differs(baseline: &Value, this: &Value) -> Option<(f64, f64)> {
+    let (b, t) = (load_of(baseline)?, load_of(this)?);
+    ((b - t).abs() > 1.0f64.max(0.25 * b.max(t))).then_some((b, t))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn old_run() -> Value {
+        json!({"device": "llvmpipe", "driver": "Mesa 22.3.6"})
+    }
 
     #[test]
     fn reads_the_kernels_formats() {
@@ -140,7 +162,12 @@ mod tests {
                 "cores: 2 -> 16"
             ]
         );
-        let old = json!({"device": "llvmpipe", "driver": "Mesa 22.3.6"});
+        let at = |l: f64| json!({"machine": {"load_before": [l, 0.0, 0.0], "load_after": [l, 0.0, 0.0]}});
+        assert_eq!(load_differs(&at(2.0), &at(10.0)), Some((2.0, 10.0)));
+        assert_eq!(load_differs(&at(2.0), &at(2.8)), None);
+        assert_eq!(load_differs(&at(8.0), &at(10.0)), None);
+        assert_eq!(load_differs(&old_run(), &at(10.0)), None);
+        let old = old_run();
         assert_eq!(
             differences(&old, &a),
             ["machine: not recorded in the baseline"]

@@ -714,6 +714,11 @@ fn check_machine(a: &BenchArgs, name: &str, base: &Baseline, gpu: &crate::vk::Gp
     let this = serde_json::json!({
         "device": gpu.name, "driver": gpu.driver, "machine": machine::describe(),
     });
+    if let Some((then, now)) = machine::load_differs(&base.provenance, &this) {
+        eprintln!(
+            "warning: baseline {name} ran at a load of {then:.1}, this run at {now:.1}: on a CPU driver a verdict may be the load's (--versus measures both in one run)"
+        );
+    }
     let d = machine::differences(&base.provenance, &this);
     if d.is_empty() {
         return Ok(());

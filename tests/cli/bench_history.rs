@@ -30,18 +30,20 @@ fn bench_records_the_machine_and_a_baseline_from_another_is_named() {
     assert!(m["cores"].as_u64().is_some_and(|n| n >= 1), "{m}");
     assert_eq!(
         m["cpu"].as_str().map(str::to_string),
-        std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|t| t
-            .lines()
-            .find_map(|l| l.strip_prefix("model name").map(|r| r
-                .trim_start_matches([' ', '\t', ':'])
-                .trim()
-                .to_string()))),
+        std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|t| t.lines().find_map(|l| l
+                .strip_prefix("model name")
+                .map(|r| r.trim_start_matches([' ', '\t', ':']).trim().to_string()))),
         "{m}"
     );
     for k in ["load_before", "load_after"] {
         let l = m[k].as_array().unwrap_or_else(|| panic!("{k}: {m}"));
         assert_eq!(l.len(), 3, "{m}");
-        assert!(l.iter().all(|x| x.as_f64().is_some_and(|x| x >= 0.0)), "{m}");
+        assert!(
+            l.iter().all(|x| x.as_f64().is_some_and(|x| x >= 0.0)),
+            "{m}"
+        );
     }
     assert_eq!(
         m["kernel"].as_str(),
@@ -79,7 +81,10 @@ fn bench_records_the_machine_and_a_baseline_from_another_is_named() {
         err.contains("--strict") && err.contains("--baseline") && err.contains("cores: 999"),
         "{err}"
     );
-    assert!(!out.contains("gpu total"), "measured before refusing: {out}");
+    assert!(
+        !out.contains("gpu total"),
+        "measured before refusing: {out}"
+    );
     // The run's own JSON as the baseline: the same machine, no warning.
     let mut args = vec!["bench", FOG, "--strict", "--baseline", path_str(&json)];
     args.extend_from_slice(&small);
