@@ -235,4 +235,13 @@ fn bench_history_keeps_runs_and_flags_a_lasting_change() {
     assert!(output.contains("none (p"), "{output}");
     let kept = std::fs::read_dir(&hist).unwrap().count();
     assert_eq!(kept, 2, "the real runs' revision and the fake one");
+    // A history that is a file: one line, exit 2, and the file left as it was.
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let (code, out, err) = specula(&["bench", FOG, "--history", path_str(&file)], &[]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("--history") && err.contains("a-file"), "{err}");
+    assert!(!out.contains("gpu total"), "measured: {out}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
 }
