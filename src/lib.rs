@@ -65,6 +65,9 @@ pub mod passes;
 pub mod provenance;
 #[doc(hidden)]
 pub mod sampling;
+// The tev display-server client (`render --tev`, `view --tev`).
+#[doc(hidden)]
+pub mod tev;
 #[doc(hidden)]
 pub mod texels;
 #[doc(hidden)]

@@ -46,6 +46,7 @@ const LAYERS: &[(&str, &[&str])] = &[
             "ktx",
             "provenance::record",
             "budget",
+            "tev",
         ],
     ),
     ("graph", &["graph"]),

@@ -1,4 +1,5 @@
 //! Integration tests: cli (one binary, one module per feature, so the library links once).
+mod bench_history;
 mod check;
 mod check_driver;
 mod check_golden;
@@ -14,4 +15,5 @@ mod gallery;
 mod hostile;
 mod layering;
 mod scenes;
+mod tev;
 mod view;

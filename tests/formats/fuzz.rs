@@ -2,12 +2,13 @@
 //! a user hands specula: scene files (parser and validator), glTF files (loader, with its
 //! buffers and images), PNG, JPEG, OpenEXR (level 0 and stored mip levels) and Radiance HDR
 //! images, KTX 1.1 / KTX2 containers (with what a texture makes of them), `specula check`
-//! suite files (with each case's `set` on a scene), `--set` values and the `results.json`
-//! of a check run that `check --merge` reads.
+//! suite files (with each case's `set` on a scene), `--set` values, the `results.json`
+//! of a check run that `check --merge` reads, and `bench --baseline` files (each series
+//! compared with itself).
 //!
 //! Each target mutates the files of its corpus (`tests/fuzz/<target>/`: seeds, and every
 //! crash found, kept as a regression case) for `SPECULA_FUZZ_SECS` seconds (default 7, so
-//! the ten targets take about a minute; set more for a longer run) and checks each input
+//! the eleven targets take about a minute; set more for a longer run) and checks each input
 //! ends in Ok or in an error of one line (at most 2000 characters) — never a panic, a hang
 //! (over `PER_INPUT` on a worker thread) or an allocation over `CAP` (refused by this test's
 //! global allocator, which aborts the run: the input is left in `target/fuzz-work/`).
@@ -386,6 +387,8 @@ enum Kind {
     Set,
     /// A `specula check` run's `results.json`, merged (`check --merge`) into a report.
     Merge,
+    /// `bench --baseline FILE`: a bench JSON, each of its series compared with itself.
+    Baseline,
 }
 
 impl Kind {
@@ -401,6 +404,7 @@ impl Kind {
             Kind::Suite => "suite",
             Kind::Set => "set",
             Kind::Merge => "merge",
+            Kind::Baseline => "baseline",
         }
     }
     fn ext(self) -> &'static str {
@@ -415,6 +419,7 @@ impl Kind {
             Kind::Suite => "toml",
             Kind::Set => "txt",
             Kind::Merge => "json",
+            Kind::Baseline => "json",
         }
     }
 }
@@ -501,6 +506,28 @@ fn exec(kind: Kind, input: &Path, bytes: &[u8]) -> Result<(), String> {
                 }
             }
             r
+        }
+        Kind::Baseline => {
+            // As `bench --baseline` reads it: UTF-8 text (the careful reader's rule), parsed;
+            // then what a run does with it: where it ran against itself (no difference), and
+            // each series against itself, which must be within noise at a change of 0.
+            let text = std::str::from_utf8(bytes).map_err(|e| e.to_string())?;
+            let base = specula::bench::parse_baseline(text)?;
+            // (A baseline without a machine cannot be confirmed as this one's.)
+            let d = specula::bench::machine::differences(&base.provenance, &base.provenance);
+            let recorded = base.provenance["machine"].is_object();
+            assert_eq!(d.len(), usize::from(!recorded), "{d:?}");
+            for s in base.series.iter().filter(|s| s.samples.len() <= 500) {
+                let Some(c) = specula::bench::compare::compare(&s.samples, &s.samples, 5.0) else {
+                    continue;
+                };
+                assert!(
+                    c.pct == 0.0 && c.verdict == specula::bench::compare::Verdict::WithinNoise,
+                    "{} against itself: {c:?}",
+                    s.name
+                );
+            }
+            Ok(())
         }
         Kind::Exr => {
             specula::image_io::load(input).map_err(|e| e.to_string())?;
@@ -651,9 +678,9 @@ fn fuzz(kind: Kind) {
         for _ in 0..1 + rng.below(4) {
             let text = matches!(
                 kind,
-                Kind::Scene | Kind::Gltf | Kind::Suite | Kind::Set | Kind::Merge
+                Kind::Scene | Kind::Gltf | Kind::Suite | Kind::Set | Kind::Merge | Kind::Baseline
             );
-            let json = matches!(kind, Kind::Gltf | Kind::Merge);
+            let json = matches!(kind, Kind::Gltf | Kind::Merge | Kind::Baseline);
             if json && rng.chance(2) && mutate_json(&mut rng, &mut input) {
                 continue;
             }
@@ -736,6 +763,11 @@ fn fuzz_set() {
 #[test]
 fn fuzz_merge() {
     fuzz(Kind::Merge);
+}
+
+#[test]
+fn fuzz_baseline() {
+    fuzz(Kind::Baseline);
 }
 
 /// Writes the seed corpus (run once with `--ignored`; the files are committed).
