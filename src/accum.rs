@@ -138,6 +138,250 @@ pub fn blur_radius_px(scene: &Scene, z: f64) -> f64 {
     a * (z - f).abs() / f * px_per_unit
 }
 
+/// A CPU model in f64 of a convergence scene's accumulation: one white quad facing the camera
+/// at a single depth (`scenes/defocus_edge.toml`, `scenes/defocus_corners.toml`), a thin lens
+/// and the sub-pixel jitter, with nothing of the renderer in it but the [`sampling`] code.
+///
+/// For such a quad the thin lens moves every point of it by the same image-plane offset:
+/// sample `s` shows the sharp (pinhole) quad shifted, so a pixel centred at `c` is covered
+/// when `c + q` lies in the sharp quad, with (in pixels, rows down)
+/// `q = (-(s.pixel[0] - 1/2) + k d_x, (s.pixel[1] - 1/2) - k d_y)`, `d` the concentric map of
+/// `s.lens` and `k = aperture (1/z - 1/focus) f` (f the focal length in pixels). A pixel's
+/// converged value is the quad's coverage of the unit box (the sub-pixel jitter) averaged over
+/// the lens disk: [`DefocusQuad::exact`] integrates the box's exact clipped area over a fine
+/// grid of the disk.
+pub mod model {
+    use crate::sampling::{concentric_disk, Sample};
+    use crate::scene::{MeshKind, Scene, Shape};
+
+    /// The scene's quad as the pinhole camera sees it, and the lens's shift per unit of disk.
+    #[derive(Clone, Debug)]
+    pub struct DefocusQuad {
+        pub width: usize,
+        pub height: usize,
+        /// The sharp quad's corners in pixel coordinates (x right, y down from the top-left).
+        pub corners: [[f64; 2]; 4],
+        /// k above: the circle of confusion's radius in pixels, signed (+ in front of the focus).
+        pub k: f64,
+    }
+
+    fn rotate(deg: [f32; 3], p: [f64; 3]) -> [f64; 3] {
+        let [x, y, z] = deg.map(|a| (a as f64).to_radians());
+        let p = [
+            p[0],
+            p[1] * x.cos() - p[2] * x.sin(),
+            p[1] * x.sin() + p[2] * x.cos(),
+        ];
+        let p = [
+            p[0] * y.cos() + p[2] * y.sin(),
+            p[1],
+            -p[0] * y.sin() + p[2] * y.cos(),
+        ];
+        [
+            p[0] * z.cos() - p[1] * z.sin(),
+            p[0] * z.sin() + p[1] * z.cos(),
+            p[2],
+        ]
+    }
+
+    impl DefocusQuad {
+        /// The model of `scene`: `None` unless it is one static `quad` seen by a camera looking
+        /// straight down -Z with +Y up, the quad facing it (every corner at one depth).
+        pub fn of(scene: &Scene) -> Option<Self> {
+            let c = &scene.camera;
+            let [o, at, up] = [c.position, c.look_at, c.up].map(|v| v.map(f64::from));
+            let ok_camera = at[0] == o[0]
+                && at[1] == o[1]
+                && at[2] < o[2]
+                && up[0] == 0.0
+                && up[2] == 0.0
+                && up[1] > 0.0;
+            let [obj] = scene.objects.as_slice() else {
+                return None;
+            };
+            if !ok_camera || obj.shape != Shape::Builtin(MeshKind::Quad) || obj.motion.is_some() {
+                return None;
+            }
+            let (w, h) = (scene.output.width as f64, scene.output.height as f64);
+            let f = h / (2.0 * ((c.fov_y as f64).to_radians() * 0.5).tan());
+            let mut corners = [[0.0; 2]; 4];
+            let mut depth = None;
+            for (i, q) in [[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]]
+                .iter()
+                .enumerate()
+            {
+                let s = obj.scale.map(f64::from);
+                let p = rotate(obj.rotate, [q[0] * s[0], q[1] * s[1], 0.0]);
+                let p = [0, 1, 2].map(|k| p[k] + obj.translate[k] as f64 - o[k]);
+                let z = -p[2];
+                if z <= 0.0 || depth.is_some_and(|d: f64| (d - z).abs() > 1e-9 * z) {
+                    return None;
+                }
+                depth = Some(z);
+                corners[i] = [w / 2.0 + p[0] / z * f, h / 2.0 - p[1] / z * f];
+            }
+            let z = depth?;
+            let k = if Jitter::of(scene).lens {
+                c.aperture as f64 * (1.0 / z - 1.0 / c.focus_distance as f64) * f
+            } else {
+                0.0
+            };
+            Some(DefocusQuad {
+                width: w as usize,
+                height: h as usize,
+                corners,
+                k,
+            })
+        }
+
+        fn inside(&self, p: [f64; 2]) -> bool {
+            let q = &self.corners;
+            let mut sign = 0.0;
+            for i in 0..4 {
+                let (a, b) = (q[i], q[(i + 1) % 4]);
+                let c = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+                if sign == 0.0 {
+                    sign = c.signum();
+                } else if c.signum() != sign {
+                    return false;
+                }
+            }
+            true
+        }
+
+        /// The offset in pixels at which sample `s` looks into the sharp quad (see the module).
+        pub fn offset(&self, s: &Sample) -> [f64; 2] {
+            let d = concentric_disk(s.lens);
+            [
+                -(s.pixel[0] - 0.5) + self.k * d[0],
+                (s.pixel[1] - 0.5) - self.k * d[1],
+            ]
+        }
+
+        /// Each pixel's mean coverage over `samples` (row-major from the top-left): what the
+        /// accumulation of those samples renders, in f64.
+        pub fn estimate(&self, samples: &[Sample]) -> Vec<f64> {
+            let q: Vec<[f64; 2]> = samples.iter().map(|s| self.offset(s)).collect();
+            let mut out = vec![0.0; self.width * self.height];
+            for y in 0..self.height {
+                for x in 0..self.width {
+                    let c = [x as f64 + 0.5, y as f64 + 0.5];
+                    let n = q
+                        .iter()
+                        .filter(|o| self.inside([c[0] + o[0], c[1] + o[1]]))
+                        .count();
+                    out[y * self.width + x] = n as f64 / samples.len() as f64;
+                }
+            }
+            out
+        }
+
+        /// The area of the unit box centred at `c` inside the quad (the box clipped by each
+        /// edge's half-plane, Sutherland-Hodgman, then the shoelace formula).
+        pub fn box_coverage(&self, c: [f64; 2]) -> f64 {
+            let q = &self.corners;
+            let turn: f64 = (0..4)
+                .map(|i| q[i][0] * q[(i + 1) % 4][1] - q[(i + 1) % 4][0] * q[i][1])
+                .sum::<f64>()
+                .signum();
+            let mut poly = vec![
+                [c[0] - 0.5, c[1] - 0.5],
+                [c[0] + 0.5, c[1] - 0.5],
+                [c[0] + 0.5, c[1] + 0.5],
+                [c[0] - 0.5, c[1] + 0.5],
+            ];
+            for i in 0..4 {
+                let (a, b) = (q[i], q[(i + 1) % 4]);
+                let side = |p: [f64; 2]| {
+                    turn * ((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]))
+                };
+                let mut next = Vec::with_capacity(poly.len() + 1);
+                for j in 0..poly.len() {
+                    let (p, r) = (poly[j], poly[(j + 1) % poly.len()]);
+                    let (sp, sr) = (side(p), side(r));
+                    if sp >= 0.0 {
+                        next.push(p);
+                    }
+                    if (sp >= 0.0) != (sr >= 0.0) {
+                        let t = sp / (sp - sr);
+                        next.push([p[0] + t * (r[0] - p[0]), p[1] + t * (r[1] - p[1])]);
+                    }
+                }
+                poly = next;
+                if poly.is_empty() {
+                    return 0.0;
+                }
+            }
+            let n = poly.len();
+            ((0..n)
+                .map(|i| poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1])
+                .sum::<f64>()
+                * 0.5)
+                .abs()
+        }
+
+        /// Each pixel's converged value: the box coverage averaged over `grid`^2 cells of the
+        /// lens square (midpoints, through the concentric map, which keeps areas). Pixels
+        /// farther than the blur and the box from every edge are exactly 0 or 1.
+        pub fn exact(&self, grid: usize) -> Vec<f64> {
+            let disk: Vec<[f64; 2]> = (0..grid * grid)
+                .map(|i| {
+                    concentric_disk([
+                        ((i % grid) as f64 + 0.5) / grid as f64,
+                        ((i / grid) as f64 + 0.5) / grid as f64,
+                    ])
+                })
+                .collect();
+            let q = &self.corners;
+            let mut out = vec![0.0; self.width * self.height];
+            for y in 0..self.height {
+                for x in 0..self.width {
+                    let c = [x as f64 + 0.5, y as f64 + 0.5];
+                    let near = (0..4).any(|i| {
+                        let (a, b) = (q[i], q[(i + 1) % 4]);
+                        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                        let t = (((c[0] - a[0]) * dx + (c[1] - a[1]) * dy) / (dx * dx + dy * dy))
+                            .clamp(0.0, 1.0);
+                        (a[0] + t * dx - c[0]).hypot(a[1] + t * dy - c[1]) <= self.k.abs() + 0.75
+                    });
+                    out[y * self.width + x] = if near {
+                        disk.iter()
+                            .map(|d| {
+                                self.box_coverage([c[0] + self.k * d[0], c[1] - self.k * d[1]])
+                            })
+                            .sum::<f64>()
+                            / disk.len() as f64
+                    } else {
+                        self.inside(c) as u8 as f64
+                    };
+                }
+            }
+            out
+        }
+    }
+
+    /// The error `bench --convergence` reports (`metrics::rmse` of the RGB of two renders of a
+    /// white object on black): the RMS difference of the sRGB-encoded values.
+    pub fn display_rmse(a: &[f64], b: &[f64]) -> f64 {
+        let srgb = |x: f64| {
+            let x = x.clamp(0.0, 1.0);
+            if x <= 0.003_130_8 {
+                x * 12.92
+            } else {
+                1.0 + 1.055 * (x.powf(1.0 / 2.4) - 1.0)
+            }
+        };
+        let se: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (srgb(*x) - srgb(*y)).powi(2))
+            .sum();
+        (se / a.len() as f64).sqrt()
+    }
+
+    use super::Jitter;
+}
+
 /// The glAccum operations, on the CPU in f64: the reference the GPU passes are tested against.
 pub mod reference {
     /// `GL_ACCUM`: acc += scale * src.
@@ -234,6 +478,86 @@ mod tests {
         assert_eq!(c.view, base.0);
         assert_eq!(c.proj, base.1);
         assert_eq!(c.time, 0.0);
+    }
+
+    fn convergence_scene(name: &str) -> Scene {
+        crate::scene::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("scenes")
+                .join(name),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn the_defocus_model_sees_the_scenes_quads_and_blur() {
+        let s = convergence_scene("defocus_corners.toml");
+        let m = model::DefocusQuad::of(&s).expect("one quad facing the camera");
+        // The thin lens's circle of confusion, as blur_radius_px has it.
+        assert!(
+            (m.k - blur_radius_px(&s, 4.0)).abs() < 1e-4,
+            "{} vs {}",
+            m.k,
+            blur_radius_px(&s, 4.0)
+        );
+        // Two corners in the frame, two out of it (left).
+        let inside = |p: &[f64; 2]| (0.0..160.0).contains(&p[0]) && (0.0..90.0).contains(&p[1]);
+        assert_eq!(
+            m.corners.iter().filter(|p| inside(p)).count(),
+            2,
+            "{:?}",
+            m.corners
+        );
+        assert!(m.corners.iter().filter(|p| !inside(p)).all(|p| p[0] < 0.0));
+        // Nothing else is modelled: no lens, or a second object, is no model.
+        let mut t = s.clone();
+        t.objects.push(t.objects[0].clone());
+        assert!(model::DefocusQuad::of(&t).is_none());
+    }
+
+    #[test]
+    fn the_defocus_models_converged_edge_is_the_analytic_disk_and_box() {
+        // scenes/defocus_edge.toml: only the quad's right edge is in view, so each pixel's value
+        // is P(u + k v < e): e the pixel centre's distance inside the edge, u the unit box's
+        // projection on the edge normal (two uniforms of widths |n_x|, |n_y|), v the disk's
+        // (density 2/pi sqrt(1 - v^2)); by nested midpoint sums of continuous integrands.
+        let s = convergence_scene("defocus_edge.toml");
+        let m = model::DefocusQuad::of(&s).unwrap();
+        let exact = m.exact(48);
+        // The right edge: the corners' x are largest there (corners 1 and 2).
+        let (a, b) = (m.corners[1], m.corners[2]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let n = [(b[1] - a[1]) / len, -(b[0] - a[0]) / len];
+        let n = if n[0] > 0.0 { n } else { [-n[0], -n[1]] }; // outward: to the right
+        let cdf_u = |z: f64| {
+            let q = 200;
+            (0..q)
+                .map(|i| {
+                    let x = ((i as f64 + 0.5) / q as f64 - 0.5) * n[0].abs();
+                    ((z - x) / n[1].abs() + 0.5).clamp(0.0, 1.0)
+                })
+                .sum::<f64>()
+                / q as f64
+        };
+        let mut worst: f64 = 0.0;
+        for y in (0..90).step_by(7) {
+            for x in 0..160 {
+                let c = [x as f64 + 0.5, y as f64 + 0.5];
+                let e = -((c[0] - a[0]) * n[0] + (c[1] - a[1]) * n[1]);
+                let q = 200;
+                let want: f64 = (0..q)
+                    .map(|i| {
+                        let th = ((i as f64 + 0.5) / q as f64 - 0.5) * std::f64::consts::PI;
+                        cdf_u(e - m.k.abs() * th.sin()) * 2.0 * th.cos().powi(2) / q as f64
+                    })
+                    .sum();
+                // (Columns 0 to 3 see the quad's left edge too.)
+                if x >= 4 {
+                    worst = worst.max((exact[y * 160 + x] - want).abs());
+                }
+            }
+        }
+        assert!(worst < 2e-3, "worst {worst}");
     }
 
     #[test]

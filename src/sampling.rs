@@ -15,6 +15,9 @@
 //!   by a hash (Burley, "Practical Hash-based Owen Scrambling", JCGT 2020): one joint sequence,
 //!   its first dimensions given to the varying groups in the order sub-pixel, lens, time, so the
 //!   (0, 2)-sequence pair goes to whichever 2D group varies first. See [`samples_varying`].
+//! - `fibonacci`: `sobol` for the sub-pixel offset and time, the lens on a Fibonacci (Vogel)
+//!   spiral over the disk, one sample in each of n rings of equal area, turned by the golden
+//!   angle, seeded by a turn and a mirror; without a lens it is `sobol`, sample for sample.
 
 use crate::scene::SamplePattern;
 
@@ -174,8 +177,9 @@ pub fn samples(pattern: SamplePattern, n: usize, seed: u64) -> Vec<Sample> {
 
 /// `n` samples of `pattern`, seeded by `seed`, for a scene that varies the groups `varying`
 /// (sub-pixel, lens, time). `sobol` and `r2` use it: they give their leading dimensions to
-/// the groups that vary (the others read further dimensions, unused); with every group varying
-/// they are [`samples`]. The other patterns are the same whatever varies.
+/// the groups that vary (the others read further dimensions, unused), and `fibonacci` gives
+/// the lens its own set only where the lens varies; with every group varying they are
+/// [`samples`]. The other patterns are the same whatever varies.
 pub fn samples_varying(
     pattern: SamplePattern,
     n: usize,
@@ -261,6 +265,32 @@ pub fn samples_varying(
                 })
                 .collect()
         }
+        SamplePattern::Fibonacci => {
+            // The sub-pixel offset and time as `sobol` gives them with no lens (Sobol'
+            // dimensions 0 and 1, then 2); the lens on a Fibonacci (Vogel) spiral: sample i at
+            // radius sqrt((i + u) / n), one in each of the disk's n rings of equal area, turned
+            // by the golden angle from the one before, the whole spiral turned and mirrored by
+            // the seed (so its error has no preferred orientation or handedness). The lens
+            // value is the spiral point through the inverse of the concentric map, so the
+            // camera's `concentric_disk` puts it exactly there.
+            let mut s = samples_varying(
+                SamplePattern::Sobol,
+                n,
+                seed,
+                [varying[0], false, varying[2]],
+            );
+            if varying[1] {
+                let h = |k| hash01(seed, u64::MAX - 2, k);
+                let (u, turn, mirror) = (h(0), h(1), h(2) < 0.5);
+                for (i, x) in s.iter_mut().enumerate() {
+                    let r = ((i as f64 + u) / n as f64).sqrt();
+                    let a = std::f64::consts::TAU * frac(i as f64 * GOLDEN_TURN + turn);
+                    let (sin, cos) = a.sin_cos();
+                    x.lens = concentric_inverse([r * cos, if mirror { -r * sin } else { r * sin }]);
+                }
+            }
+            s
+        }
         SamplePattern::Sobol => {
             // Sobol' dimension of each of the five sample dimensions: the varying groups first,
             // in the order sub-pixel, lens, time, so the (0, 2)-sequence pair (dimensions 0, 1)
@@ -296,6 +326,10 @@ pub fn samples_varying(
     }
 }
 
+/// The golden angle as a fraction of a turn, 1 - 1/phi = (3 - sqrt 5) / 2: the `fibonacci`
+/// lens spiral's step.
+const GOLDEN_TURN: f64 = 0.381_966_011_250_105_1;
+
 /// Shirley and Chiu's concentric map of [0, 1)^2 onto the unit disk: it keeps strata
 /// compact (the polar map does not) and maps (0.5, 0.5) to exactly (0, 0).
 pub fn concentric_disk(u: [f64; 2]) -> [f64; 2] {
@@ -314,16 +348,38 @@ pub fn concentric_disk(u: [f64; 2]) -> [f64; 2] {
     [r * theta.cos(), r * theta.sin()]
 }
 
+/// The inverse of [`concentric_disk`]: the point of [0, 1)^2 that it maps to `p` (|p| < 1).
+pub fn concentric_inverse(p: [f64; 2]) -> [f64; 2] {
+    let (x, y) = (p[0], p[1]);
+    let r = x.hypot(y);
+    let q = std::f64::consts::FRAC_PI_4;
+    let (a, b) = if r == 0.0 {
+        (0.0, 0.0)
+    } else if x.abs() >= y.abs() {
+        // concentric_disk: (r cos t, r sin t) with r = a, t = (pi/4) (b / a), |t| <= pi/4.
+        let a = x.signum() * r;
+        (a, a * (y / x).atan() / q)
+    } else {
+        // r = b, t = pi/2 - (pi/4) (a / b), t in [pi/4, 3pi/4] for the point (x, y) / b.
+        let b = y.signum() * r;
+        let t = (y / b).atan2(x / b);
+        (b * (2.0 - t / q), b)
+    };
+    let unit = |v: f64| ((v + 1.0) * 0.5).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
+    [unit(a), unit(b)]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const ALL: [SamplePattern; 5] = [
+    const ALL: [SamplePattern; 6] = [
         SamplePattern::Random,
         SamplePattern::Stratified,
         SamplePattern::Halton,
         SamplePattern::R2,
         SamplePattern::Sobol,
+        SamplePattern::Fibonacci,
     ];
 
     fn dims(s: &Sample) -> [f64; 5] {
@@ -436,6 +492,7 @@ mod tests {
             SamplePattern::Halton,
             SamplePattern::R2,
             SamplePattern::Sobol,
+            SamplePattern::Fibonacci,
         ] {
             let s = samples(p, n, 1);
             // The groups, and pairs across groups (decorrelation across dimensions).
@@ -532,6 +589,128 @@ mod tests {
         eprintln!("R5 projection: {r5_64:.5} -> {r5_256:.5}; R2: {r2_64:.5} -> {r2_256:.5}");
         assert!(r2_256 < 0.4 * r2_64, "R2 {r2_64} -> {r2_256}");
         assert!(r2_256 < r5_256, "R2 {r2_256} vs R5 {r5_256}");
+    }
+
+    #[test]
+    fn concentric_inverse_undoes_the_concentric_map() {
+        for i in 0..=64 {
+            for j in 0..=64 {
+                let u = [i as f64 / 64.0, j as f64 / 64.0].map(|v| v.min(1.0 - 1e-9));
+                let p = concentric_disk(u);
+                let back = concentric_inverse(p);
+                assert!(back.iter().all(|v| (0.0..1.0).contains(v)), "{back:?}");
+                let q = concentric_disk(back);
+                assert!(
+                    (p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12,
+                    "{u:?}"
+                );
+                if i % 32 != 0 || j % 32 != 0 {
+                    assert!(
+                        (u[0] - back[0]).abs() < 1e-9 && (u[1] - back[1]).abs() < 1e-9,
+                        "{u:?} -> {back:?}"
+                    );
+                }
+            }
+        }
+        assert_eq!(concentric_inverse([0.0, 0.0]), [0.5, 0.5]);
+    }
+
+    #[test]
+    fn fibonacci_is_sobol_but_for_the_lens() {
+        // No lens: sobol's samples, whatever else varies.
+        for v in [
+            [true, false, false],
+            [true, false, true],
+            [false, false, true],
+        ] {
+            assert_eq!(
+                samples_varying(SamplePattern::Fibonacci, 40, 9, v),
+                samples_varying(SamplePattern::Sobol, 40, 9, v)
+            );
+        }
+        // With a lens: the sub-pixel offset and time are sobol's without a lens.
+        for v in [[true, true, false], [true, true, true]] {
+            let f = samples_varying(SamplePattern::Fibonacci, 40, 9, v);
+            let s = samples_varying(SamplePattern::Sobol, 40, 9, [v[0], false, v[2]]);
+            for (a, b) in f.iter().zip(&s) {
+                assert_eq!((a.pixel, a.time), (b.pixel, b.time));
+            }
+        }
+    }
+
+    #[test]
+    fn fibonacci_lens_is_a_golden_spiral_one_sample_in_each_ring() {
+        let golden = std::f64::consts::TAU * GOLDEN_TURN;
+        for (n, seed) in [(1, 0), (7, 1), (64, 2), (256, 3), (100, 4)] {
+            let s = samples_varying(SamplePattern::Fibonacci, n, seed, [true, true, false]);
+            let p: Vec<[f64; 2]> = s.iter().map(|x| concentric_disk(x.lens)).collect();
+            // Sample i in ring i of n rings of equal area: r^2 in [i/n, (i+1)/n).
+            for (i, q) in p.iter().enumerate() {
+                let ring = ((q[0] * q[0] + q[1] * q[1]) * n as f64 + 1e-9).floor() as usize;
+                assert_eq!(ring, i, "n {n}: sample {i} in ring {ring}");
+            }
+            // Each one turned from the one before by the golden angle, the same way round.
+            let turns: Vec<f64> = p
+                .windows(2)
+                .map(|w| {
+                    (w[1][1].atan2(w[1][0]) - w[0][1].atan2(w[0][0]))
+                        .rem_euclid(std::f64::consts::TAU)
+                })
+                .collect();
+            for t in &turns {
+                let d = (t - golden)
+                    .abs()
+                    .min((t - (std::f64::consts::TAU - golden)).abs());
+                assert!(d < 1e-9, "n {n}: turn {t}");
+                assert!(((t - turns[0]).abs()) < 1e-9, "n {n}: one handedness");
+            }
+        }
+        // The seed turns and mirrors the spiral: both handednesses over a few seeds.
+        let hands: Vec<bool> = (0..16)
+            .map(|seed| {
+                let s = samples_varying(SamplePattern::Fibonacci, 2, seed, [true, true, false]);
+                let p: Vec<[f64; 2]> = s.iter().map(|x| concentric_disk(x.lens)).collect();
+                (p[1][1].atan2(p[1][0]) - p[0][1].atan2(p[0][0])).rem_euclid(std::f64::consts::TAU)
+                    < std::f64::consts::PI
+            })
+            .collect();
+        assert!(hands.contains(&true) && hands.contains(&false), "{hands:?}");
+    }
+
+    /// The RMS over `seeds` seeds (0, 2, 4, ...: `bench --convergence --seeds`'s) of the
+    /// display RMSE of `n` samples of `p` against the converged image, in the f64 model of the
+    /// scene (`accum::model`).
+    fn scene_model_rmse(scene: &str, p: SamplePattern, n: u32, seeds: u64) -> f64 {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(scene);
+        let mut s = crate::scene::load(&path).unwrap();
+        let m = crate::accum::model::DefocusQuad::of(&s).unwrap();
+        let exact = m.exact(32);
+        s.output.pattern = p;
+        s.output.samples = n;
+        let ms: f64 = (0..seeds)
+            .map(|k| {
+                s.output.seed = 2 * k;
+                let est = m.estimate(&crate::accum::scene_samples(&s));
+                crate::accum::model::display_rmse(&est, &exact).powi(2)
+            })
+            .sum();
+        (ms / seeds as f64).sqrt()
+    }
+
+    #[test]
+    fn fibonacci_beats_sobol_on_the_defocused_corners_at_64_samples() {
+        // The f64 model of scenes/defocus_corners.toml reproduces `bench --convergence` to 1-2 %
+        // (docs/accumulation.md); over these 16 seeds the spiral lens's RMSE at 64 samples is
+        // 12 % below the Sobol' pair's (0.0111 against 0.0127; 9 % over 256 seeds), asserted
+        // with a margin of 5 %.
+        let f = scene_model_rmse("defocus_corners.toml", SamplePattern::Fibonacci, 64, 16);
+        let s = scene_model_rmse("defocus_corners.toml", SamplePattern::Sobol, 64, 16);
+        let r = scene_model_rmse("defocus_corners.toml", SamplePattern::Random, 64, 16);
+        eprintln!("defocus_corners at 64 samples, 16 seeds: fibonacci {f:.5}, sobol {s:.5}, random {r:.5}");
+        assert!(f < 0.95 * s, "fibonacci {f} sobol {s}");
+        assert!(s < 0.6 * r, "sobol {s} random {r}");
     }
 
     #[test]

@@ -20,12 +20,13 @@ pub struct ConvergenceRow {
     pub flip: f64,
 }
 
-pub const PATTERNS: [crate::scene::SamplePattern; 5] = [
+pub const PATTERNS: [crate::scene::SamplePattern; 6] = [
     crate::scene::SamplePattern::Random,
     crate::scene::SamplePattern::Stratified,
     crate::scene::SamplePattern::Halton,
     crate::scene::SamplePattern::R2,
     crate::scene::SamplePattern::Sobol,
+    crate::scene::SamplePattern::Fibonacci,
 ];
 
 /// Render `scene` with N = 1, 2, 4, ... `max` samples of each pattern and compare each with a

@@ -85,7 +85,7 @@ string_enum! {
 }
 string_enum! {
     /// `output.pattern`: how lens, time and sub-pixel samples are placed.
-    SamplePattern { Random = "random", Stratified = "stratified", Halton = "halton", R2 = "r2", Sobol = "sobol" }
+    SamplePattern { Random = "random", Stratified = "stratified", Halton = "halton", R2 = "r2", Sobol = "sobol", Fibonacci = "fibonacci" }
 }
 string_enum! {
     /// `output.transparency`: how translucent draws are composited.

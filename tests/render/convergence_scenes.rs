@@ -1,7 +1,9 @@
-//! The convergence scenes (scenes/defocus_edge.toml, scenes/motion_edge.toml) render
-//! validation-clean with `pattern = "sobol"`, and show the analytic edge profiles they are
-//! built for: the moving edge a linear ramp over its travel, the defocused edge the coverage
-//! of a uniform disk of the thin lens's circle of confusion, centred on the focused edge.
+//! The convergence scenes (scenes/defocus_edge.toml, scenes/defocus_corners.toml,
+//! scenes/motion_edge.toml) render validation-clean with `pattern = "sobol"`, and show the
+//! analytic edge profiles they are built for: the moving edge a linear ramp over its travel,
+//! the defocused edge the coverage of a uniform disk of the thin lens's circle of confusion,
+//! centred on the focused edge; the defocused quad renders what the f64 model of its samples
+//! (`accum::model`) gives, so the error `bench --convergence` measures there is the points'.
 
 use crate::common;
 use common::*;
@@ -91,4 +93,43 @@ fn defocus_edge_blurs_as_the_thin_lens_disk() {
     }
     println!("defocused edge: worst |coverage - analytic| {worst:.4} over {checked} columns");
     assert!(checked >= 12, "{checked}");
+}
+
+#[test]
+fn defocus_corners_renders_what_the_f64_model_of_its_samples_gives() {
+    use specula::accum::model::{display_rmse, DefocusQuad};
+    let mut scene = specula::scene::load(&manifest().join("scenes/defocus_corners.toml")).unwrap();
+    assert_eq!(scene.output.pattern.as_str(), "sobol");
+    let m = DefocusQuad::of(&scene).expect("one quad facing the camera");
+    let exact = m.exact(32);
+    for (pattern, seed) in [("sobol", 0), ("fibonacci", 2)] {
+        scene.output.pattern = specula::scene::SamplePattern::from_name(pattern).unwrap();
+        scene.output.seed = seed;
+        let img = render(&scene);
+        let gpu: Vec<f64> = img.pixels.iter().map(|p| p[0] as f64).collect();
+        let model = m.estimate(&specula::accum::scene_samples(&scene));
+        // Pixel for pixel the same coverage, but where a sample falls within float rounding of
+        // an edge (one sample is 1/64) and the RGBA16F output's rounding.
+        let off = gpu
+            .iter()
+            .zip(&model)
+            .filter(|(g, c)| (*g - *c).abs() > 1e-3)
+            .count();
+        let worst = gpu
+            .iter()
+            .zip(&model)
+            .map(|(g, c)| (g - c).abs())
+            .fold(0.0, f64::max);
+        let (e_gpu, e_model) = (display_rmse(&gpu, &exact), display_rmse(&model, &exact));
+        println!(
+            "{pattern}: {off} of {} pixels off the model by > 1e-3 (worst {worst:.4}); RMSE against the converged image: GPU {e_gpu:.5}, model {e_model:.5}",
+            gpu.len()
+        );
+        assert!(off < gpu.len() / 200, "{pattern}: {off} pixels differ");
+        assert!(worst <= 2.0 / 64.0 + 1e-3, "{pattern}: worst {worst}");
+        assert!(
+            (e_gpu / e_model - 1.0).abs() < 0.03,
+            "{pattern}: GPU {e_gpu} model {e_model}"
+        );
+    }
 }
