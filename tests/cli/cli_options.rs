@@ -663,7 +663,7 @@ fn convergence_prints_a_table_and_writes_only_where_asked() {
     for c in ["samples", "GPU ms", "RMSE", "PSNR dB", "mean FLIP"] {
         assert!(header.contains(c), "{header}");
     }
-    // 5 patterns x N = 1, 2.
+    // 6 patterns x N = 1, 2.
     let rows = out
         .lines()
         .filter(|l| {
@@ -671,7 +671,7 @@ fn convergence_prints_a_table_and_writes_only_where_asked() {
             f.len() == 6 && f[1].parse::<u32>().is_ok() && f[3].parse::<f64>().is_ok()
         })
         .count();
-    assert_eq!(rows, 10, "{out}");
+    assert_eq!(rows, 12, "{out}");
     let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
     assert!(left.is_empty(), "files written without --json: {left:?}");
 }

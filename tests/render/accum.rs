@@ -502,7 +502,7 @@ fn bench_convergence_writes_rows_and_a_plot() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 5 * 3); // 5 patterns x N = 1, 2, 4
+    assert_eq!(rows.len(), 6 * 3); // 6 patterns x N = 1, 2, 4
     for r in rows {
         for k in ["samples", "pattern", "gpu_ms", "rmse", "psnr", "flip"] {
             assert!(!r[k].is_null(), "{k} missing in {r}");
