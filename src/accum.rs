@@ -258,6 +258,41 @@ pub mod model {
             ]
         }
 
+        /// What the renderer accumulates for `scene` (this model's scene with its own pattern,
+        /// seed and sample count), in f64: [`scene_samples`](super::scene_samples), each
+        /// dimension the scene does not vary left at its centre as `camera_sample` leaves it
+        /// (one sample is the pinhole image).
+        pub fn scene_estimate(&self, scene: &Scene) -> Vec<f64> {
+            let j = Jitter::of(scene);
+            let samples: Vec<Sample> = super::scene_samples(scene)
+                .into_iter()
+                .map(|mut s| {
+                    if !j.pixel {
+                        s.pixel = [0.5, 0.5];
+                    }
+                    if !j.lens {
+                        s.lens = [0.5, 0.5];
+                    }
+                    s
+                })
+                .collect();
+            self.estimate(&samples)
+        }
+
+        /// Whether the pixel centred at `c` lies within the blur and the box of an edge: if
+        /// not, every sample's offset (at most |k| + sqrt(1/2) long) leaves it on the side it
+        /// is on, and its value is exactly 0 or 1.
+        fn near_an_edge(&self, c: [f64; 2]) -> bool {
+            let q = &self.corners;
+            (0..4).any(|i| {
+                let (a, b) = (q[i], q[(i + 1) % 4]);
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let t = (((c[0] - a[0]) * dx + (c[1] - a[1]) * dy) / (dx * dx + dy * dy))
+                    .clamp(0.0, 1.0);
+                (a[0] + t * dx - c[0]).hypot(a[1] + t * dy - c[1]) <= self.k.abs() + 0.75
+            })
+        }
+
         /// Each pixel's mean coverage over `samples` (row-major from the top-left): what the
         /// accumulation of those samples renders, in f64.
         pub fn estimate(&self, samples: &[Sample]) -> Vec<f64> {
@@ -266,11 +301,15 @@ pub mod model {
             for y in 0..self.height {
                 for x in 0..self.width {
                     let c = [x as f64 + 0.5, y as f64 + 0.5];
-                    let n = q
-                        .iter()
-                        .filter(|o| self.inside([c[0] + o[0], c[1] + o[1]]))
-                        .count();
-                    out[y * self.width + x] = n as f64 / samples.len() as f64;
+                    out[y * self.width + x] = if self.near_an_edge(c) {
+                        let n = q
+                            .iter()
+                            .filter(|o| self.inside([c[0] + o[0], c[1] + o[1]]))
+                            .count();
+                        n as f64 / samples.len() as f64
+                    } else {
+                        self.inside(c) as u8 as f64
+                    };
                 }
             }
             out
@@ -332,18 +371,11 @@ pub mod model {
                     ])
                 })
                 .collect();
-            let q = &self.corners;
             let mut out = vec![0.0; self.width * self.height];
             for y in 0..self.height {
                 for x in 0..self.width {
                     let c = [x as f64 + 0.5, y as f64 + 0.5];
-                    let near = (0..4).any(|i| {
-                        let (a, b) = (q[i], q[(i + 1) % 4]);
-                        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-                        let t = (((c[0] - a[0]) * dx + (c[1] - a[1]) * dy) / (dx * dx + dy * dy))
-                            .clamp(0.0, 1.0);
-                        (a[0] + t * dx - c[0]).hypot(a[1] + t * dy - c[1]) <= self.k.abs() + 0.75
-                    });
+                    let near = self.near_an_edge(c);
                     out[y * self.width + x] = if near {
                         disk.iter()
                             .map(|d| {

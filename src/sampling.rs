@@ -677,26 +677,86 @@ mod tests {
         assert!(hands.contains(&true) && hands.contains(&false), "{hands:?}");
     }
 
-    /// The RMS over `seeds` seeds (0, 2, 4, ...: `bench --convergence --seeds`'s) of the
-    /// display RMSE of `n` samples of `p` against the converged image, in the f64 model of the
-    /// scene (`accum::model`).
-    fn scene_model_rmse(scene: &str, p: SamplePattern, n: u32, seeds: u64) -> f64 {
+    /// A convergence scene with its f64 model (`accum::model`) and its converged image.
+    struct ModelScene {
+        scene: crate::scene::Scene,
+        model: crate::accum::model::DefocusQuad,
+        exact: Vec<f64>,
+    }
+
+    fn model_scene(name: &str) -> ModelScene {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("scenes")
-            .join(scene);
-        let mut s = crate::scene::load(&path).unwrap();
-        let m = crate::accum::model::DefocusQuad::of(&s).unwrap();
-        let exact = m.exact(32);
+            .join(name);
+        let scene = crate::scene::load(&path).unwrap();
+        let model = crate::accum::model::DefocusQuad::of(&scene).unwrap();
+        let exact = model.exact(32);
+        ModelScene {
+            scene,
+            model,
+            exact,
+        }
+    }
+
+    /// The RMS over `seeds` seeds (0, 2, 4, ...: `bench --convergence --seeds`'s) of the
+    /// display RMSE of `n` samples of `p` against the converged image, in the model.
+    fn scene_model_rmse(m: &ModelScene, p: SamplePattern, n: u32, seeds: u64) -> f64 {
+        let mut s = m.scene.clone();
         s.output.pattern = p;
         s.output.samples = n;
         let ms: f64 = (0..seeds)
             .map(|k| {
                 s.output.seed = 2 * k;
-                let est = m.estimate(&crate::accum::scene_samples(&s));
-                crate::accum::model::display_rmse(&est, &exact).powi(2)
+                let est = m.model.scene_estimate(&s);
+                crate::accum::model::display_rmse(&est, &m.exact).powi(2)
             })
             .sum();
         (ms / seeds as f64).sqrt()
+    }
+
+    /// The convergence study of docs/accumulation.md in the f64 model, without a GPU:
+    /// `SEEDS=64 cargo test --release --lib -- --ignored defocus_convergence_study --nocapture`
+    /// prints, per scene and pattern, the samples the fitted line needs to reach random's
+    /// 256-sample RMSE, the slope, and the RMSE at 64 and 256 samples (SEEDS = 4: the bench's).
+    #[test]
+    #[ignore = "a study (minutes): run it by name"]
+    fn defocus_convergence_study() {
+        let seeds = std::env::var("SEEDS").map_or(4, |s| s.parse().unwrap());
+        for scene in ["defocus_edge.toml", "defocus_corners.toml"] {
+            let m = model_scene(scene);
+            let rows: Vec<(SamplePattern, Vec<f64>)> = ALL
+                .iter()
+                .map(|&p| {
+                    (
+                        p,
+                        (0..9)
+                            .map(|k| scene_model_rmse(&m, p, 1 << k, seeds))
+                            .collect(),
+                    )
+                })
+                .collect();
+            let target = rows[0].1[8];
+            for (p, e) in &rows {
+                let pts: Vec<(f64, f64)> = e
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| ((1u32 << k) as f64, *v))
+                    .collect();
+                let m = pts.len() as f64;
+                let mx = pts.iter().map(|p| p.0.ln()).sum::<f64>() / m;
+                let my = pts.iter().map(|p| p.1.ln()).sum::<f64>() / m;
+                let sxy: f64 = pts.iter().map(|p| (p.0.ln() - mx) * (p.1.ln() - my)).sum();
+                let sxx: f64 = pts.iter().map(|p| (p.0.ln() - mx).powi(2)).sum();
+                let slope = sxy / sxx;
+                let needs = ((target.ln() - (my - slope * mx)) / slope).exp();
+                println!(
+                    "{scene} {:<10} {needs:6.1} samples ({slope:+.3}); RMSE at 64 {:.5}, at 256 {:.5} ({seeds} seeds)",
+                    p.as_str(),
+                    e[6],
+                    e[8]
+                );
+            }
+        }
     }
 
     #[test]
@@ -705,9 +765,10 @@ mod tests {
         // (docs/accumulation.md); over these 16 seeds the spiral lens's RMSE at 64 samples is
         // 12 % below the Sobol' pair's (0.0111 against 0.0127; 9 % over 256 seeds), asserted
         // with a margin of 5 %.
-        let f = scene_model_rmse("defocus_corners.toml", SamplePattern::Fibonacci, 64, 16);
-        let s = scene_model_rmse("defocus_corners.toml", SamplePattern::Sobol, 64, 16);
-        let r = scene_model_rmse("defocus_corners.toml", SamplePattern::Random, 64, 16);
+        let m = model_scene("defocus_corners.toml");
+        let f = scene_model_rmse(&m, SamplePattern::Fibonacci, 64, 16);
+        let s = scene_model_rmse(&m, SamplePattern::Sobol, 64, 16);
+        let r = scene_model_rmse(&m, SamplePattern::Random, 64, 16);
         eprintln!("defocus_corners at 64 samples, 16 seeds: fibonacci {f:.5}, sobol {s:.5}, random {r:.5}");
         assert!(f < 0.95 * s, "fibonacci {f} sobol {s}");
         assert!(s < 0.6 * r, "sobol {s} random {r}");

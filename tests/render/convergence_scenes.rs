@@ -107,7 +107,7 @@ fn defocus_corners_renders_what_the_f64_model_of_its_samples_gives() {
         scene.output.seed = seed;
         let img = render(&scene);
         let gpu: Vec<f64> = img.pixels.iter().map(|p| p[0] as f64).collect();
-        let model = m.estimate(&specula::accum::scene_samples(&scene));
+        let model = m.scene_estimate(&scene);
         // Pixel for pixel the same coverage, but where a sample falls within float rounding of
         // an edge (one sample is 1/64) and the RGBA16F output's rounding.
         let off = gpu
