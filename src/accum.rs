@@ -138,6 +138,34 @@ pub fn blur_radius_px(scene: &Scene, z: f64) -> f64 {
     a * (z - f).abs() / f * px_per_unit
 }
 
+// Refinement (`view`, `render --tev`): the image shown after 1, 2, 4, ... samples.
+/// The most samples one refinement step adds: input waits while a step runs, and a step of
+/// 64 samples takes about half a second on lavapipe here (a doubling step past 2048 took 4.8 s).
+pub const MAX_STEP: u32 = 64;
+
+/// The sample counts refinement shows: doubling from 1, then [`MAX_STEP`] more at a time, the
+/// last one `target`.
+pub fn next_level(done: u32, target: u32) -> Option<u32> {
+    if done >= target {
+        None
+    } else if done == 0 {
+        Some(1)
+    } else {
+        Some((done + done.min(MAX_STEP)).min(target))
+    }
+}
+
+/// The most samples any step after the first adds on the way to `target`: the sample slots
+/// of the view's refinement frame, which every such step reuses.
+pub fn largest_step(target: u32) -> u32 {
+    let (mut done, mut most) = (1, 0);
+    while let Some(n) = next_level(done, target) {
+        most = most.max(n - done);
+        done = n;
+    }
+    most
+}
+
 /// A CPU model in f64 of a convergence scene's accumulation: one white quad facing the camera
 /// at a single depth (`scenes/defocus_edge.toml`, `scenes/defocus_corners.toml`), a thin lens
 /// and the sub-pixel jitter, with nothing of the renderer in it but the [`sampling`] code.
@@ -457,6 +485,116 @@ pub mod reference {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The defocus model's convergence tests live here, with the model, so `sampling` needs no
+    // `accum` (the layering test counts test code too).
+    use crate::scene::SamplePattern;
+
+    const PATTERNS: [SamplePattern; 6] = [
+        SamplePattern::Random,
+        SamplePattern::Stratified,
+        SamplePattern::Halton,
+        SamplePattern::R2,
+        SamplePattern::Sobol,
+        SamplePattern::Fibonacci,
+    ];
+
+    /// A convergence scene with its f64 model (`accum::model`) and its converged image.
+    struct ModelScene {
+        scene: crate::scene::Scene,
+        model: crate::accum::model::DefocusQuad,
+        exact: Vec<f64>,
+    }
+
+    fn model_scene(name: &str) -> ModelScene {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(name);
+        let scene = crate::scene::load(&path).unwrap();
+        let model = crate::accum::model::DefocusQuad::of(&scene).unwrap();
+        let exact = model.exact(32);
+        ModelScene {
+            scene,
+            model,
+            exact,
+        }
+    }
+
+    /// The RMS over `seeds` seeds (0, 2, 4, ...: `bench --convergence --seeds`'s) of the
+    /// display RMSE of `n` samples of `p` against the converged image, in the model.
+    fn scene_model_rmse(m: &ModelScene, p: SamplePattern, n: u32, seeds: u64) -> f64 {
+        let mut s = m.scene.clone();
+        s.output.pattern = p;
+        s.output.samples = n;
+        let ms: f64 = (0..seeds)
+            .map(|k| {
+                s.output.seed = 2 * k;
+                let est = m.model.scene_estimate(&s);
+                crate::accum::model::display_rmse(&est, &m.exact).powi(2)
+            })
+            .sum();
+        (ms / seeds as f64).sqrt()
+    }
+
+    /// The convergence study of docs/accumulation.md in the f64 model, without a GPU:
+    /// `SEEDS=64 cargo test --release --lib -- --ignored defocus_convergence_study --nocapture`
+    /// prints, per scene and pattern, the samples the fitted line needs to reach random's
+    /// 256-sample RMSE, the slope, and the RMSE at 64 and 256 samples (SEEDS = 4: the bench's).
+    #[test]
+    #[ignore = "a study (minutes): run it by name"]
+    fn defocus_convergence_study() {
+        let seeds = std::env::var("SEEDS").map_or(4, |s| s.parse().unwrap());
+        for scene in ["defocus_edge.toml", "defocus_corners.toml"] {
+            let m = model_scene(scene);
+            let rows: Vec<(SamplePattern, Vec<f64>)> = PATTERNS
+                .iter()
+                .map(|&p| {
+                    (
+                        p,
+                        (0..9)
+                            .map(|k| scene_model_rmse(&m, p, 1 << k, seeds))
+                            .collect(),
+                    )
+                })
+                .collect();
+            let target = rows[0].1[8];
+            for (p, e) in &rows {
+                let pts: Vec<(f64, f64)> = e
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| ((1u32 << k) as f64, *v))
+                    .collect();
+                let m = pts.len() as f64;
+                let mx = pts.iter().map(|p| p.0.ln()).sum::<f64>() / m;
+                let my = pts.iter().map(|p| p.1.ln()).sum::<f64>() / m;
+                let sxy: f64 = pts.iter().map(|p| (p.0.ln() - mx) * (p.1.ln() - my)).sum();
+                let sxx: f64 = pts.iter().map(|p| (p.0.ln() - mx).powi(2)).sum();
+                let slope = sxy / sxx;
+                let needs = ((target.ln() - (my - slope * mx)) / slope).exp();
+                println!(
+                    "{scene} {:<10} {needs:6.1} samples ({slope:+.3}); RMSE at 64 {:.5}, at 256 {:.5} ({seeds} seeds)",
+                    p.as_str(),
+                    e[6],
+                    e[8]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fibonacci_beats_sobol_on_the_defocused_corners_at_64_samples() {
+        // The f64 model of scenes/defocus_corners.toml reproduces `bench --convergence` to 1-2 %
+        // (docs/accumulation.md); over these 16 seeds the spiral lens's RMSE at 64 samples is
+        // 12 % below the Sobol' pair's (0.0111 against 0.0127; 9 % over 256 seeds), asserted
+        // with a margin of 5 %.
+        let m = model_scene("defocus_corners.toml");
+        let f = scene_model_rmse(&m, SamplePattern::Fibonacci, 64, 16);
+        let s = scene_model_rmse(&m, SamplePattern::Sobol, 64, 16);
+        let r = scene_model_rmse(&m, SamplePattern::Random, 64, 16);
+        eprintln!("defocus_corners at 64 samples, 16 seeds: fibonacci {f:.5}, sobol {s:.5}, random {r:.5}");
+        assert!(f < 0.95 * s, "fibonacci {f} sobol {s}");
+        assert!(s < 0.6 * r, "sobol {s} random {r}");
+    }
 
     fn scene(src: &str) -> Scene {
         crate::scene::parse_str(src, std::path::Path::new("t.toml")).unwrap()

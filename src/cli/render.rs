@@ -305,9 +305,9 @@ pub(crate) fn refine<'g>(
     scene: &Scene,
     show: &mut dyn FnMut(&crate::image_io::Rgba32f),
 ) -> Result<(Renderer<'g>, Option<crate::vk::GpuImage>)> {
+    use crate::accum::{largest_step, next_level};
     use crate::features::{DeviceCaps, Features, RenderOptions, SampleWindow};
     use crate::graph::execute::Bindings;
-    use crate::view::{largest_step, next_level};
     let target = crate::accum::sample_count(scene);
     let assets = crate::assets::load(scene)?;
     let mut once = |s: &Scene| -> Result<Renderer<'g>> {

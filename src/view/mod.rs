@@ -87,32 +87,8 @@ fn check_extension(p: &Path, flag: &str) -> Result<()> {
     }
 }
 
-/// The most samples one refinement step adds: input waits while a step runs, and a step of
-/// 64 samples takes about half a second on lavapipe here (a doubling step past 2048 took 4.8 s).
-pub const MAX_STEP: u32 = 64;
-
-/// The sample counts refinement shows: doubling from 1, then [`MAX_STEP`] more at a time, the
-/// last one `target`.
-pub fn next_level(done: u32, target: u32) -> Option<u32> {
-    if done >= target {
-        None
-    } else if done == 0 {
-        Some(1)
-    } else {
-        Some((done + done.min(MAX_STEP)).min(target))
-    }
-}
-
-/// The most samples any step after the first adds on the way to `target`: the sample slots
-/// of the view's refinement frame, which every such step reuses.
-pub fn largest_step(target: u32) -> u32 {
-    let (mut done, mut most) = (1, 0);
-    while let Some(n) = next_level(done, target) {
-        most = most.max(n - done);
-        done = n;
-    }
-    most
-}
+/// The refinement schedule is the accumulation's (`render --tev` refines the same way).
+pub use crate::accum::{largest_step, next_level};
 
 #[cfg(test)]
 mod tests {
