@@ -9,8 +9,11 @@ CARGO ?= cargo
 setup:
 	@bash scripts/setup.sh
 
+# The test profile (dev: opt-level 1, dependencies at 2), not --release: the picture is the same
+# bit for bit and lavapipe's drawing dominates its time either way, and `make test` after it then
+# builds no dependency twice (one profile for the quick start and the tests).
 render: setup
-	$(CARGO) run --release -- render --validate -o showcase.png
+	$(CARGO) run -- render --validate -o showcase.png
 
 # Formatting, lints, then every test (GPU tests run on lavapipe with validation on); every test
 # binary runs even after one fails, so a CI log names all the failures at once.
