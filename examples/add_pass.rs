@@ -1,12 +1,17 @@
-//! Adding a pass (docs/architecture.md, "Adding a pass"): a node declared and built in one
-//! place, added to a frame graph with an output, run, and its result read back.
+//! Adding a pass (docs/architecture.md, "Adding a pass"): passes declared and built in one
+//! place, added to a frame graph with an output, run, and their result read back.
 //!
-//! The pass, `Fill`, clears an image to a colour with `vkCmdClearColorImage` (what glClear
-//! does to a buffer). Its `declare` says what it writes and how (`Access::ClearDst`); the
-//! graph compiler turns that into the image's layout and every barrier around the pass, and
-//! the hazard check replays them in debug builds. Its `build` makes the pass's GPU objects
-//! (none here) and runs only if the compiled plan keeps the pass: nothing reads a culled
-//! pass's image, so it is never built.
+//! Two passes, the two ways to write one:
+//! - `Fill`, a [`Node`]: clears an image to a colour with `vkCmdClearColorImage` (what glClear
+//!   does to a buffer). Its `declare` says what it writes and how (`Access::ClearDst`) and
+//!   returns the handle of that use; the graph compiler turns the use into the image's layout
+//!   and every barrier around the pass, and the hazard check replays them in debug builds.
+//!   Its `build` gets the handle back and makes the pass that records with it (debug builds
+//!   check that it records only what it declared); it runs only if the compiled plan keeps
+//!   the pass.
+//! - `Scale`, a [`FullscreenPass`]: one fragment shader over the target, its input and
+//!   target named by options, its push constants a `#[repr(C)]` Pod struct. The node, the
+//!   handles, the pipeline and the descriptor set come from `passes::fullscreen`.
 //!
 //! Run: `cargo run --example add_pass` (with `SPECULA_VALIDATE=1`: the validation layer and
 //! synchronization validation on; the example fails on any message).
@@ -14,9 +19,10 @@
 use anyhow::{ensure, Result};
 use ash::vk;
 use specula::graph::execute::{Pass, RecordCtx};
-use specula::graph::Subresource;
-use specula::graph::{Access, FrameDesc, ImageDesc, ImageId, ImageUse, PassDesc, PassKind};
+use specula::graph::{Access, Declared, FrameDesc, ImageDesc, ImageId, ImageRef, PassBuilder};
+use specula::graph::{PassKind, Subresource, Write};
 use specula::node::{BuildCtx, Node, NodeGraph, Prepared};
+use specula::passes::fullscreen::{Drawing, Fullscreen, FullscreenPass};
 use specula::passes::output::{decode_texels, Output};
 use specula::vk::{Gpu, GpuOptions};
 
@@ -27,32 +33,31 @@ struct Fill {
 }
 
 impl Node for Fill {
+    /// The handle the declaration returns and the built pass records with.
+    type Io = ImageRef<Write>;
+
     /// Pure: the pass as the graph sees it (`specula graph` calls this without a GPU).
-    fn declare(&self, _frame: &FrameDesc) -> PassDesc {
+    fn declare(&self, frame: &FrameDesc) -> Declared<ImageRef<Write>> {
         // The kind groups passes in `specula graph` and `bench`; a clear goes with the
         // accumulation passes, as the accumulation buffer's own clear does.
-        let mut pass = PassDesc::new("fill", PassKind::Accumulate);
-        pass.uses.push(ImageUse {
-            image: self.image,
-            range: Subresource::mip(0),
-            access: Access::ClearDst,
-            discard: true, // every texel is written: the old contents need not be kept
-        });
-        pass
+        let mut pass = PassBuilder::new(frame, "fill", PassKind::Accumulate);
+        // Every texel is written: the old contents need not be kept.
+        let image = pass.discard_write(self.image, Subresource::mip(0), Access::ClearDst);
+        pass.finish(image)
     }
 
-    /// The pass's GPU objects, only for a pass the plan keeps.
-    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    /// The pass's GPU objects (none here), only for a pass the plan keeps.
+    fn build(&self, image: &ImageRef<Write>, _ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         Ok(Box::new(FillPass {
-            image: self.image,
+            image: *image,
             color: self.color,
         }))
     }
 }
 
-/// The built pass: records its commands each frame.
+/// The built pass: records its commands each frame, naming the image by its handle.
 struct FillPass {
-    image: ImageId,
+    image: ImageRef<Write>,
     color: [f32; 4],
 }
 
@@ -67,19 +72,46 @@ impl Pass for FillPass {
         let color = vk::ClearColorValue {
             float32: self.color,
         };
-        unsafe {
-            ctx.gpu.device.cmd_clear_color_image(
-                ctx.cmd,
-                ctx.image(self.image),
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &color,
-                &[range],
-            )
-        };
+        let image = ctx.image(&self.image)?;
+        let layout = vk::ImageLayout::TRANSFER_DST_OPTIMAL;
+        let cmd = ctx.cmd;
+        unsafe { (ctx.gpu.device).cmd_clear_color_image(cmd, image, layout, &color, &[range]) };
         Ok(())
     }
+}
 
-    fn destroy(self: Box<Self>, _gpu: &Gpu) {} // owns no GPU objects
+/// A fullscreen pass: `output = scale * input`, through the accumulation buffer's scaled
+/// shader (it reads its texel at the pixel and multiplies by a vec4 push constant).
+#[derive(Clone)]
+struct Scale {
+    input: ImageId,
+    output: ImageId,
+    scale: f32,
+}
+
+/// The shader's push constants, as it declares them.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct ScalePush {
+    scale: [f32; 4],
+}
+
+impl FullscreenPass for Scale {
+    type Push = ScalePush;
+
+    fn describe(&self, _frame: &FrameDesc) -> Fullscreen {
+        let frag = specula::shaders::ACCUM_SCALED_FRAG;
+        Fullscreen::new("scale", PassKind::Resolve, frag)
+            .input(self.input) // binding 0, sampled whole
+            .target(self.output) // every pixel written
+    }
+
+    fn record(&self, _ctx: &RecordCtx, r: &Drawing<ScalePush>) -> Result<()> {
+        r.draw(&ScalePush {
+            scale: [self.scale; 4],
+        });
+        Ok(())
+    }
 }
 
 fn main() -> Result<()> {
@@ -94,9 +126,17 @@ fn main() -> Result<()> {
     let image = g
         .desc
         .add_image(ImageDesc::transient("filled", format, width, height));
+    let scaled = g
+        .desc
+        .add_image(ImageDesc::transient("scaled", format, width, height));
     g.add(Fill { image, color });
+    g.add(Scale {
+        input: image,
+        output: scaled,
+        scale: 0.5,
+    });
     g.add(Output {
-        image,
+        image: scaled,
         band_bytes: None,
     });
 
@@ -106,15 +146,16 @@ fn main() -> Result<()> {
         "{}",
         specula::graph::to_json(&prepared.desc, &prepared.plan)
     );
-    let result = prepared.run(&gpu).map(|_| {
+    let pixels = prepared.run(&gpu).map(|_| {
         let bytes = prepared.readback().expect("an output pass");
         decode_texels(format, width, height, bytes)
-    });
-    prepared.destroy(&gpu);
-    let pixels = result?;
+    })?;
+    // Everything the passes and the executor made is released as `prepared` drops.
+    drop(prepared);
+    let half = color.map(|c| c * 0.5);
     ensure!(
-        pixels.pixels.iter().all(|p| *p == color),
-        "the filled image is not {color:?}"
+        pixels.pixels.iter().all(|p| *p == half),
+        "the filled and scaled image is not {half:?}"
     );
     let messages = gpu.messages();
     ensure!(
@@ -122,6 +163,8 @@ fn main() -> Result<()> {
         "the validation layer reported: {:?}",
         messages.iter().map(|m| m.to_string()).collect::<Vec<_>>()
     );
-    println!("{width}x{height} texels filled with {color:?}, read back exactly");
+    println!(
+        "{width}x{height} texels filled with {color:?}, scaled to {half:?}, read back exactly"
+    );
     Ok(())
 }

@@ -272,18 +272,12 @@ impl GpuMesh {
             vk::BufferUsageFlags::VERTEX_BUFFER,
             &format!("{name} vertices"),
         )?;
+        // On a failure the vertex buffer is released as it drops.
         let i = gpu.upload_buffer(
             bytemuck::cast_slice(indices),
             vk::BufferUsageFlags::INDEX_BUFFER,
             &format!("{name} indices"),
-        );
-        let i = match i {
-            Ok(i) => i,
-            Err(e) => {
-                gpu.destroy_buffer(v);
-                return Err(e);
-            }
-        };
+        )?;
         Ok(GpuMesh {
             vertices: v,
             indices: i,
@@ -297,11 +291,6 @@ impl GpuMesh {
             indices: self.indices.handle,
             index_count: self.index_count,
         }
-    }
-
-    pub fn destroy(self, gpu: &Gpu) {
-        gpu.destroy_buffer(self.vertices);
-        gpu.destroy_buffer(self.indices);
     }
 }
 
@@ -324,20 +313,11 @@ impl GpuScene {
                 MeshSource::Gltf(k) => &assets.gltf[k].mesh,
             };
             let name = format!("object {}", item.object);
-            match GpuMesh::new(gpu, &mesh.vertices, &mesh.indices, &name) {
-                Ok(m) => scene.meshes.push(m),
-                Err(e) => {
-                    scene.destroy(gpu);
-                    return Err(e);
-                }
-            }
+            // On a failure the meshes made before are released as `scene` drops.
+            scene
+                .meshes
+                .push(GpuMesh::new(gpu, &mesh.vertices, &mesh.indices, &name)?);
         }
         Ok(scene)
-    }
-
-    pub fn destroy(self, gpu: &Gpu) {
-        for m in self.meshes {
-            m.destroy(gpu);
-        }
     }
 }

@@ -8,20 +8,41 @@ use crate::assets::Assets;
 use crate::features::Features;
 use crate::gpu_scene::GpuScene;
 use crate::graph::execute::{Bindings, Executor, FrameStats, Pass};
-use crate::graph::{self, FrameDesc, PassDesc, Plan};
+use crate::graph::{self, Declared, FrameDesc, Plan};
 use crate::scene::Scene;
-use crate::vk::Gpu;
+use crate::vk::{Gpu, WaitIdle};
 use anyhow::{Context as _, Result};
 use std::any::Any;
 use std::cell::RefCell;
 use std::rc::Rc;
 use std::time::Instant;
 
-pub trait Node {
-    /// The pass as the graph sees it.
-    fn declare(&self, frame: &FrameDesc) -> PassDesc;
+/// A pass in one piece: `declare` says what it reads and writes and returns the handles of
+/// those uses ([`crate::graph::PassBuilder`]); `build` gets the same handles back and makes
+/// the pass that records with them.
+pub trait Node: 'static {
+    /// The handles the declaration returns and the built pass records with.
+    type Io: 'static;
+    /// The pass as the graph sees it (pure: `specula graph` calls it without a GPU).
+    fn declare(&self, frame: &FrameDesc) -> Declared<Self::Io>;
     /// The pass's GPU objects (only for passes the plan keeps).
+    fn build(&self, io: &Self::Io, ctx: &BuildCtx) -> Result<Box<dyn Pass>>;
+}
+
+/// A node with its declaration's handles, waiting to be built ([`NodeGraph::add`] makes it).
+pub trait DeclaredNode {
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>>;
+}
+
+struct WithIo<N: Node> {
+    node: N,
+    io: N::Io,
+}
+
+impl<N: Node> DeclaredNode for WithIo<N> {
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        self.node.build(&self.io, ctx)
+    }
 }
 
 /// What a node's `build` may use.
@@ -80,7 +101,7 @@ impl Shared {
 #[derive(Default)]
 pub struct NodeGraph {
     pub desc: FrameDesc,
-    pub nodes: Vec<Box<dyn Node>>,
+    pub nodes: Vec<Box<dyn DeclaredNode>>,
 }
 
 impl NodeGraph {
@@ -89,10 +110,10 @@ impl NodeGraph {
     }
 
     /// Declare `node`'s pass and keep the node to build it later.
-    pub fn add(&mut self, node: impl Node + 'static) -> graph::PassId {
-        let pass = node.declare(&self.desc);
+    pub fn add<N: Node>(&mut self, node: N) -> graph::PassId {
+        let (pass, io) = node.declare(&self.desc).into_parts();
         let id = self.desc.add_pass(pass);
-        self.nodes.push(Box::new(node));
+        self.nodes.push(Box::new(WithIo { node, io }));
         id
     }
 }
@@ -101,6 +122,8 @@ impl NodeGraph {
 /// The first run records every kept pass; later runs record the steady frame, without the
 /// passes whose output is kept from the first (`graph::steady_state`).
 pub struct Prepared {
+    /// The device is idle before the passes and the executor go (by `Drop`).
+    _idle: WaitIdle,
     /// The first frame's declaration and plan.
     pub desc: FrameDesc,
     pub plan: Plan,
@@ -154,6 +177,7 @@ impl Prepared {
             }
         };
         let mut p = Prepared {
+            _idle: gpu.wait_idle_on_drop(),
             desc,
             plan,
             steady,
@@ -193,17 +217,11 @@ impl Prepared {
         // Only the passes hold shared objects from here on: the last to go frees them.
         drop(shared);
         p.passes = passes;
+        // On a failure the passes built so far are dropped with `p`.
         if let Some(e) = failed {
-            p.destroy_passes(gpu);
             return Err(e);
         }
-        match Executor::new(gpu, &p.desc, &p.plan) {
-            Ok(exec) => p.exec = Some(exec),
-            Err(e) => {
-                p.destroy_passes(gpu);
-                return Err(e);
-            }
-        }
+        p.exec = Some(Executor::new(gpu, &p.desc, &p.plan)?);
         Ok(p)
     }
 
@@ -268,22 +286,5 @@ impl Prepared {
     /// Image memory the plan allocated, in bytes.
     pub fn image_bytes(&self) -> u64 {
         self.exec.as_ref().map_or(0, |e| e.image_bytes)
-    }
-
-    fn destroy_passes(&mut self, gpu: &Gpu) {
-        for p in self.passes.drain(..).flatten() {
-            p.destroy(gpu);
-        }
-    }
-
-    /// Free everything (waits for the device first).
-    pub fn destroy(mut self, gpu: &Gpu) {
-        unsafe {
-            let _ = gpu.device.device_wait_idle();
-        }
-        self.destroy_passes(gpu);
-        if let Some(e) = self.exec.take() {
-            e.destroy(gpu);
-        }
     }
 }

@@ -81,13 +81,9 @@ impl<'g> Renderer<'g> {
             features: &features,
             gpu_scene: &gpu_scene,
         };
-        let prepared = match Prepared::new(gpu, graph, Some(&res)) {
-            Ok(p) => p,
-            Err(e) => {
-                gpu_scene.destroy(gpu);
-                return Err(out_of_memory(scene, e));
-            }
-        };
+        // On a failure the GPU scene is released as it drops.
+        let prepared =
+            Prepared::new(gpu, graph, Some(&res)).map_err(|e| out_of_memory(scene, e))?;
         Ok(Renderer {
             gpu,
             features,
@@ -474,12 +470,9 @@ fn check_texture_formats(gpu: &Gpu, scene: &Scene, assets: &Assets) -> Result<()
 }
 
 impl Drop for Renderer<'_> {
+    /// The passes (which draw the scene's meshes) go before the meshes.
     fn drop(&mut self) {
-        if let Some(p) = self.prepared.take() {
-            p.destroy(self.gpu);
-        }
-        if let Some(s) = self.gpu_scene.take() {
-            s.destroy(self.gpu);
-        }
+        drop(self.prepared.take());
+        drop(self.gpu_scene.take());
     }
 }

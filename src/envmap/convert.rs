@@ -102,10 +102,8 @@ pub fn convert(
         band_bytes: None,
     });
     let prepared = Prepared::new(gpu, g, None)?;
-    let out = prepared.run(gpu).map(|_| {
+    prepared.run(gpu).map(|_| {
         let bytes = prepared.readback().expect("an output pass");
         decode_texels(format, tw, th, bytes)
-    });
-    prepared.destroy(gpu);
-    out
+    })
 }

@@ -20,7 +20,7 @@ pub use mirrors::MirrorLayout;
 use crate::assets::Assets;
 use crate::features::{DeviceCaps, Features, RenderOptions};
 use crate::graph::{FrameDesc, ImageDesc, ImageId};
-use crate::node::{Node, NodeGraph};
+use crate::node::NodeGraph;
 use crate::passes::encode::{Encode, BITS_FORMAT};
 use crate::passes::output::Output;
 use crate::passes::overlay::Overlay;
@@ -31,7 +31,7 @@ use crate::scene::Scene;
 pub struct FrameLayout {
     pub desc: FrameDesc,
     /// `nodes[i]` declared `desc.passes[i]` and builds it.
-    pub nodes: Vec<Box<dyn Node>>,
+    pub nodes: Vec<Box<dyn crate::node::DeclaredNode>>,
     pub color: ImageId,
     pub depth: ImageId,
     /// The 1x1 white texture, when some material has no texture.
@@ -107,6 +107,8 @@ pub fn describe_for(scene: &Scene, assets: &Assets, features: &Features) -> Fram
                 index,
                 image,
                 bits: b,
+                at: o.at,
+                op: ash::vk::LogicOp::from_raw(o.op as i32),
             });
         }
         bits = Some(b);

@@ -366,6 +366,10 @@ impl ImageUse {
     }
 }
 
+/// A pass's declaration as the graph compiles it. Made by [`PassBuilder`] (whose reads and
+/// writes return the handles the pass records with) or, in the graph's own tests and plain
+/// descriptions, by the chained [`PassDesc::new`]; the private field keeps struct literals
+/// inside the graph module.
 #[derive(Clone, Debug)]
 pub struct PassDesc {
     pub name: String,
@@ -379,6 +383,8 @@ pub struct PassDesc {
     /// assets, a mip chain, an environment conversion): where those do not change, it runs
     /// in the first frame only ([`crate::graph::steady_state`]).
     pub pure: bool,
+    /// No struct literal outside `graph`: passes declare through [`PassBuilder`].
+    pub(in crate::graph) _sealed: (),
 }
 
 impl PassDesc {
@@ -390,6 +396,7 @@ impl PassDesc {
             root: false,
             disabled: None,
             pure: false,
+            _sealed: (),
         }
     }
 
@@ -455,6 +462,315 @@ impl PassDesc {
     }
 }
 
+/// What a [`Read`] handle lets a pass do: read the image (sample it, copy or blit from it,
+/// test against it as a read-only depth attachment).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Read {}
+
+/// What a [`Write`] handle lets a pass do: write the image (as an attachment, a copy's or a
+/// blit's destination), keeping or dropping its old contents as it was declared.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Write {}
+
+/// A handle of one declared use: the image, the subresources and the access the pass
+/// declared, typed by whether it reads ([`Read`]) or writes ([`Write`]). Only
+/// [`PassBuilder`] makes them; recording names images only through them
+/// ([`crate::graph::execute::RecordCtx`]), and debug builds check each against the
+/// recording pass's declaration.
+pub struct ImageRef<A> {
+    image: ImageId,
+    range: Subresource,
+    access: Access,
+    discard: bool,
+    kind: std::marker::PhantomData<fn() -> A>,
+}
+
+impl<A> Clone for ImageRef<A> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<A> Copy for ImageRef<A> {}
+
+impl<A> std::fmt::Debug for ImageRef<A> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ImageRef")
+            .field("image", &self.image)
+            .field("range", &self.range)
+            .field("access", &self.access)
+            .field("discard", &self.discard)
+            .finish()
+    }
+}
+
+impl<A> PartialEq for ImageRef<A> {
+    fn eq(&self, o: &Self) -> bool {
+        (self.image, self.range, self.access, self.discard)
+            == (o.image, o.range, o.access, o.discard)
+    }
+}
+
+impl<A> ImageRef<A> {
+    fn new(u: &ImageUse) -> Self {
+        ImageRef {
+            image: u.image,
+            range: u.range,
+            access: u.access,
+            discard: u.discard,
+            kind: std::marker::PhantomData,
+        }
+    }
+
+    pub fn image(&self) -> ImageId {
+        self.image
+    }
+
+    pub fn range(&self) -> Subresource {
+        self.range
+    }
+
+    pub fn access(&self) -> Access {
+        self.access
+    }
+
+    /// The use drops the old contents (a write declared with [`PassBuilder::discard_write`]):
+    /// a colour attachment need not be loaded.
+    pub fn discards(&self) -> bool {
+        self.discard
+    }
+
+    /// The declared use this handle stands for.
+    pub fn to_use(&self) -> ImageUse {
+        ImageUse {
+            image: self.image,
+            range: self.range,
+            access: self.access,
+            discard: self.discard,
+        }
+    }
+
+    /// The same handle, untyped (a target that one pass reads and another writes).
+    pub fn any(self) -> ImageRef<AnyAccess> {
+        self.retype()
+    }
+
+    fn retype<B>(self) -> ImageRef<B> {
+        ImageRef {
+            image: self.image,
+            range: self.range,
+            access: self.access,
+            discard: self.discard,
+            kind: std::marker::PhantomData,
+        }
+    }
+}
+
+/// The read handles of a pass, found by image (a shading pass's textures, which its
+/// materials name by image).
+#[derive(Clone, Debug, Default)]
+pub struct ReadSet(Vec<ImageRef<Read>>);
+
+impl ReadSet {
+    pub fn new(refs: Vec<ImageRef<Read>>) -> Self {
+        ReadSet(refs)
+    }
+
+    /// The handle of `image`; an error where the pass declared no read of it.
+    pub fn get(&self, image: ImageId) -> anyhow::Result<&ImageRef<Read>> {
+        self.0
+            .iter()
+            .find(|r| r.image == image)
+            .ok_or_else(|| anyhow::anyhow!("image {} is not among the pass's reads", image.0))
+    }
+
+    pub fn refs(&self) -> &[ImageRef<Read>] {
+        &self.0
+    }
+}
+
+/// A handle whose read or write the type does not say ([`ImageRef::any`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AnyAccess {}
+
+/// Declares one pass: each read or write returns the handle the pass records with.
+///
+/// ```
+/// use specula::graph::{Access, FrameDesc, ImageDesc, PassBuilder, PassKind, Subresource};
+/// let mut frame = FrameDesc::new();
+/// let format = ash::vk::Format::R8G8B8A8_UNORM;
+/// let a = frame.add_image(ImageDesc::transient("a", format, 4, 4));
+/// let b = frame.add_image(ImageDesc::transient("b", format, 4, 4));
+/// let mut p = PassBuilder::new(&frame, "copy", PassKind::Resolve);
+/// let src = p.sampled(a);
+/// let dst = p.discard_write(b, Subresource::mip(0), Access::ColorAttachmentWrite);
+/// let declared = p.finish((src, dst));
+/// assert_eq!(declared.pass().uses.len(), 2);
+/// assert_eq!(declared.io.1.image(), b);
+/// ```
+pub struct PassBuilder<'a> {
+    frame: &'a FrameDesc,
+    desc: PassDesc,
+}
+
+/// A declared pass and the handles its declaration returned (what the pass records with).
+pub struct Declared<Io> {
+    pass: PassDesc,
+    pub io: Io,
+}
+
+impl<Io> Declared<Io> {
+    pub fn pass(&self) -> &PassDesc {
+        &self.pass
+    }
+
+    pub fn into_parts(self) -> (PassDesc, Io) {
+        (self.pass, self.io)
+    }
+}
+
+impl<'a> PassBuilder<'a> {
+    pub fn new(frame: &'a FrameDesc, name: impl Into<String>, kind: PassKind) -> Self {
+        PassBuilder {
+            frame,
+            desc: PassDesc::new(name, kind),
+        }
+    }
+
+    /// The frame the pass is declared in (its images' sizes and formats).
+    pub fn frame(&self) -> &'a FrameDesc {
+        self.frame
+    }
+
+    pub fn image(&self, id: ImageId) -> &'a ImageDesc {
+        self.frame.image(id)
+    }
+
+    fn push(&mut self, u: ImageUse) -> &ImageUse {
+        self.desc.uses.push(u);
+        self.desc.uses.last().expect("just pushed")
+    }
+
+    /// Reads `range` with a read-only access.
+    pub fn read(&mut self, image: ImageId, range: Subresource, access: Access) -> ImageRef<Read> {
+        debug_assert!(
+            !access.info().write,
+            "read() with the write access {access:?}"
+        );
+        let discard = false;
+        ImageRef::new(self.push(ImageUse {
+            image,
+            range,
+            access,
+            discard,
+        }))
+    }
+
+    /// Samples every subresource of `image` in fragment shaders.
+    pub fn sampled(&mut self, image: ImageId) -> ImageRef<Read> {
+        ImageRef::new(self.push(ImageUse::sampled(self.frame, image)))
+    }
+
+    /// Writes `range`, keeping what the pass does not overwrite (blending, partial writes):
+    /// a colour attachment kept this way is loaded.
+    pub fn write(&mut self, image: ImageId, range: Subresource, access: Access) -> ImageRef<Write> {
+        self.write_use(image, range, access, false)
+    }
+
+    /// Clears or fully overwrites `range`: its old contents are dropped.
+    pub fn discard_write(
+        &mut self,
+        image: ImageId,
+        range: Subresource,
+        access: Access,
+    ) -> ImageRef<Write> {
+        self.write_use(image, range, access, true)
+    }
+
+    /// [`PassBuilder::write`] or, with `discard`, [`PassBuilder::discard_write`].
+    pub fn write_use(
+        &mut self,
+        image: ImageId,
+        range: Subresource,
+        access: Access,
+        discard: bool,
+    ) -> ImageRef<Write> {
+        debug_assert!(
+            access.info().write,
+            "write() with the read access {access:?}"
+        );
+        ImageRef::new(self.push(ImageUse {
+            image,
+            range,
+            access,
+            discard,
+        }))
+    }
+
+    /// Has an effect outside the graph: never culled ([`PassDesc::root`]).
+    pub fn root(&mut self) {
+        self.desc.root = true;
+    }
+
+    /// Its output is a function of its inputs alone ([`PassDesc::pure`]).
+    pub fn pure(&mut self) {
+        self.desc.pure = true;
+    }
+
+    pub fn disabled_because(&mut self, reason: impl Into<String>) {
+        self.desc.disabled = Some(reason.into());
+    }
+
+    pub fn rename(&mut self, name: impl Into<String>) {
+        self.desc.name = name.into();
+    }
+
+    /// The declaration, with the handles the pass keeps.
+    pub fn finish<Io>(self, io: Io) -> Declared<Io> {
+        Declared {
+            pass: self.desc,
+            io,
+        }
+    }
+}
+
+/// Whether `range` of the image behind `h` is what the pass `pass` declared: `h` is one of
+/// its uses and `range` lies within it. The executor asks it of every image and view a pass
+/// records with, in debug builds.
+pub fn check_declared<A>(
+    pass: &PassDesc,
+    h: &ImageRef<A>,
+    range: &Subresource,
+) -> Result<(), String> {
+    let declared = pass.uses.iter().any(|u| {
+        u.image == h.image && u.range == h.range && u.access == h.access && u.discard == h.discard
+    });
+    if !declared {
+        return Err(format!(
+            "pass {} records image {} ({:?}) that it did not declare",
+            pass.name, h.image.0, h.access
+        ));
+    }
+    let r = &h.range;
+    let inside = range.base_mip >= r.base_mip
+        && range.mip_end() <= r.mip_end()
+        && range.base_layer >= r.base_layer
+        && range.layer_end() <= r.layer_end();
+    if !inside {
+        return Err(format!(
+            "pass {} records mips {}..{} layers {}..{} of image {}, outside its declared {:?}",
+            pass.name,
+            range.base_mip,
+            range.mip_end(),
+            range.base_layer,
+            range.layer_end(),
+            h.image.0,
+            h.range
+        ));
+    }
+    Ok(())
+}
+
 #[derive(Clone, Debug, Default)]
 pub struct FrameDesc {
     pub images: Vec<ImageDesc>,
@@ -501,6 +817,33 @@ mod tests {
         assert_eq!(mip_extent(1, 1024, 10), (1, 1));
         assert_eq!(mip_extent(7, 7, 40), (1, 1));
         assert_eq!(mip_count(0, 0), 0);
+    }
+
+    #[test]
+    fn handles_are_the_declared_uses_and_a_foreign_one_is_refused() {
+        let mut frame = FrameDesc::new();
+        let f = vk::Format::R8G8B8A8_UNORM;
+        let a = frame.add_image(ImageDesc::transient("a", f, 4, 4).with_mips(2));
+        let b = frame.add_image(ImageDesc::transient("b", f, 4, 4));
+        let mut p = PassBuilder::new(&frame, "honest", PassKind::Resolve);
+        let src = p.read(a, Subresource::mip(1), Access::FragmentSampled);
+        let dst = p.discard_write(b, Subresource::mip(0), Access::ColorAttachmentWrite);
+        let (pass, ()) = p.finish(()).into_parts();
+        assert_eq!(pass.uses.len(), 2);
+        assert_eq!(pass.uses[1].image, dst.image());
+        assert!(pass.uses[1].discard && dst.discards());
+        assert_eq!(check_declared(&pass, &src, &src.range()), Ok(()));
+        assert_eq!(check_declared(&pass, &dst, &Subresource::mip(0)), Ok(()));
+        // Outside the declared range: mip 0 of `a` was not declared.
+        assert!(check_declared(&pass, &src, &Subresource::mip(0)).is_err());
+        // A handle another pass declared (the same image with another access, or another
+        // image) is refused.
+        let mut other = PassBuilder::new(&frame, "cheat", PassKind::Resolve);
+        let foreign = other.write(a, Subresource::mip(1), Access::ColorAttachmentBlend);
+        let err = check_declared(&pass, &foreign, &Subresource::mip(1)).unwrap_err();
+        assert!(err.contains("did not declare"), "{err}");
+        let all_a = other.sampled(a);
+        assert!(check_declared(&pass, &all_a, &all_a.range()).is_err());
     }
 
     #[test]

@@ -5,19 +5,21 @@
 //! [`Executor`] and kept for every frame it runs (one frame in flight, so nothing to alias),
 //! except external ones (a swapchain image), whose handles each run's [`Bindings`] bring.
 
-use super::{Access, FrameDesc, ImageBarrier, ImageId, PassId, Plan, Subresource};
-use crate::vk::{Gpu, GpuImage};
+use super::{
+    check_declared, Access, FrameDesc, ImageBarrier, ImageDesc, ImageId, ImageRef, PassId, Plan,
+    Read, Subresource,
+};
+use crate::vk::{Gpu, GpuImage, Owned, WaitIdle};
 use anyhow::{Context as _, Result};
 use ash::vk;
 use std::cell::RefCell;
 use std::time::{Duration, Instant};
 
 /// What a pass records. The executor has already put every image it uses into the
-/// declared state; the pass records only its own work.
+/// declared state; the pass records only its own work. What it owns (pipelines, buffers) is
+/// released by `Drop` once the device is idle ([`crate::node::Prepared`] waits for it).
 pub trait Pass {
     fn record(&self, ctx: &RecordCtx) -> Result<()>;
-    /// Free what the pass owns (pipelines, buffers). The device is idle when this runs.
-    fn destroy(self: Box<Self>, gpu: &Gpu);
     /// What the pass read back into host memory, after a run (the output pass).
     fn readback(&self) -> Option<&[u8]> {
         None
@@ -35,55 +37,83 @@ pub trait Pass {
     }
 }
 
-/// What a pass may look up while recording.
+/// What a pass may look up while recording. Images are named only through the handles the
+/// pass's declaration returned ([`ImageRef`]); in debug builds each is checked against the
+/// recording pass's declared uses, so a pass that records an image it did not declare fails
+/// with an error naming it.
 pub struct RecordCtx<'a> {
     pub gpu: &'a Gpu,
     pub cmd: vk::CommandBuffer,
     pub desc: &'a FrameDesc,
     /// The run's sample window ([`Bindings::window`]).
     pub window: Option<SampleWindow>,
+    /// The pass recording.
+    pass: PassId,
     exec: &'a Executor,
 }
 
 impl RecordCtx<'_> {
-    pub fn image(&self, id: ImageId) -> vk::Image {
-        self.exec.image(id)
+    /// Debug builds: `range` of `h` is what the recording pass declared.
+    fn check<A>(&self, h: &ImageRef<A>, range: &Subresource) -> Result<()> {
+        if cfg!(debug_assertions) {
+            check_declared(self.desc.pass(self.pass), h, range).map_err(anyhow::Error::msg)?;
+        }
+        Ok(())
     }
 
-    /// A view of `range` of the image (cached for the executor's life).
-    pub fn view(
+    /// The image behind `h` (for copies and blits).
+    pub fn image<A>(&self, h: &ImageRef<A>) -> Result<vk::Image> {
+        self.check(h, &h.range())?;
+        Ok(self.exec.image(h.image()))
+    }
+
+    /// A view of `range` (within the handle's) of the image (cached for the executor's life).
+    pub fn view<A>(
         &self,
-        id: ImageId,
+        h: &ImageRef<A>,
         range: Subresource,
         ty: vk::ImageViewType,
     ) -> Result<vk::ImageView> {
-        self.exec.view(self.gpu, self.desc, id, range, ty)
+        self.check(h, &range)?;
+        self.exec.view(self.gpu, self.desc, h.image(), range, ty)
     }
 
-    /// A view of the whole image as shaders sample it (a cube view for cube images).
-    pub fn sampled_view(&self, id: ImageId) -> Result<vk::ImageView> {
-        let d = self.desc.image(id);
-        let ty = if d.cube {
+    /// A view of what `h` declared, as shaders sample it (a cube view of a cube image's six
+    /// layers, an array view of several layers).
+    pub fn sampled_view(&self, h: &ImageRef<Read>) -> Result<vk::ImageView> {
+        let d = self.desc.image(h.image());
+        let range = h.range();
+        let ty = if d.cube && range.layer_count == 6 {
             vk::ImageViewType::CUBE
-        } else if d.layers > 1 {
+        } else if range.layer_count > 1 {
             vk::ImageViewType::TYPE_2D_ARRAY
         } else {
             vk::ImageViewType::TYPE_2D
         };
-        self.view(id, Subresource::all(d), ty)
+        self.view(h, range, ty)
     }
 
     /// A view of one mip level and layer, as an attachment.
-    pub fn attachment_view(&self, id: ImageId, mip: u32, layer: u32) -> Result<vk::ImageView> {
+    pub fn attachment_view<A>(
+        &self,
+        h: &ImageRef<A>,
+        mip: u32,
+        layer: u32,
+    ) -> Result<vk::ImageView> {
         self.view(
-            id,
+            h,
             Subresource::mip_layer(mip, layer),
             vk::ImageViewType::TYPE_2D,
         )
     }
 
-    pub fn extent(&self, id: ImageId, mip: u32) -> vk::Extent2D {
-        let d = self.desc.image(id);
+    /// The declaration of the image behind `h` (its size, format, levels).
+    pub fn info<A>(&self, h: &ImageRef<A>) -> &ImageDesc {
+        self.desc.image(h.image())
+    }
+
+    pub fn extent<A>(&self, h: &ImageRef<A>, mip: u32) -> vk::Extent2D {
+        let d = self.info(h);
         let (width, height) = super::mip_extent(d.width, d.height, mip);
         vk::Extent2D { width, height }
     }
@@ -147,13 +177,17 @@ impl SampleWindow {
     }
 }
 
+/// The plan's images, views, query pool and command buffer, each released by `Drop` after
+/// the device has finished with them.
 pub struct Executor {
-    images: Vec<Option<GpuImage>>,
+    /// The device is idle before anything below goes.
+    _idle: WaitIdle,
     /// The external images' handles during a run.
     bound: RefCell<Vec<(ImageId, vk::Image)>>,
-    views: RefCell<Vec<(ViewKey, vk::ImageView)>>,
-    query_pool: vk::QueryPool,
-    cmd: vk::CommandBuffer,
+    views: RefCell<Vec<(ViewKey, Owned<vk::ImageView>)>>,
+    images: Vec<Option<GpuImage>>,
+    query_pool: Owned<vk::QueryPool>,
+    cmd: Owned<vk::CommandBuffer>,
     /// Memory of the images the plan allocates, in bytes (as the driver reports it).
     pub image_bytes: u64,
 }
@@ -209,51 +243,37 @@ impl Executor {
                 .usage(p.usage)
                 .sharing_mode(vk::SharingMode::EXCLUSIVE)
                 .initial_layout(vk::ImageLayout::UNDEFINED);
-            match gpu.create_image(&info, &d.name) {
-                Ok(img) => {
-                    image_bytes += img.bytes;
-                    images.push(Some(img));
-                }
-                Err(e) => {
-                    // Release what came before: a full device is exit 2, not a leak report.
-                    for img in images.into_iter().flatten() {
-                        gpu.destroy_image(img);
-                    }
-                    return Err(e);
-                }
-            }
+            // On a failure, what came before is released by drop: a full device is exit 2,
+            // not a leak report.
+            let img = gpu.create_image(&info, &d.name)?;
+            image_bytes += img.bytes;
+            images.push(Some(img));
         }
-        let mut exec = Executor {
-            images,
-            bound: RefCell::new(Vec::new()),
-            views: RefCell::new(Vec::new()),
-            query_pool: vk::QueryPool::null(),
-            cmd: vk::CommandBuffer::null(),
-            image_bytes,
-        };
-        let pool = unsafe {
+        let query_pool = gpu.own(unsafe {
             gpu.device.create_query_pool(
                 &vk::QueryPoolCreateInfo::default()
                     .query_type(vk::QueryType::TIMESTAMP)
                     .query_count((2 * plan.order.len()).max(2) as u32),
                 None,
             )
-        };
-        let cmd = pool.map_err(anyhow::Error::from).and_then(|pool| {
-            exec.query_pool = pool;
-            gpu.allocate_command_buffer()
-        });
-        match cmd {
-            Ok(cmd) => exec.cmd = cmd,
-            Err(e) => {
-                exec.destroy(gpu);
-                return Err(e);
-            }
-        }
-        Ok(exec)
+        }?);
+        let cmd = gpu.allocate_command_buffer()?;
+        Ok(Executor {
+            _idle: gpu.wait_idle_on_drop(),
+            images,
+            bound: RefCell::new(Vec::new()),
+            views: RefCell::new(Vec::new()),
+            query_pool,
+            cmd,
+            image_bytes,
+        })
     }
 
-    pub fn image(&self, id: ImageId) -> vk::Image {
+    pub fn image_of<A>(&self, h: &ImageRef<A>) -> vk::Image {
+        self.image(h.image())
+    }
+
+    fn image(&self, id: ImageId) -> vk::Image {
         if let Some(img) = &self.images[id.0 as usize] {
             return img.handle;
         }
@@ -267,7 +287,7 @@ impl Executor {
 
     /// Check `b` against the external images `plan` uses and keep their handles for the run.
     /// Views of an external image whose handle changed go (the last run has finished).
-    fn bind(&self, gpu: &Gpu, desc: &FrameDesc, plan: &Plan, b: &Bindings) -> Result<()> {
+    fn bind(&self, desc: &FrameDesc, plan: &Plan, b: &Bindings) -> Result<()> {
         let mut bound = Vec::new();
         for (i, d) in desc.images.iter().enumerate() {
             let id = ImageId(i as u32);
@@ -294,13 +314,10 @@ impl Executor {
                 .find(|x| x.0 == id)
                 .is_some_and(|x| Some(x.1) != now)
         };
-        self.views.borrow_mut().retain(|((id, _, _), view)| {
-            let stale = changed(*id);
-            if stale {
-                unsafe { gpu.device.destroy_image_view(*view, None) };
-            }
-            !stale
-        });
+        // The last run has finished: a stale view goes as it is dropped.
+        self.views
+            .borrow_mut()
+            .retain(|((id, _, _), _)| !changed(*id));
         Ok(())
     }
 
@@ -314,7 +331,7 @@ impl Executor {
     ) -> Result<vk::ImageView> {
         let key = (id, range, ty);
         if let Some((_, v)) = self.views.borrow().iter().find(|(k, _)| *k == key) {
-            return Ok(*v);
+            return Ok(**v);
         }
         let d = desc.image(id);
         let info = vk::ImageViewCreateInfo::default()
@@ -324,7 +341,7 @@ impl Executor {
             .subresource_range(range.to_vk(d.aspect()));
         let view = unsafe { gpu.device.create_image_view(&info, None) }
             .with_context(|| format!("creating a view of {}", d.name))?;
-        self.views.borrow_mut().push((key, view));
+        self.views.borrow_mut().push((key, gpu.own(view)));
         Ok(view)
     }
 
@@ -340,11 +357,12 @@ impl Executor {
         let (dev, cmd, desc) = (&ctx.gpu.device, ctx.cmd, ctx.desc);
         let pid = plan.order[i];
         let pass = desc.pass(pid);
+        let ctx = &RecordCtx { pass: pid, ..*ctx };
         unsafe {
             dev.cmd_write_timestamp2(
                 cmd,
                 vk::PipelineStageFlags2::ALL_COMMANDS,
-                self.query_pool,
+                *self.query_pool,
                 2 * i as u32,
             )
         };
@@ -374,7 +392,7 @@ impl Executor {
             dev.cmd_write_timestamp2(
                 cmd,
                 vk::PipelineStageFlags2::ALL_COMMANDS,
-                self.query_pool,
+                *self.query_pool,
                 2 * i as u32 + 1,
             )
         };
@@ -427,7 +445,7 @@ impl Executor {
             desc.passes.len(),
             "one recorder per declared pass"
         );
-        self.bind(gpu, desc, plan, bindings)?;
+        self.bind(desc, plan, bindings)?;
         let stage = Access::Present.info().stage;
         let semaphore = |s: vk::Semaphore| {
             vk::SemaphoreSubmitInfo::default()
@@ -437,12 +455,13 @@ impl Executor {
         let waits: Vec<_> = bindings.wait.into_iter().map(semaphore).collect();
         let signals: Vec<_> = bindings.signal.into_iter().map(semaphore).collect();
         let dev = &gpu.device;
-        let cmd = self.cmd;
+        let cmd = *self.cmd;
         let ctx = RecordCtx {
             gpu,
             cmd,
             desc,
             window: bindings.window,
+            pass: PassId(0),
             exec: self,
         };
         let total = plan.order.len();
@@ -460,7 +479,7 @@ impl Executor {
                         .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
                 )?;
                 if start == 0 {
-                    dev.cmd_reset_query_pool(cmd, self.query_pool, 0, (2 * total).max(2) as u32);
+                    dev.cmd_reset_query_pool(cmd, *self.query_pool, 0, (2 * total).max(2) as u32);
                 }
             }
             for i in start..end {
@@ -500,7 +519,7 @@ impl Executor {
         if n > 0 {
             unsafe {
                 dev.get_query_pool_results(
-                    self.query_pool,
+                    *self.query_pool,
                     0,
                     &mut stamps,
                     vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
@@ -531,20 +550,5 @@ impl Executor {
             submit_wait_ms,
             gpu_total_ms,
         })
-    }
-
-    pub fn destroy(self, gpu: &Gpu) {
-        unsafe {
-            let _ = gpu.device.device_wait_idle();
-            for (_, v) in self.views.into_inner() {
-                gpu.device.destroy_image_view(v, None);
-            }
-            gpu.device.destroy_query_pool(self.query_pool, None);
-            gpu.device
-                .free_command_buffers(gpu.command_pool, &[self.cmd]);
-        }
-        for img in self.images.into_iter().flatten() {
-            gpu.destroy_image(img);
-        }
     }
 }

@@ -18,8 +18,9 @@ mod fixtures;
 pub use access::{Access, AccessInfo};
 pub use compile::{compile, Culled, GraphError, ImageBarrier, ImagePlan, Plan};
 pub use declare::{
-    format_block, format_texel_bytes, is_depth_format, mip_count, mip_extent, FrameDesc, ImageDesc,
-    ImageId, ImageUse, Lifetime, PassDesc, PassId, PassKind, Subresource, ASTC_BLOCKS,
+    check_declared, format_block, format_texel_bytes, is_depth_format, mip_count, mip_extent,
+    AnyAccess, Declared, FrameDesc, ImageDesc, ImageId, ImageRef, ImageUse, Lifetime, PassBuilder,
+    PassDesc, PassId, PassKind, Read, ReadSet, Subresource, Write, ASTC_BLOCKS,
 };
 pub use dump::{format_name, to_dot, to_json};
 pub use hazard::check_hazards;

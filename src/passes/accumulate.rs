@@ -5,17 +5,18 @@
 //!   ONE/ONE blending (after that sample's depth pre-pass, src/passes/depth.rs, with an EQUAL
 //!   test so each pixel adds exactly its front-most fragment once). The 32-bit accumulator is
 //!   touched once per covered pixel per sample, and no sub-frame image exists at all.
-//! - [`AccumOpPass`]: the glAccum operations as full-screen passes on the accumulation image,
+//! - [`AccumStep`]: the glAccum operations as full-screen passes on the accumulation image,
 //!   the building block: ACCUM (acc += s src), LOAD (acc = s src), MULT (acc *= s) and
 //!   ADD (acc += v); RETURN is the resolve (src/passes/resolve.rs).
 
 use crate::features::SampleSlot;
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::graph::{Access, Declared, FrameDesc, ImageId, ImageRef, PassBuilder, PassKind};
+use crate::graph::{Subresource, Write};
 use crate::node::{BuildCtx, Node, NodeGraph, Prepared};
-use crate::passes::fullscreen::{constant_pipeline, scaled_pipeline, FullscreenPipeline};
-use crate::passes::shade::node::{accumulating, destroy_shared};
-use crate::passes::shade::{ShadePass, ShadeView};
+use crate::passes::fullscreen::{Drawing, Fullscreen, FullscreenPass};
+use crate::passes::shade::node::accumulating;
+use crate::passes::shade::{ShadeIo, ShadePass, ShadeView};
 use crate::vk::pipeline::BlendState;
 use crate::vk::Gpu;
 use anyhow::Result;
@@ -29,7 +30,11 @@ const ADD: BlendState =
     BlendState::same(vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD);
 
 /// Begin rendering to `target` alone, loading it, or clearing it to `clear`.
-pub(crate) fn begin_color(ctx: &RecordCtx, target: ImageId, clear: Option<[f32; 4]>) -> Result<()> {
+pub(crate) fn begin_color(
+    ctx: &RecordCtx,
+    target: &ImageRef<Write>,
+    clear: Option<[f32; 4]>,
+) -> Result<()> {
     let color = [vk::RenderingAttachmentInfo::default()
         .image_view(ctx.attachment_view(target, 0, 0)?)
         .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
@@ -68,140 +73,54 @@ pub enum AccumOp {
     Add { value: [f32; 4] },
 }
 
-/// A glAccum operation as a full-screen pass (fixed-function blending does the arithmetic
-/// in the accumulation image's 32-bit float).
-pub struct AccumOpPass {
-    pub accum: ImageId,
-    pub op: AccumOp,
-    scaled: Option<FullscreenPipeline>,
-    constant: Option<(vk::PipelineLayout, vk::Pipeline)>,
-}
-
-impl AccumOpPass {
-    pub fn declare(frame: &FrameDesc, accum: ImageId, op: AccumOp) -> PassDesc {
-        let (access, discard) = match op {
-            AccumOp::Load { .. } => (Access::ColorAttachmentWrite, true),
-            _ => (Access::ColorAttachmentBlend, false),
-        };
-        let mut uses = vec![ImageUse {
-            image: accum,
-            range: Subresource::mip(0),
-            access,
-            discard,
-        }];
-        if let AccumOp::Accumulate { source, .. } | AccumOp::Load { source, .. } = op {
-            uses.push(ImageUse::sampled(frame, source));
-        }
-        let name = match op {
-            AccumOp::Accumulate { .. } => "accum",
-            AccumOp::Load { .. } => "accum load",
-            AccumOp::Multiply { .. } => "accum mult",
-            AccumOp::Add { .. } => "accum add",
-        };
-        PassDesc {
-            name: name.into(),
-            kind: PassKind::Accumulate,
-            uses,
-            root: false,
-            disabled: None,
-            pure: false,
-        }
-    }
-
-    pub fn new(gpu: &Gpu, accum: ImageId, format: vk::Format, op: AccumOp) -> Result<Self> {
-        let (scaled, constant) = match op {
-            AccumOp::Accumulate { .. } => (Some(scaled_pipeline(gpu, format, Some(ADD))?), None),
-            AccumOp::Load { .. } => (Some(scaled_pipeline(gpu, format, None)?), None),
-            AccumOp::Multiply { .. } => {
-                // dst * src, src = the scale.
-                let mult = BlendState::same(
-                    vk::BlendFactor::ZERO,
-                    vk::BlendFactor::SRC_COLOR,
-                    vk::BlendOp::ADD,
-                );
-                (
-                    None,
-                    Some(constant_pipeline(gpu, format, None, Some(mult))?),
-                )
-            }
-            AccumOp::Add { .. } => (None, Some(constant_pipeline(gpu, format, None, Some(ADD))?)),
-        };
-        Ok(AccumOpPass {
-            accum,
-            op,
-            scaled,
-            constant,
-        })
-    }
-}
-
-/// A glAccum operation on `accum` as a node.
+/// A glAccum operation on `accum` as a fullscreen pass (fixed-function blending does the
+/// arithmetic in the accumulation image's 32-bit float): ACCUM and LOAD draw
+/// scale * source, MULT multiplies by the scale (dst * src), ADD adds the value.
+#[derive(Clone)]
 pub struct AccumStep {
     pub accum: ImageId,
     pub op: AccumOp,
 }
 
-impl Node for AccumStep {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        AccumOpPass::declare(frame, self.accum, self.op)
-    }
+impl FullscreenPass for AccumStep {
+    /// The scale (ACCUM, LOAD, MULT) or the value (ADD), per component.
+    type Push = [f32; 4];
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
-        let format = ctx.desc.image(self.accum).format;
-        Ok(Box::new(AccumOpPass::new(
-            ctx.gpu, self.accum, format, self.op,
-        )?))
-    }
-}
-
-impl Pass for AccumOpPass {
-    fn record(&self, ctx: &RecordCtx) -> Result<()> {
+    fn describe(&self, _: &FrameDesc) -> Fullscreen {
+        let scaled = crate::shaders::ACCUM_SCALED_FRAG;
+        let constant = crate::shaders::ACCUM_CONST_FRAG;
+        let kind = PassKind::Accumulate;
+        let (accum, mult) = (
+            self.accum,
+            BlendState::same(
+                vk::BlendFactor::ZERO,
+                vk::BlendFactor::SRC_COLOR,
+                vk::BlendOp::ADD,
+            ),
+        );
         match self.op {
-            AccumOp::Accumulate { source, scale } | AccumOp::Load { source, scale } => {
-                self.scaled.as_ref().expect("scaled pipeline").draw(
-                    ctx,
-                    &[source],
-                    self.accum,
-                    true,
-                    bytemuck::bytes_of(&[scale; 4]),
-                )
+            AccumOp::Accumulate { source, .. } => Fullscreen::new("accum", kind, scaled)
+                .blend_onto(accum, ADD)
+                .input(source),
+            AccumOp::Load { source, .. } => Fullscreen::new("accum load", kind, scaled)
+                .target(accum)
+                .input(source),
+            AccumOp::Multiply { .. } => {
+                Fullscreen::new("accum mult", kind, constant).blend_onto(accum, mult)
             }
-            AccumOp::Multiply { scale } => self.constant_draw(ctx, [scale; 4]),
-            AccumOp::Add { value } => self.constant_draw(ctx, value),
-        }
-    }
-
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        if let Some(s) = self.scaled {
-            s.destroy(gpu);
-        }
-        if let Some((layout, pipeline)) = self.constant {
-            unsafe {
-                gpu.device.destroy_pipeline(pipeline, None);
-                gpu.device.destroy_pipeline_layout(layout, None);
+            AccumOp::Add { .. } => {
+                Fullscreen::new("accum add", kind, constant).blend_onto(accum, ADD)
             }
         }
     }
-}
 
-impl AccumOpPass {
-    fn constant_draw(&self, ctx: &RecordCtx, value: [f32; 4]) -> Result<()> {
-        let (layout, pipeline) = self.constant.expect("constant pipeline");
-        let dev = &ctx.gpu.device;
-        begin_color(ctx, self.accum, None)?;
-        unsafe {
-            ctx.gpu.set_viewport(ctx.cmd, ctx.extent(self.accum, 0));
-            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
-            dev.cmd_push_constants(
-                ctx.cmd,
-                layout,
-                vk::ShaderStageFlags::FRAGMENT,
-                0,
-                bytemuck::bytes_of(&value),
-            );
-            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
-            dev.cmd_end_rendering(ctx.cmd);
-        }
+    fn record(&self, _: &RecordCtx, r: &Drawing<[f32; 4]>) -> Result<()> {
+        r.draw(&match self.op {
+            AccumOp::Accumulate { scale, .. }
+            | AccumOp::Load { scale, .. }
+            | AccumOp::Multiply { scale } => [scale; 4],
+            AccumOp::Add { value } => value,
+        });
         Ok(())
     }
 }
@@ -224,58 +143,50 @@ pub struct Sample {
 
 pub struct SamplePass {
     shade: Rc<ShadePass>,
+    io: ShadeIo,
     sample: SampleSlot,
     keep_depth: bool,
 }
 
 impl Node for Sample {
+    type Io = ShadeIo;
+
     /// The sample reads the pre-pass depth (EQUAL test), or without one clears and writes
     /// its own, and adds into the accumulation image; the first sample clears it (so it
     /// discards the old contents). With `pingpong` (no blending) it clears and writes its
     /// own image.
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+    fn declare(&self, frame: &FrameDesc) -> Declared<ShadeIo> {
         let (sample, pingpong) = (self.sample, self.pingpong);
         let targets = self.view.targets;
-        let mut uses = vec![
-            ImageUse {
-                image: targets.color,
-                range: Subresource::mip(0),
-                access: if pingpong {
-                    Access::ColorAttachmentWrite
-                } else {
-                    Access::ColorAttachmentBlend
-                },
-                discard: sample == 0 || pingpong, // cleared
-            },
-            ImageUse {
-                image: targets.depth,
-                range: Subresource::mip(0),
-                access: match self.pre_pass {
-                    true => Access::DepthAttachmentRead,
-                    false => Access::DepthAttachmentWrite,
-                },
-                discard: !self.pre_pass, // cleared
-            },
-        ];
-        uses.extend(
-            self.view
-                .sampled
-                .iter()
-                .map(|&t| ImageUse::sampled(frame, t)),
-        );
-        PassDesc {
-            name: format!("accumulate {sample}"),
-            kind: PassKind::Accumulate,
-            uses,
-            root: false,
-            disabled: None,
-            pure: false,
-        }
+        let mut p = PassBuilder::new(frame, format!("accumulate {sample}"), PassKind::Accumulate);
+        let one = Subresource::mip(0);
+        let access = match pingpong {
+            true => Access::ColorAttachmentWrite,
+            false => Access::ColorAttachmentBlend,
+        };
+        let color = p.write_use(targets.color, one, access, sample == 0 || pingpong); // cleared
+        let depth = match self.pre_pass {
+            true => p
+                .read(targets.depth, one, Access::DepthAttachmentRead)
+                .any(),
+            false => p
+                .discard_write(targets.depth, one, Access::DepthAttachmentWrite)
+                .any(),
+        };
+        let sampled = crate::passes::shade::sample_all(&mut p, &self.view.sampled);
+        let io = ShadeIo {
+            color: Some(color.any()),
+            depth,
+            revealage: None,
+            sampled,
+        };
+        p.finish(io)
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn build(&self, io: &ShadeIo, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         Ok(Box::new(SamplePass {
             shade: accumulating(ctx, &self.view)?,
+            io: io.clone(),
             sample: SampleSlot {
                 slot: self.sample,
                 windowed: self.windowed,
@@ -291,23 +202,14 @@ impl Pass for SamplePass {
             return Ok(()); // past the window's end this run
         };
         self.shade
-            .record_sample(ctx, sample, sample == 0, self.keep_depth)
-    }
-
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        destroy_shared(self.shade, gpu);
+            .record_sample(ctx, &self.io, sample, sample == 0, self.keep_depth)
     }
 }
 
-/// Without RGBA32F blending: `target = previous + sample` (or `sample` alone for the first),
-/// alternating between two RGBA32F images so that no pass reads what it writes.
-pub struct AddPass {
-    pub sources: Vec<ImageId>,
-    pub target: ImageId,
-    pipe: FullscreenPipeline,
-}
-
-/// Without RGBA32F blending: sample `sample`'s image added to the previous sum into `target`.
+/// Without RGBA32F blending: sample `sample`'s image added to the previous sum into
+/// `target` (the first sample copied, scale 1, exact), alternating between two RGBA32F
+/// images so that no pass reads what it writes.
+#[derive(Clone)]
 pub struct AccumAdd {
     pub sample_image: ImageId,
     /// None for the first sample.
@@ -316,100 +218,24 @@ pub struct AccumAdd {
     pub sample: usize,
 }
 
-impl Node for AccumAdd {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        AddPass::declare(
-            frame,
-            self.sample_image,
-            self.previous,
-            self.target,
-            self.sample,
-        )
-    }
+impl FullscreenPass for AccumAdd {
+    /// The first sample's scale (the add shader reads none).
+    type Push = [f32; 4];
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
-        let pass = AddPass::new(ctx.gpu, self.sample_image, self.previous, self.target)?;
-        Ok(Box::new(pass))
-    }
-}
-
-impl AddPass {
-    /// `previous` is None for the first sample.
-    pub fn declare(
-        frame: &FrameDesc,
-        sample_image: ImageId,
-        previous: Option<ImageId>,
-        target: ImageId,
-        sample: usize,
-    ) -> PassDesc {
-        let mut uses: Vec<ImageUse> = previous
-            .into_iter()
-            .chain([sample_image])
-            .map(|image| ImageUse::sampled(frame, image))
-            .collect();
-        uses.push(ImageUse {
-            image: target,
-            range: Subresource::mip(0),
-            access: Access::ColorAttachmentWrite,
-            discard: true, // every pixel written
-        });
-        PassDesc {
-            name: format!("accumulate add {sample}"),
-            kind: PassKind::Accumulate,
-            uses,
-            root: false,
-            disabled: None,
-            pure: false,
-        }
-    }
-
-    pub fn new(
-        gpu: &Gpu,
-        sample_image: ImageId,
-        previous: Option<ImageId>,
-        target: ImageId,
-    ) -> Result<Self> {
-        let (sources, pipe) = match previous {
-            None => (
-                vec![sample_image],
-                scaled_pipeline(gpu, ACCUM_FORMAT, None)?,
-            ),
-            Some(p) => (
-                vec![p, sample_image],
-                FullscreenPipeline::with_sources(
-                    gpu,
-                    "accumulate add",
-                    crate::shaders::ACCUM_ADD_FRAG,
-                    ACCUM_FORMAT,
-                    None,
-                    None,
-                    0,
-                    2,
-                )?,
-            ),
+    fn describe(&self, _: &FrameDesc) -> Fullscreen {
+        let frag = match self.previous {
+            None => crate::shaders::ACCUM_SCALED_FRAG,
+            Some(_) => crate::shaders::ACCUM_ADD_FRAG,
         };
-        Ok(AddPass {
-            sources,
-            target,
-            pipe,
-        })
-    }
-}
-
-impl Pass for AddPass {
-    fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        // The first sample is copied (scale 1, exact); later ones added.
-        let one = [1.0f32; 4];
-        let push: &[u8] = if self.sources.len() == 1 {
-            bytemuck::bytes_of(&one)
-        } else {
-            &[]
-        };
-        self.pipe.draw(ctx, &self.sources, self.target, false, push)
+        let name = format!("accumulate add {}", self.sample);
+        let o = Fullscreen::new(name, PassKind::Accumulate, frag);
+        let o = self.previous.into_iter().fold(o, Fullscreen::input);
+        o.input(self.sample_image).target(self.target) // every pixel written
     }
 
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        self.pipe.destroy(gpu);
+    fn record(&self, _: &RecordCtx, r: &Drawing<[f32; 4]>) -> Result<()> {
+        r.draw(&[1.0; 4]);
+        Ok(())
     }
 }
 
@@ -479,12 +305,10 @@ pub fn run_ops(
         band_bytes: None,
     });
     let prepared = Prepared::new(gpu, g, None)?;
-    let result = prepared.run(gpu).map(|_| {
+    prepared.run(gpu).map(|_| {
         let bytes = prepared.readback().expect("an output pass");
         crate::passes::output::decode_texels(ACCUM_FORMAT, width, height, bytes)
-    });
-    prepared.destroy(gpu);
-    result
+    })
 }
 
 /// Clears `image` to zero (glClear of the accumulation buffer).
@@ -493,38 +317,32 @@ pub struct Clear {
 }
 
 impl Node for Clear {
-    fn declare(&self, _frame: &FrameDesc) -> PassDesc {
-        PassDesc {
-            name: "accum clear".into(),
-            kind: PassKind::Accumulate,
-            uses: vec![ImageUse {
-                image: self.image,
-                range: Subresource::mip(0),
-                access: Access::ColorAttachmentWrite,
-                discard: true,
-            }],
-            root: false,
-            disabled: None,
-            pure: false,
-        }
+    type Io = ImageRef<Write>;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<ImageRef<Write>> {
+        let mut p = PassBuilder::new(frame, "accum clear", PassKind::Accumulate);
+        let image = p.discard_write(
+            self.image,
+            Subresource::mip(0),
+            Access::ColorAttachmentWrite,
+        );
+        p.finish(image)
     }
 
-    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
-        Ok(Box::new(ClearPass { image: self.image }))
+    fn build(&self, io: &ImageRef<Write>, _ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        Ok(Box::new(ClearPass { image: *io }))
     }
 }
 
 /// Clears an image to zero through a render pass's load op.
 struct ClearPass {
-    image: ImageId,
+    image: ImageRef<Write>,
 }
 
 impl Pass for ClearPass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        begin_color(ctx, self.image, Some([0.0; 4]))?;
+        begin_color(ctx, &self.image, Some([0.0; 4]))?;
         unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
         Ok(())
     }
-
-    fn destroy(self: Box<Self>, _gpu: &Gpu) {}
 }

@@ -4,11 +4,10 @@
 
 use crate::features::SampleSlot;
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{Access, FrameDesc, ImageUse, PassDesc, PassKind, Subresource};
+use crate::graph::{Access, Declared, FrameDesc, PassBuilder, PassKind, Subresource};
 use crate::node::{BuildCtx, Node};
-use crate::passes::shade::node::{accumulating, destroy_shared};
-use crate::passes::shade::{ShadePass, ShadeView};
-use crate::vk::Gpu;
+use crate::passes::shade::node::accumulating;
+use crate::passes::shade::{ShadeIo, ShadePass, ShadeView};
 use anyhow::Result;
 use std::rc::Rc;
 
@@ -24,35 +23,35 @@ pub struct SampleDepth {
 
 pub struct DepthPass {
     shade: Rc<ShadePass>,
+    io: ShadeIo,
     sample: SampleSlot,
 }
 
 impl Node for SampleDepth {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        let (depth, sample) = (self.view.targets.depth, self.sample);
-        let mut uses = vec![ImageUse {
-            image: depth,
-            range: Subresource::mip(0),
-            access: Access::DepthAttachmentWrite,
-            discard: true, // cleared
-        }];
-        if self.alpha_tested {
-            let sampled = self.view.sampled.iter();
-            uses.extend(sampled.map(|&t| ImageUse::sampled(frame, t)));
-        }
-        PassDesc {
-            name: format!("depth {sample}"),
-            kind: PassKind::Shade,
-            uses,
-            root: false,
-            disabled: None,
-            pure: false,
-        }
+    type Io = ShadeIo;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<ShadeIo> {
+        let mut p = PassBuilder::new(frame, format!("depth {}", self.sample), PassKind::Shade);
+        let one = Subresource::mip(0);
+        let depth = self.view.targets.depth;
+        let depth = p.discard_write(depth, one, Access::DepthAttachmentWrite); // cleared
+        let sampled = match self.alpha_tested {
+            true => crate::passes::shade::sample_all(&mut p, &self.view.sampled),
+            false => Default::default(),
+        };
+        let io = ShadeIo {
+            color: None,
+            depth: depth.any(),
+            revealage: None,
+            sampled,
+        };
+        p.finish(io)
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn build(&self, io: &ShadeIo, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         Ok(Box::new(DepthPass {
             shade: accumulating(ctx, &self.view)?,
+            io: io.clone(),
             sample: SampleSlot {
                 slot: self.sample,
                 windowed: self.windowed,
@@ -64,12 +63,8 @@ impl Node for SampleDepth {
 impl Pass for DepthPass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         match self.sample.sample(ctx.window) {
-            Some(sample) => self.shade.record_depth(ctx, sample),
+            Some(sample) => self.shade.record_depth(ctx, &self.io, sample),
             None => Ok(()), // past the window's end this run
         }
-    }
-
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        destroy_shared(self.shade, gpu);
     }
 }

@@ -5,11 +5,11 @@
 //! cube strip (the `envmap` command's EXR output) is one image drawn in six viewports.
 
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::graph::{Access, Declared, FrameDesc, ImageId, ImageRef, PassBuilder, PassKind};
+use crate::graph::{ReadSet, Subresource, Write};
 use crate::node::{BuildCtx, Node};
 use crate::passes::envset::EnvUniforms;
 use crate::passes::envset::{EnvImages, EnvPipeline, EnvSet};
-use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
 
@@ -35,81 +35,30 @@ struct ConvertPush {
 }
 
 pub struct EnvConvertPass {
-    target: ImageId,
+    target: ImageRef<Write>,
+    source: ReadSet,
     kind: ConvertTarget,
     source_layout: u32,
     env: EnvSet,
     pipeline: EnvPipeline,
 }
 
-impl EnvConvertPass {
-    pub fn declare(
-        frame: &FrameDesc,
-        target: ImageId,
-        kind: ConvertTarget,
-        source: &EnvImages,
-    ) -> PassDesc {
-        let layer = match kind {
-            ConvertTarget::CubeFace(f) => f,
-            _ => 0,
-        };
-        let mut uses = vec![ImageUse {
-            image: target,
-            range: Subresource::mip_layer(0, layer),
-            access: Access::ColorAttachmentWrite,
-            discard: true, // every pixel is drawn
-        }];
-        uses.extend(source.uses(frame));
-        PassDesc {
-            name: format!("envmap {} {kind:?}", frame.image(target).name),
-            kind: PassKind::Mirror,
-            uses,
-            root: false,
-            disabled: None,
-            pure: true, // its output depends on its inputs alone
-        }
-    }
-
-    pub fn new(
-        gpu: &Gpu,
-        target: ImageId,
-        format: vk::Format,
-        kind: ConvertTarget,
-        source_layout: u32,
-        env: EnvSet,
-    ) -> Result<Self> {
-        let pipeline = EnvPipeline::new(
-            gpu,
-            "envmap convert",
-            &env,
-            &crate::passes::envset::convert_frag(source_layout)?,
-            std::mem::size_of::<ConvertPush>() as u32,
-            format,
-        )?;
-        Ok(EnvConvertPass {
-            target,
-            kind,
-            source_layout,
-            env,
-            pipeline,
-        })
-    }
+/// The handles of a conversion: the target face or image, the source's images.
+pub struct ConvertIo {
+    target: ImageRef<Write>,
+    source: ReadSet,
 }
 
 impl Pass for EnvConvertPass {
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        self.pipeline.destroy(gpu);
-        self.env.destroy(gpu);
-    }
-
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let extent = ctx.extent(self.target, 0);
+        let extent = ctx.extent(&self.target, 0);
         let layer = match self.kind {
             ConvertTarget::CubeFace(f) => f,
             _ => 0,
         };
-        let view = ctx.attachment_view(self.target, 0, layer)?;
-        self.pipeline.begin(ctx, &self.env, view, extent)?;
+        let view = ctx.attachment_view(&self.target, 0, layer)?;
+        self.pipeline
+            .begin(ctx, &self.env, &self.source, view, extent)?;
         let full = vk::Rect2D {
             offset: vk::Offset2D::default(),
             extent,
@@ -165,19 +114,42 @@ pub struct EnvConvert {
 }
 
 impl Node for EnvConvert {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        EnvConvertPass::declare(frame, self.target, self.kind, &self.source)
+    type Io = ConvertIo;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<ConvertIo> {
+        let layer = match self.kind {
+            ConvertTarget::CubeFace(f) => f,
+            _ => 0,
+        };
+        let name = format!("envmap {} {:?}", frame.image(self.target).name, self.kind);
+        let mut p = PassBuilder::new(frame, name, PassKind::Mirror);
+        let range = Subresource::mip_layer(0, layer);
+        // Every pixel is drawn.
+        let target = p.discard_write(self.target, range, Access::ColorAttachmentWrite);
+        let source = self.source.declare(&mut p);
+        p.pure(); // its output depends on its inputs alone
+        p.finish(ConvertIo { target, source })
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn build(&self, io: &ConvertIo, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let uniforms = EnvUniforms {
             color: [0.0, 0.0, 0.0, self.layout as f32],
             params: [f32::from(u8::from(self.centres)), 0.0, 0.0, 0.0],
             ..Default::default()
         };
-        let set = EnvSet::new(ctx.gpu, self.source, uniforms)?;
+        let env = EnvSet::new(ctx.gpu, self.source, uniforms)?;
         let format = ctx.desc.image(self.target).format;
-        let pass = EnvConvertPass::new(ctx.gpu, self.target, format, self.kind, self.layout, set)?;
-        Ok(Box::new(pass))
+        let frag = crate::passes::envset::convert_frag(self.layout);
+        let size = std::mem::size_of::<ConvertPush>() as u32;
+        let frag = frag?;
+        let pipeline = EnvPipeline::new(ctx.gpu, "envmap convert", &env, &frag, size, format)?;
+        Ok(Box::new(EnvConvertPass {
+            target: io.target,
+            source: io.source.clone(),
+            kind: self.kind,
+            source_layout: self.layout,
+            env,
+            pipeline,
+        }))
     }
 }

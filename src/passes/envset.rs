@@ -5,8 +5,8 @@
 //! image, so an empty slot is never statically used and needs no placeholder.
 
 use crate::graph::execute::RecordCtx;
-use crate::graph::{FrameDesc, ImageId, ImageUse};
-use crate::vk::{Buffer, Gpu};
+use crate::graph::{ImageId, PassBuilder, ReadSet};
+use crate::vk::{Buffer, Gpu, Owned};
 use anyhow::Result;
 use ash::vk;
 use std::cell::Cell;
@@ -78,12 +78,9 @@ impl EnvImages {
         }
     }
 
-    /// The pass's sampled reads of every bound image (each image once).
-    pub fn uses(&self, frame: &FrameDesc) -> Vec<ImageUse> {
-        self.ids()
-            .into_iter()
-            .map(|image| ImageUse::sampled(frame, image))
-            .collect()
+    /// Declare the pass's sampled reads of every bound image (each image once).
+    pub fn declare(&self, p: &mut PassBuilder) -> ReadSet {
+        ReadSet::new(self.ids().into_iter().map(|i| p.sampled(i)).collect())
     }
 }
 
@@ -95,11 +92,12 @@ pub struct EnvBinding {
 }
 
 pub struct EnvSet {
-    pub layout: vk::DescriptorSetLayout,
-    pool: vk::DescriptorPool,
+    pub layout: Owned<vk::DescriptorSetLayout>,
+    /// Freed with its pool.
     set: vk::DescriptorSet,
+    _pool: Owned<vk::DescriptorPool>,
     ubo: Buffer,
-    samplers: [vk::Sampler; 2],
+    samplers: [Owned<vk::Sampler>; 2],
     images: EnvImages,
     written: Cell<bool>,
     /// A flat mirror's own set (its image in the lat-long slot): the REFLECT variant reads it.
@@ -118,28 +116,31 @@ impl EnvSet {
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             "environment uniforms",
         )?;
-        let mut set = EnvSet {
-            layout: vk::DescriptorSetLayout::null(),
-            pool: vk::DescriptorPool::null(),
-            set: vk::DescriptorSet::null(),
+        let (layout, pool, set, samplers) = Self::create_handles(gpu)?;
+        Ok(EnvSet {
+            layout,
+            set,
+            _pool: pool,
             ubo,
-            samplers: [vk::Sampler::null(); 2],
+            samplers,
             images,
             written: Cell::new(false),
             flat_mirror: uniforms.params[1] > 0.5,
             own_layout: uniforms.color[3] as u32,
             sun: uniforms.has_sun(),
-        };
-        match set.create_handles(gpu) {
-            Ok(()) => Ok(set),
-            Err(e) => {
-                set.destroy(gpu);
-                Err(e)
-            }
-        }
+        })
     }
 
-    fn create_handles(&mut self, gpu: &Gpu) -> Result<()> {
+    /// The set's layout, pool, set and samplers (on a failure, those made before drop).
+    #[allow(clippy::type_complexity)]
+    fn create_handles(
+        gpu: &Gpu,
+    ) -> Result<(
+        Owned<vk::DescriptorSetLayout>,
+        Owned<vk::DescriptorPool>,
+        vk::DescriptorSet,
+        [Owned<vk::Sampler>; 2],
+    )> {
         let dev = &gpu.device;
         let ty = [
             vk::DescriptorType::UNIFORM_BUFFER,
@@ -160,12 +161,12 @@ impl EnvSet {
                     .stage_flags(vk::ShaderStageFlags::FRAGMENT)
             })
             .collect();
-        self.layout = unsafe {
+        let layout = gpu.own(unsafe {
             dev.create_descriptor_set_layout(
                 &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
                 None,
             )?
-        };
+        });
         let sizes = [
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::UNIFORM_BUFFER,
@@ -180,19 +181,19 @@ impl EnvSet {
                 descriptor_count: 2,
             },
         ];
-        self.pool = unsafe {
+        let pool = gpu.own(unsafe {
             dev.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default()
                     .max_sets(1)
                     .pool_sizes(&sizes),
                 None,
             )?
-        };
-        self.set = unsafe {
+        });
+        let set = unsafe {
             dev.allocate_descriptor_sets(
                 &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(self.pool)
-                    .set_layouts(&[self.layout]),
+                    .descriptor_pool(*pool)
+                    .set_layouts(&[*layout]),
             )?[0]
         };
         let sampler = |u: vk::SamplerAddressMode| {
@@ -206,19 +207,22 @@ impl EnvSet {
                 .min_lod(0.0)
                 .max_lod(vk::LOD_CLAMP_NONE)
         };
-        for (s, mode) in self.samplers.iter_mut().zip([
+        let [repeat, clamp] = [
             vk::SamplerAddressMode::REPEAT,
             vk::SamplerAddressMode::CLAMP_TO_EDGE,
-        ]) {
-            *s = unsafe { dev.create_sampler(&sampler(mode), None)? };
-        }
-        Ok(())
+        ]
+        .map(sampler);
+        let repeat = gpu.own(unsafe { dev.create_sampler(&repeat, None)? });
+        let clamp = gpu.own(unsafe { dev.create_sampler(&clamp, None)? });
+        Ok((layout, pool, set, [repeat, clamp]))
     }
 
     /// Write the descriptors (once) and bind the set as `index` of `pipeline_layout`.
+    /// `reads`: the recording pass's handles of the images.
     pub fn bind(
         &self,
         ctx: &RecordCtx,
+        reads: &ReadSet,
         pipeline_layout: vk::PipelineLayout,
         index: u32,
     ) -> Result<()> {
@@ -233,7 +237,7 @@ impl EnvSet {
                 id.map(|id| {
                     Ok([vk::DescriptorImageInfo {
                         sampler: vk::Sampler::null(),
-                        image_view: ctx.sampled_view(id)?,
+                        image_view: ctx.sampled_view(reads.get(id)?)?,
                         image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
                     }])
                 })
@@ -244,9 +248,9 @@ impl EnvSet {
                 image(self.images.latlong)?,
                 image(self.images.sphere)?,
             ];
-            let samplers = self.samplers.map(|s| {
+            let samplers = self.samplers.each_ref().map(|s| {
                 [vk::DescriptorImageInfo {
-                    sampler: s,
+                    sampler: **s,
                     image_view: vk::ImageView::null(),
                     image_layout: vk::ImageLayout::UNDEFINED,
                 }]
@@ -290,18 +294,6 @@ impl EnvSet {
         };
         Ok(())
     }
-
-    pub fn destroy(self, gpu: &Gpu) {
-        let dev = &gpu.device;
-        unsafe {
-            for s in self.samplers {
-                dev.destroy_sampler(s, None);
-            }
-            dev.destroy_descriptor_pool(self.pool, None);
-            dev.destroy_descriptor_set_layout(self.layout, None);
-        }
-        gpu.destroy_buffer(self.ubo);
-    }
 }
 
 /// shaders/env_background.frag for the environment of `set`: its own layout, and its sun.
@@ -340,9 +332,9 @@ fn specialized(
 /// A fullscreen pipeline whose fragment shader reads the environment as set 2 (sets 0 and
 /// 1 empty) and takes `push_size` bytes of fragment push constants.
 pub struct EnvPipeline {
-    pub empty: vk::DescriptorSetLayout,
-    pub layout: vk::PipelineLayout,
-    pub pipeline: vk::Pipeline,
+    pub pipeline: Owned<vk::Pipeline>,
+    pub layout: Owned<vk::PipelineLayout>,
+    pub empty: Owned<vk::DescriptorSetLayout>,
 }
 
 impl EnvPipeline {
@@ -371,28 +363,28 @@ impl EnvPipeline {
         blend: Option<crate::vk::pipeline::BlendState>,
     ) -> Result<Self> {
         let dev = &gpu.device;
-        let empty = unsafe {
+        let empty = gpu.own(unsafe {
             dev.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default(), None)?
-        };
+        });
         let push = [vk::PushConstantRange {
             stage_flags: vk::ShaderStageFlags::FRAGMENT,
             offset: 0,
             size: push_size,
         }];
-        let sets = [empty, empty, env.layout];
-        let layout = unsafe {
+        let sets = [*empty, *empty, *env.layout];
+        let layout = gpu.own(unsafe {
             dev.create_pipeline_layout(
                 &vk::PipelineLayoutCreateInfo::default()
                     .set_layouts(&sets)
                     .push_constant_ranges(&push),
                 None,
             )?
-        };
+        });
         let pipeline = gpu.create_graphics_pipeline(&crate::vk::pipeline::GraphicsDesc {
             name,
             vert: crate::shaders::FULLSCREEN_VERT,
             frag,
-            layout,
+            layout: *layout,
             color_formats: &[format],
             depth_format: depth.map(|d| d.0),
             depth_test: depth.map(|d| d.1),
@@ -414,6 +406,7 @@ impl EnvPipeline {
         &self,
         ctx: &RecordCtx,
         env: &EnvSet,
+        reads: &ReadSet,
         view: vk::ImageView,
         extent: vk::Extent2D,
     ) -> Result<()> {
@@ -432,9 +425,9 @@ impl EnvPipeline {
             .color_attachments(&color);
         unsafe {
             dev.cmd_begin_rendering(ctx.cmd, &info);
-            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
+            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, *self.pipeline);
         }
-        env.bind(ctx, self.layout, 2)
+        env.bind(ctx, reads, *self.layout, 2)
     }
 
     /// One fullscreen triangle over `area` with `push`.
@@ -456,7 +449,7 @@ impl EnvPipeline {
             dev.cmd_set_scissor(ctx.cmd, 0, &[area]);
             dev.cmd_push_constants(
                 ctx.cmd,
-                self.layout,
+                *self.layout,
                 vk::ShaderStageFlags::FRAGMENT,
                 0,
                 push,
@@ -467,14 +460,5 @@ impl EnvPipeline {
 
     pub fn end(&self, ctx: &RecordCtx) {
         unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
-    }
-
-    pub fn destroy(self, gpu: &Gpu) {
-        let dev = &gpu.device;
-        unsafe {
-            dev.destroy_pipeline(self.pipeline, None);
-            dev.destroy_pipeline_layout(self.layout, None);
-            dev.destroy_descriptor_set_layout(self.empty, None);
-        }
     }
 }

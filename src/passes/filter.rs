@@ -4,24 +4,21 @@
 //! ONE/ONE blending into the RGBA32F accumulation image (primitive order keeps the adds in the
 //! taps' order); a last draw adds the unshifted alpha, so the image keeps its own.
 
-use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{
-    Access, FrameDesc, ImageDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource,
-};
-use crate::node::{BuildCtx, Node, NodeGraph};
+use crate::graph::execute::RecordCtx;
+use crate::graph::{FrameDesc, ImageDesc, ImageId, PassKind};
+use crate::node::NodeGraph;
 use crate::passes::accumulate::{Clear, ACCUM_FORMAT};
-use crate::passes::fullscreen::FullscreenPipeline;
+use crate::passes::fullscreen::{Drawing, Fullscreen, FullscreenPass};
 use crate::passes::resolve::{Resolve, Scale};
 use crate::scene::image_filter::{ImageFilter, Tap};
 use crate::vk::pipeline::BlendState;
-use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
 
 /// The shader's push constants: one tap.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct TapPush {
+pub struct TapPush {
     weight: f32,
     alpha_only: i32,
     offset: [i32; 2],
@@ -56,96 +53,42 @@ pub fn declare(g: &mut NodeGraph, filter: &ImageFilter, source: ImageId) -> Imag
     out
 }
 
-/// The taps of a filter, accumulated from `source` into `accum` (already cleared).
+/// The taps of a filter, accumulated from `source` into `accum` (already cleared) by ONE/ONE
+/// blending.
+#[derive(Clone)]
 pub struct FilterNode {
     pub source: ImageId,
     pub accum: ImageId,
     pub taps: Vec<Tap>,
 }
 
-impl Node for FilterNode {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        PassDesc {
-            name: format!("filter {} taps", self.taps.len()),
-            kind: PassKind::Accumulate,
-            uses: vec![
-                ImageUse::sampled(frame, self.source),
-                ImageUse {
-                    image: self.accum,
-                    range: Subresource::mip(0),
-                    access: Access::ColorAttachmentBlend,
-                    discard: false,
-                },
-            ],
-            root: false,
-            disabled: None,
-            pure: false,
-        }
-    }
+impl FullscreenPass for FilterNode {
+    type Push = TapPush;
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn describe(&self, _: &FrameDesc) -> Fullscreen {
         let add = BlendState::same(vk::BlendFactor::ONE, vk::BlendFactor::ONE, vk::BlendOp::ADD);
-        let pipe = FullscreenPipeline::new(
-            ctx.gpu,
-            "filter tap",
-            crate::shaders::ACCUM_SHIFT_FRAG,
-            ctx.desc.image(self.accum).format,
-            Some(add),
-            None,
-            std::mem::size_of::<TapPush>() as u32,
-        )?;
-        Ok(Box::new(FilterPass {
-            source: self.source,
-            accum: self.accum,
-            taps: self.taps.clone(),
-            bound: crate::scene::image_filter::bound(&self.taps),
-            pipe,
-        }))
+        let name = format!("filter {} taps", self.taps.len());
+        Fullscreen::new(name, PassKind::Accumulate, crate::shaders::ACCUM_SHIFT_FRAG)
+            .input(self.source)
+            .blend_onto(self.accum, add)
     }
-}
 
-struct FilterPass {
-    source: ImageId,
-    accum: ImageId,
-    taps: Vec<Tap>,
-    /// What the taps clamp their texels to (`image_filter::bound`).
-    bound: f32,
-    pipe: FullscreenPipeline,
-}
-
-impl Pass for FilterPass {
-    fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let dev = &ctx.gpu.device;
-        let _extent = self.pipe.begin(ctx, &[self.source], self.accum, true)?;
-        let draw = |p: TapPush| unsafe {
-            dev.cmd_push_constants(
-                ctx.cmd,
-                self.pipe.layout,
-                vk::ShaderStageFlags::FRAGMENT,
-                0,
-                bytemuck::bytes_of(&p),
-            );
-            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
-        };
+    fn record(&self, _: &RecordCtx, r: &Drawing<TapPush>) -> Result<()> {
+        let bound = crate::scene::image_filter::bound(&self.taps);
         for t in &self.taps {
-            draw(TapPush {
+            r.draw(&TapPush {
                 weight: t.weight,
                 alpha_only: 0,
                 offset: [t.dx, t.dy],
-                bound: self.bound,
+                bound,
             });
         }
-        draw(TapPush {
+        r.draw(&TapPush {
             weight: 0.0,
             alpha_only: 1,
             offset: [0, 0],
-            bound: self.bound,
+            bound,
         });
-        unsafe { dev.cmd_end_rendering(ctx.cmd) };
         Ok(())
-    }
-
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        self.pipe.destroy(gpu);
     }
 }

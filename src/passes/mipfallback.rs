@@ -10,9 +10,10 @@
 //! [i * sw / dw, (i + 1) * sw / dw), so odd sizes (5 -> 2) weight the shared texel by halves.
 
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::graph::{Access, Declared, FrameDesc, ImageId, ImageRef, PassBuilder, PassKind};
+use crate::graph::{Subresource, Write};
 use crate::node::{BuildCtx, Node};
-use crate::vk::{Buffer, Gpu};
+use crate::vk::Buffer;
 use anyhow::{bail, Result};
 use ash::vk;
 
@@ -88,7 +89,7 @@ pub fn cpu_chain(
 
 /// Copies one CPU-built level into `level` of `image`.
 pub struct MipFallbackPass {
-    pub image: ImageId,
+    pub image: ImageRef<Write>,
     pub level: u32,
     pub staging: Buffer,
 }
@@ -116,29 +117,24 @@ impl MipFallback {
 }
 
 impl Node for MipFallback {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+    type Io = ImageRef<Write>;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<ImageRef<Write>> {
         let d = frame.image(self.image);
-        PassDesc {
-            name: format!("mip fallback {} {}", d.name, self.level),
-            kind: PassKind::Mipgen,
-            uses: vec![ImageUse {
-                image: self.image,
-                range: Subresource {
-                    base_mip: self.level,
-                    mip_count: 1,
-                    base_layer: 0,
-                    layer_count: d.layers,
-                },
-                access: Access::CopyDst,
-                discard: true,
-            }],
-            root: false,
-            disabled: None,
-            pure: true, // its output depends on its inputs alone
-        }
+        let name = format!("mip fallback {} {}", d.name, self.level);
+        let mut p = PassBuilder::new(frame, name, PassKind::Mipgen);
+        let range = Subresource {
+            base_mip: self.level,
+            mip_count: 1,
+            base_layer: 0,
+            layer_count: d.layers,
+        };
+        let image = p.discard_write(self.image, range, Access::CopyDst);
+        p.pure(); // its output depends on its inputs alone
+        p.finish(image)
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn build(&self, io: &ImageRef<Write>, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let d = ctx.desc.image(self.image);
         let chain = ctx.shared(&format!("mip fallback chain {}", self.texture), || {
             let data = ctx.scene().assets.texture(self.texture);
@@ -156,7 +152,7 @@ impl Node for MipFallback {
             &format!("staging {} mip {}", d.name, self.level),
         )?;
         Ok(Box::new(MipFallbackPass {
-            image: self.image,
+            image: *io,
             level: self.level,
             staging,
         }))
@@ -164,12 +160,8 @@ impl Node for MipFallback {
 }
 
 impl Pass for MipFallbackPass {
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        gpu.destroy_buffer(self.staging);
-    }
-
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let d = ctx.desc.image(self.image);
+        let d = ctx.info(&self.image);
         let (w, h) = crate::graph::mip_extent(d.width, d.height, self.level);
         let region = vk::BufferImageCopy::default()
             .image_subresource(vk::ImageSubresourceLayers {
@@ -187,7 +179,7 @@ impl Pass for MipFallbackPass {
             ctx.gpu.device.cmd_copy_buffer_to_image(
                 ctx.cmd,
                 self.staging.handle,
-                ctx.image(self.image),
+                ctx.image(&self.image)?,
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                 &[region],
             )

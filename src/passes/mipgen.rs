@@ -5,11 +5,9 @@
 //! Level sizes are max(floor(w/2), 1) x max(floor(h/2), 1): 5x3 -> 2x1 -> 1x1.
 
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{
-    mip_extent, Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource,
-};
+use crate::graph::{mip_extent, Access, Declared, FrameDesc, ImageId, ImageRef, PassBuilder};
+use crate::graph::{PassKind, Read, Subresource, Write};
 use crate::node::{BuildCtx, Node};
-use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
 
@@ -28,8 +26,17 @@ impl MipPass {
     }
 }
 
+/// A level's blit: from the level above, into the level.
+#[derive(Clone, Copy)]
+pub struct MipIo {
+    src: ImageRef<Read>,
+    dst: ImageRef<Write>,
+}
+
 impl Node for MipPass {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+    type Io = MipIo;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<MipIo> {
         let (image, level) = (self.image, self.level);
         let d = frame.image(image);
         let range = |mip| Subresource {
@@ -38,46 +45,33 @@ impl Node for MipPass {
             base_layer: 0,
             layer_count: d.layers,
         };
-        PassDesc {
-            name: format!("mip {} {}", d.name, level),
-            kind: PassKind::Mipgen,
-            uses: vec![
-                ImageUse {
-                    image,
-                    range: range(level - 1),
-                    access: Access::BlitSrc,
-                    discard: false,
-                },
-                ImageUse {
-                    image,
-                    range: range(level),
-                    access: Access::BlitDst,
-                    discard: true, // the blit covers the whole level
-                },
-            ],
-            root: false,
-            disabled: None,
-            pure: true, // its output depends on its inputs alone
-        }
+        let mut p = PassBuilder::new(frame, format!("mip {} {}", d.name, level), PassKind::Mipgen);
+        let src = p.read(image, range(level - 1), Access::BlitSrc);
+        let dst = p.discard_write(image, range(level), Access::BlitDst); // the whole level
+        p.pure(); // its output depends on its inputs alone
+        p.finish(MipIo { src, dst })
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn build(&self, io: &MipIo, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let d = ctx.desc.image(self.image);
         if !can_blit_linear(ctx.gpu.format_features(d.format)) {
             anyhow::bail!("the device cannot build mips of {} by linear blits", d.name);
         }
-        Ok(Box::new(MipPass {
-            image: self.image,
+        Ok(Box::new(MipBlit {
+            io: *io,
             level: self.level,
         }))
     }
 }
 
-impl Pass for MipPass {
-    fn destroy(self: Box<Self>, _gpu: &Gpu) {}
+struct MipBlit {
+    io: MipIo,
+    level: u32,
+}
 
+impl Pass for MipBlit {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let d = ctx.desc.image(self.image);
+        let d = ctx.info(&self.io.dst);
         let (sw, sh) = mip_extent(d.width, d.height, self.level - 1);
         let (dw, dh) = mip_extent(d.width, d.height, self.level);
         let layers = |mip| vk::ImageSubresourceLayers {
@@ -105,12 +99,11 @@ impl Pass for MipPass {
                     z: 1,
                 },
             ]);
-        let image = ctx.image(self.image);
         let regions = [blit];
         let info = vk::BlitImageInfo2::default()
-            .src_image(image)
+            .src_image(ctx.image(&self.io.src)?)
             .src_image_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
-            .dst_image(image)
+            .dst_image(ctx.image(&self.io.dst)?)
             .dst_image_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
             .regions(&regions)
             .filter(vk::Filter::LINEAR);

@@ -7,13 +7,13 @@
 //! colour. An accumulation sample's own OIT pass is `passes::oit_sample`.
 
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{
-    Access, FrameDesc, ImageDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource,
-};
+use crate::graph::Subresource;
+use crate::graph::{Access, Declared, FrameDesc, ImageDesc, ImageId, PassBuilder, PassKind};
 use crate::node::{BuildCtx, Node};
-use crate::passes::fullscreen::FullscreenPipeline;
+use crate::passes::fullscreen::{Fullscreen, FullscreenIo, FullscreenPipeline};
+use crate::passes::shade::ShadeIo;
 use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
-use crate::vk::Gpu;
+use crate::vk::{Gpu, Owned};
 use anyhow::Result;
 use ash::vk;
 
@@ -70,88 +70,52 @@ impl OitImages {
 
 /// The accumulation pass: clears and blends into both targets, tests against `depth`.
 pub fn declare_accumulate(
-    frame: &FrameDesc,
+    p: &mut PassBuilder,
     images: OitImages,
     depth: ImageId,
     textures: &[ImageId],
-) -> PassDesc {
-    let mut uses: Vec<ImageUse> = [images.accum, images.revealage]
-        .into_iter()
-        .map(|image| ImageUse {
-            image,
-            range: Subresource::mip(0),
-            access: Access::ColorAttachmentBlend,
-            discard: true, // cleared
-        })
-        .collect();
-    uses.push(ImageUse {
-        image: depth,
-        range: Subresource::mip(0),
-        access: Access::DepthAttachmentRead,
-        discard: false,
-    });
-    uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
-    PassDesc {
-        name: "oit accumulate".into(),
-        kind: PassKind::Oit,
-        uses,
-        root: false,
-        disabled: None,
-        pure: false,
+) -> ShadeIo {
+    let one = Subresource::mip(0);
+    let blend = Access::ColorAttachmentBlend;
+    let accum = p.discard_write(images.accum, one, blend); // cleared
+    let revealage = p.discard_write(images.revealage, one, blend);
+    let depth = p.read(depth, one, Access::DepthAttachmentRead);
+    ShadeIo {
+        color: Some(accum.any()),
+        depth: depth.any(),
+        revealage: Some(revealage.any()),
+        sampled: crate::passes::shade::sample_all(p, textures),
     }
 }
 
-/// The composite: C = (1 - r) avg + r Cd over the shade pass's colour.
+/// The composite: C = (1 - r) avg + r Cd over the shade pass's colour (the stored alpha
+/// kept), then the alpha as coverage: "over" of 1 - r, A = (1 - r) + r Ad, in a second draw
+/// of its own pipeline (so the colour's factors and bits stay those of the revealage itself).
 pub struct CompositePass {
-    images: OitImages,
-    color: ImageId,
-    /// The colour: C = (1 - r) avg + r Cd, the stored alpha kept.
-    pipe: FullscreenPipeline,
-    /// Then the alpha, as coverage: "over" of 1 - r, A = (1 - r) + r Ad (its own draw, so the
-    /// colour's factors and bits stay those of the revealage itself).
-    alpha: vk::Pipeline,
+    io: FullscreenIo,
+    pipe: FullscreenPipeline<u32>,
+    alpha: Owned<vk::Pipeline>,
+}
+
+/// The options of the composite's colour draw: C = (1 - r) avg + r Cd, the shader writing
+/// alpha = r (push constant 0).
+fn composite(images: OitImages, color: ImageId) -> Fullscreen {
+    let mut over = BlendState::same(
+        vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+        vk::BlendFactor::SRC_ALPHA,
+        vk::BlendOp::ADD,
+    );
+    over.alpha = Some(KEEP);
+    let frag = crate::shaders::OIT_COMPOSITE_FRAG;
+    Fullscreen::new("oit composite", PassKind::Oit, frag)
+        .input(images.accum)
+        .input(images.revealage)
+        .blend_onto(color, over)
 }
 
 impl CompositePass {
-    pub fn declare(frame: &FrameDesc, images: OitImages, color: ImageId) -> PassDesc {
-        let mut uses: Vec<ImageUse> = [images.accum, images.revealage]
-            .into_iter()
-            .map(|image| ImageUse::sampled(frame, image))
-            .collect();
-        uses.push(ImageUse {
-            image: color,
-            range: Subresource::mip(0),
-            access: Access::ColorAttachmentBlend,
-            discard: false,
-        });
-        PassDesc {
-            name: "oit composite".into(),
-            kind: PassKind::Oit,
-            uses,
-            root: false,
-            disabled: None,
-            pure: false,
-        }
-    }
-
-    pub fn new(gpu: &Gpu, images: OitImages, color: ImageId, format: vk::Format) -> Result<Self> {
-        // C = (1 - r) avg + r Cd: the shader writes alpha = r (push constant 0).
-        let mut over = BlendState::same(
-            vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
-            vk::BlendFactor::SRC_ALPHA,
-            vk::BlendOp::ADD,
-        );
-        over.alpha = Some(KEEP);
-        let pipe = FullscreenPipeline::with_sources(
-            gpu,
-            "oit composite",
-            crate::shaders::OIT_COMPOSITE_FRAG,
-            format,
-            Some(over),
-            None,
-            4,
-            2,
-        )?;
+    pub fn new(gpu: &Gpu, io: FullscreenIo, format: vk::Format) -> Result<Self> {
+        let pipe = FullscreenPipeline::new(gpu, io.options(), format)?;
         // A = 1 * (1 - r) + (1 - (1 - r)) Ad: the shader writes alpha = 1 - r (push constant 1).
         let coverage = BlendState {
             src: vk::BlendFactor::ZERO,
@@ -168,7 +132,7 @@ impl CompositePass {
             name: "oit composite alpha",
             vert: crate::shaders::FULLSCREEN_VERT,
             frag: crate::shaders::OIT_COMPOSITE_FRAG,
-            layout: pipe.layout,
+            layout: *pipe.layout,
             color_formats: &[format],
             depth_format: None,
             depth_test: None,
@@ -178,43 +142,24 @@ impl CompositePass {
             input: VertexInput::None,
             cull: vk::CullModeFlags::NONE,
         });
-        let alpha = match alpha {
-            Ok(p) => p,
-            Err(e) => {
-                pipe.destroy(gpu);
-                return Err(e);
-            }
-        };
         Ok(CompositePass {
-            images,
-            color,
+            io,
+            alpha: alpha?,
             pipe,
-            alpha,
         })
     }
 }
 
 impl Pass for CompositePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let sources = [self.images.accum, self.images.revealage];
-        let _extent = self.pipe.begin(ctx, &sources, self.color, true)?;
-        let dev = &ctx.gpu.device;
-        let stage = vk::ShaderStageFlags::FRAGMENT;
         // Both draws in one rendering: rasterization order puts the alpha after the colour.
-        unsafe {
-            dev.cmd_push_constants(ctx.cmd, self.pipe.layout, stage, 0, &0u32.to_ne_bytes());
-            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
-            dev.cmd_bind_pipeline(ctx.cmd, vk::PipelineBindPoint::GRAPHICS, self.alpha);
-            dev.cmd_push_constants(ctx.cmd, self.pipe.layout, stage, 0, &1u32.to_ne_bytes());
-            dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
-            dev.cmd_end_rendering(ctx.cmd);
-        }
-        Ok(())
-    }
-
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        unsafe { gpu.device.destroy_pipeline(self.alpha, None) };
-        self.pipe.destroy(gpu);
+        self.pipe
+            .record(ctx, &self.io.inputs, &self.io.target, |r| {
+                r.draw(&0);
+                r.bind(*self.alpha);
+                r.draw(&1);
+                Ok(())
+            })
     }
 }
 
@@ -225,13 +170,14 @@ pub struct OitComposite {
 }
 
 impl Node for OitComposite {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        CompositePass::declare(frame, self.images, self.color)
+    type Io = FullscreenIo;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<FullscreenIo> {
+        composite(self.images, self.color).declare(frame)
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn build(&self, io: &FullscreenIo, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let format = ctx.desc.image(self.color).format;
-        let pass = CompositePass::new(ctx.gpu, self.images, self.color, format)?;
-        Ok(Box::new(pass))
+        Ok(Box::new(CompositePass::new(ctx.gpu, io.clone(), format)?))
     }
 }

@@ -3,10 +3,10 @@
 
 use crate::features::SampleSlot;
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{FrameDesc, PassDesc};
+use crate::graph::{Declared, FrameDesc, PassBuilder, PassKind};
 use crate::node::{BuildCtx, Node};
 use crate::passes::oit::{declare_accumulate, OitImages};
-use crate::vk::Gpu;
+use crate::passes::shade::ShadeIo;
 use anyhow::Result;
 
 /// Accumulation sample `sample`'s OIT accumulation: `view` (an [`ShadeOutput::OitSamples`]
@@ -24,20 +24,25 @@ pub struct OitSample {
 
 struct OitSamplePass {
     shade: std::rc::Rc<crate::passes::shade::ShadePass>,
+    io: ShadeIo,
     sample: SampleSlot,
 }
 
 impl Node for OitSample {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+    type Io = ShadeIo;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<ShadeIo> {
         let v = &self.view;
-        let mut p = declare_accumulate(frame, self.images, v.targets.depth, &v.sampled);
-        p.name = format!("oit accumulate {}", self.sample);
-        p
+        let name = format!("oit accumulate {}", self.sample);
+        let mut p = PassBuilder::new(frame, name, PassKind::Oit);
+        let io = declare_accumulate(&mut p, self.images, v.targets.depth, &v.sampled);
+        p.finish(io)
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn build(&self, io: &ShadeIo, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         Ok(Box::new(OitSamplePass {
             shade: crate::passes::shade::node::accumulating(ctx, &self.view)?,
+            io: io.clone(),
             sample: SampleSlot {
                 slot: self.sample,
                 windowed: self.windowed,
@@ -49,12 +54,8 @@ impl Node for OitSample {
 impl Pass for OitSamplePass {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
         match self.sample.sample(ctx.window) {
-            Some(sample) => self.shade.record_view(ctx, Some(sample)),
+            Some(sample) => self.shade.record_view(ctx, &self.io, Some(sample)),
             None => Ok(()), // past the window's end this run
         }
-    }
-
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        crate::passes::shade::node::destroy_shared(self.shade, gpu);
     }
 }

@@ -2,9 +2,8 @@
 //! the frame or, for a large image, a band of rows at a time after it.
 
 use crate::graph::execute::{Executor, Pass, RecordCtx};
-use crate::graph::{
-    format_texel_bytes, Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource,
-};
+use crate::graph::{format_texel_bytes, Access, Declared, FrameDesc, ImageId, ImageRef};
+use crate::graph::{PassBuilder, PassKind, Read, Subresource};
 use crate::image_io::Rgba32f;
 use crate::node::{BuildCtx, Node};
 use crate::vk::{Buffer, Gpu};
@@ -24,7 +23,7 @@ pub struct Output {
 }
 
 pub struct OutputPass {
-    image: ImageId,
+    image: ImageRef<Read>,
     buffer: Buffer,
     /// Rows the buffer holds: the image's height when the frame copies it whole.
     band_rows: u32,
@@ -35,24 +34,17 @@ pub struct OutputPass {
 }
 
 impl Node for Output {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        let image = self.image;
-        PassDesc {
-            name: format!("output {}", frame.image(image).name),
-            kind: PassKind::Output,
-            uses: vec![ImageUse {
-                image,
-                range: Subresource::mip(0),
-                access: Access::CopySrc,
-                discard: false,
-            }],
-            root: true, // its effect (the host's copy) is outside the graph
-            disabled: None,
-            pure: false,
-        }
+    type Io = ImageRef<Read>;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<ImageRef<Read>> {
+        let name = format!("output {}", frame.image(self.image).name);
+        let mut p = PassBuilder::new(frame, name, PassKind::Output);
+        let image = p.read(self.image, Subresource::mip(0), Access::CopySrc);
+        p.root(); // its effect (the host's copy) is outside the graph
+        p.finish(image)
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn build(&self, io: &ImageRef<Read>, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let d = ctx.desc.image(self.image);
         let texel = format_texel_bytes(d.format).context("output format")? as u64;
         let row_bytes = d.width as u64 * texel;
@@ -67,7 +59,7 @@ impl Node for Output {
             "readback",
         )?;
         Ok(Box::new(OutputPass {
-            image: self.image,
+            image: *io,
             buffer,
             band_rows,
             height: d.height,
@@ -94,7 +86,7 @@ impl OutputPass {
         y: u32,
         rows: u32,
     ) {
-        let d = desc.image(self.image);
+        let d = desc.image(self.image.image());
         let region = vk::BufferImageCopy::default()
             .image_subresource(vk::ImageSubresourceLayers {
                 aspect_mask: d.aspect(),
@@ -157,10 +149,6 @@ impl OutputPass {
 }
 
 impl Pass for OutputPass {
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        gpu.destroy_buffer(self.buffer);
-    }
-
     fn readback(&self) -> Option<&[u8]> {
         self.whole().then(|| self.buffer.bytes())
     }
@@ -175,7 +163,7 @@ impl Pass for OutputPass {
         let first = y / self.band_rows * self.band_rows;
         let rows = self.band_rows.min(self.height - first);
         if self.band.get() != Some(first) {
-            let image = exec.image(self.image);
+            let image = exec.image_of(&self.image);
             let copied = gpu.one_shot(|cmd| {
                 self.record_copy(gpu, cmd, desc, image, first, rows);
                 Ok(())
@@ -195,7 +183,7 @@ impl Pass for OutputPass {
                 ctx.gpu,
                 ctx.cmd,
                 ctx.desc,
-                ctx.image(self.image),
+                ctx.image(&self.image)?,
                 0,
                 self.height,
             );

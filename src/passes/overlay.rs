@@ -2,24 +2,11 @@
 //! output's stored bits with one of the 16 writing modes (the pipeline's logic op; `copy` is a
 //! plain blit). One pass per `[[overlays]]` entry, after everything else.
 
-use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
-use crate::node::{BuildCtx, Node};
-use crate::passes::encode::BITS_FORMAT;
-use crate::passes::fullscreen::FullscreenPipeline;
-use crate::vk::Gpu;
+use crate::graph::execute::RecordCtx;
+use crate::graph::{FrameDesc, ImageId, PassKind};
+use crate::passes::fullscreen::{Drawing, Fullscreen, FullscreenPass};
 use anyhow::Result;
 use ash::vk;
-
-pub struct OverlayPass {
-    pub block: ImageId,
-    pub bits: ImageId,
-    /// The output pixel of the block's texel (0, 0).
-    pub at: [i32; 2],
-    /// Whether the block's texture is sRGB (its texels are re-encoded to their stored values).
-    pub srgb: bool,
-    pipe: FullscreenPipeline,
-}
 
 /// The rectangle of `bits` (width x height) a block of `size` at `at` covers; None if none.
 pub fn clip(at: [i32; 2], size: [u32; 2], extent: [u32; 2]) -> Option<vk::Rect2D> {
@@ -39,103 +26,37 @@ pub fn clip(at: [i32; 2], size: [u32; 2], extent: [u32; 2]) -> Option<vk::Rect2D
     })
 }
 
-impl OverlayPass {
-    pub fn declare(frame: &FrameDesc, index: usize, block: ImageId, bits: ImageId) -> PassDesc {
-        let _ = frame;
-        PassDesc {
-            name: format!("overlay {index}"),
-            kind: PassKind::Overlay,
-            uses: vec![
-                ImageUse {
-                    image: block,
-                    range: Subresource::mip(0),
-                    access: Access::FragmentSampled,
-                    discard: false,
-                },
-                ImageUse {
-                    image: bits,
-                    range: Subresource::mip(0),
-                    access: Access::ColorAttachmentBlend, // the logic op reads the bits
-                    discard: false,
-                },
-            ],
-            root: false,
-            disabled: None,
-            pure: false,
-        }
-    }
-
-    pub fn new(
-        gpu: &Gpu,
-        block: ImageId,
-        bits: ImageId,
-        at: [i32; 2],
-        srgb: bool,
-        op: vk::LogicOp,
-    ) -> Result<Self> {
-        Ok(OverlayPass {
-            block,
-            bits,
-            at,
-            srgb,
-            pipe: FullscreenPipeline::new(
-                gpu,
-                "overlay",
-                crate::shaders::OVERLAY_FRAG,
-                BITS_FORMAT,
-                None,
-                Some(op),
-                16,
-            )?,
-        })
-    }
-}
-
-impl Pass for OverlayPass {
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        self.pipe.destroy(gpu);
-    }
-
-    fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let extent = self.pipe.begin(ctx, &[self.block], self.bits, true)?;
-        let b = ctx.desc.image(self.block);
-        let dev = &ctx.gpu.device;
-        unsafe {
-            if let Some(rect) = clip(self.at, [b.width, b.height], [extent.width, extent.height]) {
-                dev.cmd_set_scissor(ctx.cmd, 0, &[rect]);
-                let push = [self.at[0], self.at[1], i32::from(self.srgb), 0];
-                dev.cmd_push_constants(
-                    ctx.cmd,
-                    self.pipe.layout,
-                    vk::ShaderStageFlags::FRAGMENT,
-                    0,
-                    bytemuck::bytes_of(&push),
-                );
-                dev.cmd_draw(ctx.cmd, 3, 1, 0, 0);
-            }
-            dev.cmd_end_rendering(ctx.cmd);
-        }
-        Ok(())
-    }
-}
-
-/// `scene.overlays[index]`, its texture in `image`, written onto `bits`.
+/// `scene.overlays[index]`, its texture in `image` (mip 0 read), written onto `bits` at the
+/// output pixel `at` (the block's texel (0, 0)) with the logic op `op`.
+#[derive(Clone)]
 pub struct Overlay {
     pub index: usize,
     pub image: ImageId,
     pub bits: ImageId,
+    pub at: [i32; 2],
+    pub op: vk::LogicOp,
 }
 
-impl Node for Overlay {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        OverlayPass::declare(frame, self.index, self.image, self.bits)
+impl FullscreenPass for Overlay {
+    /// The block's position, and whether its texture is sRGB (its texels are re-encoded to
+    /// their stored values).
+    type Push = [i32; 4];
+
+    fn describe(&self, _: &FrameDesc) -> Fullscreen {
+        let frag = crate::shaders::OVERLAY_FRAG;
+        Fullscreen::new(format!("overlay {}", self.index), PassKind::Overlay, frag)
+            .input_level(self.image, 0)
+            .logic_op_onto(self.bits, self.op) // the logic op reads the bits
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
-        let o = &ctx.scene().scene.overlays[self.index];
-        let srgb = ctx.desc.image(self.image).format == vk::Format::R8G8B8A8_SRGB;
-        let op = vk::LogicOp::from_raw(o.op as i32);
-        let pass = OverlayPass::new(ctx.gpu, self.image, self.bits, o.at, srgb, op)?;
-        Ok(Box::new(pass))
+    fn record(&self, ctx: &RecordCtx, r: &Drawing<[i32; 4]>) -> Result<()> {
+        let b = ctx.desc.image(self.image);
+        let srgb = b.format == vk::Format::R8G8B8A8_SRGB;
+        let extent = r.extent();
+        if let Some(rect) = clip(self.at, [b.width, b.height], [extent.width, extent.height]) {
+            r.scissor(rect);
+            r.draw(&[self.at[0], self.at[1], i32::from(srgb), 0]);
+        }
+        Ok(())
     }
 }

@@ -6,9 +6,9 @@
 //! window has been resized since the frame was declared.
 
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{Access, FrameDesc, ImageDesc, ImageId, PassDesc, PassKind, Subresource};
+use crate::graph::{Access, Declared, FrameDesc, ImageDesc, ImageId, ImageRef, PassBuilder};
+use crate::graph::{PassKind, Read, Subresource, Write};
 use crate::node::{BuildCtx, Node};
-use crate::vk::Gpu;
 use anyhow::Result;
 use ash::vk;
 
@@ -25,25 +25,27 @@ pub struct Present {
 }
 
 impl Node for Present {
-    fn declare(&self, _frame: &FrameDesc) -> PassDesc {
+    type Io = PresentPass;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<PresentPass> {
         let one = Subresource::mip(0);
-        PassDesc::new("present", PassKind::Present)
-            .read(self.source, one, Access::BlitSrc)
-            .discard_write(self.target, one, Access::BlitDst)
-            .root()
+        let mut p = PassBuilder::new(frame, "present", PassKind::Present);
+        let source = p.read(self.source, one, Access::BlitSrc);
+        let target = p.discard_write(self.target, one, Access::BlitDst);
+        p.root();
+        p.finish(PresentPass { source, target })
     }
 
-    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
-        Ok(Box::new(PresentPass {
-            source: self.source,
-            target: self.target,
-        }))
+    fn build(&self, io: &PresentPass, _ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        Ok(Box::new(*io))
     }
 }
 
-struct PresentPass {
-    source: ImageId,
-    target: ImageId,
+/// The blit's handles.
+#[derive(Clone, Copy)]
+pub struct PresentPass {
+    source: ImageRef<Read>,
+    target: ImageRef<Write>,
 }
 
 fn corner(e: vk::Extent2D) -> vk::Offset3D {
@@ -62,7 +64,7 @@ impl Pass for PresentPass {
             base_array_layer: 0,
             layer_count: 1,
         };
-        let (from, to) = (ctx.extent(self.source, 0), ctx.extent(self.target, 0));
+        let (from, to) = (ctx.extent(&self.source, 0), ctx.extent(&self.target, 0));
         let region = [vk::ImageBlit2::default()
             .src_subresource(layers)
             .src_offsets([vk::Offset3D::default(), corner(from)])
@@ -70,15 +72,13 @@ impl Pass for PresentPass {
             .dst_offsets([vk::Offset3D::default(), corner(to)])];
         // Nearest: the same size is a copy, and a scaled frame is only shown until the next.
         let info = vk::BlitImageInfo2::default()
-            .src_image(ctx.image(self.source))
+            .src_image(ctx.image(&self.source)?)
             .src_image_layout(Access::BlitSrc.info().layout)
-            .dst_image(ctx.image(self.target))
+            .dst_image(ctx.image(&self.target)?)
             .dst_image_layout(Access::BlitDst.info().layout)
             .regions(&region)
             .filter(vk::Filter::NEAREST);
         unsafe { ctx.gpu.device.cmd_blit_image2(ctx.cmd, &info) };
         Ok(())
     }
-
-    fn destroy(self: Box<Self>, _gpu: &Gpu) {}
 }

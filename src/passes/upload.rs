@@ -3,7 +3,8 @@
 
 use crate::assets::TextureData;
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::graph::{Access, Declared, FrameDesc, ImageId, ImageRef, PassBuilder, PassKind};
+use crate::graph::{Subresource, Write};
 use crate::node::{BuildCtx, Node};
 use crate::vk::{Buffer, Gpu};
 use anyhow::Result;
@@ -11,7 +12,7 @@ use ash::vk;
 
 pub struct UploadPass {
     pub staging: Buffer,
-    pub image: ImageId,
+    pub image: ImageRef<Write>,
     pub layers: u32,
     /// Where each level starts in the staging buffer (level 0 first).
     pub offsets: Vec<u64>,
@@ -19,7 +20,13 @@ pub struct UploadPass {
 
 impl UploadPass {
     /// `bytes` holds every layer of mip 0, tightly packed, layer after layer.
-    pub fn new(gpu: &Gpu, image: ImageId, layers: u32, bytes: &[u8], name: &str) -> Result<Self> {
+    pub fn new(
+        gpu: &Gpu,
+        image: ImageRef<Write>,
+        layers: u32,
+        bytes: &[u8],
+        name: &str,
+    ) -> Result<Self> {
         Self::with_levels(gpu, image, layers, &[bytes], 4, name)
     }
 
@@ -27,7 +34,7 @@ impl UploadPass {
     /// `align` bytes in the staging buffer (Vulkan: of the texel block size and of 4).
     pub fn with_levels(
         gpu: &Gpu,
-        image: ImageId,
+        image: ImageRef<Write>,
         layers: u32,
         levels: &[&[u8]],
         align: u64,
@@ -53,30 +60,21 @@ impl UploadPass {
     }
 
     /// Writes mip 0, or every level when `all_levels`.
-    pub fn declare_levels(frame: &FrameDesc, image: ImageId, all_levels: bool) -> PassDesc {
-        let d = frame.image(image);
-        PassDesc {
-            name: format!("upload {}", d.name),
-            kind: PassKind::Upload,
-            uses: vec![ImageUse {
-                image,
-                range: Subresource {
-                    base_mip: 0,
-                    mip_count: if all_levels { d.mip_levels } else { 1 },
-                    base_layer: 0,
-                    layer_count: d.layers,
-                },
-                access: Access::CopyDst,
-                discard: true, // the copy overwrites all of what it writes
-            }],
-            root: false,
-            disabled: None,
-            pure: true, // its output depends on its inputs alone
-        }
-    }
-
-    pub fn declare(frame: &FrameDesc, image: ImageId) -> PassDesc {
-        Self::declare_levels(frame, image, false)
+    pub fn declare_levels(
+        p: &mut PassBuilder,
+        image: ImageId,
+        all_levels: bool,
+    ) -> ImageRef<Write> {
+        let d = p.image(image);
+        let range = Subresource {
+            base_mip: 0,
+            mip_count: if all_levels { d.mip_levels } else { 1 },
+            base_layer: 0,
+            layer_count: d.layers,
+        };
+        p.pure(); // its output depends on its inputs alone
+                  // The copy overwrites all of what it writes.
+        p.discard_write(image, range, Access::CopyDst)
     }
 }
 
@@ -104,11 +102,17 @@ pub struct Upload {
 }
 
 impl Node for Upload {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
-        UploadPass::declare_levels(frame, self.image, matches!(self.texels, Texels::Levels(_)))
+    type Io = ImageRef<Write>;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<ImageRef<Write>> {
+        let name = format!("upload {}", frame.image(self.image).name);
+        let mut p = PassBuilder::new(frame, name, PassKind::Upload);
+        let levels = matches!(self.texels, Texels::Levels(_));
+        let image = UploadPass::declare_levels(&mut p, self.image, levels);
+        p.finish(image)
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+    fn build(&self, io: &ImageRef<Write>, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
         let d = ctx.desc.image(self.image);
         if let Texels::Levels(t) = self.texels {
             let data = ctx.scene().assets.texture(t);
@@ -126,7 +130,7 @@ impl Node for Upload {
             let align = data.block_bytes().max(4);
             let name = format!("staging {}", d.name);
             return Ok(Box::new(UploadPass::with_levels(
-                ctx.gpu, self.image, d.layers, &levels, align, &name,
+                ctx.gpu, *io, d.layers, &levels, align, &name,
             )?));
         }
         let zeros;
@@ -151,18 +155,14 @@ impl Node for Upload {
         };
         let name = format!("staging {}", d.name);
         Ok(Box::new(UploadPass::new(
-            ctx.gpu, self.image, d.layers, bytes, &name,
+            ctx.gpu, *io, d.layers, bytes, &name,
         )?))
     }
 }
 
 impl Pass for UploadPass {
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        gpu.destroy_buffer(self.staging);
-    }
-
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        let d = ctx.desc.image(self.image);
+        let d = ctx.info(&self.image);
         let regions: Vec<_> = (0u32..)
             .zip(&self.offsets)
             .map(|(level, &offset)| {
@@ -186,7 +186,7 @@ impl Pass for UploadPass {
             ctx.gpu.device.cmd_copy_buffer_to_image(
                 ctx.cmd,
                 self.staging.handle,
-                ctx.image(self.image),
+                ctx.image(&self.image)?,
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                 &regions,
             )

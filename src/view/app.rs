@@ -206,9 +206,7 @@ impl<'g> App<'g> {
             let _ = self.gpu.device.device_wait_idle();
         }
         self.frame = None;
-        if let Some(a) = self.accum.take() {
-            self.gpu.destroy_image(a.image);
-        }
+        drop(self.accum.take());
         if let Some(w) = self.win.take() {
             w.swapchain.destroy(self.gpu);
         }
@@ -425,7 +423,7 @@ impl<'g> App<'g> {
             anyhow::ensure!(f.repeatable, "the kept accumulation image was lost");
             if let Some(a) = self.accum.take() {
                 unsafe { self.gpu.device.device_wait_idle() }?;
-                self.gpu.destroy_image(a.image);
+                drop(a);
             }
             let info = vk::ImageCreateInfo::default()
                 .image_type(vk::ImageType::TYPE_2D)

@@ -4,6 +4,7 @@
 //! back. Vulkan 1.3 with synchronization2 and dynamic rendering is required.
 
 use super::debug::{self, Message, MessageLog};
+use super::owned::{Core, Owned, Release, WaitIdle};
 use anyhow::{anyhow, bail, Context as _, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
@@ -51,11 +52,12 @@ pub struct Gpu {
     pub name: String,
     pub driver: String,
     pub debug_utils: Option<ash::ext::debug_utils::Device>,
-    debug_instance: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
-    pub allocator: ManuallyDrop<Mutex<Allocator>>,
     pub messages: MessageLog,
     pub validating: bool,
     pub command_pool: vk::CommandPool,
+    /// The device and what is made with it once, shared with every object made from it
+    /// ([`super::owned`]): destroyed after the last of them.
+    pub(crate) core: Arc<Core>,
 }
 
 fn has_layer(entry: &ash::Entry, name: &CStr) -> bool {
@@ -184,6 +186,15 @@ impl Gpu {
             )
         }?;
 
+        let core = Arc::new(Core {
+            instance: instance.clone(),
+            device: device.clone(),
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            command_pool,
+            debug_instance,
+            _messages: messages.clone(),
+            _entry: entry.clone(),
+        });
         Ok(Gpu {
             entry,
             instance,
@@ -196,11 +207,10 @@ impl Gpu {
             name,
             driver,
             debug_utils,
-            debug_instance,
-            allocator: ManuallyDrop::new(Mutex::new(allocator)),
             messages,
             validating: opts.validate,
             command_pool,
+            core,
         })
     }
 
@@ -421,18 +431,31 @@ fn pick_device(instance: &ash::Instance, want: Option<&str>) -> Result<(vk::Phys
     Ok((best.0, best.1))
 }
 
+impl Gpu {
+    /// Own `handle` (made from this device): released when the returned value drops.
+    pub fn own<H: Release>(&self, handle: H) -> Owned<H> {
+        Owned::new(&self.core, handle)
+    }
+
+    /// A guard that waits for the device when dropped ([`WaitIdle`]).
+    pub fn wait_idle_on_drop(&self) -> WaitIdle {
+        WaitIdle::new(&self.core)
+    }
+}
+
 impl Drop for Gpu {
+    /// The device itself goes with the last object made from it ([`Core`]). Under the
+    /// allocation-failure test hook (debug builds), say how many objects are still alive
+    /// now: every error path must have released what it made.
     fn drop(&mut self) {
         unsafe {
             let _ = self.device.device_wait_idle();
-            self.device.destroy_command_pool(self.command_pool, None);
-            // The allocator frees its memory blocks through the device: drop it first.
-            ManuallyDrop::drop(&mut self.allocator);
-            self.device.destroy_device(None);
-            if let Some((di, m)) = &self.debug_instance {
-                di.destroy_debug_utils_messenger(*m, None);
-            }
-            self.instance.destroy_instance(None);
+        }
+        if cfg!(debug_assertions) && crate::config::Config::get().hooks.fail_allocation.is_some() {
+            eprintln!(
+                "specula: live Vulkan objects at device close: {}",
+                super::owned::live_summary()
+            );
         }
     }
 }

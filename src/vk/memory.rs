@@ -1,5 +1,6 @@
 //! Buffers and images with memory from gpu-allocator, and the command submission helpers.
 
+use super::owned::{made, released, Core, Kind, Owned};
 use super::Gpu;
 use anyhow::{anyhow, Result};
 use ash::vk;
@@ -7,6 +8,7 @@ use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::{AllocationError, MemoryLocation};
 #[cfg(debug_assertions)]
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 /// The device had no memory for an image or buffer (exit status 2: the scene does not fit
 /// this device). Whatever was allocated before is released by the callers' error paths.
@@ -43,10 +45,22 @@ fn create_error(what: &str, e: vk::Result) -> anyhow::Error {
     }
 }
 
+/// A buffer and its memory, released when dropped (through the device it holds a share of).
 pub struct Buffer {
     pub handle: vk::Buffer,
     pub size: u64,
     allocation: Option<Allocation>,
+    core: Arc<Core>,
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        if let Some(a) = self.allocation.take() {
+            let _ = self.core.allocator.lock().unwrap().free(a);
+        }
+        unsafe { self.core.device.destroy_buffer(self.handle, None) };
+        released(Kind::Buffer);
+    }
 }
 
 impl Buffer {
@@ -62,10 +76,22 @@ impl Buffer {
     }
 }
 
+/// An image and its memory, released when dropped.
 pub struct GpuImage {
     pub handle: vk::Image,
     pub bytes: u64,
     allocation: Option<Allocation>,
+    core: Arc<Core>,
+}
+
+impl Drop for GpuImage {
+    fn drop(&mut self) {
+        if let Some(a) = self.allocation.take() {
+            let _ = self.core.allocator.lock().unwrap().free(a);
+        }
+        unsafe { self.core.device.destroy_image(self.handle, None) };
+        released(Kind::Image);
+    }
 }
 
 impl Gpu {
@@ -87,6 +113,7 @@ impl Gpu {
             .into());
         }
         let allocation = self
+            .core
             .allocator
             .lock()
             .unwrap()
@@ -104,7 +131,7 @@ impl Gpu {
                 e => anyhow!("allocating {what}: {e}"),
             })?;
         if let Err(e) = bind(&allocation) {
-            let _ = self.allocator.lock().unwrap().free(allocation);
+            let _ = self.core.allocator.lock().unwrap().free(allocation);
             return Err(create_error(what, e));
         }
         Ok(allocation)
@@ -133,10 +160,12 @@ impl Gpu {
             })
             .inspect_err(|_| unsafe { self.device.destroy_buffer(handle, None) })?;
         self.name_object(handle, name);
+        made(Kind::Buffer);
         Ok(Buffer {
             handle,
             size,
             allocation: Some(allocation),
+            core: self.core.clone(),
         })
     }
 
@@ -152,13 +181,6 @@ impl Gpu {
         Ok(b)
     }
 
-    pub fn destroy_buffer(&self, mut b: Buffer) {
-        if let Some(a) = b.allocation.take() {
-            let _ = self.allocator.lock().unwrap().free(a);
-        }
-        unsafe { self.device.destroy_buffer(b.handle, None) };
-    }
-
     pub fn create_image(&self, info: &vk::ImageCreateInfo, name: &str) -> Result<GpuImage> {
         let handle = unsafe { self.device.create_image(info, None) }
             .map_err(|e| create_error(&format!("image {name}"), e))?;
@@ -172,26 +194,21 @@ impl Gpu {
             })
             .inspect_err(|_| unsafe { self.device.destroy_image(handle, None) })?;
         self.name_object(handle, name);
+        made(Kind::Image);
         Ok(GpuImage {
             handle,
             bytes: requirements.size,
             allocation: Some(allocation),
+            core: self.core.clone(),
         })
     }
 
-    pub fn destroy_image(&self, mut i: GpuImage) {
-        if let Some(a) = i.allocation.take() {
-            let _ = self.allocator.lock().unwrap().free(a);
-        }
-        unsafe { self.device.destroy_image(i.handle, None) };
-    }
-
-    pub fn allocate_command_buffer(&self) -> Result<vk::CommandBuffer> {
+    pub fn allocate_command_buffer(&self) -> Result<Owned<vk::CommandBuffer>> {
         let info = vk::CommandBufferAllocateInfo::default()
             .command_pool(self.command_pool)
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(1);
-        Ok(unsafe { self.device.allocate_command_buffers(&info) }?[0])
+        Ok(self.own(unsafe { self.device.allocate_command_buffers(&info) }?[0]))
     }
 
     /// Submit one command buffer and wait for it, at most `timeout` (a hung GPU is an error, not a hang).
@@ -212,10 +229,11 @@ impl Gpu {
         signals: &[vk::SemaphoreSubmitInfo],
         timeout: std::time::Duration,
     ) -> Result<()> {
-        let fence = unsafe {
+        let owned = self.own(unsafe {
             self.device
                 .create_fence(&vk::FenceCreateInfo::default(), None)
-        }?;
+        }?);
+        let fence = *owned;
         let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
         let submit = [vk::SubmitInfo2::default()
             .wait_semaphore_infos(waits)
@@ -229,7 +247,7 @@ impl Gpu {
                         .wait_for_fences(&[fence], true, timeout.as_nanos() as u64)
                 })
         };
-        unsafe { self.device.destroy_fence(fence, None) };
+        drop(owned);
         match result {
             Ok(()) => Ok(()),
             Err(vk::Result::TIMEOUT) => Err(anyhow!("the GPU did not finish within {timeout:?}")),
@@ -239,7 +257,8 @@ impl Gpu {
 
     /// Record with `f` into a fresh command buffer, submit and wait.
     pub fn one_shot(&self, f: impl FnOnce(vk::CommandBuffer) -> Result<()>) -> Result<()> {
-        let cmd = self.allocate_command_buffer()?;
+        let owned = self.allocate_command_buffer()?;
+        let cmd = *owned;
         let r = (|| {
             unsafe {
                 self.device.begin_command_buffer(
@@ -252,7 +271,7 @@ impl Gpu {
             unsafe { self.device.end_command_buffer(cmd) }?;
             self.submit_and_wait(cmd, std::time::Duration::from_secs(120))
         })();
-        unsafe { self.device.free_command_buffers(self.command_pool, &[cmd]) };
+        drop(owned);
         r
     }
 }

@@ -3,8 +3,10 @@
 pub mod context;
 pub mod debug;
 pub mod memory;
+pub mod owned;
 pub mod pipeline;
 
 pub use context::{Gpu, GpuOptions, NoDevice};
 pub use debug::Message;
 pub use memory::{Buffer, GpuImage, OutOfDeviceMemory};
+pub use owned::{live, Owned, WaitIdle};

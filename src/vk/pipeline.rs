@@ -1,6 +1,6 @@
 //! Shader modules and graphics pipelines for dynamic rendering.
 
-use super::Gpu;
+use super::{Gpu, Owned};
 use anyhow::{Context as _, Result};
 use ash::vk;
 
@@ -78,14 +78,14 @@ pub fn pipelines_created() -> usize {
 }
 
 impl Gpu {
-    pub fn shader_module(&self, spirv: &[u8]) -> Result<vk::ShaderModule> {
+    pub fn shader_module(&self, spirv: &[u8]) -> Result<Owned<vk::ShaderModule>> {
         let words =
             ash::util::read_spv(&mut std::io::Cursor::new(spirv)).context("reading SPIR-V")?;
         let info = vk::ShaderModuleCreateInfo::default().code(&words);
-        Ok(unsafe { self.device.create_shader_module(&info, None) }?)
+        Ok(self.own(unsafe { self.device.create_shader_module(&info, None) }?))
     }
 
-    pub fn create_graphics_pipeline(&self, d: &GraphicsDesc) -> Result<vk::Pipeline> {
+    pub fn create_graphics_pipeline(&self, d: &GraphicsDesc) -> Result<Owned<vk::Pipeline>> {
         self.create_graphics_pipeline_blends(d, &vec![d.blend; d.color_formats.len()])
     }
 
@@ -95,18 +95,18 @@ impl Gpu {
         &self,
         d: &GraphicsDesc,
         blends: &[Option<BlendState>],
-    ) -> Result<vk::Pipeline> {
+    ) -> Result<Owned<vk::Pipeline>> {
         PIPELINES_CREATED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let vs = self.shader_module(d.vert)?;
         let fs = self.shader_module(d.frag)?;
         let stages = [
             vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::VERTEX)
-                .module(vs)
+                .module(*vs)
                 .name(c"main"),
             vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::FRAGMENT)
-                .module(fs)
+                .module(*fs)
                 .name(c"main"),
         ];
         let bindings = [vk::VertexInputBindingDescription {
@@ -216,15 +216,12 @@ impl Gpu {
             self.device
                 .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
         };
-        unsafe {
-            self.device.destroy_shader_module(vs, None);
-            self.device.destroy_shader_module(fs, None);
-        }
+        drop((vs, fs));
         let pipeline = result
             .map_err(|(_, e)| e)
             .with_context(|| format!("creating pipeline {}", d.name))?[0];
         self.name_object(pipeline, d.name);
-        Ok(pipeline)
+        Ok(self.own(pipeline))
     }
 
     /// Set the viewport (flipped: negative height keeps +y up in clip space, row 0 at the top

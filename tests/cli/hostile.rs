@@ -866,7 +866,10 @@ fn the_memory_refusal_names_the_largest_part() {
 /// Every allocation of a render made to fail in turn (`SPECULA_FAIL_ALLOCATION`, as a full
 /// device would), with validation on: each ends in exit 2 with the error as the last line,
 /// writes nothing, and is exactly one line: all that was allocated before was released (no gpu-allocator leak report, no object the
-/// validation layer finds alive at teardown). Past the last allocation it renders.
+/// validation layer finds alive at teardown). The vk layer's live-object count (every
+/// buffer, image, view, sampler, pipeline, layout, pool, query pool and command buffer) is
+/// zero when the device closes after each step, the shading passes' builds included. Past
+/// the last allocation it renders.
 #[test]
 fn each_allocation_failure_releases_everything_first() {
     let d = scratch("alloc-fail");
@@ -889,6 +892,15 @@ fn each_allocation_failure_releases_everything_first() {
             &["--validate", "--quiet"],
             &[("SPECULA_FAIL_ALLOCATION", &v)],
         );
+        // The device says what is still alive as it closes (the hook's own line).
+        let live = "specula: live Vulkan objects at device close: ";
+        let counts: Vec<&str> = err.lines().filter(|l| l.starts_with(live)).collect();
+        assert_eq!(counts, [format!("{live}0")], "allocation {n}: {err}");
+        let err: String = err
+            .lines()
+            .filter(|l| !l.starts_with(live))
+            .map(|l| format!("{l}\n"))
+            .collect();
         if code == 0 {
             assert!(err.trim().is_empty(), "{err}");
             break;

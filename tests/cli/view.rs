@@ -817,7 +817,7 @@ fn an_intermediate_refinement_step_shows_the_mean_of_its_samples() {
         let image = kept.get_or_insert_with(|| kept_image(&gpu, &r));
         steps.push(run_onto(&r, image));
     }
-    gpu.destroy_image(kept.take().unwrap());
+    drop(kept.take().unwrap());
     let worst = steps[0]
         .pixels
         .iter()
@@ -900,8 +900,7 @@ fn one_refinement_frame_moved_by_its_window_shows_every_step() {
         run_moved_onto(&moved, &moved_image, Some(past)).pixels == full.pixels,
         "shown again"
     );
-    gpu.destroy_image(afresh_image);
-    gpu.destroy_image(moved_image);
+    drop((afresh_image, moved_image));
     assert_clean(&gpu);
 }
 

@@ -21,6 +21,7 @@ mod loading;
 mod lod;
 mod mirror;
 mod painter_order;
+mod pass_handles;
 mod sample_clamp;
 mod sampling;
 mod second_mapping;

@@ -13,9 +13,10 @@ pub use samples::{folds_background, SampleData};
 
 use crate::gpu_scene::{MeshRef, ShadeMaterial};
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::{Access, FrameDesc, ImageId, ImageUse, PassDesc, PassKind, Subresource};
+use crate::graph::{Access, ImageId, Subresource};
+use crate::graph::{AnyAccess, ImageRef, PassBuilder, ReadSet};
 use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
-use crate::vk::{Buffer, Gpu};
+use crate::vk::{Buffer, Gpu, Owned};
 use anyhow::Result;
 use ash::vk;
 use std::cell::Cell;
@@ -50,19 +51,19 @@ pub struct Targets {
 pub struct ShadePass {
     targets: Targets,
     white: ImageId,
-    set_layouts: [vk::DescriptorSetLayout; 2],
-    layout: vk::PipelineLayout,
     /// Every pipeline the draws use, and each draw's (`draw_pipelines[k]` for `draws[k]`).
-    pipelines: Vec<(PipelineKey, vk::Pipeline)>,
+    _pipelines: Vec<(PipelineKey, Owned<vk::Pipeline>)>,
     draw_pipelines: Vec<vk::Pipeline>,
-    pool: vk::DescriptorPool,
+    layout: Owned<vk::PipelineLayout>,
+    _set_layouts: [Owned<vk::DescriptorSetLayout>; 2],
+    /// The sets are freed with their pool.
     frame_set: vk::DescriptorSet,
     material_sets: Vec<vk::DescriptorSet>,
+    _pool: Owned<vk::DescriptorPool>,
     /// Per material: the base, height and normal textures' samplers (bindings 2, 5, 6).
     samplers: Vec<[vk::Sampler; 3]>,
     /// Every sampler made (a material without a height or normal map reuses its base one).
-    owned_samplers: Vec<vk::Sampler>,
-    /// None only while the pass is being built.
+    _owned_samplers: Vec<Owned<vk::Sampler>>,
     frame_ubo: Option<Buffer>,
     material_ubos: Vec<Buffer>,
     materials_tex: Vec<Option<ImageId>>,
@@ -74,6 +75,7 @@ pub struct ShadePass {
     pub meshes: Vec<MeshRef>,
     pub draws: Vec<Draw>,
     written: Cell<bool>,
+    frame_written: Cell<bool>,
     /// Set when the pass adds accumulation samples (see `new_accumulating`).
     accum: Option<samples::AccumState>,
     /// The environment (set 2) when some material reflects it.
@@ -125,70 +127,72 @@ pub struct ShadeSetup<'a> {
     pub oit: Option<ImageId>,
 }
 
+/// A shading pass's handles: its targets and every image its draws sample (textures, the
+/// environment, mirrors' pre-pass images). Each pass that records a shared accumulating
+/// shade pass (a sample's depth, shading, OIT) brings its own.
+#[derive(Clone, Debug)]
+pub struct ShadeIo {
+    /// None in a depth pre-pass.
+    pub color: Option<ImageRef<AnyAccess>>,
+    pub depth: ImageRef<AnyAccess>,
+    /// An OIT pass's revealage target.
+    pub revealage: Option<ImageRef<AnyAccess>>,
+    pub sampled: ReadSet,
+}
+
+impl ShadeIo {
+    pub fn color(&self) -> Result<&ImageRef<AnyAccess>> {
+        self.color
+            .as_ref()
+            .ok_or_else(|| anyhow::anyhow!("a shading pass without a colour target"))
+    }
+}
+
+/// Every image of `textures` sampled.
+pub fn sample_all(p: &mut PassBuilder, textures: &[ImageId]) -> ReadSet {
+    ReadSet::new(textures.iter().map(|&t| p.sampled(t)).collect())
+}
+
 impl ShadePass {
     /// The logic-op pass: draws the scene's logic-op objects onto `bits`, depth-tested
     /// against the shade pass's depth.
     pub fn declare_logic(
-        frame: &FrameDesc,
+        p: &mut PassBuilder,
         bits: ImageId,
         depth: ImageId,
         textures: &[ImageId],
-    ) -> PassDesc {
-        let mut uses = vec![
-            ImageUse {
-                image: bits,
-                range: Subresource::mip(0),
-                access: Access::ColorAttachmentBlend, // the logic op reads the bits
-                discard: false,
-            },
-            ImageUse {
-                image: depth,
-                range: Subresource::mip(0),
-                access: Access::DepthAttachmentRead,
-                discard: false,
-            },
-        ];
-        uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
-        PassDesc {
-            name: "logic ops".into(),
-            kind: PassKind::Shade,
-            uses,
-            root: false,
-            disabled: None,
-            pure: false,
+    ) -> ShadeIo {
+        let one = Subresource::mip(0);
+        // The logic op reads the bits.
+        let color = p.write(bits, one, Access::ColorAttachmentBlend).any();
+        let depth = p.read(depth, one, Access::DepthAttachmentRead).any();
+        ShadeIo {
+            color: Some(color),
+            depth,
+            revealage: None,
+            sampled: sample_all(p, textures),
         }
     }
 
-    /// The pass's accesses: it clears (or draws the sky over) and draws the targets and
-    /// samples every texture.
+    /// The pass's accesses: it clears (or draws the sky over) and draws the targets (the
+    /// colour target's `targets.layer`) and samples every texture.
     pub fn declare(
-        frame: &FrameDesc,
+        p: &mut PassBuilder,
         targets: Targets,
         textures: &[ImageId],
         sky: bool,
-    ) -> PassDesc {
-        let mut uses = vec![
-            ImageUse {
-                image: targets.color,
-                range: Subresource::mip(0),
-                access: Access::ColorAttachmentWrite,
-                discard: sky || !targets.load, // cleared unless it draws onto what is there
-            },
-            ImageUse {
-                image: targets.depth,
-                range: Subresource::mip(0),
-                access: Access::DepthAttachmentWrite,
-                discard: true, // cleared
-            },
-        ];
-        uses.extend(textures.iter().map(|&t| ImageUse::sampled(frame, t)));
-        PassDesc {
-            name: "shade".into(),
-            kind: PassKind::Shade,
-            uses,
-            root: false,
-            disabled: None,
-            pure: false,
+    ) -> ShadeIo {
+        let layer = Subresource::mip_layer(0, targets.layer);
+        let access = Access::ColorAttachmentWrite;
+        // Cleared unless it draws onto what is there.
+        let color = p.write_use(targets.color, layer, access, sky || !targets.load);
+        let depth = Subresource::mip(0);
+        let depth = p.discard_write(targets.depth, depth, Access::DepthAttachmentWrite); // cleared
+        ShadeIo {
+            color: Some(color.any()),
+            depth: depth.any(),
+            revealage: None,
+            sampled: sample_all(p, textures),
         }
     }
 
@@ -202,102 +206,41 @@ impl ShadePass {
         Self::build(gpu, s, Some(samples))
     }
 
-    /// The pass, built in steps into a pass that starts empty: a step that fails (a full
-    /// device, a driver error) leaves what the steps before it made in the pass, which its
-    /// `destroy` releases, and the setup's own sets are released with it.
+    /// The pass, its objects owned as each is made: a step that fails (a full device, a
+    /// driver error) drops what the steps before it made, and the setup's own sets with it.
     fn build(gpu: &Gpu, s: ShadeSetup, samples: Option<SampleData>) -> Result<Self> {
-        let mut pass = ShadePass {
-            targets: s.targets,
-            white: s.white,
-            set_layouts: [vk::DescriptorSetLayout::null(); 2],
-            layout: vk::PipelineLayout::null(),
-            pipelines: Vec::new(),
-            draw_pipelines: Vec::new(),
-            pool: vk::DescriptorPool::null(),
-            frame_set: vk::DescriptorSet::null(),
-            material_sets: Vec::new(),
-            samplers: Vec::new(),
-            owned_samplers: Vec::new(),
-            frame_ubo: None,
-            material_ubos: Vec::new(),
-            materials_tex: s.materials.iter().map(|m| m.texture).collect(),
-            materials_surface: s.materials.iter().map(|m| (m.height, m.normal)).collect(),
-            materials_mask: s
-                .materials
-                .iter()
-                .map(|m| m.uniforms.alpha[0] == 2.0)
-                .collect(),
-            meshes: Vec::new(),
-            draws: Vec::new(),
-            written: Cell::new(false),
-            accum: None,
-            env: None,
-            draw_env: Vec::new(),
-            load: s.load,
-            keep_depth: false,
-            oit: s.oit,
-            sky: None,
-        };
-        match pass.create(gpu, &s, samples) {
-            Ok(sky_pipeline) => {
-                pass.meshes = s.meshes;
-                pass.draws = s.draws;
-                pass.env = s.env;
-                pass.draw_env = s.draw_env;
-                pass.sky = s.sky.zip(sky_pipeline);
-                Ok(pass)
-            }
-            Err(e) => {
-                Box::new(pass).destroy(gpu);
-                for e in s.env.into_iter().chain(s.draw_env.into_iter().flatten()) {
-                    e.destroy(gpu);
-                }
-                if let Some(sky) = s.sky {
-                    sky.set.destroy(gpu);
-                }
-                Err(e)
-            }
-        }
-    }
-
-    /// Every Vulkan object and buffer of the pass, each stored in `self` as soon as it is
-    /// made; the sky's pipeline last (returned: `build` pairs it with the sky's set).
-    fn create(
-        &mut self,
-        gpu: &Gpu,
-        s: &ShadeSetup,
-        samples: Option<SampleData>,
-    ) -> Result<Option<crate::passes::envset::EnvPipeline>> {
-        (self.set_layouts, self.layout) = layouts(gpu, s, samples.is_some())?;
-        (self.pipelines, self.draw_pipelines) = pipelines(gpu, s, self.layout, samples.as_ref())?;
-        let (pool, sets) = descriptor_sets(gpu, self.set_layouts, s.materials.len() as u32)?;
-        (self.pool, self.frame_set) = (pool, sets[0]);
-        self.material_sets = sets[1..].to_vec();
-        match samples {
+        let (set_layouts, layout) = layouts(gpu, &s, samples.is_some())?;
+        let (pipelines, draw_pipelines) = pipelines(gpu, &s, *layout, samples.as_ref())?;
+        let raw_layouts = [*set_layouts[0], *set_layouts[1]];
+        let (pool, sets) = descriptor_sets(gpu, raw_layouts, s.materials.len() as u32)?;
+        let (frame_ubo, accum) = match samples {
             None => {
-                self.frame_ubo = Some(gpu.upload_buffer(
+                let ubo = gpu.upload_buffer(
                     bytemuck::bytes_of(&s.frame),
                     vk::BufferUsageFlags::UNIFORM_BUFFER,
                     "frame uniforms",
-                )?)
+                )?;
+                (ubo, None)
             }
             Some(d) => {
-                let (ubo, state) = samples::AccumState::new(gpu, s, self.layout, d)?;
-                self.frame_ubo = Some(ubo);
-                self.accum = Some(state);
+                let (ubo, state) = samples::AccumState::new(gpu, &s, *layout, d)?;
+                (ubo, Some(state))
             }
-        }
+        };
+        let mut material_ubos = Vec::new();
+        let mut samplers = Vec::new();
+        let mut owned_samplers = Vec::new();
         for (i, m) in s.materials.iter().enumerate() {
-            self.material_ubos.push(gpu.upload_buffer(
+            material_ubos.push(gpu.upload_buffer(
                 bytemuck::bytes_of(&m.uniforms),
                 vk::BufferUsageFlags::UNIFORM_BUFFER,
                 &format!("material {i} uniforms"),
             )?);
-            let owned = &mut self.owned_samplers;
             let mut make = |info: &vk::SamplerCreateInfo| -> Result<vk::Sampler> {
-                let s = unsafe { gpu.device.create_sampler(info, None)? };
-                owned.push(s);
-                Ok(s)
+                let s = gpu.own(unsafe { gpu.device.create_sampler(info, None)? });
+                let raw = *s;
+                owned_samplers.push(s);
+                Ok(raw)
             };
             let base = make(&m.sampler)?;
             let height = match m.height {
@@ -308,9 +251,10 @@ impl ShadePass {
                 Some(_) => make(&m.normal_sampler)?,
                 None => base,
             };
-            self.samplers.push([base, height, normal]);
+            samplers.push([base, height, normal]);
         }
-        s.sky
+        let sky_pipeline = s
+            .sky
             .as_ref()
             .map(|sky| {
                 crate::passes::envset::EnvPipeline::with_state(
@@ -324,20 +268,47 @@ impl ShadePass {
                     None,
                 )
             })
-            .transpose()
+            .transpose()?;
+        Ok(ShadePass {
+            targets: s.targets,
+            white: s.white,
+            _set_layouts: set_layouts,
+            layout,
+            _pipelines: pipelines,
+            draw_pipelines,
+            frame_set: sets[0],
+            material_sets: sets[1..].to_vec(),
+            _pool: pool,
+            samplers,
+            _owned_samplers: owned_samplers,
+            frame_ubo: Some(frame_ubo),
+            material_ubos,
+            materials_tex: s.materials.iter().map(|m| m.texture).collect(),
+            materials_surface: s.materials.iter().map(|m| (m.height, m.normal)).collect(),
+            materials_mask: s
+                .materials
+                .iter()
+                .map(|m| m.uniforms.alpha[0] == 2.0)
+                .collect(),
+            meshes: s.meshes,
+            draws: s.draws,
+            written: Cell::new(false),
+            frame_written: Cell::new(false),
+            accum,
+            env: s.env,
+            draw_env: s.draw_env,
+            load: s.load,
+            keep_depth: false,
+            oit: s.oit,
+            sky: s.sky.zip(sky_pipeline),
+        })
     }
 
-    /// Write the descriptor sets the first time the pass records (the views exist then).
-    fn ensure_descriptors(&self, ctx: &RecordCtx) -> Result<()> {
-        if !self.written.get() {
-            self.write_descriptors(ctx)?;
-            self.written.set(true);
+    /// Write the frame set the first time the pass records.
+    fn ensure_frame_set(&self, ctx: &RecordCtx) {
+        if self.frame_written.get() {
+            return;
         }
-        Ok(())
-    }
-
-    /// Point the descriptor sets at the executor's image views (once).
-    fn write_descriptors(&self, ctx: &RecordCtx) -> Result<()> {
         let frame_info = [vk::DescriptorBufferInfo {
             buffer: self
                 .frame_ubo
@@ -350,6 +321,33 @@ impl ShadePass {
                 vk::WHOLE_SIZE
             },
         }];
+        let writes = [vk::WriteDescriptorSet::default()
+            .dst_set(self.frame_set)
+            .dst_binding(0)
+            .descriptor_type(if self.accum.is_some() {
+                vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC
+            } else {
+                vk::DescriptorType::UNIFORM_BUFFER
+            })
+            .buffer_info(&frame_info)];
+        unsafe { ctx.gpu.device.update_descriptor_sets(&writes, &[]) };
+        self.frame_written.set(true);
+    }
+
+    /// Write the material sets the first time a draw binds one, with views of the textures
+    /// through the recording pass's handles (`io`; a depth pre-pass without alpha-tested
+    /// draws binds none and samples none).
+    fn ensure_material_sets(&self, ctx: &RecordCtx, io: &ShadeIo) -> Result<()> {
+        if !self.written.get() {
+            self.write_descriptors(ctx, io)?;
+            self.written.set(true);
+        }
+        Ok(())
+    }
+
+    /// Point the material sets at the executor's image views (once).
+    fn write_descriptors(&self, ctx: &RecordCtx, io: &ShadeIo) -> Result<()> {
+        let view = |id: ImageId| ctx.sampled_view(io.sampled.get(id)?);
         let mut buffer_infos = Vec::new();
         let mut image_infos = Vec::new();
         let mut sampler_infos = Vec::new();
@@ -362,7 +360,7 @@ impl ShadePass {
             }]);
             image_infos.push([vk::DescriptorImageInfo {
                 sampler: vk::Sampler::null(),
-                image_view: ctx.sampled_view(tex.unwrap_or(self.white))?,
+                image_view: view(tex.unwrap_or(self.white))?,
                 image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             }]);
             let (height, normal) = self.materials_surface[i];
@@ -372,7 +370,7 @@ impl ShadePass {
                 // one, so the white texture is only needed where a material has neither.
                 pair.push([vk::DescriptorImageInfo {
                     sampler: vk::Sampler::null(),
-                    image_view: ctx.sampled_view(t.or(*tex).unwrap_or(self.white))?,
+                    image_view: view(t.or(*tex).unwrap_or(self.white))?,
                     image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
                 }]);
             }
@@ -385,15 +383,7 @@ impl ShadePass {
                 }]
             }));
         }
-        let mut writes = vec![vk::WriteDescriptorSet::default()
-            .dst_set(self.frame_set)
-            .dst_binding(0)
-            .descriptor_type(if self.accum.is_some() {
-                vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC
-            } else {
-                vk::DescriptorType::UNIFORM_BUFFER
-            })
-            .buffer_info(&frame_info)];
+        let mut writes = Vec::new();
         for (i, set) in self.material_sets.iter().enumerate() {
             writes.push(
                 vk::WriteDescriptorSet::default()
@@ -435,67 +425,32 @@ impl ShadePass {
 }
 
 impl Pass for ShadePass {
-    fn destroy(self: Box<Self>, gpu: &Gpu) {
-        let dev = &gpu.device;
-        if let Some(a) = self.accum {
-            unsafe {
-                for (_, p) in a.depth_pipelines {
-                    dev.destroy_pipeline(p, None);
-                }
-                if let Some((layout, pipeline)) = a.background_pipeline {
-                    dev.destroy_pipeline(pipeline, None);
-                    dev.destroy_pipeline_layout(layout, None);
-                }
-            }
-            if let Some((p, _)) = a.env_background {
-                p.destroy(gpu);
-            }
-        }
-        unsafe {
-            for (_, p) in self.pipelines {
-                dev.destroy_pipeline(p, None);
-            }
-            dev.destroy_pipeline_layout(self.layout, None);
-            for l in self.set_layouts {
-                dev.destroy_descriptor_set_layout(l, None);
-            }
-            dev.destroy_descriptor_pool(self.pool, None);
-            for s in self.owned_samplers {
-                dev.destroy_sampler(s, None);
-            }
-        }
-        if let Some(b) = self.frame_ubo {
-            gpu.destroy_buffer(b);
-        }
-        for b in self.material_ubos {
-            gpu.destroy_buffer(b);
-        }
-        if let Some(e) = self.env {
-            e.destroy(gpu);
-        }
-        if let Some((sky, pipeline)) = self.sky {
-            pipeline.destroy(gpu);
-            sky.set.destroy(gpu);
-        }
-        for e in self.draw_env.into_iter().flatten() {
-            e.destroy(gpu);
-        }
+    fn record(&self, _: &RecordCtx) -> Result<()> {
+        anyhow::bail!("a shading pass records through its node's handles (ShadeRun)")
     }
+}
 
+/// A shading pass with the handles of the node that declared it.
+pub struct ShadeRun {
+    pub pass: ShadePass,
+    pub io: ShadeIo,
+}
+
+impl Pass for ShadeRun {
     fn record(&self, ctx: &RecordCtx) -> Result<()> {
-        self.record_view(ctx, None)
+        self.pass.record_view(ctx, &self.io, None)
     }
 }
 
 impl ShadePass {
     /// The pass: its targets cleared (or loaded, or the sky drawn), then every draw, with the
     /// pass's own uniforms, or with accumulation sample `sample`'s (an OIT pass of samples).
-    pub fn record_view(&self, ctx: &RecordCtx, sample: Option<usize>) -> Result<()> {
-        self.ensure_descriptors(ctx)?;
+    pub fn record_view(&self, ctx: &RecordCtx, io: &ShadeIo, sample: Option<usize>) -> Result<()> {
+        self.ensure_frame_set(ctx);
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
-        let extent = ctx.extent(self.targets.color, 0);
-        let attachment = |image, clear| -> Result<_> {
+        let extent = ctx.extent(io.color()?, 0);
+        let attachment = |image: &ImageRef<AnyAccess>, clear| -> Result<_> {
             Ok(vk::RenderingAttachmentInfo::default()
                 .image_view(ctx.attachment_view(image, 0, self.targets.layer)?)
                 .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
@@ -511,15 +466,16 @@ impl ShadePass {
                     color: vk::ClearColorValue { float32: clear },
                 }))
         };
-        let color = match self.oit {
-            Some(revealage) => vec![
-                attachment(self.targets.color, crate::passes::oit::CLEARS[0])?,
+        let color = match (self.oit, &io.revealage) {
+            (Some(_), Some(revealage)) => vec![
+                attachment(io.color()?, crate::passes::oit::CLEARS[0])?,
                 attachment(revealage, crate::passes::oit::CLEARS[1])?,
             ],
-            None => vec![attachment(self.targets.color, self.targets.clear)?],
+            (Some(_), None) => anyhow::bail!("an OIT pass without its revealage handle"),
+            (None, _) => vec![attachment(io.color()?, self.targets.clear)?],
         };
         let depth = vk::RenderingAttachmentInfo::default()
-            .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
+            .image_view(ctx.attachment_view(&io.depth, 0, 0)?)
             .image_layout(if self.load {
                 vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL
             } else {
@@ -550,9 +506,9 @@ impl ShadePass {
                 extent,
             };
             unsafe {
-                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline.pipeline);
+                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, *pipeline.pipeline);
             }
-            sky.set.bind(ctx, pipeline.layout, 2)?;
+            sky.set.bind(ctx, &io.sampled, *pipeline.layout, 2)?;
             pipeline.draw(ctx, area, bytemuck::bytes_of(&sky.inv_view_proj));
             // Back to the shading passes' y-flipped viewport.
             ctx.gpu.set_viewport(cmd, extent);
@@ -563,7 +519,7 @@ impl ShadePass {
             dev.cmd_bind_descriptor_sets(
                 cmd,
                 vk::PipelineBindPoint::GRAPHICS,
-                self.layout,
+                *self.layout,
                 0,
                 &[self.frame_set],
                 &offsets,
@@ -572,7 +528,7 @@ impl ShadePass {
             for (k, d) in self.draws.iter().enumerate() {
                 bind_if_new(ctx, &mut bound, self.draw_pipelines[k]);
                 let push = accum.map_or(&d.push, |(s, a)| &a.pushes[s][k]);
-                self.draw(ctx, d, push, true)?;
+                self.draw(ctx, io, d, push, true)?;
             }
             dev.cmd_end_rendering(cmd);
         }
@@ -583,16 +539,24 @@ impl ShadePass {
 impl ShadePass {
     /// Draw `d` with matrices `push`, binding its material and environment sets when
     /// `materials` (the depth pre-pass binds none).
-    fn draw(&self, ctx: &RecordCtx, d: &Draw, push: &ObjectPush, materials: bool) -> Result<()> {
+    fn draw(
+        &self,
+        ctx: &RecordCtx,
+        io: &ShadeIo,
+        d: &Draw,
+        push: &ObjectPush,
+        materials: bool,
+    ) -> Result<()> {
         let (dev, cmd) = (&ctx.gpu.device, ctx.cmd);
         let mesh = &self.meshes[d.mesh];
         if materials {
-            self.bind_draw_env(ctx, d)?;
+            self.ensure_material_sets(ctx, io)?;
+            self.bind_draw_env(ctx, io, d)?;
             unsafe {
                 dev.cmd_bind_descriptor_sets(
                     cmd,
                     vk::PipelineBindPoint::GRAPHICS,
-                    self.layout,
+                    *self.layout,
                     1,
                     &[self.material_sets[d.material]],
                     &[],
@@ -602,7 +566,7 @@ impl ShadePass {
         unsafe {
             dev.cmd_push_constants(
                 cmd,
-                self.layout,
+                *self.layout,
                 vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
                 0,
                 bytemuck::bytes_of(push),
@@ -615,12 +579,12 @@ impl ShadePass {
     }
 
     /// Bind draw `d`'s environment set (a mirror's own cube, else the scene's), if any.
-    fn bind_draw_env(&self, ctx: &RecordCtx, d: &Draw) -> Result<()> {
+    fn bind_draw_env(&self, ctx: &RecordCtx, io: &ShadeIo, d: &Draw) -> Result<()> {
         match (
             self.draw_env.get(d.mesh).and_then(|e| e.as_ref()),
             &self.env,
         ) {
-            (Some(e), _) | (None, Some(e)) => e.bind(ctx, self.layout, 2),
+            (Some(e), _) | (None, Some(e)) => e.bind(ctx, &io.sampled, *self.layout, 2),
             (None, None) => Ok(()),
         }
     }
@@ -675,7 +639,10 @@ fn layouts(
     gpu: &Gpu,
     s: &ShadeSetup,
     accumulating: bool,
-) -> Result<([vk::DescriptorSetLayout; 2], vk::PipelineLayout)> {
+) -> Result<(
+    [Owned<vk::DescriptorSetLayout>; 2],
+    Owned<vk::PipelineLayout>,
+)> {
     let dev = &gpu.device;
     let frame_type = if accumulating {
         vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC
@@ -726,39 +693,35 @@ fn layouts(
             .descriptor_count(1)
             .stage_flags(vk::ShaderStageFlags::FRAGMENT),
     ];
-    let set_layouts = unsafe {
-        [
-            dev.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&frame_bindings),
-                None,
-            )?,
-            dev.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&material_bindings),
-                None,
-            )?,
-        ]
+    let set_layout = |bindings: &[vk::DescriptorSetLayoutBinding]| -> Result<_> {
+        let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(bindings);
+        Ok(gpu.own(unsafe { dev.create_descriptor_set_layout(&info, None)? }))
     };
+    let set_layouts = [
+        set_layout(&frame_bindings)?,
+        set_layout(&material_bindings)?,
+    ];
     let push_ranges = [vk::PushConstantRange {
         // The fragment stage reads the normal matrix for bump mapping.
         stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
         offset: 0,
         size: std::mem::size_of::<ObjectPush>() as u32,
     }];
-    let mut all_layouts = set_layouts.to_vec();
+    let mut all_layouts = vec![*set_layouts[0], *set_layouts[1]];
     let env_layout = s
         .env
         .as_ref()
         .or(s.draw_env.iter().flatten().next())
-        .map(|e| e.layout);
+        .map(|e| *e.layout);
     all_layouts.extend(env_layout);
-    let layout = unsafe {
+    let layout = gpu.own(unsafe {
         dev.create_pipeline_layout(
             &vk::PipelineLayoutCreateInfo::default()
                 .set_layouts(&all_layouts)
                 .push_constant_ranges(&push_ranges),
             None,
         )?
-    };
+    });
     Ok((set_layouts, layout))
 }
 
@@ -782,7 +745,7 @@ fn cull_mode(s: &ShadeSetup, d: &Draw) -> vk::CullModeFlags {
 }
 
 /// Every pipeline by key, and each draw's.
-type Pipelines = (Vec<(PipelineKey, vk::Pipeline)>, Vec<vk::Pipeline>);
+type Pipelines = (Vec<(PipelineKey, Owned<vk::Pipeline>)>, Vec<vk::Pipeline>);
 
 /// The variant draw `d` uses: its material's features, the frame's lights and fog, and the
 /// lookup its set 2 serves.
@@ -844,20 +807,10 @@ fn pipelines(
     let mut keys = draw_keys.clone();
     keys.sort_unstable();
     keys.dedup();
-    let mut pipelines: Vec<(PipelineKey, vk::Pipeline)> = Vec::new();
-    let destroy = |made: Vec<(PipelineKey, vk::Pipeline)>| unsafe {
-        for (_, p) in made {
-            gpu.device.destroy_pipeline(p, None);
-        }
-    };
+    // On a failure the pipelines made before drop.
+    let mut pipelines: Vec<(PipelineKey, Owned<vk::Pipeline>)> = Vec::new();
     for &(state, var, cull) in &keys {
-        let (vert, frag) = match var.modules() {
-            Ok(m) => m,
-            Err(e) => {
-                destroy(pipelines);
-                return Err(e);
-            }
-        };
+        let (vert, frag) = var.modules()?;
         let mut g = GraphicsDesc {
             name: "shade opaque",
             vert: &vert,
@@ -896,13 +849,7 @@ fn pipelines(
         } else {
             gpu.create_graphics_pipeline(&g)
         };
-        match made {
-            Ok(p) => pipelines.push(((state, var, cull), p)),
-            Err(e) => {
-                destroy(pipelines);
-                return Err(e);
-            }
-        }
+        pipelines.push(((state, var, cull), made?));
     }
     let draw_pipelines = draw_keys
         .iter()
@@ -912,6 +859,7 @@ fn pipelines(
                 .find(|(k, _)| k == key)
                 .expect("made above")
                 .1
+                .raw()
         })
         .collect();
     Ok((pipelines, draw_pipelines))
@@ -922,7 +870,7 @@ fn descriptor_sets(
     gpu: &Gpu,
     set_layouts: [vk::DescriptorSetLayout; 2],
     n: u32,
-) -> Result<(vk::DescriptorPool, Vec<vk::DescriptorSet>)> {
+) -> Result<(Owned<vk::DescriptorPool>, Vec<vk::DescriptorSet>)> {
     let dev = &gpu.device;
     let sizes = [
         vk::DescriptorPoolSize {
@@ -942,20 +890,20 @@ fn descriptor_sets(
             descriptor_count: 3 * n.max(1),
         },
     ];
-    let pool = unsafe {
+    let pool = gpu.own(unsafe {
         dev.create_descriptor_pool(
             &vk::DescriptorPoolCreateInfo::default()
                 .max_sets(n + 1)
                 .pool_sizes(&sizes),
             None,
         )?
-    };
+    });
     let mut layouts = vec![set_layouts[0]];
     layouts.extend(std::iter::repeat_n(set_layouts[1], n as usize));
     let sets = unsafe {
         dev.allocate_descriptor_sets(
             &vk::DescriptorSetAllocateInfo::default()
-                .descriptor_pool(pool)
+                .descriptor_pool(*pool)
                 .set_layouts(&layouts),
         )?
     };

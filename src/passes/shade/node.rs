@@ -2,11 +2,11 @@
 //! targets, and a filter over the scene's draw list. The same description serves the main
 //! pass, each mirror face, the logic ops, the OIT layers and the accumulation samples.
 
-use super::{Draw, SampleData, ShadePass, ShadeSetup, Targets};
+use super::{Draw, SampleData, ShadeIo, ShadePass, ShadeRun, ShadeSetup, Targets};
 use crate::camera::View;
 use crate::gpu_scene::ShadeMaterial;
 use crate::graph::execute::Pass;
-use crate::graph::{FrameDesc, ImageId, PassDesc, PassKind, Subresource};
+use crate::graph::{Declared, FrameDesc, ImageId, PassBuilder, PassKind};
 use crate::node::{BuildCtx, Node};
 use crate::passes::envset::{EnvBinding, EnvSet};
 use crate::shading::{blend_state, frame_uniforms, ObjectPush};
@@ -81,15 +81,18 @@ pub struct ShadeNode {
 }
 
 impl Node for ShadeNode {
-    fn declare(&self, frame: &FrameDesc) -> PassDesc {
+    type Io = ShadeIo;
+
+    fn declare(&self, frame: &FrameDesc) -> Declared<ShadeIo> {
         let v = &self.view;
-        let mut p = match v.output {
+        let mut p = PassBuilder::new(frame, self.name.clone(), self.kind);
+        let io = match v.output {
             ShadeOutput::LogicOps => {
-                ShadePass::declare_logic(frame, v.targets.color, v.targets.depth, &v.sampled)
+                ShadePass::declare_logic(&mut p, v.targets.color, v.targets.depth, &v.sampled)
             }
             ShadeOutput::Oit { revealage } | ShadeOutput::OitSamples { revealage } => {
                 crate::passes::oit::declare_accumulate(
-                    frame,
+                    &mut p,
                     crate::passes::oit::OitImages {
                         accum: v.targets.color,
                         revealage,
@@ -98,18 +101,23 @@ impl Node for ShadeNode {
                     &v.sampled,
                 )
             }
-            _ => ShadePass::declare(frame, v.targets, &v.sampled, v.sky.is_some()),
+            _ => {
+                // A mirror's face is one layer of its cube; every other pass draws layer 0.
+                let mut targets = v.targets;
+                if self.kind != PassKind::Mirror {
+                    targets.layer = 0;
+                }
+                ShadePass::declare(&mut p, targets, &v.sampled, v.sky.is_some())
+            }
         };
-        p.name.clone_from(&self.name);
-        p.kind = self.kind;
-        if self.kind == PassKind::Mirror {
-            p.uses[0].range = Subresource::mip_layer(0, v.targets.layer);
-        }
-        p
+        p.finish(io)
     }
 
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
-        Ok(Box::new(self.view.build(ctx)?))
+    fn build(&self, io: &ShadeIo, ctx: &BuildCtx) -> Result<Box<dyn Pass>> {
+        Ok(Box::new(ShadeRun {
+            pass: self.view.build(ctx)?,
+            io: io.clone(),
+        }))
     }
 }
 
@@ -377,17 +385,10 @@ fn env_sets(
         .into_iter()
         .chain(own.iter().flatten().copied())
         .chain(sky);
+    // On a failure the sets made before drop.
     let mut made = Vec::new();
     for b in wanted {
-        match EnvSet::new(gpu, b.images, b.uniforms) {
-            Ok(set) => made.push(set),
-            Err(e) => {
-                for set in made {
-                    set.destroy(gpu);
-                }
-                return Err(e);
-            }
-        }
+        made.push(EnvSet::new(gpu, b.images, b.uniforms)?);
     }
     let mut made = made.into_iter();
     let mut next = || made.next().expect("one set per binding");
@@ -405,11 +406,4 @@ pub fn accumulating(ctx: &BuildCtx, view: &ShadeView) -> Result<std::rc::Rc<Shad
         _ => "accumulation samples",
     };
     ctx.shared(key, || view.build(ctx))
-}
-
-/// Free `pass` with the last holder of it.
-pub fn destroy_shared(pass: std::rc::Rc<ShadePass>, gpu: &Gpu) {
-    if let Ok(p) = std::rc::Rc::try_unwrap(pass) {
-        Box::new(p).destroy(gpu);
-    }
 }

@@ -10,14 +10,15 @@
 
 use super::variant::ShadeVariant;
 use super::{
-    additive, begin_rendering, bind_if_new, cull_mode, draw_variant, Draw, ShadePass, ShadeSetup,
+    additive, begin_rendering, bind_if_new, cull_mode, draw_variant, Draw, ShadeIo, ShadePass,
+    ShadeSetup,
 };
 use crate::camera::View;
 use crate::graph::execute::RecordCtx;
 use crate::scene::Scene;
 use crate::shading::{frame_uniforms, FrameUniforms, ObjectPush};
 use crate::vk::pipeline::{GraphicsDesc, VertexInput};
-use crate::vk::{Buffer, Gpu};
+use crate::vk::{Buffer, Gpu, Owned};
 use anyhow::Result;
 use ash::vk;
 use glam::Mat4;
@@ -104,12 +105,12 @@ pub(super) struct AccumState {
     /// Bytes between samples' frame uniforms (a dynamic offset).
     pub(super) stride: u32,
     /// The pre-pass pipelines, by (depth-only variant of a MASK draw, or None; cull mode).
-    pub(super) depth_pipelines: Vec<((Option<ShadeVariant>, u32), vk::Pipeline)>,
+    pub(super) _depth_pipelines: Vec<((Option<ShadeVariant>, u32), Owned<vk::Pipeline>)>,
     /// Each draw's pre-pass pipeline; None for translucent draws, which write no depth.
     pub(super) depth_draws: Vec<Option<vk::Pipeline>>,
     /// The constant background's pipeline (with its layout), where a sample draws it: in a
     /// sample image of its own without an environment background.
-    pub(super) background_pipeline: Option<(vk::PipelineLayout, vk::Pipeline)>,
+    pub(super) background_pipeline: Option<(Owned<vk::PipelineLayout>, Owned<vk::Pipeline>)>,
     pub(super) pushes: Vec<Vec<ObjectPush>>,
     pub(super) background: [f32; 4],
     /// Samples overwrite their own image (see `SampleData::pingpong`).
@@ -183,7 +184,7 @@ impl AccumState {
                 pre_pass: d.pre_pass,
                 env_background,
                 stride: stride as u32,
-                depth_pipelines,
+                _depth_pipelines: depth_pipelines,
                 depth_draws,
                 background_pipeline,
                 pushes: d.pushes,
@@ -200,15 +201,21 @@ impl ShadePass {
     }
 
     /// Sample `sample`'s draws of `phase` with its matrices, each through its pipeline.
-    fn draw_sample(&self, ctx: &RecordCtx, phase: Phase, sample: usize) -> Result<()> {
-        self.ensure_descriptors(ctx)?;
+    fn draw_sample(
+        &self,
+        ctx: &RecordCtx,
+        io: &ShadeIo,
+        phase: Phase,
+        sample: usize,
+    ) -> Result<()> {
+        self.ensure_frame_set(ctx);
         let a = self.accum.as_ref().expect("an accumulating shade pass");
         let mut bound = vk::Pipeline::null();
         unsafe {
             ctx.gpu.device.cmd_bind_descriptor_sets(
                 ctx.cmd,
                 vk::PipelineBindPoint::GRAPHICS,
-                self.layout,
+                *self.layout,
                 0,
                 &[self.frame_set],
                 &[a.stride * sample as u32],
@@ -226,7 +233,7 @@ impl ShadePass {
                 _ => continue,
             };
             bind_if_new(ctx, &mut bound, pipeline);
-            self.draw(ctx, d, &a.pushes[sample][k], materials)?;
+            self.draw(ctx, io, d, &a.pushes[sample][k], materials)?;
         }
         Ok(())
     }
@@ -236,10 +243,10 @@ impl ShadePass {
     }
 
     /// Sample `sample`'s depth pre-pass: clears and fills the depth target.
-    pub fn record_depth(&self, ctx: &RecordCtx, sample: usize) -> Result<()> {
-        let extent = ctx.extent(self.targets.depth, 0);
+    pub fn record_depth(&self, ctx: &RecordCtx, io: &ShadeIo, sample: usize) -> Result<()> {
+        let extent = ctx.extent(&io.depth, 0);
         let depth = vk::RenderingAttachmentInfo::default()
-            .image_view(ctx.attachment_view(self.targets.depth, 0, 0)?)
+            .image_view(ctx.attachment_view(&io.depth, 0, 0)?)
             .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::STORE)
@@ -250,7 +257,7 @@ impl ShadePass {
                 },
             });
         begin_rendering(ctx, extent, &[], &depth);
-        self.draw_sample(ctx, Phase::Depth, sample)?;
+        self.draw_sample(ctx, io, Phase::Depth, sample)?;
         unsafe { ctx.gpu.device.cmd_end_rendering(ctx.cmd) };
         Ok(())
     }
@@ -263,6 +270,7 @@ impl ShadePass {
     pub fn record_sample(
         &self,
         ctx: &RecordCtx,
+        io: &ShadeIo,
         sample: usize,
         clear: bool,
         keep_depth: bool,
@@ -275,9 +283,9 @@ impl ShadePass {
         };
         let dev = &ctx.gpu.device;
         let cmd = ctx.cmd;
-        let extent = ctx.extent(self.targets.color, 0);
+        let extent = ctx.extent(io.color()?, 0);
         let color = [vk::RenderingAttachmentInfo::default()
-            .image_view(ctx.attachment_view(self.targets.color, 0, 0)?)
+            .image_view(ctx.attachment_view(io.color()?, 0, 0)?)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
             .load_op(if clear {
                 vk::AttachmentLoadOp::CLEAR
@@ -288,11 +296,8 @@ impl ShadePass {
             .clear_value(vk::ClearValue {
                 color: vk::ClearColorValue { float32: start },
             })];
-        let depth = vk::RenderingAttachmentInfo::default().image_view(ctx.attachment_view(
-            self.targets.depth,
-            0,
-            0,
-        )?);
+        let depth = vk::RenderingAttachmentInfo::default()
+            .image_view(ctx.attachment_view(&io.depth, 0, 0)?);
         let depth = match a.pre_pass {
             true => depth
                 .image_layout(vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL)
@@ -313,12 +318,12 @@ impl ShadePass {
                 }),
         };
         begin_rendering(ctx, extent, &color, &depth);
-        self.draw_sample(ctx, Phase::Opaque, sample)?;
+        self.draw_sample(ctx, io, Phase::Opaque, sample)?;
         if let (Some((p, inv)), Some(env)) = (&a.env_background, &self.env) {
             unsafe {
-                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.pipeline);
+                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, *p.pipeline);
             }
-            env.bind(ctx, p.layout, 2)?;
+            env.bind(ctx, &io.sampled, *p.layout, 2)?;
             let area = vk::Rect2D {
                 offset: vk::Offset2D::default(),
                 extent,
@@ -326,12 +331,12 @@ impl ShadePass {
             p.draw(ctx, area, bytemuck::bytes_of(&inv[sample]));
             // Back to the shading passes' y-flipped viewport.
             ctx.gpu.set_viewport(cmd, extent);
-        } else if let Some((layout, pipeline)) = a.background_pipeline {
+        } else if let Some((layout, pipeline)) = &a.background_pipeline {
             unsafe {
-                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+                dev.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, **pipeline);
                 dev.cmd_push_constants(
                     cmd,
-                    layout,
+                    **layout,
                     vk::ShaderStageFlags::FRAGMENT,
                     0,
                     bytemuck::bytes_of(&a.background),
@@ -339,7 +344,7 @@ impl ShadePass {
                 dev.cmd_draw(cmd, 3, 1, 0, 0);
             }
         }
-        self.draw_sample(ctx, Phase::Translucent, sample)?;
+        self.draw_sample(ctx, io, Phase::Translucent, sample)?;
         unsafe { dev.cmd_end_rendering(cmd) };
         Ok(())
     }
@@ -364,12 +369,13 @@ fn depth_pipelines(
     s: &ShadeSetup,
     layout: vk::PipelineLayout,
 ) -> Result<(
-    Vec<((Option<ShadeVariant>, u32), vk::Pipeline)>,
+    Vec<((Option<ShadeVariant>, u32), Owned<vk::Pipeline>)>,
     Vec<Option<vk::Pipeline>>,
 )> {
-    let mut made: Vec<((Option<ShadeVariant>, u32), vk::Pipeline)> = Vec::new();
+    // On a failure the pipelines made before drop.
+    let mut made: Vec<((Option<ShadeVariant>, u32), Owned<vk::Pipeline>)> = Vec::new();
     let mut per_draw = Vec::new();
-    let result = (|| -> Result<()> {
+    {
         for d in &s.draws {
             // Translucent draws write no depth (an OIT pass holds only those).
             if d.pipeline != 0 || s.oit.is_some() {
@@ -382,7 +388,7 @@ fn depth_pipelines(
                 cull_mode(s, d).as_raw(),
             );
             if let Some((_, p)) = made.iter().find(|(k, _)| *k == key) {
-                per_draw.push(Some(*p));
+                per_draw.push(Some(p.raw()));
                 continue;
             }
             let mut g = GraphicsDesc {
@@ -410,16 +416,9 @@ fn depth_pipelines(
                 g.input = VertexInput::Attributes(v.attributes());
             }
             let p = gpu.create_graphics_pipeline(&g)?;
+            per_draw.push(Some(p.raw()));
             made.push((key, p));
-            per_draw.push(Some(p));
         }
-        Ok(())
-    })();
-    if let Err(e) = result {
-        for (_, p) in made {
-            unsafe { gpu.device.destroy_pipeline(p, None) };
-        }
-        return Err(e);
     }
     Ok((made, per_draw))
 }
