@@ -370,6 +370,9 @@ impl ImageUse {
 /// writes return the handles the pass records with) or, in the graph's own tests and plain
 /// descriptions, by the chained [`PassDesc::new`]; the private field keeps struct literals
 /// inside the graph module.
+// `#[non_exhaustive]` would stop struct literals in other crates only: the field below keeps
+// them out of the rest of this one too.
+#[allow(clippy::manual_non_exhaustive)]
 #[derive(Clone, Debug)]
 pub struct PassDesc {
     pub name: String,

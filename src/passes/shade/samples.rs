@@ -101,11 +101,14 @@ pub fn sample_data(scene: &Scene, draws: &[Draw], pingpong: bool) -> Result<Samp
     })
 }
 
+/// The depth pre-pass pipelines, by (depth-only variant of a MASK draw, or None; cull mode).
+pub(super) type DepthPipelines = Vec<((Option<ShadeVariant>, u32), Owned<vk::Pipeline>)>;
+
 pub(super) struct AccumState {
     /// Bytes between samples' frame uniforms (a dynamic offset).
     pub(super) stride: u32,
     /// The pre-pass pipelines, by (depth-only variant of a MASK draw, or None; cull mode).
-    pub(super) _depth_pipelines: Vec<((Option<ShadeVariant>, u32), Owned<vk::Pipeline>)>,
+    pub(super) _depth_pipelines: DepthPipelines,
     /// Each draw's pre-pass pipeline; None for translucent draws, which write no depth.
     pub(super) depth_draws: Vec<Option<vk::Pipeline>>,
     /// The constant background's pipeline (with its layout), where a sample draws it: in a
@@ -363,17 +366,13 @@ enum Phase {
 /// material the depth-only variant of its shaders (the same vertex shader as its shading, so
 /// the same depth, and the same alpha test); culled as the draw's shading is, so that a face
 /// its shading skips leaves nothing in the depth either.
-#[allow(clippy::type_complexity)]
 fn depth_pipelines(
     gpu: &Gpu,
     s: &ShadeSetup,
     layout: vk::PipelineLayout,
-) -> Result<(
-    Vec<((Option<ShadeVariant>, u32), Owned<vk::Pipeline>)>,
-    Vec<Option<vk::Pipeline>>,
-)> {
+) -> Result<(DepthPipelines, Vec<Option<vk::Pipeline>>)> {
     // On a failure the pipelines made before drop.
-    let mut made: Vec<((Option<ShadeVariant>, u32), Owned<vk::Pipeline>)> = Vec::new();
+    let mut made: DepthPipelines = Vec::new();
     let mut per_draw = Vec::new();
     {
         for d in &s.draws {
