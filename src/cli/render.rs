@@ -284,10 +284,9 @@ fn render_one(
             .map_err(|e| InputError(format!("{}: -o: {e}", dir.display())))?;
     }
     let saved = save_output(&r, out, &prov);
+    // The renderer draws into the kept image: it goes first.
     drop(r);
-    if let Some(image) = kept {
-        gpu.destroy_image(image);
-    }
+    drop(kept);
     saved?;
     Ok(prov)
 }
@@ -298,7 +297,7 @@ fn render_one(
 /// step's picture is the render's, bit for bit (the view's tests check that its steps sum as
 /// one frame does). Where the frame sums its samples by add passes instead (translucent draws,
 /// no RGBA32F blending) each step renders its samples afresh; a `[[composite]]` scene, or one
-/// of one sample, is one step. The renderer of the last step, and the kept image to free
+/// of one sample, is one step. The renderer of the last step, and the kept image to drop
 /// after it.
 pub(crate) fn refine<'g>(
     gpu: &'g Gpu,
@@ -415,7 +414,7 @@ pub(crate) fn refine<'g>(
         Ok(()) => Ok((moved, Some(kept))),
         Err(e) => {
             drop(moved);
-            gpu.destroy_image(kept);
+            drop(kept);
             Err(e)
         }
     }
