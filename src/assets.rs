@@ -24,6 +24,9 @@ pub struct Assets {
     /// glTF primitives whose tangents MikkTSpace generated (only those drawn with a material
     /// that reads tangents; `GltfModel::generated_tangents`).
     pub generated_tangents: usize,
+    /// What the run plans to hold on the host (`crate::budget::Ledger`), written from the
+    /// scene before anything large was made; the frame adds its device memory to it.
+    pub ledger: crate::budget::Ledger,
     /// For each scene texture, the entry that holds its texels (itself, or the first entry
     /// the same as it: [`Assets::texture`]); glTF images each hold their own.
     shared: Vec<usize>,
@@ -131,6 +134,8 @@ pub const MAX_SUBDIVIDED_TOTAL: usize = 4 * scene::subdivide::MAX_SUBDIVIDED_TRI
 struct SubdividedTotal {
     triangles: usize,
     largest: (usize, usize),
+    /// The run's ledger, which the glTF meshes' subdivision adds to as each is made.
+    ledger: crate::budget::Ledger,
 }
 
 impl SubdividedTotal {
@@ -186,6 +191,16 @@ fn subdivided<'m>(
         return Err(InputError(e.to_string()).into());
     }
     total.add(scene, i, triangles)?;
+    if matches!(scene.objects[i].shape, scene::Shape::Builtin(_)) {
+        // Planned from the scene already (`plan`).
+        return Ok(std::borrow::Cow::Owned(scene::subdivide(m, n)));
+    }
+    total.ledger.host(
+        "meshes",
+        format!("objects[{i}].subdivide"),
+        (triangles as u64).saturating_mul(crate::budget::SUBDIVIDED_TRIANGLE_BYTES),
+    );
+    host_check(scene, &total.ledger)?;
     Ok(std::borrow::Cow::Owned(scene::subdivide(m, n)))
 }
 
@@ -290,26 +305,43 @@ fn load_file(path: &Path, srgb: bool, mipmaps: scene::Mipmaps) -> Result<Texture
     })
 }
 
-/// The decoded texels of every texture entry (each file from its header, each procedural
-/// texture from its size) against [`crate::budget::budget`] of the host's memory,
-/// before any is decoded: each source is decoded once however many entries name it, and
-/// each entry that reads it differently (channel, mipmaps, colour space) is held again for
-/// the device; an entry the same as one before is not held again ([`shared_textures`]).
-/// Over it, the error names the entry that takes most.
-fn check_texture_budget(scene: &Scene) -> Result<()> {
-    let budget = crate::budget::budget(crate::budget::host_memory());
+/// The ledger against the host's memory alone (no device is chosen yet): over it, one line
+/// naming the key that takes most.
+fn host_check(scene: &Scene, ledger: &crate::budget::Ledger) -> Result<()> {
+    ledger
+        .check(&crate::budget::Pools::host_only())
+        .map_err(|over| InputError(scene.error_at(&over.key, over.to_string()).to_string()).into())
+}
+
+/// The bytes one texel of an image file takes decoded and held (its header's, an upper bound),
+/// over all faces and, for a KTX container, all levels (a full chain is under 4/3 of level
+/// 0); 0 when the header cannot be read (decoding then says why).
+fn file_bytes(path: &Path) -> u64 {
+    let level0 = image_io::header_texels(path).map_or(0, |(n, b)| n.saturating_mul(b));
+    if crate::ktx::is_container(path) {
+        level0.saturating_add(level0.div_ceil(3))
+    } else {
+        level0
+    }
+}
+
+/// What the run will hold on the host, from the scene alone, before anything is decoded or
+/// made (`crate::budget::Ledger`): every texture entry's decoded texels (each file from its
+/// header, each procedural texture from its size): each source decoded once however many
+/// entries name it, and each entry that reads it differently (channel, mipmaps, colour
+/// space) held again for the device, an entry the same as one before not held again
+/// ([`shared_textures`]); the environment's images from their headers; the built-in meshes'
+/// subdivision; the overlays' passes (a composite's renders are `frame::composite::ledger`'s). Over 3/4 of the host's
+/// memory, the error names the key that takes most (the entry, in the part that takes most).
+pub fn plan(scene: &Scene) -> Result<crate::budget::Ledger> {
+    let mut ledger = crate::budget::Ledger::default();
     let shared = shared_textures(scene);
-    let mut total: u64 = 0;
-    let mut largest: Option<(String, u64)> = None;
     for (i, t) in scene.textures.iter().enumerate() {
         if shared[i] != i {
             continue;
         }
         let (key, one) = match &t.source {
-            scene::TextureSource::Path(p) => (
-                format!("textures[{i}].path"),
-                image_io::header_texels(p).map_or(0, |(n, b)| n.saturating_mul(b)),
-            ),
+            scene::TextureSource::Path(p) => (format!("textures[{i}].path"), file_bytes(p)),
             scene::TextureSource::Checker { size, .. }
             | scene::TextureSource::Dimples { size, .. } => (
                 format!("textures[{i}].procedural.size"),
@@ -319,28 +351,60 @@ fn check_texture_budget(scene: &Scene) -> Result<()> {
         };
         // The decode, unless an entry before decoded the same source.
         let decoded = (0..i).all(|u| decode_key(&scene.textures[u]) != decode_key(t));
-        let bytes = one.saturating_mul(if decoded { 2 } else { 1 });
-        total = total.saturating_add(bytes);
-        if largest.as_ref().is_none_or(|(_, b)| bytes > *b) {
-            largest = Some((key, bytes));
+        ledger.host(
+            "textures",
+            key,
+            one.saturating_mul(if decoded { 2 } else { 1 }),
+        );
+    }
+    if let Some(env) = &scene.environment {
+        use scene::EnvironmentSource as E;
+        let files: Vec<(&str, &Path)> = match &env.source {
+            E::Cube6(paths) => paths.iter().map(|p| ("cube", p.as_path())).collect(),
+            E::CubeFile(p, _) => vec![("cube", p.as_path())],
+            E::Equirect(p) => vec![("equirect", p.as_path())],
+            E::Sphere(p) => vec![("sphere", p.as_path())],
+            E::Color(_) | E::Sky(_) => Vec::new(),
+        };
+        for (key, p) in files {
+            // Decoded, then held as the upload's texels.
+            let bytes = file_bytes(p).saturating_mul(2);
+            ledger.host("environment", format!("environment.{key}"), bytes);
         }
     }
-    match largest {
-        Some((key, bytes)) if total > budget => {
-            let mib = |b: u64| b.div_ceil(1 << 20);
-            let e = scene.error_at(
-                &key,
-                format!(
-                    "the textures need about {} MiB of host memory decoded (this one {} MiB), more than 3/4 of the host's memory ({} MiB)",
-                    mib(total),
-                    mib(bytes),
-                    mib(budget)
-                ),
-            );
-            Err(InputError(e.to_string()).into())
+    // The built-in meshes' subdivision over all objects, before any is made: first the
+    // scene's triangle limit, then their bytes in the ledger.
+    let mut total = SubdividedTotal::default();
+    for (i, o) in scene.objects.iter().enumerate() {
+        if let (scene::Shape::Builtin(kind), n) = (&o.shape, o.subdivide) {
+            if n > 1 {
+                let t = scene::builtin(*kind).triangle_count();
+                total.add(scene, i, t.saturating_mul((n as usize).pow(2)))?;
+            }
         }
-        _ => Ok(()),
     }
+    for (i, o) in scene.objects.iter().enumerate() {
+        if let (scene::Shape::Builtin(kind), n) = (&o.shape, o.subdivide) {
+            if n > 1 {
+                let t = scene::builtin(*kind).triangle_count();
+                let t = (t as u64).saturating_mul(u64::from(n).pow(2));
+                ledger.host(
+                    "meshes",
+                    format!("objects[{i}].subdivide"),
+                    t.saturating_mul(crate::budget::SUBDIVIDED_TRIANGLE_BYTES),
+                );
+            }
+        }
+    }
+    for i in 0..scene.overlays.len() {
+        ledger.host(
+            "overlays",
+            format!("overlays[{i}]"),
+            crate::budget::OVERLAY_HOST_BYTES,
+        );
+    }
+    host_check(scene, &ledger)?;
+    Ok(ledger)
 }
 
 /// Whether scene texture `t` is kept as a full-precision height map
@@ -379,7 +443,7 @@ fn shared_textures(scene: &Scene) -> Vec<usize> {
 }
 
 pub fn load(scene: &Scene) -> Result<Assets> {
-    check_texture_budget(scene)?;
+    let mut ledger = plan(scene)?;
     let shared = shared_textures(scene);
     // An image that does not load names the scene key that named it. Each source is decoded
     // once however many entries name it (16 entries naming one 8192x8192 PNG decoded it 16
@@ -462,17 +526,10 @@ pub fn load(scene: &Scene) -> Result<Assets> {
     }
     let mut meshes = Vec::new();
     let mut gltf = Vec::new();
-    // The built-in meshes' subdivision over all objects, before any is made.
-    let mut total = SubdividedTotal::default();
-    for (i, o) in scene.objects.iter().enumerate() {
-        if let (scene::Shape::Builtin(kind), n) = (&o.shape, o.subdivide) {
-            if n > 1 {
-                let t = scene::builtin(*kind).triangle_count();
-                total.add(scene, i, t.saturating_mul((n as usize).pow(2)))?;
-            }
-        }
-    }
-    let mut total = SubdividedTotal::default();
+    let mut total = SubdividedTotal {
+        ledger: std::mem::take(&mut ledger),
+        ..SubdividedTotal::default()
+    };
     let mut generated_tangents = 0;
     for (i, o) in scene.objects.iter().enumerate() {
         match &o.shape {
@@ -483,8 +540,11 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                 &mut total,
             )?)),
             scene::Shape::Gltf(_) => {
+                // The file's images are held to what the run has left of the host's budget,
+                // from their headers, before any is decoded.
+                let left = total.ledger.host_left(&crate::budget::Pools::host_only());
                 let model = scene
-                    .load_gltf(i)
+                    .load_gltf_within(i, left)
                     .map_err(|e| crate::InputError(e.to_string()))?;
                 generated_tangents += model.generated_tangents;
                 let first = textures.len();
@@ -525,6 +585,11 @@ pub fn load(scene: &Scene) -> Result<Assets> {
                     image(&img, bytes, vk::Format::R8G8B8A8_SRGB)
                 }));
                 textures.extend(copies);
+                let held: usize = textures[first..].iter().map(|t| t.bytes.len()).sum();
+                total
+                    .ledger
+                    .host("textures", format!("objects[{i}].gltf"), held as u64);
+                host_check(scene, &total.ledger)?;
                 // A texture's sampler as a filter (wrap_s) and its wrap_t.
                 let sampler = |t: Option<&scene::GltfTextureRef>| {
                     let filter = t.map_or_else(scene::Filter::default, |t| scene::Filter {
@@ -576,7 +641,9 @@ pub fn load(scene: &Scene) -> Result<Assets> {
         }
     }
     let environment = crate::envmap::load(scene)?;
+    let ledger = total.ledger;
     Ok(Assets {
+        ledger,
         textures,
         meshes,
         gltf,
@@ -611,6 +678,51 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("objects[0].subdivide"), "{e}");
+    }
+
+    /// The plan counts a source's decode once and each entry that reads it differently once
+    /// more (an entry the same as one before not at all), the subdivided built-in meshes, the
+    /// overlays' passes; and names the key of the part that takes most.
+    #[test]
+    fn the_plan_writes_the_scenes_host_memory_into_the_ledger() {
+        let checker = "procedural = { kind = \"checker\", size = 64, cells = 4 }";
+        let text = format!(
+            "[[textures]]\nname = \"a\"\n{checker}\n\n[[textures]]\nname = \"b\"\n{checker}\nchannel = \"r\"\n\n\
+             [[textures]]\nname = \"c\"\n{checker}\n\n\
+             [[objects]]\nmesh = \"cube\"\nsubdivide = 3\n\n\
+             [[overlays]]\nimage = \"a\"\n\n[[overlays]]\nimage = \"a\"\n"
+        );
+        let scene = scene::parse_str(&text, std::path::Path::new("s.toml")).unwrap();
+        let l = plan(&scene).unwrap();
+        let host = |key: &str| {
+            l.entries
+                .iter()
+                .find(|e| e.key == key)
+                .map(|e| (e.part, e.host, e.device))
+        };
+        let one = 64 * 64 * 20;
+        assert_eq!(
+            host("textures[0].procedural.size"),
+            Some(("textures", 2 * one, 0))
+        );
+        assert_eq!(
+            host("textures[1].procedural.size"),
+            Some(("textures", one, 0))
+        );
+        assert_eq!(host("textures[2].procedural.size"), None);
+        let cube = scene::builtin(scene::MeshKind::Cube).triangle_count() as u64;
+        assert_eq!(
+            host("objects[0].subdivide"),
+            Some((
+                "meshes",
+                cube * 9 * crate::budget::SUBDIVIDED_TRIANGLE_BYTES,
+                0
+            ))
+        );
+        let overlay = crate::budget::OVERLAY_HOST_BYTES;
+        assert_eq!(host("overlays[1]"), Some(("overlays", overlay, 0)));
+        assert_eq!(l.host_total(), 3 * one + cube * 9 * 120 + 2 * overlay);
+        assert_eq!(l.largest(|e| e.host).0, "overlays");
     }
 
     #[test]

@@ -67,11 +67,8 @@ impl<'g> Renderer<'g> {
             .filter_map(|m| scene.objects[m.object].material)
             .collect();
         let draws = DrawList::new(scene, assets, &features, &layout.textures, &mirrored);
-        check_memory(
-            gpu,
-            scene,
-            &memory::estimate(scene, assets, &layout, &draws),
-        )?;
+        let device = memory::estimate(scene, assets, &layout, &draws).ledger();
+        memory::check(gpu, scene, &assets.ledger, &device)?;
         let gpu_scene =
             GpuScene::upload(gpu, assets, draws).map_err(|e| out_of_memory(scene, e))?;
         let graph = extended(&mut layout, extend);
@@ -114,11 +111,12 @@ impl<'g> Renderer<'g> {
             ))
             .into());
         }
+        frame::composite::check(gpu, scene, assets)?;
         let renders = composite_renders(gpu, scene, options.clone())?;
         let features = Features::decide(scene, assets, DeviceCaps::of(gpu, assets), options);
         let mut layout = frame::composite::describe(scene, renders);
         let graph = extended(&mut layout, extend);
-        let prepared = Prepared::new(gpu, graph, None)?;
+        let prepared = Prepared::new(gpu, graph, None).map_err(|e| out_of_memory(scene, e))?;
         Ok(Renderer {
             gpu,
             features,
@@ -373,32 +371,6 @@ fn translucent_object(scene: &Scene, assets: &Assets) -> Option<usize> {
         .find(|g| g.material.alpha_mode == scene::AlphaMode::Blend)
         .map(|g| g.object);
     own.or(file)
-}
-
-/// The frame's estimated memory against [`memory::budget`] of the device's largest heap
-/// (`SPECULA_DEVICE_MEMORY`, in MiB, stands in for the heap's size), before anything is
-/// allocated; a frame over it is refused naming the key that brings in the most.
-fn check_memory(gpu: &Gpu, scene: &Scene, e: &memory::MemoryEstimate) -> Result<()> {
-    let heap = memory::heap_override()?.unwrap_or_else(|| gpu.largest_device_heap());
-    let budget = memory::budget(heap);
-    if e.total <= budget {
-        return Ok(());
-    }
-    let mib = |b: u64| b.div_ceil(1 << 20);
-    let (part, key, bytes) = e.largest();
-    let err = scene.error_at(
-        key,
-        format!(
-            "the frame needs about {} MiB of device memory ({part}: {} MiB), more than {}/{} of the device's largest heap ({} of {} MiB)",
-            mib(e.total),
-            mib(bytes),
-            memory::HEAP_SHARE.0,
-            memory::HEAP_SHARE.1,
-            mib(budget),
-            mib(heap)
-        ),
-    );
-    Err(InputError(err.to_string()).into())
 }
 
 /// An allocation that found the device full, said with the scene file (exit status 2);

@@ -4,6 +4,8 @@
 //! then RETURN into the scene's colour format. That frame is what `Renderer::run` runs; the
 //! renders are preparation (once per scene), as uploads are.
 
+use crate::assets::Assets;
+use crate::budget::Ledger;
 use crate::frame::FrameLayout;
 use crate::graph::{ImageDesc, ImageId};
 use crate::node::NodeGraph;
@@ -86,4 +88,45 @@ pub fn describe(scene: &Scene, renders: Vec<Option<Vec<u8>>>) -> FrameLayout {
         bits: None,
         oit: None,
     }
+}
+
+/// What a composite holds beyond its steps' own frames (each checked alone when it renders,
+/// and released before the next): on the device, the combining frame ([`describe`]: an
+/// RGBA32F image per render, the accumulation image, the colour image and the readback
+/// buffer); on the host, each render's texels kept until combined and the last one's
+/// read-back copy. Each render is under its step's key (`composite[i]`).
+pub fn ledger(scene: &Scene) -> Ledger {
+    let texels = u64::from(scene.output.width) * u64::from(scene.output.height) * 16;
+    let placeholders = scene
+        .composite
+        .iter()
+        .map(|s| s.scene.as_ref().map(|_| Vec::new()))
+        .collect();
+    let layout = describe(scene, placeholders);
+    let mut l = Ledger::default();
+    let mut renders = 0;
+    for (i, step) in scene.composite.iter().enumerate() {
+        if step.scene.is_some() {
+            l.device("composite", format!("composite[{i}]"), texels);
+            l.host("composite", format!("composite[{i}]"), texels);
+            renders += texels;
+        }
+    }
+    let images: u64 = layout.desc.images.iter().map(|d| d.bytes()).sum();
+    let out = layout.desc.image(layout.color).bytes();
+    l.device(
+        "output",
+        "output.width",
+        images.saturating_sub(renders) + out.min(super::memory::READBACK_BAND_BYTES),
+    );
+    // The last render read back as RGBA32F and copied into its held texels.
+    l.host("output", "output.width", texels);
+    l
+}
+
+/// The composite's [`ledger`] with the scene's own (`assets`), against the device's and the
+/// host's memory, before any step renders: one line naming the key that takes most.
+pub fn check(gpu: &crate::vk::Gpu, scene: &Scene, assets: &Assets) -> anyhow::Result<()> {
+    super::memory::check(gpu, scene, &assets.ledger, &ledger(scene))?;
+    Ok(())
 }

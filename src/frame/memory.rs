@@ -13,6 +13,7 @@ use crate::scene::Scene;
 pub const READBACK_BAND_BYTES: u64 = 64 << 20;
 
 pub use crate::budget::{budget, host_memory, HEAP_SHARE};
+use crate::budget::{Ledger, Pools};
 
 /// The parts of a frame's memory, each with the scene key that brings it in.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -139,6 +140,42 @@ fn texture_key(scene: &Scene, assets: &Assets, t: usize) -> String {
         .find(|g| g.texture == Some(t) || g.normal == Some(t))
         .map_or(0, |g| g.object);
     format!("objects[{o}].gltf")
+}
+
+impl MemoryEstimate {
+    /// The estimate as device entries of a ledger.
+    pub fn ledger(&self) -> Ledger {
+        let mut l = Ledger::default();
+        for (part, key, bytes) in &self.parts {
+            l.device(part, key.clone(), *bytes);
+        }
+        l
+    }
+}
+
+/// The memories a run on `gpu` is held against: the host's, and the device's largest heap
+/// (`SPECULA_DEVICE_MEMORY`, in MiB, stands in for it), shared with the host on a CPU device.
+pub fn pools(gpu: &crate::vk::Gpu) -> Result<Pools, crate::InputError> {
+    Ok(Pools {
+        host: host_memory(),
+        heap: heap_override()?.unwrap_or_else(|| gpu.largest_device_heap()),
+        cpu_device: gpu.props.device_type == ash::vk::PhysicalDeviceType::CPU,
+    })
+}
+
+/// The run's ledger (`host`'s entries, what the loader planned) with the frame's `device`
+/// estimate, against [`pools`] of `gpu`, before anything is allocated: over a budget, the
+/// scene is refused in one line naming the key that takes most.
+pub fn check(
+    gpu: &crate::vk::Gpu,
+    scene: &Scene,
+    host: &Ledger,
+    device: &Ledger,
+) -> Result<(), crate::InputError> {
+    let mut run = host.clone();
+    run.extend(device);
+    run.check(&pools(gpu)?)
+        .map_err(|over| crate::InputError(scene.error_at(&over.key, over.to_string()).to_string()))
 }
 
 /// `SPECULA_DEVICE_MEMORY` (MiB): the size that stands in for the device's largest heap,

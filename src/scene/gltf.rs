@@ -161,6 +161,17 @@ impl Scene {
     /// Load object `object`'s glTF file; an error names `objects[i].gltf`.
     /// Panics if the object is not a glTF object.
     pub fn load_gltf(&self, object: usize) -> Result<GltfModel, SceneError> {
+        self.load_gltf_within(object, u64::MAX)
+    }
+
+    /// [`Scene::load_gltf`], its images' decoded texels (from their headers, before any is
+    /// decoded) held to `host_bytes`: what the run has left of its host budget
+    /// (`crate::budget`).
+    pub fn load_gltf_within(
+        &self,
+        object: usize,
+        host_bytes: u64,
+    ) -> Result<GltfModel, SceneError> {
         let Shape::Gltf(path) = &self.objects[object].shape else {
             panic!("objects[{object}] is not a glTF object");
         };
@@ -172,12 +183,47 @@ impl Scene {
             Some(sm) => sm.normal_map.is_some(),
             None => reads_tangents(m),
         };
-        load_gltf_with(path, &reads).map_err(|e| {
+        load_gltf_budgeted(path, &reads, host_bytes).map_err(|e| {
             let mut err = self.error_at(&key, format!("{}: {}", path.display(), e.message()));
             err.kind = crate::scene::error::ErrorKind::Asset;
             err
         })
     }
+}
+
+/// The images' decoded bytes from their headers against `host_bytes`: over it, the error
+/// names the image that takes most. An image whose header cannot be read counts 0 here
+/// (decoding it then says why).
+fn check_image_budget(
+    images: &[gltf::Image<'_>],
+    base: &Path,
+    buffers: &[Vec<u8>],
+    host_bytes: u64,
+) -> Result<(), String> {
+    if host_bytes == u64::MAX {
+        return Ok(());
+    }
+    let sizes: Vec<u64> = images
+        .iter()
+        .map(|img| super::gltf_files::image_bytes(img, base, buffers))
+        .collect();
+    let total = sizes.iter().fold(0u64, |t, &b| t.saturating_add(b));
+    if total <= host_bytes {
+        return Ok(());
+    }
+    let (i, one) = sizes.iter().enumerate().fold(
+        (0, 0),
+        |(i, m), (k, &b)| if b > m { (k, b) } else { (i, m) },
+    );
+    let mib = |b: u64| b.div_ceil(1 << 20);
+    Err(format!(
+        "images[{i}]: the file's images need about {} MiB of host memory decoded (this one {} MiB), more than the {} MiB the run has left of {}/{} of the host's memory",
+        mib(total),
+        mib(one),
+        host_bytes >> 20,
+        crate::budget::HEAP_SHARE.0,
+        crate::budget::HEAP_SHARE.1
+    ))
 }
 
 /// The largest .gltf or .glb file read (the GLB format's own limit).
@@ -200,6 +246,17 @@ pub fn load_gltf(path: &Path) -> Result<GltfModel, GltfError> {
 pub fn load_gltf_with(
     path: &Path,
     tangents: &(dyn Fn(&GltfMaterial) -> bool + Sync),
+) -> Result<GltfModel, GltfError> {
+    load_gltf_budgeted(path, tangents, u64::MAX)
+}
+
+/// [`load_gltf_with`], the images' decoded bytes (every image, whether a file, a bufferView
+/// of the buffers or a data URI, counted from its header: [`super::gltf_files::image_bytes`])
+/// at most `host_bytes` together, checked before any is decoded.
+pub fn load_gltf_budgeted(
+    path: &Path,
+    tangents: &(dyn Fn(&GltfMaterial) -> bool + Sync),
+    host_bytes: u64,
 ) -> Result<GltfModel, GltfError> {
     let invalid = |message: String| GltfError::Invalid {
         path: path.to_path_buf(),
@@ -260,6 +317,7 @@ pub fn load_gltf_with(
     let buffers = load_buffers(&doc, base, blob).map_err(invalid)?;
     // Images decode in parallel; the first failure in the file's order is the one reported.
     let images: Vec<gltf::Image<'_>> = doc.images().collect();
+    check_image_budget(&images, base, &buffers, host_bytes).map_err(invalid)?;
     let images = images
         .par_iter()
         .map(|img| load_image(img, base, &buffers, path))

@@ -180,6 +180,36 @@ pub(super) fn view_bytes<'b>(
     Ok(&data[start as usize..end as usize])
 }
 
+/// The bytes image `img` takes while it is decoded and held as RGBA8, from its header
+/// alone (an upper bound: the decoder's own texels, 16 bytes for float formats and 8 for
+/// others, which covers 16-bit PNGs, then the RGBA8 copy); 0 when the header cannot be read.
+pub(super) fn image_bytes(img: &gltf::Image<'_>, base: &Path, buffers: &[Vec<u8>]) -> u64 {
+    let from_bytes = |bytes: &[u8]| -> u64 {
+        let Ok(reader) = image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format()
+        else {
+            return 0;
+        };
+        let texel = match reader.format() {
+            Some(image::ImageFormat::OpenExr | image::ImageFormat::Hdr) => 16,
+            _ => 8,
+        };
+        reader
+            .into_dimensions()
+            .map_or(0, |(w, h)| u64::from(w) * u64::from(h) * (texel + 4))
+    };
+    match img.source() {
+        gltf::image::Source::View { view, .. } => view_bytes(&view, buffers).map_or(0, from_bytes),
+        gltf::image::Source::Uri { uri, .. } => match data_uri(uri) {
+            Some(Ok(d)) => from_bytes(&d),
+            Some(Err(_)) => 0,
+            None => uri_path(base, uri)
+                .ok()
+                .and_then(|p| crate::image_io::header_texels(&p))
+                .map_or(0, |(n, b)| n.saturating_mul(b.max(8) + 4)),
+        },
+    }
+}
+
 pub(super) fn load_image(
     img: &gltf::Image<'_>,
     base: &Path,

@@ -1,4 +1,5 @@
 //! Integration tests: cli (one binary, one module per feature, so the library links once).
+mod budget;
 mod check;
 mod cli;
 mod cli_conventions;
