@@ -89,6 +89,25 @@ pub(crate) fn join_key(parent: &str, key: &str) -> String {
 }
 
 /// Byte offsets -> line and column.
+/// The key of the table header on the line holding `offset` (`[a.b]`, `[[a]]`, unclosed or
+/// not), as an error line shows it (a very long one cut, with its length); None when that
+/// line is no header.
+fn header_key(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let start = text.get(..offset)?.rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next().unwrap_or("").trim_start();
+    let inner = line.strip_prefix('[')?.trim_start_matches('[');
+    let key = inner[..inner.find(']').unwrap_or(inner.len())].trim();
+    if key.is_empty() {
+        return None;
+    }
+    const SHOWN: usize = 60;
+    Some(match key.char_indices().nth(SHOWN) {
+        Some((cut, _)) => format!("{}... ({} bytes)", &key[..cut], key.len()),
+        None => key.to_string(),
+    })
+}
+
 pub(crate) struct Lines<'a> {
     text: &'a str,
     starts: Vec<usize>,
@@ -264,6 +283,14 @@ impl DocIndex {
             .iter()
             .filter(|e| e.value_span.start <= offset && is_header(e))
             .max_by_key(|e| (e.value_span.start, e.depth));
+        // An error inside a header that did not parse (`[a.a. ... .a]` past the parser's
+        // depth) after another table: the key is that header's own, not one joined to the
+        // table before it.
+        if table.is_some_and(|t| lines.line_of(t.value_span.start) != line) {
+            if let Some(key) = header_key(lines.text, offset) {
+                return Some(key);
+            }
+        }
         let written = lines.text.get(span.clone()).unwrap_or_default();
         let bare = !written.is_empty()
             && written

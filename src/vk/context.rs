@@ -331,7 +331,10 @@ fn create_instance(
     if validate {
         info = info.push_next(&mut features);
     }
-    if debug_ext {
+    // The messenger only where validating: without the layer it would print the driver's
+    // own notes (lavapipe logs each error it returns, VK_ERROR_OUT_OF_DEVICE_MEMORY).
+    let messenger = debug_ext && validate;
+    if messenger {
         // Also catches messages from instance creation itself.
         info = info.push_next(&mut instance_messenger);
     }
@@ -340,7 +343,7 @@ fn create_instance(
             "cannot create a Vulkan 1.3 instance ({e}); {INSTALL_HINT}"
         ))
     })?;
-    let debug_instance = if debug_ext {
+    let debug_instance = if messenger {
         let di = ash::ext::debug_utils::Instance::new(entry, &instance);
         let m = unsafe { di.create_debug_utils_messenger(&messenger_info(), None) }?;
         Some((di, m))

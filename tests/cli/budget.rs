@@ -249,3 +249,70 @@ fn gltf_embedded_images_are_budgeted_from_their_headers() {
         assert!(r.2.contains("images[0]"), "{name}: {}", r.2);
     }
 }
+
+/// An allocation lavapipe itself refuses (its process held to 1.5 GB of address space) is the
+/// one line of the scene not fitting, with or without the validation layer: lavapipe's own
+/// note of the error it returns (`validation error: [...lvp_device.c:1799]
+/// VK_ERROR_OUT_OF_DEVICE_MEMORY`) is not printed, and without `--validate` nothing of the
+/// layer's or the driver's is.
+#[test]
+fn the_drivers_own_out_of_memory_note_is_not_printed() {
+    let d = scratch("driver-note");
+    let s = manifest().join("scenes/simple.toml");
+    let out = d.join("o.png");
+    let run = |validate: &str| {
+        let mut cmd = std::process::Command::new("prlimit");
+        cmd.arg("--as=1500000000")
+            .arg(env!("CARGO_BIN_EXE_specula"))
+            .args(["render", path_str(&s), "-o", path_str(&out)])
+            .args(["--set", "output.width=8192", "--set", "output.height=8192"])
+            .env("SPECULA_VALIDATE", validate);
+        let o = cmd.output().expect("run prlimit");
+        (
+            o.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    for validate in ["0", "1"] {
+        let (code, err) = run(validate);
+        assert!(
+            !err.contains("validation"),
+            "SPECULA_VALIDATE={validate}: {err}"
+        );
+        match code {
+            0 => assert!(
+                err.trim().starts_with("wrote ") && err.trim().lines().count() == 1,
+                "{err}"
+            ),
+            2 => {
+                assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+                assert!(err.contains("simple.toml"), "{err}");
+            }
+            _ => panic!("SPECULA_VALIDATE={validate}: exit {code}: {err}"),
+        }
+    }
+}
+
+/// A table header past the TOML parser's depth (`[a.a. ... .a]`, 10,000 segments: the save
+/// `view` keeps its last picture on) is one line naming that header's key, cut, at its
+/// line; not the table before it (`objects[0].a`, as it was).
+#[test]
+fn a_header_past_the_parsers_depth_names_its_own_key() {
+    let d = scratch("deep-header");
+    let s = d.join("s.toml");
+    let out = d.join("o.png");
+    let text = format!(
+        "[output]\nwidth = 8\nheight = 8\n\n[[objects]]\nmesh = \"cube\"\n\n[{}]\nx = 1\n",
+        vec!["a"; 10_000].join(".")
+    );
+    std::fs::write(&s, text).unwrap();
+    let r = specula(&["render", path_str(&s), "-o", path_str(&out)], &[]);
+    assert_exit2(&r, "s.toml:8:");
+    assert!(
+        r.2.contains(": a.a.a.a.") && r.2.contains("... (19999 bytes): TOML syntax error"),
+        "{}",
+        r.2
+    );
+    assert!(!r.2.contains("objects[0]"), "{}", r.2);
+    assert!(!out.exists());
+}

@@ -960,6 +960,11 @@ fn a_hostile_save_keeps_the_last_picture() {
     eprintln!("{err}");
     let bad: Vec<&str> = err.lines().filter(|l| l.contains("live.toml:")).collect();
     assert_eq!(bad.len(), 3, "one error line for each hostile save: {err}");
+    assert!(
+        bad[0].contains(": a.a.a.") && !bad[0].contains("objects["),
+        "{}",
+        bad[0]
+    );
     assert!(bad[1].contains("output.samples"), "{}", bad[1]);
     assert!(bad[2].contains("textures[0].procedural.size"), "{}", bad[2]);
     assert!(!err.contains("panicked"), "{err}");
