@@ -316,3 +316,34 @@ fn a_header_past_the_parsers_depth_names_its_own_key() {
     assert!(!r.2.contains("objects[0]"), "{}", r.2);
     assert!(!out.exists());
 }
+
+/// The budget keeps what fits: a 16384x16384 render, and one in RGBA32F with 4 samples
+/// (about 10 GiB of images) on this host, pass the ledger and reach their first allocation
+/// (made to fail by the debug builds' `SPECULA_FAIL_ALLOCATION=1`, so nothing renders).
+#[test]
+fn a_16384_square_render_passes_the_budget() {
+    let s = manifest().join("scenes/simple.toml");
+    let d = scratch("big-accepted");
+    let out = d.join("o.png");
+    for extra in [
+        &[][..],
+        &[
+            "--set",
+            "output.color=\"rgba32f\"",
+            "--set",
+            "output.samples=4",
+        ][..],
+    ] {
+        let mut args = vec!["render", path_str(&s), "-o", path_str(&out)];
+        args.extend([
+            "--set",
+            "output.width=16384",
+            "--set",
+            "output.height=16384",
+        ]);
+        args.extend(extra);
+        let r = specula(&args, &[("SPECULA_FAIL_ALLOCATION", "1")]);
+        assert_exit2(&r, "(SPECULA_FAIL_ALLOCATION)");
+        assert!(!r.2.contains("needs about"), "{}", r.2);
+    }
+}
