@@ -1,5 +1,6 @@
 //! Integration tests: cli (one binary, one module per feature, so the library links once).
 mod bench_history;
+mod budget;
 mod check;
 mod check_driver;
 mod check_golden;
