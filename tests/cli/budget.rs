@@ -16,11 +16,20 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// Exit 2 and exactly one line of stderr containing `needle`.
+/// Exit 2 and exactly one line of stderr containing `needle`. Under the debug-only
+/// `SPECULA_FAIL_ALLOCATION` hook the binary also reports its live Vulkan objects at device
+/// close (`tests/cli/hostile.rs` walks that count): that line must say 0 and is not the user's.
 fn assert_exit2(r: &(i32, String, String), needle: &str) {
     let (code, _, err) = r;
     assert_eq!(*code, 2, "stderr: {err}");
-    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    let live = "specula: live Vulkan objects at device close: ";
+    let (counts, lines): (Vec<&str>, Vec<&str>) =
+        err.trim().lines().partition(|l| l.starts_with(live));
+    assert!(
+        counts.iter().all(|l| l[live.len()..].starts_with('0')),
+        "{err}"
+    );
+    assert_eq!(lines.len(), 1, "one line: {err}");
     assert!(err.contains(needle), "wanted {needle:?} in: {err}");
 }
 
