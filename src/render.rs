@@ -141,6 +141,24 @@ impl<'g> Renderer<'g> {
         self.prepared().steady.as_ref()
     }
 
+    /// The accumulation image this frame keeps outside the graph (a refinement frame's, which
+    /// `view` and `render --tev` add their steps onto), with the usage both of its plans need.
+    pub fn kept_accum(&self) -> Option<KeptAccum> {
+        let desc = self.desc();
+        let id = self.layout.accum.filter(|&i| desc.image(i).external)?;
+        let mut usage = self.plan().images[id.0 as usize].usage;
+        if let Some((_, plan)) = self.steady() {
+            usage |= plan.images[id.0 as usize].usage;
+        }
+        let d = desc.image(id);
+        Some(KeptAccum {
+            id,
+            format: d.format,
+            size: (d.width, d.height),
+            usage,
+        })
+    }
+
     /// Time `graph::compile` took for this frame, in microseconds.
     pub fn compile_us(&self) -> f64 {
         self.prepared().compile_us
@@ -446,5 +464,37 @@ impl Drop for Renderer<'_> {
     fn drop(&mut self) {
         drop(self.prepared.take());
         drop(self.gpu_scene.take());
+    }
+}
+
+/// A frame's kept accumulation image as its graph declares it ([`Renderer::kept_accum`]).
+#[derive(Clone, Copy, Debug)]
+pub struct KeptAccum {
+    pub id: crate::graph::ImageId,
+    /// The format the frame declared for it (the accumulation pass's), not a constant.
+    pub format: vk::Format,
+    pub size: (u32, u32),
+    pub usage: vk::ImageUsageFlags,
+}
+
+impl KeptAccum {
+    /// The image itself, one 2-D level of `format` with `usage`.
+    pub fn create(&self, gpu: &Gpu, name: &str) -> Result<crate::vk::GpuImage> {
+        let info = vk::ImageCreateInfo::default()
+            .image_type(vk::ImageType::TYPE_2D)
+            .format(self.format)
+            .extent(vk::Extent3D {
+                width: self.size.0,
+                height: self.size.1,
+                depth: 1,
+            })
+            .mip_levels(1)
+            .array_layers(1)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .tiling(vk::ImageTiling::OPTIMAL)
+            .usage(self.usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE)
+            .initial_layout(vk::ImageLayout::UNDEFINED);
+        gpu.create_image(&info, name)
     }
 }

@@ -354,35 +354,14 @@ pub(crate) fn refine<'g>(
             ..options
         },
     )?;
-    let id = first
-        .layout
-        .accum
-        .filter(|&i| first.desc().image(i).external)
+    let mut k = first
+        .kept_accum()
         .context("a refinement frame without a kept accumulation image")?;
-    let mut usage = ash::vk::ImageUsageFlags::empty();
-    for r in [&first, &moved] {
-        usage |= r.plan().images[id.0 as usize].usage;
-        if let Some((_, plan)) = r.steady() {
-            usage |= plan.images[id.0 as usize].usage;
-        }
+    if let Some(m) = moved.kept_accum() {
+        k.usage |= m.usage;
     }
-    let d = first.desc().image(id);
-    let info = ash::vk::ImageCreateInfo::default()
-        .image_type(ash::vk::ImageType::TYPE_2D)
-        .format(d.format)
-        .extent(ash::vk::Extent3D {
-            width: d.width,
-            height: d.height,
-            depth: 1,
-        })
-        .mip_levels(1)
-        .array_layers(1)
-        .samples(ash::vk::SampleCountFlags::TYPE_1)
-        .tiling(ash::vk::ImageTiling::OPTIMAL)
-        .usage(usage)
-        .sharing_mode(ash::vk::SharingMode::EXCLUSIVE)
-        .initial_layout(ash::vk::ImageLayout::UNDEFINED);
-    let kept = gpu.create_image(&info, "render --tev accumulation")?;
+    let (id, usage) = (k.id, k.usage);
+    let kept = k.create(gpu, "render --tev accumulation")?;
     let run = |r: &Renderer, window: Option<SampleWindow>| -> Result<()> {
         r.run_bound(&Bindings {
             images: &[(id, kept.handle, usage)],

@@ -7,11 +7,9 @@
 //! colour. An accumulation sample's own OIT pass is `passes::oit_sample`.
 
 use crate::graph::execute::{Pass, RecordCtx};
-use crate::graph::Subresource;
-use crate::graph::{Access, Declared, FrameDesc, ImageDesc, ImageId, PassBuilder, PassKind};
+use crate::graph::{Declared, FrameDesc, ImageDesc, ImageId, PassKind};
 use crate::node::{BuildCtx, Node};
 use crate::passes::fullscreen::{Fullscreen, FullscreenIo, FullscreenPipeline};
-use crate::passes::shade::ShadeIo;
 use crate::vk::pipeline::{BlendState, GraphicsDesc, VertexInput};
 use crate::vk::{Gpu, Owned};
 use anyhow::Result;
@@ -65,26 +63,6 @@ impl OitImages {
                 height,
             )),
         }
-    }
-}
-
-/// The accumulation pass: clears and blends into both targets, tests against `depth`.
-pub fn declare_accumulate(
-    p: &mut PassBuilder,
-    images: OitImages,
-    depth: ImageId,
-    textures: &[ImageId],
-) -> ShadeIo {
-    let one = Subresource::mip(0);
-    let blend = Access::ColorAttachmentBlend;
-    let accum = p.discard_write(images.accum, one, blend); // cleared
-    let revealage = p.discard_write(images.revealage, one, blend);
-    let depth = p.read(depth, one, Access::DepthAttachmentRead);
-    ShadeIo {
-        color: Some(accum.any()),
-        depth: depth.any(),
-        revealage: Some(revealage.any()),
-        sampled: crate::passes::shade::sample_all(p, textures),
     }
 }
 

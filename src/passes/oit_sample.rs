@@ -5,8 +5,8 @@ use crate::features::SampleSlot;
 use crate::graph::execute::{Pass, RecordCtx};
 use crate::graph::{Declared, FrameDesc, PassBuilder, PassKind};
 use crate::node::{BuildCtx, Node};
-use crate::passes::oit::{declare_accumulate, OitImages};
-use crate::passes::shade::ShadeIo;
+use crate::passes::oit::OitImages;
+use crate::passes::shade::{ShadeIo, ShadePass};
 use anyhow::Result;
 
 /// Accumulation sample `sample`'s OIT accumulation: `view` (an [`ShadeOutput::OitSamples`]
@@ -35,7 +35,7 @@ impl Node for OitSample {
         let v = &self.view;
         let name = format!("oit accumulate {}", self.sample);
         let mut p = PassBuilder::new(frame, name, PassKind::Oit);
-        let io = declare_accumulate(&mut p, self.images, v.targets.depth, &v.sampled);
+        let io = ShadePass::declare_oit(&mut p, self.images, v.targets.depth, &v.sampled);
         p.finish(io)
     }
 

@@ -416,48 +416,25 @@ impl<'g> App<'g> {
         &mut self,
         f: &Frame,
     ) -> Result<Option<(ImageId, vk::Image, vk::ImageUsageFlags)>> {
-        let desc = f.renderer.desc();
-        let Some(id) = f.renderer.layout.accum.filter(|&i| desc.image(i).external) else {
+        let Some(k) = f.renderer.kept_accum() else {
             return Ok(None);
         };
-        let mut usage = f.renderer.plan().images[id.0 as usize].usage;
-        if let Some((_, plan)) = f.renderer.steady() {
-            usage |= plan.images[id.0 as usize].usage;
-        }
-        let d = f.renderer.desc().image(id);
-        let fits = |a: &Accum| a.size == (d.width, d.height) && a.usage.contains(usage);
-        // The format the frame declared for it (the accumulation pass's), not a constant.
-        let format = d.format;
+        let fits = |a: &Accum| a.size == k.size && a.usage.contains(k.usage);
         if !self.accum.as_ref().is_some_and(fits) {
             anyhow::ensure!(f.repeatable, "the kept accumulation image was lost");
             if let Some(a) = self.accum.take() {
                 unsafe { self.gpu.device.device_wait_idle() }?;
                 drop(a);
             }
-            let info = vk::ImageCreateInfo::default()
-                .image_type(vk::ImageType::TYPE_2D)
-                .format(format)
-                .extent(vk::Extent3D {
-                    width: d.width,
-                    height: d.height,
-                    depth: 1,
-                })
-                .mip_levels(1)
-                .array_layers(1)
-                .samples(vk::SampleCountFlags::TYPE_1)
-                .tiling(vk::ImageTiling::OPTIMAL)
-                .usage(usage)
-                .sharing_mode(vk::SharingMode::EXCLUSIVE)
-                .initial_layout(vk::ImageLayout::UNDEFINED);
-            let image = self.gpu.create_image(&info, "view accumulation")?;
+            let image = k.create(self.gpu, "view accumulation")?;
             self.accum = Some(Accum {
                 image,
-                size: (d.width, d.height),
-                usage,
+                size: k.size,
+                usage: k.usage,
             });
         }
         let a = self.accum.as_ref().expect("made above");
-        Ok(Some((id, a.image.handle, a.usage)))
+        Ok(Some((k.id, a.image.handle, a.usage)))
     }
 
     /// Run the current frame into an acquired swapchain image and present it. None when the

@@ -348,25 +348,10 @@ fn fix_png_crcs(data: &mut [u8]) {
         if end + 4 > data.len() {
             return;
         }
-        let crc = crc32(&data[at + 4..end]);
+        let crc = common::crc32(&data[at + 4..end]);
         data[end..end + 4].copy_from_slice(&crc.to_be_bytes());
         at = end + 4;
     }
-}
-
-fn crc32(data: &[u8]) -> u32 {
-    let mut c = 0xffff_ffffu32;
-    for &b in data {
-        c ^= u32::from(b);
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                0xedb8_8320 ^ (c >> 1)
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
 }
 
 // ---------------------------------------------------------------------------

@@ -161,6 +161,27 @@ pub fn sample_all(p: &mut PassBuilder, textures: &[ImageId]) -> ReadSet {
 }
 
 impl ShadePass {
+    /// The weighted-OIT accumulation pass: clears and blends into both of `images`' targets
+    /// (`passes::oit`), tests against `depth`.
+    pub fn declare_oit(
+        p: &mut PassBuilder,
+        images: crate::passes::oit::OitImages,
+        depth: ImageId,
+        textures: &[ImageId],
+    ) -> ShadeIo {
+        let one = Subresource::mip(0);
+        let blend = Access::ColorAttachmentBlend;
+        let accum = p.discard_write(images.accum, one, blend); // cleared
+        let revealage = p.discard_write(images.revealage, one, blend);
+        let depth = p.read(depth, one, Access::DepthAttachmentRead);
+        ShadeIo {
+            color: Some(accum.any()),
+            depth: depth.any(),
+            revealage: Some(revealage.any()),
+            sampled: sample_all(p, textures),
+        }
+    }
+
     /// The logic-op pass: draws the scene's logic-op objects onto `bits`, depth-tested
     /// against the shade pass's depth.
     pub fn declare_logic(

@@ -91,7 +91,7 @@ impl Node for ShadeNode {
                 ShadePass::declare_logic(&mut p, v.targets.color, v.targets.depth, &v.sampled)
             }
             ShadeOutput::Oit { revealage } | ShadeOutput::OitSamples { revealage } => {
-                crate::passes::oit::declare_accumulate(
+                ShadePass::declare_oit(
                     &mut p,
                     crate::passes::oit::OitImages {
                         accum: v.targets.color,
