@@ -69,6 +69,7 @@ const LAYERS: &[(&str, &[&str])] = &[
 /// Directory modules whose files are checked for circles among themselves (a file may use
 /// its `mod.rs`, and `mod.rs` may use its files: that is the module's own front).
 const FILE_LEVEL: &[&str] = &[
+    "passes",
     "scene",
     "bench",
     "envmap",
